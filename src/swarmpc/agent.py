@@ -1,0 +1,258 @@
+"""One UAV's controller (SPEC sections 3, 4 and 6).
+
+An :class:`Agent` knows its own measured state, its own plan and the messages it received. It
+never reads another agent's memory, so the same code can run as a separate networked process;
+only the transport that carries :class:`~swarmpc.messages.PlanMessage` objects differs.
+
+Per step the driver calls, in order: :meth:`Agent.measure`, then messages go out and in through
+:meth:`Agent.outbox` / :meth:`Agent.receive` until nothing new is sent, then :meth:`Agent.decide`,
+:meth:`Agent.problem` and :meth:`Agent.adopt` if it solves, and finally :meth:`Agent.next_control`.
+"""
+
+from __future__ import annotations
+
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from .costs import CostFunction, LocalData, NoFlyZones
+from .formation import wrap_angle
+from .messages import PlanMessage, RelayBuffer
+from .model import THETA, UAVModel
+from .mpc import LocalProblem, Plan, batched_objective, decode, encode
+from .optimizers.base import OptimizeResult
+from .reference import Reference
+from .triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
+
+__all__ = ["Agent", "AgentSpec", "agent_key"]
+
+
+def agent_key(name: str) -> int:
+    """Stable integer key of a UAV name, used to key its random streams (order independent)."""
+    return zlib.crc32(name.encode("utf-8"))
+
+
+@dataclass(frozen=True)
+class AgentSpec:
+    """Everything fixed about UAV i's controller.
+
+    ``neighbours`` are the names of N_i (sorted); ``desired_distance`` and ``desired_bearing``
+    ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order.
+    """
+
+    name: str
+    n_uavs: int
+    neighbours: tuple[str, ...]
+    desired_distance: np.ndarray
+    desired_bearing: np.ndarray
+    model: UAVModel
+    reference: Reference
+    cost: CostFunction
+    zones: NoFlyZones
+    horizon: int
+    policy: TriggerPolicy
+    relay_delay_steps: int = 0
+    warm_start: bool = True
+
+
+@dataclass
+class _Knowledge:
+    """Estimates built from the messages held at one step."""
+
+    data: LocalData
+    neighbour_estimates: dict[str, np.ndarray]  # name -> (H+1, 4) states at t..t+H
+    others_now: np.ndarray  # (M, 2) positions of the other known UAVs at t
+
+
+class Agent:
+    """UAV i's distributed MPC controller."""
+
+    def __init__(self, spec: AgentSpec, initial_state: np.ndarray) -> None:
+        self.spec = spec
+        self.state = np.asarray(initial_state, dtype=float).copy()
+        self.plan = Plan.initial(spec.horizon)
+        self.previous_control = np.zeros(2)
+        self.buffer = RelayBuffer(spec.name, spec.relay_delay_steps)
+        self._knowledge: tuple[int, _Knowledge] | None = None
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    # -- measure and exchange -------------------------------------------------------------
+    def measure(self, state: np.ndarray) -> None:
+        """Take the measured state ``(4,)`` at the start of the step."""
+        state = np.asarray(state, dtype=float)
+        if state.shape != (4,) or not np.all(np.isfinite(state)):
+            from .errors import StateError
+
+            raise StateError(f"{self.name}: measured state must be 4 finite numbers, got {state}")
+        self.state = state.copy()
+        self._knowledge = None
+
+    def assumed_controls(self, step: int) -> np.ndarray:
+        """û_i: the unused rest of the plan padded to H by holding the last element, ``(H, 2)``."""
+        return self.plan.shifted(step, self.spec.horizon)
+
+    def outbox(self, step: int, first_round: bool) -> list[PlanMessage]:
+        """Messages to send to the neighbours in this exchange round."""
+        out = self.buffer.to_forward(step)
+        if first_round:
+            own = PlanMessage(self.name, step, self.state.copy(), self.assumed_controls(step))
+            out.insert(0, own)
+        return out
+
+    def receive(self, messages: list[PlanMessage], step: int) -> int:
+        """Store the newer messages; returns how many were new."""
+        self._knowledge = None
+        return self.buffer.receive(messages, step)
+
+    # -- estimates ------------------------------------------------------------------------
+    def _know(self, step: int) -> _Knowledge:
+        if self._knowledge is not None and self._knowledge[0] == step:
+            return self._knowledge[1]
+        spec = self.spec
+        h = spec.horizon
+        model = spec.model
+        estimates = {
+            s: m.estimate(model, step, h) for s, m in sorted(self.buffer.newest.items())
+        }
+        known_nb = [n for n in spec.neighbours if n in estimates]
+        idx = [spec.neighbours.index(n) for n in known_nb]
+        if estimates:
+            stacked = np.stack([e[:, :2] for e in estimates.values()])  # (M, H+1, 2)
+            others_sum = stacked[:, 1:].sum(axis=0)
+            others_now = stacked[:, 0]
+        else:
+            others_sum = np.zeros((h, 2))
+            others_now = np.zeros((0, 2))
+        # The centre is the mean over the UAVs this one knows about (all of them once messages
+        # from every UAV have arrived; fewer only while relayed messages are still on the way).
+        n_known = 1 + len(estimates)
+        times = (step + np.arange(1, h + 1)) * model.dt
+        data = LocalData(
+            neighbour_positions=np.stack([estimates[n][1:, :2] for n in known_nb]).reshape(
+                len(known_nb), h, 2
+            ),
+            neighbour_mask=np.ones(len(known_nb)),
+            desired_distance=spec.desired_distance[idx],
+            desired_bearing=spec.desired_bearing[idx],
+            others_position_sum=others_sum,
+            n_uavs=n_known,
+            reference_position=spec.reference.position(times),
+            reference_heading=spec.reference.heading(times),
+            previous_control=self.previous_control.copy(),
+        )
+        know = _Knowledge(data, {n: estimates[n] for n in known_nb}, others_now)
+        self._knowledge = (step, know)
+        return know
+
+    # -- trigger --------------------------------------------------------------------------
+    def steps_since_solve(self, step: int) -> int:
+        if self.plan.solved_step < 0:
+            return self.spec.policy.thresholds.max_interval_steps
+        return step - self.plan.solved_step
+
+    def snapshot(self, step: int) -> TriggerSnapshot:
+        """What the trigger conditions see at ``step``."""
+        spec = self.spec
+        th = spec.policy.thresholds
+        needed = spec.policy.needed
+        know = self._know(step)
+        k = self.steps_since_solve(step)
+        p = th.predict_steps if spec.policy.enabled else 0
+        # Own predicted states under the stored plan, steps t..t+p.
+        own = spec.model.rollout(self.state, self.assumed_controls(step))[: p + 1]
+        zone_inward = np.zeros(len(spec.zones), dtype=bool)
+        if "E1" in needed and len(spec.zones):
+            dxy = spec.zones.centers - self.state[:2]
+            d = np.hypot(dxy[:, 0], dxy[:, 1])
+            heading = np.array([np.cos(self.state[THETA]), np.sin(self.state[THETA])])
+            zone_inward = (d <= spec.zones.safe_radii) & (dxy @ heading > 0.0)
+        times = (step + np.arange(p + 1)) * spec.model.dt
+        ref = spec.reference.position(times)
+        others = [e[: p + 1, :2] for e in self._all_estimates(step)]
+        centre = (own[:, :2] + (np.sum(others, axis=0) if others else 0.0)) / (1 + len(others))
+        centre_error = np.hypot(*(centre - ref).T)
+        nb = list(know.neighbour_estimates)
+        idx = [spec.neighbours.index(n) for n in nb]
+        if nb:
+            nbp = np.stack([know.neighbour_estimates[n][: p + 1, :2] for n in nb], axis=1)
+            vec = nbp - own[:, None, :2]  # (p+1, J, 2)
+            dist_err = np.abs(np.hypot(vec[..., 0], vec[..., 1]) - spec.desired_distance[idx])
+            bearing = np.arctan2(vec[..., 1], vec[..., 0])
+            ang_err = np.abs(
+                wrap_angle(bearing - spec.reference.heading(times)[:, None] - spec.desired_bearing[idx])
+            )
+        else:
+            dist_err = ang_err = np.zeros((p + 1, 0))
+        deviation = np.zeros(0)
+        if self.plan.solved_step >= 0 and k <= spec.horizon:
+            dev = [
+                float(np.hypot(*(know.neighbour_estimates[n][0, :2] - pred[k])))
+                for n, pred in self.plan.neighbour_prediction.items()
+                if n in know.neighbour_estimates
+            ]
+            deviation = np.asarray(dev)
+        cost_now = float("nan")
+        if "E6" in needed and self.plan.solved_step >= 0:
+            cost_now = float(self.evaluate(step, encode(self.assumed_controls(step))))
+        return TriggerSnapshot(
+            steps_since_solve=k,
+            zone_inward=zone_inward,
+            centre_error_m=centre_error,
+            distance_error_m=dist_err,
+            angle_error_rad=ang_err,
+            neighbour_deviation_m=deviation,
+            cost_now=cost_now,
+            cost_at_solve=self.plan.cost,
+        )
+
+    def _all_estimates(self, step: int) -> list[np.ndarray]:
+        h = self.spec.horizon
+        return [m.estimate(self.spec.model, step, h) for _, m in sorted(self.buffer.newest.items())]
+
+    def decide(self, step: int) -> TriggerDecision:
+        """Apply the trigger policy; with triggering disabled every step solves."""
+        if not self.spec.policy.enabled:
+            k = self.steps_since_solve(step)
+            fired = ("E7",) if k >= self.spec.policy.thresholds.max_interval_steps else ()
+            return TriggerDecision(True, fired, ())
+        return self.spec.policy.decide(self.snapshot(step))
+
+    # -- solve ----------------------------------------------------------------------------
+    def problem(self, step: int) -> LocalProblem:
+        """The FHOCP at ``step`` with the shifted previous plan as warm start."""
+        know = self._know(step)
+        warm = encode(self.plan.shifted(step, self.spec.horizon)) if self.spec.warm_start else None
+        return LocalProblem(self.name, step, self.state.copy(), know.data, warm)
+
+    def evaluate(self, step: int, x: np.ndarray) -> np.ndarray:
+        """Cost of decision vectors ``x (..., 2H)`` for this UAV now, shape ``x.shape[:-1]``."""
+        problem = self.problem(step)
+        f = batched_objective(self.spec.model, self.spec.cost, [problem], self.spec.horizon)
+        x = np.asarray(x, dtype=float)
+        return f(x.reshape(1, -1, x.shape[-1]))[0].reshape(x.shape[:-1])
+
+    def rng(self, seed: int, step: int) -> np.random.Generator:
+        """Random stream of this UAV's solve at ``step``, keyed by (seed, UAV, step)."""
+        return np.random.default_rng([seed, agent_key(self.name), step])
+
+    def adopt(self, step: int, result: OptimizeResult) -> None:
+        """Store the solved plan; remember the neighbour predictions for condition E3."""
+        know = self._know(step)
+        self.plan = Plan(
+            controls=decode(np.asarray(result.x), self.spec.horizon),
+            solved_step=step,
+            cost=float(result.cost),
+            neighbour_prediction={n: e[:, :2] for n, e in know.neighbour_estimates.items()},
+        )
+
+    # -- apply ----------------------------------------------------------------------------
+    def next_control(self, step: int) -> np.ndarray:
+        """Control ``(2,)`` to apply during ``step``: the next element of the stored plan."""
+        rest = self.plan.remaining(step)
+        u = rest[0] if rest.shape[0] else self.plan.controls[-1]
+        self.previous_control = np.array(u, dtype=float)
+        return self.previous_control.copy()

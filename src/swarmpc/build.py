@@ -1,0 +1,166 @@
+"""Turn a validated :class:`~swarmpc.scenario.Scenario` into model, reference, agents and solver."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .agent import AgentSpec
+from .costs import (
+    AngleTerm,
+    CostFunction,
+    DistanceTerm,
+    EffortTerm,
+    NoFlyTerm,
+    NoFlyZones,
+    RateTerm,
+    TerminalTerm,
+    TrackingTerm,
+)
+from .formation import Formation
+from .model import UAVModel
+from .mpc import LocalProblem, batched_objective, control_bounds
+from .optimizers import registry
+from .optimizers.base import Bounds, Optimizer
+from .reference import Reference, make_reference
+from .scenario import Scenario
+from .topology import Topology
+from .triggers import TriggerPolicy, TriggerThresholds
+
+__all__ = ["Setup", "build_cost", "build_setup", "initial_states"]
+
+
+def initial_states(scenario: Scenario) -> np.ndarray:
+    """Initial states ``(A, 4)`` in scenario-file order."""
+    return np.array(
+        [[u.position_m[0], u.position_m[1], math.radians(u.heading_deg), u.speed_mps] for u in scenario.uavs],
+        dtype=float,
+    )
+
+
+def build_zones(scenario: Scenario) -> NoFlyZones:
+    zones = scenario.no_fly_zones
+    if not zones:
+        return NoFlyZones.empty()
+    return NoFlyZones(
+        centers=np.array([z.center_m for z in zones], dtype=float),
+        radii=np.array([z.radius_m for z in zones], dtype=float),
+        safe_radii=np.array([z.radius_m * z.safe_factor for z in zones], dtype=float),
+    )
+
+
+def build_formation(scenario: Scenario) -> Formation:
+    f = scenario.formation
+    return Formation(dict(f.offsets_m), f.distance_band_m, math.radians(f.angle_band_deg))
+
+
+def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
+    """The weighted cost J_i of SPEC section 4 from the scenario's ``[cost]`` table."""
+    c = scenario.cost
+    lim = scenario.limits
+    formation = build_formation(scenario)
+    terms = (
+        DistanceTerm(c.distance_scale_m, formation.distance_band),
+        AngleTerm(c.angle_scale_rad, formation.angle_band),
+        TrackingTerm(c.tracking_scale_m),
+        NoFlyTerm(zones),
+        EffortTerm(max(abs(v) for v in lim.accel_mps2), max(abs(v) for v in lim.yaw_rate_radps)),
+        RateTerm(lim.accel_mps2[1] - lim.accel_mps2[0], lim.yaw_rate_radps[1] - lim.yaw_rate_radps[0]),
+        TerminalTerm(c.tracking_scale_m),
+    )
+    weights = {
+        "distance": c.distance,
+        "angle": c.angle,
+        "tracking": c.tracking,
+        "no_fly": c.no_fly,
+        "effort": c.effort,
+        "rate": c.rate,
+        "terminal": c.terminal,
+    }
+    return CostFunction(terms, weights)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything a simulation needs, built once from a scenario."""
+
+    names: tuple[str, ...]
+    initial_states: np.ndarray
+    model: UAVModel
+    reference: Reference
+    topology: Topology
+    cost: CostFunction
+    specs: dict[str, AgentSpec]
+    optimizer: Optimizer
+    bounds: Bounds
+    horizon: int
+    seed: int
+    warm_start: bool
+
+    def objective(self, problems: Sequence[LocalProblem]) -> Callable[[np.ndarray], np.ndarray]:
+        """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems."""
+        return batched_objective(self.model, self.cost, problems, self.horizon)
+
+
+def build_setup(scenario: Scenario) -> Setup:
+    """Build model, reference, topology, cost, per-agent specs and the optimizer."""
+    names = tuple(u.name for u in scenario.uavs)
+    lim = scenario.limits
+    model = UAVModel(
+        scenario.simulation.dt_s, lim.speed_mps[0], lim.speed_mps[1], scenario.mpc.integrator
+    )
+    reference = make_reference(scenario.reference)
+    topology = Topology.from_links(names, scenario.communication.links)
+    zones = build_zones(scenario)
+    cost = build_cost(scenario, zones)
+    formation = build_formation(scenario)
+    horizon = scenario.mpc.horizon
+    tr = scenario.trigger
+    thresholds = TriggerThresholds(
+        tracking_m=tr.tracking_m,
+        neighbour_state_m=tr.neighbour_state_m,
+        distance_m=tr.distance_m,
+        angle_rad=tr.angle_rad,
+        cost_change=tr.cost_change,
+        max_interval_steps=tr.max_interval_steps,
+        predict_steps=tr.predict_steps,
+    )
+    policy = TriggerPolicy.build(tr.enabled, tr.rule, thresholds)
+    specs = {}
+    for name in names:
+        nbs = topology.neighbours(name)
+        specs[name] = AgentSpec(
+            name=name,
+            n_uavs=len(names),
+            neighbours=nbs,
+            desired_distance=np.array([formation.desired_distance(name, j) for j in nbs]),
+            desired_bearing=np.array([formation.desired_bearing(name, j) for j in nbs]),
+            model=model,
+            reference=reference,
+            cost=cost,
+            zones=zones,
+            horizon=horizon,
+            policy=policy,
+            relay_delay_steps=scenario.communication.relay_delay_steps,
+            warm_start=scenario.solver.warm_start,
+        )
+    sv = scenario.solver
+    optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)
+    bounds = control_bounds(lim.accel_mps2, lim.yaw_rate_radps, horizon)
+    return Setup(
+        names=names,
+        initial_states=initial_states(scenario),
+        model=model,
+        reference=reference,
+        topology=topology,
+        cost=cost,
+        specs=specs,
+        optimizer=optimizer,
+        bounds=bounds,
+        horizon=horizon,
+        seed=scenario.simulation.seed,
+        warm_start=sv.warm_start,
+    )

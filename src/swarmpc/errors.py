@@ -1,0 +1,46 @@
+"""Exceptions raised by swarmpc.
+
+Every error a user can cause by their input is a :class:`SwarmpcError`; the CLI turns it into
+a short message and exit code 2.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["ScenarioError", "SwarmpcError", "StateError"]
+
+
+class SwarmpcError(Exception):
+    """Base class of all errors caused by user input."""
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    if len(text) > 80:
+        text = text[:77] + "..."
+    return text
+
+
+class ScenarioError(SwarmpcError, ValueError):
+    """A scenario field holds a value that is not allowed.
+
+    Parameters
+    ----------
+    field
+        Dotted path of the field, e.g. ``"simulation.dt_s"`` or ``"uav[2].speed_mps"``.
+    value
+        The offending value (shown with ``repr``, shortened).
+    expected
+        What would have been accepted, e.g. ``"a float > 0"``.
+    """
+
+    def __init__(self, field: str, value: Any, expected: str) -> None:
+        self.field = field
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{field}: got {_show(value)}, expected {expected}")
+
+
+class StateError(SwarmpcError, ValueError):
+    """A state or input given to the library is not finite or has the wrong shape."""

@@ -1,0 +1,74 @@
+"""Formation geometry: slot offsets to desired link distances and bearings (SPEC section 2).
+
+Offsets are given in the reference frame: ``along`` the reference heading and ``left`` of it
+(metres). The desired bearing of j seen from i is measured relative to the reference heading θ_ref,
+so the world bearing of j from i in formation is ``θ_ref + β_ij^des``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Formation", "wrap_angle"]
+
+
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
+    """Wrap angles to (−π, π]; any shape."""
+    a = np.asarray(angle, dtype=float)
+    wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    return wrapped
+
+
+@dataclass(frozen=True)
+class Formation:
+    """Slot offsets of each UAV from the formation centre.
+
+    Parameters
+    ----------
+    offsets
+        Mapping name → (along, left) in metres; re-centred so they average to zero.
+    distance_band
+        Tolerance band δ_d in m (an error inside costs nothing).
+    angle_band
+        Tolerance band δ_β in rad.
+    """
+
+    offsets: Mapping[str, tuple[float, float]]
+    distance_band: float = 0.0
+    angle_band: float = 0.0
+
+    def __post_init__(self) -> None:
+        names = list(self.offsets)
+        arr = np.array([self.offsets[n] for n in names], dtype=float).reshape(len(names), 2)
+        mean = arr.mean(axis=0) if names else np.zeros(2)
+        centred = {n: (float(arr[k, 0] - mean[0]), float(arr[k, 1] - mean[1])) for k, n in enumerate(names)}
+        object.__setattr__(self, "offsets", centred)
+
+    def offset(self, name: str) -> np.ndarray:
+        """Offset (along, left) of ``name`` in m, shape ``(2,)``."""
+        return np.asarray(self.offsets[name], dtype=float)
+
+    def desired_distance(self, i: str, j: str) -> float:
+        """Desired distance d_ij^des in m."""
+        d = self.offset(j) - self.offset(i)
+        return float(math.hypot(d[0], d[1]))
+
+    def desired_bearing(self, i: str, j: str) -> float:
+        """Desired bearing β_ij^des of j seen from i, relative to the reference heading (rad)."""
+        d = self.offset(j) - self.offset(i)
+        return float(math.atan2(d[1], d[0]))
+
+    def slot_positions(self, centre: np.ndarray, heading: np.ndarray, names: list[str]) -> np.ndarray:
+        """World positions of the slots for a centre ``(..., 2)`` and heading ``(...)``.
+
+        Returns shape ``(..., len(names), 2)``.
+        """
+        off = np.array([self.offsets[n] for n in names])  # (A, 2)
+        c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
+        x = centre[..., None, 0] + c * off[:, 0] - s * off[:, 1]
+        y = centre[..., None, 1] + s * off[:, 0] + c * off[:, 1]
+        return np.stack((x, y), axis=-1)

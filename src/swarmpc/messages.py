@@ -1,0 +1,138 @@
+"""Messages between UAVs and the estimates built from them (SPEC section 3).
+
+A UAV broadcasts its measured state and its *assumed* future controls (the unused rest of its
+plan, padded to H by holding the last element). Messages from non-neighbours arrive through
+relays; a message that is ``age`` steps old is rolled forward by its age before use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .model import UAVModel
+
+__all__ = ["PlanMessage", "RelayBuffer", "pad_controls"]
+
+
+def pad_controls(controls: np.ndarray, length: int) -> np.ndarray:
+    """Pad or cut a control sequence ``(K, 2)`` to ``(length, 2)`` by holding the last element."""
+    controls = np.asarray(controls, dtype=float)
+    if controls.shape[0] >= length:
+        return controls[:length]
+    if controls.shape[0] == 0:
+        return np.zeros((length, 2))
+    tail = np.repeat(controls[-1:], length - controls.shape[0], axis=0)
+    return np.concatenate((controls, tail), axis=0)
+
+
+@dataclass(frozen=True, eq=False)
+class PlanMessage:
+    """What a UAV tells the others at one step.
+
+    Attributes
+    ----------
+    sender
+        Name of the UAV the message is about.
+    step
+        Step at which ``state`` was measured.
+    state
+        Measured state ``[x, y, θ, v]``, shape ``(4,)``.
+    controls
+        Assumed controls from ``step`` on, shape ``(H, 2)``.
+    """
+
+    sender: str
+    step: int
+    state: np.ndarray
+    controls: np.ndarray
+    _cache: dict[tuple[int, int], np.ndarray] = field(default_factory=dict, repr=False)
+
+    def estimate(self, model: UAVModel, now: int, horizon: int) -> np.ndarray:
+        """Estimated states of the sender at steps ``now .. now+horizon``, shape ``(H+1, 4)``.
+
+        The message is rolled forward by its age ``now − step`` first. Results are cached per
+        message (every receiver in one process shares the computation; it depends only on the
+        message content, so it is the same wherever it is computed).
+        """
+        age = now - self.step
+        if age < 0:
+            raise ValueError(f"message from {self.sender} at step {self.step} used at step {now}")
+        key = (age, horizon)
+        hit = self._cache.get(key)
+        if hit is None:
+            controls = pad_controls(self.controls, age + horizon)
+            hit = model.rollout(self.state, controls)[age:]
+            hit.setflags(write=False)
+            self._cache[key] = hit
+        return hit
+
+    def to_dict(self) -> dict[str, object]:
+        """Plain representation for a transport (JSON-friendly)."""
+        return {
+            "sender": self.sender,
+            "step": self.step,
+            "state": self.state.tolist(),
+            "controls": self.controls.tolist(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, object]) -> PlanMessage:
+        """Inverse of :meth:`to_dict`."""
+        return cls(
+            sender=str(data["sender"]),
+            step=int(data["step"]),  # type: ignore[call-overload]
+            state=np.asarray(data["state"], dtype=float),
+            controls=np.asarray(data["controls"], dtype=float),
+        )
+
+
+@dataclass
+class RelayBuffer:
+    """The newest message a UAV holds from every other UAV, and what it still has to forward.
+
+    Parameters
+    ----------
+    owner
+        Name of the UAV that holds the buffer.
+    relay_delay_steps
+        Steps a received message waits before it is forwarded (0: forwarded in the same step).
+    """
+
+    owner: str
+    relay_delay_steps: int = 0
+    newest: dict[str, PlanMessage] = field(default_factory=dict)
+    _pending: list[tuple[int, PlanMessage]] = field(default_factory=list)
+
+    def receive(self, messages: list[PlanMessage], step: int) -> int:
+        """Keep each message that is newer than what is held; return how many were new."""
+        fresh = 0
+        for msg in messages:
+            if msg.sender == self.owner:
+                continue
+            held = self.newest.get(msg.sender)
+            if held is not None and held.step >= msg.step:
+                continue
+            self.newest[msg.sender] = msg
+            self._pending.append((step + self.relay_delay_steps, msg))
+            fresh += 1
+        return fresh
+
+    def to_forward(self, step: int) -> list[PlanMessage]:
+        """Messages due for forwarding at ``step``, sorted by sender.
+
+        Each message waits ``relay_delay_steps`` after its arrival; of several due messages from
+        one sender only the newest is forwarded, and each is forwarded once.
+        """
+        newest_due: dict[str, PlanMessage] = {}
+        waiting: list[tuple[int, PlanMessage]] = []
+        for ready, msg in self._pending:
+            if ready > step:
+                waiting.append((ready, msg))
+                continue
+            held = newest_due.get(msg.sender)
+            if held is None or msg.step > held.step:
+                newest_due[msg.sender] = msg
+        self._pending = waiting
+        return [newest_due[s] for s in sorted(newest_due)]

@@ -1,0 +1,134 @@
+"""Mass-point UAV model (SPEC section 1), batched over any leading axes.
+
+State ``z = [x, y, θ, v]`` (m, m, rad, m/s), input ``u = [a, ω]`` (m/s², rad/s). The input is
+held over one sampling period; the speed is clipped to its box after each step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["INTEGRATORS", "X", "Y", "THETA", "V", "ACCEL", "YAW_RATE", "UAVModel"]
+
+# Named indices into the state and input vectors (no magic slices elsewhere).
+X, Y, THETA, V = 0, 1, 2, 3
+ACCEL, YAW_RATE = 0, 1
+
+INTEGRATORS = ("euler", "rk4")
+
+
+def _derivative(z: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Continuous dynamics ż = f(z, u); shapes ``(..., 4)`` and ``(..., 2)``."""
+    theta = z[..., THETA]
+    speed = z[..., V]
+    return np.stack(
+        (speed * np.cos(theta), speed * np.sin(theta), u[..., YAW_RATE], u[..., ACCEL]), axis=-1
+    )
+
+
+@dataclass(frozen=True)
+class UAVModel:
+    """Discrete-time UAV model.
+
+    Parameters
+    ----------
+    dt
+        Sampling period T_s in seconds.
+    speed_min, speed_max
+        Speed box in m/s; the speed is clipped to it after every step.
+    integrator
+        ``"euler"`` (forward Euler, the paper's model) or ``"rk4"`` (classical Runge-Kutta with
+        the input held over the period).
+    """
+
+    dt: float
+    speed_min: float
+    speed_max: float
+    integrator: str = "euler"
+
+    def __post_init__(self) -> None:
+        if not (self.dt > 0 and np.isfinite(self.dt)):
+            raise ValueError(f"dt must be a finite float > 0, got {self.dt!r}")
+        if not self.speed_min < self.speed_max:
+            raise ValueError(f"speed_min must be < speed_max, got {self.speed_min}, {self.speed_max}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
+
+    def step(self, z: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Advance one sampling period.
+
+        Parameters
+        ----------
+        z
+            States, shape ``(..., 4)``.
+        u
+            Inputs held over the period, shape broadcastable to ``(..., 2)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            Next states, shape ``(..., 4)``.
+        """
+        z = np.asarray(z, dtype=float)
+        u = np.asarray(u, dtype=float)
+        dt = self.dt
+        if self.integrator == "euler":
+            nxt = z + dt * _derivative(z, u)
+        else:
+            k1 = _derivative(z, u)
+            k2 = _derivative(z + 0.5 * dt * k1, u)
+            k3 = _derivative(z + 0.5 * dt * k2, u)
+            k4 = _derivative(z + dt * k3, u)
+            nxt = z + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        nxt[..., V] = np.clip(nxt[..., V], self.speed_min, self.speed_max)
+        return nxt
+
+    def rollout(self, z0: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """Roll the model forward over a control sequence.
+
+        Parameters
+        ----------
+        z0
+            Initial states, shape broadcastable to ``(..., 4)`` against ``controls[..., 0, :]``.
+        controls
+            Control sequences, shape ``(..., H, 2)``.
+
+        Returns
+        -------
+        numpy.ndarray
+            States ``z(0..H)``, shape ``(..., H+1, 4)``; index 0 is ``z0`` (broadcast).
+        """
+        controls = np.asarray(controls, dtype=float)
+        z0 = np.asarray(z0, dtype=float)
+        horizon = controls.shape[-2]
+        lead = np.broadcast_shapes(z0.shape[:-1], controls.shape[:-2])
+        if self.integrator == "euler":
+            return self._rollout_euler(np.broadcast_to(z0, (*lead, 4)), controls, horizon)
+        out = np.empty((*lead, horizon + 1, 4))
+        out[..., 0, :] = z0
+        for k in range(horizon):
+            out[..., k + 1, :] = self.step(out[..., k, :], controls[..., k, :])
+        return out
+
+    def _rollout_euler(self, z0: np.ndarray, controls: np.ndarray, horizon: int) -> np.ndarray:
+        # Euler: θ and the position are running sums, so trigonometry is taken once per step
+        # on whole arrays; only the clipped speed needs the sequential loop.
+        dt = self.dt
+        lead = z0.shape[:-1]
+        out = np.empty((*lead, horizon + 1, 4))
+        out[..., 0, :] = z0
+        theta = out[..., THETA]
+        theta[..., 1:] = dt * controls[..., YAW_RATE]
+        np.cumsum(theta, axis=-1, out=theta)
+        speed = out[..., V]
+        dv = dt * controls[..., ACCEL]
+        for k in range(horizon):
+            np.clip(speed[..., k] + dv[..., k], self.speed_min, self.speed_max, out=speed[..., k + 1])
+        step_len = dt * speed[..., :-1]
+        out[..., 1:, X] = step_len * np.cos(theta[..., :-1])
+        out[..., 1:, Y] = step_len * np.sin(theta[..., :-1])
+        np.cumsum(out[..., X], axis=-1, out=out[..., X])
+        np.cumsum(out[..., Y], axis=-1, out=out[..., Y])
+        return out

@@ -1,0 +1,213 @@
+"""Write a run's output folder atomically (SPEC section 8).
+
+The folder is assembled under a temporary name beside the target and renamed into place at
+the end, so a reader sees either a complete folder or none. Every file is the same function of
+the run: ``scenario.toml``, ``trajectory.csv``, ``reference.csv``, ``centre.csv``,
+``links.csv``, ``traces.csv``, ``summary.json`` and, optionally, ``figures/``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from . import __version__
+from .errors import SwarmpcError
+from .metrics import Series, compute_series, summarise
+from .scenario import dump_scenario
+from .sim import SimulationLog
+
+__all__ = ["TRAJECTORY_COLUMNS", "atomic_folder", "run_summary", "write_run"]
+
+log = logging.getLogger(__name__)
+
+TRAJECTORY_COLUMNS = (
+    "step,time_s,uav,x_m,y_m,heading_rad,speed_mps,accel_mps2,yaw_rate_radps,"
+    "solved,triggers,cost,solve_time_s,evaluations"
+).split(",")
+
+
+def _f(value: float) -> str:
+    # repr gives the shortest string that round-trips, so files are bit-faithful.
+    return repr(float(value))
+
+
+def series_of(log_: SimulationLog) -> Series:
+    return compute_series(
+        log_.scenario,
+        log_.names,
+        log_.states[:-1, :, :2],
+        log_.reference,
+        log_.reference_heading,
+    )
+
+
+def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, object]:
+    """The summary metrics of a run (the content of ``summary.json``)."""
+    series = series or series_of(log_)
+    return summarise(
+        log_.scenario,
+        log_.names,
+        log_.states,
+        log_.controls,
+        log_.solved,
+        log_.triggers,
+        log_.evaluations,
+        log_.solve_time_s,
+        series,
+        log_.wall_time_s,
+        __version__,
+    )
+
+
+def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows(rows)
+    return buf.getvalue()
+
+
+def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
+    dt = log_.dt
+    for t in range(log_.steps):
+        for k, name in enumerate(log_.names):
+            z = log_.states[t, k]
+            u = log_.controls[t, k]
+            solved = bool(log_.solved[t, k])
+            yield [
+                str(t),
+                _f(t * dt),
+                name,
+                _f(z[0]),
+                _f(z[1]),
+                _f(z[2]),
+                _f(z[3]),
+                _f(u[0]),
+                _f(u[1]),
+                "1" if solved else "0",
+                ";".join(log_.triggers[t][k]),
+                _f(log_.cost[t, k]) if solved else "",
+                _f(log_.solve_time_s[t, k]),
+                str(int(log_.evaluations[t, k])),
+            ]
+
+
+def run_files(log_: SimulationLog) -> dict[str, str]:
+    """Contents of every text file of the run folder, name → text."""
+    series = series_of(log_)
+    dt = log_.dt
+    steps = range(log_.steps)
+    reference = _csv(
+        (
+            [str(t), _f(t * dt), _f(log_.reference[t, 0]), _f(log_.reference[t, 1]), _f(log_.reference_heading[t])]
+            for t in steps
+        ),
+        ["step", "time_s", "x_m", "y_m", "heading_rad"],
+    )
+    centre = _csv(
+        (
+            [str(t), _f(t * dt), _f(series.centre[t, 0]), _f(series.centre[t, 1]), _f(series.centre_error[t])]
+            for t in steps
+        ),
+        ["step", "time_s", "x_m", "y_m", "error_m"],
+    )
+    link_rows = []
+    for t in steps:
+        for k, (a, b) in enumerate(series.pairs):
+            link_rows.append(
+                [
+                    str(t),
+                    _f(t * dt),
+                    series.links[k],
+                    a,
+                    b,
+                    _f(series.distance[t, k]),
+                    _f(series.desired_distance[k]),
+                    _f(series.angle_error[t, k]),
+                ]
+            )
+    links = _csv(
+        link_rows,
+        ["step", "time_s", "link", "uav_i", "uav_j", "distance_m", "desired_distance_m", "angle_error_rad"],
+    )
+    trace_rows = [
+        ["0", name, str(i), _f(v)]
+        for name in log_.names
+        if name in log_.traces
+        for i, v in enumerate(log_.traces[name])
+    ]
+    traces = _csv(trace_rows, ["step", "uav", "iteration", "best_cost"])
+    summary = json.dumps(run_summary(log_, series), indent=2, allow_nan=False) + "\n"
+    return {
+        "scenario.toml": dump_scenario(log_.scenario),
+        "trajectory.csv": _csv(_trajectory_rows(log_), TRAJECTORY_COLUMNS),
+        "reference.csv": reference,
+        "centre.csv": centre,
+        "links.csv": links,
+        "traces.csv": traces,
+        "summary.json": summary,
+    }
+
+
+@contextmanager
+def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary folder that replaces ``target`` when the block succeeds.
+
+    If the block raises (or is interrupted), the temporary folder is removed and ``target`` is
+    left as it was. An existing ``target`` is an error unless ``force`` is true.
+    """
+    target = Path(target)
+    if target.exists() and not force:
+        raise SwarmpcError(f"output folder {target} exists; pass --force to replace it")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    try:
+        yield tmp
+        if target.exists():
+            trash = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
+            os.replace(target, trash / target.name)
+            os.replace(tmp, target)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            os.replace(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def write_run(
+    log_: SimulationLog,
+    out: Path,
+    figures: bool = True,
+    force: bool = False,
+    figure_writer: Callable[[Path], object] | None = None,
+) -> Path:
+    """Write the run folder ``out`` atomically and return its path.
+
+    ``figure_writer(folder)`` draws the figures into ``folder/figures``; by default
+    :func:`swarmpc.plots.save_run_figures` is used when ``figures`` is true.
+    """
+    out = Path(out)
+    files = run_files(log_)
+    with atomic_folder(out, force=force) as tmp:
+        for name, text in files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        if figures:
+            if figure_writer is None:
+                from .plots import save_run_figures
+                from .rundata import RunData
+
+                save_run_figures(RunData.load(tmp), tmp)
+            else:
+                figure_writer(tmp)
+    log.info("wrote %s", out)
+    return out

@@ -1,0 +1,182 @@
+"""Closed-loop simulation of the distributed MPC formation (the loop and nothing else).
+
+Phase order of every step ``t`` (documented contract):
+
+1. **measure** — every agent takes its true state z_i(t) from the plant;
+2. **exchange** — every agent sends its message of step t (state, assumed controls) to its
+   neighbours, and forwards relayed messages, round after round until nothing new is sent, so
+   all agents hold the messages of step t before anyone re-plans (synchronous exchange);
+3. **trigger** — every agent decides from what it holds whether to re-solve;
+4. **solve** — the solving agents' problems are solved in one batched optimizer run
+   (lockstep over agents; each agent still uses only its own data and random stream);
+5. **apply** — every agent applies the next element of its plan; the plant advances;
+6. **record** — states, inputs and solve records go to the log.
+
+Agents are visited in order of their names, and nothing depends on that order: problems are
+independent and random streams are keyed by (seed, UAV name, step).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .agent import Agent
+from .build import Setup, build_setup
+from .errors import StateError
+from .optimizers.base import minimize_many
+from .scenario import Scenario
+
+__all__ = ["SimulationLog", "exchange", "simulate"]
+
+
+@dataclass
+class SimulationLog:
+    """Everything recorded by one closed-loop run; agent axis in scenario-file order.
+
+    Shapes: T steps, A agents, I optimizer iterations.
+    ``states (T+1, A, 4)``, ``controls (T, A, 2)``, ``solved (T, A)``, ``triggers`` T lists of A
+    label tuples, ``cost (T, A)`` (NaN when not solved), ``solve_time_s (T, A)``,
+    ``evaluations (T, A)``, ``reference (T, 2)``, ``reference_heading (T,)``,
+    ``traces`` name → ``(I+1,)`` best cost per iteration of the step-0 solve.
+    """
+
+    scenario: Scenario
+    names: tuple[str, ...]
+    states: np.ndarray
+    controls: np.ndarray
+    solved: np.ndarray
+    triggers: list[list[tuple[str, ...]]]
+    cost: np.ndarray
+    solve_time_s: np.ndarray
+    evaluations: np.ndarray
+    reference: np.ndarray
+    reference_heading: np.ndarray
+    traces: dict[str, np.ndarray] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+    @property
+    def dt(self) -> float:
+        return self.scenario.simulation.dt_s
+
+    @property
+    def steps(self) -> int:
+        return int(self.controls.shape[0])
+
+
+def exchange(agents: Sequence[Agent], neighbours: dict[str, tuple[str, ...]], step: int) -> None:
+    """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3)."""
+    by_name = {a.name: a for a in agents}
+    first = True
+    for _ in range(len(agents) + 1):
+        outboxes = {a.name: a.outbox(step, first) for a in agents}
+        first = False
+        if not any(outboxes.values()):
+            return
+        for sender in sorted(outboxes):
+            msgs = outboxes[sender]
+            if msgs:
+                for nb in neighbours[sender]:
+                    by_name[nb].receive(msgs, step)
+
+
+def _solve(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[object, float]]:
+    problems = [a.problem(step) for a in solving]
+    objective = setup.objective(problems)
+    rngs = [a.rng(setup.seed, step) for a in solving]
+    warm = None
+    if setup.warm_start:
+        warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
+    t0 = time.perf_counter()
+    results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
+    per_agent = (time.perf_counter() - t0) / len(solving)
+    return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
+
+
+def simulate(
+    scenario: Scenario, progress: Callable[[int, int], None] | None = None
+) -> SimulationLog:
+    """Run the closed loop for ``scenario.simulation.steps`` steps.
+
+    Parameters
+    ----------
+    scenario
+        A validated scenario.
+    progress
+        Optional callback ``progress(step_done, steps)`` (the CLI draws a progress bar with it).
+
+    Returns
+    -------
+    SimulationLog
+    """
+    wall0 = time.perf_counter()
+    setup = build_setup(scenario)
+    names = setup.names
+    order = sorted(range(len(names)), key=lambda k: names[k])
+    agents = [Agent(setup.specs[names[k]], setup.initial_states[k]) for k in order]
+    steps = scenario.simulation.steps
+    a_count = len(names)
+    col = {n: k for k, n in enumerate(names)}
+    states = np.empty((steps + 1, a_count, 4))
+    states[0] = setup.initial_states
+    controls = np.zeros((steps, a_count, 2))
+    solved = np.zeros((steps, a_count), dtype=bool)
+    cost = np.full((steps, a_count), np.nan)
+    solve_time = np.zeros((steps, a_count))
+    evaluations = np.zeros((steps, a_count), dtype=np.int64)
+    triggers: list[list[tuple[str, ...]]] = []
+    times = np.arange(steps) * scenario.simulation.dt_s
+    reference = setup.reference.position(times)
+    reference_heading = setup.reference.heading(times)
+    traces: dict[str, np.ndarray] = {}
+    neighbours = {n: setup.specs[n].neighbours for n in names}
+
+    for t in range(steps):
+        for a in agents:  # 1. measure
+            a.measure(states[t, col[a.name]])
+        exchange(agents, neighbours, t)  # 2. exchange
+        decisions = {a.name: a.decide(t) for a in agents}  # 3. trigger
+        solving = [a for a in agents if decisions[a.name].solve]
+        row: list[tuple[str, ...]] = [()] * a_count
+        if solving:  # 4. solve
+            for name, (result, seconds) in _solve(setup, solving, t).items():
+                agent = agents[[a.name for a in agents].index(name)]
+                agent.adopt(t, result)  # type: ignore[arg-type]
+                k = col[name]
+                solved[t, k] = True
+                cost[t, k] = result.cost  # type: ignore[attr-defined]
+                solve_time[t, k] = seconds
+                evaluations[t, k] = result.evaluations  # type: ignore[attr-defined]
+                row[k] = decisions[name].fired
+                if t == 0:
+                    traces[name] = np.asarray(result.trace)  # type: ignore[attr-defined]
+        for a in agents:  # 5. apply
+            controls[t, col[a.name]] = a.next_control(t)
+        states[t + 1] = setup.model.step(states[t], controls[t])
+        if not np.all(np.isfinite(states[t + 1])):
+            raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
+        triggers.append(row)  # 6. record
+        if progress is not None:
+            progress(t + 1, steps)
+
+    return SimulationLog(
+        scenario=scenario,
+        names=names,
+        states=states,
+        controls=controls,
+        solved=solved,
+        triggers=triggers,
+        cost=cost,
+        solve_time_s=solve_time,
+        evaluations=evaluations,
+        reference=reference,
+        reference_heading=reference_heading,
+        traces=traces,
+        wall_time_s=time.perf_counter() - wall0,
+    )
+
+
+

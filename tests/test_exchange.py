@@ -1,0 +1,119 @@
+"""Information exchange: multi-hop relay, relay delay and estimates (SPEC section 3)."""
+
+import numpy as np
+import pytest
+
+from swarmpc.agent import Agent, AgentSpec
+from swarmpc.costs import CostFunction, NoFlyZones, TrackingTerm
+from swarmpc.messages import PlanMessage, RelayBuffer, pad_controls
+from swarmpc.model import UAVModel
+from swarmpc.reference import LineReference
+from swarmpc.sim import exchange
+from swarmpc.topology import Topology
+from swarmpc.triggers import TriggerPolicy, TriggerThresholds
+
+MODEL = UAVModel(0.5, 80.0, 200.0)
+H = 5
+
+
+def _agents(names, links, delay):
+    topo = Topology.from_links(names, links)
+    policy = TriggerPolicy.build(False, "", TriggerThresholds(max_interval_steps=H))
+    agents = []
+    for k, n in enumerate(names):
+        nbs = topo.neighbours(n)
+        spec = AgentSpec(
+            name=n, n_uavs=len(names), neighbours=nbs,
+            desired_distance=np.full(len(nbs), 100.0), desired_bearing=np.zeros(len(nbs)),
+            model=MODEL, reference=LineReference((0.0, 0.0), 0.0, 100.0),
+            cost=CostFunction((TrackingTerm(100.0),), {"tracking": 1.0}), zones=NoFlyZones.empty(),
+            horizon=H, policy=policy, relay_delay_steps=delay,
+        )
+        agents.append(Agent(spec, np.array([100.0 * k, 0.0, 0.0, 100.0 + k])))
+    return agents, {n: topo.neighbours(n) for n in names}
+
+
+def _run_exchange(agents, nbs, steps):
+    for t in range(steps):
+        for a in agents:
+            a.state = a.state + 0.0  # the plant is not needed: states stay, plans are zero
+            a.measure(a.state)
+        exchange(agents, nbs, t)
+
+
+def test_pad_controls_holds_last_element():
+    c = np.array([[1.0, 0.1], [2.0, 0.2]])
+    out = pad_controls(c, 4)
+    np.testing.assert_array_equal(out, [[1, 0.1], [2, 0.2], [2, 0.2], [2, 0.2]])
+    np.testing.assert_array_equal(pad_controls(c, 1), [[1, 0.1]])
+
+
+def test_chain_without_delay_everyone_hears_everyone_in_the_same_step():
+    names = ["u1", "u2", "u3", "u4"]
+    agents, nbs = _agents(names, [("u1", "u2"), ("u2", "u3"), ("u3", "u4")], 0)
+    _run_exchange(agents, nbs, 1)
+    for a in agents:
+        held = a.buffer.newest
+        assert set(held) == set(names) - {a.name}
+        assert all(m.step == 0 for m in held.values())
+
+
+def test_chain_with_delay_ages_by_hops():
+    names = ["u1", "u2", "u3", "u4"]
+    d = 2
+    agents, nbs = _agents(names, [("u1", "u2"), ("u2", "u3"), ("u3", "u4")], d)
+    _run_exchange(agents, nbs, 1)
+    first = agents[0].buffer.newest
+    assert set(first) == {"u2"}  # only the direct neighbour at step 0
+    _run_exchange_from(agents, nbs, 1, 8)
+    t = 7
+    held = agents[0].buffer.newest
+    # u2 is one hop (age 0), u3 two hops (age d), u4 three hops (age 2d).
+    assert t - held["u2"].step == 0
+    assert t - held["u3"].step == d
+    assert t - held["u4"].step == 2 * d
+
+
+def _run_exchange_from(agents, nbs, start, stop):
+    for t in range(start, stop):
+        for a in agents:
+            a.measure(a.state)
+        exchange(agents, nbs, t)
+
+
+def test_aged_message_is_rolled_forward_by_its_age():
+    controls = np.tile([1.0, 0.01], (H, 1))
+    msg = PlanMessage("k", 3, np.array([0.0, 0.0, 0.0, 100.0]), controls)
+    est = msg.estimate(MODEL, 5, H)  # two steps old
+    full = MODEL.rollout(msg.state, pad_controls(controls, 2 + H))
+    np.testing.assert_allclose(est, full[2:])
+    assert est.shape == (H + 1, 4)
+    with pytest.raises(ValueError):
+        msg.estimate(MODEL, 2, H)
+
+
+def test_relay_buffer_keeps_newest_and_forwards_once():
+    buf = RelayBuffer("me", 0)
+    m0 = PlanMessage("a", 0, np.zeros(4), np.zeros((H, 2)))
+    m1 = PlanMessage("a", 1, np.ones(4), np.zeros((H, 2)))
+    assert buf.receive([m1], 1) == 1
+    assert buf.receive([m0], 1) == 0  # older: ignored
+    assert buf.to_forward(1) == [m1]
+    assert buf.to_forward(1) == []
+    assert buf.receive([PlanMessage("me", 1, np.zeros(4), np.zeros((H, 2)))], 1) == 0
+
+
+def test_estimates_come_only_from_messages():
+    names = ["u1", "u2", "u3", "u4"]
+    agents, nbs = _agents(names, [("u1", "u2"), ("u2", "u3"), ("u3", "u4")], 0)
+    _run_exchange(agents, nbs, 1)
+    a1 = agents[0]
+    # Change u4's internal state after the exchange: u1's estimate must not see it.
+    agents[3].state = np.array([9e5, 9e5, 0.0, 100.0])
+    data = a1.problem(0).data
+    expected = sum(
+        MODEL.rollout(np.array([100.0 * k, 0.0, 0.0, 100.0 + k]), np.zeros((H, 2)))[1:, :2]
+        for k in (1, 2, 3)
+    )
+    np.testing.assert_allclose(data.others_position_sum, expected)
+    assert data.neighbour_positions.shape == (1, H, 2)
