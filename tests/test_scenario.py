@@ -450,7 +450,7 @@ CASES = [
         "radius 100 m",
     ),
     # solver
-    ("algorithm", _set("solver.algorithm", "sa"), "solver.algorithm", "one of cgwo, gwo, pso"),
+    ("algorithm", _set("solver.algorithm", "sa"), "solver.algorithm", "one of cgwo, gwo"),
     (
         "unregistered table",
         _set("solver.sa", {"t": 1}),

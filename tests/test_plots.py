@@ -1,0 +1,254 @@
+"""Reading run folders, drawing the paper's figures and the formation GIF."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from matplotlib import _pylab_helpers
+from matplotlib.figure import Figure
+from PIL import Image
+
+from conftest_runs import make_fake_run
+from swarmpc import plots
+from swarmpc.animate import write_animation
+from swarmpc.errors import SwarmpcError
+from swarmpc.plots_common import save_figure
+from swarmpc.rundata import RunData
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, RunData]:
+    root = tmp_path_factory.mktemp("runs")
+    return {
+        "zones": RunData.load(make_fake_run(root, steps=40, zones=True, triggered=True,
+                                            folder_name="zones")),
+        "circle": RunData.load(make_fake_run(root, steps=40, zones=False, triggered=False,
+                                             folder_name="circle")),
+        "pso": RunData.load(make_fake_run(root, steps=40, zones=False, triggered=False,
+                                          algorithm="pso", seed=3, folder_name="pso")),
+        "case_b": RunData.load(make_fake_run(root, steps=40, zones=False, triggered=True,
+                                             seed=5, folder_name="case_b")),
+    }  # fmt: skip
+
+
+@pytest.fixture(autouse=True)
+def _no_pyplot_figures() -> Iterator[None]:
+    """Plotting must never go through pyplot's global figure manager."""
+    before = _pylab_helpers.Gcf.get_num_fig_managers()
+    yield
+    assert _pylab_helpers.Gcf.get_num_fig_managers() == before
+
+
+# ---- RunData ------------------------------------------------------------------------------
+
+
+def test_load_shapes_and_values(runs: dict[str, RunData]) -> None:
+    run = runs["zones"]
+    steps, uavs, links = 40, 3, 2
+    assert run.uavs == ("uav1", "uav2", "uav3")
+    assert run.time_s.shape == (steps,)
+    assert run.positions.shape == (steps, uavs, 2)
+    for name in ("heading", "speed", "accel", "yaw_rate", "cost", "solved", "evaluations"):
+        assert getattr(run, name).shape == (steps, uavs), name
+    assert run.reference.shape == (steps, 2) and run.reference_heading.shape == (steps,)
+    assert run.centre.shape == (steps, 2) and run.centre_error.shape == (steps,)
+    assert run.links == ("uav1-uav2", "uav2-uav3")
+    assert run.link_pairs == (("uav1", "uav2"), ("uav2", "uav3"))
+    assert run.distance.shape == run.angle_error.shape == (steps, links)
+    assert run.desired_distance.shape == (links,)
+    np.testing.assert_allclose(run.desired_distance, 1000.0)
+    assert set(run.traces) == set(run.uavs) and run.traces["uav1"].shape == (31,)
+    assert len(run.zones) == 2 and run.zones[0].safe_radius == pytest.approx(
+        1.5 * run.zones[0].radius
+    )
+    assert [p.name for p in run.phases] == [f"phase {k}" for k in range(1, 6)]
+    assert run.phases[-1].end_s == pytest.approx(20.0)
+    assert run.trigger_enabled and run.tracking_threshold_m == 6.0
+    assert run.dt_s == pytest.approx(0.5)
+    # Cost is NaN exactly where no solve happened; labels only on solves.
+    assert np.array_equal(np.isnan(run.cost), ~run.solved)
+    assert all(bool(run.triggers[t][a]) == run.solved[t, a]
+               for t in range(steps) for a in range(uavs))  # fmt: skip
+    assert run.triggers[0][0] == ("E2", "E4")
+    np.testing.assert_allclose(run.centre, run.positions.mean(axis=1), atol=1e-3)
+
+
+def test_arrays_are_read_only(runs: dict[str, RunData]) -> None:
+    with pytest.raises(ValueError, match="read-only"):
+        runs["circle"].positions[0, 0, 0] = 1.0
+
+
+def test_untriggered_run_solves_every_step(runs: dict[str, RunData]) -> None:
+    run = runs["circle"]
+    assert run.solved.all() and not run.zones and not run.phases and not run.trigger_enabled
+    assert run.solve_counts() == {"uav1": 40, "uav2": 40, "uav3": 40}
+
+
+@pytest.mark.parametrize(
+    "filename",
+    ["scenario.toml", "summary.json", "trajectory.csv", "reference.csv", "centre.csv",
+     "links.csv", "traces.csv"],
+)  # fmt: skip
+def test_missing_file_is_named(tmp_path: Path, filename: str) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    (folder / filename).unlink()
+    with pytest.raises(SwarmpcError, match=rf"^{filename}: file is missing"):
+        RunData.load(folder)
+
+
+def _rewrite_csv(path: Path, edit: Callable[[list[list[str]]], Any]) -> None:
+    with path.open(newline="") as handle:
+        rows = list(csv.reader(handle))
+    edit(rows)
+    with path.open("w", newline="") as handle:
+        csv.writer(handle).writerows(rows)
+
+
+def test_malformed_number_names_file_line_and_column(tmp_path: Path) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    _rewrite_csv(folder / "trajectory.csv", lambda rows: rows[2].__setitem__(3, "oops"))
+    with pytest.raises(SwarmpcError, match=r"trajectory\.csv: line 3: column 'x_m' has 'oops'"):
+        RunData.load(folder)
+
+
+def test_missing_rows_and_columns_are_errors(tmp_path: Path) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    _rewrite_csv(folder / "reference.csv", lambda rows: rows.pop())
+    with pytest.raises(SwarmpcError, match=r"reference\.csv: expected 6 rows"):
+        RunData.load(folder)
+    folder = make_fake_run(tmp_path, steps=6, folder_name="columns")
+    _rewrite_csv(folder / "links.csv", lambda rows: [row.pop() for row in rows])
+    with pytest.raises(SwarmpcError, match=r"links\.csv: header lacks column\(s\) angle_error"):
+        RunData.load(folder)
+
+
+def test_bad_json_and_toml_and_folder(tmp_path: Path) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    (folder / "summary.json").write_text("{not json")
+    with pytest.raises(SwarmpcError, match=r"summary\.json: not valid JSON"):
+        RunData.load(folder)
+    (folder / "summary.json").write_text(json.dumps({"name": "x"}))
+    (folder / "scenario.toml").write_text("name = ")
+    with pytest.raises(SwarmpcError, match=r"scenario\.toml: not valid TOML"):
+        RunData.load(folder)
+    with pytest.raises(SwarmpcError, match="does not exist"):
+        RunData.load(tmp_path / "nowhere")
+
+
+def test_unknown_uav_in_trajectory(tmp_path: Path) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    _rewrite_csv(folder / "trajectory.csv", lambda rows: rows[1].__setitem__(2, "ghost"))
+    with pytest.raises(SwarmpcError, match=r"trajectory\.csv: line 2: UAV 'ghost'"):
+        RunData.load(folder)
+
+
+# ---- figures ------------------------------------------------------------------------------
+
+Maker = Callable[..., Figure]
+SINGLE_AXES: list[Maker] = [
+    plots.plot_ground_tracks,
+    plots.plot_centre_error,
+    plots.plot_distances,
+    plots.plot_angles,
+    plots.plot_cost,
+    plots.plot_zone_clearance,
+]
+MULTI_AXES: list[Maker] = [plots.plot_states, plots.plot_triggers, plots.plot_phase_solves]
+COMPARISONS: list[Maker] = [
+    plots.plot_ground_tracks_comparison,
+    plots.plot_centre_error_comparison,
+    plots.plot_distances_comparison,
+    plots.plot_angles_comparison,
+    plots.plot_states_comparison,
+    plots.plot_cost_comparison,
+    plots.plot_convergence,
+    plots.plot_triggers_comparison,
+]
+
+
+@pytest.mark.parametrize("make", SINGLE_AXES + MULTI_AXES, ids=lambda f: f.__name__)
+@pytest.mark.parametrize("kind", ["zones", "circle"])
+def test_single_run_figures(runs: dict[str, RunData], make: Maker, kind: str) -> None:
+    fig = make(runs[kind])
+    assert isinstance(fig, Figure)
+    fig.draw_without_rendering()
+    if make is plots.plot_zone_clearance and not runs[kind].zones:
+        assert "no no-fly zones" in fig.axes[0].texts[0].get_text()
+        return
+    data_axes = [ax for ax in fig.axes if ax.has_data()]
+    assert data_axes, "figure draws nothing"
+    assert fig.get_suptitle() or all(ax.get_title() for ax in data_axes)
+    assert any(ax.get_xlabel() for ax in data_axes)
+    for ax in data_axes:
+        assert ax.get_ylabel() or any(t.get_text() for t in ax.get_yticklabels())
+    assert fig.legends or any(ax.get_legend() for ax in data_axes)
+
+
+@pytest.mark.parametrize("make", SINGLE_AXES, ids=lambda f: f.__name__)
+def test_single_axes_figures_draw_into_given_axes(runs: dict[str, RunData], make: Maker) -> None:
+    host = Figure()
+    ax = host.add_subplot()
+    assert make(runs["zones"], ax=ax) is host
+    assert ax.get_title() or ax.get_ylabel()
+
+
+@pytest.mark.parametrize("make", COMPARISONS, ids=lambda f: f.__name__)
+def test_comparison_figures(runs: dict[str, RunData], make: Maker) -> None:
+    fig = make({"CGWO": runs["circle"], "PSO": runs["pso"], "Case B": runs["case_b"]})
+    assert isinstance(fig, Figure)
+    fig.draw_without_rendering()
+    assert "CGWO" in fig.get_suptitle() or any("CGWO" in ax.get_title() for ax in fig.axes)
+
+
+def test_phase_condition_counts_match_summary(runs: dict[str, RunData]) -> None:
+    from swarmpc.plots_triggers import phase_condition_counts
+
+    run = runs["zones"]
+    phases, labels, steps, solves, conditions = phase_condition_counts(run)
+    per_phase = run.summary["solves"]["uav1"]["per_phase"]
+    for q, phase in enumerate(phases):
+        assert steps[q] == per_phase[phase.name]["steps"]
+        assert solves[0, q] == per_phase[phase.name]["total"]
+        for c, label in enumerate(labels):
+            assert conditions[0, q, c] == per_phase[phase.name]["per_condition"].get(label, 0)
+
+
+def test_save_run_figures_writes_expected_set(runs: dict[str, RunData], tmp_path: Path) -> None:
+    zones = plots.save_run_figures(runs["zones"], tmp_path / "zones", dpi=40)
+    names = {p.stem for p in zones}
+    assert names == {"ground_tracks", "centre_error", "distances", "angles", "states", "cost",
+                     "convergence", "zone_clearance", "triggers", "phase_solves"}  # fmt: skip
+    circle = plots.save_run_figures(runs["circle"], tmp_path / "circle", dpi=40)
+    assert {p.stem for p in circle} == names - {"zone_clearance", "triggers", "phase_solves"}
+    for path in zones + circle:
+        assert path.parent.name == "figures" and path.suffix == ".png"
+        assert path.read_bytes()[:8] == PNG_MAGIC
+    leftovers = [p.name for p in (tmp_path / "zones" / "figures").iterdir() if p.name[0] == "."]
+    assert leftovers == []
+    assert plots.run_figure_names(runs["zones"]) == [p.stem for p in zones]
+
+
+def test_save_figure_replaces_atomically(tmp_path: Path) -> None:
+    fig = Figure(figsize=(2, 2))
+    fig.add_subplot().plot([0, 1])
+    target = tmp_path / "figures" / "x.png"
+    save_figure(fig, target)
+    save_figure(fig, target)
+    assert [p.name for p in target.parent.iterdir()] == ["x.png"]
+
+
+def test_animation_is_a_gif(runs: dict[str, RunData], tmp_path: Path) -> None:
+    path = write_animation(runs["zones"], tmp_path / "anim" / "formation.gif", fps=10,
+                           max_frames=6, trail_s=5.0, dpi=40)  # fmt: skip
+    with Image.open(path) as image:
+        assert image.format == "GIF"
+        assert getattr(image, "n_frames", 1) == 6
+    assert [p.name for p in path.parent.iterdir()] == ["formation.gif"]
