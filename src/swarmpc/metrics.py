@@ -149,6 +149,7 @@ def summarise(
         "final_error_m": float(err[-1]),
         "final_rms_m": float(np.sqrt(np.mean(err[quarter] ** 2))),
         "max_second_half_m": float(err[steps // 2 :].max()),
+        "first_below_threshold_s": first_time_within(err, eps_p, dt),
         "max_after_convergence_m": float(after.max()) if after.size else None,
         "convergence_time_s": conv,
     }

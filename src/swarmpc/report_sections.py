@@ -1,0 +1,164 @@
+"""Sections of the reproduction report: comparison figures, the paper's tables, targets."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from matplotlib.figure import Figure
+
+from . import plots_compare as pc
+from .plots import plot_distances, plot_ground_tracks, plot_states
+from .plots_common import save_figure
+from .plots_triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
+from .report import ReportSection, Table
+from .reproduce_targets import TARGET_HEADERS, targets_rows
+from .rules import CONDITIONS
+from .rundata import RunData
+
+__all__ = ["build_sections"]
+
+LABELS = [label for label, _ in CONDITIONS]
+
+
+def _figure(folder: Path, name: str, make: Callable[[], Figure]) -> Path:
+    return save_figure(make(), folder / "figures" / f"{name}.png")
+
+
+def _solves_table(title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequence[tuple[str, str, str]]) -> Table:
+    """Solves per UAV with and without triggering; cases (name, triggered label, untriggered label)."""
+    rows = []
+    for name, trig, untrig in cases:
+        if trig not in s:
+            continue
+        st = s[trig]
+        without = s.get(untrig)
+        for u in st["uavs"]:
+            n = st["solves"][u]["total"]
+            n0 = without["solves"][u]["total"] if without else st["solves"][u]["without_triggering"]
+            rows.append([name, u, n, n0, f"{n / n0:.0%}"])
+    return Table(title, ("case", "UAV", "solves with triggering", "without", "ratio"), rows)
+
+
+def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
+    rows = []
+    for u in s["uavs"]:
+        for phase, v in s["solves"][u]["per_phase"].items():
+            without = s0["solves"][u]["per_phase"][phase]["total"] if s0 else v["steps"]
+            rows.append([u, phase, v["total"], without, *(v["per_condition"][lab] for lab in LABELS)])
+    return Table(
+        "Table 11 — solves per phase and condition, with / without triggering (Example 3)",
+        ("UAV", "phase", "with", "without", *LABELS),
+        rows,
+        note="A solve counts under every condition that fired at it, so condition columns can sum to more than 'with'.",
+    )
+
+
+def build_sections(
+    folder: Path, labels: Sequence[str], walls: Mapping[str, float]
+) -> tuple[list[ReportSection], str]:
+    """Draw the comparison figures and assemble the report sections; also a terminal table."""
+    from .reproduce import load_summaries
+
+    runs = {label: RunData.load(folder / "runs" / label) for label in labels}
+    summaries = load_summaries(folder, labels)
+    sections: list[ReportSection] = []
+    targets = targets_rows(summaries)
+    sections.append(
+        ReportSection(
+            "Targets of SPEC section 9",
+            "Each statement of the paper (or of our issues), the measured value and a verdict. "
+            "'n/a' marks a paper number we report but do not hold ourselves to.",
+            tables=(Table("Targets", TARGET_HEADERS, targets),),
+        )
+    )
+
+    def pick(*names: str) -> dict[str, RunData]:
+        return {n: runs[n] for n in names if n in runs}
+
+    if "example1-cgwo" in runs:
+        pair = pick("example1-cgwo", "example1-pso")
+        figs = [
+            _figure(folder, "example1_ground_tracks", lambda: pc.plot_ground_tracks_comparison(pair)),
+            _figure(folder, "example1_centre_error", lambda: pc.plot_centre_error_comparison(pair)),
+            _figure(folder, "example1_distances", lambda: pc.plot_distances_comparison(pair)),
+            _figure(folder, "example1_angles", lambda: pc.plot_angles_comparison(pair)),
+            _figure(folder, "example1_states", lambda: pc.plot_states_comparison(pair)),
+            _figure(folder, "example1_cost", lambda: pc.plot_cost_comparison(pair)),
+            _figure(folder, "example1_convergence", lambda: pc.plot_convergence(pair)),
+        ]
+        sections.append(ReportSection(
+            "Example 1 — circle, solve every step, CGWO and PSO (paper Figs. 14–19)",
+            "Three UAVs in a chain fly a line-abreast formation around a 6000 m circle at 135 m/s.",
+            figures=tuple(figs),
+        ))
+    ab = pick("example2-case-a", "example2-case-b")
+    if ab:
+        figs = [
+            _figure(folder, "example2_ab_ground_tracks", lambda: pc.plot_ground_tracks_comparison(ab)),
+            _figure(folder, "example2_ab_centre_error", lambda: pc.plot_centre_error_comparison(ab)),
+            _figure(folder, "example2_ab_distances", lambda: pc.plot_distances_comparison(ab)),
+            _figure(folder, "example2_ab_triggers", lambda: plot_triggers_comparison(ab)),
+        ]
+        table5 = _solves_table("Table 5 — solves per UAV (Cases A and B)", summaries,
+                               [("A", "example2-case-a", "example2-case-a-untriggered"),
+                                ("B", "example2-case-b", "example2-case-b-untriggered")])
+        sections.append(ReportSection(
+            "Example 2, Cases A and B — event-triggered, different angle constraints (Figs. 21–27)",
+            "Rule `E2 | E3 | E4 | E7`. Case A: line abreast; Case B: a V with wings 45° behind.",
+            tables=(table5,), figures=tuple(figs),
+        ))
+    cd = pick("example2-case-c", "example2-case-d")
+    if cd:
+        figs = [
+            _figure(folder, "example2_cd_centre_error", lambda: pc.plot_centre_error_comparison(cd)),
+            _figure(folder, "example2_cd_triggers", lambda: plot_triggers_comparison(cd)),
+        ]
+        table7 = _solves_table("Table 7 — solves per UAV (Cases C and D)", summaries,
+                               [("C", "example2-case-c", "example2-case-a-untriggered"),
+                                ("D", "example2-case-d", "example2-case-a-untriggered")])
+        sections.append(ReportSection(
+            "Example 2, Cases C and D — event-triggered, different thresholds (Figs. 28–33)",
+            "Case C has the lower thresholds, Case D the higher. Without triggering both are the "
+            "same run as Case A untriggered, which is used as their 'without' column.",
+            tables=(table7,), figures=tuple(figs),
+        ))
+    if "example3" in runs:
+        r3 = runs["example3"]
+        figs = [
+            _figure(folder, "example3_ground_tracks", lambda: figure_of_axes(plot_ground_tracks(r3))),
+            _figure(folder, "example3_distances", lambda: figure_of_axes(plot_distances(r3))),
+            _figure(folder, "example3_states", lambda: plot_states(r3)),
+            _figure(folder, "example3_triggers", lambda: plot_triggers(r3)),
+            _figure(folder, "example3_phase_solves", lambda: plot_phase_solves(r3)),
+        ]
+        sections.append(ReportSection(
+            "Example 3 — no-fly zones, five phases (Figs. 35–38, Table 11)",
+            "Straight line at 30° and 135 m/s past two zones (R = 1500 m); rule "
+            "`E1 | (E6 & (E2 | E4 | E5)) | E7`.",
+            tables=(_table11(summaries["example3"], summaries.get("example3-untriggered")),),
+            figures=tuple(figs),
+        ))
+    timing_rows = []
+    for label in labels:
+        t = summaries[label]["timing"]
+        med = t["solve_time_median_s"]
+        timing_rows.append([label, f"{walls.get(label, t['wall_time_s']):.1f}", t["uav_solves"],
+                            "—" if med is None else f"{med * 1e3:.1f}", t["evaluations_total"]])
+    timing = Table("Runs", ("run", "simulation wall s", "UAV solves", "median solve ms", "evaluations"), timing_rows)
+    sections.append(ReportSection("Runs and timing", "Measured on this machine in this run.", tables=(timing,)))
+    return sections, _terminal(targets)
+
+
+def figure_of_axes(obj: Any) -> Figure:
+    """Plot functions taking ``ax`` return the Figure already; pass it through."""
+    return obj if isinstance(obj, Figure) else obj.figure
+
+
+def _terminal(rows: list[list[str]]) -> str:
+    width = max(len(r[1]) for r in rows) if rows else 10
+    lines = [f"{'ex':3s} {'statement':{width}s}  {'ours':34s} verdict"]
+    for r in rows:
+        lines.append(f"{r[0]:3s} {r[1]:{width}s}  {r[3][:34]:34s} {r[5]}")
+    return "\n".join(lines)

@@ -1,0 +1,179 @@
+"""``swarmpc reproduce``: run every paper example and write a report with our numbers beside the
+paper's (SPEC section 9).
+
+Runs go to ``OUT/runs/<run>``; comparison figures to ``OUT/figures``; the report to
+``OUT/report.md`` and ``OUT/report.html``. The whole folder is assembled under a temporary name
+and renamed into place at the end.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .catalog import resolve_scenario_path
+from .report import ReportSection, Table, write_report
+from .reproduce_targets import TARGET_HEADERS, targets_rows
+from .results import atomic_folder
+
+__all__ = ["RUNS", "ReproduceReport", "RunSpec", "reproduce"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the reproduction: a shipped scenario plus overrides."""
+
+    label: str
+    scenario: str
+    overrides: tuple[str, ...] = ()
+
+
+UNTRIGGERED = ("trigger.enabled=false",)
+RUNS: tuple[RunSpec, ...] = (
+    RunSpec("example1-cgwo", "example1-circle-cgwo-v1"),
+    RunSpec("example1-pso", "example1-circle-pso-v1"),
+    RunSpec("example2-case-a", "example2-circle-case-a-v1"),
+    RunSpec("example2-case-b", "example2-circle-case-b-v1"),
+    RunSpec("example2-case-c", "example2-circle-case-c-v1"),
+    RunSpec("example2-case-d", "example2-circle-case-d-v1"),
+    # Without triggering, Cases C and D are the same run as Case A (their thresholds are unused),
+    # so only A and B are run untriggered.
+    RunSpec("example2-case-a-untriggered", "example2-circle-case-a-v1", UNTRIGGERED),
+    RunSpec("example2-case-b-untriggered", "example2-circle-case-b-v1", UNTRIGGERED),
+    RunSpec("example3", "example3-line-nofly-v1"),
+    RunSpec("example3-untriggered", "example3-line-nofly-v1", UNTRIGGERED),
+)
+
+
+@dataclass(frozen=True)
+class ReproduceReport:
+    """Where the report went and the terminal summary table."""
+
+    folder: Path
+    markdown: Path
+    html: Path
+    terminal_table: str
+
+
+def _run_one(spec: RunSpec, folder: Path, overrides: Sequence[str]) -> tuple[str, float]:
+    # Top-level function: executed in worker processes.
+    from .results import write_run
+    from .scenario import load_scenario
+    from .sim import simulate
+
+    scenario = load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
+    result = simulate(scenario)
+    write_run(result, folder / spec.label, figures=True)
+    return spec.label, result.wall_time_s
+
+
+def _select(only: Sequence[str]) -> list[RunSpec]:
+    from .errors import SwarmpcError
+
+    if not only:
+        return list(RUNS)
+    chosen = [r for r in RUNS if any(o in r.label for o in only)]
+    if not chosen:
+        raise SwarmpcError(
+            f"--only {list(only)}: matches no run, expected part of one of "
+            f"{', '.join(r.label for r in RUNS)}"
+        )
+    return chosen
+
+
+def reproduce(
+    out: Path,
+    force: bool = False,
+    only: Sequence[str] = (),
+    overrides: Sequence[str] = (),
+    jobs: int | None = None,
+    show_progress: bool = False,
+    on_run_done: Callable[[str], None] | None = None,
+) -> ReproduceReport:
+    """Run the paper examples and write ``report.md`` / ``report.html`` into ``out``.
+
+    Parameters
+    ----------
+    out
+        Report folder; must not exist unless ``force``.
+    only
+        Substrings selecting runs by label (all runs when empty).
+    overrides
+        ``--set`` overrides applied to every run (e.g. ``simulation.steps=40`` for a quick look).
+    jobs
+        Worker processes (default: the number of cores). Results do not depend on it.
+    """
+    specs = _select(only)
+    # Validate every scenario before starting any work: a bad override fails fast.
+    from .scenario import load_scenario
+
+    for spec in specs:
+        load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
+    out = Path(out)
+    with atomic_folder(out, force=force) as tmp:
+        runs_dir = tmp / "runs"
+        runs_dir.mkdir()
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(specs), desc="paper examples", unit="run", disable=not show_progress)
+        walls: dict[str, float] = {}
+        try:
+            if jobs == 1:
+                for spec in specs:
+                    label, wall = _run_one(spec, runs_dir, overrides)
+                    walls[label] = wall
+                    bar.update(1)
+            else:
+                with ProcessPoolExecutor(max_workers=jobs) as pool:
+                    futures = [pool.submit(_run_one, s, runs_dir, overrides) for s in specs]
+                    for fut in futures:
+                        label, wall = fut.result()
+                        walls[label] = wall
+                        bar.update(1)
+                        if on_run_done is not None:
+                            on_run_done(label)
+        finally:
+            bar.close()
+        sections, table = _build_report(tmp, [s.label for s in specs], walls)
+        md, html = write_report(
+            tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
+        )
+    return ReproduceReport(out, out / md.name, out / html.name, table)
+
+
+_INTRO = (
+    "Wang, Zhang, Cai, Zhao and Wu, *Multi-UAV coordination control by chaotic grey wolf "
+    "optimization based distributed MPC with event-triggered strategy*, Chinese Journal of "
+    "Aeronautics 33(11), 2020. Every number below was measured by this run; the paper's "
+    "values are quoted from its text (its tables were lost, see SPEC.md). Each run's folder "
+    "under `runs/` holds its resolved scenario, CSV logs, `summary.json` and figures."
+)
+
+
+def _build_report(
+    folder: Path, labels: list[str], walls: Mapping[str, float]
+) -> tuple[list[ReportSection], str]:
+    from .report_sections import build_sections
+
+    return build_sections(folder, labels, walls)
+
+
+def load_summaries(folder: Path, labels: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """Read ``runs/<label>/summary.json`` for every label."""
+    import json
+
+    return {
+        label: json.loads((folder / "runs" / label / "summary.json").read_text(encoding="utf-8"))
+        for label in labels
+    }
+
+
+__all__ += ["Table", "TARGET_HEADERS", "load_summaries", "targets_rows"]
