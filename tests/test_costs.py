@@ -26,8 +26,18 @@ from swarmpc.model import UAVModel
 from swarmpc.mpc import candidates_from
 
 H, B, J = 6, 9, 2
-ZONES = NoFlyZones(np.array([[300.0, 200.0], [-500.0, 0.0]]), np.array([150.0, 100.0]), np.array([225.0, 150.0]))
-WEIGHTS = {"distance": 1.3, "angle": 0.7, "tracking": 1.1, "no_fly": 0.9, "effort": 0.2, "rate": 0.4, "terminal": 5.0}
+ZONES = NoFlyZones(
+    np.array([[300.0, 200.0], [-500.0, 0.0]]), np.array([150.0, 100.0]), np.array([225.0, 150.0])
+)
+WEIGHTS = {
+    "distance": 1.3,
+    "angle": 0.7,
+    "tracking": 1.1,
+    "no_fly": 0.9,
+    "effort": 0.2,
+    "rate": 0.4,
+    "terminal": 5.0,
+}
 S_D, S_B, S_P, D_BAND, B_BAND = 100.0, 0.1, 100.0, 3.0, 0.01
 
 
@@ -68,7 +78,9 @@ def reference_cost(cand, data, b):
             parts["angle"] += _rho(e, B_BAND) ** 2 / S_B**2
         cx = (px + data.others_position_sum[k, 0]) / data.n_uavs
         cy = (py + data.others_position_sum[k, 1]) / data.n_uavs
-        f3 = ((cx - data.reference_position[k, 0]) ** 2 + (cy - data.reference_position[k, 1]) ** 2) / S_P**2
+        f3 = (
+            (cx - data.reference_position[k, 0]) ** 2 + (cy - data.reference_position[k, 1]) ** 2
+        ) / S_P**2
         parts["tracking"] += f3
         if k == H - 1:
             parts["terminal"] = f3
@@ -129,12 +141,20 @@ def test_vectorised_cost_equals_loop_reference(seed):
 def test_batched_over_agents_is_bit_identical_to_single():
     c1, d1 = _problem(1)
     c2, d2 = _problem(2)
-    one = LocalData(**{**d2.__dict__, "neighbour_positions": d2.neighbour_positions[:1],
-                       "neighbour_mask": d2.neighbour_mask[:1], "desired_distance": d2.desired_distance[:1],
-                       "desired_bearing": d2.desired_bearing[:1]})
+    one = LocalData(
+        **{
+            **d2.__dict__,
+            "neighbour_positions": d2.neighbour_positions[:1],
+            "neighbour_mask": d2.neighbour_mask[:1],
+            "desired_distance": d2.desired_distance[:1],
+            "desired_bearing": d2.desired_bearing[:1],
+        }
+    )
     cost = _cost()
     stacked = LocalData.stack([d1, one])  # the second agent is padded to J = 2 with mask 0
-    cand = Candidates(*(np.stack((getattr(c1, f), getattr(c2, f))) for f in ("positions", "headings", "controls")))
+    cand = Candidates(
+        *(np.stack((getattr(c1, f), getattr(c2, f))) for f in ("positions", "headings", "controls"))
+    )
     batched = cost.total(cand, stacked)
     assert np.array_equal(batched[0], cost.total(c1, d1))
     assert np.array_equal(batched[1], cost.total(c2, one))
@@ -142,15 +162,23 @@ def test_batched_over_agents_is_bit_identical_to_single():
 
 def test_band_makes_small_errors_free():
     cand, data = _problem(0)
-    data = LocalData(**{**data.__dict__, "desired_distance": np.hypot(
-        *(data.neighbour_positions[:, :, :] - cand.positions[0][None]).transpose(2, 0, 1))[:, 0]})
+    data = LocalData(
+        **{
+            **data.__dict__,
+            "desired_distance": np.hypot(
+                *(data.neighbour_positions[:, :, :] - cand.positions[0][None]).transpose(2, 0, 1)
+            )[:, 0],
+        }
+    )
     free = DistanceTerm(100.0, band=1e9)(cand, data)
     assert np.all(free == 0.0)
 
 
 @settings(max_examples=300, deadline=None)
 @given(
-    px=st.floats(-2000, 2000), py=st.floats(-2000, 2000), th=st.floats(-10, 10),
+    px=st.floats(-2000, 2000),
+    py=st.floats(-2000, 2000),
+    th=st.floats(-10, 10),
     on_edge=st.sampled_from([None, "centre", "boundary", "safe"]),
 )
 def test_no_fly_penalty_is_finite_everywhere(px, py, th, on_edge):

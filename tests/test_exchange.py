@@ -23,11 +23,18 @@ def _agents(names, links, delay):
     for k, n in enumerate(names):
         nbs = topo.neighbours(n)
         spec = AgentSpec(
-            name=n, n_uavs=len(names), neighbours=nbs,
-            desired_distance=np.full(len(nbs), 100.0), desired_bearing=np.zeros(len(nbs)),
-            model=MODEL, reference=LineReference((0.0, 0.0), 0.0, 100.0),
-            cost=CostFunction((TrackingTerm(100.0),), {"tracking": 1.0}), zones=NoFlyZones.empty(),
-            horizon=H, policy=policy, relay_delay_steps=delay,
+            name=n,
+            n_uavs=len(names),
+            neighbours=nbs,
+            desired_distance=np.full(len(nbs), 100.0),
+            desired_bearing=np.zeros(len(nbs)),
+            model=MODEL,
+            reference=LineReference((0.0, 0.0), 0.0, 100.0),
+            cost=CostFunction((TrackingTerm(100.0),), {"tracking": 1.0}),
+            zones=NoFlyZones.empty(),
+            horizon=H,
+            policy=policy,
+            relay_delay_steps=delay,
         )
         agents.append(Agent(spec, np.array([100.0 * k, 0.0, 0.0, 100.0 + k])))
     return agents, {n: topo.neighbours(n) for n in names}

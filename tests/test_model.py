@@ -29,7 +29,9 @@ def test_speed_is_clipped():
 def test_rollout_equals_repeated_steps_and_batches(integrator):
     rng = np.random.default_rng(1)
     m = UAVModel(0.5, 80.0, 200.0, integrator)
-    z0 = np.column_stack((rng.normal(size=(3, 2)) * 100, rng.uniform(-3, 3, 3), rng.uniform(90, 190, 3)))
+    z0 = np.column_stack(
+        (rng.normal(size=(3, 2)) * 100, rng.uniform(-3, 3, 3), rng.uniform(90, 190, 3))
+    )
     controls = np.stack((rng.uniform(-5, 5, (3, 7, 5)), rng.uniform(-0.1, 0.1, (3, 7, 5))), axis=-1)
     traj = m.rollout(z0[:, None, :], controls)
     assert traj.shape == (3, 7, 6, 4)

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from swarmpc.catalog import resolve_scenario_path
+from swarmpc.metrics import compute_series
 from swarmpc.results import run_files
 from swarmpc.scenario import load_scenario, parse_scenario
-from swarmpc.metrics import compute_series
 from swarmpc.sim import simulate
 
 
@@ -18,19 +18,37 @@ def _base(n, links, kind="line", steps=30, **solver):
     uavs = []
     for k in range(n):
         left = (n - 1) / 2 * 400.0 - 400.0 * k
-        uavs.append({"name": f"u{k}", "position_m": [-60.0 * (k % 2), left + 30.0],
-                     "heading_deg": 0.0, "speed_mps": 130.0 + k})
-    ref = ({"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0, "speed_mps": 130.0}
-           if kind == "line" else
-           {"kind": "circle", "center_m": [0.0, -8000.0], "radius_m": 8000.0, "speed_mps": 130.0,
-            "clockwise": True, "start_angle_deg": 90.0})
+        uavs.append(
+            {
+                "name": f"u{k}",
+                "position_m": [-60.0 * (k % 2), left + 30.0],
+                "heading_deg": 0.0,
+                "speed_mps": 130.0 + k,
+            }
+        )
+    ref = (
+        {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0, "speed_mps": 130.0}
+        if kind == "line"
+        else {
+            "kind": "circle",
+            "center_m": [0.0, -8000.0],
+            "radius_m": 8000.0,
+            "speed_mps": 130.0,
+            "clockwise": True,
+            "start_angle_deg": 90.0,
+        }
+    )
     return {
         "name": f"test-{n}-{kind}",
         "simulation": {"dt_s": 0.5, "steps": steps, "seed": 0},
         "uav": uavs,
         "communication": {"links": links},
         "reference": ref,
-        "formation": {"offsets_m": {u["name"]: [0.0, (n - 1) / 2 * 400.0 - 400.0 * k] for k, u in enumerate(uavs)}},
+        "formation": {
+            "offsets_m": {
+                u["name"]: [0.0, (n - 1) / 2 * 400.0 - 400.0 * k] for k, u in enumerate(uavs)
+            }
+        },
         "solver": {"algorithm": "cgwo", "population": 12, "iterations": 8, **solver},
         # Each UAV moves the estimated centre by only 1/N of its own motion, so the tracking
         # gradient shrinks like 1/N^2 against the formation terms: scale the weights by (N/3)^2
@@ -40,7 +58,9 @@ def _base(n, links, kind="line", steps=30, **solver):
 
 
 def _series(log):
-    return compute_series(log.scenario, log.names, log.states[:-1, :, :2], log.reference, log.reference_heading)
+    return compute_series(
+        log.scenario, log.names, log.states[:-1, :, :2], log.reference, log.reference_heading
+    )
 
 
 @pytest.mark.parametrize("kind", ["line", "circle"])
@@ -97,12 +117,22 @@ def test_uav_order_in_the_file_changes_only_row_order():
 
 
 def test_triggered_run_solves_less_and_respects_the_e7_bound():
-    sc = load_scenario(resolve_scenario_path("example2-circle-case-a-v1"),
-                       ["simulation.steps=80", "solver.population=12", "solver.iterations=10"])
+    sc = load_scenario(
+        resolve_scenario_path("example2-circle-case-a-v1"),
+        ["simulation.steps=80", "solver.population=12", "solver.iterations=10"],
+    )
     log = simulate(sc)
-    untriggered = simulate(load_scenario(resolve_scenario_path("example2-circle-case-a-v1"),
-                                         ["simulation.steps=80", "solver.population=12",
-                                          "solver.iterations=10", "trigger.enabled=false"]))
+    untriggered = simulate(
+        load_scenario(
+            resolve_scenario_path("example2-circle-case-a-v1"),
+            [
+                "simulation.steps=80",
+                "solver.population=12",
+                "solver.iterations=10",
+                "trigger.enabled=false",
+            ],
+        )
+    )
     assert log.solved.sum() < untriggered.solved.sum() == 80 * 3
     k_max = sc.trigger.max_interval_steps
     for a in range(3):

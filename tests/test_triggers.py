@@ -5,8 +5,15 @@ import pytest
 
 from swarmpc.triggers import CONDITION_PREDICATES, TriggerPolicy, TriggerSnapshot, TriggerThresholds
 
-TH = TriggerThresholds(tracking_m=6, neighbour_state_m=5, distance_m=10, angle_rad=0.02,
-                       cost_change=0.05, max_interval_steps=10, predict_steps=0)
+TH = TriggerThresholds(
+    tracking_m=6,
+    neighbour_state_m=5,
+    distance_m=10,
+    angle_rad=0.02,
+    cost_change=0.05,
+    max_interval_steps=10,
+    predict_steps=0,
+)
 
 
 def snap(**kw):
@@ -77,4 +84,6 @@ def test_plan_exhaustion_forces_a_solve_whatever_the_rule():
 def test_negated_rule():
     policy = TriggerPolicy.build(True, "!E2 & E4", TH)
     assert policy.decide(FIRING["E4"]).solve
-    assert not policy.decide(snap(centre_error_m=np.array([9.0]), distance_error_m=np.array([[20.0]]))).solve
+    assert not policy.decide(
+        snap(centre_error_m=np.array([9.0]), distance_error_m=np.array([[20.0]]))
+    ).solve

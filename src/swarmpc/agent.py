@@ -115,9 +115,7 @@ class Agent:
         spec = self.spec
         h = spec.horizon
         model = spec.model
-        estimates = {
-            s: m.estimate(model, step, h) for s, m in sorted(self.buffer.newest.items())
-        }
+        estimates = {s: m.estimate(model, step, h) for s, m in sorted(self.buffer.newest.items())}
         known_nb = [n for n in spec.neighbours if n in estimates]
         idx = [spec.neighbours.index(n) for n in known_nb]
         if estimates:
@@ -183,7 +181,9 @@ class Agent:
             dist_err = np.abs(np.hypot(vec[..., 0], vec[..., 1]) - spec.desired_distance[idx])
             bearing = np.arctan2(vec[..., 1], vec[..., 0])
             ang_err = np.abs(
-                wrap_angle(bearing - spec.reference.heading(times)[:, None] - spec.desired_bearing[idx])
+                wrap_angle(
+                    bearing - spec.reference.heading(times)[:, None] - spec.desired_bearing[idx]
+                )
             )
         else:
             dist_err = ang_err = np.zeros((p + 1, 0))

@@ -36,7 +36,10 @@ __all__ = ["Setup", "build_cost", "build_setup", "initial_states"]
 def initial_states(scenario: Scenario) -> np.ndarray:
     """Initial states ``(A, 4)`` in scenario-file order."""
     return np.array(
-        [[u.position_m[0], u.position_m[1], math.radians(u.heading_deg), u.speed_mps] for u in scenario.uavs],
+        [
+            [u.position_m[0], u.position_m[1], math.radians(u.heading_deg), u.speed_mps]
+            for u in scenario.uavs
+        ],
         dtype=float,
     )
 
@@ -68,7 +71,9 @@ def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
         TrackingTerm(c.tracking_scale_m),
         NoFlyTerm(zones),
         EffortTerm(max(abs(v) for v in lim.accel_mps2), max(abs(v) for v in lim.yaw_rate_radps)),
-        RateTerm(lim.accel_mps2[1] - lim.accel_mps2[0], lim.yaw_rate_radps[1] - lim.yaw_rate_radps[0]),
+        RateTerm(
+            lim.accel_mps2[1] - lim.accel_mps2[0], lim.yaw_rate_radps[1] - lim.yaw_rate_radps[0]
+        ),
         TerminalTerm(c.tracking_scale_m),
     )
     weights = {

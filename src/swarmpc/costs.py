@@ -63,9 +63,7 @@ class NoFlyZones:
         return int(self.radii.shape[0])
 
 
-def no_fly_penalty(
-    position: np.ndarray, heading: np.ndarray, zones: NoFlyZones
-) -> np.ndarray:
+def no_fly_penalty(position: np.ndarray, heading: np.ndarray, zones: NoFlyZones) -> np.ndarray:
     """Per-zone no-fly penalty (paper Fig. 10), finite for every input.
 
     Parameters
@@ -174,7 +172,8 @@ class LocalData:
 class CostTerm(Protocol):
     """A named cost term: unweighted, non-negative cost per candidate, shape ``(..., B)``."""
 
-    name: str
+    @property
+    def name(self) -> str: ...
 
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray: ...
 
@@ -196,7 +195,9 @@ class DistanceTerm:
 
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
         dx, dy = _link_geometry(cand, data)
-        err = band(np.sqrt(dx * dx + dy * dy) - data.desired_distance[..., None, :, None], self.band)
+        err = band(
+            np.sqrt(dx * dx + dy * dy) - data.desired_distance[..., None, :, None], self.band
+        )
         per_link = (err * err).sum(axis=-1) * data.neighbour_mask[..., None, :]
         return per_link.sum(axis=-1) / (self.scale * self.scale)
 
@@ -211,7 +212,9 @@ class AngleTerm:
 
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
         dx, dy = _link_geometry(cand, data)
-        target = data.reference_heading[..., None, None, :] + data.desired_bearing[..., None, :, None]
+        target = (
+            data.reference_heading[..., None, None, :] + data.desired_bearing[..., None, :, None]
+        )
         err = band(wrap_angle(np.arctan2(dy, dx) - target), self.band)
         per_link = (err * err).sum(axis=-1) * data.neighbour_mask[..., None, :]
         return per_link.sum(axis=-1) / (self.scale * self.scale)

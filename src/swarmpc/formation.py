@@ -45,7 +45,9 @@ class Formation:
         names = list(self.offsets)
         arr = np.array([self.offsets[n] for n in names], dtype=float).reshape(len(names), 2)
         mean = arr.mean(axis=0) if names else np.zeros(2)
-        centred = {n: (float(arr[k, 0] - mean[0]), float(arr[k, 1] - mean[1])) for k, n in enumerate(names)}
+        centred = {
+            n: (float(arr[k, 0] - mean[0]), float(arr[k, 1] - mean[1])) for k, n in enumerate(names)
+        }
         object.__setattr__(self, "offsets", centred)
 
     def offset(self, name: str) -> np.ndarray:
@@ -62,7 +64,9 @@ class Formation:
         d = self.offset(j) - self.offset(i)
         return float(math.atan2(d[1], d[0]))
 
-    def slot_positions(self, centre: np.ndarray, heading: np.ndarray, names: list[str]) -> np.ndarray:
+    def slot_positions(
+        self, centre: np.ndarray, heading: np.ndarray, names: list[str]
+    ) -> np.ndarray:
         """World positions of the slots for a centre ``(..., 2)`` and heading ``(...)``.
 
         Returns shape ``(..., len(names), 2)``.

@@ -44,7 +44,10 @@ def compute_series(
     reference: np.ndarray,
     reference_heading: np.ndarray,
 ) -> Series:
-    """Centre and link errors from positions ``(T, A, 2)`` and the reference ``(T, 2)``, ``(T,)``."""
+    """Centre and link errors from positions ``(T, A, 2)`` and the reference ``(T, 2)``, ``(T,)``.
+
+    Returns a :class:`Series`.
+    """
     formation = build_formation(scenario)
     col = {n: k for k, n in enumerate(names)}
     centre = positions.mean(axis=1)
@@ -90,8 +93,8 @@ def _phase_bounds(scenario: Scenario, steps: int) -> list[tuple[str, int, int]]:
         return [("all", 0, steps)]
     out = []
     for k, ph in enumerate(phases):
-        start = min(steps, int(round(ph.start_s / dt)))
-        end = steps if k + 1 == len(phases) else min(steps, int(round(phases[k + 1].start_s / dt)))
+        start = min(steps, round(ph.start_s / dt))
+        end = steps if k + 1 == len(phases) else min(steps, round(phases[k + 1].start_s / dt))
         if k == 0 and start > 0:
             out.append(("before " + ph.name, 0, start))
         out.append((ph.name, start, end))
@@ -133,7 +136,11 @@ def summarise(
             for t in range(s0, s1):
                 for lab in triggers[t][k]:
                     cond[lab] += 1
-            per_phase[ph] = {"total": int(solved[s0:s1, k].sum()), "steps": s1 - s0, "per_condition": cond}
+            per_phase[ph] = {
+                "total": int(solved[s0:s1, k].sum()),
+                "steps": s1 - s0,
+                "per_condition": cond,
+            }
         solves[name] = {
             "total": int(solved[:, k].sum()),
             "without_triggering": steps,
@@ -143,7 +150,7 @@ def summarise(
 
     err = series.centre_error
     conv = settling_time(err, eps_p, dt)
-    after = err[int(round(conv / dt)) :] if conv is not None else np.zeros(0)
+    after = err[round(conv / dt) :] if conv is not None else np.zeros(0)
     tracking = {
         "threshold_m": eps_p,
         "final_error_m": float(err[-1]),

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["INTEGRATORS", "X", "Y", "THETA", "V", "ACCEL", "YAW_RATE", "UAVModel"]
+__all__ = ["ACCEL", "INTEGRATORS", "THETA", "YAW_RATE", "UAVModel", "V", "X", "Y"]
 
 # Named indices into the state and input vectors (no magic slices elsewhere).
 X, Y, THETA, V = 0, 1, 2, 3
@@ -52,7 +52,9 @@ class UAVModel:
         if not (self.dt > 0 and np.isfinite(self.dt)):
             raise ValueError(f"dt must be a finite float > 0, got {self.dt!r}")
         if not self.speed_min < self.speed_max:
-            raise ValueError(f"speed_min must be < speed_max, got {self.speed_min}, {self.speed_max}")
+            raise ValueError(
+                f"speed_min must be < speed_max, got {self.speed_min}, {self.speed_max}"
+            )
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {INTEGRATORS}, got {self.integrator!r}")
 
@@ -125,7 +127,9 @@ class UAVModel:
         speed = out[..., V]
         dv = dt * controls[..., ACCEL]
         for k in range(horizon):
-            np.clip(speed[..., k] + dv[..., k], self.speed_min, self.speed_max, out=speed[..., k + 1])
+            np.clip(
+                speed[..., k] + dv[..., k], self.speed_min, self.speed_max, out=speed[..., k + 1]
+            )
         step_len = dt * speed[..., :-1]
         out[..., 1:, X] = step_len * np.cos(theta[..., :-1])
         out[..., 1:, Y] = step_len * np.sin(theta[..., :-1])

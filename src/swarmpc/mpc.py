@@ -94,9 +94,7 @@ class LocalProblem:
     warm_start: np.ndarray | None
 
 
-def candidates_from(
-    model: UAVModel, states: np.ndarray, x: np.ndarray, horizon: int
-) -> Candidates:
+def candidates_from(model: UAVModel, states: np.ndarray, x: np.ndarray, horizon: int) -> Candidates:
     """Roll out decision vectors ``x (..., B, 2H)`` from ``states (..., 4)``."""
     controls = decode(x, horizon)
     traj = model.rollout(states[..., None, :], controls)

@@ -57,7 +57,10 @@ class CircleReference(Reference):
     def position(self, t: np.ndarray | float) -> np.ndarray:
         phi = self._angle(t)
         return np.stack(
-            (self.center[0] + self.radius * np.cos(phi), self.center[1] + self.radius * np.sin(phi)),
+            (
+                self.center[0] + self.radius * np.cos(phi),
+                self.center[1] + self.radius * np.sin(phi),
+            ),
             axis=-1,
         )
 

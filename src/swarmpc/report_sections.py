@@ -26,8 +26,13 @@ def _figure(folder: Path, name: str, make: Callable[[], Figure]) -> Path:
     return save_figure(make(), folder / "figures" / f"{name}.png")
 
 
-def _solves_table(title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequence[tuple[str, str, str]]) -> Table:
-    """Solves per UAV with and without triggering; cases (name, triggered label, untriggered label)."""
+def _solves_table(
+    title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequence[tuple[str, str, str]]
+) -> Table:
+    """Solves per UAV with and without triggering.
+
+    ``cases``: (case name, triggered run label, untriggered run label).
+    """
     rows = []
     for name, trig, untrig in cases:
         if trig not in s:
@@ -38,7 +43,11 @@ def _solves_table(title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequenc
             n = st["solves"][u]["total"]
             n0 = without["solves"][u]["total"] if without else st["solves"][u]["without_triggering"]
             rows.append([name, u, n, n0, f"{n / n0:.0%}"])
-    return Table(title, ("case", "UAV", "solves with triggering", "without", "ratio"), rows)
+    return Table(
+        title,
+        ("case", "UAV", "solves with triggering", "without", "ratio"),
+        tuple(map(tuple, rows)),
+    )
 
 
 def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
@@ -46,12 +55,17 @@ def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
     for u in s["uavs"]:
         for phase, v in s["solves"][u]["per_phase"].items():
             without = s0["solves"][u]["per_phase"][phase]["total"] if s0 else v["steps"]
-            rows.append([u, phase, v["total"], without, *(v["per_condition"][lab] for lab in LABELS)])
+            rows.append(
+                [u, phase, v["total"], without, *(v["per_condition"][lab] for lab in LABELS)]
+            )
     return Table(
         "Table 11 — solves per phase and condition, with / without triggering (Example 3)",
         ("UAV", "phase", "with", "without", *LABELS),
-        rows,
-        note="A solve counts under every condition that fired at it, so condition columns can sum to more than 'with'.",
+        tuple(map(tuple, rows)),
+        note=(
+            "A solve counts under every condition that fired at it, so the condition columns "
+            "can sum to more than 'with'."
+        ),
     )
 
 
@@ -70,7 +84,7 @@ def build_sections(
             "Targets of SPEC section 9",
             "Each statement of the paper (or of our issues), the measured value and a verdict. "
             "'n/a' marks a paper number we report but do not hold ourselves to.",
-            tables=(Table("Targets", TARGET_HEADERS, targets),),
+            tables=(Table("Targets", TARGET_HEADERS, tuple(map(tuple, targets))),),
         )
     )
 
@@ -80,7 +94,9 @@ def build_sections(
     if "example1-cgwo" in runs:
         pair = pick("example1-cgwo", "example1-pso")
         figs = [
-            _figure(folder, "example1_ground_tracks", lambda: pc.plot_ground_tracks_comparison(pair)),
+            _figure(
+                folder, "example1_ground_tracks", lambda: pc.plot_ground_tracks_comparison(pair)
+            ),
             _figure(folder, "example1_centre_error", lambda: pc.plot_centre_error_comparison(pair)),
             _figure(folder, "example1_distances", lambda: pc.plot_distances_comparison(pair)),
             _figure(folder, "example1_angles", lambda: pc.plot_angles_comparison(pair)),
@@ -88,66 +104,111 @@ def build_sections(
             _figure(folder, "example1_cost", lambda: pc.plot_cost_comparison(pair)),
             _figure(folder, "example1_convergence", lambda: pc.plot_convergence(pair)),
         ]
-        sections.append(ReportSection(
-            "Example 1 — circle, solve every step, CGWO and PSO (paper Figs. 14–19)",
-            "Three UAVs in a chain fly a line-abreast formation around a 6000 m circle at 135 m/s.",
-            figures=tuple(figs),
-        ))
+        sections.append(
+            ReportSection(
+                "Example 1 — circle, solve every step, CGWO and PSO (paper Figs. 14–19)",
+                "Three UAVs in a chain fly a line-abreast formation around a 6000 m circle "
+                "at 135 m/s.",
+                figures=tuple(figs),
+            )
+        )
     ab = pick("example2-case-a", "example2-case-b")
     if ab:
         figs = [
-            _figure(folder, "example2_ab_ground_tracks", lambda: pc.plot_ground_tracks_comparison(ab)),
-            _figure(folder, "example2_ab_centre_error", lambda: pc.plot_centre_error_comparison(ab)),
+            _figure(
+                folder, "example2_ab_ground_tracks", lambda: pc.plot_ground_tracks_comparison(ab)
+            ),
+            _figure(
+                folder, "example2_ab_centre_error", lambda: pc.plot_centre_error_comparison(ab)
+            ),
             _figure(folder, "example2_ab_distances", lambda: pc.plot_distances_comparison(ab)),
             _figure(folder, "example2_ab_triggers", lambda: plot_triggers_comparison(ab)),
         ]
-        table5 = _solves_table("Table 5 — solves per UAV (Cases A and B)", summaries,
-                               [("A", "example2-case-a", "example2-case-a-untriggered"),
-                                ("B", "example2-case-b", "example2-case-b-untriggered")])
-        sections.append(ReportSection(
-            "Example 2, Cases A and B — event-triggered, different angle constraints (Figs. 21–27)",
-            "Rule `E2 | E3 | E4 | E7`. Case A: line abreast; Case B: a V with wings 45° behind.",
-            tables=(table5,), figures=tuple(figs),
-        ))
+        table5 = _solves_table(
+            "Table 5 — solves per UAV (Cases A and B)",
+            summaries,
+            [
+                ("A", "example2-case-a", "example2-case-a-untriggered"),
+                ("B", "example2-case-b", "example2-case-b-untriggered"),
+            ],
+        )
+        sections.append(
+            ReportSection(
+                "Example 2, Cases A and B — event-triggered, different angle constraints "
+                "(Figs. 21–27)",
+                "Rule `E2 | E3 | E4 | E7`. Case A: line abreast; "
+                "Case B: a V with wings 45° behind.",
+                tables=(table5,),
+                figures=tuple(figs),
+            )
+        )
     cd = pick("example2-case-c", "example2-case-d")
     if cd:
         figs = [
-            _figure(folder, "example2_cd_centre_error", lambda: pc.plot_centre_error_comparison(cd)),
+            _figure(
+                folder, "example2_cd_centre_error", lambda: pc.plot_centre_error_comparison(cd)
+            ),
             _figure(folder, "example2_cd_triggers", lambda: plot_triggers_comparison(cd)),
         ]
-        table7 = _solves_table("Table 7 — solves per UAV (Cases C and D)", summaries,
-                               [("C", "example2-case-c", "example2-case-a-untriggered"),
-                                ("D", "example2-case-d", "example2-case-a-untriggered")])
-        sections.append(ReportSection(
-            "Example 2, Cases C and D — event-triggered, different thresholds (Figs. 28–33)",
-            "Case C has the lower thresholds, Case D the higher. Without triggering both are the "
-            "same run as Case A untriggered, which is used as their 'without' column.",
-            tables=(table7,), figures=tuple(figs),
-        ))
+        table7 = _solves_table(
+            "Table 7 — solves per UAV (Cases C and D)",
+            summaries,
+            [
+                ("C", "example2-case-c", "example2-case-a-untriggered"),
+                ("D", "example2-case-d", "example2-case-a-untriggered"),
+            ],
+        )
+        sections.append(
+            ReportSection(
+                "Example 2, Cases C and D — event-triggered, different thresholds (Figs. 28–33)",
+                "Case C has the lower thresholds, Case D the higher. "
+                "Without triggering both are the "
+                "same run as Case A untriggered, which is used as their 'without' column.",
+                tables=(table7,),
+                figures=tuple(figs),
+            )
+        )
     if "example3" in runs:
         r3 = runs["example3"]
         figs = [
-            _figure(folder, "example3_ground_tracks", lambda: figure_of_axes(plot_ground_tracks(r3))),
+            _figure(
+                folder, "example3_ground_tracks", lambda: figure_of_axes(plot_ground_tracks(r3))
+            ),
             _figure(folder, "example3_distances", lambda: figure_of_axes(plot_distances(r3))),
             _figure(folder, "example3_states", lambda: plot_states(r3)),
             _figure(folder, "example3_triggers", lambda: plot_triggers(r3)),
             _figure(folder, "example3_phase_solves", lambda: plot_phase_solves(r3)),
         ]
-        sections.append(ReportSection(
-            "Example 3 — no-fly zones, five phases (Figs. 35–38, Table 11)",
-            "Straight line at 30° and 135 m/s past two zones (R = 1500 m); rule "
-            "`E1 | (E6 & (E2 | E4 | E5)) | E7`.",
-            tables=(_table11(summaries["example3"], summaries.get("example3-untriggered")),),
-            figures=tuple(figs),
-        ))
+        sections.append(
+            ReportSection(
+                "Example 3 — no-fly zones, five phases (Figs. 35–38, Table 11)",
+                "Straight line at 30° and 135 m/s past two zones (R = 1500 m); rule "
+                "`E1 | (E6 & (E2 | E4 | E5)) | E7`.",
+                tables=(_table11(summaries["example3"], summaries.get("example3-untriggered")),),
+                figures=tuple(figs),
+            )
+        )
     timing_rows = []
     for label in labels:
         t = summaries[label]["timing"]
         med = t["solve_time_median_s"]
-        timing_rows.append([label, f"{walls.get(label, t['wall_time_s']):.1f}", t["uav_solves"],
-                            "—" if med is None else f"{med * 1e3:.1f}", t["evaluations_total"]])
-    timing = Table("Runs", ("run", "simulation wall s", "UAV solves", "median solve ms", "evaluations"), timing_rows)
-    sections.append(ReportSection("Runs and timing", "Measured on this machine in this run.", tables=(timing,)))
+        timing_rows.append(
+            [
+                label,
+                f"{walls.get(label, t['wall_time_s']):.1f}",
+                t["uav_solves"],
+                "—" if med is None else f"{med * 1e3:.1f}",
+                t["evaluations_total"],
+            ]
+        )
+    timing = Table(
+        "Runs",
+        ("run", "simulation wall s", "UAV solves", "median solve ms", "evaluations"),
+        tuple(map(tuple, timing_rows)),
+    )
+    sections.append(
+        ReportSection("Runs and timing", "Measured on this machine in this run.", tables=(timing,))
+    )
     return sections, _terminal(targets)
 
 

@@ -176,4 +176,4 @@ def load_summaries(folder: Path, labels: Sequence[str]) -> dict[str, dict[str, A
     }
 
 
-__all__ += ["Table", "TARGET_HEADERS", "load_summaries", "targets_rows"]
+__all__ += ["TARGET_HEADERS", "Table", "load_summaries", "targets_rows"]

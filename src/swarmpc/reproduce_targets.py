@@ -36,74 +36,216 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
     e1 = summaries.get("example1-cgwo")
     if e1:
         conv = e1["tracking"]["convergence_time_s"]
-        rows.append(_row("1", "centre error below 6 m within 40 s and staying", "< 40 s",
-                         _fmt(conv, " s"), "", conv is not None and conv <= 40.0))
-        for u, paper, rigid in zip(e1["uavs"], (158, 134, 114), (157.5, 135.0, 112.5), strict=False):
+        rows.append(
+            _row(
+                "1",
+                "centre error below 6 m within 40 s and staying",
+                "< 40 s",
+                _fmt(conv, " s"),
+                "",
+                conv is not None and conv <= 40.0,
+            )
+        )
+        for u, paper, rigid in zip(
+            e1["uavs"], (158, 134, 114), (157.5, 135.0, 112.5), strict=False
+        ):
             v = e1["last_quarter"][u]["mean_speed_mps"]
-            rows.append(_row("1", f"{u} speed, last quarter", f"{paper} m/s (rigid {rigid})",
-                             f"{v:.2f} m/s", f"{v - paper:+.2f} m/s vs paper", abs(v - rigid) <= 3.0))
+            rows.append(
+                _row(
+                    "1",
+                    f"{u} speed, last quarter",
+                    f"{paper} m/s (rigid {rigid})",
+                    f"{v:.2f} m/s",
+                    f"{v - paper:+.2f} m/s vs paper",
+                    abs(v - rigid) <= 3.0,
+                )
+            )
         w = [e1["last_quarter"][u]["mean_yaw_rate_radps"] for u in e1["uavs"]]
         worst = max(w, key=lambda x: abs(x + 0.0225))
-        rows.append(_row("1", "yaw rate, last quarter (all UAVs)", "≈ −0.022 rad/s (rigid −0.0225)",
-                         ", ".join(f"{x:.4f}" for x in w), f"{worst + 0.022:+.4f} vs paper",
-                         all(abs(x + 0.0225) <= 0.001 for x in w)))
-        d = [m["mean_distance_last_quarter_m"] for m in e1["links"].values()]
-        rows.append(_row("1", "link distances, last quarter", "1000 m", ", ".join(f"{x:.1f}" for x in d),
-                         "", all(abs(x - 1000.0) <= 15.0 for x in d)))
+        rows.append(
+            _row(
+                "1",
+                "yaw rate, last quarter (all UAVs)",
+                "≈ −0.022 rad/s (rigid −0.0225)",
+                ", ".join(f"{x:.4f}" for x in w),
+                f"{worst + 0.022:+.4f} vs paper",
+                all(abs(x + 0.0225) <= 0.001 for x in w),
+            )
+        )
+        dists = [m["mean_distance_last_quarter_m"] for m in e1["links"].values()]
+        rows.append(
+            _row(
+                "1",
+                "link distances, last quarter",
+                "1000 m",
+                ", ".join(f"{x:.1f}" for x in dists),
+                "",
+                all(abs(x - 1000.0) <= 15.0 for x in dists),
+            )
+        )
         pso = summaries.get("example1-pso")
         if pso:
             c2 = pso["tracking"]["convergence_time_s"]
             ok = conv is not None and (c2 is None or conv <= c2)
-            rows.append(_row("1", "CGWO converges faster than PSO", "CGWO faster",
-                             f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}", "", ok))
+            rows.append(
+                _row(
+                    "1",
+                    "CGWO converges faster than PSO",
+                    "CGWO faster",
+                    f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
+                    "",
+                    ok,
+                )
+            )
     a, b = summaries.get("example2-case-a"), summaries.get("example2-case-b")
     for label, s, paper_conv in (("A", a, 22.0), ("B", b, 51.0)):
         if not s:
             continue
         first = _first_below(s)
-        rows.append(_row("2", f"Case {label}: centre error first below 6 m", f"≈ {paper_conv:.0f} s",
-                         _fmt(first, " s"), "" if first is None else f"{first - paper_conv:+.1f} s", None))
+        rows.append(
+            _row(
+                "2",
+                f"Case {label}: centre error first below 6 m",
+                f"≈ {paper_conv:.0f} s",
+                _fmt(first, " s"),
+                "" if first is None else f"{first - paper_conv:+.1f} s",
+                None,
+            )
+        )
         conv = s["tracking"]["convergence_time_s"]
-        rows.append(_row("2", f"Case {label}: time after which the error stays below 6 m", "(paper: stays within 6 m)",
-                         _fmt(conv, " s"), "", conv is not None))
-        rows.append(_row("2", f"Case {label}: max centre error, second half", "≤ 8 m (issue #3)",
-                         f"{s['tracking']['max_second_half_m']:.2f} m", "", s["tracking"]["max_second_half_m"] <= 8.0))
+        rows.append(
+            _row(
+                "2",
+                f"Case {label}: time after which the error stays below 6 m",
+                "(paper: stays within 6 m)",
+                _fmt(conv, " s"),
+                "",
+                conv is not None,
+            )
+        )
+        rows.append(
+            _row(
+                "2",
+                f"Case {label}: max centre error, second half",
+                "≤ 8 m (issue #3)",
+                f"{s['tracking']['max_second_half_m']:.2f} m",
+                "",
+                s["tracking"]["max_second_half_m"] <= 8.0,
+            )
+        )
         sv = _solves(s)
-        rows.append(_row("2", f"Case {label}: solves per UAV (of {s['steps']})", "≈ 200",
-                         " / ".join(map(str, sv)), f"{sum(sv) / len(sv) - 200:+.0f} mean", max(sv) <= 0.625 * s["steps"]))
+        rows.append(
+            _row(
+                "2",
+                f"Case {label}: solves per UAV (of {s['steps']})",
+                "≈ 200",
+                " / ".join(map(str, sv)),
+                f"{sum(sv) / len(sv) - 200:+.0f} mean",
+                max(sv) <= 0.625 * s["steps"],
+            )
+        )
     if a and b:
         fa, fb = _first_below(a), _first_below(b)
-        rows.append(_row("2", "B converges more slowly than A", "B slower", f"A {_fmt(fa, ' s')}, B {_fmt(fb, ' s')}",
-                         "", fa is not None and (fb is None or fb > fa)))
-        rows.append(_row("2", "B solves more than A", "B more", f"A {sum(_solves(a))}, B {sum(_solves(b))}", "",
-                         sum(_solves(b)) > sum(_solves(a))))
+        rows.append(
+            _row(
+                "2",
+                "B converges more slowly than A",
+                "B slower",
+                f"A {_fmt(fa, ' s')}, B {_fmt(fb, ' s')}",
+                "",
+                fa is not None and (fb is None or fb > fa),
+            )
+        )
+        rows.append(
+            _row(
+                "2",
+                "B solves more than A",
+                "B more",
+                f"A {sum(_solves(a))}, B {sum(_solves(b))}",
+                "",
+                sum(_solves(b)) > sum(_solves(a)),
+            )
+        )
     c, d = summaries.get("example2-case-c"), summaries.get("example2-case-d")
     if c:
-        rows.append(_row("2", "Case C: solves per UAV", "≈ 300", " / ".join(map(str, _solves(c))), "", None))
+        rows.append(
+            _row("2", "Case C: solves per UAV", "≈ 300", " / ".join(map(str, _solves(c))), "", None)
+        )
     if d:
-        rows.append(_row("2", "Case D: solves per UAV", "125 / 192 / 141", " / ".join(map(str, _solves(d))), "", None))
+        rows.append(
+            _row(
+                "2",
+                "Case D: solves per UAV",
+                "125 / 192 / 141",
+                " / ".join(map(str, _solves(d))),
+                "",
+                None,
+            )
+        )
     if a and c and d:
         ta, tc, td = (sum(_solves(x)) for x in (a, c, d))
-        rows.append(_row("2", "total solves C > A > D", "C > A > D", f"C {tc}, A {ta}, D {td}", "", tc > ta > td))
+        rows.append(
+            _row(
+                "2",
+                "total solves C > A > D",
+                "C > A > D",
+                f"C {tc}, A {ta}, D {td}",
+                "",
+                tc > ta > td,
+            )
+        )
     e3 = summaries.get("example3")
     if e3:
         viol = sum(z["violations"] for z in e3["no_fly_zones"])
         clear = min(z["min_clearance_m"] for z in e3["no_fly_zones"])
-        rows.append(_row("3", "no zone entered", "0 violations", f"{viol} (min clearance {clear:.0f} m)", "", viol == 0))
+        rows.append(
+            _row(
+                "3",
+                "no zone entered",
+                "0 violations",
+                f"{viol} (min clearance {clear:.0f} m)",
+                "",
+                viol == 0,
+            )
+        )
         first = e3["links_all"]["distance_first_within_s"]
-        rows.append(_row("3", "link distances converge", "≈ 30 s (issue #3: within 60 s)", _fmt(first, " s"),
-                         "" if first is None else f"{first - 30:+.1f} s", first is not None and first <= 60))
+        rows.append(
+            _row(
+                "3",
+                "link distances converge",
+                "≈ 30 s (issue #3: within 60 s)",
+                _fmt(first, " s"),
+                "" if first is None else f"{first - 30:+.1f} s",
+                first is not None and first <= 60,
+            )
+        )
         for u in e3["uavs"]:
             lq = e3["last_quarter"][u]
             ok = abs(lq["mean_speed_mps"] - 135) <= 3 and abs(lq["mean_heading_deg"] - 30) <= 1
-            rows.append(_row("3", f"{u} speed and yaw, last quarter", "≈ 135 m/s, ≈ 30°",
-                             f"{lq['mean_speed_mps']:.1f} m/s, {lq['mean_heading_deg']:.2f}°", "", ok))
+            rows.append(
+                _row(
+                    "3",
+                    f"{u} speed and yaw, last quarter",
+                    "≈ 135 m/s, ≈ 30°",
+                    f"{lq['mean_speed_mps']:.1f} m/s, {lq['mean_heading_deg']:.2f}°",
+                    "",
+                    ok,
+                )
+            )
         e1_out = sum(
             v["per_condition"]["E1"]
             for u in e3["uavs"]
             for name, v in e3["solves"][u]["per_phase"].items()
             if name not in ("phase2", "phase4")
         )
-        rows.append(_row("3", "E1 fires only near the zones (phases 2 and 4)", "only phases 2, 4",
-                         f"{e1_out} E1 solves outside them", "", e1_out == 0))
+        rows.append(
+            _row(
+                "3",
+                "E1 fires only near the zones (phases 2 and 4)",
+                "only phases 2, 4",
+                f"{e1_out} E1 solves outside them",
+                "",
+                e1_out == 0,
+            )
+        )
     return rows

@@ -177,6 +177,3 @@ def simulate(
         traces=traces,
         wall_time_s=time.perf_counter() - wall0,
     )
-
-
-

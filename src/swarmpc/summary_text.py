@@ -18,7 +18,8 @@ def format_summary(s: Mapping[str, Any]) -> str:
     lines = [
         f"{s['name']}  (seed {s['seed']}, {s['algorithm']}, {s['steps']} steps of {s['dt_s']} s)",
         f"centre error: converged {_num(tr['convergence_time_s'])} s, final RMS "
-        f"{_num(tr['final_rms_m'])} m, max after convergence {_num(tr['max_after_convergence_m'])} m",
+        f"{_num(tr['final_rms_m'])} m, "
+        f"max after convergence {_num(tr['max_after_convergence_m'])} m",
         f"{'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}",
     ]
     for name in s["uavs"]:
@@ -34,7 +35,9 @@ def format_summary(s: Mapping[str, Any]) -> str:
             f"{m['mean_abs_angle_error_last_quarter_rad']:.4f} rad (last quarter)"
         )
     for k, z in enumerate(s["no_fly_zones"]):
-        lines.append(f"zone {k}: min clearance {z['min_clearance_m']:.0f} m, violations {z['violations']}")
+        lines.append(
+            f"zone {k}: min clearance {z['min_clearance_m']:.0f} m, violations {z['violations']}"
+        )
     t = s["timing"]
     lines.append(
         f"wall {t['wall_time_s']:.1f} s, {t['uav_solves']} solves, median solve "

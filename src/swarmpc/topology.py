@@ -47,9 +47,7 @@ class Topology:
             canonical.append((a, b))
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "links", tuple(canonical))
-        object.__setattr__(
-            self, "_adjacency", {n: tuple(sorted(adjacency[n])) for n in names}
-        )
+        object.__setattr__(self, "_adjacency", {n: tuple(sorted(adjacency[n])) for n in names})
         components = self.components()
         if len(components) > 1:
             shown = " | ".join(", ".join(c) for c in components)
