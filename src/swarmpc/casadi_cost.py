@@ -1,0 +1,446 @@
+"""The local cost J_i of SPEC section 4 in CasADi symbolic form, for gradient solvers (IPOPT).
+
+This mirrors :mod:`swarmpc.costs` and :mod:`swarmpc.model` term by term, so that the symbolic
+cost equals the numpy cost to rounding (``tests/test_ipopt.py`` checks it at random points). It is
+*parametric*: everything a UAV knows at one step (its measured state and the contents of
+:class:`~swarmpc.costs.LocalData`) enters as one parameter vector ``p``, so one compiled function
+serves every step of a run; only the structure (model, cost terms and weights, horizon H,
+neighbour count J, zones) is fixed when it is built.
+
+Non-smooth parts are kept as they are in numpy: speed clipping with ``fmin``/``fmax``, the bands
+with ``fmax``, the wrap of the bearing error with ``floor``, and the no-fly penalty with its
+guards as ``if_else`` (both branches are finite, so no NaN leaks into a derivative).
+
+Requires ``casadi`` (the optional extra ``swarmpc[ipopt]``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import casadi as ca
+import numpy as np
+
+from .costs import (
+    NO_FLY_INSIDE_PENALTY,
+    AngleTerm,
+    CostFunction,
+    CostTerm,
+    DistanceTerm,
+    EffortTerm,
+    LocalData,
+    NoFlyTerm,
+    NoFlyZones,
+    RateTerm,
+    TerminalTerm,
+    TrackingTerm,
+)
+from .model import UAVModel
+
+if TYPE_CHECKING:
+    from .mpc import LocalProblem
+
+__all__ = [
+    "ParameterLayout",
+    "SymbolicCost",
+    "cost_signature",
+    "no_fly_penalty_symbolic",
+    "symbolic_cost",
+    "symbolic_rollout",
+]
+
+Expr = Any  # a casadi.SX expression (casadi ships no type information)
+
+
+@dataclass(frozen=True)
+class ParameterLayout:
+    """Order of the problem data in the parameter vector ``p`` (length :attr:`size`).
+
+    ``p = [z0 (4), p̂_j (J·H·2, neighbour-major, then step, then x/y), mask (J), d_des (J),
+    β_des (J), Σ_{l≠i} p̂_l (H·2), 1/N (1), r_p (H·2), θ_ref (H), u_prev (2)]``.
+    """
+
+    horizon: int
+    neighbours: int
+
+    def _sizes(self) -> tuple[tuple[str, int], ...]:
+        h, j = self.horizon, self.neighbours
+        return (
+            ("state", 4),
+            ("neighbour_positions", j * h * 2),
+            ("neighbour_mask", j),
+            ("desired_distance", j),
+            ("desired_bearing", j),
+            ("others_position_sum", h * 2),
+            ("inverse_n", 1),
+            ("reference_position", h * 2),
+            ("reference_heading", h),
+            ("previous_control", 2),
+        )
+
+    @property
+    def size(self) -> int:
+        """Length of ``p``."""
+        return sum(n for _, n in self._sizes())
+
+    def slices(self) -> dict[str, slice]:
+        """Name → slice of ``p``."""
+        out, start = {}, 0
+        for name, n in self._sizes():
+            out[name] = slice(start, start + n)
+            start += n
+        return out
+
+    def pack(self, state: np.ndarray, data: LocalData) -> np.ndarray:
+        """Parameter vector ``(size,)`` of a state ``(4,)`` and its data (no agent axis)."""
+        h, j = self.horizon, self.neighbours
+        parts = (
+            np.asarray(state, dtype=float).reshape(4),
+            np.asarray(data.neighbour_positions, dtype=float).reshape(j * h * 2),
+            np.asarray(data.neighbour_mask, dtype=float).reshape(j),
+            np.asarray(data.desired_distance, dtype=float).reshape(j),
+            np.asarray(data.desired_bearing, dtype=float).reshape(j),
+            np.asarray(data.others_position_sum, dtype=float).reshape(h * 2),
+            np.array([1.0 / data.n_uavs]),
+            np.asarray(data.reference_position, dtype=float).reshape(h * 2),
+            np.asarray(data.reference_heading, dtype=float).reshape(h),
+            np.asarray(data.previous_control, dtype=float).reshape(2),
+        )
+        return np.concatenate(parts)
+
+    @classmethod
+    def of(cls, problem: LocalProblem) -> ParameterLayout:
+        """The layout that fits ``problem`` (H from its reference, J from its neighbours)."""
+        data = problem.data
+        return cls(int(data.reference_heading.shape[-1]), int(data.neighbour_mask.shape[-1]))
+
+
+@dataclass(frozen=True)
+class _Symbols:
+    """Symbolic problem data, sliced from ``p``; shapes as lists of scalar expressions."""
+
+    state: list[Expr]
+    neighbour_positions: list[list[tuple[Expr, Expr]]]  # [j][k] -> (x, y), k = 1..H
+    neighbour_mask: list[Expr]
+    desired_distance: list[Expr]
+    desired_bearing: list[Expr]
+    others_position_sum: list[tuple[Expr, Expr]]  # [k]
+    inverse_n: Expr
+    reference_position: list[tuple[Expr, Expr]]  # [k]
+    reference_heading: list[Expr]  # [k]
+    previous_control: tuple[Expr, Expr]
+
+    @classmethod
+    def from_vector(cls, p: Expr, layout: ParameterLayout) -> _Symbols:
+        h, j = layout.horizon, layout.neighbours
+        s = layout.slices()
+
+        def seg(name: str) -> list[Expr]:
+            sl = s[name]
+            return [p[k] for k in range(sl.start, sl.stop)]
+
+        nb = seg("neighbour_positions")
+        others, ref = seg("others_position_sum"), seg("reference_position")
+        prev = seg("previous_control")
+        return cls(
+            state=seg("state"),
+            neighbour_positions=[
+                [(nb[(m * h + k) * 2], nb[(m * h + k) * 2 + 1]) for k in range(h)] for m in range(j)
+            ],
+            neighbour_mask=seg("neighbour_mask"),
+            desired_distance=seg("desired_distance"),
+            desired_bearing=seg("desired_bearing"),
+            others_position_sum=[(others[2 * k], others[2 * k + 1]) for k in range(h)],
+            inverse_n=seg("inverse_n")[0],
+            reference_position=[(ref[2 * k], ref[2 * k + 1]) for k in range(h)],
+            reference_heading=seg("reference_heading"),
+            previous_control=(prev[0], prev[1]),
+        )
+
+
+@dataclass(frozen=True)
+class _Rollout:
+    """Symbolic candidate: positions and headings at k = 1..H, controls at k = 0..H−1."""
+
+    positions: list[tuple[Expr, Expr]]
+    headings: list[Expr]
+    controls: list[tuple[Expr, Expr]]
+
+
+def _derivative(z: Sequence[Expr], u: tuple[Expr, Expr]) -> list[Expr]:
+    """ż = [v cos θ, v sin θ, ω, a] (SPEC section 1)."""
+    x, y, theta, v = z
+    del x, y
+    return [v * ca.cos(theta), v * ca.sin(theta), u[1], u[0]]
+
+
+def symbolic_rollout(
+    model: UAVModel, z0: Sequence[Expr], controls: Sequence[tuple[Expr, Expr]]
+) -> list[list[Expr]]:
+    """Roll the model forward symbolically, as :meth:`UAVModel.rollout` does numerically.
+
+    Parameters
+    ----------
+    model
+        The UAV model (integrator, dt, speed box).
+    z0
+        Initial state, 4 scalar expressions ``[x, y, θ, v]``.
+    controls
+        H pairs ``(a_k, ω_k)``.
+
+    Returns
+    -------
+    list
+        States ``z(0..H)``, H+1 lists of 4 expressions; the speed is clipped after every step
+        with ``fmin``/``fmax`` exactly like ``np.clip``.
+    """
+    dt = model.dt
+    out = [list(z0)]
+    z = list(z0)
+    for u in controls:
+        if model.integrator == "euler":
+            nxt = [zi + dt * di for zi, di in zip(z, _derivative(z, u), strict=True)]
+        else:
+            k1 = _derivative(z, u)
+            k2 = _derivative([zi + 0.5 * dt * ki for zi, ki in zip(z, k1, strict=True)], u)
+            k3 = _derivative([zi + 0.5 * dt * ki for zi, ki in zip(z, k2, strict=True)], u)
+            k4 = _derivative([zi + dt * ki for zi, ki in zip(z, k3, strict=True)], u)
+            nxt = [
+                zi + (dt / 6.0) * (a + 2.0 * b + 2.0 * c + d)
+                for zi, a, b, c, d in zip(z, k1, k2, k3, k4, strict=True)
+            ]
+        nxt[3] = ca.fmin(ca.fmax(nxt[3], model.speed_min), model.speed_max)
+        out.append(nxt)
+        z = nxt
+    return out
+
+
+def _banded_square(error: Expr, width: float) -> Expr:
+    """ρ(e; δ)² with ρ = max(0, |e| − δ); δ = 0 gives e² (the same value, and smooth)."""
+    if width == 0.0:
+        return error * error
+    r = ca.fmax(ca.fabs(error) - width, 0.0)
+    return r * r
+
+
+def _wrap(angle: Expr) -> Expr:
+    """Wrap to (−π, π] as :func:`~swarmpc.formation.wrap_angle`: π − mod(π − a, 2π), floored mod."""
+    shifted = math.pi - angle
+    two_pi = 2.0 * math.pi
+    return math.pi - (shifted - two_pi * ca.floor(shifted / two_pi))
+
+
+def _distance(term: DistanceTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    total = 0.0
+    for j, track in enumerate(sym.neighbour_positions):
+        link = 0.0
+        for (px, py), (nx, ny) in zip(cand.positions, track, strict=True):
+            dx, dy = nx - px, ny - py
+            link += _banded_square(ca.sqrt(dx * dx + dy * dy) - sym.desired_distance[j], term.band)
+        total += link * sym.neighbour_mask[j]
+    return total / (term.scale * term.scale)
+
+
+def _angle(term: AngleTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    total = 0.0
+    for j, track in enumerate(sym.neighbour_positions):
+        link = 0.0
+        for k, ((px, py), (nx, ny)) in enumerate(zip(cand.positions, track, strict=True)):
+            target = sym.reference_heading[k] + sym.desired_bearing[j]
+            link += _banded_square(_wrap(ca.atan2(ny - py, nx - px) - target), term.band)
+        total += link * sym.neighbour_mask[j]
+    return total / (term.scale * term.scale)
+
+
+def _centre_errors(cand: _Rollout, sym: _Symbols) -> list[Expr]:
+    """‖p̂_c(k) − r_p(t+k)‖² for k = 1..H."""
+    out = []
+    for (px, py), (ox, oy), (rx, ry) in zip(
+        cand.positions, sym.others_position_sum, sym.reference_position, strict=True
+    ):
+        ex = (px + ox) * sym.inverse_n - rx
+        ey = (py + oy) * sym.inverse_n - ry
+        out.append(ex * ex + ey * ey)
+    return out
+
+
+def _tracking(term: TrackingTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    total: Expr = ca.SX(0.0)
+    for error in _centre_errors(cand, sym):
+        total = total + error
+    return total / (term.scale * term.scale)
+
+
+def _terminal(term: TerminalTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    return _centre_errors(cand, sym)[-1] / (term.scale * term.scale)
+
+
+def no_fly_penalty_symbolic(position: tuple[Expr, Expr], heading: Expr, zones: NoFlyZones) -> Expr:
+    """Σ over zones of the no-fly penalty at one position, as :func:`~swarmpc.costs.no_fly_penalty`.
+
+    Inside a zone M; in the safe ring heading inwards ``min(cos σ (d_safe − d)/gap, M)`` with the
+    same guards (distance replaced outside the ring, gap floored at 1e-9 R); else 0.
+    """
+    px, py = position
+    c, s = ca.cos(heading), ca.sin(heading)
+    total = 0.0
+    for (cx, cy), radius, safe in zip(
+        zones.centers.tolist(), zones.radii.tolist(), zones.safe_radii.tolist(), strict=True
+    ):
+        dx, dy = cx - px, cy - py
+        d = ca.sqrt(dx * dx + dy * dy)
+        in_ring = ca.logic_and(d > radius, d < safe)
+        safe_d = ca.if_else(in_ring, d, 2.0 * radius + 1.0)
+        cos_sigma = (dx * c + dy * s) / safe_d
+        gap = ca.fmax(safe_d - radius, 1e-9 * radius)
+        ring = ca.fmin(cos_sigma * (safe - safe_d) / gap, NO_FLY_INSIDE_PENALTY)
+        out = ca.if_else(ca.logic_and(in_ring, cos_sigma > 0.0), ring, 0.0)
+        total += ca.if_else(d <= radius, NO_FLY_INSIDE_PENALTY, out)
+    return total
+
+
+def _no_fly(term: NoFlyTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    if len(term.zones) == 0:
+        return 0.0
+    total: Expr = ca.SX(0.0)
+    for position, heading in zip(cand.positions, cand.headings, strict=True):
+        total = total + no_fly_penalty_symbolic(position, heading, term.zones)
+    return total
+
+
+def _effort(term: EffortTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    total = 0.0
+    for a, w in cand.controls:
+        an, wn = a / term.accel_max, w / term.yaw_rate_max
+        total += an * an + wn * wn
+    return total
+
+
+def _rate(term: RateTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    total = 0.0
+    prev = sym.previous_control
+    for a, w in cand.controls:
+        da, dw = (a - prev[0]) / term.accel_range, (w - prev[1]) / term.yaw_rate_range
+        total += da * da + dw * dw
+        prev = (a, w)
+    return total
+
+
+_BUILDERS: dict[type, Callable[[Any, _Rollout, _Symbols], Expr]] = {
+    DistanceTerm: _distance,
+    AngleTerm: _angle,
+    TrackingTerm: _tracking,
+    TerminalTerm: _terminal,
+    NoFlyTerm: _no_fly,
+    EffortTerm: _effort,
+    RateTerm: _rate,
+}
+
+
+def _term_expression(term: CostTerm, cand: _Rollout, sym: _Symbols) -> Expr:
+    builder = _BUILDERS.get(type(term))
+    if builder is None:
+        known = ", ".join(sorted(t.__name__ for t in _BUILDERS))
+        raise TypeError(
+            f"no symbolic form of cost term {term.name!r} ({type(term).__name__}); known: {known}"
+        )
+    return builder(term, cand, sym)
+
+
+def cost_signature(model: UAVModel, cost: CostFunction, layout: ParameterLayout) -> tuple[Any, ...]:
+    """A hashable key of everything that fixes the symbolic structure (for caching solvers)."""
+    terms = []
+    for term in cost.terms:
+        fields = {k: v for k, v in vars(term).items() if k != "zones"}
+        zones = getattr(term, "zones", None)
+        zone_key = (
+            None
+            if zones is None
+            else (zones.centers.tolist(), zones.radii.tolist(), zones.safe_radii.tolist())
+        )
+        terms.append((type(term).__name__, tuple(sorted(fields.items())), repr(zone_key)))
+    weights = tuple(sorted((k, float(v)) for k, v in cost.weights.items()))
+    return (model, tuple(terms), weights, layout)
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicCost:
+    """J_i as a CasADi function ``function(x (2H,), p (layout.size,)) -> J`` (scalar).
+
+    Attributes
+    ----------
+    function
+        The ``casadi.Function`` ``"J"``, inputs ``x`` and ``p``.
+    x, p, expression
+        Its symbolic input vectors and output (``casadi.SX``), for building an NLP.
+    layout
+        How :meth:`parameters` packs a :class:`~swarmpc.mpc.LocalProblem` into ``p``.
+    """
+
+    function: Any
+    x: Any
+    p: Any
+    expression: Any
+    layout: ParameterLayout
+
+    def parameters(self, problem: LocalProblem) -> np.ndarray:
+        """The parameter vector ``(layout.size,)`` of ``problem``."""
+        if ParameterLayout.of(problem) != self.layout:
+            raise ValueError(
+                f"problem {problem.name!r} has layout {ParameterLayout.of(problem)}, "
+                f"this cost was built for {self.layout}"
+            )
+        return self.layout.pack(problem.state, problem.data)
+
+    def __call__(self, x: np.ndarray, problem: LocalProblem) -> np.ndarray:
+        """Numeric J of decision vectors ``x (B, 2H)`` for ``problem``, shape ``(B,)``."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        p = self.parameters(problem)
+        batch = self.function.map(x.shape[0])
+        out = batch(x.T, np.repeat(p[:, None], x.shape[0], axis=1))
+        return np.asarray(out, dtype=float).reshape(x.shape[0])
+
+
+def symbolic_cost(model: UAVModel, cost: CostFunction, layout: ParameterLayout) -> SymbolicCost:
+    """Build J_i of SPEC section 4 symbolically for one problem structure.
+
+    Parameters
+    ----------
+    model
+        UAV model used for the rollout (Euler or RK4, speed clipping).
+    cost
+        The weighted cost (terms with weight 0 are left out, as :meth:`CostFunction.total` does).
+    layout
+        Horizon H and neighbour count J of the problems it will serve.
+
+    Returns
+    -------
+    SymbolicCost
+
+    Raises
+    ------
+    TypeError
+        If ``cost`` holds a term with no symbolic form.
+    """
+    h = layout.horizon
+    x = ca.SX.sym("x", 2 * h)
+    p = ca.SX.sym("p", layout.size)
+    sym = _Symbols.from_vector(p, layout)
+    controls = [(x[k], x[h + k]) for k in range(h)]  # X = [a_0..a_{H-1}, ω_0..ω_{H-1}]
+    states = symbolic_rollout(model, sym.state, controls)
+    cand = _Rollout(
+        positions=[(z[0], z[1]) for z in states[1:]],
+        headings=[z[2] for z in states[1:]],
+        controls=controls,
+    )
+    total: Expr = ca.SX(0.0)
+    for term in cost.terms:
+        weight = float(cost.weights[term.name])
+        if weight == 0.0:
+            continue
+        total = total + weight * _term_expression(term, cand, sym)
+    function = ca.Function("J", [x, p], [total], ["x", "p"], ["J"])
+    return SymbolicCost(function=function, x=x, p=p, expression=total, layout=layout)

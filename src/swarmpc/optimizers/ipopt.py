@@ -1,0 +1,380 @@
+"""IPOPT on the symbolic local cost, the gradient-based baseline (optional ``swarmpc[ipopt]``).
+
+Wächter and Biegler, "On the implementation of an interior-point filter line-search algorithm
+for large-scale nonlinear programming", Mathematical Programming 106(1), 2006,
+doi:10.1007/s10107-004-0559-y, called through CasADi (Andersson et al., "CasADi: a software
+framework for nonlinear optimization and optimal control", Mathematical Programming Computation
+11, 2019, doi:10.1007/s12532-018-0139-4) with exact derivatives of the cost of
+:mod:`swarmpc.casadi_cost`.
+
+A solve is a multi-start ask/tell in two rounds, so it keeps every invariant of the optimizer
+interface (box, warm start, best never worse, NaN never wins):
+
+1. *screening*: P candidates (the warm start and P − 1 uniform draws) are evaluated by the numpy
+   objective; the ``multi_starts`` best become IPOPT's starting points;
+2. *polish*: IPOPT runs from each start on the symbolic cost (box constraints only); the
+   solutions are evaluated by the numpy objective, and the best point of both rounds is the
+   result. ``solver.iterations`` is not used (IPOPT stops at ``max_iter`` or ``tol``).
+
+IPOPT needs the cost itself, not just its values, so a solve needs the problem in symbolic form:
+:meth:`IPOPT.symbolic` builds it from a :class:`~swarmpc.mpc.LocalProblem`, and
+:meth:`IPOPT.init` takes it as ``problem=``. The closed loop uses the hook
+:meth:`IPOPT.minimize_problems`, the counterpart of
+:func:`~swarmpc.optimizers.base.minimize_many` for optimizers that need the problems (one batched
+numpy objective call per round, as there). Calling :func:`~swarmpc.optimizers.base.minimize` on a
+plain numpy objective raises :class:`~swarmpc.errors.StateError`.
+
+CasADi is imported on first use; without it, building an :class:`IPOPT` raises
+``ScenarioError("solver.algorithm", "ipopt", "casadi installed: pip install 'swarmpc[ipopt]'")``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from swarmpc.errors import ScenarioError, StateError
+from swarmpc.optimizers.base import (
+    Bounds,
+    OptimizeResult,
+    PopulationOptimizer,
+    Progress,
+    check_count,
+    check_real,
+    check_warm_start,
+    readonly,
+    result_of,
+)
+from swarmpc.optimizers.registry import register
+
+if TYPE_CHECKING:
+    from swarmpc.costs import CostFunction
+    from swarmpc.model import UAVModel
+    from swarmpc.mpc import LocalProblem
+
+__all__ = ["IPOPT", "IpoptParams", "IpoptState", "SymbolicProblem", "casadi_available"]
+
+MISSING_CASADI = "casadi installed: pip install 'swarmpc[ipopt]'"
+
+
+def casadi_available() -> bool:
+    """Whether ``casadi`` can be imported."""
+    try:
+        importlib.import_module("casadi")
+    except ImportError:
+        return False
+    return True
+
+
+def _casadi_cost() -> Any:
+    """The :mod:`swarmpc.casadi_cost` module; imported late because it needs casadi and because
+    it imports :mod:`swarmpc.mpc`, which imports this package."""
+    try:
+        return importlib.import_module("swarmpc.casadi_cost")
+    except ImportError:
+        raise ScenarioError("solver.algorithm", "ipopt", MISSING_CASADI) from None
+
+
+@dataclass(frozen=True)
+class IpoptParams:
+    """Parameters of the IPOPT baseline (scenario table ``[solver.ipopt]``).
+
+    Attributes
+    ----------
+    multi_starts
+        IPOPT runs per solve, from the best screened candidates (at most the population size).
+    max_iter
+        IPOPT's iteration limit per run.
+    tol
+        IPOPT's convergence tolerance (``tol``, > 0).
+    """
+
+    multi_starts: int = 4
+    max_iter: int = 200
+    tol: float = 1e-8
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "multi_starts", check_count(self.multi_starts, "solver.ipopt.multi_starts", 1)
+        )
+        object.__setattr__(self, "max_iter", check_count(self.max_iter, "solver.ipopt.max_iter", 1))
+        tol = check_real(self.tol, "solver.ipopt.tol", 0.0, open_low=True)
+        object.__setattr__(self, "tol", tol)
+
+
+@dataclass(frozen=True, eq=False)
+class _CompiledNLP:
+    """A parametric IPOPT solver ``solver(x0, p, lbx, ubx)`` for one problem structure."""
+
+    solver: Any
+    cost: Any  # swarmpc.casadi_cost.SymbolicCost
+
+
+@dataclass(frozen=True, eq=False)
+class SymbolicProblem:
+    """One local problem ready for IPOPT: the compiled solver and the parameter vector ``p``."""
+
+    nlp: _CompiledNLP
+    parameters: np.ndarray
+
+    def cost(self, x: np.ndarray) -> np.ndarray:
+        """Symbolic J at decision vectors ``x (B, D)``, shape ``(B,)`` (for checks)."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        batch = self.nlp.cost.function.map(x.shape[0])
+        out = batch(x.T, np.repeat(self.parameters[:, None], x.shape[0], axis=1))
+        return np.asarray(out, dtype=float).reshape(x.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class IpoptState:
+    """State of an IPOPT solve.
+
+    Attributes
+    ----------
+    bounds, rng
+        Box and random source (the screening draws).
+    progress
+        Iteration (-1, 0 after screening, 1 after polish), evaluations told, best and trace.
+    problem
+        The symbolic problem.
+    warm_start
+        Clipped warm start (D,) or ``None``.
+    starts
+        IPOPT starting points, shape (K, D), chosen at screening.
+    pending
+        Batch asked for and not yet told: (P, D) screening, then (K, D) IPOPT solutions.
+    ipopt_evaluations
+        Cost evaluations made inside IPOPT (``n_call_nlp_f`` summed over the runs).
+    statuses
+        IPOPT return status of each run.
+    """
+
+    bounds: Bounds
+    rng: np.random.Generator
+    progress: Progress
+    problem: SymbolicProblem
+    warm_start: np.ndarray | None = None
+    starts: np.ndarray | None = None
+    pending: np.ndarray | None = None
+    ipopt_evaluations: int = 0
+    statuses: tuple[str, ...] = ()
+
+
+class IPOPT(PopulationOptimizer):
+    """Multi-start IPOPT with exact derivatives of the symbolic local cost.
+
+    Evaluations per solve: P + K numpy rows plus IPOPT's own cost evaluations, K =
+    ``min(multi_starts, P)``.
+
+    Parameters
+    ----------
+    population_size
+        P >= 4 screening candidates (field ``solver.population``).
+    iterations
+        Validated like the other algorithms (``solver.iterations``) and otherwise unused: a solve
+        is one screening and one polish round, IPOPT's own limit is ``max_iter``.
+    params
+        :class:`IpoptParams`.
+
+    Raises
+    ------
+    ScenarioError
+        ``solver.algorithm``: casadi is not installed.
+    """
+
+    name = "ipopt"
+    params_type = IpoptParams
+    requires_problem: ClassVar[bool] = True
+    """Marks optimizers that cannot run on a numpy objective alone (see minimize_problems)."""
+
+    def __init__(
+        self,
+        population_size: int = 30,
+        iterations: int = 30,
+        params: IpoptParams | None = None,
+    ) -> None:
+        if not casadi_available():
+            raise ScenarioError("solver.algorithm", "ipopt", MISSING_CASADI)
+        super().__init__(population_size, iterations)
+        self.iterations = 1
+        if params is not None and not isinstance(params, IpoptParams):
+            raise TypeError(f"params must be IpoptParams, got {type(params).__name__}")
+        self.params = params if params is not None else IpoptParams()
+        self.multi_starts = min(self.params.multi_starts, self.population_size)
+        # Memo of compiled solvers by problem structure; it never changes a result.
+        self._compiled: dict[tuple[Any, ...], _CompiledNLP] = {}
+
+    # -- symbolic problems --------------------------------------------------------------------
+    def symbolic(
+        self, model: UAVModel, cost: CostFunction, problem: LocalProblem
+    ) -> SymbolicProblem:
+        """The symbolic form of ``problem`` (its compiled solver is built once per structure)."""
+        cc = _casadi_cost()
+        layout = cc.ParameterLayout.of(problem)
+        key = cc.cost_signature(model, cost, layout)
+        nlp = self._compiled.get(key)
+        if nlp is None:
+            nlp = self._compile(cc.symbolic_cost(model, cost, layout))
+            self._compiled[key] = nlp
+        return SymbolicProblem(nlp, readonly(nlp.cost.parameters(problem)))
+
+    def _compile(self, symbolic_cost: Any) -> _CompiledNLP:
+        import casadi as ca
+
+        options: dict[str, Any] = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": self.params.max_iter,
+            "ipopt.tol": self.params.tol,
+        }
+        nlp = {"x": symbolic_cost.x, "p": symbolic_cost.p, "f": symbolic_cost.expression}
+        return _CompiledNLP(ca.nlpsol("ipopt", "ipopt", nlp, options), symbolic_cost)
+
+    # -- ask / tell -----------------------------------------------------------------------------
+    def init(
+        self,
+        bounds: Bounds,
+        rng: np.random.Generator,
+        warm_start: ArrayLike | None = None,
+        problem: SymbolicProblem | None = None,
+    ) -> IpoptState:
+        """Start a solve of ``problem`` (from :meth:`symbolic`); ``warm_start`` (D,) is screened.
+
+        Raises
+        ------
+        StateError
+            If ``problem`` is missing: IPOPT cannot work from cost values alone.
+        """
+        if problem is None:
+            raise StateError(
+                "ipopt needs the problem in symbolic form: call IPOPT.minimize_problems (or "
+                "IPOPT.init(..., problem=IPOPT.symbolic(...))), not minimize with a numpy objective"
+            )
+        start = check_warm_start(warm_start, bounds)
+        return IpoptState(bounds, rng, Progress(best_x=start), problem, warm_start=start)
+
+    def ask(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
+        """Screening candidates (P, D) first, then the IPOPT solutions (K, D)."""
+        self._begin_ask(state)
+        if state.starts is None:
+            draws = state.rng.random((self.population_size, state.bounds.dim))
+            batch = state.bounds.from_unit(draws)
+            if state.warm_start is not None:
+                batch[0] = state.warm_start
+            batch = readonly(batch)
+            return dataclasses.replace(state, pending=batch), batch
+        solutions, evaluations, statuses = self._polish(state)
+        batch = readonly(solutions)
+        new = dataclasses.replace(
+            state,
+            pending=batch,
+            ipopt_evaluations=state.ipopt_evaluations + evaluations,
+            statuses=statuses,
+        )
+        return new, batch
+
+    def _polish(self, state: IpoptState) -> tuple[np.ndarray, int, tuple[str, ...]]:
+        """Run IPOPT from every start; a failed run returns its start."""
+        assert state.starts is not None
+        solver = state.problem.nlp.solver
+        lower, upper = state.bounds.lower, state.bounds.upper
+        out = np.array(state.starts, dtype=float)
+        evaluations = 0
+        statuses = []
+        for k, x0 in enumerate(state.starts):
+            try:
+                sol = solver(x0=x0, p=state.problem.parameters, lbx=lower, ubx=upper)
+                x = np.asarray(sol["x"], dtype=float).reshape(-1)
+                stats = solver.stats()
+                status = str(stats.get("return_status", "unknown"))
+                evaluations += int(stats.get("n_call_nlp_f", 0))
+            except RuntimeError as error:  # IPOPT gave up (e.g. a non-finite derivative)
+                x, status = x0, f"error: {str(error).splitlines()[0]}"
+            if np.all(np.isfinite(x)):
+                out[k] = state.bounds.clip(x)
+            statuses.append(status)
+        return out, evaluations, tuple(statuses)
+
+    def tell(self, state: IpoptState, candidates: np.ndarray, costs: ArrayLike) -> IpoptState:
+        """Costs of the batch; after screening, the ``multi_starts`` best become the starts."""
+        x, f = self._begin_tell(state, candidates, costs)
+        progress = state.progress.record(x, f)
+        if state.starts is None:
+            starts = readonly(np.array(x[np.argsort(f, kind="stable")[: self.multi_starts]]))
+            return dataclasses.replace(state, progress=progress, starts=starts, pending=None)
+        return dataclasses.replace(state, progress=progress, pending=None)
+
+    def evaluations(self, state: IpoptState) -> int:
+        """Numpy rows told plus IPOPT's own cost evaluations."""
+        return int(state.progress.evaluations) + int(state.ipopt_evaluations)
+
+    def stop_reason(self, state: IpoptState) -> str:
+        """``"ipopt: <status>"`` of the most frequent IPOPT status, or ``"screening"``."""
+        if not state.statuses:
+            return "screening"
+        values, counts = np.unique(np.array(state.statuses), return_counts=True)
+        return f"ipopt: {values[int(np.argmax(counts))]}"
+
+    # -- the closed-loop hook --------------------------------------------------------------------
+    def minimize_problems(
+        self,
+        model: UAVModel,
+        cost: CostFunction,
+        problems: Sequence[LocalProblem],
+        bounds: Bounds,
+        rngs: Sequence[np.random.Generator],
+        objective: Callable[[np.ndarray], ArrayLike],
+    ) -> list[OptimizeResult]:
+        """Solve A local problems, each with its own symbolic cost; one numpy call per round.
+
+        The counterpart of :func:`~swarmpc.optimizers.base.minimize_many` for this optimizer:
+        the simulator calls it instead when the optimizer defines it.
+
+        Parameters
+        ----------
+        model, cost
+            The UAV model and weighted cost the problems were built with (as in ``Setup``).
+        problems
+            A problems; each one's ``warm_start`` (2H,) or ``None`` is screened first.
+        bounds
+            The box of the decision vector (D = 2H), shared by all problems.
+        rngs
+            One generator per problem.
+        objective
+            The batched numpy objective ``f(X (A, B, D)) -> (A, B)`` of the same problems
+            (``Setup.objective(problems)``); it scores the screening and the IPOPT solutions.
+
+        Returns
+        -------
+        list of OptimizeResult
+            One per problem, in order.
+        """
+        if len(problems) != len(rngs):
+            raise StateError(f"expected one rng per problem, got {len(rngs)} for {len(problems)}")
+        states = [
+            self.init(bounds, rng, p.warm_start, problem=self.symbolic(model, cost, p))
+            for p, rng in zip(problems, rngs, strict=True)
+        ]
+        while states and not all(self.done(s) for s in states):
+            batches = []
+            for i, s in enumerate(states):
+                states[i], batch = self.ask(s)
+                batches.append(batch)
+            stacked = np.stack(batches)
+            costs = np.asarray(objective(stacked), dtype=float)
+            if costs.shape != stacked.shape[:2]:
+                raise StateError(
+                    f"objective must return shape {stacked.shape[:2]}, got {costs.shape}"
+                )
+            states = [self.tell(s, b, c) for s, b, c in zip(states, batches, costs, strict=True)]
+        return [result_of(self, s) for s in states]
+
+
+register(IPOPT.name, IPOPT)

@@ -1,0 +1,204 @@
+"""Machinery shared by the population optimizers: validation, cost sanitizing, bookkeeping.
+
+:class:`PopulationOptimizer` holds the budget and implements the read-outs (``done``, ``best``,
+``evaluations``, ``trace``) of the :class:`~swarmpc.optimizers.base.Optimizer` protocol over a
+:class:`Progress` record; an algorithm adds ``init``, ``ask`` and ``tell``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from swarmpc.errors import ScenarioError, StateError
+from swarmpc.optimizers.box import Bounds, readonly
+
+__all__ = [
+    "PopulationOptimizer",
+    "Progress",
+    "check_choice",
+    "check_count",
+    "check_real",
+    "check_warm_start",
+    "sanitize_costs",
+    "uniform_population",
+]
+
+
+def sanitize_costs(costs: ArrayLike, batch: int) -> np.ndarray:
+    """Costs as a new float array of shape (batch,), with NaN and ±inf replaced by +inf.
+
+    ``-inf`` is treated like NaN: a cost of minus infinity is a broken objective, not a
+    perfect candidate. The result is a copy, so the caller's array is never kept or changed.
+    """
+    f = np.array(costs, dtype=float)
+    if f.shape != (batch,):
+        raise StateError(f"costs must have shape ({batch},), got {f.shape}")
+    finite = np.isfinite(f)
+    if not finite.all():
+        f[~finite] = np.inf
+    return f
+
+
+def check_warm_start(warm_start: ArrayLike | None, bounds: Bounds) -> np.ndarray | None:
+    """Validate a warm start, shape (D,); finite, clipped into the box, read-only copy."""
+    if warm_start is None:
+        return None
+    w = np.asarray(warm_start, dtype=float)
+    if w.shape != (bounds.dim,):
+        raise StateError(f"warm start must have shape ({bounds.dim},), got {w.shape}")
+    if not np.isfinite(w).all():
+        raise StateError("warm start must be finite")
+    return readonly(bounds.clip(w))
+
+
+def uniform_population(rng: np.random.Generator, bounds: Bounds, size: int) -> np.ndarray:
+    """``size`` points drawn uniformly in the box, shape (size, D)."""
+    return bounds.from_unit(rng.random((size, bounds.dim)))
+
+
+@dataclass(frozen=True, eq=False)
+class Progress:
+    """Bookkeeping shared by all population optimizers.
+
+    Attributes
+    ----------
+    iteration
+        Iterations told so far; -1 until the initial batch has been told.
+    evaluations
+        Rows told so far.
+    best_x
+        Best point so far, shape (D,) (the warm start before anything was told, or ``None``).
+    best_cost
+        Its cost (``inf`` while nothing finite was seen).
+    trace
+        Best cost after the initial batch and after each iteration.
+    """
+
+    iteration: int = -1
+    evaluations: int = 0
+    best_x: np.ndarray | None = None
+    best_cost: float = np.inf
+    trace: tuple[float, ...] = ()
+
+    def record(self, candidates: np.ndarray, costs: np.ndarray) -> Progress:
+        """Progress after telling sanitized ``costs`` (B,) of ``candidates`` (B, D)."""
+        best_x, best_cost = self.best_x, self.best_cost
+        i = int(np.argmin(costs))
+        if costs[i] < best_cost or best_x is None:
+            best_x, best_cost = readonly(np.array(candidates[i])), float(costs[i])
+        return Progress(
+            iteration=self.iteration + 1,
+            evaluations=self.evaluations + int(costs.shape[0]),
+            best_x=best_x,
+            best_cost=best_cost,
+            trace=(*self.trace, best_cost),
+        )
+
+
+def check_count(value: Any, field_name: str, minimum: int) -> int:
+    """An integer ``>= minimum`` (bools refused), else :class:`ScenarioError` naming the field."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ScenarioError(field_name, value, f"an integer >= {minimum}")
+    return int(value)
+
+
+def check_real(
+    value: Any, field_name: str, low: float, high: float = math.inf, *, open_low: bool = False
+) -> float:
+    """A finite real in ``[low, high]`` (``(low, high]`` with ``open_low``), as a float."""
+    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
+    if ok:
+        value = float(value)
+        ok = math.isfinite(value) and (value > low if open_low else value >= low) and value <= high
+    if not ok:
+        left = "(" if open_low else "["
+        expected = (
+            f"a finite float {'>' if open_low else '>='} {low:g}"
+            if math.isinf(high)
+            else f"a float in {left}{low:g}, {high:g}]"
+        )
+        raise ScenarioError(field_name, value, expected)
+    return float(value)
+
+
+def check_choice(value: Any, field_name: str, choices: Sequence[str]) -> str:
+    """One of ``choices``, else :class:`ScenarioError` listing them."""
+    if not isinstance(value, str) or value not in choices:
+        raise ScenarioError(field_name, value, "one of " + ", ".join(repr(c) for c in choices))
+    return value
+
+
+class PopulationOptimizer:
+    """Shared parts of the population optimizers: budget validation and the read-outs.
+
+    Subclasses hold their state in a frozen dataclass with fields ``bounds``, ``rng``,
+    ``progress`` (:class:`Progress`) and ``pending`` (the batch asked for and not yet told).
+
+    Parameters
+    ----------
+    population_size
+        P >= 4 (field ``solver.population``).
+    iterations
+        Iterations >= 1 after the initial batch (field ``solver.iterations``).
+    """
+
+    name: str = ""
+
+    def __init__(self, population_size: int = 30, iterations: int = 30) -> None:
+        self.population_size = check_count(population_size, "solver.population", 4)
+        self.iterations = check_count(iterations, "solver.iterations", 1)
+
+    def __repr__(self) -> str:
+        params = getattr(self, "params", None)
+        extra = "" if params is None else f", params={params!r}"
+        return (
+            f"{type(self).__name__}(population_size={self.population_size}, "
+            f"iterations={self.iterations}{extra})"
+        )
+
+    def _begin_ask(self, state: Any) -> None:
+        if state.pending is not None:
+            raise RuntimeError("ask: the previous batch has not been told yet")
+        if state.progress.iteration >= self.iterations:
+            raise RuntimeError("ask: the solve is done")
+
+    @staticmethod
+    def _begin_tell(
+        state: Any, candidates: np.ndarray, costs: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Check a tell against the pending batch; (B, D) candidates and (B,) sanitized costs."""
+        pending = state.pending
+        if pending is None:
+            raise RuntimeError("tell: nothing was asked for")
+        if candidates is not pending:
+            candidates = np.asarray(candidates, dtype=float)
+            if candidates.shape != pending.shape:
+                raise StateError(
+                    f"candidates must have shape {pending.shape}, got {candidates.shape}"
+                )
+            candidates = readonly(state.bounds.clip(candidates))
+        return candidates, sanitize_costs(costs, pending.shape[0])
+
+    def done(self, state: Any) -> bool:
+        """Whether the initial batch and all iterations have been told."""
+        return bool(state.progress.iteration >= self.iterations)
+
+    def best(self, state: Any) -> tuple[np.ndarray, float]:
+        """Best point so far, shape (D,), and its cost."""
+        progress: Progress = state.progress
+        x = progress.best_x if progress.best_x is not None else state.bounds.center
+        return x, progress.best_cost
+
+    def evaluations(self, state: Any) -> int:
+        """Objective evaluations told so far."""
+        return int(state.progress.evaluations)
+
+    def trace(self, state: Any) -> np.ndarray:
+        """Best cost after the initial batch and after each iteration so far, shape (k + 1,)."""
+        return np.array(state.progress.trace, dtype=float)
