@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ScenarioError", "SwarmpcError", "StateError"]
+__all__ = ["ScenarioError", "StateError", "SwarmpcError"]
 
 
 class SwarmpcError(Exception):
