@@ -2,17 +2,25 @@
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
-traceback); Ctrl-C exits with 130 after one line.
+traceback); Ctrl-C or SIGTERM exits with 130 after one line. An interrupted run leaves its
+output folder complete or absent (see :func:`swarmpc.results.atomic_folder`).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import os
+import signal
 import sys
+import threading
 import time
-from collections.abc import Sequence
+import traceback
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 from . import __version__
 from .errors import SwarmpcError
@@ -20,6 +28,9 @@ from .errors import SwarmpcError
 __all__ = ["entry_point", "main"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+# A message longer than this is cut: a hostile scenario must not flood the terminal.
+_MAX_MESSAGE_LINES, _MAX_LINE_CHARS = 3, 300
 
 
 class _ArgumentError(SwarmpcError):
@@ -31,51 +42,96 @@ class _Parser(argparse.ArgumentParser):
         raise _ArgumentError(f"{self.prog}: {message}")
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="swarmpc", description=__doc__.splitlines()[0])
-    p.add_argument("--version", action="version", version=f"swarmpc {__version__}")
-    p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an exception so that it takes the same clean path as Ctrl-C."""
 
-    run = sub.add_parser("run", help="run one scenario and write its results folder")
+
+def _common(default: object) -> _Parser:
+    # The global flags are accepted before and after the command; the sub-parsers' copies
+    # default to SUPPRESS so they do not undo a flag given before the command.
+    common = _Parser(add_help=False)
+    common.add_argument(
+        "--debug", action="store_true", default=default, help="show tracebacks of internal errors"
+    )
+    common.add_argument(
+        "-q", "--quiet", action="store_true", default=default, help="no progress bar"
+    )
+    return common
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="swarmpc", description=__doc__.splitlines()[0], parents=[_common(False)])
+    p.add_argument("--version", action="version", version=f"swarmpc {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    shared = [_common(argparse.SUPPRESS)]
+
+    def command(name: str, help_text: str) -> argparse.ArgumentParser:
+        return sub.add_parser(name, help=help_text, parents=shared)
+
+    run = command("run", "run one scenario and write its results folder")
     run.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
     run.add_argument("--out", required=True, type=Path, help="results folder to create")
-    run.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                     help="override a scenario field, e.g. solver.algorithm=pso (repeatable)")
+    run.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field, e.g. solver.algorithm=pso (repeatable)",
+    )
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
 
-    val = sub.add_parser("validate", help="check a scenario file and print the resolved scenario")
+    val = command("validate", "check a scenario file and print the resolved scenario")
     val.add_argument("scenario")
     val.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
 
-    sub.add_parser("scenarios", help="list the shipped scenarios")
+    command("scenarios", "list the shipped scenarios")
 
-    plot = sub.add_parser("plot", help="(re)draw a results folder's figures from the folder alone")
+    plot = command("plot", "(re)draw a results folder's figures from the folder alone")
     plot.add_argument("folder", type=Path)
 
-    anim = sub.add_parser("animate", help="write a GIF of the formation flying")
+    anim = command("animate", "write a GIF of the formation flying")
     anim.add_argument("folder", type=Path)
-    anim.add_argument("--out", type=Path, default=None, help="GIF path (default FOLDER/formation.gif)")
+    anim.add_argument(
+        "--out", type=Path, default=None, help="GIF path (default FOLDER/formation.gif)"
+    )
     anim.add_argument("--fps", type=int, default=15)
 
-    rep = sub.add_parser("reproduce", help="run every paper example and write a report")
-    rep.add_argument("--out", type=Path, default=Path("results"), help="report folder (default results)")
+    rep = command("reproduce", "run every paper example and write a report")
+    rep.add_argument(
+        "--out", type=Path, default=Path("results"), help="report folder (default results)"
+    )
     rep.add_argument("--force", action="store_true", help="replace an existing report folder")
-    rep.add_argument("--only", action="append", default=[], metavar="NAME",
-                     help="run only the runs whose name contains NAME (repeatable)")
-    rep.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                     help="override a field in every run, e.g. simulation.steps=40")
+    rep.add_argument(
+        "--only",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="run only the runs whose name contains NAME (repeatable)",
+    )
+    rep.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a field in every run, e.g. simulation.steps=40",
+    )
     rep.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
     return p
 
 
-def _progress(enabled: bool, total: int, desc: str):  # type: ignore[no-untyped-def]
+def _progress(enabled: bool, total: int, desc: str) -> Any:
     from tqdm import tqdm
 
-    return tqdm(total=total, desc=desc, unit="step", disable=not enabled, file=sys.stderr,
-                leave=False, dynamic_ncols=True)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="step",
+        disable=not enabled,
+        file=sys.stderr,
+        leave=False,
+        dynamic_ncols=True,
+    )
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -140,8 +196,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     t0 = time.perf_counter()
-    report = reproduce(args.out, force=args.force, only=args.only, overrides=args.set,
-                       jobs=args.jobs, show_progress=not args.quiet)
+    report = reproduce(
+        args.out,
+        force=args.force,
+        only=args.only,
+        overrides=args.set,
+        jobs=args.jobs,
+        show_progress=not args.quiet,
+    )
     print(report.terminal_table)
     print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")
     return EXIT_OK
@@ -157,27 +219,85 @@ COMMANDS = {
 }
 
 
+def _short(text: str) -> str:
+    """``text`` cut to at most three lines of at most 300 characters each."""
+    lines = text.splitlines() or [""]
+    if len(lines) > _MAX_MESSAGE_LINES:
+        lines = [*lines[: _MAX_MESSAGE_LINES - 1], lines[_MAX_MESSAGE_LINES - 1] + " ..."]
+    return "\n".join(
+        line if len(line) <= _MAX_LINE_CHARS else line[: _MAX_LINE_CHARS - 3] + "..."
+        for line in lines
+    )
+
+
+def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    raise _Terminated
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """While inside, SIGTERM raises :class:`_Terminated` (a KeyboardInterrupt).
+
+    Python's default SIGTERM action kills the process at once, which would leave a
+    half-written temporary folder behind; as an exception it unwinds through the same
+    clean-up as Ctrl-C. Signal handlers can only be set from the main thread, so elsewhere
+    (e.g. ``main`` called from a worker thread) nothing changes.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (never raises for user errors)."""
+    """Run the CLI; returns the exit code (never raises for user errors).
+
+    Exit codes: 0 success; 1 internal error (a short message, or the traceback with
+    ``--debug``); 2 input error (a one-to-three line message); 130 interrupted by Ctrl-C
+    (SIGINT) or SIGTERM.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
-        args = _parser().parse_args(argv)
-        return COMMANDS[args.command](args)
+        with _sigterm_as_interrupt():
+            args = _parser().parse_args(argv)
+            return COMMANDS[args.command](args)
     except SwarmpcError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(_short(f"error: {exc}"), file=sys.stderr)
         return EXIT_INPUT
-    except KeyboardInterrupt:
-        print("interrupted; no partial results were kept", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
+        print(f"{what}; no partial results were kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # The reader of stdout went away (`swarmpc scenarios | head -1`): nothing to report.
+        # Point stdout at devnull so that flushing it at exit does not fail again.
+        with contextlib.suppress(OSError, ValueError):  # stdout may have no file descriptor
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_INTERNAL
+    except MemoryError as exc:
+        # Sizes come from the scenario (steps, horizon, population), so this is an input error.
+        print(
+            _short(
+                f"error: out of memory ({exc or 'MemoryError'}); reduce simulation.steps, "
+                "mpc.horizon or solver.population"
+            ),
+            file=sys.stderr,
+        )
+        return EXIT_INPUT
     except SystemExit as exc:  # --help and --version
-        return int(exc.code or 0)
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     except Exception as exc:
         if debug:
-            raise
-        print(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
-              file=sys.stderr)
+            traceback.print_exc(file=sys.stderr)
+        else:
+            text = f"internal error: {type(exc).__name__}: {exc}"
+            print(_short(text) + " (rerun with --debug for the traceback)", file=sys.stderr)
         return EXIT_INTERNAL
 
 

@@ -13,11 +13,14 @@ import io
 import json
 import logging
 import os
+import secrets
 import shutil
-import tempfile
+import signal
+import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
 
 from . import __version__
 from .errors import SwarmpcError
@@ -108,14 +111,26 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
     steps = range(log_.steps)
     reference = _csv(
         (
-            [str(t), _f(t * dt), _f(log_.reference[t, 0]), _f(log_.reference[t, 1]), _f(log_.reference_heading[t])]
+            [
+                str(t),
+                _f(t * dt),
+                _f(log_.reference[t, 0]),
+                _f(log_.reference[t, 1]),
+                _f(log_.reference_heading[t]),
+            ]
             for t in steps
         ),
         ["step", "time_s", "x_m", "y_m", "heading_rad"],
     )
     centre = _csv(
         (
-            [str(t), _f(t * dt), _f(series.centre[t, 0]), _f(series.centre[t, 1]), _f(series.centre_error[t])]
+            [
+                str(t),
+                _f(t * dt),
+                _f(series.centre[t, 0]),
+                _f(series.centre[t, 1]),
+                _f(series.centre_error[t]),
+            ]
             for t in steps
         ),
         ["step", "time_s", "x_m", "y_m", "error_m"],
@@ -137,7 +152,16 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
             )
     links = _csv(
         link_rows,
-        ["step", "time_s", "link", "uav_i", "uav_j", "distance_m", "desired_distance_m", "angle_error_rad"],
+        [
+            "step",
+            "time_s",
+            "link",
+            "uav_i",
+            "uav_j",
+            "distance_m",
+            "desired_distance_m",
+            "angle_error_rad",
+        ],
     )
     trace_rows = [
         ["0", name, str(i), _f(v)]
@@ -159,29 +183,99 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
 
 
 @contextmanager
+def _deferred_signals() -> Iterator[None]:
+    """Defer SIGINT and SIGTERM while a folder is committed or cleaned up.
+
+    A signal that arrives inside is re-raised on leaving, so the interrupt still happens, but
+    never between the two renames of a replacement or halfway through removing a temporary
+    folder. Python runs signal handlers in the main thread only, so the handlers are swapped
+    there (whichever thread the OS delivers the signal to); elsewhere nothing is deferred.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[int] = []
+
+    def record(signum: int, frame: FrameType | None) -> None:
+        received.append(signum)
+
+    previous = {sig: signal.signal(sig, record) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        if received:
+            signal.raise_signal(received[0])
+
+
+def _make_temp_folder(target: Path) -> Path:
+    """A new empty folder ``.<name>.tmp-<random>`` beside ``target``, with umask permissions.
+
+    ``tempfile.mkdtemp`` would create it with mode 0700, and the rename would hand that
+    private mode on to the finished results folder.
+    """
+    for _ in range(100):
+        tmp = target.parent / f".{target.name}.tmp-{secrets.token_hex(4)}"
+        try:
+            tmp.mkdir()
+        except FileExistsError:
+            continue
+        return tmp
+    raise SwarmpcError(f"cannot create a temporary folder beside {target}")
+
+
+@contextmanager
 def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``target`` when the block succeeds.
 
-    If the block raises (or is interrupted), the temporary folder is removed and ``target`` is
-    left as it was. An existing ``target`` is an error unless ``force`` is true.
+    If the block raises (or is interrupted: KeyboardInterrupt, or SIGTERM turned into one by
+    the CLI), the temporary folder is removed and ``target`` is left as it was. An existing
+    ``target`` is an error unless ``force`` is true; with ``force`` the old folder is moved
+    aside, the new one renamed into place and only then the old one deleted, so at every
+    moment ``target`` is either the old complete folder or the new complete one. Signals are
+    deferred during that commit and during clean-up.
+
+    Raises
+    ------
+    SwarmpcError
+        If ``target`` exists and ``force`` is false, or its parent folder cannot be written.
     """
     target = Path(target)
     if target.exists() and not force:
         raise SwarmpcError(f"output folder {target} exists; pass --force to replace it")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = _make_temp_folder(target)
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise SwarmpcError(f"cannot create output folder {target}: {reason}") from None
     try:
         yield tmp
-        if target.exists():
-            trash = Path(tempfile.mkdtemp(prefix=f".{target.name}.old-", dir=target.parent))
-            os.replace(target, trash / target.name)
-            os.replace(tmp, target)
-            shutil.rmtree(trash, ignore_errors=True)
-        else:
-            os.replace(tmp, target)
+        with _deferred_signals():
+            _commit(tmp, target)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        with _deferred_signals():
+            shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _commit(tmp: Path, target: Path) -> None:
+    """Rename ``tmp`` to ``target``, replacing an existing ``target`` (kept if this fails)."""
+    if not (target.exists() or target.is_symlink()):
+        os.replace(tmp, target)
+        return
+    trash = target.parent / f".{target.name}.old-{secrets.token_hex(4)}"
+    os.replace(target, trash)
+    try:
+        os.replace(tmp, target)
+    except BaseException:
+        os.replace(trash, target)
+        raise
+    if trash.is_dir() and not trash.is_symlink():
+        shutil.rmtree(trash, ignore_errors=True)
+    else:
+        trash.unlink(missing_ok=True)
 
 
 def write_run(

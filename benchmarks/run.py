@@ -1,0 +1,388 @@
+"""Run the swarmpc benchmarks and write ``benchmarks/RESULTS.md`` from the measurements.
+
+Usage::
+
+    python benchmarks/run.py            # full run (about 15-25 minutes on 2 cores)
+    python benchmarks/run.py --quick    # smoke check, writes benchmarks/RESULTS-quick.md
+
+Sections: (1) FHOCP solves of every registered optimizer and a plain numpy GWO yardstick on
+fixed snapshots, against J_ref from a many-start IPOPT solve; (2) the shipped examples as whole
+``swarmpc run`` processes; (3) time per step against the number of UAVs; (4) a pyinstrument
+profile of the Example 1 closed loop. See ``benchmarks/README.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bench_common import machine_info
+from bench_fhocp import (
+    YARDSTICK,
+    Snapshot,
+    SolverRow,
+    example1_snapshot,
+    example3_snapshot,
+    fhocp_benchmark,
+    reference_solutions,
+    synthetic_zone_snapshot,
+)
+from bench_loop import (
+    LoopRow,
+    ScalingRow,
+    closed_loop_benchmark,
+    fit_slope,
+    profile_closed_loop,
+    scaling_benchmark,
+)
+from swarmpc.catalog import shipped_scenarios
+
+__all__ = ["Config", "fhocp_benchmark", "main", "render", "run"]
+
+HERE = Path(__file__).resolve().parent
+EXAMPLE1 = "example1-circle-cgwo-v1"
+
+
+@dataclass(frozen=True)
+class Config:
+    """How much to measure."""
+
+    mode: str
+    seeds: int
+    loop_repeats: int
+    loop_steps: int | None  # None: the scenario's own steps
+    scaling_sizes: tuple[int, ...]
+    scaling_steps: int
+    profile_steps: int
+
+
+FULL = Config(
+    "full",
+    seeds=20,
+    loop_repeats=3,
+    loop_steps=None,
+    scaling_sizes=(3, 10, 30, 100),
+    scaling_steps=10,
+    profile_steps=400,
+)
+QUICK = Config(
+    "quick",
+    seeds=3,
+    loop_repeats=1,
+    loop_steps=20,
+    scaling_sizes=(3, 10, 30),
+    scaling_steps=3,
+    profile_steps=20,
+)
+
+
+@dataclass
+class Results:
+    config: Config
+    machine: dict[str, str]
+    snapshots: list[Snapshot]
+    references: dict[str, list[tuple[np.ndarray, float]]]
+    fhocp: list[SolverRow]
+    loop: list[LoopRow]
+    scaling: list[ScalingRow]
+    profile: tuple[str, str, str]
+    seconds: float
+
+
+def _log(message: str) -> None:
+    print(f"[bench] {message}", file=sys.stderr, flush=True)
+
+
+def run(config: Config) -> Results:
+    """Measure everything ``config`` asks for."""
+    t0 = time.perf_counter()
+    machine = machine_info()
+    _log("snapshots")
+    snapshots = [example1_snapshot()]
+    zone = example3_snapshot()
+    snapshots.append(zone if zone is not None else synthetic_zone_snapshot())
+    _log("J_ref (many-start IPOPT)")
+    references = {s.label: reference_solutions(s) for s in snapshots}
+    _log(f"FHOCP benchmark, {config.seeds} seeds")
+    fhocp = fhocp_benchmark(snapshots, config.seeds, references=references)
+    names = list(shipped_scenarios())
+    _log(f"closed loop: {len(names)} shipped scenarios x {config.loop_repeats}")
+    loop = closed_loop_benchmark(names, config.loop_repeats, config.loop_steps)
+    _log(f"scaling: N = {config.scaling_sizes}")
+    scaling = scaling_benchmark(config.scaling_sizes, config.scaling_steps)
+    _log("profile")
+    profile = _profile(config.profile_steps)
+    return Results(
+        config,
+        machine,
+        snapshots,
+        references,
+        fhocp,
+        loop,
+        scaling,
+        profile,
+        time.perf_counter() - t0,
+    )
+
+
+def _profile(steps: int) -> tuple[str, str, str]:
+    return profile_closed_loop(EXAMPLE1, steps)
+
+
+# -- rendering ----------------------------------------------------------------------------------
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    out = ["| " + " | ".join(header) + " |", "|" + "|".join(" --- " for _ in header) + "|"]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return out
+
+
+def _yardstick_ms(rows: Sequence[SolverRow], snapshot: str) -> float:
+    for r in rows:
+        if r.snapshot == snapshot and r.optimizer == YARDSTICK:
+            return r.ms.median
+    raise KeyError(snapshot)
+
+
+def render(res: Results) -> str:
+    """The Markdown report."""
+    cfg = res.config
+    ex1 = res.snapshots[0].label
+    yard_ms = _yardstick_ms(res.fhocp, ex1)
+    lines = [
+        "# swarmpc benchmark results",
+        "",
+        f"Written by `python benchmarks/run.py{' --quick' if cfg.mode == 'quick' else ''}` "
+        f"({cfg.mode} mode, {res.seconds / 60:.1f} min). Every number below was measured in that "
+        "run; none is edited by hand. The machine is shared and noisy, so compare ratios measured "
+        "in the same run rather than absolute times across runs.",
+        "",
+        "## Machine",
+        "",
+        *_table(
+            ["", ""],
+            [[k, v] for k, v in res.machine.items() if k != "load"]
+            + [["load average at start (1/5/15 min)", res.machine["load"]]],
+        ),
+        "",
+    ]
+    lines += _headline(res, yard_ms)
+    lines += _fhocp_section(res)
+    lines += _loop_section(res, yard_ms)
+    lines += _scaling_section(res)
+    lines += _profile_section(res)
+    return "\n".join(lines) + "\n"
+
+
+def _headline(res: Results, yard_ms: float) -> list[str]:
+    out = ["## Headline", ""]
+    ex1 = next((r for r in res.loop if r.scenario == EXAMPLE1), None)
+    if ex1 is not None:
+        ratio = ex1.s_per_solve.median * 1e3 / yard_ms
+        out.append(
+            f"- **Closed loop vs yardstick** (`swarmpc run {EXAMPLE1} --no-figures`, whole "
+            f"process): {ex1.s_per_solve.fmt(3, 1e3)} ms per UAV-solve ÷ yardstick "
+            f"{yard_ms:.1f} ms per 5460-evaluation solve = **{ratio:.2f}** (target ≤ 0.2)."
+        )
+    for snap in res.snapshots:
+        parts = [
+            f"{r.optimizer} {r.ratio.median:.4f}" for r in res.fhocp if r.snapshot == snap.label
+        ]
+        out.append(
+            f"- **J/J_ref** (median over UAVs × seeds), {snap.label}: "
+            + ", ".join(parts)
+            + " (CGWO target ≤ 1.01)."
+        )
+    if len(res.scaling) >= 2:
+        out.append(
+            f"- **Scaling**: time per step ∝ N^{fit_slope(res.scaling):.2f} for N = "
+            f"{', '.join(str(r.n_uavs) for r in res.scaling)} (chain topology, ≤ 2 neighbours)."
+        )
+    return [*out, ""]
+
+
+def _fhocp_section(res: Results) -> list[str]:
+    cfg = res.config
+    out = [
+        "## 1. FHOCP solves on fixed snapshots",
+        "",
+        "Each UAV's local problem is solved alone (single-UAV numpy objective, the warm start of "
+        f"the closed loop in the first batch), once per seed for {cfg.seeds} seeds; "
+        "every registered optimizer at its default budget. Values are median [min–max] over "
+        "UAVs × seeds. J_ref is the best of a many-start IPOPT solve of the same cost (512 "
+        "screened points, 32 IPOPT starts, tol 1e-10); J/J_ref < 1 would mean an optimizer beat "
+        "it. The yardstick is a plain vectorised numpy GWO in `benchmarks/bench_fhocp.py` (30 "
+        "wolves, one batched cost call per iteration, 5460 evaluations). A warm-up solve runs "
+        "before timing (IPOPT compiles its solver then). IPOPT's evaluations count the numpy "
+        "screening rows plus IPOPT's own cost evaluations (gradient and Hessian evaluations "
+        "not counted).",
+        "",
+    ]
+    for snap in res.snapshots:
+        out += [f"### {snap.label}", "", f"Snapshot: {snap.note}.", ""]
+        refs = res.references[snap.label]
+        ref_rows = []
+        for k, p in enumerate(snap.problems):
+            x, cost = refs[k]
+            terms = snap.breakdown(k, x)
+            ref_rows.append(
+                [
+                    p.name,
+                    f"{cost:.6g}",
+                    f"{terms['no_fly']:.4g}",
+                    f"{terms['tracking']:.4g}",
+                    f"{terms['distance']:.4g}",
+                    f"{terms['angle']:.4g}",
+                ]
+            )
+        out += _table(
+            ["UAV", "J_ref", "no-fly term at x_ref", "tracking", "distance", "angle"], ref_rows
+        )
+        out.append("")
+        rows = [r for r in res.fhocp if r.snapshot == snap.label]
+        out += _table(
+            ["optimizer", "budget", "ms per solve", "evaluations", "evaluations/s", "J/J_ref"],
+            [
+                [
+                    r.optimizer,
+                    r.budget,
+                    r.ms.fmt(3),
+                    r.evaluations.fmt(4),
+                    r.evals_per_s.fmt(3),
+                    r.ratio.fmt(5),
+                ]
+                for r in rows
+            ],
+        )
+        out += ["", "Median J/J_ref per UAV:", ""]
+        uavs = [p.name for p in snap.problems]
+        out += _table(
+            ["optimizer", *uavs],
+            [[r.optimizer, *(f"{r.ratio_per_uav[u]:.5f}" for u in uavs)] for r in rows],
+        )
+        out.append("")
+    return out
+
+
+def _loop_section(res: Results, yard_ms: float) -> list[str]:
+    cfg = res.config
+    steps = "their own number of steps" if cfg.loop_steps is None else f"{cfg.loop_steps} steps"
+    out = [
+        "## 2. Closed loop: shipped examples",
+        "",
+        f"`swarmpc --quiet run NAME --out TMP --no-figures` as a subprocess, {steps}, "
+        f"{cfg.loop_repeats} run(s) each; wall time of the whole process (interpreter start-up, "
+        "imports, simulation and writing the results). Median [min–max]. The last column is "
+        f"(wall / UAV-solves) ÷ the yardstick's time per 5460-evaluation solve on the Example 1 "
+        f"snapshot ({yard_ms:.1f} ms, section 1); the issue's target for Example 1 CGWO is ≤ 0.2.",
+        "",
+    ]
+    rows = [
+        [
+            r.scenario,
+            r.algorithm,
+            str(r.steps),
+            str(r.uav_solves),
+            r.wall_s.fmt(3),
+            r.solves_per_s.fmt(3),
+            r.s_per_solve.fmt(3, 1e3),
+            f"{r.s_per_solve.median * 1e3 / yard_ms:.2f}",
+        ]
+        for r in res.loop
+    ]
+    out += _table(
+        [
+            "scenario",
+            "algorithm",
+            "steps",
+            "UAV-solves",
+            "wall s",
+            "UAV-solves/s",
+            "wall ms per UAV-solve",
+            "ratio vs yardstick",
+        ],
+        rows,
+    )
+    if cfg.loop_steps is not None:
+        out += ["", "Quick mode: shortened runs, so start-up weighs more than in a full run."]
+    return [*out, ""]
+
+
+def _scaling_section(res: Results) -> list[str]:
+    cfg = res.config
+    out = [
+        "## 3. Scaling in the number of UAVs",
+        "",
+        f"N UAVs line abreast (1000 m apart, a few tens of metres off their slots), chain "
+        f"topology (≤ 2 neighbours), straight line reference at 135 m/s, every UAV solving every "
+        f"step with CGWO at its default budget (30 wolves, 30 iterations, C_max 5), "
+        f"{cfg.scaling_steps} steps, in-process (`swarmpc.sim.simulate`); time per step taken "
+        "between progress callbacks, median [min–max] over the steps.",
+        "",
+    ]
+    out += _table(
+        ["N", "links", "steps", "s per step", "ms per UAV per step"],
+        [
+            [str(r.n_uavs), str(r.links), str(r.steps), r.step_s.fmt(3), r.per_uav_ms.fmt(3)]
+            for r in res.scaling
+        ],
+    )
+    if len(res.scaling) >= 2:
+        out += [
+            "",
+            f"Fitted log-log slope of time per step against N: **{fit_slope(res.scaling):.2f}** "
+            "(1 = linear).",
+        ]
+    return [*out, ""]
+
+
+def _profile_section(res: Results) -> list[str]:
+    tree, flat, summary = res.profile
+    return [
+        "## 4. Profile of the Example 1 closed loop",
+        "",
+        f"pyinstrument (1 ms sampling, wall clock) of `swarmpc.sim.simulate` on `{EXAMPLE1}` for "
+        f"{res.config.profile_steps} steps ({summary}). Top of the call tree:",
+        "",
+        "```text",
+        tree,
+        "```",
+        "",
+        "Top of the flat view (time spent in each function itself):",
+        "",
+        "```text",
+        flat,
+        "```",
+        "",
+    ]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--quick", action="store_true", help="fast smoke check (fewer seeds, steps)"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="report path (default RESULTS.md, or RESULTS-quick.md with --quick)",
+    )
+    args = parser.parse_args(argv)
+    config = QUICK if args.quick else FULL
+    out = args.out or HERE / ("RESULTS-quick.md" if args.quick else "RESULTS.md")
+    text = render(run(config))
+    tmp = out.with_suffix(out.suffix + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(out)
+    _log(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,68 @@
+"""Smoke test of ``benchmarks/run.py``: the FHOCP benchmark runs end to end (no timing asserted)."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def bench(request):
+    pytest.importorskip("casadi")  # J_ref is a many-start IPOPT solve
+    sys.path.insert(0, str(BENCH))  # run.py imports its sibling modules, as when run as a script
+    request.addfinalizer(lambda: sys.path.remove(str(BENCH)))
+    spec = importlib.util.spec_from_file_location("swarmpc_benchmarks_run", BENCH / "run.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while it loads
+    request.addfinalizer(lambda: sys.modules.pop(spec.name, None))
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_fhocp_benchmark_runs_on_two_seeds(bench):
+    from bench_fhocp import YARDSTICK, example1_snapshot, synthetic_zone_snapshot
+    from swarmpc.optimizers import registry
+
+    snapshots = [example1_snapshot(), synthetic_zone_snapshot()]
+    optimizers = {
+        n: registry.make(n, population_size=6, iterations=2) for n in registry.available()
+    }
+    optimizers[YARDSTICK] = None
+    rows = bench.fhocp_benchmark(snapshots, seeds=2, optimizers=optimizers)
+    assert {(r.snapshot, r.optimizer) for r in rows} == {
+        (s.label, n) for s in snapshots for n in optimizers
+    }
+    for r in rows:
+        assert r.ms.count == 2 * len(snapshots[0].problems)
+        assert r.evaluations.median > 0
+        assert math.isfinite(r.ratio.median) and r.ratio.low > 0
+        assert set(r.ratio_per_uav) == {"uav1", "uav2", "uav3"}
+    yardstick = next(r for r in rows if r.optimizer == YARDSTICK)
+    assert yardstick.evaluations.median == 5460
+
+
+def test_report_renders(bench):
+    from bench_common import spread
+    from bench_fhocp import synthetic_zone_snapshot
+    from bench_loop import LoopRow, ScalingRow
+    from swarmpc.optimizers import registry
+
+    snap = synthetic_zone_snapshot()
+    refs = {snap.label: bench.reference_solutions(snap, starts=2, screening=8)}
+    rows = bench.fhocp_benchmark(
+        [snap], 1, {"cgwo": registry.make("cgwo", 4, 1), bench.YARDSTICK: None}, refs
+    )
+    s = spread([1.0, 2.0, 3.0])
+    loop = [LoopRow("example1-circle-cgwo-v1", "cgwo", 5, 15, s, s, s)]
+    scaling = [ScalingRow(3, 2, 2, s, s), ScalingRow(10, 9, 2, spread([3.0, 4.0]), s)]
+    results = bench.Results(bench.QUICK, {"cpu": "x", "load": "0 0 0"}, [snap], refs, rows, loop,
+                            scaling, ("tree", "flat", "1.0"), 1.0)
+    text = bench.render(results)
+    assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text
