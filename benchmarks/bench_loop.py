@@ -148,11 +148,10 @@ def fit_slope(rows: Sequence[ScalingRow]) -> float:
 def profile_closed_loop(name: str, steps: int, lines: int = 25) -> tuple[str, str, str]:
     """pyinstrument profile of :func:`swarmpc.sim.simulate` on a shipped scenario.
 
-    Returns the first ``lines`` lines of the call-tree text output and of the flat
-    (self-time per function) output, and a one-line summary (duration, CPU time, samples).
+    Returns the first ``lines`` lines of the call-tree text output, the ``lines`` functions
+    with the most self time, and a one-line summary (duration, CPU time, samples, shares).
     """
     from pyinstrument import Profiler
-    from pyinstrument.renderers import ConsoleRenderer
 
     scenario = load_scenario(resolve_scenario_path(name), [f"simulation.steps={steps}"])
     profiler = Profiler(interval=0.001)
@@ -160,7 +159,6 @@ def profile_closed_loop(name: str, steps: int, lines: int = 25) -> tuple[str, st
     simulate(scenario)
     session = profiler.stop()
     tree = profiler.output_text(unicode=False, color=False)
-    flat = profiler.output(ConsoleRenderer(unicode=False, color=False, flat=True))
 
     def head(text: str) -> str:
         body = text.splitlines()
@@ -175,7 +173,33 @@ def profile_closed_loop(name: str, steps: int, lines: int = 25) -> tuple[str, st
     shares = _shares(session)
     if shares:
         summary += "; " + ", ".join(f"{k} {v:.0%}" for k, v in shares.items())
-    return head(tree), head(flat), summary
+    return head(tree), _self_times(session, lines), summary
+
+
+def _self_times(session: Any, lines: int) -> str:
+    """Time spent in each function's own code (not in its callees), largest first.
+
+    pyinstrument puts a function's own time in a ``[self]`` child frame; it is credited to that
+    function here, so the table names the function (file and line) rather than only its file.
+    """
+    root = session.root_frame()
+    if root is None or root.time <= 0:
+        return ""
+    totals: dict[tuple[str, str, int], float] = {}
+
+    def visit(frame: Any) -> None:
+        real = [c for c in frame.children if c.function != "[self]"]
+        if frame.function != "[self]":
+            key = (frame.function, str(frame.file_path_short or ""), int(frame.line_no or 0))
+            totals[key] = totals.get(key, 0.0) + frame.time - sum(c.time for c in real)
+        for child in real:
+            visit(child)
+
+    visit(root)
+    ranked = sorted(totals.items(), key=lambda kv: -kv[1])[:lines]
+    return "\n".join(
+        f"{t:8.3f} s {t / root.time:6.1%}  {fn}  {file}:{line}" for (fn, file, line), t in ranked
+    )
 
 
 _PARTS = {

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/run.py            # full run (about 15-25 minutes on 2 cores)
+    python benchmarks/run.py            # full run (about 6-9 minutes on 2 cores)
     python benchmarks/run.py --quick    # smoke check, writes benchmarks/RESULTS-quick.md
 
 Sections: (1) FHOCP solves of every registered optimizer and a plain numpy GWO yardstick on
@@ -353,7 +353,8 @@ def _profile_section(res: Results) -> list[str]:
         tree,
         "```",
         "",
-        "Top of the flat view (time spent in each function itself):",
+        "Functions with the most self time (their own code, callees excluded; '<built-in>' are "
+        "numpy C calls):",
         "",
         "```text",
         flat,

@@ -91,7 +91,11 @@ def _solve(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[obj
     if setup.warm_start:
         warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
     t0 = time.perf_counter()
-    results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
+    symbolic = getattr(setup.optimizer, "minimize_problems", None)
+    if symbolic is not None:  # gradient solvers (ipopt) build a symbolic cost from the problems
+        results = symbolic(setup.model, setup.cost, problems, setup.bounds, rngs, objective)
+    else:
+        results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
     per_agent = (time.perf_counter() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
