@@ -62,7 +62,16 @@ def test_report_renders(bench):
     s = spread([1.0, 2.0, 3.0])
     loop = [LoopRow("example1-circle-cgwo-v1", "cgwo", 5, 15, s, s, s)]
     scaling = [ScalingRow(3, 2, 2, s, s), ScalingRow(10, 9, 2, spread([3.0, 4.0]), s)]
-    results = bench.Results(bench.QUICK, {"cpu": "x", "load": "0 0 0"}, [snap], refs, rows, loop,
-                            scaling, ("tree", "flat", "1.0"), 1.0)
+    results = bench.Results(
+        bench.QUICK,
+        {"cpu": "x", "load": "0 0 0"},
+        [snap],
+        refs,
+        rows,
+        loop,
+        scaling,
+        ("tree", "flat", "1.0"),
+        1.0,
+    )
     text = bench.render(results)
     assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text

@@ -342,14 +342,9 @@ def test_a_message_is_cut_to_three_short_lines(
     assert max(map(len, lines)) <= 305
 
 
-# --- hostile values that the loader accepts today (strict xfail: they pass once fixed) ------
+# --- hostile values that the loader accepts today (regression tests of fixed bugs) ------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: loader accepts simulation.steps beyond what numpy can allocate; "
-    "simulate() raises ValueError 'Maximum allowed dimension exceeded' -> exit 1",
-)
 def test_absurd_step_count_is_an_input_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -358,12 +353,6 @@ def test_absurd_step_count_is_an_input_error(
     assert code == 2
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: loader accepts astronomically large magnitudes; the run overflows and "
-    "summary.json refuses inf (ValueError in json.dumps) or the optimizer's box width is inf "
-    "(NaN candidates, IndexError in chaos.nudge) -> exit 1 after the whole run",
-)
 @pytest.mark.parametrize(
     "override",
     [
@@ -381,11 +370,6 @@ def test_astronomical_magnitudes_are_input_errors(
     assert code == 2
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: load_scenario lets tomllib's RecursionError on deeply nested arrays escape "
-    "(scenario.py) -> exit 1 'internal error' instead of 2",
-)
 def test_deeply_nested_toml_is_an_input_error(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -396,10 +380,6 @@ def test_deeply_nested_toml_is_an_input_error(
     assert_short_error(err)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: an integer beyond float range from --set reaches check_float -> OverflowError",
-)
 def test_huge_integer_from_set_is_an_input_error(capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = cli(capsys, "validate", SEED_NAME, "--set", f"uav.uav1.heading_deg={10**400}")
     assert code == 2
@@ -461,3 +441,15 @@ def test_reproduce_keeps_an_existing_report_folder_without_force(
     assert code == 2
     assert_short_error(err, "exists", "--force")
     assert [p.name for p in out.iterdir()] == ["precious.txt"]
+
+
+def test_an_output_folder_that_cannot_be_created_is_an_input_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    code, _, err = cli(capsys, "-q", "run", SEED_NAME, "--out", blocker / "run", "--no-figures",
+                       "--set", "simulation.steps=2")  # fmt: skip
+    assert code == 2
+    assert_short_error(err, "cannot create output folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]

@@ -391,11 +391,6 @@ def test_problem_optimizers_stay_in_the_box_with_a_broken_objective(
         assert setup.bounds.contains(result.x)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: Bounds accepts finite lower/upper whose width overflows to inf "
-    "(e.g. limits.accel_mps2 = [-1e308, 1e308]); candidates become NaN",
-)
 @pytest.mark.parametrize("name", POPULATION_OPTIMIZERS)
 def test_a_box_too_wide_for_floats_is_refused_or_respected(name: str) -> None:
     from swarmpc.errors import SwarmpcError

@@ -15,8 +15,7 @@ stopping at the first failure::
     python tests/test_fuzz_scenario.py 10000
 
 Inputs that hit a bug already reported (see ``KNOWN_BUGS``) are left out of the generated cases
-until the fix lands; each has a strict ``xfail`` test below that starts passing with the fix,
-at which point its entry in ``KNOWN_BUGS`` and its marker should be removed.
+until the fix lands; each fixed bug keeps a regression test below.
 """
 
 from __future__ import annotations
@@ -45,17 +44,9 @@ SEED_NAME = "example1-circle-cgwo-v1"
 SEED: dict[str, Any] = tomllib.loads(shipped_scenarios()[SEED_NAME].read_text(encoding="utf-8"))
 EXAMPLES = int(os.environ.get("SWARMPC_FUZZ_EXAMPLES", "300"))
 
-# Bugs found by this fuzzer and reported with their fix; the generator avoids them until then
-# (SWARMPC_FUZZ_KNOWN_BUGS=1 generates them anyway, to check a fix).
-KNOWN_BUGS = frozenset(
-    {
-        "int-beyond-float",  # check_float / check_pair / check_real: OverflowError
-        "line-break-in-key",  # check_keys puts the raw key into the field name
-        "deep-negation",  # rules: "!" * 1000 + "E1" -> RecursionError in _labels
-    }
-    if not os.environ.get("SWARMPC_FUZZ_KNOWN_BUGS")
-    else ()
-)
+# Bugs found by this fuzzer and not yet fixed; the generator avoids them until the fix lands.
+# All three found so far are fixed (int-beyond-float, line-break-in-key, deep-negation).
+KNOWN_BUGS: frozenset[str] = frozenset()
 
 # Characters str.splitlines() breaks on.
 _LINE_BREAKS = "\n\r\v\f\x1c\x1d\x1e\x85\u2028\u2029"
@@ -183,7 +174,7 @@ def mutated_scenarios(draw: st.DrawFn) -> dict[str, Any]:
         paths = list(_paths(data))
         path = draw(st.sampled_from(paths))
         node = _get(data, path)
-        parent = _get(data, path[:-1]) if path else None
+        parent: Any = _get(data, path[:-1]) if path else None
         kind = draw(st.sampled_from(MUTATIONS))
         if kind == "replace" and path:
             value = draw(rules) if path[-1] == "rule" and draw(st.booleans()) else draw(values)
@@ -285,18 +276,13 @@ def test_load_scenario_takes_any_bytes(text: bytes) -> None:
             assert isinstance(scenario, Scenario)
 
 
-# --- bugs found by the fuzzer (strict xfail: they start passing when the fix lands) ---------
+# --- bugs found by the fuzzer (regression tests of the fixes) ---------
 
 
 def _seed() -> dict[str, Any]:
     return copy.deepcopy(SEED)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: check_float/check_pair (scenario_schema.py) and check_real (optimizers/base.py) "
-    "call math.isfinite/float on ints beyond float range -> OverflowError",
-)
 @pytest.mark.parametrize(
     "where",
     ["heading", "position", "dt", "limits", "cgwo"],
@@ -317,22 +303,12 @@ def test_int_beyond_float_range_is_a_scenario_error(where: str) -> None:
     assert outcome(data) == "rejected"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: check_keys (scenario_schema.py) puts an unknown key into the field name raw, "
-    "so a key with line breaks gives a message of more than three lines",
-)
 def test_unknown_key_with_line_breaks_gives_a_short_message() -> None:
     data = _seed()
     data["simulation"]["a\nb\nc\nd\ne"] = 1
     assert outcome(data) == "rejected"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: rules.py builds one _Not per '!' and walks the tree recursively "
-    "(_labels/_evaluate/_render), so '!' * 1000 + 'E1' raises RecursionError",
-)
 def test_many_negations_in_a_rule_are_handled() -> None:
     data = _seed()
     data["trigger"] = {"enabled": True, "rule": "!" * 5000 + "E2"}

@@ -270,12 +270,6 @@ def test_a_signal_during_reproduce_leaves_a_complete_report_or_none(
         assert (tmp_path / "out" / "report.md").is_file()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="bug: reproduce.py leaves its ProcessPoolExecutor with `with`, whose shutdown waits "
-    "for every submitted run, so SIGTERM/Ctrl-C with --jobs > 1 only takes effect once all "
-    "runs have finished (47 s for two 200-step runs)",
-)
 def test_sigterm_stops_a_parallel_reproduce_promptly(tmp_path: Path) -> None:
     pytest.importorskip("swarmpc.reproduce", reason="swarmpc.reproduce is not written yet")
     process = subprocess.Popen(

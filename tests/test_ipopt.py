@@ -55,20 +55,33 @@ def zone_scenario(**changes) -> Scenario:
     uavs = []
     for k, (lat, speed) in enumerate(((1000.0, 195.0), (0.0, 135.0), (-1000.0, 84.0))):
         pos = lat * left + 40.0 * k * ahead
-        uavs.append({"name": f"uav{k + 1}", "position_m": pos.tolist(),
-                     "heading_deg": 30.0 + 3.0 * k, "speed_mps": speed})
+        uavs.append(
+            {
+                "name": f"uav{k + 1}",
+                "position_m": pos.tolist(),
+                "heading_deg": 30.0 + 3.0 * k,
+                "speed_mps": speed,
+            }
+        )
     centre = 1000.0 * left + 1900.0 * ahead
     data = {
         "name": "test-zone-v1",
         "simulation": {"dt_s": 0.5, "steps": 5, "seed": 0},
         "uav": uavs,
         "communication": {"links": [["uav1", "uav2"], ["uav2", "uav3"]]},
-        "reference": {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 30.0,
-                      "speed_mps": 135.0},
-        "formation": {"offsets_m": {"uav1": [0.0, 1000.0], "uav2": [0.0, 0.0],
-                                    "uav3": [0.0, -1000.0]}},
-        "no_fly_zone": [{"center_m": centre.tolist(), "radius_m": 1500.0, "safe_factor": 1.5},
-                        {"center_m": (centre + 6000.0 * ahead).tolist(), "radius_m": 800.0}],
+        "reference": {
+            "kind": "line",
+            "start_m": [0.0, 0.0],
+            "heading_deg": 30.0,
+            "speed_mps": 135.0,
+        },
+        "formation": {
+            "offsets_m": {"uav1": [0.0, 1000.0], "uav2": [0.0, 0.0], "uav3": [0.0, -1000.0]}
+        },
+        "no_fly_zone": [
+            {"center_m": centre.tolist(), "radius_m": 1500.0, "safe_factor": 1.5},
+            {"center_m": (centre + 6000.0 * ahead).tolist(), "radius_m": 800.0},
+        ],
         "mpc": {"horizon": 10},
     }
     for dotted, value in changes.items():
@@ -124,8 +137,12 @@ def test_symbolic_cost_equals_numpy_next_to_a_zone(ca):
 
 def test_symbolic_cost_equals_numpy_with_bands_effort_rate_and_rk4(ca):
     scenario = zone_scenario(
-        cost__effort=0.3, cost__rate=0.7, cost__terminal=2.0,
-        formation__distance_band_m=40.0, formation__angle_band_deg=2.0, mpc__integrator="rk4",
+        cost__effort=0.3,
+        cost__rate=0.7,
+        cost__terminal=2.0,
+        formation__distance_band_m=40.0,
+        formation__angle_band_deg=2.0,
+        mpc__integrator="rk4",
     )
     assert scenario.formation.distance_band_m == 40.0 and scenario.mpc.integrator == "rk4"
     terms = assert_symbolic_equals_numpy(scenario, count=60, seed=7)
@@ -177,8 +194,9 @@ def test_ipopt_solves_inside_the_box_and_beats_the_warm_start(ca, scenario):
     for k, r in enumerate(results):
         assert setup.bounds.contains(r.x)
         assert r.cost <= warm_cost[k]
-        assert r.cost == pytest.approx(objective(np.asarray(r.x)[None, None].repeat(
-            len(problems), axis=0))[k, 0], rel=1e-12)
+        assert r.cost == pytest.approx(
+            objective(np.asarray(r.x)[None, None].repeat(len(problems), axis=0))[k, 0], rel=1e-12
+        )
         assert r.evaluations > 30 + 4
         assert r.stop_reason.startswith("ipopt: ")
         assert np.all(np.diff(r.trace) <= 0) and r.trace.shape == (2,)

@@ -10,13 +10,11 @@ Candidate data (:class:`Candidates`) has shape ``(..., B, H, ·)``; what the UAV
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
-
-from .formation import wrap_angle
 
 __all__ = [
     "NO_FLY_INSIDE_PENALTY",
@@ -98,17 +96,63 @@ def no_fly_penalty(position: np.ndarray, heading: np.ndarray, zones: NoFlyZones)
     return np.where(d <= radius, NO_FLY_INSIDE_PENALTY, out)
 
 
-@dataclass(frozen=True)
 class Candidates:
     """Rolled-out candidates of one UAV.
 
-    ``positions (..., B, H, 2)`` m and ``headings (..., B, H)`` rad at k = 1..H;
-    ``controls (..., B, H, 2)`` the inputs [a, ω] applied at k = 0..H−1.
+    Stored as contiguous components, each ``(..., B, H)``: positions ``x``, ``y`` (m) and
+    ``headings`` (rad) at k = 1..H, inputs ``accel`` (m/s²) and ``yaw_rate`` (rad/s) applied at
+    k = 0..H−1. Build from ``positions (..., B, H, 2)``, ``headings`` and
+    ``controls (..., B, H, 2)``, or from the components by keyword. Intermediate results shared
+    by several terms (link geometry, centre error) are computed once and kept in ``cache``.
     """
 
-    positions: np.ndarray
-    headings: np.ndarray
-    controls: np.ndarray
+    __slots__ = ("accel", "cache", "headings", "x", "y", "yaw_rate")
+
+    def __init__(
+        self,
+        positions: np.ndarray | None = None,
+        headings: np.ndarray | None = None,
+        controls: np.ndarray | None = None,
+        *,
+        x: np.ndarray | None = None,
+        y: np.ndarray | None = None,
+        accel: np.ndarray | None = None,
+        yaw_rate: np.ndarray | None = None,
+    ) -> None:
+        if positions is not None:
+            x, y = positions[..., 0], positions[..., 1]
+        if controls is not None:
+            accel, yaw_rate = controls[..., 0], controls[..., 1]
+        if x is None or y is None or headings is None or accel is None or yaw_rate is None:
+            raise TypeError("Candidates needs positions (or x, y), headings and controls")
+        self.x = np.ascontiguousarray(x, dtype=float)
+        self.y = np.ascontiguousarray(y, dtype=float)
+        self.headings = np.asarray(headings, dtype=float)
+        self.accel = np.asarray(accel, dtype=float)
+        self.yaw_rate = np.asarray(yaw_rate, dtype=float)
+        self.cache: dict[str, Any] = {}
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Positions ``(..., B, H, 2)``."""
+        return np.stack((self.x, self.y), axis=-1)
+
+    @property
+    def controls(self) -> np.ndarray:
+        """Inputs ``(..., B, H, 2)``."""
+        return np.stack((self.accel, self.yaw_rate), axis=-1)
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """``(..., B)``."""
+        return self.x.shape[:-1]
+
+    def memo(self, key: str, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per candidate set and key."""
+        hit = self.cache.get(key)
+        if hit is None:
+            hit = self.cache[key] = compute()
+        return hit
 
 
 @dataclass(frozen=True)
@@ -170,7 +214,11 @@ class LocalData:
 
 
 class CostTerm(Protocol):
-    """A named cost term: unweighted, non-negative cost per candidate, shape ``(..., B)``."""
+    """A named cost term: unweighted, non-negative cost per candidate, shape ``(..., B)``.
+
+    A term that is a sum over the horizon also offers ``per_step(cand, data) -> (..., B, H)``
+    so that :class:`CostFunction` sums all weighted terms over the horizon once.
+    """
 
     @property
     def name(self) -> str: ...
@@ -178,11 +226,36 @@ class CostTerm(Protocol):
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray: ...
 
 
-def _link_geometry(cand: Candidates, data: LocalData) -> tuple[np.ndarray, np.ndarray]:
-    """Vectors from UAV i to each neighbour: dx, dy of shape ``(..., B, J, H)``."""
-    nb = data.neighbour_positions[..., None, :, :, :]  # (..., 1, J, H, 2)
-    own = cand.positions[..., :, None, :, :]  # (..., B, 1, H, 2)
-    return nb[..., 0] - own[..., 0], nb[..., 1] - own[..., 1]
+def _squared(err: np.ndarray, width: float) -> np.ndarray:
+    """ρ(e; δ)² elementwise (no abs needed when δ = 0)."""
+    if width != 0.0:
+        err = np.maximum(np.abs(err) - width, 0.0)
+    return err * err
+
+
+def _neighbour_sum(
+    data: LocalData, per_link: Callable[[int], np.ndarray], shape: tuple[int, ...]
+) -> np.ndarray:
+    """Σ_j mask_j · per_link(j) over neighbours, each ``(..., B, H)``; zeros if J = 0."""
+    mask = data.neighbour_mask
+    total: np.ndarray | None = None
+    for j in range(mask.shape[-1]):
+        value = per_link(j)
+        m = mask[..., j]
+        if not np.all(m == 1.0):
+            value = value * m[..., None, None]
+        total = value if total is None else total + value
+    return np.zeros(shape) if total is None else total
+
+
+def _link_vectors(cand: Candidates, data: LocalData, j: int) -> tuple[np.ndarray, np.ndarray]:
+    """Vector from UAV i to neighbour j, dx and dy ``(..., B, H)`` (cached per candidate set)."""
+
+    def compute() -> tuple[np.ndarray, np.ndarray]:
+        nb = data.neighbour_positions[..., j, None, :, :]  # (..., 1, H, 2)
+        return nb[..., 0] - cand.x, nb[..., 1] - cand.y
+
+    return cand.memo(f"link{j}-{id(data)}", compute)
 
 
 @dataclass(frozen=True)
@@ -193,13 +266,19 @@ class DistanceTerm:
     band: float = 0.0
     name: str = "distance"
 
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        inv = 1.0 / (self.scale * self.scale)
+
+        def link(j: int) -> np.ndarray:
+            dx, dy = _link_vectors(cand, data, j)
+            dist = np.sqrt(dx * dx + dy * dy)
+            dist -= data.desired_distance[..., j, None, None]
+            return _squared(dist, self.band)
+
+        return _neighbour_sum(data, link, cand.x.shape) * inv
+
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        dx, dy = _link_geometry(cand, data)
-        err = band(
-            np.sqrt(dx * dx + dy * dy) - data.desired_distance[..., None, :, None], self.band
-        )
-        per_link = (err * err).sum(axis=-1) * data.neighbour_mask[..., None, :]
-        return per_link.sum(axis=-1) / (self.scale * self.scale)
+        return self.per_step(cand, data).sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -210,26 +289,42 @@ class AngleTerm:
     band: float = 0.0
     name: str = "angle"
 
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        inv = 1.0 / (self.scale * self.scale)
+        # wrap(β_ij − φ) with φ = θ_ref + β_des is the angle of the link vector rotated by −φ;
+        # one arctan2 of the rotated vector gives it in (−π, π] without a separate wrap.
+        phi = data.reference_heading[..., None, :] + data.desired_bearing[..., :, None]
+        cos_phi, sin_phi = np.cos(phi), np.sin(phi)  # (..., J, H)
+
+        def link(j: int) -> np.ndarray:
+            dx, dy = _link_vectors(cand, data, j)
+            c = cos_phi[..., j, None, :]
+            s = sin_phi[..., j, None, :]
+            err = np.arctan2(dy * c - dx * s, dx * c + dy * s)
+            return _squared(err, self.band)
+
+        return _neighbour_sum(data, link, cand.x.shape) * inv
+
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        dx, dy = _link_geometry(cand, data)
-        target = (
-            data.reference_heading[..., None, None, :] + data.desired_bearing[..., None, :, None]
-        )
-        err = band(wrap_angle(np.arctan2(dy, dx) - target), self.band)
-        per_link = (err * err).sum(axis=-1) * data.neighbour_mask[..., None, :]
-        return per_link.sum(axis=-1) / (self.scale * self.scale)
+        return self.per_step(cand, data).sum(axis=-1)
 
 
 def centre_error_squared(cand: Candidates, data: LocalData) -> np.ndarray:
-    """‖p̂_c(k) − r_p(t+k)‖², shape ``(..., B, H)``."""
-    inv_n = 1.0 / data.n_uavs
-    ex = (cand.positions[..., 0] + data.others_position_sum[..., None, :, 0]) * inv_n - (
-        data.reference_position[..., None, :, 0]
-    )
-    ey = (cand.positions[..., 1] + data.others_position_sum[..., None, :, 1]) * inv_n - (
-        data.reference_position[..., None, :, 1]
-    )
-    return ex * ex + ey * ey
+    """‖p̂_c(k) − r_p(t+k)‖², shape ``(..., B, H)`` (cached per candidate set)."""
+
+    def compute() -> np.ndarray:
+        inv_n = 1.0 / data.n_uavs
+        target = data.reference_position - data.others_position_sum * inv_n  # (..., H, 2)
+        ex = cand.x * inv_n
+        ex -= target[..., None, :, 0]
+        ey = cand.y * inv_n
+        ey -= target[..., None, :, 1]
+        ex *= ex
+        ey *= ey
+        ex += ey
+        return ex
+
+    return cand.memo(f"centre{id(data)}", compute)
 
 
 @dataclass(frozen=True)
@@ -239,8 +334,11 @@ class TrackingTerm:
     scale: float
     name: str = "tracking"
 
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        return centre_error_squared(cand, data) * (1.0 / (self.scale * self.scale))
+
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        return centre_error_squared(cand, data).sum(axis=-1) / (self.scale * self.scale)
+        return self.per_step(cand, data).sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -251,7 +349,7 @@ class TerminalTerm:
     name: str = "terminal"
 
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        return centre_error_squared(cand, data)[..., -1] / (self.scale * self.scale)
+        return centre_error_squared(cand, data)[..., -1] * (1.0 / (self.scale * self.scale))
 
 
 @dataclass(frozen=True)
@@ -261,10 +359,15 @@ class NoFlyTerm:
     zones: NoFlyZones
     name: str = "no_fly"
 
-    def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray | None:
         if len(self.zones) == 0:
-            return np.zeros(cand.positions.shape[:-2])
-        return no_fly_penalty(cand.positions, cand.headings, self.zones).sum(axis=(-1, -2))
+            return None  # nothing to add
+        pos = np.stack((cand.x, cand.y), axis=-1)
+        return no_fly_penalty(pos, cand.headings, self.zones).sum(axis=-1)
+
+    def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        value = self.per_step(cand, data)
+        return np.zeros(cand.shape) if value is None else value.sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -275,10 +378,13 @@ class EffortTerm:
     yaw_rate_max: float
     name: str = "effort"
 
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        a = cand.accel / self.accel_max
+        w = cand.yaw_rate / self.yaw_rate_max
+        return a * a + w * w
+
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        a = cand.controls[..., 0] / self.accel_max
-        w = cand.controls[..., 1] / self.yaw_rate_max
-        return (a * a + w * w).sum(axis=-1)
+        return self.per_step(cand, data).sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -289,15 +395,26 @@ class RateTerm:
     yaw_rate_range: float
     name: str = "rate"
 
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        prev = data.previous_control[..., None, None, :]  # (..., 1, 1, 2)
+        out = np.empty(cand.x.shape)
+        for series, k, scale in (
+            (cand.accel, 0, self.accel_range),
+            (cand.yaw_rate, 1, self.yaw_rate_range),
+        ):
+            delta = np.empty(series.shape)
+            delta[..., 0] = series[..., 0] - prev[..., 0, k]
+            np.subtract(series[..., 1:], series[..., :-1], out=delta[..., 1:])
+            delta *= 1.0 / scale
+            delta *= delta
+            if k == 0:
+                out[...] = delta
+            else:
+                out += delta
+        return out
+
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        prev = np.broadcast_to(
-            data.previous_control[..., None, None, :], (*cand.controls.shape[:-2], 1, 2)
-        )
-        full = np.concatenate((prev, cand.controls), axis=-2)
-        delta = np.diff(full, axis=-2)
-        a = delta[..., 0] / self.accel_range
-        w = delta[..., 1] / self.yaw_rate_range
-        return (a * a + w * w).sum(axis=-1)
+        return self.per_step(cand, data).sum(axis=-1)
 
 
 @dataclass(frozen=True)
@@ -316,16 +433,32 @@ class CostFunction:
     weights: Mapping[str, float]
 
     def total(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        """Weighted cost J_i per candidate, shape ``(..., B)``; non-finite values become +inf."""
+        """Weighted cost J_i per candidate, shape ``(..., B)``; non-finite values become +inf.
+
+        Terms with a ``per_step`` method are weighted per horizon step and summed over the
+        horizon once; the others (the terminal term) are added per candidate.
+        """
+        steps: np.ndarray | None = None
         total: np.ndarray | None = None
         for term in self.terms:
             w = self.weights[term.name]
             if w == 0.0:
                 continue
-            value = w * term(cand, data)
-            total = value if total is None else total + value
+            per_step = getattr(term, "per_step", None)
+            if per_step is not None:
+                value = per_step(cand, data)
+                if value is None:
+                    continue
+                value = value * w if w != 1.0 else value
+                steps = value if steps is None else steps + value
+            else:
+                value = w * term(cand, data)
+                total = value if total is None else total + value
+        if steps is not None:
+            summed = steps.sum(axis=-1)
+            total = summed if total is None else summed + total
         if total is None:
-            return np.zeros(cand.positions.shape[:-2])
+            return np.zeros(cand.shape)
         return np.where(np.isfinite(total), total, np.inf)
 
     def breakdown(self, cand: Candidates, data: LocalData) -> dict[str, np.ndarray]:

@@ -22,6 +22,13 @@ def _show(value: Any) -> str:
     return text
 
 
+def _show_field(field: str) -> str:
+    """``field`` on one short line: control characters escaped, long names cut."""
+    if not field.isprintable():
+        field = "".join(c if c.isprintable() else repr(c)[1:-1] for c in field)
+    return field if len(field) <= 120 else field[:117] + "..."
+
+
 class ScenarioError(SwarmpcError, ValueError):
     """A scenario field holds a value that is not allowed.
 
@@ -39,7 +46,7 @@ class ScenarioError(SwarmpcError, ValueError):
         self.field = field
         self.value = value
         self.expected = expected
-        super().__init__(f"{field}: got {_show(value)}, expected {expected}")
+        super().__init__(f"{_show_field(field)}: got {_show(value)}, expected {expected}")
 
 
 class StateError(SwarmpcError, ValueError):

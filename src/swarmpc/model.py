@@ -114,6 +114,62 @@ class UAVModel:
             out[..., k + 1, :] = self.step(out[..., k, :], controls[..., k, :])
         return out
 
+    def rollout_positions(
+        self, z0: np.ndarray, accel: np.ndarray, yaw_rate: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions and headings at k = 1..H for separate input sequences.
+
+        ``z0 (..., 4)``; ``accel`` and ``yaw_rate`` ``(..., H)``. Returns ``x``, ``y`` (m) and
+        ``θ`` (rad), each contiguous ``(..., H)`` — the layout the cost terms work on.
+        """
+        if self.integrator != "euler":
+            traj = self.rollout(z0, np.stack((accel, yaw_rate), axis=-1))[..., 1:, :]
+            return (
+                np.ascontiguousarray(traj[..., X]),
+                np.ascontiguousarray(traj[..., Y]),
+                np.ascontiguousarray(traj[..., THETA]),
+            )
+        dt = self.dt
+        horizon = accel.shape[-1]
+        lead = np.broadcast_shapes(z0.shape[:-1], accel.shape[:-1])
+        # θ_k and v_k for k = 0..H−1 drive the position at k+1 (forward Euler). Arrays are
+        # kept contiguous: numpy's vectorised cos/sin are several times slower on strided views.
+        head = np.empty((*lead, horizon))
+        head[..., 0] = z0[..., THETA]
+        np.multiply(yaw_rate[..., :-1], dt, out=head[..., 1:])
+        np.cumsum(head, axis=-1, out=head)
+        theta = np.empty((*lead, horizon))
+        theta[..., :-1] = head[..., 1:]
+        theta[..., -1] = head[..., -1] + yaw_rate[..., -1] * dt
+        speed = np.empty((*lead, horizon))
+        speed[..., 0] = z0[..., V]
+        np.multiply(accel[..., :-1], dt, out=speed[..., 1:])
+        # Without clipping the speed is a running sum (the same additions in the same order as
+        # the step-by-step loop); only sequences that leave the speed box need the loop.
+        np.cumsum(speed, axis=-1, out=speed)
+        lo, hi = self.speed_min, self.speed_max
+        flat = speed.reshape(-1, horizon)
+        outside = np.flatnonzero(np.any((flat < lo) | (flat > hi), axis=-1))
+        if outside.size:
+            sub = flat[outside]
+            dv = np.broadcast_to(accel, speed.shape).reshape(-1, horizon)[outside] * dt
+            for k in range(horizon - 1):
+                nxt = sub[:, k + 1]
+                np.add(sub[:, k], dv[:, k], out=nxt)
+                np.maximum(nxt, lo, out=nxt)
+                np.minimum(nxt, hi, out=nxt)
+            flat[outside] = sub
+        speed *= dt
+        px = np.cos(head)
+        px *= speed
+        px[..., 0] += z0[..., X]
+        np.cumsum(px, axis=-1, out=px)
+        py = np.sin(head)
+        py *= speed
+        py[..., 0] += z0[..., Y]
+        np.cumsum(py, axis=-1, out=py)
+        return px, py, theta
+
     def _rollout_euler(self, z0: np.ndarray, controls: np.ndarray, horizon: int) -> np.ndarray:
         # Euler: θ and the position are running sums, so trigonometry is taken once per step
         # on whole arrays; only the clipped speed needs the sequential loop.

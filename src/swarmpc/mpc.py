@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .costs import Candidates, CostFunction, LocalData
-from .model import THETA, UAVModel
+from .model import UAVModel
 from .optimizers.base import Bounds
 
 __all__ = ["LocalProblem", "Plan", "batched_objective", "control_bounds", "decode", "encode"]
@@ -96,9 +96,10 @@ class LocalProblem:
 
 def candidates_from(model: UAVModel, states: np.ndarray, x: np.ndarray, horizon: int) -> Candidates:
     """Roll out decision vectors ``x (..., B, 2H)`` from ``states (..., 4)``."""
-    controls = decode(x, horizon)
-    traj = model.rollout(states[..., None, :], controls)
-    return Candidates(traj[..., 1:, :2], traj[..., 1:, THETA], controls)
+    accel = x[..., :horizon]
+    yaw_rate = x[..., horizon:]
+    px, py, heading = model.rollout_positions(states[..., None, :], accel, yaw_rate)
+    return Candidates(x=px, y=py, headings=heading, accel=accel, yaw_rate=yaw_rate)
 
 
 def batched_objective(

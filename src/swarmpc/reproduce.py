@@ -9,9 +9,10 @@ and renamed into place at the end.
 from __future__ import annotations
 
 import logging
+import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,13 @@ def _run_one(spec: RunSpec, folder: Path, overrides: Sequence[str]) -> tuple[str
     return spec.label, result.wall_time_s
 
 
+def _worker_init() -> None:
+    # Interrupts are the parent's business: it stops the workers (SIGTERM, which must kill a
+    # worker at once and silently) and then cleans up.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _select(only: Sequence[str]) -> list[RunSpec]:
     from .errors import SwarmpcError
 
@@ -132,14 +140,20 @@ def reproduce(
                     walls[label] = wall
                     bar.update(1)
             else:
-                with ProcessPoolExecutor(max_workers=jobs) as pool:
-                    futures = [pool.submit(_run_one, s, runs_dir, overrides) for s in specs]
-                    for fut in futures:
-                        label, wall = fut.result()
+                pool = multiprocessing.get_context().Pool(jobs, initializer=_worker_init)
+                try:
+                    pending = [pool.apply_async(_run_one, (s, runs_dir, overrides)) for s in specs]
+                    for result in pending:
+                        label, wall = result.get()
                         walls[label] = wall
                         bar.update(1)
                         if on_run_done is not None:
                             on_run_done(label)
+                finally:
+                    # Stop every worker before atomic_folder removes the folder they write in
+                    # (Ctrl-C, SIGTERM or a failed run); after a success this only reaps them.
+                    pool.terminate()
+                    pool.join()
         finally:
             bar.close()
         sections, table = _build_report(tmp, [s.label for s in specs], walls)

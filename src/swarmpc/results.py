@@ -244,19 +244,24 @@ def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
     target = Path(target)
     if target.exists() and not force:
         raise SwarmpcError(f"output folder {target} exists; pass --force to replace it")
+    tmp: Path | None = None
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        tmp = _make_temp_folder(target)
-    except OSError as error:
-        reason = error.strerror or type(error).__name__
-        raise SwarmpcError(f"cannot create output folder {target}: {reason}") from None
-    try:
+        # Created with signals deferred, so that once the folder exists `tmp` names it and
+        # the clean-up below sees it (a signal right after mkdir would otherwise leak it).
+        with _deferred_signals():
+            try:
+                target.parent.mkdir(parents=True, exist_ok=True)
+                tmp = _make_temp_folder(target)
+            except OSError as error:
+                reason = error.strerror or type(error).__name__
+                raise SwarmpcError(f"cannot create output folder {target}: {reason}") from None
         yield tmp
         with _deferred_signals():
             _commit(tmp, target)
     except BaseException:
-        with _deferred_signals():
-            shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            with _deferred_signals():
+                shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 

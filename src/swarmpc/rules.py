@@ -302,9 +302,11 @@ class _Parser:
     def parse_not(self, depth: int) -> _Node:
         negations = 0
         while self.peek()[0] == "!":
-            self.take()
+            token = self.take()
             negations += 1
-        node = self.parse_atom(depth)
+            if depth + negations > _MAX_DEPTH:
+                raise self.fail(f"'!' and parentheses nested deeper than {_MAX_DEPTH}", token)
+        node = self.parse_atom(depth + negations)
         for _ in range(negations):
             node = _Not(node)
         return node

@@ -281,6 +281,10 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
         raise ScenarioError(f"{path}:{line}", snippet, "UTF-8 encoded text") from None
     try:
         data = tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(
+            str(path), "(arrays or tables nested too deeply)", "TOML nested less deeply"
+        ) from None
     except tomllib.TOMLDecodeError as error:
         match = re.search(r"at line (\d+)", str(error))
         lines = text.splitlines() or [""]
@@ -399,7 +403,7 @@ def _parse_value(text: str) -> Any:
     """A TOML value if ``text`` is one (``3``, ``[80, 210]``, ``true``), else the plain string."""
     try:
         parsed = tomllib.loads(f"v = {text}")
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text.strip()
     if set(parsed) != {"v"}:
         return text.strip()

@@ -68,6 +68,12 @@ MISSING: Any = _Missing()
 """Stand-in passed to a config class for a required key the file lacks."""
 
 MAX_NAME_LENGTH = 64
+# Beyond these, squared distances and products in the cost and the metrics come near float
+# overflow long before anything physical (1e9 m is 2.6 times the distance to the Moon).
+MAX_COORDINATE_M = 1.0e9
+MAX_DT_S = 3600.0
+MAX_STEPS = 10**9
+MAX_LIMIT = {"accel_mps2": 1.0e4, "yaw_rate_radps": 1.0e2, "speed_mps": 1.0e5}
 
 
 def _expect(value: Any, expected: str) -> str:
@@ -77,6 +83,16 @@ def _expect(value: Any, expected: str) -> str:
 def _is_number(value: Any) -> bool:
     # bool is an int subclass, but `true` is never a number in a scenario.
     return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _is_finite_number(value: Any) -> bool:
+    """A number (not a bool) that is finite as a float; an int beyond float range is not."""
+    if not _is_number(value):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # e.g. 10**400: TOML integers are unbounded in tomllib
+        return False
 
 
 def listing(items: Iterable[str], limit: int = 10) -> str:
@@ -102,7 +118,7 @@ def check_float(
         if bound is not None
     ]
     expected = _expect(value, "a finite number" + (" " + " and ".join(bounds) if bounds else ""))
-    if not _is_number(value) or not math.isfinite(value):
+    if not _is_finite_number(value):
         raise ScenarioError(field, value, expected)
     number = float(value)
     if (
@@ -165,9 +181,17 @@ def check_pair(field: str, value: Any) -> tuple[float, float]:
     expected = _expect(value, "a pair of finite numbers [a, b]")
     if not isinstance(value, list | tuple) or len(value) != 2:
         raise ScenarioError(field, value, expected)
-    if not all(_is_number(v) and math.isfinite(v) for v in value):
+    if not all(_is_finite_number(v) for v in value):
         raise ScenarioError(field, value, expected)
     return float(value[0]), float(value[1])
+
+
+def check_position(field: str, value: Any) -> tuple[float, float]:
+    """Check an ``[x, y]`` pair in m within ±MAX_COORDINATE_M."""
+    x, y = check_pair(field, value)
+    if max(abs(x), abs(y)) > MAX_COORDINATE_M:
+        raise ScenarioError(field, value, f"a pair [x, y] within ±{MAX_COORDINATE_M:g} m")
+    return x, y
 
 
 def check_interval(
@@ -287,10 +311,14 @@ class SimulationConfig(_Table):
     """``[simulation]``: sampling period ``dt_s`` (s), number of ``steps``, master ``seed``."""
 
     _where = "simulation"
-    _checks = _checked(dt_s=_float(gt=0), steps=_int(ge=1), seed=_int(ge=0))
+    _checks = _checked(dt_s=_float(gt=0, le=MAX_DT_S), steps=_int(ge=1), seed=_int(ge=0))
     dt_s: float = 0.5
     steps: int
     seed: int = 0
+
+    def _validate(self) -> None:
+        if self.steps > MAX_STEPS:
+            raise ScenarioError("simulation.steps", self.steps, f"at most {MAX_STEPS:,} steps")
 
 
 # Zero input must be feasible: with u = 0 a UAV holds its speed and heading.
@@ -307,6 +335,13 @@ class LimitsConfig(_Table):
         yaw_rate_radps=_input_box,
         speed_mps=functools.partial(check_interval, min_ge=0.0),
     )
+
+    def _validate(self) -> None:
+        for name, bound in MAX_LIMIT.items():
+            low, high = getattr(self, name)
+            if max(abs(low), abs(high)) > bound:
+                raise ScenarioError(f"limits.{name}", [low, high], f"values within ±{bound:g}")
+
     accel_mps2: tuple[float, float] = (-5.0, 5.0)
     yaw_rate_radps: tuple[float, float] = (-0.1, 0.1)
     speed_mps: tuple[float, float] = (80.0, 200.0)
@@ -319,7 +354,7 @@ class UAVConfig(_Table):
     _where = "uav"
     _checks = _checked(
         name=check_name,
-        position_m=check_pair,
+        position_m=check_position,
         heading_deg=check_float,
         speed_mps=_float(ge=0),
     )
@@ -373,8 +408,8 @@ class CircleReferenceConfig(ReferenceConfig):
 
     kind = "circle"
     _checks = _checked(
-        center_m=check_pair,
-        radius_m=_float(gt=0),
+        center_m=check_position,
+        radius_m=_float(gt=0, le=MAX_COORDINATE_M),
         speed_mps=_float(gt=0),
         clockwise=check_bool,
         start_angle_deg=check_float,
@@ -391,7 +426,7 @@ class LineReferenceConfig(ReferenceConfig):
     """``kind = "line"``: uniform straight motion from ``start_m`` along ``heading_deg``."""
 
     kind = "line"
-    _checks = _checked(start_m=check_pair, heading_deg=check_float, speed_mps=_float(gt=0))
+    _checks = _checked(start_m=check_position, heading_deg=check_float, speed_mps=_float(gt=0))
     start_m: tuple[float, float]
     heading_deg: float
     speed_mps: float
@@ -429,7 +464,7 @@ class FormationConfig(_Table):
         for name, offset in raw:
             if check_name("formation.offsets_m", name) in offsets:
                 raise ScenarioError("formation.offsets_m", name, "each UAV name once")
-            offsets[name] = check_pair(f"formation.offsets_m.{name}", offset)
+            offsets[name] = check_position(f"formation.offsets_m.{name}", offset)
         _set(self, "offsets_m", tuple(offsets.items()))
 
     @property
@@ -481,7 +516,11 @@ class NoFlyZoneConfig(_Table):
     """One ``[[no_fly_zone]]``: circle ``center_m``, ``radius_m``; d_safe = factor · radius."""
 
     _where = "no_fly_zone"
-    _checks = _checked(center_m=check_pair, radius_m=_float(gt=0), safe_factor=_float(gt=1))
+    _checks = _checked(
+        center_m=check_position,
+        radius_m=_float(gt=0, le=MAX_COORDINATE_M),
+        safe_factor=_float(gt=1, le=1e3),
+    )
     center_m: tuple[float, float]
     radius_m: float
     safe_factor: float = 1.5

@@ -42,6 +42,10 @@ class Bounds:
             )
         if not (np.isfinite(lower).all() and np.isfinite(upper).all()):
             raise StateError("bounds: lower and upper must be finite")
+        with np.errstate(over="ignore"):
+            width = upper - lower
+        if not np.isfinite(width).all():
+            raise StateError("bounds: upper - lower must be finite (the box is too wide)")
         if not (lower < upper).all():
             raise StateError("bounds: lower < upper must hold in every dimension")
         object.__setattr__(self, "lower", readonly(lower))

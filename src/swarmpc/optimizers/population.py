@@ -114,8 +114,12 @@ def check_real(
     """A finite real in ``[low, high]`` (``(low, high]`` with ``open_low``), as a float."""
     ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
     if ok:
-        value = float(value)
-        ok = math.isfinite(value) and (value > low if open_low else value >= low) and value <= high
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond float range
+            number = math.nan
+        ok = math.isfinite(number) and (number > low if open_low else number >= low)
+        ok = ok and number <= high
     if not ok:
         left = "(" if open_low else "["
         expected = (
