@@ -18,6 +18,7 @@ import numpy as np
 
 from .costs import CostFunction, LocalData, NoFlyZones
 from .formation import wrap_angle
+from .kernels import KernelCost
 from .messages import PlanMessage, RelayBuffer
 from .model import THETA, UAVModel
 from .mpc import LocalProblem, Plan, batched_objective, decode, encode
@@ -54,6 +55,7 @@ class AgentSpec:
     policy: TriggerPolicy
     relay_delay_steps: int = 0
     warm_start: bool = True
+    kernel: KernelCost | None = None
 
 
 @dataclass
@@ -231,7 +233,8 @@ class Agent:
     def evaluate(self, step: int, x: np.ndarray) -> np.ndarray:
         """Cost of decision vectors ``x (..., 2H)`` for this UAV now, shape ``x.shape[:-1]``."""
         problem = self.problem(step)
-        f = batched_objective(self.spec.model, self.spec.cost, [problem], self.spec.horizon)
+        spec = self.spec
+        f = batched_objective(spec.model, spec.cost, [problem], spec.horizon, spec.kernel)
         x = np.asarray(x, dtype=float)
         return f(x.reshape(1, -1, x.shape[-1]))[0].reshape(x.shape[:-1])
 

@@ -21,6 +21,7 @@ from .costs import (
     TrackingTerm,
 )
 from .formation import Formation
+from .kernels import KernelCost, resolve_kernel
 from .model import UAVModel
 from .mpc import LocalProblem, batched_objective, control_bounds
 from .optimizers import registry
@@ -104,10 +105,12 @@ class Setup:
     horizon: int
     seed: int
     warm_start: bool
+    kernel: str = "numpy"
+    kernel_cost: KernelCost | None = None
 
     def objective(self, problems: Sequence[LocalProblem]) -> Callable[[np.ndarray], np.ndarray]:
         """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems."""
-        return batched_objective(self.model, self.cost, problems, self.horizon)
+        return batched_objective(self.model, self.cost, problems, self.horizon, self.kernel_cost)
 
 
 def build_setup(scenario: Scenario) -> Setup:
@@ -134,6 +137,10 @@ def build_setup(scenario: Scenario) -> Setup:
         predict_steps=tr.predict_steps,
     )
     policy = TriggerPolicy.build(tr.enabled, tr.rule, thresholds)
+    kernel = resolve_kernel(scenario.mpc.kernel, scenario.mpc.integrator)
+    kernel_cost = KernelCost.from_cost(model, cost) if kernel == "numba" else None
+    if kernel_cost is None:
+        kernel = "numpy"
     specs = {}
     for name in names:
         nbs = topology.neighbours(name)
@@ -151,6 +158,7 @@ def build_setup(scenario: Scenario) -> Setup:
             policy=policy,
             relay_delay_steps=scenario.communication.relay_delay_steps,
             warm_start=scenario.solver.warm_start,
+            kernel=kernel_cost,
         )
     sv = scenario.solver
     optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)
@@ -168,4 +176,6 @@ def build_setup(scenario: Scenario) -> Setup:
         horizon=horizon,
         seed=scenario.simulation.seed,
         warm_start=sv.warm_start,
+        kernel=kernel,
+        kernel_cost=kernel_cost,
     )

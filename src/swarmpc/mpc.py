@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .costs import Candidates, CostFunction, LocalData
+from .kernels import KernelCost
 from .model import UAVModel
 from .optimizers.base import Bounds
 
@@ -103,11 +104,21 @@ def candidates_from(model: UAVModel, states: np.ndarray, x: np.ndarray, horizon:
 
 
 def batched_objective(
-    model: UAVModel, cost: CostFunction, problems: Sequence[LocalProblem], horizon: int
+    model: UAVModel,
+    cost: CostFunction,
+    problems: Sequence[LocalProblem],
+    horizon: int,
+    kernel: KernelCost | None = None,
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """Objective ``f(X (A, B, 2H)) -> (A, B)`` for A problems solved in lockstep."""
+    """Objective ``f(X (A, B, 2H)) -> (A, B)`` for A problems solved in lockstep.
+
+    With ``kernel`` (the compiled kernel's parameters of the same ``cost``) the fused kernel
+    computes it; otherwise the numpy terms of ``cost`` do (the reference path).
+    """
     states = np.stack([p.state for p in problems])
     data = LocalData.stack([p.data for p in problems])
+    if kernel is not None:
+        return kernel.objective(states, data)
 
     def objective(x: np.ndarray) -> np.ndarray:
         return cost.total(candidates_from(model, states, x, horizon), data)

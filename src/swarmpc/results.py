@@ -56,7 +56,7 @@ def series_of(log_: SimulationLog) -> Series:
 def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, object]:
     """The summary metrics of a run (the content of ``summary.json``)."""
     series = series or series_of(log_)
-    return summarise(
+    summary = summarise(
         log_.scenario,
         log_.names,
         log_.states,
@@ -69,6 +69,8 @@ def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, 
         log_.wall_time_s,
         __version__,
     )
+    summary["kernel"] = log_.kernel
+    return summary
 
 
 def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:

@@ -283,6 +283,7 @@ def _int(*, ge: int | None = None) -> Check:
 
 _set = object.__setattr__  # frozen configs normalise their own fields in __post_init__
 INTEGRATORS = ("euler", "rk4")
+KERNELS = ("auto", "numpy", "numba")
 
 
 class _Table:
@@ -533,15 +534,20 @@ class NoFlyZoneConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MPCConfig(_Table):
-    """``[mpc]``: prediction ``horizon`` H in steps and the model ``integrator``."""
+    """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator`` and the cost
+    ``kernel`` (``"auto"``: the compiled kernel when numba is installed and the integrator is
+    Euler, else numpy; ``"numpy"``; ``"numba"``). Both kernels compute the same cost to 1e-12;
+    the resolved choice is recorded in ``summary.json``."""
 
     _where = "mpc"
     _checks = _checked(
         horizon=_int(ge=1),
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
+        kernel=functools.partial(check_choice, choices=KERNELS),
     )
     horizon: int = 10
     integrator: str = "euler"
+    kernel: str = "auto"
 
 
 def registry() -> Any:

@@ -57,6 +57,7 @@ class SimulationLog:
     reference_heading: np.ndarray
     traces: dict[str, np.ndarray] = field(default_factory=dict)
     wall_time_s: float = 0.0
+    kernel: str = "numpy"
 
     @property
     def dt(self) -> float:
@@ -180,4 +181,5 @@ def simulate(
         reference_heading=reference_heading,
         traces=traces,
         wall_time_s=time.perf_counter() - wall0,
+        kernel=setup.kernel,
     )

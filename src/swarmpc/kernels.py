@@ -1,0 +1,268 @@
+"""Compiled cost kernel: the Euler rollout and every term of J_i fused in one loop (numba).
+
+The numpy path (:mod:`swarmpc.costs`, :meth:`swarmpc.model.UAVModel.rollout_positions`) is the
+reference; this kernel computes the same cost to 1e-12 (tested) about twice as fast on the
+batched problems of a closed-loop step, because it makes no temporary arrays. It is used when
+``mpc.kernel`` is ``"numba"``, or ``"auto"`` with numba installed and the Euler integrator.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .costs import (
+    NO_FLY_INSIDE_PENALTY,
+    AngleTerm,
+    CostFunction,
+    DistanceTerm,
+    EffortTerm,
+    LocalData,
+    NoFlyTerm,
+    RateTerm,
+    TerminalTerm,
+    TrackingTerm,
+)
+from .model import UAVModel
+
+__all__ = ["KernelCost", "numba_available", "resolve_kernel"]
+
+# Indices into the parameter vector of the kernel.
+_P = (
+    "dt v_min v_max w_distance w_angle w_tracking w_no_fly w_effort w_rate w_terminal "
+    "inv_sd2 inv_sb2 inv_sp2 band_d band_b accel_max yaw_max accel_range yaw_range"
+).split()
+
+
+def numba_available() -> bool:
+    """Whether numba can be imported."""
+    return importlib.util.find_spec("numba") is not None
+
+
+def resolve_kernel(requested: str, integrator: str) -> str:
+    """``"numpy"`` or ``"numba"`` for a scenario's ``mpc.kernel`` and ``mpc.integrator``."""
+    if requested == "numpy":
+        return "numpy"
+    if requested == "numba":
+        if not numba_available():
+            from .errors import ScenarioError
+
+            raise ScenarioError("mpc.kernel", "numba", "numba installed (pip install numba)")
+        if integrator != "euler":
+            from .errors import ScenarioError
+
+            raise ScenarioError(
+                "mpc.kernel", "numba", "mpc.integrator = 'euler' (rk4 runs on numpy)"
+            )
+        return "numba"
+    return "numba" if numba_available() and integrator == "euler" else "numpy"
+
+
+def _kernel_source(
+    z0: np.ndarray,
+    x: np.ndarray,
+    nbp: np.ndarray,
+    mask: np.ndarray,
+    dd: np.ndarray,
+    phic: np.ndarray,
+    phis: np.ndarray,
+    target: np.ndarray,
+    inv_n: np.ndarray,
+    prev: np.ndarray,
+    zc: np.ndarray,
+    zr: np.ndarray,
+    zs: np.ndarray,
+    p: np.ndarray,
+    big: float,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
+    n_agents, n_cand, n_dim = x.shape
+    horizon = n_dim // 2
+    n_nb = nbp.shape[1]
+    n_zones = zr.shape[0]
+    dt, v_min, v_max = p[0], p[1], p[2]
+    w1, w2, w3, w4, wu, wr, wt = p[3], p[4], p[5], p[6], p[7], p[8], p[9]
+    inv_sd2, inv_sb2, inv_sp2 = p[10], p[11], p[12]
+    band_d, band_b = p[13], p[14]
+    a_max, y_max, a_rng, y_rng = p[15], p[16], p[17], p[18]
+    for a in range(n_agents):
+        for b in range(n_cand):
+            px = z0[a, 0]
+            py = z0[a, 1]
+            th = z0[a, 2]
+            v = z0[a, 3]
+            total = 0.0
+            f3 = 0.0
+            prev_a = prev[a, 0]
+            prev_w = prev[a, 1]
+            for k in range(horizon):
+                acc = x[a, b, k]
+                om = x[a, b, horizon + k]
+                step = dt * v
+                px += step * math.cos(th)
+                py += step * math.sin(th)
+                th += dt * om
+                v = min(max(v + dt * acc, v_min), v_max)
+                if w1 != 0.0 or w2 != 0.0:
+                    f1 = 0.0
+                    f2 = 0.0
+                    for j in range(n_nb):
+                        if mask[a, j] == 0.0:
+                            continue
+                        dx = nbp[a, j, k, 0] - px
+                        dy = nbp[a, j, k, 1] - py
+                        e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
+                        if band_d != 0.0:
+                            e = max(abs(e) - band_d, 0.0)
+                        f1 += mask[a, j] * e * e
+                        c = phic[a, j, k]
+                        s = phis[a, j, k]
+                        g = math.atan2(dy * c - dx * s, dx * c + dy * s)
+                        if band_b != 0.0:
+                            g = max(abs(g) - band_b, 0.0)
+                        f2 += mask[a, j] * g * g
+                    total += w1 * f1 * inv_sd2 + w2 * f2 * inv_sb2
+                ex = px * inv_n[a] - target[a, k, 0]
+                ey = py * inv_n[a] - target[a, k, 1]
+                f3 = (ex * ex + ey * ey) * inv_sp2
+                total += w3 * f3
+                if w4 != 0.0:
+                    cth = math.cos(th)
+                    sth = math.sin(th)
+                    for z in range(n_zones):
+                        zx = zc[z, 0] - px
+                        zy = zc[z, 1] - py
+                        d = math.sqrt(zx * zx + zy * zy)
+                        if d <= zr[z]:
+                            total += w4 * big
+                        elif d < zs[z]:
+                            cos_sigma = (zx * cth + zy * sth) / d
+                            if cos_sigma > 0.0:
+                                gap = max(d - zr[z], 1e-9 * zr[z])
+                                total += w4 * min(cos_sigma * (zs[z] - d) / gap, big)
+                if wu != 0.0:
+                    ua = acc / a_max
+                    uw = om / y_max
+                    total += wu * (ua * ua + uw * uw)
+                if wr != 0.0:
+                    da = (acc - prev_a) / a_rng
+                    dw = (om - prev_w) / y_rng
+                    total += wr * (da * da + dw * dw)
+                prev_a = acc
+                prev_w = om
+            total += wt * f3
+            out[a, b] = total if math.isfinite(total) else math.inf
+
+
+_compiled: Callable[..., None] | None = None
+
+
+def _kernel() -> Callable[..., None]:
+    global _compiled  # a cache of compiled code, not state that changes results
+    if _compiled is None:
+        import numba
+
+        _compiled = numba.njit(cache=True, nogil=True)(_kernel_source)
+    return _compiled
+
+
+@dataclass(frozen=True)
+class KernelCost:
+    """The parameters of a standard :class:`~swarmpc.costs.CostFunction` for the kernel."""
+
+    params: np.ndarray
+    zone_centers: np.ndarray
+    zone_radii: np.ndarray
+    zone_safe: np.ndarray
+
+    @classmethod
+    def from_cost(cls, model: UAVModel, cost: CostFunction) -> KernelCost | None:
+        """Extract the parameters, or None if the cost has a term the kernel does not know."""
+        values: dict[str, float] = dict.fromkeys(_P, 0.0)
+        values.update(dt=model.dt, v_min=model.speed_min, v_max=model.speed_max)
+        values.update(inv_sd2=1.0, inv_sb2=1.0, inv_sp2=1.0, accel_max=1.0, yaw_max=1.0)
+        values.update(accel_range=1.0, yaw_range=1.0)
+        zones = None
+        tracking_scale: float | None = None
+        for term in cost.terms:
+            w = float(cost.weights[term.name])
+            if isinstance(term, DistanceTerm):
+                values.update(w_distance=w, inv_sd2=1.0 / term.scale**2, band_d=term.band)
+            elif isinstance(term, AngleTerm):
+                values.update(w_angle=w, inv_sb2=1.0 / term.scale**2, band_b=term.band)
+            elif isinstance(term, TrackingTerm | TerminalTerm):
+                if tracking_scale is not None and tracking_scale != term.scale:
+                    return None  # the kernel shares one scale between the two
+                tracking_scale = term.scale
+                key = "w_tracking" if isinstance(term, TrackingTerm) else "w_terminal"
+                values.update({key: w, "inv_sp2": 1.0 / term.scale**2})
+            elif isinstance(term, NoFlyTerm):
+                values.update(w_no_fly=w)
+                zones = term.zones
+            elif isinstance(term, EffortTerm):
+                values.update(w_effort=w, accel_max=term.accel_max, yaw_max=term.yaw_rate_max)
+            elif isinstance(term, RateTerm):
+                values.update(w_rate=w, accel_range=term.accel_range, yaw_range=term.yaw_rate_range)
+            else:
+                return None
+        if zones is None or len(zones) == 0:
+            centers, radii, safe = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
+            values["w_no_fly"] = 0.0
+        else:
+            centers, radii, safe = zones.centers, zones.radii, zones.safe_radii
+        return cls(
+            np.array([values[k] for k in _P], dtype=float),
+            np.ascontiguousarray(centers, dtype=float),
+            np.ascontiguousarray(radii, dtype=float),
+            np.ascontiguousarray(safe, dtype=float),
+        )
+
+    def objective(self, states: np.ndarray, data: LocalData) -> Callable[[np.ndarray], np.ndarray]:
+        """``f(X (A, B, 2H)) -> (A, B)`` for stacked agents ``states (A, 4)``, ``data`` (A, ...)."""
+        kernel = _kernel()
+        n_agents = states.shape[0]
+        phi = data.reference_heading[:, None, :] + data.desired_bearing[:, :, None]
+        inv_n = np.full(n_agents, 1.0 / data.n_uavs)
+        target = data.reference_position - data.others_position_sum * inv_n[:, None, None]
+        arrays: Sequence[Any] = (
+            np.ascontiguousarray(states, dtype=float),
+            np.ascontiguousarray(data.neighbour_positions, dtype=float),
+            np.ascontiguousarray(data.neighbour_mask, dtype=float),
+            np.ascontiguousarray(data.desired_distance, dtype=float),
+            np.cos(phi),
+            np.sin(phi),
+            np.ascontiguousarray(target),
+            inv_n,
+            np.ascontiguousarray(data.previous_control, dtype=float),
+        )
+        z0, nbp, mask, dd, phic, phis, tgt, inv, prev = arrays
+
+        def objective(x: np.ndarray) -> np.ndarray:
+            x = np.ascontiguousarray(x, dtype=float)
+            out = np.empty(x.shape[:2])
+            kernel(
+                z0,
+                x,
+                nbp,
+                mask,
+                dd,
+                phic,
+                phis,
+                tgt,
+                inv,
+                prev,
+                self.zone_centers,
+                self.zone_radii,
+                self.zone_safe,
+                self.params,
+                NO_FLY_INSIDE_PENALTY,
+                out,
+            )
+            return out
+
+        return objective

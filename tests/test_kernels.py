@@ -1,0 +1,84 @@
+"""The compiled cost kernel equals the numpy reference path to 1e-12."""
+
+import numpy as np
+import pytest
+
+from snapshots import first_problems_of
+from swarmpc.build import build_setup
+from swarmpc.catalog import resolve_scenario_path
+from swarmpc.costs import LocalData
+from swarmpc.kernels import KernelCost, numba_available, resolve_kernel
+from swarmpc.mpc import batched_objective
+from swarmpc.scenario import load_scenario
+
+pytestmark = pytest.mark.skipif(not numba_available(), reason="numba not installed")
+
+CASES = {
+    "example1": ("example1-circle-cgwo-v1", []),
+    "example3-zones-bands-effort-rate": (
+        "example3-line-nofly-v1",
+        [
+            "formation.distance_band_m=5.0",
+            "formation.angle_band_deg=0.5",
+            "cost.effort=0.3",
+            "cost.rate=0.7",
+            "cost.no_fly=2.0",
+        ],
+    ),
+    "example2-case-b": ("example2-circle-case-b-v1", ["cost.terminal=0.0"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_kernel_equals_numpy(case):
+    name, overrides = CASES[case]
+    scenario = load_scenario(resolve_scenario_path(name), [*overrides, "mpc.kernel=numpy"])
+    setup, problems = first_problems_of(scenario)
+    kernel = KernelCost.from_cost(setup.model, setup.cost)
+    assert kernel is not None
+    rng = np.random.default_rng(3)
+    h = setup.horizon
+    x = setup.bounds.from_unit(rng.random((len(problems), 257, 2 * h)))
+    numpy_f = batched_objective(setup.model, setup.cost, problems, h)
+    kernel_f = batched_objective(setup.model, setup.cost, problems, h, kernel)
+    a, b = numpy_f(x), kernel_f(x)
+    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
+
+
+def test_kernel_sees_zones_and_padding():
+    # UAVs moved next to zone 0 so that the no-fly term binds; uav2 has two neighbours and the
+    # others one, so the stacked data is padded.
+    scenario = load_scenario(
+        resolve_scenario_path("example3-line-nofly-v1"),
+        ["mpc.kernel=numpy", "uav.uav1.position_m=[7660.0, 4900.0]", "uav.uav1.heading_deg=90.0"],
+    )
+    setup, problems = first_problems_of(scenario)
+    kernel = KernelCost.from_cost(setup.model, setup.cost)
+    x = setup.bounds.from_unit(np.random.default_rng(0).random((3, 64, 2 * setup.horizon)))
+    a = batched_objective(setup.model, setup.cost, problems, setup.horizon)(x)
+    b = batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)(x)
+    assert a[0].min() > 0.5  # the zone penalty is in the cost
+    np.testing.assert_allclose(b, a, rtol=1e-12)
+
+
+def test_non_finite_costs_become_inf():
+    scenario = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"), ["mpc.kernel=numpy"])
+    setup, problems = first_problems_of(scenario)
+    data = problems[0].data
+    broken = LocalData(
+        **{**data.__dict__, "reference_position": np.full_like(data.reference_position, np.nan)}
+    )
+    problem = type(problems[0])(problems[0].name, 0, problems[0].state, broken, None)
+    kernel = KernelCost.from_cost(setup.model, setup.cost)
+    x = np.zeros((1, 4, 2 * setup.horizon))
+    assert np.all(
+        batched_objective(setup.model, setup.cost, [problem], setup.horizon, kernel)(x) == np.inf
+    )
+
+
+def test_kernel_choice():
+    assert resolve_kernel("numpy", "euler") == "numpy"
+    assert resolve_kernel("auto", "rk4") == "numpy"
+    assert resolve_kernel("auto", "euler") == "numba"
+    scenario = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"), ["mpc.kernel=numba"])
+    assert build_setup(scenario).kernel == "numba"
