@@ -53,7 +53,9 @@ def _base(n, links, kind="line", steps=30, **solver):
         # Each UAV moves the estimated centre by only 1/N of its own motion, so the tracking
         # gradient shrinks like 1/N^2 against the formation terms: scale the weights by (N/3)^2
         # to keep the balance of the 3-UAV paper examples (see docs/method.md).
-        "cost": {"tracking": (n / 3) ** 2, "terminal": 5 * (n / 3) ** 2},
+        # A small control-rate penalty smooths the small-budget plans (as in the Example 2 and 3
+        # files); without it convergence with this tiny budget depends on the seed.
+        "cost": {"tracking": (n / 3) ** 2, "terminal": 5 * (n / 3) ** 2, "rate": 0.2},
     }
 
 
@@ -72,12 +74,11 @@ def test_five_uav_chain_converges(kind):
     # Small solver budget (fast test), so the tolerance is loose; with the unscaled weights the
     # error grows past 25 m instead (see docs/method.md).
     assert s.centre_error[0] > 30.0
-    assert s.centre_error[-20:].max() < 15.0
-    assert s.centre_error[-20:].mean() < 10.0
+    assert s.centre_error[-20:].max() < 8.0
     assert np.abs(s.distance[-10:] - s.desired_distance).max() < 25.0
 
 
-@pytest.mark.parametrize(("delay", "centre_tol", "distance_tol"), [(0, 8.0, 20.0), (2, 25.0, 30.0)])
+@pytest.mark.parametrize(("delay", "centre_tol", "distance_tol"), [(0, 6.0, 10.0), (2, 8.0, 10.0)])
 def test_four_uav_star_converges(delay, centre_tol, distance_tol):
     # Leaves of the star hear each other only through the hub; with a relay delay their
     # estimates of each other are 2 steps old (rolled forward), which costs accuracy.
