@@ -77,12 +77,10 @@ def soak_scenario(steps: int, population: int | None, iterations: int | None) ->
 
 
 def log_bytes_per_step(log_: SimulationLog) -> float:
-    """Memory the log holds per step: its arrays plus the per-step trigger-label lists."""
+    """Memory the log holds per step (its arrays, all allocated and written at the start)."""
     arrays = (log_.states, log_.controls, log_.solved, log_.cost, log_.solve_time_s,
-              log_.evaluations)  # fmt: skip
+              log_.evaluations, log_.trigger_bits)  # fmt: skip
     total = sum(a.nbytes for a in arrays)
-    for row in log_.triggers:
-        total += sys.getsizeof(row) + sum(sys.getsizeof(labels) for labels in row if labels)
     return total / max(log_.steps, 1)
 
 

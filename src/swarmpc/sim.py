@@ -28,9 +28,22 @@ from .agent import Agent
 from .build import Setup, build_setup
 from .errors import StateError
 from .optimizers.base import minimize_many
+from .rules import CONDITIONS
 from .scenario import Scenario
 
-__all__ = ["SimulationLog", "exchange", "simulate"]
+__all__ = ["SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "simulate"]
+
+_LABELS = tuple(label for label, _ in CONDITIONS)
+
+
+def bits_of_labels(labels: tuple[str, ...]) -> int:
+    """Condition labels → bit mask (bit i for E(i+1))."""
+    return sum(1 << _LABELS.index(label) for label in labels)
+
+
+def labels_of_bits(bits: int) -> tuple[str, ...]:
+    """Bit mask → condition labels in E1..E7 order."""
+    return tuple(label for i, label in enumerate(_LABELS) if bits >> i & 1)
 
 
 @dataclass
@@ -38,8 +51,9 @@ class SimulationLog:
     """Everything recorded by one closed-loop run; agent axis in scenario-file order.
 
     Shapes: T steps, A agents, I optimizer iterations.
-    ``states (T+1, A, 4)``, ``controls (T, A, 2)``, ``solved (T, A)``, ``triggers`` T lists of A
-    label tuples, ``cost (T, A)`` (NaN when not solved), ``solve_time_s (T, A)``,
+    ``states (T+1, A, 4)``, ``controls (T, A, 2)``, ``solved (T, A)``, ``trigger_bits (T, A)``
+    (bit i set when condition E(i+1) fired; :attr:`triggers` gives the labels),
+    ``cost (T, A)`` (NaN when not solved), ``solve_time_s (T, A)``,
     ``evaluations (T, A)``, ``reference (T, 2)``, ``reference_heading (T,)``,
     ``traces`` name → ``(I+1,)`` best cost per iteration of the step-0 solve.
     """
@@ -49,7 +63,7 @@ class SimulationLog:
     states: np.ndarray
     controls: np.ndarray
     solved: np.ndarray
-    triggers: list[list[tuple[str, ...]]]
+    trigger_bits: np.ndarray
     cost: np.ndarray
     solve_time_s: np.ndarray
     evaluations: np.ndarray
@@ -62,6 +76,11 @@ class SimulationLog:
     @property
     def dt(self) -> float:
         return self.scenario.simulation.dt_s
+
+    @property
+    def triggers(self) -> list[list[tuple[str, ...]]]:
+        """Labels that fired, T lists of A tuples (empty where the UAV did not solve)."""
+        return [[labels_of_bits(int(b)) for b in row] for row in self.trigger_bits]
 
     @property
     def steps(self) -> int:
@@ -125,14 +144,16 @@ def simulate(
     steps = scenario.simulation.steps
     a_count = len(names)
     col = {n: k for k, n in enumerate(names)}
-    states = np.empty((steps + 1, a_count, 4))
+    # Every log array is written in full up front (np.full, not np.empty/zeros), so its memory
+    # is committed at the start and a long run's resident size does not creep while it fills.
+    states = np.full((steps + 1, a_count, 4), np.nan)
     states[0] = setup.initial_states
-    controls = np.zeros((steps, a_count, 2))
-    solved = np.zeros((steps, a_count), dtype=bool)
+    controls = np.full((steps, a_count, 2), 0.0)
+    solved = np.full((steps, a_count), False)
     cost = np.full((steps, a_count), np.nan)
-    solve_time = np.zeros((steps, a_count))
-    evaluations = np.zeros((steps, a_count), dtype=np.int64)
-    triggers: list[list[tuple[str, ...]]] = []
+    solve_time = np.full((steps, a_count), 0.0)
+    evaluations = np.full((steps, a_count), 0, dtype=np.int64)
+    trigger_bits = np.full((steps, a_count), 0, dtype=np.uint8)
     times = np.arange(steps) * scenario.simulation.dt_s
     reference = setup.reference.position(times)
     reference_heading = setup.reference.heading(times)
@@ -163,7 +184,7 @@ def simulate(
         states[t + 1] = setup.model.step(states[t], controls[t])
         if not np.all(np.isfinite(states[t + 1])):
             raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
-        triggers.append(row)  # 6. record
+        trigger_bits[t] = [bits_of_labels(labels) for labels in row]  # 6. record
         if progress is not None:
             progress(t + 1, steps)
 
@@ -173,7 +194,7 @@ def simulate(
         states=states,
         controls=controls,
         solved=solved,
-        triggers=triggers,
+        trigger_bits=trigger_bits,
         cost=cost,
         solve_time_s=solve_time,
         evaluations=evaluations,
