@@ -19,7 +19,7 @@ from bench_common import Spread, agents_at_start, line_scenario, spread, step_ze
 from swarmpc.build import Setup, build_setup
 from swarmpc.catalog import resolve_scenario_path, shipped_scenarios
 from swarmpc.costs import LocalData
-from swarmpc.mpc import LocalProblem, candidates_from
+from swarmpc.mpc import LocalProblem, batched_objective, candidates_from
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Optimizer, OptimizeResult, minimize, minimize_many
 from swarmpc.scenario import load_scenario, parse_scenario
@@ -27,6 +27,7 @@ from swarmpc.sim import exchange
 
 __all__ = [
     "YARDSTICK",
+    "YARDSTICK_COMPILED",
     "Snapshot",
     "example1_snapshot",
     "example3_snapshot",
@@ -37,6 +38,9 @@ __all__ = [
 ]
 
 YARDSTICK = "numpy-gwo (yardstick)"
+# The same yardstick GWO, but on the compiled cost kernel the closed loop uses: shows how much
+# of the closed-loop advantage is batching and how much is the kernel.
+YARDSTICK_COMPILED = "numpy-gwo on the compiled cost"
 YARDSTICK_EVALUATIONS = 5460  # CGWO's default budget: 2·30 + 30·30·(1 + 5)
 YARDSTICK_WOLVES = 30
 
@@ -50,9 +54,17 @@ class Snapshot:
     setup: Setup
     problems: list[LocalProblem]
 
-    def objective(self, k: int) -> Callable[[np.ndarray], np.ndarray]:
-        """Single-UAV numpy objective ``f(X (B, D)) -> (B,)`` of problem k."""
-        batched = self.setup.objective([self.problems[k]])
+    def objective(self, k: int, numpy_cost: bool = False) -> Callable[[np.ndarray], np.ndarray]:
+        """Single-UAV objective ``f(X (B, D)) -> (B,)`` of problem k.
+
+        It uses the scenario's cost kernel (the compiled one by default); ``numpy_cost`` forces
+        the numpy reference path.
+        """
+        if numpy_cost:
+            s = self.setup
+            batched = batched_objective(s.model, s.cost, [self.problems[k]], s.horizon)
+        else:
+            batched = self.setup.objective([self.problems[k]])
 
         def f(x: np.ndarray) -> np.ndarray:
             return batched(x[None])[0]
@@ -236,7 +248,8 @@ def _solve_once(
     f = snap.objective(k)
     rng = np.random.default_rng([seed, k])
     bounds = snap.setup.bounds
-    if optimizer is None:  # the yardstick
+    if optimizer is None:  # the yardstick: plain numpy GWO, on the numpy cost unless named
+        f = snap.objective(k, numpy_cost=name != YARDSTICK_COMPILED)
         t0 = time.perf_counter()
         _, cost, used = yardstick_gwo(f, bounds.lower, bounds.upper, rng, p.warm_start)
         return time.perf_counter() - t0, used, cost
@@ -292,6 +305,7 @@ def fhocp_benchmark(
     if optimizers is None:
         optimizers = {n: registry.make(n) for n in registry.available()}
         optimizers[YARDSTICK] = None
+        optimizers[YARDSTICK_COMPILED] = None
     references = dict(references or {})
     rows = []
     for snap in snapshots:

@@ -25,6 +25,7 @@ import numpy as np
 from bench_common import machine_info
 from bench_fhocp import (
     YARDSTICK,
+    YARDSTICK_COMPILED,
     Snapshot,
     SolverRow,
     example1_snapshot,
@@ -189,6 +190,17 @@ def _headline(res: Results, yard_ms: float) -> list[str]:
             f"process): {ex1.s_per_solve.fmt(3, 1e3)} ms per UAV-solve ÷ yardstick "
             f"{yard_ms:.1f} ms per 5460-evaluation solve = **{ratio:.2f}** (target ≤ 0.2)."
         )
+        compiled = next(
+            (r.ms.median for r in res.fhocp
+             if r.snapshot == res.snapshots[0].label and r.optimizer == YARDSTICK_COMPILED),
+            None,
+        )  # fmt: skip
+        if compiled is not None:
+            out.append(
+                f"- The same yardstick GWO on the compiled cost kernel takes {compiled:.1f} ms per "
+                f"solve; against it the closed loop's ratio is "
+                f"**{ex1.s_per_solve.median * 1e3 / compiled:.2f}** (what batching alone buys)."
+            )
     for snap in res.snapshots:
         parts = [
             f"{r.optimizer} {r.ratio.median:.4f}" for r in res.fhocp if r.snapshot == snap.label
