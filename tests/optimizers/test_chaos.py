@@ -15,12 +15,15 @@ from swarmpc.optimizers.chaos import (
     CHAOTIC_MAPS,
     LOWER,
     UPPER,
+    chaotic_iterates,
     chaotic_seed,
     chaotic_sequence,
     fast_map,
     nudge,
     special_points,
 )
+
+from .reference import adversarial_unit_values, nudge_reference
 
 NAMES = sorted(CHAOTIC_MAPS)
 unit = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)
@@ -162,3 +165,60 @@ def test_sinusoidal_stays_on_its_attractor():
 def test_unknown_map_name():
     with pytest.raises(KeyError, match="unknown chaotic map"):
         chaotic_sequence("lorenz", np.array(0.3), 3)
+
+
+# --- The fast paths of issue 5 against slow references, bit for bit -------------------------
+
+
+@pytest.mark.parametrize("name", [*NAMES, None])
+def test_nudge_table_equals_the_window_search(name):
+    rng = np.random.default_rng(11)
+    values = np.concatenate(
+        (adversarial_unit_values(name), rng.random(20000), rng.uniform(-0.01, 1.01, 2000))
+    )
+    got = nudge(values, name)
+    assert got.tobytes() == nudge_reference(values, name).tobytes()
+    even = values[: 2 * (values.size // 2)]
+    assert nudge(even.reshape(2, -1), name).tobytes() == got[: even.size].tobytes()
+    for v in values[::97]:
+        assert float(nudge(np.array(v), name)) == float(nudge_reference(np.array(v), name))
+
+
+def test_nudge_returns_the_input_when_nothing_moves():
+    c = np.array([0.1, 0.3, 0.6])
+    assert nudge(c, "logistic") is c
+    assert nudge(np.array(0.0), "logistic").shape == ()
+
+
+def guarded_starts(name: str) -> np.ndarray:
+    """Starts that run into the guard within a few steps (fixed points, their preimages, the
+    interval ends), and ordinary ones."""
+    points = special_points(name)
+    near = np.concatenate((points, np.nextafter(points, 2), np.nextafter(points, -2)))
+    tricky = np.clip(np.concatenate((near, [0.5 + 1e-7, 0.5 - 1e-7, 0.25, 0.75])), LOWER, UPPER)
+    ordinary = np.random.default_rng(5).uniform(0.02, 0.98, 400)
+    return np.concatenate((tricky, ordinary))
+
+
+@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("steps", [0, 1, 5, 60])
+def test_lazily_guarded_iterates_equal_the_stepped_map(name, steps):
+    starts = guarded_starts(name)
+    got = chaotic_iterates(name, starts, steps)
+    want = chaotic_sequence(fast_map(name), starts, steps)
+    assert got.shape == (steps, starts.size)
+    assert got.tobytes() == want.tobytes()
+    # Into a given buffer, and with leading axes.
+    out = np.empty((steps, 2, starts.size // 2))
+    got2 = chaotic_iterates(name, starts[: 2 * (starts.size // 2)].reshape(2, -1), steps, out=out)
+    assert got2 is out
+    want2 = chaotic_sequence(fast_map(name), starts[: 2 * (starts.size // 2)].reshape(2, -1), steps)
+    assert got2.tobytes() == want2.tobytes()
+
+
+def test_iterates_of_an_unregistered_map_step_it_as_it_is():
+    def halve(x: np.ndarray) -> np.ndarray:
+        return 0.5 * x
+
+    got = chaotic_iterates(halve, np.array([0.8, 0.4]), 3)
+    np.testing.assert_array_equal(got, [[0.4, 0.2], [0.2, 0.1], [0.1, 0.05]])

@@ -9,7 +9,8 @@ What moves them: any change to an algorithm's arithmetic (operation order includ
 order or shape of the random draws, to the chaotic maps or their guards, or to the defaults.
 A different numpy, BLAS or libm could move the last bits too (CGWO's leader mix is a matrix
 product; most maps call sin/cos); if that happens on a new platform, recompute the table with
-the code of that platform's last passing commit, never with the code under test.
+the code of that platform's last passing commit, never with the code under test. Every case
+runs twice, with CGWO's compiled steps (numba) and with numpy only.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import hashlib
 import numpy as np
 import pytest
 
-from swarmpc.optimizers import Bounds, CGWOParams, make, minimize, minimize_many
+from swarmpc.optimizers import Bounds, CGWOParams, compiled, make, minimize, minimize_many
 
 from .objectives import small_box
 
@@ -118,6 +119,13 @@ class Digest:
         for a in (x, trace):
             self.hash.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
         return self.hash.hexdigest()[:16]
+
+
+@pytest.fixture(params=["compiled", "numpy"], autouse=True)
+def kernel(request):
+    """Both paths of CGWO's hot steps must give the recorded bits (compiled.py)."""
+    with compiled.use_compiled(request.param == "compiled"):
+        yield request.param
 
 
 @pytest.mark.parametrize(("case", "seed"), sorted(RECORDED))

@@ -11,21 +11,27 @@ every optimizer here: candidates lie inside the box; the best-so-far never gets 
 infinite costs count as ``+inf`` and so never become the best; a warm start is evaluated in the
 first batch, so a solve never returns anything worse than it.
 
-The box lives in :mod:`~swarmpc.optimizers.box` and the shared machinery of the population
-optimizers in :mod:`~swarmpc.optimizers.population`; both are re-exported here.
+An optimizer may also solve A problems in lockstep from one batched state
+(:class:`BatchOptimizer`: ``init_many``, ``ask_many``, ``tell_many`` over arrays with a leading
+agent axis); :func:`minimize_many` then uses it, which gives the same results as A solo solves
+with a fraction of the per-call overhead (the population optimizers do this, see
+:mod:`~swarmpc.optimizers.batch`).
+
+The box lives in :mod:`~swarmpc.optimizers.box`, the result record in
+:mod:`~swarmpc.optimizers.result` and the shared machinery of the population optimizers in
+:mod:`~swarmpc.optimizers.population`; all are re-exported here.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import StateError
-from swarmpc.optimizers.box import Bounds, readonly
+from swarmpc.optimizers.box import Bounds, Boxes, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
@@ -36,9 +42,12 @@ from swarmpc.optimizers.population import (
     sanitize_costs,
     uniform_population,
 )
+from swarmpc.optimizers.result import OptimizeResult
 
 __all__ = [
+    "BatchOptimizer",
     "Bounds",
+    "Boxes",
     "OptimizeResult",
     "Optimizer",
     "PopulationOptimizer",
@@ -56,35 +65,7 @@ __all__ = [
 ]
 
 StateT = TypeVar("StateT")
-
-
-@dataclass(frozen=True, eq=False)
-class OptimizeResult:
-    """Outcome of one solve.
-
-    Attributes
-    ----------
-    x
-        Best point found, shape (D,), inside the box.
-    cost
-        Its cost; ``inf`` if no evaluated cost was finite.
-    evaluations
-        Number of objective evaluations (rows) used.
-    trace
-        Best cost after the initial batch and after each iteration, shape (iterations + 1,);
-        non-increasing.
-    iterations
-        Iterations performed after the initial batch.
-    stop_reason
-        Why the solve stopped, e.g. ``"iterations"`` (budget used up).
-    """
-
-    x: np.ndarray
-    cost: float
-    evaluations: int
-    trace: np.ndarray
-    iterations: int
-    stop_reason: str
+BatchT = TypeVar("BatchT")
 
 
 @runtime_checkable
@@ -141,6 +122,41 @@ class Optimizer(Protocol[StateT]):
 
     def trace(self, state: StateT) -> np.ndarray:
         """Best cost after the initial batch and after each iteration so far, shape (k + 1,)."""
+        ...
+
+
+@runtime_checkable
+class BatchOptimizer(Protocol[BatchT]):
+    """An optimizer that can also solve A problems in lockstep from one batched state.
+
+    Problem a of the batch must give exactly what a solo solve (``init``, ``ask``, ``tell``) with
+    ``boxes.bounds[a]``, ``rngs[a]`` and ``warm_starts[a]`` gives; the problems finish together.
+    Batches are (A, B, D), costs (A, B).
+    """
+
+    def init_many(
+        self,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+    ) -> BatchT:
+        """Start A solves; ``warm_starts`` holds one entry (D,) or ``None`` per problem."""
+        ...
+
+    def ask_many(self, state: BatchT) -> tuple[BatchT, np.ndarray]:
+        """Next batches of all problems, shape (A, B, D), inside their boxes (read-only)."""
+        ...
+
+    def tell_many(self, state: BatchT, candidates: np.ndarray, costs: ArrayLike) -> BatchT:
+        """Costs (A, B) of the batches (A, B, D) just asked for."""
+        ...
+
+    def done_many(self, state: BatchT) -> bool:
+        """Whether the solves are finished."""
+        ...
+
+    def results_many(self, state: BatchT) -> list[OptimizeResult]:
+        """One result per problem, in order."""
         ...
 
 
@@ -223,7 +239,7 @@ def minimize_many(
         Any :class:`Optimizer`; the same settings for all problems.
     objective
         ``f(X (A, B, D)) -> (A, B)``: row ``X[a]`` holds candidates of problem a. ``X`` is a new
-        array each round.
+        array each round, and may be read-only.
     bounds
         One box shared by all problems, or one per problem (all of the same dimension D).
     rngs
@@ -245,6 +261,41 @@ def minimize_many(
     if len({b.dim for b in boxes}) != 1:
         raise StateError("bounds: all problems must have the same dimension")
     starts = _per_problem(warm_starts, count)
+    if isinstance(optimizer, BatchOptimizer):
+        return _minimize_batched(optimizer, objective, Boxes.of(boxes), rngs, starts)
+    return _minimize_lockstep(optimizer, objective, boxes, rngs, starts)
+
+
+def _checked_costs(objective: Callable[[np.ndarray], ArrayLike], x: np.ndarray) -> np.ndarray:
+    costs = np.asarray(objective(x), dtype=float)
+    if costs.shape != x.shape[:2]:
+        raise StateError(f"objective must return shape {x.shape[:2]}, got {costs.shape}")
+    return costs
+
+
+def _minimize_batched(
+    optimizer: BatchOptimizer[Any],
+    objective: Callable[[np.ndarray], ArrayLike],
+    boxes: Boxes,
+    rngs: Sequence[np.random.Generator],
+    starts: list[np.ndarray | None],
+) -> list[OptimizeResult]:
+    state = optimizer.init_many(boxes, rngs, starts)
+    while not optimizer.done_many(state):
+        state, candidates = optimizer.ask_many(state)
+        state = optimizer.tell_many(state, candidates, _checked_costs(objective, candidates))
+    return optimizer.results_many(state)
+
+
+def _minimize_lockstep(
+    optimizer: Optimizer[Any],
+    objective: Callable[[np.ndarray], ArrayLike],
+    boxes: list[Bounds],
+    rngs: Sequence[np.random.Generator],
+    starts: list[np.ndarray | None],
+) -> list[OptimizeResult]:
+    """A solo ask/tell per problem and round, their batches stacked for one objective call."""
+    count = len(rngs)
     states = [optimizer.init(b, r, w) for b, r, w in zip(boxes, rngs, starts, strict=True)]
     while True:
         active = [i for i, s in enumerate(states) if not optimizer.done(s)]
@@ -258,9 +309,7 @@ def minimize_many(
             stacked = np.stack([batches[i] for i in range(count)])
         else:
             stacked = _padded(batches, states, optimizer, count, max(sizes))
-        costs = np.asarray(objective(stacked), dtype=float)
-        if costs.shape != stacked.shape[:2]:
-            raise StateError(f"objective must return shape {stacked.shape[:2]}, got {costs.shape}")
+        costs = _checked_costs(objective, stacked)
         for i in active:
             size = batches[i].shape[0]
             states[i] = optimizer.tell(states[i], batches[i], costs[i, :size])

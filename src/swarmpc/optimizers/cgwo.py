@@ -27,263 +27,81 @@ C_max chaotic candidates, wolf 1's, and so on. Evaluations per solve:
 ``2P + t_max·P·(1 + C_max)``. Leaders are the three best of the previous leaders and the pack
 after greedy selection; the reported best is the best of every point evaluated, including
 chaotic candidates that the greedy draw rejected.
+
+The steps are pure functions in :mod:`~swarmpc.optimizers.cgwo_steps` (re-exported here) that take
+any leading axes; :class:`CGWO` composes them for one pack (``ask``/``tell``) and for the packs
+of A problems solved together (``ask_many``/``tell_many``, used by
+:func:`~swarmpc.optimizers.base.minimize_many`), with the same draws and the same results. With
+numba installed, the moves and chaotic search (logistic map) and the batched tell run as
+compiled loops (:mod:`~swarmpc.optimizers.compiled`) that give the same bits as these steps.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import sys
-from dataclasses import dataclass
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.box import Bounds, readonly
-from swarmpc.optimizers.chaos import CHAOTIC_MAPS, ChaoticMap, chaotic_seed, fast_map, nudge
-from swarmpc.optimizers.gwo import LEADERS, encircle, linear_a, select_leaders
+from swarmpc.optimizers import compiled
+from swarmpc.optimizers.batch import BatchProgress, WarmStarts, Workspace, draw, scratch
+from swarmpc.optimizers.box import Bounds, Boxes, readonly
+from swarmpc.optimizers.cgwo_state import CGWOBatch, CGWOParams, CGWOState
+from swarmpc.optimizers.cgwo_steps import (
+    LOCAL_RADIUS_END,
+    LOCAL_RADIUS_START,
+    WEIGHT_FLOOR,
+    cgwo_move,
+    chaotic_candidates,
+    greedy_pick,
+    leader_mix,
+    leader_weights,
+    local_radius,
+    odd_ranks,
+)
+from swarmpc.optimizers.chaos import (
+    avoid_table,
+    chaotic_iterates,
+    fast_map,
+    logistic,
+    nudge,
+    resolve_map,
+)
+from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
-    check_choice,
-    check_count,
-    check_real,
     check_warm_start,
+    evolve,
+    gather,
+    personal_bests,
 )
 
 __all__ = [
     "CGWO",
+    "LOCAL_RADIUS_END",
+    "LOCAL_RADIUS_START",
+    "WEIGHT_FLOOR",
+    "CGWOBatch",
     "CGWOParams",
     "CGWOState",
     "cgwo_move",
     "chaotic_candidates",
+    "greedy_pick",
     "leader_weights",
     "local_radius",
     "odd_ranks",
 ]
 
-LOCAL_RADIUS_START = 0.2
-LOCAL_RADIUS_END = 0.01
-# Relative floor of the inverse-fitness weights (see leader_weights).
-WEIGHT_FLOOR = 1e-12
 
-
-@dataclass(frozen=True)
-class CGWOParams:
-    """Parameters of CGWO (scenario table ``[solver.cgwo]``).
-
-    Attributes
-    ----------
-    chaotic_map
-        Name in :data:`~swarmpc.optimizers.chaos.CHAOTIC_MAPS`.
-    chaotic_a
-        ``"decaying"`` (a = 2ϑ(1 - t/t_max)) or ``"pure"`` (a = 2ϑ).
-    leader_weights
-        ``"fitness"`` (w_L ∝ 1/f) or ``"equal"``.
-    personal_best_weight
-        λ_p in [0, 1].
-    chaotic_search
-        ``"carrier"`` (whole box) or ``"local"`` (shrinking box around the wolf).
-    chaotic_search_steps
-        C_max >= 0 chaotic candidates per wolf and iteration (0 switches the search off).
-    greedy_threshold
-        ξ_G in [0, 1], probability that a better chaotic candidate is taken.
-    """
-
-    chaotic_map: str = "logistic"
-    chaotic_a: str = "decaying"
-    leader_weights: str = "fitness"
-    personal_best_weight: float = 0.2
-    chaotic_search: str = "carrier"
-    chaotic_search_steps: int = 5
-    greedy_threshold: float = 0.5
-
-    def __post_init__(self) -> None:
-        check_choice(self.chaotic_map, "solver.cgwo.chaotic_map", tuple(CHAOTIC_MAPS))
-        check_choice(self.chaotic_a, "solver.cgwo.chaotic_a", ("decaying", "pure"))
-        check_choice(self.leader_weights, "solver.cgwo.leader_weights", ("fitness", "equal"))
-        check_choice(self.chaotic_search, "solver.cgwo.chaotic_search", ("carrier", "local"))
-        for name in ("personal_best_weight", "greedy_threshold"):
-            value = check_real(getattr(self, name), f"solver.cgwo.{name}", 0.0, 1.0)
-            object.__setattr__(self, name, value)
-        steps = check_count(self.chaotic_search_steps, "solver.cgwo.chaotic_search_steps", 0)
-        object.__setattr__(self, "chaotic_search_steps", steps)
-
-
-def odd_ranks(costs: np.ndarray) -> np.ndarray:
-    """Indices of the 1st, 3rd, 5th, ... best of ``costs`` (N,); shape (ceil(N/2),), best first.
-
-    Ties are broken by position (stable sort); costs must be sanitized (no NaN).
-    """
-    return np.argsort(costs, kind="stable")[::2]
-
-
-def leader_weights(costs: np.ndarray, mode: str) -> np.ndarray:
-    """Weights of α, β, δ, shape (3,), summing to 1.
-
-    ``"fitness"`` is the paper's w_L ∝ 1/f_L. To keep it defined for zero or negative costs the
-    costs are shifted, ``g_L = f_L - f_min + s`` with ``s = max(f_min, 1e-12·max|f|)``, so that
-    ``g = f`` whenever ``f_min >= 1e-12·max|f|`` (the paper's formula, exactly), and as
-    f_min -> 0 the weights tend continuously to all on α, the limit of 1/f. Weights are formed as
-    ``(s/g_L) / Σ s/g`` so nothing overflows; an infinite cost gets weight 0, and if no cost is
-    finite the weights are equal.
-
-    Parameters
-    ----------
-    costs
-        Leader costs f_α, f_β, f_δ, shape (3,), sanitized (no NaN).
-    mode
-        ``"fitness"`` or ``"equal"``.
-    """
-    n = costs.shape[0]
-    if mode == "equal":
-        return np.full(n, 1.0 / n)
-    # A handful of scalars: plain floats are several times faster than numpy here.
-    f = costs.tolist()
-    finite = [v for v in f if math.isfinite(v)]
-    if not finite:
-        return np.full(n, 1.0 / n)
-    f_min = min(finite)
-    shift = max(f_min, WEIGHT_FLOOR * max(abs(v) for v in finite), sys.float_info.min)
-    ratio = [shift / (v if f_min >= shift else v - f_min + shift) for v in f]
-    total = math.fsum(ratio)
-    return np.array([r / total for r in ratio])
-
-
-def local_radius(iteration: int, iterations: int) -> float:
-    """Half-width ρ of the local chaotic search, linear from 0.2 (t = 0) to 0.01 (last t)."""
-    if iterations <= 1:
-        return LOCAL_RADIUS_START
-    fraction = iteration / (iterations - 1)
-    return LOCAL_RADIUS_START + (LOCAL_RADIUS_END - LOCAL_RADIUS_START) * fraction
-
-
-def cgwo_move(
-    positions: np.ndarray,
-    leaders: np.ndarray,
-    personal_best: np.ndarray,
-    weights: np.ndarray,
-    personal_best_weight: float,
-    a: float,
-    r1: np.ndarray,
-    r2: np.ndarray,
-    bounds: Bounds,
-) -> np.ndarray:
-    """The enhanced-leadership move of the whole pack.
-
-    Parameters
-    ----------
-    positions
-        Pack X, shape (P, D).
-    leaders
-        α, β, δ, shape (3, D).
-    personal_best
-        X_pb, shape (P, D).
-    weights
-        w_α, w_β, w_δ, shape (3,), summing to 1.
-    personal_best_weight
-        λ_p.
-    a
-        Control parameter.
-    r1, r2
-        U(0, 1) draws, shape (4, P, D): index 0-2 for α, β, δ, index 3 for the personal best.
-    bounds
-        Box to clip into.
-
-    Returns
-    -------
-    np.ndarray
-        New positions, shape (P, D), inside the box.
-    """
-    lam = personal_best_weight
-    P, D = positions.shape
-    targets = np.empty((LEADERS + 1, P, D))
-    targets[:LEADERS] = leaders[:, None, :]
-    targets[LEADERS] = personal_best
-    moves = encircle(targets, positions, a, r1, r2)
-    coefficients = np.empty(LEADERS + 1)
-    coefficients[:LEADERS] = (1.0 - lam) * weights
-    coefficients[LEADERS] = lam
-    mixed = (coefficients @ moves.reshape(LEADERS + 1, P * D)).reshape(P, D)
-    return bounds.clip(mixed)
-
-
-def chaotic_candidates(
-    positions: np.ndarray,
-    bounds: Bounds,
-    chaotic_map: ChaoticMap,
-    steps: int,
-    mode: str,
-    radius: float,
-) -> np.ndarray:
-    """Chaotic search candidates of every wolf, shape (P, steps, D), inside the box.
-
-    ``cx = (X - X_min)/width`` (nudged off the map's special points) is iterated ``steps`` times;
-    iterate c_k gives ``X_min + c_k·width`` (``"carrier"``) or ``clip(X + ρ·width·(2c_k - 1))``
-    (``"local"``).
-
-    Parameters
-    ----------
-    positions
-        Moved wolves X, shape (P, D).
-    bounds
-        Box.
-    chaotic_map
-        Map function.
-    steps
-        C_max.
-    mode
-        ``"carrier"`` or ``"local"``.
-    radius
-        ρ, used by ``"local"``.
-    """
-    c = nudge(bounds.to_unit(positions), chaotic_map)
-    iterates = np.empty((positions.shape[0], steps, positions.shape[1]))
-    for k in range(steps):
-        c = chaotic_map(c)
-        iterates[:, k] = c
-    if mode == "carrier":
-        return bounds.from_unit(iterates)
-    half = radius * bounds.width
-    return bounds.clip(positions[:, None, :] + half * (2.0 * iterates - 1.0))
-
-
-@dataclass(frozen=True, eq=False)
-class CGWOState:
-    """State of a CGWO solve.
-
-    Attributes
-    ----------
-    bounds, rng
-        Box and random source of the solve.
-    progress
-        Iteration, evaluations, best-so-far and trace.
-    warm_start
-        Clipped warm start, shape (D,), or ``None``.
-    theta
-        Chaotic variable ϑ of the parameter a.
-    positions, costs
-        Pack, shapes (P, D) and (P,); ``None`` before the initial batch is told.
-    personal_best, personal_best_costs
-        Each wolf's best position and cost, shapes (P, D) and (P,).
-    leaders, leader_costs
-        α, β, δ, shapes (3, D) and (3,).
-    pending
-        Batch asked for and not yet told, shape (2P, D) first, then (P·(1 + C_max), D).
-    """
-
-    bounds: Bounds
-    rng: np.random.Generator
-    progress: Progress
-    warm_start: np.ndarray | None = None
-    theta: float = 0.5
-    positions: np.ndarray | None = None
-    costs: np.ndarray | None = None
-    personal_best: np.ndarray | None = None
-    personal_best_costs: np.ndarray | None = None
-    leaders: np.ndarray | None = None
-    leader_costs: np.ndarray | None = None
-    pending: np.ndarray | None = None
+_PACK_FIELDS = (
+    "positions",
+    "costs",
+    "personal_best",
+    "personal_best_costs",
+    "leaders",
+    "leader_costs",
+)
 
 
 class CGWO(PopulationOptimizer):
@@ -315,6 +133,9 @@ class CGWO(PopulationOptimizer):
             raise TypeError(f"params must be CGWOParams, got {type(params).__name__}")
         self.params = params if params is not None else CGWOParams()
         self._map = fast_map(self.params.chaotic_map)
+        # The compiled steps know the logistic map only (see compiled.py).
+        self._compiled = resolve_map(self._map) is logistic
+        self._avoid = avoid_table(self._map)
 
     def init(
         self,
@@ -330,53 +151,26 @@ class CGWO(PopulationOptimizer):
         """The 2P chaotic initial points, then per iteration P moved wolves and P·C_max
         chaotic candidates; shape (B, D)."""
         self._begin_ask(state)
+        rngs, boxes = (state.rng,), state.bounds.stacked
         if state.positions is None:
-            return self._ask_initial(state)
-        assert state.personal_best is not None and state.leaders is not None
-        assert state.leader_costs is not None
-        params, P, D = self.params, self.population_size, state.bounds.dim
-        t = state.progress.iteration
-        theta = float(self._map(np.asarray(state.theta)))
-        a = 2.0 * theta
-        if params.chaotic_a == "decaying":
-            a *= 0.5 * float(linear_a(t, self.iterations))
-        r = state.rng.random((2, LEADERS + 1, P, D))
-        moved = cgwo_move(
-            state.positions,
-            state.leaders,
-            state.personal_best,
-            leader_weights(state.leader_costs, params.leader_weights),
-            params.personal_best_weight,
-            a,
-            r[0],
-            r[1],
-            state.bounds,
-        )
-        steps = params.chaotic_search_steps
-        if steps > 0:
-            radius = local_radius(t, self.iterations)
-            candidates = chaotic_candidates(
-                moved, state.bounds, self._map, steps, params.chaotic_search, radius
-            )
-            batch = np.concatenate((moved, candidates.reshape(P * steps, D)))
+            theta, batch = self._initial(rngs, boxes)
+            if state.warm_start is not None:
+                batch[0, -1] = state.warm_start
         else:
-            batch = moved
-        batch = readonly(batch)
-        return dataclasses.replace(state, theta=theta, pending=batch), batch
-
-    def _ask_initial(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
-        P, D = self.population_size, state.bounds.dim
-        c = chaotic_seed(state.rng, (D,), self._map)
-        theta = float(chaotic_seed(state.rng, (), self._map))
-        iterates = np.empty((2 * P, D))
-        for k in range(2 * P):
-            c = self._map(c)
-            iterates[k] = c
-        batch = state.bounds.from_unit(iterates)
-        if state.warm_start is not None:
-            batch[-1] = state.warm_start
-        batch = readonly(batch)
-        return dataclasses.replace(state, theta=theta, pending=batch), batch
+            assert state.personal_best is not None and state.leaders is not None
+            assert state.leader_costs is not None
+            theta, batch = self._move(
+                rngs,
+                boxes,
+                state.progress.iteration,
+                np.array([state.theta]),
+                state.positions[None],
+                state.personal_best[None],
+                state.leaders[None],
+                state.leader_costs[None],
+            )
+        batch = readonly(batch[0])
+        return evolve(state, theta=float(theta[0]), pending=batch), batch
 
     def tell(self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike) -> CGWOState:
         """Costs of the batch: odd-rank selection first, then greedy selection per wolf,
@@ -384,53 +178,221 @@ class CGWO(PopulationOptimizer):
         x, f = self._begin_tell(state, candidates, costs)
         progress = state.progress.record(x, f)
         if state.positions is None:
-            keep = odd_ranks(f)
-            pack, pack_f = readonly(x[keep]), readonly(f[keep])
-            leaders, leader_costs = select_leaders(None, None, pack, pack_f)
-            return dataclasses.replace(
-                state,
-                progress=progress,
-                positions=pack,
-                costs=pack_f,
-                personal_best=pack,
-                personal_best_costs=pack_f,
-                leaders=leaders,
-                leader_costs=leader_costs,
-                pending=None,
+            fields = self._first_pack(x, f)
+        else:
+            draws = self._greedy_draws((state.rng,))
+            fields = self._next_pack(
+                x,
+                f,
+                None if draws is None else draws[0],
+                state.personal_best,
+                state.personal_best_costs,
+                state.leaders,
+                state.leader_costs,
             )
-        assert state.personal_best is not None and state.personal_best_costs is not None
-        pack, pack_f = self._greedy(state.rng, x, f)
-        better = pack_f < state.personal_best_costs
-        personal_best = readonly(np.where(better[:, None], pack, state.personal_best))
-        personal_best_costs = readonly(np.where(better, pack_f, state.personal_best_costs))
-        leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, pack, pack_f)
-        return dataclasses.replace(
-            state,
-            progress=progress,
-            positions=pack,
-            costs=pack_f,
-            personal_best=personal_best,
-            personal_best_costs=personal_best_costs,
-            leaders=leaders,
-            leader_costs=leader_costs,
-            pending=None,
-        )
+        return evolve(state, progress=progress, pending=None, **fields)
 
-    def _greedy(
-        self, rng: np.random.Generator, x: np.ndarray, f: np.ndarray
+    def init_many(
+        self,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+    ) -> CGWOBatch:
+        """Start A solves in lockstep; problem a is :meth:`init` (``boxes.bounds[a]``, ...)."""
+        warm = WarmStarts.of(warm_starts, boxes)
+        return CGWOBatch(boxes, tuple(rngs), BatchProgress.start(warm), warm)
+
+    def ask_many(self, state: CGWOBatch) -> tuple[CGWOBatch, np.ndarray]:
+        """:meth:`ask` of every problem; shape (A, B, D)."""
+        self._begin_ask(state)
+        if state.positions is None:
+            theta, batch = self._initial(state.rngs, state.boxes)
+            state.warm.insert_last(batch)
+        else:
+            assert state.theta is not None and state.personal_best is not None
+            assert state.leaders is not None and state.leader_costs is not None
+            theta, batch = self._move(
+                state.rngs,
+                state.boxes,
+                state.progress.iteration,
+                state.theta,
+                state.positions,
+                state.personal_best,
+                state.leaders,
+                state.leader_costs,
+                state.work,
+            )
+        batch = readonly(batch)
+        return evolve(state, theta=readonly(theta), pending=batch), batch
+
+    def tell_many(self, state: CGWOBatch, candidates: np.ndarray, costs: ArrayLike) -> CGWOBatch:
+        """:meth:`tell` of every problem: costs (A, B) of the batches (A, B, D)."""
+        steps = self.params.chaotic_search_steps
+        if state.positions is not None and steps > 0 and compiled.enabled():
+            return self._tell_compiled(state, candidates, costs)
+        x, f = self._begin_tell_many(state, candidates, costs)
+        progress = state.progress.record(x, f)
+        if state.positions is None:
+            fields = self._first_pack(x, f)
+        else:
+            fields = self._next_pack(
+                x,
+                f,
+                self._greedy_draws(state.rngs),
+                state.personal_best,
+                state.personal_best_costs,
+                state.leaders,
+                state.leader_costs,
+            )
+        return evolve(state, progress=progress, pending=None, **fields)
+
+    def _tell_compiled(
+        self, state: CGWOBatch, candidates: np.ndarray, costs: ArrayLike
+    ) -> CGWOBatch:
+        """:meth:`tell_many` after the initial batch, in one compiled pass (same values)."""
+        x, raw = self._begin_tell_many(state, candidates, costs, sanitize=False)
+        draws = self._greedy_draws(state.rngs)
+        assert draws is not None and state.personal_best is not None
+        assert state.personal_best_costs is not None
+        assert state.leaders is not None and state.leader_costs is not None
+        *arrays, best_x, best_cost = compiled.tell(
+            x,
+            raw,
+            draws,
+            self.params.greedy_threshold,
+            self.params.chaotic_search_steps,
+            state.personal_best,
+            state.personal_best_costs,
+            state.leaders,
+            state.leader_costs,
+            state.progress.best_x,
+            state.progress.best_cost,
+        )
+        progress = state.progress.advanced(best_x, best_cost, x.shape[1])
+        fields = dict(zip(_PACK_FIELDS, map(readonly, arrays), strict=True))
+        return evolve(state, progress=progress, pending=None, **fields)
+
+    def _initial(
+        self, rngs: Sequence[np.random.Generator], boxes: Boxes
     ) -> tuple[np.ndarray, np.ndarray]:
-        """DE greedy selection: pack (P, D) and costs (P,) after the chaotic search."""
-        P, steps = self.population_size, self.params.chaotic_search_steps
-        moved, moved_f = x[:P], f[:P]
-        if steps == 0:
-            return moved, moved_f
-        chaos_f = f[P:].reshape(P, steps)
-        rows = np.arange(P)
-        pick = np.argmin(chaos_f, axis=1)
-        pick_f = chaos_f[rows, pick]
-        accept = (rng.random(P) < self.params.greedy_threshold) & (pick_f < moved_f)
-        if not accept.any():
-            return moved, moved_f
-        pick_x = x[P:].reshape(P, steps, -1)[rows, pick]
-        pack = readonly(np.where(accept[:, None], pick_x, moved))
-        return pack, readonly(np.where(accept, pick_f, moved_f))
+        """ϑ (A,) and the 2P chaotic points (A, 2P, D) of each problem (no warm start yet).
+
+        Each problem draws c0 (D,) then ϑ0 from its generator, as a solo solve does.
+        """
+        D = boxes.dim
+        seeds = np.empty((len(rngs), D + 1))
+        for rng, row in zip(rngs, seeds, strict=True):
+            row[:D] = rng.uniform(0.05, 0.95, size=(D,))
+            row[D] = rng.uniform(0.05, 0.95, size=())
+        seeds = nudge(seeds, self._map)
+        iterates = chaotic_iterates(self._map, seeds[:, :D], 2 * self.population_size)
+        return seeds[:, D], boxes.rows(2 * self.population_size).from_unit(iterates.swapaxes(0, 1))
+
+    def _move(
+        self,
+        rngs: Sequence[np.random.Generator],
+        boxes: Boxes,
+        iteration: int,
+        theta: np.ndarray,
+        positions: np.ndarray,
+        personal_best: np.ndarray,
+        leaders: np.ndarray,
+        leader_costs: np.ndarray,
+        work: Workspace | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """ϑ (A,) and the batch (A, P·(1 + C_max), D) of iteration ``iteration``."""
+        params, P, D = self.params, self.population_size, boxes.dim
+        A, steps = len(rngs), params.chaotic_search_steps
+        decay = None
+        if params.chaotic_a == "decaying":
+            decay = 0.5 * float(linear_a(iteration, self.iterations))
+        shape = (2, LEADERS + 1, P, D)
+        r = draw(rngs, shape, out=scratch(work, "draws", (A, *shape)))
+        batch = np.empty((A, P * (1 + steps), D))
+        # Splitting the row axis of these rows never needs a copy: a view.
+        chaos = batch[:, P:].reshape(A, P, steps, D)
+        radius = local_radius(iteration, self.iterations)
+        lam = params.personal_best_weight
+        if self._compiled and steps > 0 and compiled.enabled():
+            fitness = params.leader_weights == "fitness"
+            stepped, coefficients, moves = compiled.encircle_moves(
+                r, leaders, leader_costs, personal_best, positions, theta, decay, fitness, lam
+            )
+            mixed = leader_mix(moves, coefficients, work)
+            local = params.chaotic_search == "local"
+            compiled.search_from_mix(mixed, boxes, self._avoid, local, radius, batch, steps)
+            return stepped, batch
+        weights = leader_weights(leader_costs, params.leader_weights)
+        theta = self._map(theta)
+        a = 2.0 * theta
+        if decay is not None:
+            a *= decay
+        rows = boxes.rows(P)
+        moved = cgwo_move(
+            positions,
+            leaders,
+            personal_best,
+            weights,
+            lam,
+            a,
+            r[:, 0],
+            r[:, 1],
+            rows,
+            out=batch[:, :P],
+            work=work,
+        )
+        if steps > 0:
+            chaotic_candidates(
+                moved, rows, self._map, steps, params.chaotic_search, radius, out=chaos, work=work
+            )
+        return theta, batch
+
+    def _greedy_draws(self, rngs: Sequence[np.random.Generator]) -> np.ndarray | None:
+        """r3 (A, P) of the greedy selection, or ``None`` without chaotic search."""
+        if self.params.chaotic_search_steps == 0:
+            return None
+        return draw(rngs, (self.population_size,))
+
+    @staticmethod
+    def _first_pack(x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:
+        """Pack, personal bests and leaders from the initial batch: its odd-ranked half."""
+        keep = odd_ranks(f)
+        pack, pack_f = readonly(gather(x, keep)), readonly(gather(f, keep))
+        leaders, leader_costs = select_leaders(None, None, pack, pack_f)
+        return {
+            "positions": pack,
+            "costs": pack_f,
+            "personal_best": pack,
+            "personal_best_costs": pack_f,
+            "leaders": leaders,
+            "leader_costs": leader_costs,
+        }
+
+    def _next_pack(
+        self,
+        x: np.ndarray,
+        f: np.ndarray,
+        draws: np.ndarray | None,
+        personal_best: np.ndarray | None,
+        personal_best_costs: np.ndarray | None,
+        leaders: np.ndarray | None,
+        leader_costs: np.ndarray | None,
+    ) -> dict[str, np.ndarray]:
+        """Pack after greedy selection, personal bests and leaders, from an iteration's batch."""
+        P = self.population_size
+        if draws is None:
+            pack, pack_f = x[..., :P, :], f[..., :P]
+        else:
+            steps, threshold = self.params.chaotic_search_steps, self.params.greedy_threshold
+            pack, pack_f = greedy_pick(x, f, steps, draws, threshold)
+        pack, pack_f = readonly(pack), readonly(pack_f)
+        best, best_f = personal_bests(personal_best, personal_best_costs, pack, pack_f)
+        leaders, leader_costs = select_leaders(leaders, leader_costs, pack, pack_f)
+        return {
+            "positions": pack,
+            "costs": pack_f,
+            "personal_best": best,
+            "personal_best_costs": best_f,
+            "leaders": leaders,
+            "leader_costs": leader_costs,
+        }

@@ -18,23 +18,51 @@ make them safe to iterate for any seed:
 
 Seeds come from :func:`chaotic_seed`, which also nudges them away from each map's fixed points
 and the points that map exactly onto the interval ends (:func:`special_points`).
+
+The maps themselves, their guards and the fast iteration used by CGWO
+(:func:`chaotic_iterates`) live in :mod:`~swarmpc.optimizers.chaos_maps` and are re-exported here.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from swarmpc.optimizers.chaos_maps import (
+    _PIECEWISE_P,
+    _RAW,
+    _TENT_PEAK,
+    CHAOTIC_MAPS,
+    LOWER,
+    UPPER,
+    ChaoticMap,
+    chaotic_iterates,
+    chaotic_sequence,
+    chebyshev,
+    circle,
+    fast_map,
+    gauss,
+    iterative,
+    logistic,
+    piecewise,
+    resolve_map,
+    sine,
+    singer,
+    sinusoidal,
+    tent,
+)
 
 __all__ = [
     "CHAOTIC_MAPS",
     "LOWER",
     "UPPER",
     "ChaoticMap",
+    "avoid_table",
+    "chaotic_iterates",
     "chaotic_seed",
     "chaotic_sequence",
     "chebyshev",
@@ -45,6 +73,7 @@ __all__ = [
     "logistic",
     "nudge",
     "piecewise",
+    "resolve_map",
     "sine",
     "singer",
     "sinusoidal",
@@ -52,230 +81,8 @@ __all__ = [
     "tent",
 ]
 
-ChaoticMap = Callable[[np.ndarray], np.ndarray]
-
-LOWER = 1e-9
-UPPER = 1.0 - 1e-9
-
-# An irrational shift, so that a replaced value bears no simple relation to the fixed point or
-# interval end it came from (a rational shift could map one special point onto another).
-_REINJECT_SHIFT = 1.0 / math.pi
 # Half-width of the window around each special point that seeds are moved out of.
 _NUDGE = 1e-3
-
-_TENT_PEAK = 0.7
-_CHEBYSHEV_ORDER = 4
-_CIRCLE_A, _CIRCLE_B = 0.5, 0.2
-_ITERATIVE_A = 0.7
-_PIECEWISE_P = 0.4
-_SINGER_MU = 1.07
-_SINUSOIDAL_A = 2.3
-# The sinusoidal map has a superstable fixed point at 0 whose basin is everything outside
-# (0.44208, 0.92841) (the unstable fixed point and its other preimage); about half of all seeds
-# in (0, 1) fall into it. Inputs outside the basin are first folded into [0.45, 0.92] by
-# x -> 0.45 + 0.47 x. The chaotic attractor itself is [0.4870, 0.9194].
-_SINUSOIDAL_BASIN = (0.44209, 0.92841)
-_SINUSOIDAL_FOLD = (0.45, 0.47)
-
-
-def _inside(x: ArrayLike) -> np.ndarray:
-    return np.minimum(np.maximum(np.asarray(x, dtype=float), LOWER), UPPER)
-
-
-def _keep(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Return ``y`` where it is a usable next value, else a deterministic fresh one.
-
-    Usable: strictly inside (LOWER, UPPER) and different from ``x``. Otherwise (a fixed point;
-    a value that fell onto or past an interval end, as logistic 0.5 -> 1 or gauss 1/n -> 0;
-    NaN) the value becomes ``frac(x + 1/π)``. Exact equality suffices for fixed points: near an
-    unstable one rounding errors grow, so a value that stays put sits exactly on it. Replacing
-    rather than clipping matters: in floating point, clipped values re-enter the map at the same
-    bound every time, and e.g. the gauss map then runs into a short cycle.
-    """
-    ok = (y > LOWER) & (y < UPPER) & (y != x)
-    if ok.all():
-        return y
-    return np.where(ok, y, _inside(np.mod(x + _REINJECT_SHIFT, 1.0)))
-
-
-def _logistic(x: np.ndarray) -> np.ndarray:
-    return 4.0 * x * (1.0 - x)
-
-
-def _tent(x: np.ndarray) -> np.ndarray:
-    return np.where(x < _TENT_PEAK, x / _TENT_PEAK, (1.0 - x) / (1.0 - _TENT_PEAK))
-
-
-def _sine(x: np.ndarray) -> np.ndarray:
-    return np.sin(np.pi * x)
-
-
-def _chebyshev(x: np.ndarray) -> np.ndarray:
-    return 0.5 * (np.cos(_CHEBYSHEV_ORDER * np.arccos(2.0 * x - 1.0)) + 1.0)
-
-
-def _circle(x: np.ndarray) -> np.ndarray:
-    return np.mod(x + _CIRCLE_B - (_CIRCLE_A / (2.0 * np.pi)) * np.sin(2.0 * np.pi * x), 1.0)
-
-
-def _gauss(x: np.ndarray) -> np.ndarray:
-    return np.mod(1.0 / x, 1.0)
-
-
-def _iterative(x: np.ndarray) -> np.ndarray:
-    return 0.5 * (np.sin(_ITERATIVE_A * np.pi / x) + 1.0)
-
-
-def _piecewise(x: np.ndarray) -> np.ndarray:
-    p = _PIECEWISE_P
-    return np.where(
-        x < p,
-        x / p,
-        np.where(
-            x < 0.5,
-            (x - p) / (0.5 - p),
-            np.where(x < 1.0 - p, (1.0 - p - x) / (0.5 - p), (1.0 - x) / p),
-        ),
-    )
-
-
-def _singer(x: np.ndarray) -> np.ndarray:
-    return _SINGER_MU * (x * (7.86 + x * (-23.31 + x * (28.75 - 13.302875 * x))))
-
-
-def _sinusoidal(x: np.ndarray) -> np.ndarray:
-    lo, hi = _SINUSOIDAL_BASIN
-    x = np.where((x < lo) | (x > hi), _SINUSOIDAL_FOLD[0] + _SINUSOIDAL_FOLD[1] * x, x)
-    return _SINUSOIDAL_A * x * x * np.sin(np.pi * x)
-
-
-def logistic(x: ArrayLike) -> np.ndarray:
-    """Logistic map ``x+ = 4 x (1 - x)``; input and output shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _logistic(x))
-
-
-def tent(x: ArrayLike) -> np.ndarray:
-    """Tent map ``x+ = x/0.7`` for ``x < 0.7``, else ``(10/3)(1 - x)``; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _tent(x))
-
-
-def sine(x: ArrayLike) -> np.ndarray:
-    """Sine map ``x+ = sin(π x)``; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _sine(x))
-
-
-def chebyshev(x: ArrayLike) -> np.ndarray:
-    """Chebyshev map of order k = 4 on (0, 1); shape (...,).
-
-    With ``x' = 2x - 1`` in [-1, 1], ``x+ = (cos(4 arccos x') + 1) / 2``: the classical map
-    ``x'+ = cos(k arccos x')`` carried over to the unit interval.
-    """
-    x = _inside(x)
-    return _keep(x, _chebyshev(x))
-
-
-def circle(x: ArrayLike) -> np.ndarray:
-    """Circle map ``x+ = mod(x + 0.2 - (0.5/2π) sin 2πx, 1)``; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _circle(x))
-
-
-def gauss(x: ArrayLike) -> np.ndarray:
-    """Gauss (mouse) map ``x+ = mod(1/x, 1)``; shape (...,).
-
-    The paper's rule ``0 -> 0`` never applies: inputs are clipped to at least ``LOWER`` first.
-    """
-    x = _inside(x)
-    return _keep(x, _gauss(x))
-
-
-def iterative(x: ArrayLike) -> np.ndarray:
-    """Iterative map ``x+ = (sin(0.7π / x) + 1) / 2``; shape (...,).
-
-    The classical map ``sin(aπ/x)`` with a = 0.7, its range [-1, 1] rescaled onto (0, 1).
-    """
-    x = _inside(x)
-    return _keep(x, _iterative(x))
-
-
-def piecewise(x: ArrayLike) -> np.ndarray:
-    """Piecewise linear chaotic map with P = 0.4; shape (...,).
-
-    ``x/P`` on [0, P), ``(x - P)/(0.5 - P)`` on [P, 0.5), ``(1 - P - x)/(0.5 - P)`` on
-    [0.5, 1 - P), ``(1 - x)/P`` on [1 - P, 1).
-    """
-    x = _inside(x)
-    return _keep(x, _piecewise(x))
-
-
-def singer(x: ArrayLike) -> np.ndarray:
-    """Singer map ``x+ = μ(7.86x - 23.31x² + 28.75x³ - 13.302875x⁴)``, μ = 1.07; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _singer(x))
-
-
-def sinusoidal(x: ArrayLike) -> np.ndarray:
-    """Sinusoidal map ``x+ = 2.3 x² sin(π x)``; shape (...,).
-
-    Inputs outside the basin (0.44209, 0.92841) of the chaotic attractor would decay onto the
-    superstable fixed point 0; they are first folded into it by ``x -> 0.45 + 0.47 x``. Outputs
-    therefore lie in [0.487, 0.920]: this map explores only that part of the unit interval.
-    """
-    x = _inside(x)
-    return _keep(x, _sinusoidal(x))
-
-
-CHAOTIC_MAPS: Mapping[str, ChaoticMap] = MappingProxyType(
-    {
-        "logistic": logistic,
-        "tent": tent,
-        "sine": sine,
-        "chebyshev": chebyshev,
-        "circle": circle,
-        "gauss": gauss,
-        "mouse": gauss,
-        "iterative": iterative,
-        "piecewise": piecewise,
-        "singer": singer,
-        "sinusoidal": sinusoidal,
-    }
-)
-"""The chaotic maps by name; ``"mouse"`` is another name of ``"gauss"``."""
-
-_RAW: dict[ChaoticMap, Callable[[np.ndarray], np.ndarray]] = {
-    logistic: _logistic,
-    tent: _tent,
-    sine: _sine,
-    chebyshev: _chebyshev,
-    circle: _circle,
-    gauss: _gauss,
-    iterative: _iterative,
-    piecewise: _piecewise,
-    singer: _singer,
-    sinusoidal: _sinusoidal,
-}
-
-
-def _unchecked(raw: Callable[[np.ndarray], np.ndarray]) -> ChaoticMap:
-    def step(x: np.ndarray) -> np.ndarray:
-        return _keep(x, raw(x))
-
-    return step
-
-
-_FAST: dict[ChaoticMap, ChaoticMap] = {fn: _unchecked(raw) for fn, raw in _RAW.items()}
-_PUBLIC: dict[ChaoticMap, ChaoticMap] = {fast: fn for fn, fast in _FAST.items()}
-
-
-def fast_map(chaotic_map: str | ChaoticMap) -> ChaoticMap:
-    """The same map without clipping its input, for hot loops whose values are already inside
-    [LOWER, UPPER] (outputs of a map, or of :func:`nudge`); shape (...,) in and out."""
-    fn = _resolve(chaotic_map)
-    return _FAST.get(fn, fn)
-
 
 # Points that map exactly onto an interval end (and from there onto a fixed point), beyond those
 # found numerically below: e.g. logistic 0.5 -> 1 -> 0, 0.25 -> 0.75 (fixed).
@@ -331,14 +138,50 @@ def _forbidden(special: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(starts), np.array(ends)
 
 
-def _near_table(special: np.ndarray) -> np.ndarray:
-    """Cells of width 1e-3 on [0, 1] (plus one for 1.0) within one cell of a special point."""
-    cells = round(1.0 / _NUDGE)
-    near = np.zeros(cells + 2, dtype=bool)
-    hits = np.floor(special / _NUDGE).astype(np.intp)
-    for offset in (-1, 0, 1):
-        near[np.clip(hits + offset, 0, cells + 1)] = True
-    return near
+# nudge looks values up in a table of cells of width 1e-5 centred on the multiples of 1e-5 from
+# -0.002 to 1.002 (so 0 and 1, the commonest values, wolves on a face of the box, lie mid-cell):
+# cell j holds the c with floor(c·1e5 + 200.5) = j. A cell is classified once: its values stay,
+# or all move to the same window end, or (a cell across a window edge or a window's middle,
+# about one value in 3000) they take the exact test.
+_CELL = 1e-5
+_CELL_LOW, _CELL_HIGH = -2e-3, 1.0 + 2e-3
+_CELL_SHIFT = 200.5
+_CELLS = 100401
+_KEEP, _MIXED = 0, 1  # cell codes; code 2 + 2i is window i's start, 3 + 2i its end
+# Cells are widened by this much before they are classified, far more than any rounding error of
+# the index computation, so a value is never judged by the wrong cell.
+_CELL_MARGIN = 1e-9
+
+
+def _cell_codes(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+    """Per cell, what :func:`nudge` does to the values in it; shape (_CELLS,), uint8 codes.
+
+    ``_KEEP``: the cell meets no window. ``2 + 2i`` / ``3 + 2i``: the cell lies inside window i,
+    on one side of the point where the nearer end changes, so every value moves to its start /
+    end. ``_MIXED``: anything else.
+    """
+    j = np.arange(_CELLS)
+    lo = (j - _CELL_SHIFT) * _CELL - _CELL_MARGIN
+    hi = (j + 1 - _CELL_SHIFT) * _CELL + _CELL_MARGIN
+    codes = np.full(_CELLS, _MIXED, dtype=np.uint8)
+    touching = np.zeros(_CELLS, dtype=np.intp)
+    for s, e in zip(starts, ends, strict=True):
+        touching += (s < hi) & (e > lo)
+    codes[touching == 0] = _KEEP
+    for i, (s, e) in enumerate(zip(starts, ends, strict=True)):
+        alone = (touching == 1) & (s < lo) & (hi < e)
+        middle = 0.5 * (s + e)
+        if e > 1.0:
+            to_start = alone
+            to_end = np.zeros_like(alone)
+        elif s < 0.0:
+            to_start, to_end = np.zeros_like(alone), alone
+        else:
+            to_start = alone & (hi < middle - _CELL_MARGIN)
+            to_end = alone & (lo > middle + _CELL_MARGIN)
+        codes[to_start] = 2 + 2 * i
+        codes[to_end] = 3 + 2 * i
+    return codes
 
 
 @dataclass(frozen=True, eq=False)
@@ -348,11 +191,16 @@ class _Avoid:
     points: np.ndarray
     starts: np.ndarray
     ends: np.ndarray
-    near: np.ndarray
+    codes: np.ndarray
+    targets: np.ndarray
 
     @classmethod
     def of(cls, points: np.ndarray) -> _Avoid:
-        return cls(points, *_forbidden(points), _near_table(points))
+        starts, ends = _forbidden(points)
+        if 2 + 2 * starts.size > np.iinfo(np.uint8).max:
+            raise ValueError("too many special points for the nudge table")
+        targets = np.concatenate(([np.nan, np.nan], np.column_stack((starts, ends)).ravel()))
+        return cls(points, starts, ends, _cell_codes(starts, ends), targets)
 
 
 _AVOID = {fn: _Avoid.of(points) for fn, points in _SPECIAL.items()}
@@ -360,15 +208,9 @@ _AVOID_ALL = _Avoid.of(_SPECIAL_ALL)
 _AVOID_ENDS = _Avoid.of(np.array([0.0, 1.0]))
 
 
-def _resolve(chaotic_map: str | ChaoticMap) -> ChaoticMap:
-    if isinstance(chaotic_map, str):
-        try:
-            return CHAOTIC_MAPS[chaotic_map]
-        except KeyError:
-            raise KeyError(
-                f"unknown chaotic map {chaotic_map!r}; one of {', '.join(CHAOTIC_MAPS)}"
-            ) from None
-    return _PUBLIC.get(chaotic_map, chaotic_map)
+def avoid_table(chaotic_map: str | ChaoticMap | None) -> _Avoid:
+    """The windows and the lookup table that :func:`nudge` uses for ``chaotic_map``."""
+    return _AVOID_ALL if chaotic_map is None else _AVOID.get(resolve_map(chaotic_map), _AVOID_ENDS)
 
 
 def special_points(chaotic_map: str | ChaoticMap | None = None) -> np.ndarray:
@@ -379,7 +221,7 @@ def special_points(chaotic_map: str | ChaoticMap | None = None) -> np.ndarray:
     """
     if chaotic_map is None:
         return _SPECIAL_ALL
-    return _AVOID.get(_resolve(chaotic_map), _AVOID_ENDS).points
+    return _AVOID.get(resolve_map(chaotic_map), _AVOID_ENDS).points
 
 
 def nudge(c: ArrayLike, chaotic_map: str | ChaoticMap | None = None) -> np.ndarray:
@@ -387,14 +229,32 @@ def nudge(c: ArrayLike, chaotic_map: str | ChaoticMap | None = None) -> np.ndarr
 
     Deterministic. The windows (p - 1e-3, p + 1e-3) of all special points p are merged; a value
     inside one moves to its nearer end (never outside [0, 1]), so the result is at least 1e-3
-    from every special point. Values already clear of them are returned unchanged.
+    from every special point. Values already clear of them are returned unchanged (and if no
+    value moves, ``c`` itself is returned).
     """
     c = np.asarray(c, dtype=float)
-    avoid = _AVOID_ALL if chaotic_map is None else _AVOID.get(_resolve(chaotic_map), _AVOID_ENDS)
-    # Cheap screen first: almost no value is near a special point.
-    cell = np.minimum(np.maximum(c, 0.0), 1.0) * (1.0 / _NUDGE)
-    if not avoid.near[cell.astype(np.intp)].any():
+    avoid = avoid_table(chaotic_map)
+    return _nudge(c, np.minimum(np.maximum(c, _CELL_LOW), _CELL_HIGH), avoid)
+
+
+def _nudge(c: np.ndarray, clipped: np.ndarray, avoid: _Avoid) -> np.ndarray:
+    """:func:`nudge` of ``c``, given ``c`` clipped into [_CELL_LOW, _CELL_HIGH]."""
+    cell = clipped * (1.0 / _CELL)
+    cell += _CELL_SHIFT
+    code = avoid.codes[cell.astype(np.intp)]
+    keep = code == _KEEP
+    if keep.all():
         return c
+    out = np.where(keep, c, avoid.targets[code])
+    mixed = code == _MIXED
+    if mixed.any():
+        hit = np.flatnonzero(mixed)
+        out.reshape(-1)[hit] = _out_of_windows(c.reshape(-1)[hit], avoid)
+    return out
+
+
+def _out_of_windows(c: np.ndarray, avoid: _Avoid) -> np.ndarray:
+    """Values (K,) inside a merged window moved to its nearer end; the others unchanged."""
     i = np.maximum(np.searchsorted(avoid.starts, c, side="right") - 1, 0)
     start, end = avoid.starts[i], avoid.ends[i]
     inside = (c > start) & (c < end)
@@ -420,17 +280,3 @@ def chaotic_seed(
         every map.
     """
     return nudge(rng.uniform(0.05, 0.95, size=shape), chaotic_map)
-
-
-def chaotic_sequence(chaotic_map: str | ChaoticMap, start: ArrayLike, steps: int) -> np.ndarray:
-    """Iterate a map ``steps`` times from ``start``; shape (steps, *start.shape).
-
-    Row k is the (k+1)-th iterate; ``start`` itself is not included.
-    """
-    fn = _resolve(chaotic_map)
-    x = np.asarray(start, dtype=float)
-    out = np.empty((steps, *x.shape))
-    for k in range(steps):
-        x = fn(x)
-        out[k] = x
-    return out

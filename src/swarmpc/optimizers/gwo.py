@@ -11,25 +11,41 @@ falls linearly from 2 to 0 (:func:`linear_a`); as in the authors' reference code
 
 Leaders are the three best of the previous leaders and the current pack, so the best point is
 never lost (the reference code keeps α the same way, but does not demote an overtaken α to β).
+
+The move functions take any leading axes, so the same code moves one pack (P, D) or the packs of
+A problems solved together (A, P, D) (:meth:`GWO.ask_many`, used by
+:func:`~swarmpc.optimizers.base.minimize_many`).
 """
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.box import Bounds, readonly
+from swarmpc.optimizers.batch import BatchProgress, WarmStarts, draw
+from swarmpc.optimizers.box import Bounds, Box, Boxes, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
     check_warm_start,
+    evolve,
+    gather,
     uniform_population,
 )
 
-__all__ = ["GWO", "GWOParams", "GWOState", "encircle", "gwo_move", "linear_a", "select_leaders"]
+__all__ = [
+    "GWO",
+    "GWOBatch",
+    "GWOParams",
+    "GWOState",
+    "encircle",
+    "gwo_move",
+    "linear_a",
+    "select_leaders",
+]
 
 LEADERS = 3
 
@@ -59,27 +75,47 @@ def linear_a(iteration: ArrayLike, iterations: int) -> float | np.ndarray:
 
 
 def encircle(
-    targets: np.ndarray, positions: np.ndarray, a: float, r1: np.ndarray, r2: np.ndarray
+    targets: np.ndarray,
+    positions: np.ndarray,
+    a: float | np.ndarray,
+    r1: np.ndarray,
+    r2: np.ndarray,
+    out: np.ndarray | None = None,
+    work: np.ndarray | None = None,
 ) -> np.ndarray:
     """The encircling move ``X_L - A·|C·X_L - X|`` with ``A = 2a·r1 - a``, ``C = 2·r2``.
+
+    Evaluated as ``X_L - (a·(2 r1 - 1))·|(2 r2)·X_L - X|``, in that order, in place on new
+    arrays.
 
     Parameters
     ----------
     targets
-        X_L, shape broadcastable with ``positions`` and the draws, e.g. (L, P, D) or (L, 1, D).
+        X_L, shape broadcastable with ``positions`` and the draws, e.g. (L, P, D) or (L, 1, D),
+        with any leading axes, e.g. (A, L, 1, D).
     positions
-        X, shape (P, D).
+        X, shape broadcastable likewise, e.g. (P, D) or (A, 1, P, D).
     a
-        Control parameter.
+        Control parameter: a float, or an array broadcastable likewise, e.g. (A, 1, 1, 1).
     r1, r2
-        U(0, 1) draws, shape (L, P, D).
+        U(0, 1) draws, shape (..., L, P, D).
+    out, work
+        Optional arrays of the shape of ``r1`` for the result and for a temporary.
 
     Returns
     -------
     np.ndarray
-        Moves, shape (L, P, D); not clipped.
+        Moves, shape of ``r1``; not clipped.
     """
-    return targets - a * (2.0 * r1 - 1.0) * np.abs(2.0 * r2 * targets - positions)
+    step = np.multiply(r1, 2.0, out=out)
+    step -= 1.0
+    step *= a
+    distance = np.multiply(r2, 2.0, out=work)
+    distance *= targets
+    distance -= positions
+    np.abs(distance, out=distance)
+    step *= distance
+    return np.subtract(targets, step, out=step)
 
 
 def gwo_move(
@@ -88,30 +124,34 @@ def gwo_move(
     a: float,
     r1: np.ndarray,
     r2: np.ndarray,
-    bounds: Bounds,
+    bounds: Box,
 ) -> np.ndarray:
     """One GWO position update of the whole pack.
 
     Parameters
     ----------
     positions
-        Pack, shape (P, D).
+        Pack, shape (..., P, D).
     leaders
-        α, β, δ, shape (3, D).
+        α, β, δ, shape (..., 3, D).
     a
         Control parameter.
     r1, r2
-        Draws, shape (3, P, D); index 0, 1, 2 belong to α, β, δ.
+        Draws, shape (..., 3, P, D); index 0, 1, 2 belong to α, β, δ.
     bounds
-        Box to clip into.
+        Box to clip into (:class:`~swarmpc.optimizers.box.Bounds` or, for a leading agent
+        axis, :class:`~swarmpc.optimizers.box.Boxes`).
 
     Returns
     -------
     np.ndarray
-        New positions, shape (P, D), inside the box.
+        New positions, shape (..., P, D), inside the box.
     """
-    moves = encircle(leaders[:, None, :], positions, a, r1, r2)
-    return bounds.clip((moves[0] + moves[1] + moves[2]) / 3.0)
+    moves = encircle(leaders[..., :, None, :], positions[..., None, :, :], a, r1, r2)
+    mixed = moves[..., 0, :, :] + moves[..., 1, :, :]
+    mixed += moves[..., 2, :, :]
+    mixed /= 3.0
+    return clip_into(mixed, bounds, out=mixed)
 
 
 def select_leaders(
@@ -125,22 +165,22 @@ def select_leaders(
     Parameters
     ----------
     leaders, leader_costs
-        Previous α, β, δ, shapes (3, D) and (3,), or ``None`` at the start.
+        Previous α, β, δ, shapes (..., 3, D) and (..., 3), or ``None`` at the start.
     positions, costs
-        Pack, shapes (P, D) and (P,), costs sanitized (no NaN).
+        Pack, shapes (..., P, D) and (..., P), costs sanitized (no NaN).
 
     Returns
     -------
     tuple of np.ndarray
-        Leaders (3, D) sorted best first, and their costs (3,).
+        Leaders (..., 3, D) sorted best first, and their costs (..., 3).
     """
     if leaders is None or leader_costs is None:
         pool_x, pool_f = positions, costs
     else:
-        pool_x = np.concatenate((leaders, positions))
-        pool_f = np.concatenate((leader_costs, costs))
-    order = np.argsort(pool_f, kind="stable")[:LEADERS]
-    return readonly(pool_x[order]), readonly(pool_f[order])
+        pool_x = np.concatenate((leaders, positions), axis=-2)
+        pool_f = np.concatenate((leader_costs, costs), axis=-1)
+    order = np.argsort(pool_f, axis=-1, kind="stable")[..., :LEADERS]
+    return readonly(gather(pool_x, order)), readonly(gather(pool_f, order))
 
 
 @dataclass(frozen=True, eq=False)
@@ -167,6 +207,33 @@ class GWOState:
     rng: np.random.Generator
     progress: Progress
     warm_start: np.ndarray | None = None
+    positions: np.ndarray | None = None
+    costs: np.ndarray | None = None
+    leaders: np.ndarray | None = None
+    leader_costs: np.ndarray | None = None
+    pending: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class GWOBatch:
+    """State of A GWO solves in lockstep: the fields of :class:`GWOState` with a leading axis A.
+
+    Attributes
+    ----------
+    boxes, rngs
+        The A boxes and random sources.
+    progress
+        Iteration, evaluations, best-so-far and traces of all problems.
+    warm
+        Warm starts.
+    positions, costs, leaders, leader_costs, pending
+        Shapes (A, P, D), (A, P), (A, 3, D), (A, 3), (A, P, D).
+    """
+
+    boxes: Boxes
+    rngs: tuple[np.random.Generator, ...]
+    progress: BatchProgress
+    warm: WarmStarts
     positions: np.ndarray | None = None
     costs: np.ndarray | None = None
     leaders: np.ndarray | None = None
@@ -216,25 +283,24 @@ class GWO(PopulationOptimizer):
     def ask(self, state: GWOState) -> tuple[GWOState, np.ndarray]:
         """Initial batch (P uniform points) or the moved pack; shape (P, D)."""
         self._begin_ask(state)
-        P, D = self.population_size, state.bounds.dim
         if state.positions is None:
-            batch = uniform_population(state.rng, state.bounds, P)
+            batch = uniform_population(state.rng, state.bounds, self.population_size)
             if state.warm_start is not None:
                 batch[-1] = state.warm_start
         else:
             assert state.leaders is not None
-            a = linear_a(state.progress.iteration, self.iterations)
-            r = state.rng.random((2, LEADERS, P, D))
-            batch = gwo_move(state.positions, state.leaders, float(a), r[0], r[1], state.bounds)
+            rngs, boxes = (state.rng,), state.bounds.stacked
+            t = state.progress.iteration
+            batch = self._move(rngs, boxes, t, state.positions[None], state.leaders[None])[0]
         batch = readonly(batch)
-        return dataclasses.replace(state, pending=batch), batch
+        return evolve(state, pending=batch), batch
 
     def tell(self, state: GWOState, candidates: np.ndarray, costs: ArrayLike) -> GWOState:
         """Costs (P,) of the batch (P, D): the batch becomes the pack."""
         x, f = self._begin_tell(state, candidates, costs)
         f = readonly(f)
         leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, x, f)
-        return dataclasses.replace(
+        return evolve(
             state,
             progress=state.progress.record(x, f),
             positions=x,
@@ -243,3 +309,56 @@ class GWO(PopulationOptimizer):
             leader_costs=leader_costs,
             pending=None,
         )
+
+    def init_many(
+        self,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+    ) -> GWOBatch:
+        """Start A solves in lockstep; problem a is :meth:`init` (``boxes.bounds[a]``, ...)."""
+        warm = WarmStarts.of(warm_starts, boxes)
+        return GWOBatch(boxes, tuple(rngs), BatchProgress.start(warm), warm)
+
+    def ask_many(self, state: GWOBatch) -> tuple[GWOBatch, np.ndarray]:
+        """:meth:`ask` of every problem; shape (A, P, D)."""
+        self._begin_ask(state)
+        if state.positions is None:
+            unit = draw(state.rngs, (self.population_size, state.boxes.dim))
+            batch = state.boxes.from_unit(unit)
+            state.warm.insert_last(batch)
+        else:
+            assert state.leaders is not None
+            t = state.progress.iteration
+            batch = self._move(state.rngs, state.boxes, t, state.positions, state.leaders)
+        batch = readonly(batch)
+        return evolve(state, pending=batch), batch
+
+    def tell_many(self, state: GWOBatch, candidates: np.ndarray, costs: ArrayLike) -> GWOBatch:
+        """:meth:`tell` of every problem: costs (A, P) of the batches (A, P, D)."""
+        x, f = self._begin_tell_many(state, candidates, costs)
+        f = readonly(f)
+        leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, x, f)
+        return evolve(
+            state,
+            progress=state.progress.record(x, f),
+            positions=x,
+            costs=f,
+            leaders=leaders,
+            leader_costs=leader_costs,
+            pending=None,
+        )
+
+    def _move(
+        self,
+        rngs: Sequence[np.random.Generator],
+        boxes: Boxes,
+        iteration: int,
+        positions: np.ndarray,
+        leaders: np.ndarray,
+    ) -> np.ndarray:
+        """Moved packs (A, P, D) of A problems, each drawing its r1, r2 (3, P, D) in turn."""
+        P, D = self.population_size, boxes.dim
+        a = float(linear_a(iteration, self.iterations))
+        r = draw(rngs, (2, LEADERS, P, D))
+        return gwo_move(positions, leaders, a, r[:, 0], r[:, 1], boxes.rows(P))

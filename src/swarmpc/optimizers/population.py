@@ -2,7 +2,11 @@
 
 :class:`PopulationOptimizer` holds the budget and implements the read-outs (``done``, ``best``,
 ``evaluations``, ``trace``) of the :class:`~swarmpc.optimizers.base.Optimizer` protocol over a
-:class:`Progress` record; an algorithm adds ``init``, ``ask`` and ``tell``.
+:class:`Progress` record; an algorithm adds ``init``, ``ask`` and ``tell``. For solving many
+problems in lockstep it also implements ``done_many`` and ``results_many`` of
+:class:`~swarmpc.optimizers.base.BatchOptimizer` over a
+:class:`~swarmpc.optimizers.batch.BatchProgress`; an algorithm adds ``init_many``, ``ask_many``
+and ``tell_many``.
 """
 
 from __future__ import annotations
@@ -10,13 +14,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import ScenarioError, StateError
 from swarmpc.optimizers.box import Bounds, readonly
+from swarmpc.optimizers.result import OptimizeResult
+
+StateT = TypeVar("StateT")
 
 __all__ = [
     "PopulationOptimizer",
@@ -25,9 +32,26 @@ __all__ = [
     "check_count",
     "check_real",
     "check_warm_start",
+    "evolve",
+    "gather",
+    "personal_bests",
+    "sanitize_batch",
     "sanitize_costs",
     "uniform_population",
 ]
+
+
+def evolve(state: StateT, **changes: Any) -> StateT:
+    """``dataclasses.replace`` for the optimizers' frozen state records, several times faster.
+
+    The states hold no validation in ``__init__``/``__post_init__``, so copying the fields and
+    applying ``changes`` gives the same record; the hot loop replaces a state twice per round.
+    """
+    new = object.__new__(type(state))
+    fields = new.__dict__
+    fields.update(state.__dict__)
+    fields.update(changes)
+    return new
 
 
 def sanitize_costs(costs: ArrayLike, batch: int) -> np.ndarray:
@@ -43,6 +67,53 @@ def sanitize_costs(costs: ArrayLike, batch: int) -> np.ndarray:
     if not finite.all():
         f[~finite] = np.inf
     return f
+
+
+def sanitize_batch(costs: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
+    """Costs as a new float array of shape (A, B), NaN and ±inf replaced by +inf.
+
+    The batched :func:`~swarmpc.optimizers.population.sanitize_costs`.
+    """
+    f = np.array(costs, dtype=float)
+    if f.shape != shape:
+        raise StateError(f"costs must have shape {shape}, got {f.shape}")
+    finite = np.isfinite(f)
+    if not finite.all():
+        f[~finite] = np.inf
+    return f
+
+
+def gather(values: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """Rows ``index`` of each leading slice: ``values`` (..., N) or (..., N, D), ``index`` (..., K).
+
+    ``np.take_along_axis`` along the row axis (-1 for costs, -2 for points), faster for the one
+    or no leading axis that the optimizers use.
+    """
+    points = values.ndim == index.ndim + 1
+    if index.ndim == 1:
+        return values[index]
+    if index.ndim == 2:
+        return values[np.arange(index.shape[0])[:, None], index]
+    if points:
+        return np.take_along_axis(values, index[..., None], axis=-2)
+    return np.take_along_axis(values, index, axis=-1)
+
+
+def personal_bests(
+    best: np.ndarray | None, best_f: np.ndarray | None, x: np.ndarray, f: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Personal bests (..., P, D) and their costs (..., P) after telling ``x`` with costs ``f``.
+
+    A member's best moves only on a strict improvement; ``None`` (nothing told yet) takes
+    ``x`` and ``f`` as they are. Results are read-only.
+    """
+    if best is None or best_f is None:
+        return x, readonly(f)
+    better = f < best_f
+    return (
+        readonly(np.where(better[..., None], x, best)),
+        readonly(np.where(better, f, best_f)),
+    )
 
 
 def check_warm_start(warm_start: ArrayLike | None, bounds: Bounds) -> np.ndarray | None:
@@ -188,6 +259,40 @@ class PopulationOptimizer:
                 )
             candidates = readonly(state.bounds.clip(candidates))
         return candidates, sanitize_costs(costs, pending.shape[0])
+
+    def _begin_tell_many(
+        self, state: Any, candidates: np.ndarray, costs: ArrayLike, sanitize: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The batched :meth:`_begin_tell`: (A, B, D) candidates and (A, B) sanitized costs.
+
+        With ``sanitize=False`` the costs are only checked for their shape, as a float array
+        that may be the caller's own (for a consumer that treats NaN and ±inf itself).
+        """
+        pending = state.pending
+        if pending is None:
+            raise RuntimeError("tell: nothing was asked for")
+        if candidates is not pending:
+            candidates = np.asarray(candidates, dtype=float)
+            if candidates.shape != pending.shape:
+                raise StateError(
+                    f"candidates must have shape {pending.shape}, got {candidates.shape}"
+                )
+            candidates = readonly(state.boxes.clip(candidates))
+        if sanitize:
+            return candidates, sanitize_batch(costs, pending.shape[:2])
+        f = np.asarray(costs, dtype=float)
+        if f.shape != pending.shape[:2]:
+            raise StateError(f"costs must have shape {pending.shape[:2]}, got {f.shape}")
+        return candidates, f
+
+    def done_many(self, state: Any) -> bool:
+        """Whether the problems solved together are finished (they finish together)."""
+        return bool(state.progress.iteration >= self.iterations)
+
+    def results_many(self, state: Any) -> list[OptimizeResult]:
+        """One :class:`~swarmpc.optimizers.result.OptimizeResult` per problem, in order."""
+        results: list[OptimizeResult] = state.progress.results(state.boxes)
+        return results
 
     def done(self, state: Any) -> bool:
         """Whether the initial batch and all iterations have been told."""

@@ -12,26 +12,33 @@ Each iteration, with fresh r1, r2 ~ U(0, 1)^D per particle,
 found so far. Velocities start at zero (Engelbrecht, "Particle swarm optimization: velocity
 initialization", IEEE CEC 2012, doi:10.1109/CEC.2012.6256112) and are kept when a position is
 clipped.
+
+:func:`pso_move` takes any leading axes, so the same code moves one swarm (P, D) or the swarms of
+A problems solved together (A, P, D) (:meth:`PSO.ask_many`, used by
+:func:`~swarmpc.optimizers.base.minimize_many`).
 """
 
 from __future__ import annotations
 
-import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.box import Bounds, readonly
+from swarmpc.optimizers.batch import BatchProgress, WarmStarts, draw
+from swarmpc.optimizers.box import Bounds, Box, Boxes, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
     check_real,
     check_warm_start,
+    evolve,
+    personal_bests,
     uniform_population,
 )
 
-__all__ = ["PSO", "PSOParams", "PSOState", "pso_move"]
+__all__ = ["PSO", "PSOBatch", "PSOParams", "PSOState", "pso_move"]
 
 
 @dataclass(frozen=True)
@@ -71,36 +78,43 @@ def pso_move(
     r1: np.ndarray,
     r2: np.ndarray,
     params: PSOParams,
-    bounds: Bounds,
+    bounds: Box,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One PSO step of the whole swarm.
 
     Parameters
     ----------
     positions, velocities, personal_best
-        Shape (P, D).
+        Shape (..., P, D).
     global_best
-        Shape (D,).
+        Shape (..., D).
     r1, r2
-        U(0, 1) draws, shape (P, D).
+        U(0, 1) draws, shape (..., P, D).
     params
         Coefficients.
     bounds
-        Box; velocities are clamped to ``velocity_clamp · width``, positions clipped to it.
+        Box (:class:`~swarmpc.optimizers.box.Bounds`, or
+        :class:`~swarmpc.optimizers.box.Boxes` for a leading agent axis); velocities are
+        clamped to ``velocity_clamp · width``, positions clipped to it.
 
     Returns
     -------
     tuple of np.ndarray
-        New positions and velocities, each (P, D).
+        New positions and velocities, each (..., P, D).
     """
-    v = (
-        params.inertia * velocities
-        + params.cognitive * r1 * (personal_best - positions)
-        + params.social * r2 * (global_best - positions)
-    )
+    # w V + (c1 r1)(X_pb - X) + (c2 r2)(g - X), summed left to right, in place on new arrays.
+    v = np.multiply(velocities, params.inertia)
+    pull = np.multiply(r1, params.cognitive)
+    pull *= personal_best - positions
+    v += pull
+    pull = np.multiply(r2, params.social)
+    pull *= global_best[..., None, :] - positions
+    v += pull
     v_max = params.velocity_clamp * bounds.width
-    v = np.minimum(np.maximum(v, -v_max), v_max)
-    return bounds.clip(positions + v), v
+    np.maximum(v, -v_max, out=v)
+    np.minimum(v, v_max, out=v)
+    x = positions + v
+    return clip_into(x, bounds, out=x), v
 
 
 @dataclass(frozen=True, eq=False)
@@ -127,6 +141,34 @@ class PSOState:
     rng: np.random.Generator
     progress: Progress
     warm_start: np.ndarray | None = None
+    positions: np.ndarray | None = None
+    velocities: np.ndarray | None = None
+    personal_best: np.ndarray | None = None
+    personal_best_costs: np.ndarray | None = None
+    pending: np.ndarray | None = None
+    pending_velocities: np.ndarray | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class PSOBatch:
+    """State of A PSO solves in lockstep: the fields of :class:`PSOState` with a leading axis A.
+
+    Attributes
+    ----------
+    boxes, rngs
+        The A boxes and random sources.
+    progress
+        Iteration, evaluations, best-so-far (each swarm's g) and traces of all problems.
+    warm
+        Warm starts.
+    positions, velocities, personal_best, personal_best_costs, pending, pending_velocities
+        Shapes (A, P, D), except the costs (A, P).
+    """
+
+    boxes: Boxes
+    rngs: tuple[np.random.Generator, ...]
+    progress: BatchProgress
+    warm: WarmStarts
     positions: np.ndarray | None = None
     velocities: np.ndarray | None = None
     personal_best: np.ndarray | None = None
@@ -187,31 +229,24 @@ class PSO(PopulationOptimizer):
             assert state.velocities is not None and state.personal_best is not None
             best_x = state.progress.best_x
             assert best_x is not None
-            r = state.rng.random((2, P, D))
-            batch, velocities = pso_move(
-                state.positions,
-                state.velocities,
-                state.personal_best,
-                best_x,
-                r[0],
-                r[1],
-                self.params,
-                state.bounds,
+            moved, moved_v = self._move(
+                (state.rng,),
+                state.bounds.stacked,
+                state.positions[None],
+                state.velocities[None],
+                state.personal_best[None],
+                best_x[None],
             )
+            batch, velocities = moved[0], moved_v[0]
         batch = readonly(batch)
-        new = dataclasses.replace(state, pending=batch, pending_velocities=readonly(velocities))
+        new = evolve(state, pending=batch, pending_velocities=readonly(velocities))
         return new, batch
 
     def tell(self, state: PSOState, candidates: np.ndarray, costs: ArrayLike) -> PSOState:
         """Costs (P,) of the batch (P, D); updates personal bests and the swarm's best."""
         x, f = self._begin_tell(state, candidates, costs)
-        if state.personal_best is None or state.personal_best_costs is None:
-            best, best_f = x, readonly(f)
-        else:
-            better = f < state.personal_best_costs
-            best = readonly(np.where(better[:, None], x, state.personal_best))
-            best_f = readonly(np.where(better, f, state.personal_best_costs))
-        return dataclasses.replace(
+        best, best_f = personal_bests(state.personal_best, state.personal_best_costs, x, f)
+        return evolve(
             state,
             progress=state.progress.record(x, f),
             positions=x,
@@ -220,4 +255,67 @@ class PSO(PopulationOptimizer):
             personal_best_costs=best_f,
             pending=None,
             pending_velocities=None,
+        )
+
+    def init_many(
+        self,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+    ) -> PSOBatch:
+        """Start A solves in lockstep; problem a is :meth:`init` (``boxes.bounds[a]``, ...)."""
+        warm = WarmStarts.of(warm_starts, boxes)
+        return PSOBatch(boxes, tuple(rngs), BatchProgress.start(warm), warm)
+
+    def ask_many(self, state: PSOBatch) -> tuple[PSOBatch, np.ndarray]:
+        """:meth:`ask` of every problem; shape (A, P, D)."""
+        self._begin_ask(state)
+        shape = (self.population_size, state.boxes.dim)
+        if state.positions is None:
+            batch = state.boxes.from_unit(draw(state.rngs, shape))
+            state.warm.insert_last(batch)
+            velocities = np.zeros((state.boxes.count, *shape))
+        else:
+            assert state.velocities is not None and state.personal_best is not None
+            batch, velocities = self._move(
+                state.rngs,
+                state.boxes,
+                state.positions,
+                state.velocities,
+                state.personal_best,
+                state.progress.best_x,
+            )
+        batch = readonly(batch)
+        new = evolve(state, pending=batch, pending_velocities=readonly(velocities))
+        return new, batch
+
+    def tell_many(self, state: PSOBatch, candidates: np.ndarray, costs: ArrayLike) -> PSOBatch:
+        """:meth:`tell` of every problem: costs (A, P) of the batches (A, P, D)."""
+        x, f = self._begin_tell_many(state, candidates, costs)
+        best, best_f = personal_bests(state.personal_best, state.personal_best_costs, x, f)
+        return evolve(
+            state,
+            progress=state.progress.record(x, f),
+            positions=x,
+            velocities=state.pending_velocities,
+            personal_best=best,
+            personal_best_costs=best_f,
+            pending=None,
+            pending_velocities=None,
+        )
+
+    def _move(
+        self,
+        rngs: Sequence[np.random.Generator],
+        boxes: Boxes,
+        positions: np.ndarray,
+        velocities: np.ndarray,
+        personal_best: np.ndarray,
+        global_best: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Moved swarms and velocities (A, P, D), each problem drawing r1, r2 (P, D) in turn."""
+        r = draw(rngs, (2, self.population_size, boxes.dim))
+        rows = boxes.rows(self.population_size)
+        return pso_move(
+            positions, velocities, personal_best, global_best, r[:, 0], r[:, 1], self.params, rows
         )

@@ -1,0 +1,203 @@
+"""The compiled CGWO steps give the bits of the numpy steps, on random and adversarial inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmpc.optimizers import CGWO, Bounds, CGWOParams, compiled, minimize, minimize_many
+from swarmpc.optimizers.batch import BatchProgress, WarmStarts
+from swarmpc.optimizers.box import Boxes, clip_into
+from swarmpc.optimizers.cgwo_steps import (
+    chaotic_candidates,
+    greedy_pick,
+    leader_weights,
+    mix_coefficients,
+)
+from swarmpc.optimizers.chaos import avoid_table, fast_map
+from swarmpc.optimizers.gwo import encircle, select_leaders
+from swarmpc.optimizers.population import personal_bests, sanitize_batch
+
+from .objectives import box, rastrigin, small_box
+
+pytestmark = pytest.mark.skipif(not compiled.available(), reason="numba not installed")
+
+LOGISTIC = fast_map("logistic")
+
+
+def leader_cost_rows() -> np.ndarray:
+    """Sorted leader costs (K, 3) that exercise every branch of the weights: the paper's case,
+    zeros, negatives, tiny values, infinities, and ratios whose exact sum is a rounding tie."""
+    rng = np.random.default_rng(3)
+    special = [
+        [1.0, 2.0**53, 2.0**106],  # fsum(1, 2^-53, 2^-106) rounds up, a plain sum does not
+        [1.0, 2.0**53, np.inf],  # an exact tie: to even
+        [0.0, 1.0, 2.0],
+        [0.0, 0.0, 0.0],
+        [-5.0, -1.0, 3.0],
+        [-1.0, -1.0, -1.0],
+        [1e-300, 1.0, 2.0],
+        [1e-320, 1e-310, 1.0],
+        [1.0, np.inf, np.inf],
+        [np.inf, np.inf, np.inf],
+        [3.0, 3.0, 3.0],
+    ]
+    random = np.sort(rng.lognormal(0.0, 3.0, (40, 3)), axis=1)
+    return np.concatenate((np.array(special), random))
+
+
+@pytest.mark.parametrize("fitness", [True, False])
+@pytest.mark.parametrize("decay", [0.37, None])
+def test_encircle_moves_equal_the_numpy_steps(fitness, decay):
+    costs = leader_cost_rows()
+    A, P, D = costs.shape[0], 7, 5
+    rng = np.random.default_rng(1)
+    r = rng.random((A, 2, 4, P, D))
+    leaders = rng.normal(size=(A, 3, D)) * 3.0
+    personal_best, positions = rng.normal(size=(2, A, P, D)) * 3.0
+    theta = rng.random(A)
+    theta[:4] = [0.5, 0.75, 1e-9, 1.0 - 1e-9]  # the guard fires on these
+    lam = 0.2
+    stepped, coefficients, moves = compiled.encircle_moves(
+        r, leaders, costs, personal_best, positions, theta, decay, fitness, lam
+    )
+    want_theta = LOGISTIC(theta)
+    a = 2.0 * want_theta
+    if decay is not None:
+        a *= decay
+    weights = leader_weights(costs, "fitness" if fitness else "equal")
+    targets = np.concatenate(
+        (np.repeat(leaders[:, :, None, :], P, axis=2), personal_best[:, None]), 1
+    )
+    want = encircle(targets, positions[:, None], a[:, None, None, None], r[:, 0], r[:, 1])
+    assert stepped.tobytes() == want_theta.tobytes()
+    assert coefficients.tobytes() == mix_coefficients(weights, lam).tobytes()
+    assert moves.tobytes() == want.reshape(A, 4, P * D).tobytes()
+
+
+def unit_starts() -> np.ndarray:
+    """Unit coordinates that probe the nudge table and make the guard fire a few steps on:
+    f(c) = 1/2 then 1 (c ≈ 0.146), f(c) = 1/4 then the fixed point 3/4 (c ≈ 0.067)."""
+    from .reference import adversarial_unit_values
+
+    guard = np.array([(1.0 - np.sqrt(0.5)) / 2.0, (1.0 - np.sqrt(0.75)) / 2.0])
+    guard = np.concatenate((guard, guard + 1e-12, guard - 1e-12, 1.0 - guard))
+    values = np.concatenate((adversarial_unit_values("logistic"), guard))
+    return values[(values >= 0.0) & (values <= 1.0)]
+
+
+@pytest.mark.parametrize("mode", ["carrier", "local"])
+@pytest.mark.parametrize("steps", [1, 5])
+def test_clip_and_chaotic_search_equal_the_numpy_steps(mode, steps):
+    A, P, D = 3, 40, 6
+    bounds = [Bounds(np.full(D, -5.0 + k), np.full(D, 5.0 + 2 * k)) for k in range(A)]
+    boxes = Boxes.of(bounds)
+    rng = np.random.default_rng(2)
+    unit = rng.uniform(-0.3, 1.3, (A, P, D))  # a third outside the box: clipped
+    special = unit_starts()
+    unit.reshape(-1)[: special.size] = special[: unit.size]
+    mixed = (boxes.lower + unit.reshape(A, P, D) * boxes.width).reshape(A, 1, P * D)
+    batch = np.empty((A, P * (1 + steps), D))
+    radius = 0.13
+    compiled.search_from_mix(
+        mixed, boxes, avoid_table("logistic"), mode == "local", radius, batch, steps
+    )
+    rows = boxes.rows(P)
+    moved = clip_into(mixed.reshape(A, P, D), rows)
+    want = chaotic_candidates(moved, rows, LOGISTIC, steps, mode, radius)
+    assert batch[:, :P].tobytes() == moved.tobytes()
+    assert np.ascontiguousarray(batch[:, P:]).tobytes() == want.reshape(A, P * steps, D).tobytes()
+
+
+def test_compiled_tell_equals_the_numpy_steps():
+    A, P, steps, D = 4, 9, 3, 5
+    B = P * (1 + steps)
+    rng = np.random.default_rng(4)
+    x = rng.normal(size=(A, B, D))
+    # Few distinct costs, so ties are everywhere; some NaN and ±inf.
+    costs = rng.integers(0, 6, (A, B)).astype(float)
+    costs[rng.random((A, B)) < 0.1] = np.nan
+    costs[rng.random((A, B)) < 0.05] = np.inf
+    costs[rng.random((A, B)) < 0.05] = -np.inf
+    costs[3] = np.nan  # a problem where nothing is finite this round
+    draws = rng.random((A, P))
+    personal_best = rng.normal(size=(A, P, D))
+    personal_best_costs = rng.integers(0, 6, (A, P)).astype(float)
+    personal_best_costs[0, :3] = np.inf
+    leaders = rng.normal(size=(A, 3, D))
+    leader_costs = np.sort(rng.integers(0, 4, (A, 3)).astype(float), axis=1)
+    best_x = rng.normal(size=(A, D))
+    best_cost = leader_costs[:, 0].copy()
+    raw = costs.copy()
+    got = compiled.tell(
+        x,
+        costs,
+        draws,
+        0.5,
+        steps,
+        personal_best,
+        personal_best_costs,
+        leaders,
+        leader_costs,
+        best_x,
+        best_cost,
+    )
+    assert np.array_equal(costs, raw, equal_nan=True)  # the caller's costs are left alone
+    f = sanitize_batch(costs, (A, B))
+    warm = WarmStarts(best_x, np.ones(A, dtype=bool))
+    progress = BatchProgress(best_x, best_cost, warm.given).record(x, f)
+    pack, pack_f = greedy_pick(x, f, steps, draws, 0.5)
+    best, best_f = personal_bests(personal_best, personal_best_costs, pack, pack_f)
+    new_leaders, new_costs = select_leaders(leaders, leader_costs, pack, pack_f)
+    want = (pack, pack_f, best, best_f, new_leaders, new_costs, progress.best_x, progress.best_cost)
+    for g, w in zip(got, want, strict=True):
+        assert g.tobytes() == np.ascontiguousarray(w).tobytes()
+
+
+CONFIGS = [
+    {},
+    {"chaotic_search": "local"},
+    {"leader_weights": "equal", "chaotic_a": "pure"},
+    {"greedy_threshold": 1.0, "personal_best_weight": 0.0},
+    {"greedy_threshold": 0.0, "chaotic_search_steps": 1},
+]
+
+
+@pytest.mark.parametrize("params", CONFIGS, ids=lambda c: ",".join(c) or "defaults")
+def test_solves_are_the_same_with_and_without_the_compiled_steps(params):
+    opt = CGWO(population_size=9, iterations=7, params=CGWOParams(**params))
+    boxes = [small_box(), Bounds(small_box().lower - 1.0, small_box().upper + 3.0)]
+
+    def solve(on: bool):
+        with compiled.use_compiled(on):
+            rngs = [np.random.default_rng([7, k]) for k in range(2)]
+            many = minimize_many(opt, rastrigin, boxes, rngs, [None, boxes[1].center])
+            alone = minimize(opt, rastrigin, boxes[0], np.random.default_rng(3))
+        return [*many, alone]
+
+    for a, b in zip(solve(True), solve(False), strict=True):
+        assert a.x.tobytes() == b.x.tobytes()
+        assert a.trace.tobytes() == b.trace.tobytes()
+
+
+def test_the_switch_restores_the_previous_setting():
+    before = compiled.enabled()
+    with compiled.use_compiled(False):
+        assert not compiled.enabled()
+        with compiled.use_compiled(True):
+            assert compiled.enabled()
+        assert not compiled.enabled()
+    assert compiled.enabled() == before
+
+
+def test_default_budget_in_the_paper_box():
+    """The shape the closed loop runs: P = 30, 30 iterations, D = 20, three agents."""
+    opt = CGWO()
+    bounds = box(20, -5.0, 5.0)
+    results = {}
+    for on in (True, False):
+        with compiled.use_compiled(on):
+            rngs = [np.random.default_rng([0, k, 1]) for k in range(3)]
+            results[on] = minimize_many(opt, rastrigin, bounds, rngs, np.zeros((3, 20)))
+    for a, b in zip(results[True], results[False], strict=True):
+        assert (a.cost, a.x.tobytes()) == (b.cost, b.x.tobytes())
