@@ -83,6 +83,7 @@ def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
 
 def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
     dt = log_.dt
+    triggers = log_.triggers  # computed once: the property builds the label lists
     for t in range(log_.steps):
         for k, name in enumerate(log_.names):
             z = log_.states[t, k]
@@ -99,7 +100,7 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(u[0]),
                 _f(u[1]),
                 "1" if solved else "0",
-                ";".join(log_.triggers[t][k]),
+                ";".join(triggers[t][k]),
                 _f(log_.cost[t, k]) if solved else "",
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),
