@@ -129,9 +129,7 @@ class CGWO(PopulationOptimizer):
         params: CGWOParams | None = None,
     ) -> None:
         super().__init__(population_size, iterations)
-        if params is not None and not isinstance(params, CGWOParams):
-            raise TypeError(f"params must be CGWOParams, got {type(params).__name__}")
-        self.params = params if params is not None else CGWOParams()
+        self.params: CGWOParams = self._resolve_params(params)
         self._map = fast_map(self.params.chaotic_map)
         # The compiled steps know the logistic map only (see compiled.py).
         self._compiled = resolve_map(self._map) is logistic

@@ -266,9 +266,7 @@ class GWO(PopulationOptimizer):
         params: GWOParams | None = None,
     ) -> None:
         super().__init__(population_size, iterations)
-        if params is not None and not isinstance(params, GWOParams):
-            raise TypeError(f"params must be GWOParams, got {type(params).__name__}")
-        self.params = params if params is not None else GWOParams()
+        self.params: GWOParams = self._resolve_params(params)
 
     def init(
         self,

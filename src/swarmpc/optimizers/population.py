@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -224,10 +224,20 @@ class PopulationOptimizer:
     """
 
     name: str = ""
+    params_type: ClassVar[type[Any]]  # the algorithm's Params dataclass, set by each subclass
 
     def __init__(self, population_size: int = 30, iterations: int = 30) -> None:
         self.population_size = check_count(population_size, "solver.population", 4)
         self.iterations = check_count(iterations, "solver.iterations", 1)
+
+    def _resolve_params(self, params: Any) -> Any:
+        """``params`` if it is of the class's ``params_type``, its defaults if None."""
+        cls = type(self).params_type
+        if params is None:
+            return cls()
+        if not isinstance(params, cls):
+            raise TypeError(f"params must be {cls.__name__}, got {type(params).__name__}")
+        return params
 
     def __repr__(self) -> str:
         params = getattr(self, "params", None)

@@ -202,9 +202,7 @@ class PSO(PopulationOptimizer):
         params: PSOParams | None = None,
     ) -> None:
         super().__init__(population_size, iterations)
-        if params is not None and not isinstance(params, PSOParams):
-            raise TypeError(f"params must be PSOParams, got {type(params).__name__}")
-        self.params = params if params is not None else PSOParams()
+        self.params: PSOParams = self._resolve_params(params)
 
     def init(
         self,
