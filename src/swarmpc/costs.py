@@ -192,19 +192,24 @@ class LocalData:
         """Stack agents' data along a new leading axis, padding neighbours with mask 0."""
         j_max = max(d.neighbour_mask.shape[-1] for d in items)
 
-        def pad(a: np.ndarray, axis: int) -> np.ndarray:
-            missing = j_max - a.shape[axis]
-            if missing == 0:
-                return a
-            widths = [(0, 0)] * a.ndim
-            widths[axis] = (0, missing)
-            return np.pad(a, widths)
+        def padded(arrays: list[np.ndarray], axis: int) -> np.ndarray:
+            # Zeros of the stacked shape, each agent's array written into its leading slots
+            # along the neighbour axis (np.pad is slow for these small arrays).
+            first = arrays[0]
+            shape = list(first.shape)
+            shape[axis] = j_max
+            out = np.zeros((len(arrays), *shape), dtype=np.result_type(*arrays))
+            for k, a in enumerate(arrays):
+                index = [slice(None)] * a.ndim
+                index[axis] = slice(0, a.shape[axis])
+                out[k][tuple(index)] = a
+            return out
 
         return LocalData(
-            neighbour_positions=np.stack([pad(d.neighbour_positions, -3) for d in items]),
-            neighbour_mask=np.stack([pad(d.neighbour_mask, -1) for d in items]),
-            desired_distance=np.stack([pad(d.desired_distance, -1) for d in items]),
-            desired_bearing=np.stack([pad(d.desired_bearing, -1) for d in items]),
+            neighbour_positions=padded([d.neighbour_positions for d in items], -3),
+            neighbour_mask=padded([d.neighbour_mask for d in items], -1),
+            desired_distance=padded([d.desired_distance for d in items], -1),
+            desired_bearing=padded([d.desired_bearing for d in items], -1),
             others_position_sum=np.stack([d.others_position_sum for d in items]),
             n_uavs=items[0].n_uavs,
             reference_position=np.stack([d.reference_position for d in items]),
