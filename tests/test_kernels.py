@@ -82,3 +82,69 @@ def test_kernel_choice():
     assert resolve_kernel("auto", "euler") == "numba"
     scenario = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"), ["mpc.kernel=numba"])
     assert build_setup(scenario).kernel == "numba"
+
+
+@pytest.fixture
+def two_threads(monkeypatch):
+    """Two kernel threads and the parallel kernel for every call; restores numba's setting."""
+    import numba
+
+    from swarmpc import kernels
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("numba may use only one thread here")
+    before = numba.get_num_threads()
+    monkeypatch.setattr(kernels, "PARALLEL_MIN_ROWS", 1)
+    kernels.set_kernel_threads(2)
+    yield kernels
+    numba.set_num_threads(before)
+
+
+def _example3_batch():
+    scenario = load_scenario(
+        resolve_scenario_path("example3-line-nofly-v1"),
+        ["uav.uav1.position_m=[7660.0, 4900.0]", "uav.uav1.heading_deg=90.0", "cost.rate=0.3"],
+    )
+    setup, problems = first_problems_of(scenario)
+    kernel = KernelCost.from_cost(setup.model, setup.cost)
+    x = setup.bounds.from_unit(np.random.default_rng(5).random((3, 301, 2 * setup.horizon)))
+    return setup, problems, kernel, x
+
+
+def test_parallel_kernel_gives_the_serial_bits(two_threads):
+    setup, problems, kernel, x = _example3_batch()
+    parallel = batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)(x)
+    two_threads.set_kernel_threads(1)
+    serial = batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)(x)
+    assert parallel[0].max() > 1e3  # some candidates enter the zone
+    np.testing.assert_array_equal(parallel, serial)
+
+
+def test_kernel_called_from_several_threads_at_once(two_threads):
+    # The default threading layer cannot run two parallel kernels at once; a call that finds the
+    # parallel kernel busy runs the serial one, with the same bits.
+    from concurrent.futures import ThreadPoolExecutor
+
+    setup, problems, kernel, x = _example3_batch()
+    f = batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)
+    expected = f(x)
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda _: f(x), range(40)))
+    for r in results:
+        np.testing.assert_array_equal(r, expected)
+
+
+def test_closed_loop_does_not_depend_on_kernel_threads(two_threads):
+    from swarmpc.results import run_summary
+    from swarmpc.sim import simulate
+
+    scenario = load_scenario(
+        resolve_scenario_path("example3-line-nofly-v1"), ["simulation.steps=12"]
+    )
+    two = simulate(scenario)
+    two_threads.set_kernel_threads(1)
+    one = simulate(scenario)
+    assert (two.kernel, two.kernel_threads, one.kernel_threads) == ("numba", 2, 1)
+    assert run_summary(two)["kernel_threads"] == 2
+    np.testing.assert_array_equal(two.states, one.states)
+    np.testing.assert_array_equal(two.cost, one.cost)

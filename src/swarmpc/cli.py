@@ -59,6 +59,17 @@ def _common(default: object) -> _Parser:
     return common
 
 
+def _positive(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="swarmpc", description=__doc__.splitlines()[0], parents=[_common(False)])
     p.add_argument("--version", action="version", version=f"swarmpc {__version__}")
@@ -79,6 +90,12 @@ def _parser() -> argparse.ArgumentParser:
         help="override a scenario field, e.g. solver.algorithm=pso (repeatable)",
     )
     run.add_argument("--no-figures", action="store_true", help="skip the figures")
+    run.add_argument(
+        "--threads",
+        type=_positive,
+        default=None,
+        help="threads of the compiled cost kernel (default: all cores; results do not change)",
+    )
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
 
     val = command("validate", "check a scenario file and print the resolved scenario")
@@ -116,7 +133,15 @@ def _parser() -> argparse.ArgumentParser:
         metavar="FIELD=VALUE",
         help="override a field in every run, e.g. simulation.steps=40",
     )
-    rep.add_argument("--jobs", type=int, default=None, help="worker processes (default: cores)")
+    rep.add_argument(
+        "--jobs", type=_positive, default=None, help="worker processes (default: cores)"
+    )
+    rep.add_argument(
+        "--threads",
+        type=_positive,
+        default=None,
+        help="threads of the compiled cost kernel per worker (default: cores / jobs)",
+    )
     return p
 
 
@@ -144,6 +169,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     if args.out.exists() and not args.force:
         raise SwarmpcError(f"output folder {args.out} exists; pass --force to replace it")
+    if args.threads is not None:
+        from .kernels import set_kernel_threads
+
+        set_kernel_threads(args.threads)
     bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
     try:
         log_ = simulate(scenario, progress=lambda done, total: bar.update(1))
@@ -202,6 +231,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         only=args.only,
         overrides=args.set,
         jobs=args.jobs,
+        threads=args.threads,
         show_progress=not args.quiet,
     )
     print(report.terminal_table)

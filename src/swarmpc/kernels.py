@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +31,14 @@ from .costs import (
 )
 from .model import UAVModel
 
-__all__ = ["KernelCost", "numba_available", "resolve_kernel"]
+__all__ = [
+    "PARALLEL_MIN_ROWS",
+    "KernelCost",
+    "kernel_threads",
+    "numba_available",
+    "resolve_kernel",
+    "set_kernel_threads",
+]
 
 # Indices into the parameter vector of the kernel.
 _P = (
@@ -63,6 +71,105 @@ def resolve_kernel(requested: str, integrator: str) -> str:
     return "numba" if numba_available() and integrator == "euler" else "numpy"
 
 
+def _row_source(
+    a: int,
+    b: int,
+    z0: np.ndarray,
+    x: np.ndarray,
+    nbp: np.ndarray,
+    mask: np.ndarray,
+    dd: np.ndarray,
+    phic: np.ndarray,
+    phis: np.ndarray,
+    target: np.ndarray,
+    inv_n: np.ndarray,
+    prev: np.ndarray,
+    zc: np.ndarray,
+    zr: np.ndarray,
+    zs: np.ndarray,
+    p: np.ndarray,
+    big: float,
+) -> float:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
+    """J of candidate b of agent a (one row): the Euler rollout and every term, fused."""
+    horizon = x.shape[2] // 2
+    n_nb = nbp.shape[1]
+    n_zones = zr.shape[0]
+    dt, v_min, v_max = p[0], p[1], p[2]
+    w1, w2, w3, w4, wu, wr, wt = p[3], p[4], p[5], p[6], p[7], p[8], p[9]
+    inv_sd2, inv_sb2, inv_sp2 = p[10], p[11], p[12]
+    band_d, band_b = p[13], p[14]
+    a_max, y_max, a_rng, y_rng = p[15], p[16], p[17], p[18]
+    px = z0[a, 0]
+    py = z0[a, 1]
+    th = z0[a, 2]
+    v = z0[a, 3]
+    # cos and sin of the heading, carried from step to step: the no-fly term of step k and the
+    # position update of step k + 1 use the same heading.
+    cth = math.cos(th)
+    sth = math.sin(th)
+    total = 0.0
+    f3 = 0.0
+    prev_a = prev[a, 0]
+    prev_w = prev[a, 1]
+    for k in range(horizon):
+        acc = x[a, b, k]
+        om = x[a, b, horizon + k]
+        step = dt * v
+        px += step * cth
+        py += step * sth
+        th += dt * om
+        cth = math.cos(th)
+        sth = math.sin(th)
+        v = min(max(v + dt * acc, v_min), v_max)
+        if w1 != 0.0 or w2 != 0.0:
+            f1 = 0.0
+            f2 = 0.0
+            for j in range(n_nb):
+                if mask[a, j] == 0.0:
+                    continue
+                dx = nbp[a, j, k, 0] - px
+                dy = nbp[a, j, k, 1] - py
+                e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
+                if band_d != 0.0:
+                    e = max(abs(e) - band_d, 0.0)
+                f1 += mask[a, j] * e * e
+                c = phic[a, j, k]
+                s = phis[a, j, k]
+                g = math.atan2(dy * c - dx * s, dx * c + dy * s)
+                if band_b != 0.0:
+                    g = max(abs(g) - band_b, 0.0)
+                f2 += mask[a, j] * g * g
+            total += w1 * f1 * inv_sd2 + w2 * f2 * inv_sb2
+        ex = px * inv_n[a] - target[a, k, 0]
+        ey = py * inv_n[a] - target[a, k, 1]
+        f3 = (ex * ex + ey * ey) * inv_sp2
+        total += w3 * f3
+        if w4 != 0.0:
+            for z in range(n_zones):
+                zx = zc[z, 0] - px
+                zy = zc[z, 1] - py
+                d = math.sqrt(zx * zx + zy * zy)
+                if d <= zr[z]:
+                    total += w4 * big
+                elif d < zs[z]:
+                    cos_sigma = (zx * cth + zy * sth) / d
+                    if cos_sigma > 0.0:
+                        gap = max(d - zr[z], 1e-9 * zr[z])
+                        total += w4 * min(cos_sigma * (zs[z] - d) / gap, big)
+        if wu != 0.0:
+            ua = acc / a_max
+            uw = om / y_max
+            total += wu * (ua * ua + uw * uw)
+        if wr != 0.0:
+            da = (acc - prev_a) / a_rng
+            dw = (om - prev_w) / y_rng
+            total += wr * (da * da + dw * dw)
+        prev_a = acc
+        prev_w = om
+    total += wt * f3
+    return total if math.isfinite(total) else math.inf
+
+
 def _kernel_source(
     z0: np.ndarray,
     x: np.ndarray,
@@ -81,94 +188,113 @@ def _kernel_source(
     big: float,
     out: np.ndarray,
 ) -> None:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    n_agents, n_cand, n_dim = x.shape
-    horizon = n_dim // 2
-    n_nb = nbp.shape[1]
-    n_zones = zr.shape[0]
-    dt, v_min, v_max = p[0], p[1], p[2]
-    w1, w2, w3, w4, wu, wr, wt = p[3], p[4], p[5], p[6], p[7], p[8], p[9]
-    inv_sd2, inv_sb2, inv_sp2 = p[10], p[11], p[12]
-    band_d, band_b = p[13], p[14]
-    a_max, y_max, a_rng, y_rng = p[15], p[16], p[17], p[18]
-    for a in range(n_agents):
-        for b in range(n_cand):
-            px = z0[a, 0]
-            py = z0[a, 1]
-            th = z0[a, 2]
-            v = z0[a, 3]
-            total = 0.0
-            f3 = 0.0
-            prev_a = prev[a, 0]
-            prev_w = prev[a, 1]
-            for k in range(horizon):
-                acc = x[a, b, k]
-                om = x[a, b, horizon + k]
-                step = dt * v
-                px += step * math.cos(th)
-                py += step * math.sin(th)
-                th += dt * om
-                v = min(max(v + dt * acc, v_min), v_max)
-                if w1 != 0.0 or w2 != 0.0:
-                    f1 = 0.0
-                    f2 = 0.0
-                    for j in range(n_nb):
-                        if mask[a, j] == 0.0:
-                            continue
-                        dx = nbp[a, j, k, 0] - px
-                        dy = nbp[a, j, k, 1] - py
-                        e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
-                        if band_d != 0.0:
-                            e = max(abs(e) - band_d, 0.0)
-                        f1 += mask[a, j] * e * e
-                        c = phic[a, j, k]
-                        s = phis[a, j, k]
-                        g = math.atan2(dy * c - dx * s, dx * c + dy * s)
-                        if band_b != 0.0:
-                            g = max(abs(g) - band_b, 0.0)
-                        f2 += mask[a, j] * g * g
-                    total += w1 * f1 * inv_sd2 + w2 * f2 * inv_sb2
-                ex = px * inv_n[a] - target[a, k, 0]
-                ey = py * inv_n[a] - target[a, k, 1]
-                f3 = (ex * ex + ey * ey) * inv_sp2
-                total += w3 * f3
-                if w4 != 0.0:
-                    cth = math.cos(th)
-                    sth = math.sin(th)
-                    for z in range(n_zones):
-                        zx = zc[z, 0] - px
-                        zy = zc[z, 1] - py
-                        d = math.sqrt(zx * zx + zy * zy)
-                        if d <= zr[z]:
-                            total += w4 * big
-                        elif d < zs[z]:
-                            cos_sigma = (zx * cth + zy * sth) / d
-                            if cos_sigma > 0.0:
-                                gap = max(d - zr[z], 1e-9 * zr[z])
-                                total += w4 * min(cos_sigma * (zs[z] - d) / gap, big)
-                if wu != 0.0:
-                    ua = acc / a_max
-                    uw = om / y_max
-                    total += wu * (ua * ua + uw * uw)
-                if wr != 0.0:
-                    da = (acc - prev_a) / a_rng
-                    dw = (om - prev_w) / y_rng
-                    total += wr * (da * da + dw * dw)
-                prev_a = acc
-                prev_w = om
-            total += wt * f3
-            out[a, b] = total if math.isfinite(total) else math.inf
+    """``out[a, b]`` = J of every row, one after the other."""
+    n_cand = x.shape[1]
+    for r in range(x.shape[0] * n_cand):
+        a = r // n_cand
+        b = r - a * n_cand
+        out[a, b] = _row(
+            a, b, z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs, p, big
+        )
 
 
-_compiled: Callable[..., None] | None = None
+def _parallel_source(
+    z0: np.ndarray,
+    x: np.ndarray,
+    nbp: np.ndarray,
+    mask: np.ndarray,
+    dd: np.ndarray,
+    phic: np.ndarray,
+    phis: np.ndarray,
+    target: np.ndarray,
+    inv_n: np.ndarray,
+    prev: np.ndarray,
+    zc: np.ndarray,
+    zr: np.ndarray,
+    zs: np.ndarray,
+    p: np.ndarray,
+    big: float,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled by numba; checked against the serial kernel in tests
+    """:func:`_kernel_source` with the rows shared among numba's threads (same bits: each row
+    is computed by the same code, alone)."""
+    n_cand = x.shape[1]
+    for r in _prange(x.shape[0] * n_cand):
+        a = r // n_cand
+        b = r - a * n_cand
+        out[a, b] = _row(
+            a, b, z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs, p, big
+        )
 
 
-def _kernel() -> Callable[..., None]:
-    global _compiled  # a cache of compiled code, not state that changes results
+# Rows per call from which the parallel kernel is used (below it, starting the threads costs
+# more than they save).
+PARALLEL_MIN_ROWS = 64
+
+_prange: Any = range  # numba.prange once numba is loaded (the parallel kernel's loop)
+_row: Any = None  # the compiled _row_source, called by both kernels
+_compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
+# numba's default threading layer (workqueue) must not run two parallel kernels at once: a call
+# that finds the lock taken (another Python thread is in the parallel kernel) runs serially.
+_parallel_lock = threading.Lock()
+
+
+def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
+    """The serial and the parallel kernel, compiled on first use (and cached on disk)."""
+    global _compiled, _row, _prange  # a cache of compiled code, not state that changes results
     if _compiled is None:
         import numba
 
-        _compiled = numba.njit(cache=True, nogil=True)(_kernel_source)
+        _prange = numba.prange
+        _row = numba.njit(cache=True, nogil=True)(_row_source)
+        _compiled = (
+            numba.njit(cache=True, nogil=True)(_kernel_source),
+            numba.njit(cache=True, nogil=True, parallel=True)(_parallel_source),
+        )
     return _compiled
+
+
+def kernel_threads() -> int:
+    """Threads the parallel kernel would use (numba's current setting; 1 without numba)."""
+    if not numba_available():
+        return 1
+    try:
+        import numba
+
+        return int(numba.get_num_threads())
+    except Exception:  # no threading layer could start (e.g. a bad NUMBA_THREADING_LAYER)
+        return 1
+
+
+def set_kernel_threads(threads: int | None) -> int:
+    """Set the threads of the parallel kernel (None: all numba may use); returns the number set.
+
+    A process-wide setting of numba (like ``OMP_NUM_THREADS``); it never changes results,
+    which are bit-identical for any number of threads. Without numba it does nothing.
+    """
+    if not numba_available():
+        return 1
+    import numba
+
+    limit = int(numba.config.NUMBA_NUM_THREADS)  # type: ignore[attr-defined]
+    n = limit if threads is None else max(1, min(int(threads), limit))
+    try:
+        numba.set_num_threads(n)
+    except Exception:  # no threading layer could start: the serial kernel runs
+        return 1
+    return n
+
+
+def _run(args: Sequence[Any], rows: int, threads: int) -> None:
+    """Call the parallel kernel if it pays and no other thread is in it, else the serial one."""
+    serial, parallel = _kernels()
+    if threads > 1 and rows >= PARALLEL_MIN_ROWS and _parallel_lock.acquire(blocking=False):
+        try:
+            parallel(*args)
+        finally:
+            _parallel_lock.release()
+    else:
+        serial(*args)
 
 
 @dataclass(frozen=True)
@@ -224,7 +350,7 @@ class KernelCost:
 
     def objective(self, states: np.ndarray, data: LocalData) -> Callable[[np.ndarray], np.ndarray]:
         """``f(X (A, B, 2H)) -> (A, B)`` for stacked agents ``states (A, 4)``, ``data`` (A, ...)."""
-        kernel = _kernel()
+        threads = kernel_threads()
         n_agents = states.shape[0]
         phi = data.reference_heading[:, None, :] + data.desired_bearing[:, :, None]
         inv_n = np.full(n_agents, 1.0 / data.n_uavs)
@@ -245,7 +371,7 @@ class KernelCost:
         def objective(x: np.ndarray) -> np.ndarray:
             x = np.ascontiguousarray(x, dtype=float)
             out = np.empty(x.shape[:2])
-            kernel(
+            args = (
                 z0,
                 x,
                 nbp,
@@ -263,6 +389,7 @@ class KernelCost:
                 NO_FLY_INSIDE_PENALTY,
                 out,
             )
+            _run(args, out.size, threads)
             return out
 
         return objective

@@ -75,11 +75,14 @@ def _run_one(spec: RunSpec, folder: Path, overrides: Sequence[str]) -> tuple[str
     return spec.label, result.wall_time_s
 
 
-def _worker_init() -> None:
+def _worker_init(threads: int) -> None:
     # Interrupts are the parent's business: it stops the workers (SIGTERM, which must kill a
     # worker at once and silently) and then cleans up.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from .kernels import set_kernel_threads
+
+    set_kernel_threads(threads)
 
 
 def _select(only: Sequence[str]) -> list[RunSpec]:
@@ -102,6 +105,7 @@ def reproduce(
     only: Sequence[str] = (),
     overrides: Sequence[str] = (),
     jobs: int | None = None,
+    threads: int | None = None,
     show_progress: bool = False,
     on_run_done: Callable[[str], None] | None = None,
 ) -> ReproduceReport:
@@ -117,6 +121,9 @@ def reproduce(
         ``--set`` overrides applied to every run (e.g. ``simulation.steps=40`` for a quick look).
     jobs
         Worker processes (default: the number of cores). Results do not depend on it.
+    threads
+        Threads of the compiled cost kernel in each worker (default: the cores shared out
+        among the workers, at least 1). Results do not depend on it.
     """
     specs = _select(only)
     # Validate every scenario before starting any work: a bad override fails fast.
@@ -124,7 +131,9 @@ def reproduce(
 
     for spec in specs:
         load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(specs)))
+    cores = os.cpu_count() or 1
+    jobs = max(1, min(jobs or cores, len(specs)))
+    per_worker = max(1, threads or cores // jobs)
     out = Path(out)
     with atomic_folder(out, force=force) as tmp:
         runs_dir = tmp / "runs"
@@ -135,12 +144,18 @@ def reproduce(
         walls: dict[str, float] = {}
         try:
             if jobs == 1:
+                if threads is not None:  # in this process: only when asked for
+                    from .kernels import set_kernel_threads
+
+                    set_kernel_threads(threads)
                 for spec in specs:
                     label, wall = _run_one(spec, runs_dir, overrides)
                     walls[label] = wall
                     bar.update(1)
             else:
-                pool = multiprocessing.get_context().Pool(jobs, initializer=_worker_init)
+                pool = multiprocessing.get_context().Pool(
+                    jobs, initializer=_worker_init, initargs=(per_worker,)
+                )
                 try:
                     pending = [pool.apply_async(_run_one, (s, runs_dir, overrides)) for s in specs]
                     for result in pending:

@@ -70,6 +70,7 @@ def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, 
         __version__,
     )
     summary["kernel"] = log_.kernel
+    summary["kernel_threads"] = log_.kernel_threads
     return summary
 
 

@@ -27,6 +27,7 @@ import numpy as np
 from .agent import Agent
 from .build import Setup, build_setup
 from .errors import StateError
+from .kernels import kernel_threads
 from .optimizers.base import minimize_many
 from .rules import CONDITIONS
 from .scenario import Scenario
@@ -56,6 +57,8 @@ class SimulationLog:
     ``cost (T, A)`` (NaN when not solved), ``solve_time_s (T, A)``,
     ``evaluations (T, A)``, ``reference (T, 2)``, ``reference_heading (T,)``,
     ``traces`` name → ``(I+1,)`` best cost per iteration of the step-0 solve.
+    ``kernel`` is the cost kernel that ran (``"numpy"`` or ``"numba"``) and ``kernel_threads``
+    the threads of the compiled kernel (they change the timings, never the results).
     """
 
     scenario: Scenario
@@ -72,6 +75,7 @@ class SimulationLog:
     traces: dict[str, np.ndarray] = field(default_factory=dict)
     wall_time_s: float = 0.0
     kernel: str = "numpy"
+    kernel_threads: int = 1
 
     @property
     def dt(self) -> float:
@@ -203,4 +207,5 @@ def simulate(
         traces=traces,
         wall_time_s=time.perf_counter() - wall0,
         kernel=setup.kernel,
+        kernel_threads=kernel_threads() if setup.kernel == "numba" else 1,
     )
