@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import resource
 import shutil
 import subprocess
 import sys
@@ -22,6 +23,7 @@ from swarmpc.sim import simulate
 
 __all__ = [
     "LoopRow",
+    "RunTiming",
     "ScalingRow",
     "closed_loop_benchmark",
     "fit_slope",
@@ -36,11 +38,14 @@ class LoopRow:
 
     scenario: str
     algorithm: str
+    threads: int | None  # ``--threads`` (None: the default, every core)
     steps: int
     uav_solves: int
     wall_s: Spread
+    cpu_s: Spread  # user + system time of the process
     solves_per_s: Spread
     s_per_solve: Spread
+    kernel_threads: int = 1  # what the runs recorded in summary.json
 
 
 def _swarmpc_command() -> list[str]:
@@ -51,43 +56,82 @@ def _swarmpc_command() -> list[str]:
     return [found] if found else [sys.executable, "-m", "swarmpc"]
 
 
-def run_example(name: str, overrides: Sequence[str] = ()) -> tuple[float, int, str]:
-    """Wall time of the whole process, UAV-solves from its ``summary.json``, and its algorithm."""
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+@dataclass(frozen=True)
+class RunTiming:
+    """One ``swarmpc run`` process: wall and CPU time (user + system) and, from its
+    ``summary.json``, the UAV-solves, the algorithm and the kernel threads."""
+
+    wall_s: float
+    cpu_s: float
+    solves: int
+    algorithm: str
+    kernel_threads: int
+
+
+def run_example(name: str, overrides: Sequence[str] = (), threads: int | None = None) -> RunTiming:
+    """Run a scenario as ``swarmpc --quiet run NAME --out TMP --no-figures [--threads N]``."""
     with tempfile.TemporaryDirectory(prefix="swarmpc-bench-") as tmp:
         out = Path(tmp) / "run"
         cmd = [*_swarmpc_command(), "--quiet", "run", name, "--out", str(out), "--no-figures"]
+        if threads is not None:
+            cmd += ["--threads", str(threads)]
         for item in overrides:
             cmd += ["--set", item]
+        cpu0 = _children_cpu_s()
         t0 = time.perf_counter()
         done = subprocess.run(cmd, capture_output=True, text=True, check=False)
         wall = time.perf_counter() - t0
+        cpu = _children_cpu_s() - cpu0
         if done.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}): {done.stderr[-2000:]}")
         summary = json.loads((out / "summary.json").read_text())
     solves = sum(int(v["total"]) for v in summary["solves"].values())
-    return wall, solves, str(summary.get("algorithm", "?"))
+    return RunTiming(
+        wall, cpu, solves, str(summary.get("algorithm", "?")), int(summary["kernel_threads"])
+    )
 
 
 def closed_loop_benchmark(
-    names: Sequence[str], repeats: int, steps: int | None = None
+    names: Sequence[str],
+    repeats: int,
+    steps: int | None = None,
+    single_thread: Sequence[str] = (),
 ) -> list[LoopRow]:
-    """Run every named scenario ``repeats`` times as a subprocess (optionally fewer steps)."""
+    """Run every named scenario ``repeats`` times as a subprocess (optionally fewer steps).
+
+    The scenarios in ``single_thread`` are also run with ``--threads 1``. The runs are
+    interleaved (one of each, then the next round), so that a change in the machine's load
+    affects every row alike.
+    """
+    variants: list[tuple[str, int | None]] = [(n, None) for n in names]
+    variants += [(n, 1) for n in single_thread]
+    overrides = [f"simulation.steps={steps}"] if steps is not None else []
+    runs: dict[tuple[str, int | None], list[RunTiming]] = {v: [] for v in variants}
+    for _ in range(repeats):
+        for name, threads in variants:
+            runs[name, threads].append(run_example(name, overrides, threads))
     rows = []
-    for name in names:
-        overrides = [f"simulation.steps={steps}"] if steps is not None else []
-        runs = [run_example(name, overrides) for _ in range(repeats)]
-        walls = [w for w, _, _ in runs]
-        solves = runs[0][1]
+    for (name, threads), done in runs.items():
+        walls = [r.wall_s for r in done]
+        solves = done[0].solves
         n_steps = steps or load_scenario(resolve_scenario_path(name)).simulation.steps
         rows.append(
             LoopRow(
                 scenario=name,
-                algorithm=runs[0][2],
+                algorithm=done[0].algorithm,
+                threads=threads,
                 steps=n_steps,
                 uav_solves=solves,
                 wall_s=spread(walls),
-                solves_per_s=spread([s / w for w, s, _ in runs]),
-                s_per_solve=spread([w / s for w, s, _ in runs]),
+                cpu_s=spread([r.cpu_s for r in done]),
+                solves_per_s=spread([r.solves / r.wall_s for r in done]),
+                s_per_solve=spread([r.wall_s / r.solves for r in done]),
+                kernel_threads=done[0].kernel_threads,
             )
         )
     return rows
@@ -148,16 +192,26 @@ def fit_slope(rows: Sequence[ScalingRow]) -> float:
 def profile_closed_loop(name: str, steps: int, lines: int = 25) -> tuple[str, str, str]:
     """pyinstrument profile of :func:`swarmpc.sim.simulate` on a shipped scenario.
 
+    The compiled kernel runs on one thread (pyinstrument samples the main thread only), after
+    a 2-step warm-up run that loads the compiled code, so one-time start-up is not in it.
     Returns the first ``lines`` lines of the call-tree text output, the ``lines`` functions
     with the most self time, and a one-line summary (duration, CPU time, samples, shares).
     """
     from pyinstrument import Profiler
 
-    scenario = load_scenario(resolve_scenario_path(name), [f"simulation.steps={steps}"])
-    profiler = Profiler(interval=0.001)
-    profiler.start()
-    simulate(scenario)
-    session = profiler.stop()
+    from swarmpc.kernels import kernel_threads, set_kernel_threads
+
+    before = kernel_threads()
+    set_kernel_threads(1)
+    try:
+        simulate(load_scenario(resolve_scenario_path(name), ["simulation.steps=2"]))
+        scenario = load_scenario(resolve_scenario_path(name), [f"simulation.steps={steps}"])
+        profiler = Profiler(interval=0.001)
+        profiler.start()
+        simulate(scenario)
+        session = profiler.stop()
+    finally:
+        set_kernel_threads(before)
     tree = profiler.output_text(unicode=False, color=False)
 
     def head(text: str) -> str:
@@ -202,10 +256,16 @@ def _self_times(session: Any, lines: int) -> str:
     )
 
 
-_PARTS = {
-    "cost objective (rollout + cost terms)": ("objective", "mpc.py"),
-    "optimizer ask": ("ask", "cgwo.py"),
-    "optimizer tell": ("tell", "cgwo.py"),
+# Parts of the closed loop: (function, file) of the outermost call, or (None, file) for every
+# frame of a file. pyinstrument cannot see the Python caller of compiled numba code, so the
+# kernels appear at the root of its tree under the name of the compiled Python function.
+_PARTS: dict[str, tuple[str | None, str]] = {
+    "compiled cost kernel": ("_kernel_source", "kernels.py"),
+    "cost set-up per step": ("objective", "build.py"),
+    "optimizer ask (Python)": ("ask_many", "cgwo.py"),
+    "optimizer tell (Python)": ("tell_many", "cgwo.py"),
+    "compiled optimizer loops": (None, "compiled_loops.py"),
+    "local problems from messages": ("problem", "agent.py"),
     "message exchange": ("exchange", "sim.py"),
     "trigger decisions": ("decide", "agent.py"),
 }
@@ -220,7 +280,8 @@ def _shares(session: Any) -> dict[str, float]:
 
     def visit(frame: Any) -> None:
         for part, (function, file) in _PARTS.items():
-            if frame.function == function and str(frame.file_path or "").endswith(file):
+            named = function is None or frame.function == function
+            if named and str(frame.file_path or "").endswith(file):
                 totals[part] += frame.time
                 return
         for child in frame.children:

@@ -114,7 +114,9 @@ def run(config: Config) -> Results:
     fhocp = fhocp_benchmark(snapshots, config.seeds, references=references)
     names = list(shipped_scenarios())
     _log(f"closed loop: {len(names)} shipped scenarios x {config.loop_repeats}")
-    loop = closed_loop_benchmark(names, config.loop_repeats, config.loop_steps)
+    loop = closed_loop_benchmark(
+        names, config.loop_repeats, config.loop_steps, single_thread=[EXAMPLE1]
+    )
     _log(f"scaling: N = {config.scaling_sizes}")
     scaling = scaling_benchmark(config.scaling_sizes, config.scaling_steps)
     _log("profile")
@@ -182,14 +184,23 @@ def render(res: Results) -> str:
 
 def _headline(res: Results, yard_ms: float) -> list[str]:
     out = ["## Headline", ""]
-    ex1 = next((r for r in res.loop if r.scenario == EXAMPLE1), None)
+    ex1 = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads is None), None)
+    one = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads == 1), None)
     if ex1 is not None:
         ratio = ex1.s_per_solve.median * 1e3 / yard_ms
         out.append(
             f"- **Closed loop vs yardstick** (`swarmpc run {EXAMPLE1} --no-figures`, whole "
-            f"process): {ex1.s_per_solve.fmt(3, 1e3)} ms per UAV-solve ÷ yardstick "
-            f"{yard_ms:.1f} ms per 5460-evaluation solve = **{ratio:.2f}** (target ≤ 0.2)."
+            f"process, compiled kernel on {_threads(ex1)}): {ex1.s_per_solve.fmt(3, 1e3)} ms per "
+            f"UAV-solve ÷ yardstick {yard_ms:.1f} ms per 5460-evaluation solve = "
+            f"**{ratio:.2f}** (target ≤ 0.2, aim 0.15); the process used "
+            f"{ex1.cpu_s.median:.2f} s of CPU for {ex1.wall_s.median:.2f} s of wall time."
         )
+        if one is not None:
+            out.append(
+                f"- The same on one thread (`--threads 1`, what each worker of a process pool "
+                f"gets): {one.s_per_solve.fmt(3, 1e3)} ms per UAV-solve, ratio "
+                f"**{one.s_per_solve.median * 1e3 / yard_ms:.2f}**."
+            )
         compiled = next(
             (r.ms.median for r in res.fhocp
              if r.snapshot == res.snapshots[0].label and r.optimizer == YARDSTICK_COMPILED),
@@ -281,6 +292,11 @@ def _fhocp_section(res: Results) -> list[str]:
     return out
 
 
+def _threads(row: LoopRow) -> str:
+    n = row.kernel_threads
+    return "1 thread" if n == 1 else f"{n} threads"
+
+
 def _loop_section(res: Results, yard_ms: float) -> list[str]:
     cfg = res.config
     steps = "their own number of steps" if cfg.loop_steps is None else f"{cfg.loop_steps} steps"
@@ -289,7 +305,9 @@ def _loop_section(res: Results, yard_ms: float) -> list[str]:
         "",
         f"`swarmpc --quiet run NAME --out TMP --no-figures` as a subprocess, {steps}, "
         f"{cfg.loop_repeats} run(s) each; wall time of the whole process (interpreter start-up, "
-        "imports, simulation and writing the results). Median [min–max]. The last column is "
+        "imports, simulation and writing the results) and its CPU time (user + system; above "
+        "the wall time when the compiled cost kernel runs on several threads). The runs are "
+        "interleaved, one of each row per round. Median [min–max]. The last column is "
         f"(wall / UAV-solves) ÷ the yardstick's time per 5460-evaluation solve on the Example 1 "
         f"snapshot ({yard_ms:.1f} ms, section 1); the issue's target for Example 1 CGWO is ≤ 0.2.",
         "",
@@ -298,9 +316,11 @@ def _loop_section(res: Results, yard_ms: float) -> list[str]:
         [
             r.scenario,
             r.algorithm,
+            _threads(r),
             str(r.steps),
             str(r.uav_solves),
             r.wall_s.fmt(3),
+            r.cpu_s.fmt(3),
             r.solves_per_s.fmt(3),
             r.s_per_solve.fmt(3, 1e3),
             f"{r.s_per_solve.median * 1e3 / yard_ms:.2f}",
@@ -311,9 +331,11 @@ def _loop_section(res: Results, yard_ms: float) -> list[str]:
         [
             "scenario",
             "algorithm",
+            "kernel threads",
             "steps",
             "UAV-solves",
             "wall s",
+            "CPU s",
             "UAV-solves/s",
             "wall ms per UAV-solve",
             "ratio vs yardstick",
