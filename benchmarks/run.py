@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_cgwo_options import OptionRow, options_benchmark
 from bench_common import machine_info
 from bench_fhocp import (
     YARDSTICK,
@@ -43,6 +44,7 @@ from bench_loop import (
     scaling_benchmark,
 )
 from swarmpc.catalog import shipped_scenarios
+from swarmpc.kernels import kernel_threads, set_kernel_threads
 
 __all__ = ["Config", "fhocp_benchmark", "main", "render", "run"]
 
@@ -90,6 +92,7 @@ class Results:
     snapshots: list[Snapshot]
     references: dict[str, list[tuple[np.ndarray, float]]]
     fhocp: list[SolverRow]
+    options: list[OptionRow]
     loop: list[LoopRow]
     scaling: list[ScalingRow]
     profile: tuple[str, str, str]
@@ -111,7 +114,16 @@ def run(config: Config) -> Results:
     _log("J_ref (many-start IPOPT)")
     references = {s.label: reference_solutions(s) for s in snapshots}
     _log(f"FHOCP benchmark, {config.seeds} seeds")
-    fhocp = fhocp_benchmark(snapshots, config.seeds, references=references)
+    # One kernel thread, like the numpy yardstick and IPOPT: the times per solve compare the
+    # algorithms, not the cores (the closed-loop section measures both thread counts).
+    threads = kernel_threads()
+    set_kernel_threads(1)
+    try:
+        fhocp = fhocp_benchmark(snapshots, config.seeds, references=references)
+        _log("CGWO options")
+        options = options_benchmark(snapshots, config.seeds, references, full=config.mode == "full")
+    finally:
+        set_kernel_threads(threads)
     names = list(shipped_scenarios())
     _log(f"closed loop: {len(names)} shipped scenarios x {config.loop_repeats}")
     loop = closed_loop_benchmark(
@@ -127,6 +139,7 @@ def run(config: Config) -> Results:
         snapshots,
         references,
         fhocp,
+        options,
         loop,
         scaling,
         profile,
@@ -176,6 +189,7 @@ def render(res: Results) -> str:
     ]
     lines += _headline(res, yard_ms)
     lines += _fhocp_section(res)
+    lines += _options_section(res)
     lines += _loop_section(res, yard_ms)
     lines += _scaling_section(res)
     lines += _profile_section(res)
@@ -234,8 +248,9 @@ def _fhocp_section(res: Results) -> list[str]:
     out = [
         "## 1. FHOCP solves on fixed snapshots",
         "",
-        "Each UAV's local problem is solved alone (single-UAV numpy objective, the warm start of "
-        f"the closed loop in the first batch), once per seed for {cfg.seeds} seeds; "
+        "Each UAV's local problem is solved alone (single-UAV objective on the compiled cost "
+        "kernel, run on one thread; the warm start of the closed loop in the first batch), "
+        f"once per seed for {cfg.seeds} seeds; "
         "every registered optimizer at its default budget. Values are median [min–max] over "
         "UAVs × seeds. J_ref is the best of a many-start IPOPT solve of the same cost (512 "
         "screened points, 32 IPOPT starts, tol 1e-10); J/J_ref < 1 would mean an optimizer beat "
@@ -290,6 +305,39 @@ def _fhocp_section(res: Results) -> list[str]:
         )
         out.append("")
     return out
+
+
+def _options_section(res: Results) -> list[str]:
+    labels = [s.label for s in res.snapshots]
+    out = [
+        "### 1b. CGWO's options on the same snapshots",
+        "",
+        "Every `[solver.cgwo]` option of SPEC section 5 changed at CGWO's default budget (30 "
+        "wolves, 30 iterations, C_max 5), on the same snapshots, seeds and J_ref as above "
+        "(`benchmarks/bench_cgwo_options.py`). The last two rows are not CGWO: they spend the "
+        "same evaluations on pack moves only, to show where the budget goes. Median [min–max] "
+        "of J/J_ref over UAVs × seeds.",
+        "",
+    ]
+    rows = [
+        [
+            r.label,
+            str(r.evaluations),
+            *(r.by_snapshot[label].ratio.fmt(5) for label in labels),
+        ]
+        for r in res.options
+    ]
+    out += _table(["variant", "evaluations", *(f"J/J_ref, {lb}" for lb in labels)], rows)
+    cgwo = [r for r in res.options if not r.label.startswith("not CGWO")]
+    if cgwo and labels:
+        last = labels[-1]
+        best = min(cgwo, key=lambda r: r.by_snapshot[last].ratio.median)
+        out += [
+            "",
+            f"Best CGWO variant on {last}: {best.label}, "
+            f"{best.by_snapshot[last].ratio.median:.4f} (target ≤ 1.01).",
+        ]
+    return [*out, ""]
 
 
 def _threads(row: LoopRow) -> str:

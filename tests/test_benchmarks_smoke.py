@@ -51,6 +51,7 @@ def test_fhocp_benchmark_runs_on_two_seeds(bench):
 def test_report_renders(bench):
     from bench_common import spread
     from bench_fhocp import synthetic_zone_snapshot
+    from bench_cgwo_options import options_benchmark
     from bench_loop import LoopRow, ScalingRow
     from swarmpc.optimizers import registry
 
@@ -59,6 +60,7 @@ def test_report_renders(bench):
     rows = bench.fhocp_benchmark(
         [snap], 1, {"cgwo": registry.make("cgwo", 4, 1), bench.YARDSTICK: None}, refs
     )
+    options = options_benchmark([snap], 1, refs, full=False)
     s = spread([1.0, 2.0, 3.0])
     loop = [
         LoopRow("example1-circle-cgwo-v1", "cgwo", None, 5, 15, s, s, s, s, kernel_threads=2),
@@ -71,6 +73,7 @@ def test_report_renders(bench):
         [snap],
         refs,
         rows,
+        options,
         loop,
         scaling,
         ("tree", "flat", "1.0"),
@@ -78,6 +81,8 @@ def test_report_renders(bench):
     )
     text = bench.render(results)
     assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text
+    assert "### 1b. CGWO's options" in text and "chaotic_search = local" in text
+    assert "Best CGWO variant on Synthetic zone ahead" in text
     assert "compiled kernel on 2 threads" in text and "(`--threads 1`" in text
     assert "| example1-circle-cgwo-v1 | cgwo | 1 thread | 5 | 15 |" in text
 
