@@ -4,7 +4,7 @@ Every variant runs at CGWO's default budget (30 wolves, 30 iterations, C_max 5: 
 evaluations) on the same snapshots, seeds and J_ref as section 1 of the report; only the
 ``[solver.cgwo]`` options change. Two rows are not CGWO and are there to show what the same
 budget buys elsewhere: plain GWO moves for all 5460 evaluations (30 wolves, 181 iterations)
-and CGWO with the chaotic search off for the same number of evaluations.
+and CGWO with the chaotic search off for the same number of evaluations (180 iterations).
 """
 
 from __future__ import annotations
@@ -23,15 +23,24 @@ from swarmpc.optimizers.gwo import GWO
 
 __all__ = ["OptionRow", "cgwo_variants", "options_benchmark"]
 
-# 5460 evaluations as pack moves only: 30 + 181·30 = 5460.
-EQUAL_BUDGET_ITERATIONS = 181
+# 5460 evaluations as pack moves only: GWO 30 + 181·30, CGWO (2P initial points) 60 + 180·30.
+GWO_ITERATIONS = 181
+CGWO_ITERATIONS = 180
 
 
 def cgwo_variants(full: bool) -> dict[str, Any]:
     """Label → optimizer. ``full``: every chaotic map and the combined settings; otherwise the
     default and a handful of single changes (for the quick mode)."""
     variants: dict[str, Any] = {"defaults (logistic, carrier, decaying, fitness, λ_p 0.2)": CGWO()}
-    maps = [m for m in CHAOTIC_MAPS if m != "logistic"] if full else ["sinusoidal"]
+    maps: list[str] = []
+    if full:  # one row per map function (gauss and mouse are one map under two names)
+        seen = {CHAOTIC_MAPS["logistic"]}
+        for name, function in CHAOTIC_MAPS.items():
+            if function not in seen:
+                seen.add(function)
+                maps.append(name)
+    else:
+        maps = ["sinusoidal"]
     for name in maps:
         variants[f"chaotic_map = {name}"] = CGWO(params=CGWOParams(chaotic_map=name))
     singles: list[tuple[str, dict[str, Any]]] = [
@@ -64,9 +73,10 @@ def cgwo_variants(full: bool) -> dict[str, Any]:
         ]
     for label, options in singles:
         variants[label] = CGWO(params=CGWOParams(**options))
-    it = EQUAL_BUDGET_ITERATIONS
+    it = GWO_ITERATIONS
     variants[f"not CGWO: GWO, 30 wolves × {it} iterations"] = GWO(30, it)
-    variants[f"not CGWO: chaotic search off (C_max 0), {it} iterations"] = CGWO(
+    it = CGWO_ITERATIONS
+    variants[f"not CGWO: CGWO with the chaotic search off (C_max 0), {it} iterations"] = CGWO(
         30, it, params=CGWOParams(chaotic_search_steps=0)
     )
     return variants

@@ -93,11 +93,12 @@ def two_threads(monkeypatch):
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba may use only one thread here")
-    before = numba.get_num_threads()
+    before = kernels.kernel_threads()
     monkeypatch.setattr(kernels, "PARALLEL_MIN_ROWS", 1)
-    kernels.set_kernel_threads(2)
+    if kernels.set_kernel_threads(2) != 2:
+        pytest.skip("numba's threads are not this process's to use")
     yield kernels
-    numba.set_num_threads(before)
+    kernels.set_kernel_threads(before)
 
 
 def _example3_batch():
@@ -148,3 +149,25 @@ def test_closed_loop_does_not_depend_on_kernel_threads(two_threads):
     assert run_summary(two)["kernel_threads"] == 2
     np.testing.assert_array_equal(two.states, one.states)
     np.testing.assert_array_equal(two.cost, one.cost)
+
+
+def _sum_of_costs(_: int) -> float:
+    setup, problems, kernel, x = _example3_batch()
+    return float(
+        batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)(x).sum()
+    )
+
+
+def test_fork_after_the_parallel_kernel_ran(two_threads):
+    # GNU OpenMP cannot be used in a child forked from a process that used it (numba would
+    # terminate the child and the pool would hang): forked children run the serial kernel.
+    import multiprocessing
+
+    expected = _sum_of_costs(0)  # the parallel kernel, in this process
+    pool = multiprocessing.get_context("fork").Pool(2)
+    try:
+        got = pool.map_async(_sum_of_costs, range(4)).get(timeout=60)
+    finally:
+        pool.terminate()
+        pool.join()
+    assert got == [expected] * 4

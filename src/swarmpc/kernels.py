@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import os
+import sys
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -234,9 +236,27 @@ PARALLEL_MIN_ROWS = 64
 _prange: Any = range  # numba.prange once numba is loaded (the parallel kernel's loop)
 _row: Any = None  # the compiled _row_source, called by both kernels
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
-# numba's default threading layer (workqueue) must not run two parallel kernels at once: a call
+# Some of numba's threading layers must not run two parallel kernels at once (workqueue): a call
 # that finds the lock taken (another Python thread is in the parallel kernel) runs serially.
 _parallel_lock = threading.Lock()
+# The process that started numba's threads. GNU OpenMP (numba's "omp" layer) cannot be used in
+# a process forked from one that started it (numba terminates the child), so a forked child (a
+# worker of a process pool, say) leaves numba's threads alone and runs the serial kernel.
+_threads_pid: int | None = None
+
+
+def _own_threads() -> bool:
+    """Whether this process may use numba's threads (it is not a fork of one that started them)."""
+    global _threads_pid  # the pid of the process, not state that changes results
+    pid = os.getpid()
+    if _threads_pid is None:
+        # Threads already started by other code, maybe in a parent before a fork: to be safe,
+        # stay serial. (numba's flag is private, hence the getattr.)
+        layer = sys.modules.get("numba.np.ufunc.parallel")
+        if getattr(layer, "_is_initialized", False):
+            return False
+        _threads_pid = pid
+    return _threads_pid == pid
 
 
 def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
@@ -255,8 +275,9 @@ def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
 
 
 def kernel_threads() -> int:
-    """Threads the parallel kernel would use (numba's current setting; 1 without numba)."""
-    if not numba_available():
+    """Threads the parallel kernel would use (numba's current setting; 1 without numba, or in a
+    process forked from one that started numba's threads)."""
+    if not numba_available() or not _own_threads():
         return 1
     try:
         import numba
@@ -270,9 +291,10 @@ def set_kernel_threads(threads: int | None) -> int:
     """Set the threads of the parallel kernel (None: all numba may use); returns the number set.
 
     A process-wide setting of numba (like ``OMP_NUM_THREADS``); it never changes results,
-    which are bit-identical for any number of threads. Without numba it does nothing.
+    which are bit-identical for any number of threads. Without numba, or in a process forked
+    from one that started numba's threads, it does nothing and returns 1.
     """
-    if not numba_available():
+    if not numba_available() or not _own_threads():
         return 1
     import numba
 
@@ -288,7 +310,12 @@ def set_kernel_threads(threads: int | None) -> int:
 def _run(args: Sequence[Any], rows: int, threads: int) -> None:
     """Call the parallel kernel if it pays and no other thread is in it, else the serial one."""
     serial, parallel = _kernels()
-    if threads > 1 and rows >= PARALLEL_MIN_ROWS and _parallel_lock.acquire(blocking=False):
+    if (
+        threads > 1
+        and rows >= PARALLEL_MIN_ROWS
+        and _own_threads()
+        and _parallel_lock.acquire(blocking=False)
+    ):
         try:
             parallel(*args)
         finally:
