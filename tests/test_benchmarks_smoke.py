@@ -49,9 +49,9 @@ def test_fhocp_benchmark_runs_on_two_seeds(bench):
 
 
 def test_report_renders(bench):
+    from bench_cgwo_options import options_benchmark
     from bench_common import spread
     from bench_fhocp import synthetic_zone_snapshot
-    from bench_cgwo_options import options_benchmark
     from bench_loop import LoopRow, ScalingRow
     from swarmpc.optimizers import registry
 

@@ -96,7 +96,7 @@ def two_threads(monkeypatch):
     before = kernels.kernel_threads()
     monkeypatch.setattr(kernels, "PARALLEL_MIN_ROWS", 1)
     if kernels.set_kernel_threads(2) != 2:
-        pytest.skip("numba's threads are not this process's to use")
+        pytest.skip("the parallel kernel does not run here (workqueue layer, or a forked process)")
     yield kernels
     kernels.set_kernel_threads(before)
 

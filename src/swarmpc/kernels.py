@@ -236,8 +236,8 @@ PARALLEL_MIN_ROWS = 64
 _prange: Any = range  # numba.prange once numba is loaded (the parallel kernel's loop)
 _row: Any = None  # the compiled _row_source, called by both kernels
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
-# Some of numba's threading layers must not run two parallel kernels at once (workqueue): a call
-# that finds the lock taken (another Python thread is in the parallel kernel) runs serially.
+# One parallel kernel at a time: a call that finds the lock taken (another Python thread is in
+# the parallel kernel) runs the serial one rather than oversubscribe the cores.
 _parallel_lock = threading.Lock()
 # The process that started numba's threads. GNU OpenMP (numba's "omp" layer) cannot be used in
 # a process forked from one that started it (numba terminates the child), so a forked child (a
@@ -275,20 +275,27 @@ def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
 
 
 def kernel_threads() -> int:
-    """Threads the parallel kernel would use (numba's current setting; 1 without numba, or in a
-    process forked from one that started numba's threads)."""
+    """Threads the parallel kernel uses: numba's current setting, or 1 without numba, on numba's
+    ``workqueue`` threading layer, or in a process forked from one that started numba's threads.
+
+    The parallel kernel needs the ``omp`` (GNU OpenMP, ``libgomp``) or ``tbb`` layer: on
+    ``workqueue`` starting the threads costs more than they save at these batch sizes (measured
+    2-4 times slower than the serial kernel below 1000 rows on the 2-core development machine).
+    """
     if not numba_available() or not _own_threads():
         return 1
     try:
         import numba
 
-        return int(numba.get_num_threads())
+        threads = int(numba.get_num_threads())
+        return 1 if numba.threading_layer() == "workqueue" else threads
     except Exception:  # no threading layer could start (e.g. a bad NUMBA_THREADING_LAYER)
         return 1
 
 
 def set_kernel_threads(threads: int | None) -> int:
-    """Set the threads of the parallel kernel (None: all numba may use); returns the number set.
+    """Set the threads of the parallel kernel (None: all numba may use); returns the threads
+    the kernel will use (:func:`kernel_threads`).
 
     A process-wide setting of numba (like ``OMP_NUM_THREADS``); it never changes results,
     which are bit-identical for any number of threads. Without numba, or in a process forked
@@ -304,7 +311,7 @@ def set_kernel_threads(threads: int | None) -> int:
         numba.set_num_threads(n)
     except Exception:  # no threading layer could start: the serial kernel runs
         return 1
-    return n
+    return kernel_threads()
 
 
 def _run(args: Sequence[Any], rows: int, threads: int) -> None:
