@@ -2,11 +2,12 @@
 
 Usage::
 
-    python benchmarks/run.py            # full run (about 6-9 minutes on 2 cores)
+    python benchmarks/run.py            # full run (about 3 minutes on 2 cores)
     python benchmarks/run.py --quick    # smoke check, writes benchmarks/RESULTS-quick.md
 
 Sections: (1) FHOCP solves of every registered optimizer and a plain numpy GWO yardstick on
-fixed snapshots, against J_ref from a many-start IPOPT solve; (2) the shipped examples as whole
+fixed snapshots, against J_ref from a many-start IPOPT solve, and (1b) CGWO's options on the
+same snapshots; (2) the shipped examples as whole
 ``swarmpc run`` processes; (3) time per step against the number of UAVs; (4) a pyinstrument
 profile of the Example 1 closed loop. See ``benchmarks/README.md``.
 """
@@ -429,7 +430,11 @@ def _profile_section(res: Results) -> list[str]:
         "## 4. Profile of the Example 1 closed loop",
         "",
         f"pyinstrument (1 ms sampling, wall clock) of `swarmpc.sim.simulate` on `{EXAMPLE1}` for "
-        f"{res.config.profile_steps} steps ({summary}). Top of the call tree:",
+        f"{res.config.profile_steps} steps, the compiled kernel on one thread, after a 2-step "
+        f"warm-up ({summary}). pyinstrument cannot see the Python caller of compiled numba "
+        "code, so the compiled kernels appear at the root of the tree under their Python "
+        "function's name (`_kernel_source`: the cost kernel; `search_source`, `encircle_source`: "
+        "CGWO's compiled loops). Top of the call tree:",
         "",
         "```text",
         tree,
