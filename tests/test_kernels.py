@@ -45,16 +45,21 @@ def test_kernel_equals_numpy(case):
     np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12)
 
 
-def test_kernel_sees_zones_and_padding():
-    # UAVs moved next to zone 0 so that the no-fly term binds; uav2 has two neighbours and the
-    # others one, so the stacked data is padded.
+def _example3_batch(candidates=301, seed=5, extra=("cost.rate=0.3",)):
+    """Example 3 with uav1 moved next to zone 0 (the no-fly term binds), random candidates
+    (3, candidates, 2H). uav2 has two neighbours and the others one, so the data is padded."""
     scenario = load_scenario(
         resolve_scenario_path("example3-line-nofly-v1"),
-        ["mpc.kernel=numpy", "uav.uav1.position_m=[7660.0, 4900.0]", "uav.uav1.heading_deg=90.0"],
+        ["uav.uav1.position_m=[7660.0, 4900.0]", "uav.uav1.heading_deg=90.0", *extra],
     )
     setup, problems = first_problems_of(scenario)
     kernel = KernelCost.from_cost(setup.model, setup.cost)
-    x = setup.bounds.from_unit(np.random.default_rng(0).random((3, 64, 2 * setup.horizon)))
+    unit = np.random.default_rng(seed).random((3, candidates, 2 * setup.horizon))
+    return setup, problems, kernel, setup.bounds.from_unit(unit)
+
+
+def test_kernel_sees_zones_and_padding():
+    setup, problems, kernel, x = _example3_batch(64, 0, ("mpc.kernel=numpy",))
     a = batched_objective(setup.model, setup.cost, problems, setup.horizon)(x)
     b = batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)(x)
     assert a[0].min() > 0.5  # the zone penalty is in the cost
@@ -99,17 +104,6 @@ def two_threads(monkeypatch):
         pytest.skip("the parallel kernel does not run here (workqueue layer, or a forked process)")
     yield kernels
     kernels.set_kernel_threads(before)
-
-
-def _example3_batch():
-    scenario = load_scenario(
-        resolve_scenario_path("example3-line-nofly-v1"),
-        ["uav.uav1.position_m=[7660.0, 4900.0]", "uav.uav1.heading_deg=90.0", "cost.rate=0.3"],
-    )
-    setup, problems = first_problems_of(scenario)
-    kernel = KernelCost.from_cost(setup.model, setup.cost)
-    x = setup.bounds.from_unit(np.random.default_rng(5).random((3, 301, 2 * setup.horizon)))
-    return setup, problems, kernel, x
 
 
 def test_parallel_kernel_gives_the_serial_bits(two_threads):

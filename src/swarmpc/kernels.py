@@ -74,25 +74,14 @@ def resolve_kernel(requested: str, integrator: str) -> str:
 
 
 def _row_source(
-    a: int,
-    b: int,
-    z0: np.ndarray,
-    x: np.ndarray,
-    nbp: np.ndarray,
-    mask: np.ndarray,
-    dd: np.ndarray,
-    phic: np.ndarray,
-    phis: np.ndarray,
-    target: np.ndarray,
-    inv_n: np.ndarray,
-    prev: np.ndarray,
-    zc: np.ndarray,
-    zr: np.ndarray,
-    zs: np.ndarray,
-    p: np.ndarray,
-    big: float,
+    a: int, b: int, arrays: tuple[np.ndarray, ...], p: np.ndarray, big: float
 ) -> float:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    """J of candidate b of agent a (one row): the Euler rollout and every term, fused."""
+    """J of candidate b of agent a (one row): the Euler rollout and every term, fused.
+
+    ``arrays`` = (z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs), see
+    :meth:`KernelCost.objective`; ``p`` the parameter vector (``_P``), ``big`` the penalty M.
+    """
+    z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs = arrays
     horizon = x.shape[2] // 2
     n_nb = nbp.shape[1]
     n_zones = zr.shape[0]
@@ -173,60 +162,22 @@ def _row_source(
 
 
 def _kernel_source(
-    z0: np.ndarray,
-    x: np.ndarray,
-    nbp: np.ndarray,
-    mask: np.ndarray,
-    dd: np.ndarray,
-    phic: np.ndarray,
-    phis: np.ndarray,
-    target: np.ndarray,
-    inv_n: np.ndarray,
-    prev: np.ndarray,
-    zc: np.ndarray,
-    zr: np.ndarray,
-    zs: np.ndarray,
-    p: np.ndarray,
-    big: float,
-    out: np.ndarray,
+    arrays: tuple[np.ndarray, ...], p: np.ndarray, big: float, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    """``out[a, b]`` = J of every row, one after the other."""
-    n_cand = x.shape[1]
-    for r in range(x.shape[0] * n_cand):
-        a = r // n_cand
-        b = r - a * n_cand
-        out[a, b] = _row(
-            a, b, z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs, p, big
-        )
+    """``out[a, b]`` = J of every row (``arrays[1]`` is X (A, B, 2H)), one after the other."""
+    n_cand = arrays[1].shape[1]
+    for r in range(out.size):
+        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, arrays, p, big)
 
 
 def _parallel_source(
-    z0: np.ndarray,
-    x: np.ndarray,
-    nbp: np.ndarray,
-    mask: np.ndarray,
-    dd: np.ndarray,
-    phic: np.ndarray,
-    phis: np.ndarray,
-    target: np.ndarray,
-    inv_n: np.ndarray,
-    prev: np.ndarray,
-    zc: np.ndarray,
-    zr: np.ndarray,
-    zs: np.ndarray,
-    p: np.ndarray,
-    big: float,
-    out: np.ndarray,
+    arrays: tuple[np.ndarray, ...], p: np.ndarray, big: float, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled by numba; checked against the serial kernel in tests
     """:func:`_kernel_source` with the rows shared among numba's threads (same bits: each row
     is computed by the same code, alone)."""
-    n_cand = x.shape[1]
-    for r in _prange(x.shape[0] * n_cand):
-        a = r // n_cand
-        b = r - a * n_cand
-        out[a, b] = _row(
-            a, b, z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs, p, big
-        )
+    n_cand = arrays[1].shape[1]
+    for r in _prange(out.size):
+        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, arrays, p, big)
 
 
 # Rows per call from which the parallel kernel is used (below it, starting the threads costs
@@ -389,7 +340,7 @@ class KernelCost:
         phi = data.reference_heading[:, None, :] + data.desired_bearing[:, :, None]
         inv_n = np.full(n_agents, 1.0 / data.n_uavs)
         target = data.reference_position - data.others_position_sum * inv_n[:, None, None]
-        arrays: Sequence[Any] = (
+        prepared: Sequence[Any] = (
             np.ascontiguousarray(states, dtype=float),
             np.ascontiguousarray(data.neighbour_positions, dtype=float),
             np.ascontiguousarray(data.neighbour_mask, dtype=float),
@@ -400,29 +351,14 @@ class KernelCost:
             inv_n,
             np.ascontiguousarray(data.previous_control, dtype=float),
         )
-        z0, nbp, mask, dd, phic, phis, tgt, inv, prev = arrays
+        z0, nbp, mask, dd, phic, phis, tgt, inv, prev = prepared
+        zones = (self.zone_centers, self.zone_radii, self.zone_safe)
 
         def objective(x: np.ndarray) -> np.ndarray:
             x = np.ascontiguousarray(x, dtype=float)
             out = np.empty(x.shape[:2])
-            args = (
-                z0,
-                x,
-                nbp,
-                mask,
-                dd,
-                phic,
-                phis,
-                tgt,
-                inv,
-                prev,
-                self.zone_centers,
-                self.zone_radii,
-                self.zone_safe,
-                self.params,
-                NO_FLY_INSIDE_PENALTY,
-                out,
-            )
+            arrays = (z0, x, nbp, mask, dd, phic, phis, tgt, inv, prev, *zones)
+            args = (arrays, self.params, NO_FLY_INSIDE_PENALTY, out)
             _run(args, out.size, threads)
             return out
 
