@@ -180,14 +180,21 @@ def test_a_folder_given_as_scenario_exits_2(
         ["validate", SEED_NAME, "--set", "no-equals-sign"],
         ["validate", SEED_NAME, "--set", "uav.uav9.speed_mps=130"],
         ["validate", SEED_NAME, "--set", "simulation.steps.deeper=3"],
+        ["run", SEED_NAME, "--out", "x", "--threads", "0"],
+        ["run", SEED_NAME, "--out", "x", "--threads", "two"],
+        ["reproduce", "--out", "x", "--jobs", "-1"],
+        ["reproduce", "--out", "x", "--threads", "0"],
     ],
     ids=["nothing", "unknown command", "no scenario", "no out", "unknown option", "set no =",
-         "set unknown uav", "set inside a value"],
+         "set unknown uav", "set inside a value", "threads 0", "threads not a number",
+         "jobs negative", "reproduce threads 0"],
 )  # fmt: skip
 def test_bad_arguments_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = cli(capsys, *argv)
     assert code == 2
     assert_short_error(err)
+    if "--threads" in argv or "--jobs" in argv:
+        assert "expected an integer >= 1" in err
 
 
 def test_existing_output_folder_is_kept_without_force(
@@ -216,6 +223,24 @@ def test_force_replaces_an_existing_output_folder(
     assert not (out / "old.txt").exists()
     assert all((out / name).is_file() for name in RUN_FILES)
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no temporary or old folder left
+
+
+def test_threads_option_reaches_the_kernel_and_the_summary(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from swarmpc.kernels import kernel_threads, set_kernel_threads
+
+    before = kernel_threads()
+    try:
+        out = tmp_path / "run"
+        code, _, err = cli(capsys, "-q", "run", SEED_NAME, "--out", out, "--threads", "1",
+                           "--set", "simulation.steps=3", "--no-figures")  # fmt: skip
+        assert code == 0, err
+        assert kernel_threads() == 1
+    finally:
+        set_kernel_threads(before)
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert summary["kernel_threads"] == 1
 
 
 def test_short_run_writes_the_spec_files(
