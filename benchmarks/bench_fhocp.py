@@ -34,6 +34,7 @@ __all__ = [
     "fhocp_benchmark",
     "reference_solutions",
     "synthetic_zone_snapshot",
+    "yardstick_burst_ms",
     "yardstick_gwo",
 ]
 
@@ -262,6 +263,18 @@ def _solve_once(
     else:
         result = minimize(optimizer, f, bounds, rng, p.warm_start)
     return time.perf_counter() - t0, result.evaluations, result.cost
+
+
+def yardstick_burst_ms(snapshot: Snapshot, seeds: int = 4) -> float:
+    """Median ms per yardstick solve over every UAV of ``snapshot`` × ``seeds`` seeds (numpy
+    cost): a short burst, run between the closed-loop rounds to pair each round with a
+    yardstick time measured under the same machine load."""
+    times = [
+        _solve_once(YARDSTICK, None, snapshot, k, seed)[0]
+        for k in range(len(snapshot.problems))
+        for seed in range(seeds)
+    ]
+    return 1e3 * float(np.median(times))
 
 
 def _budget(name: str, optimizer: Optimizer[Any] | None) -> str:

@@ -9,7 +9,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,6 +46,10 @@ class LoopRow:
     solves_per_s: Spread
     s_per_solve: Spread
     kernel_threads: int = 1  # what the runs recorded in summary.json
+    # (wall / UAV-solves) ÷ the yardstick's time per solve measured in the same round, and
+    # those yardstick times (ms); None without a yardstick.
+    paired_ratio: Spread | None = None
+    yardstick_ms: Spread | None = None
 
 
 def _swarmpc_command() -> list[str]:
@@ -101,18 +105,23 @@ def closed_loop_benchmark(
     repeats: int,
     steps: int | None = None,
     single_thread: Sequence[str] = (),
+    yardstick: Callable[[], float] | None = None,
 ) -> list[LoopRow]:
     """Run every named scenario ``repeats`` times as a subprocess (optionally fewer steps).
 
     The scenarios in ``single_thread`` are also run with ``--threads 1``. The runs are
     interleaved (one of each, then the next round), so that a change in the machine's load
-    affects every row alike.
+    affects every row alike. ``yardstick()`` (ms per yardstick solve), if given, runs at the
+    start of every round; each row's ratio is then paired round by round.
     """
     variants: list[tuple[str, int | None]] = [(n, None) for n in names]
     variants += [(n, 1) for n in single_thread]
     overrides = [f"simulation.steps={steps}"] if steps is not None else []
     runs: dict[tuple[str, int | None], list[RunTiming]] = {v: [] for v in variants}
+    yard: list[float] = []
     for _ in range(repeats):
+        if yardstick is not None:
+            yard.append(yardstick())
         for name, threads in variants:
             runs[name, threads].append(run_example(name, overrides, threads))
     rows = []
@@ -132,9 +141,18 @@ def closed_loop_benchmark(
                 solves_per_s=spread([r.solves / r.wall_s for r in done]),
                 s_per_solve=spread([r.wall_s / r.solves for r in done]),
                 kernel_threads=done[0].kernel_threads,
+                paired_ratio=_paired(done, yard),
+                yardstick_ms=spread(yard) if yard else None,
             )
         )
     return rows
+
+
+def _paired(done: Sequence[RunTiming], yard: Sequence[float]) -> Spread | None:
+    """(wall ms / UAV-solves) ÷ the same round's yardstick ms, over the rounds."""
+    if not yard:
+        return None
+    return spread([1e3 * r.wall_s / r.solves / y for r, y in zip(done, yard, strict=True)])
 
 
 @dataclass(frozen=True)

@@ -35,6 +35,7 @@ from bench_fhocp import (
     fhocp_benchmark,
     reference_solutions,
     synthetic_zone_snapshot,
+    yardstick_burst_ms,
 )
 from bench_loop import (
     LoopRow,
@@ -127,8 +128,13 @@ def run(config: Config) -> Results:
         set_kernel_threads(threads)
     names = list(shipped_scenarios())
     _log(f"closed loop: {len(names)} shipped scenarios x {config.loop_repeats}")
+    ex1_snapshot = snapshots[0]
     loop = closed_loop_benchmark(
-        names, config.loop_repeats, config.loop_steps, single_thread=[EXAMPLE1]
+        names,
+        config.loop_repeats,
+        config.loop_steps,
+        single_thread=[EXAMPLE1],
+        yardstick=lambda: yardstick_burst_ms(ex1_snapshot),
     )
     _log(f"scaling: N = {config.scaling_sizes}")
     scaling = scaling_benchmark(config.scaling_sizes, config.scaling_steps)
@@ -202,19 +208,19 @@ def _headline(res: Results, yard_ms: float) -> list[str]:
     ex1 = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads is None), None)
     one = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads == 1), None)
     if ex1 is not None:
-        ratio = ex1.s_per_solve.median * 1e3 / yard_ms
         out.append(
             f"- **Closed loop vs yardstick** (`swarmpc run {EXAMPLE1} --no-figures`, whole "
             f"process, compiled kernel on {_threads(ex1)}): {ex1.s_per_solve.fmt(3, 1e3)} ms per "
-            f"UAV-solve ÷ yardstick {yard_ms:.1f} ms per 5460-evaluation solve = "
-            f"**{ratio:.2f}** (target ≤ 0.2, aim 0.15); the process used "
-            f"{ex1.cpu_s.median:.2f} s of CPU for {ex1.wall_s.median:.2f} s of wall time."
+            f"UAV-solve ÷ yardstick {yard_ms:.1f} ms per 5460-evaluation solve (section 1) = "
+            f"**{ex1.s_per_solve.median * 1e3 / yard_ms:.2f}**{_paired_text(ex1)} (target "
+            f"≤ 0.2, aim 0.15); the process used {ex1.cpu_s.median:.2f} s of CPU for "
+            f"{ex1.wall_s.median:.2f} s of wall time."
         )
         if one is not None:
             out.append(
                 f"- The same on one thread (`--threads 1`, what each worker of a process pool "
                 f"gets): {one.s_per_solve.fmt(3, 1e3)} ms per UAV-solve, ratio "
-                f"**{one.s_per_solve.median * 1e3 / yard_ms:.2f}**."
+                f"**{one.s_per_solve.median * 1e3 / yard_ms:.2f}**{_paired_text(one)}."
             )
         compiled = next(
             (r.ms.median for r in res.fhocp
@@ -341,9 +347,20 @@ def _options_section(res: Results) -> list[str]:
     return [*out, ""]
 
 
+def _paired_text(row: LoopRow) -> str:
+    if row.paired_ratio is None:
+        return ""
+    return f"; paired with a yardstick burst in each round: {row.paired_ratio.fmt(2)}"
+
+
 def _threads(row: LoopRow) -> str:
     n = row.kernel_threads
     return "1 thread" if n == 1 else f"{n} threads"
+
+
+def _yard_rounds(res: Results) -> str:
+    times = next((r.yardstick_ms for r in res.loop if r.yardstick_ms is not None), None)
+    return "" if times is None else f" (yardstick per round: {times.fmt(3)} ms)"
 
 
 def _loop_section(res: Results, yard_ms: float) -> list[str]:
@@ -356,9 +373,12 @@ def _loop_section(res: Results, yard_ms: float) -> list[str]:
         f"{cfg.loop_repeats} run(s) each; wall time of the whole process (interpreter start-up, "
         "imports, simulation and writing the results) and its CPU time (user + system; above "
         "the wall time when the compiled cost kernel runs on several threads). The runs are "
-        "interleaved, one of each row per round. Median [min–max]. The last column is "
+        "interleaved, one of each row per round. Median [min–max]. The second last column is "
         f"(wall / UAV-solves) ÷ the yardstick's time per 5460-evaluation solve on the Example 1 "
-        f"snapshot ({yard_ms:.1f} ms, section 1); the issue's target for Example 1 CGWO is ≤ 0.2.",
+        f"snapshot ({yard_ms:.1f} ms, section 1); the last pairs each round with a burst of "
+        "yardstick solves (every UAV of that snapshot × 4 seeds) run just before it, so that "
+        "both sides of the ratio see the same machine load"
+        f"{_yard_rounds(res)}. The issue's target for Example 1 CGWO is ≤ 0.2.",
         "",
     ]
     rows = [
@@ -373,6 +393,7 @@ def _loop_section(res: Results, yard_ms: float) -> list[str]:
             r.solves_per_s.fmt(3),
             r.s_per_solve.fmt(3, 1e3),
             f"{r.s_per_solve.median * 1e3 / yard_ms:.2f}",
+            r.paired_ratio.fmt(2) if r.paired_ratio is not None else "–",
         ]
         for r in res.loop
     ]
@@ -388,6 +409,7 @@ def _loop_section(res: Results, yard_ms: float) -> list[str]:
             "UAV-solves/s",
             "wall ms per UAV-solve",
             "ratio vs yardstick",
+            "paired ratio",
         ],
         rows,
     )

@@ -63,7 +63,20 @@ def test_report_renders(bench):
     options = options_benchmark([snap], 1, refs, full=False)
     s = spread([1.0, 2.0, 3.0])
     loop = [
-        LoopRow("example1-circle-cgwo-v1", "cgwo", None, 5, 15, s, s, s, s, kernel_threads=2),
+        LoopRow(
+            "example1-circle-cgwo-v1",
+            "cgwo",
+            None,
+            5,
+            15,
+            s,
+            s,
+            s,
+            s,
+            2,
+            paired_ratio=s,
+            yardstick_ms=s,
+        ),
         LoopRow("example1-circle-cgwo-v1", "cgwo", 1, 5, 15, s, s, s, s, kernel_threads=1),
     ]
     scaling = [ScalingRow(3, 2, 2, s, s), ScalingRow(10, 9, 2, spread([3.0, 4.0]), s)]
@@ -83,7 +96,11 @@ def test_report_renders(bench):
     assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text
     assert "### 1b. CGWO's options" in text and "chaotic_search = local" in text
     assert "Best CGWO variant on Synthetic zone ahead" in text
-    assert "compiled kernel on 2 threads" in text and "(`--threads 1`" in text
+    assert (
+        "compiled kernel on 2 threads" in text
+        and "paired with a yardstick burst" in text
+        and "(`--threads 1`" in text
+    )
     assert "| example1-circle-cgwo-v1 | cgwo | 1 thread | 5 | 15 |" in text
 
 
@@ -91,11 +108,17 @@ def test_closed_loop_rows_and_profile(bench):
     from bench_loop import closed_loop_benchmark, profile_closed_loop
 
     rows = closed_loop_benchmark(
-        ["example1-circle-pso-v1"], 1, steps=3, single_thread=["example1-circle-pso-v1"]
+        ["example1-circle-pso-v1"],
+        1,
+        steps=3,
+        single_thread=["example1-circle-pso-v1"],
+        yardstick=lambda: 2.0,
     )
     assert [r.threads for r in rows] == [None, 1]
     assert rows[1].kernel_threads == 1
     for r in rows:
         assert r.uav_solves == 9 and r.wall_s.median > 0 and r.cpu_s.median > 0
+        assert r.yardstick_ms.median == 2.0
+        assert r.paired_ratio.median == pytest.approx(1e3 * r.s_per_solve.median / 2.0)
     tree, flat, summary = profile_closed_loop("example1-circle-pso-v1", 3, lines=10)
     assert "simulate" in tree and "%" in flat and "compiled cost kernel" in summary
