@@ -211,16 +211,14 @@ def _headline(res: Results, yard_ms: float) -> list[str]:
         out.append(
             f"- **Closed loop vs yardstick** (`swarmpc run {EXAMPLE1} --no-figures`, whole "
             f"process, compiled kernel on {_threads(ex1)}): {ex1.s_per_solve.fmt(3, 1e3)} ms per "
-            f"UAV-solve ÷ yardstick {yard_ms:.1f} ms per 5460-evaluation solve (section 1) = "
-            f"**{ex1.s_per_solve.median * 1e3 / yard_ms:.2f}**{_paired_text(ex1)} (target "
-            f"≤ 0.2, aim 0.15); the process used {ex1.cpu_s.median:.2f} s of CPU for "
-            f"{ex1.wall_s.median:.2f} s of wall time."
+            f"UAV-solve; {_ratio_text(ex1, yard_ms)} (target ≤ 0.2, aim 0.15). The process used "
+            f"{ex1.cpu_s.median:.2f} s of CPU for {ex1.wall_s.median:.2f} s of wall time."
         )
         if one is not None:
             out.append(
                 f"- The same on one thread (`--threads 1`, what each worker of a process pool "
-                f"gets): {one.s_per_solve.fmt(3, 1e3)} ms per UAV-solve, ratio "
-                f"**{one.s_per_solve.median * 1e3 / yard_ms:.2f}**{_paired_text(one)}."
+                f"gets): {one.s_per_solve.fmt(3, 1e3)} ms per UAV-solve; "
+                f"{_ratio_text(one, yard_ms)}."
             )
         compiled = next(
             (r.ms.median for r in res.fhocp
@@ -347,10 +345,16 @@ def _options_section(res: Results) -> list[str]:
     return [*out, ""]
 
 
-def _paired_text(row: LoopRow) -> str:
+def _ratio_text(row: LoopRow, yard_ms: float) -> str:
+    """The ratio paired round by round (if measured), then against section 1's yardstick."""
+    single = row.s_per_solve.median * 1e3 / yard_ms
+    section1 = f"to section 1's yardstick ({yard_ms:.1f} ms per solve)"
     if row.paired_ratio is None:
-        return ""
-    return f"; paired with a yardstick burst in each round: {row.paired_ratio.fmt(2)}"
+        return f"ratio {section1} **{single:.2f}**"
+    return (
+        f"ratio to a yardstick burst run just before each round **{row.paired_ratio.fmt(2)}**, "
+        f"{section1} {single:.2f}"
+    )
 
 
 def _threads(row: LoopRow) -> str:

@@ -98,7 +98,7 @@ def test_report_renders(bench):
     assert "Best CGWO variant on Synthetic zone ahead" in text
     assert (
         "compiled kernel on 2 threads" in text
-        and "paired with a yardstick burst" in text
+        and "yardstick burst run just before each round" in text
         and "(`--threads 1`" in text
     )
     assert "| example1-circle-cgwo-v1 | cgwo | 1 thread | 5 | 15 |" in text
