@@ -227,7 +227,8 @@ def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
 
 def kernel_threads() -> int:
     """Threads the parallel kernel uses: numba's current setting, or 1 without numba, on numba's
-    ``workqueue`` threading layer, or in a process forked from one that started numba's threads.
+    ``workqueue`` threading layer, or in a process forked from one that started numba's threads
+    (or where other code started them before swarmpc did: that cannot be told from a fork).
 
     The parallel kernel needs the ``omp`` (GNU OpenMP, ``libgomp``) or ``tbb`` layer: on
     ``workqueue`` starting the threads costs more than they save at these batch sizes (measured
