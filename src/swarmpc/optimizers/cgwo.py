@@ -104,7 +104,7 @@ _PACK_FIELDS = (
 )
 
 
-class CGWO(PopulationOptimizer):
+class CGWO(PopulationOptimizer[CGWOParams]):
     """Chaotic grey wolf optimization.
 
     Evaluations per solve: 2P + iterations · P · (1 + C_max) (5460 at the defaults).
@@ -128,8 +128,7 @@ class CGWO(PopulationOptimizer):
         iterations: int = 30,
         params: CGWOParams | None = None,
     ) -> None:
-        super().__init__(population_size, iterations)
-        self.params: CGWOParams = self._resolve_params(params)
+        super().__init__(population_size, iterations, params)
         self._map = fast_map(self.params.chaotic_map)
         # The compiled steps know the logistic map only (see compiled.py).
         self._compiled = resolve_map(self._map) is logistic

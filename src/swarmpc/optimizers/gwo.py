@@ -241,7 +241,7 @@ class GWOBatch:
     pending: np.ndarray | None = None
 
 
-class GWO(PopulationOptimizer):
+class GWO(PopulationOptimizer[GWOParams]):
     """Grey wolf optimizer.
 
     Evaluations per solve: P (initial batch) + iterations · P.
@@ -258,15 +258,6 @@ class GWO(PopulationOptimizer):
 
     name = "gwo"
     params_type = GWOParams
-
-    def __init__(
-        self,
-        population_size: int = 30,
-        iterations: int = 30,
-        params: GWOParams | None = None,
-    ) -> None:
-        super().__init__(population_size, iterations)
-        self.params: GWOParams = self._resolve_params(params)
 
     def init(
         self,

@@ -166,7 +166,7 @@ class IpoptState:
     statuses: tuple[str, ...] = ()
 
 
-class IPOPT(PopulationOptimizer):
+class IPOPT(PopulationOptimizer[IpoptParams]):
     """Multi-start IPOPT with exact derivatives of the symbolic local cost.
 
     Evaluations per solve: P + K numpy rows plus IPOPT's own cost evaluations, K =
@@ -201,11 +201,8 @@ class IPOPT(PopulationOptimizer):
     ) -> None:
         if not casadi_available():
             raise ScenarioError("solver.algorithm", "ipopt", MISSING_CASADI)
-        super().__init__(population_size, iterations)
+        super().__init__(population_size, iterations, params)
         self.iterations = 1
-        if params is not None and not isinstance(params, IpoptParams):
-            raise TypeError(f"params must be IpoptParams, got {type(params).__name__}")
-        self.params = params if params is not None else IpoptParams()
         self.multi_starts = min(self.params.multi_starts, self.population_size)
         # Memo of compiled solvers by problem structure; it never changes a result.
         self._compiled: dict[tuple[Any, ...], _CompiledNLP] = {}

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
+from typing import Any, ClassVar, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -24,6 +24,7 @@ from swarmpc.optimizers.box import Bounds, readonly
 from swarmpc.optimizers.result import OptimizeResult
 
 StateT = TypeVar("StateT")
+ParamsT = TypeVar("ParamsT")
 
 __all__ = [
     "PopulationOptimizer",
@@ -209,8 +210,8 @@ def check_choice(value: Any, field_name: str, choices: Sequence[str]) -> str:
     return value
 
 
-class PopulationOptimizer:
-    """Shared parts of the population optimizers: budget validation and the read-outs.
+class PopulationOptimizer(Generic[ParamsT]):
+    """Shared parts of the population optimizers: budget and params validation, the read-outs.
 
     Subclasses hold their state in a frozen dataclass with fields ``bounds``, ``rng``,
     ``progress`` (:class:`Progress`) and ``pending`` (the batch asked for and not yet told).
@@ -221,23 +222,22 @@ class PopulationOptimizer:
         P >= 4 (field ``solver.population``).
     iterations
         Iterations >= 1 after the initial batch (field ``solver.iterations``).
+    params
+        An instance of the class's ``params_type`` (its defaults if None).
     """
 
     name: str = ""
     params_type: ClassVar[type[Any]]  # the algorithm's Params dataclass, set by each subclass
 
-    def __init__(self, population_size: int = 30, iterations: int = 30) -> None:
+    def __init__(
+        self, population_size: int = 30, iterations: int = 30, params: ParamsT | None = None
+    ) -> None:
         self.population_size = check_count(population_size, "solver.population", 4)
         self.iterations = check_count(iterations, "solver.iterations", 1)
-
-    def _resolve_params(self, params: Any) -> Any:
-        """``params`` if it is of the class's ``params_type``, its defaults if None."""
         cls = type(self).params_type
-        if params is None:
-            return cls()
-        if not isinstance(params, cls):
+        if params is not None and not isinstance(params, cls):
             raise TypeError(f"params must be {cls.__name__}, got {type(params).__name__}")
-        return params
+        self.params: ParamsT = params if params is not None else cls()
 
     def __repr__(self) -> str:
         params = getattr(self, "params", None)

@@ -177,7 +177,7 @@ class PSOBatch:
     pending_velocities: np.ndarray | None = None
 
 
-class PSO(PopulationOptimizer):
+class PSO(PopulationOptimizer[PSOParams]):
     """Global-best particle swarm optimization.
 
     Evaluations per solve: P (initial batch) + iterations · P.
@@ -194,15 +194,6 @@ class PSO(PopulationOptimizer):
 
     name = "pso"
     params_type = PSOParams
-
-    def __init__(
-        self,
-        population_size: int = 30,
-        iterations: int = 30,
-        params: PSOParams | None = None,
-    ) -> None:
-        super().__init__(population_size, iterations)
-        self.params: PSOParams = self._resolve_params(params)
 
     def init(
         self,
