@@ -56,6 +56,7 @@ class AgentSpec:
     relay_delay_steps: int = 0
     warm_start: bool = True
     kernel: KernelCost | None = None
+    stale_steps: int | None = None  # messages older than this leave the estimates (None: keep)
 
 
 @dataclass
@@ -117,7 +118,7 @@ class Agent:
         spec = self.spec
         h = spec.horizon
         model = spec.model
-        estimates = {s: m.estimate(model, step, h) for s, m in sorted(self.buffer.newest.items())}
+        estimates = {s: m.estimate(model, step, h) for s, m in self._fresh(step)}
         known_nb = [n for n in spec.neighbours if n in estimates]
         idx = [spec.neighbours.index(n) for n in known_nb]
         if estimates:
@@ -211,9 +212,15 @@ class Agent:
             cost_at_solve=self.plan.cost,
         )
 
+    def _fresh(self, step: int) -> list[tuple[str, PlanMessage]]:
+        """Held messages by sender, without those older than ``stale_steps``."""
+        stale = self.spec.stale_steps
+        held = sorted(self.buffer.newest.items())
+        return held if stale is None else [(s, m) for s, m in held if step - m.step <= stale]
+
     def _all_estimates(self, step: int) -> list[np.ndarray]:
         h = self.spec.horizon
-        return [m.estimate(self.spec.model, step, h) for _, m in sorted(self.buffer.newest.items())]
+        return [m.estimate(self.spec.model, step, h) for _, m in self._fresh(step)]
 
     def decide(self, step: int) -> TriggerDecision:
         """Apply the trigger policy; with triggering disabled every step solves."""

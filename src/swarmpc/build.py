@@ -159,6 +159,9 @@ def build_setup(scenario: Scenario) -> Setup:
             relay_delay_steps=scenario.communication.relay_delay_steps,
             warm_start=scenario.solver.warm_start,
             kernel=kernel_cost,
+            stale_steps=(
+                horizon if scenario.network.stale_steps is None else scenario.network.stale_steps
+            ),
         )
     sv = scenario.solver
     optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)

@@ -71,6 +71,8 @@ def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, 
     )
     summary["kernel"] = log_.kernel
     summary["kernel_threads"] = log_.kernel_threads
+    if log_.network is not None:
+        summary["network"] = log_.network
     return summary
 
 
@@ -85,6 +87,7 @@ def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
 def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
     dt = log_.dt
     triggers = log_.triggers  # computed once: the property builds the label lists
+    late = log_.late
     for t in range(log_.steps):
         for k, name in enumerate(log_.names):
             z = log_.states[t, k]
@@ -101,7 +104,8 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(u[0]),
                 _f(u[1]),
                 "1" if solved else "0",
-                ";".join(triggers[t][k]),
+                # A control that missed the deadline: the UAV flew its last plan (SPEC 11).
+                "late" if late is not None and late[t, k] else ";".join(triggers[t][k]),
                 _f(log_.cost[t, k]) if solved else "",
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),

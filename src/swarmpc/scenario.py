@@ -34,10 +34,12 @@ from swarmpc.scenario_schema import (
     CircleReferenceConfig,
     CommunicationConfig,
     CostConfig,
+    CrashConfig,
     FormationConfig,
     LimitsConfig,
     LineReferenceConfig,
     MPCConfig,
+    NetworkConfig,
     NoFlyZoneConfig,
     PhaseConfig,
     ReferenceConfig,
@@ -65,6 +67,7 @@ __all__ = [
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "NetworkConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
@@ -93,7 +96,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase",
+    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "network",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -182,6 +185,12 @@ def _build_reference(raw: Any) -> ReferenceConfig:
     return result
 
 
+def _build_network(raw: Any) -> NetworkConfig:
+    table = dict(check_table(raw, "network"))
+    table["crash"] = _build_list(CrashConfig, table.get("crash", []), "network.crash")
+    return _build(NetworkConfig, table, "network")
+
+
 def _parse(data: Any) -> Scenario:
     top = check_table(data, "")
     check_keys(top, "", _TOP_KEYS)
@@ -215,6 +224,7 @@ def _parse(data: Any) -> Scenario:
             TriggerConfig, top.get("trigger", {}), "trigger", {"max_interval_steps": mpc.horizon}
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
+        network=_build_network(top.get("network", {})),
         notes=tuple(notes),
     )
 
@@ -307,7 +317,7 @@ def _plain(value: Any) -> Any:
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, Enum):
         return _plain(value.value)
-    if isinstance(value, bool | int | float | str):
+    if isinstance(value, bool | int | float | str) or value is None:
         return value
     raise TypeError(f"cannot write {value!r} ({type(value).__name__}) to TOML")
 
@@ -332,6 +342,10 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["trigger"] = _plain(s.trigger)
     if s.phases:
         data["phase"] = _plain(s.phases)
+    if s.network != NetworkConfig():  # written only when set: older run folders stay the same
+        network = _plain(s.network)
+        network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
+        data["network"] = {k: v for k, v in network.items() if v is not None and v != []}
     return data
 
 

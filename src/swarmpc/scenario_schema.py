@@ -28,10 +28,12 @@ __all__ = [
     "CircleReferenceConfig",
     "CommunicationConfig",
     "CostConfig",
+    "CrashConfig",
     "FormationConfig",
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "NetworkConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
@@ -658,6 +660,67 @@ class PhaseConfig(_Table):
     start_s: float
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CrashConfig(_Table):
+    """One ``[[network.crash]]``: the agent of ``uav`` dies at ``at_s`` (s) and, when
+    ``restart_s`` (s) is given, is started again then (it rejoins from its next measured state).
+    """
+
+    _where = "network.crash"
+    _checks = _checked(uav=check_name, at_s=_float(ge=0))
+    uav: str
+    at_s: float
+    restart_s: float | None = None
+
+    def _validate(self) -> None:
+        if self.restart_s is not None:
+            restart = check_float("network.crash.restart_s", self.restart_s, ge=0)
+            if not restart > self.at_s:
+                raise ScenarioError(
+                    "network.crash.restart_s", restart, f"a time after at_s ({self.at_s:g} s)"
+                )
+            _set(self, "restart_s", restart)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NetworkConfig(_Table):
+    """``[network]``: the message faults and the step deadline (SPEC section 11).
+
+    ``loss`` is the probability (0-1) that one message is lost; ``delay_ms`` and ``jitter_ms``
+    (ms) delay each message by ``delay + U(-jitter, jitter)`` (at least 0); ``deadline_ms`` (ms)
+    is how long the world waits for a control; estimates older than ``stale_steps`` steps leave
+    the cost (``None``: ``mpc.horizon``). ``crash`` lists agent crashes.
+    """
+
+    _where = "network"
+    _checks = _checked(
+        loss=_float(ge=0, le=1),
+        delay_ms=_float(ge=0, le=60_000),
+        jitter_ms=_float(ge=0, le=60_000),
+        deadline_ms=_float(gt=0, le=3_600_000),
+    )
+    loss: float = 0.0
+    delay_ms: float = 0.0
+    jitter_ms: float = 0.0
+    deadline_ms: float = 1000.0
+    stale_steps: int | None = None
+    crash: tuple[CrashConfig, ...] = ()
+
+    def _validate(self) -> None:
+        if self.stale_steps is not None:
+            _set(self, "stale_steps", check_int("network.stale_steps", self.stale_steps, ge=0))
+        if not isinstance(self.crash, list | tuple) or not all(
+            isinstance(c, CrashConfig) for c in self.crash
+        ):
+            raise ScenarioError("network.crash", self.crash, "an array of tables [[network.crash]]")
+        _set(self, "crash", tuple(self.crash))
+
+    @property
+    def faulty(self) -> bool:
+        """Whether any fault (loss, delay, jitter or crash) is set."""
+        return bool(self.loss or self.delay_ms or self.jitter_ms or self.crash)
+
+
 # Offsets whose mean is below this count as centred (so re-reading a dump changes nothing).
 _CENTRE_TOLERANCE_M = 1e-6
 
@@ -685,6 +748,7 @@ class Scenario(_Table):
     solver: SolverConfig = field(default_factory=SolverConfig)
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
+    network: NetworkConfig = field(default_factory=NetworkConfig)
     notes: tuple[str, ...] = ()
 
     def _validate(self) -> None:
@@ -739,6 +803,7 @@ _PARTS: dict[str, type | tuple[type]] = {
     "solver": SolverConfig,
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
+    "network": NetworkConfig,
     "notes": (str,),
 }
 
@@ -850,3 +915,28 @@ def _check_across(s: Scenario) -> None:
                 phase.start_s,
                 f"a time after phase[{k - 1}].start_s ({s.phases[k - 1].start_s:g} s)",
             )
+    _check_network(s, names)
+
+
+def _check_network(s: Scenario, names: Sequence[str]) -> None:
+    """Crashes name a UAV, happen within the run, at most one agent is down at a time each."""
+    duration = s.simulation.steps * s.simulation.dt_s
+    down: dict[str, float] = {}
+    for k, crash in enumerate(s.network.crash):
+        if crash.uav not in names:
+            raise ScenarioError(
+                f"network.crash[{k}].uav",
+                crash.uav,
+                f"the name of a [[uav]] entry ({listing(names)})",
+            )
+        if crash.at_s >= duration:
+            raise ScenarioError(
+                f"network.crash[{k}].at_s", crash.at_s, f"a time before the end ({duration:g} s)"
+            )
+        if crash.uav in down and crash.at_s < down[crash.uav]:
+            raise ScenarioError(
+                f"network.crash[{k}].at_s",
+                crash.at_s,
+                f"a time after {crash.uav}'s previous crash ends ({down[crash.uav]:g} s)",
+            )
+        down[crash.uav] = math.inf if crash.restart_s is None else crash.restart_s

@@ -19,27 +19,21 @@ independent and random streams are keyed by (seed, UAV name, step).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .agent import Agent
-from .build import Setup, build_setup
+from .build import build_setup
 from .errors import StateError
 from .kernels import kernel_threads
-from .optimizers.base import minimize_many
 from .rules import CONDITIONS
 from .scenario import Scenario
+from .transport import InProcessTransport, Transport, bits_of_labels, exchange
 
 __all__ = ["SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "simulate"]
 
 _LABELS = tuple(label for label, _ in CONDITIONS)
-
-
-def bits_of_labels(labels: tuple[str, ...]) -> int:
-    """Condition labels → bit mask (bit i for E(i+1))."""
-    return sum(1 << _LABELS.index(label) for label in labels)
 
 
 def labels_of_bits(bits: int) -> tuple[str, ...]:
@@ -76,6 +70,8 @@ class SimulationLog:
     wall_time_s: float = 0.0
     kernel: str = "numpy"
     kernel_threads: int = 1
+    late: np.ndarray | None = None  # (T, A) bool: the control missed the deadline
+    network: dict[str, object] | None = None  # message accounting (summary.json "network")
 
     @property
     def dt(self) -> float:
@@ -91,41 +87,10 @@ class SimulationLog:
         return int(self.controls.shape[0])
 
 
-def exchange(agents: Sequence[Agent], neighbours: dict[str, tuple[str, ...]], step: int) -> None:
-    """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3)."""
-    by_name = {a.name: a for a in agents}
-    first = True
-    for _ in range(len(agents) + 1):
-        outboxes = {a.name: a.outbox(step, first) for a in agents}
-        first = False
-        if not any(outboxes.values()):
-            return
-        for sender in sorted(outboxes):
-            msgs = outboxes[sender]
-            if msgs:
-                for nb in neighbours[sender]:
-                    by_name[nb].receive(msgs, step)
-
-
-def _solve(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[object, float]]:
-    problems = [a.problem(step) for a in solving]
-    objective = setup.objective(problems)
-    rngs = [a.rng(setup.seed, step) for a in solving]
-    warm = None
-    if setup.warm_start:
-        warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
-    t0 = time.perf_counter()
-    symbolic = getattr(setup.optimizer, "minimize_problems", None)
-    if symbolic is not None:  # gradient solvers (ipopt) build a symbolic cost from the problems
-        results = symbolic(setup.model, setup.cost, problems, setup.bounds, rngs, objective)
-    else:
-        results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
-    per_agent = (time.perf_counter() - t0) / len(solving)
-    return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
-
-
 def simulate(
-    scenario: Scenario, progress: Callable[[int, int], None] | None = None
+    scenario: Scenario,
+    progress: Callable[[int, int], None] | None = None,
+    transport: Callable[..., Transport] | None = None,
 ) -> SimulationLog:
     """Run the closed loop for ``scenario.simulation.steps`` steps.
 
@@ -135,6 +100,9 @@ def simulate(
         A validated scenario.
     progress
         Optional callback ``progress(step_done, steps)`` (the CLI draws a progress bar with it).
+    transport
+        Factory ``transport(setup, scenario) -> Transport`` of the transport that carries the
+        agents (default: :class:`~swarmpc.transport.InProcessTransport`).
 
     Returns
     -------
@@ -143,11 +111,9 @@ def simulate(
     wall0 = time.perf_counter()
     setup = build_setup(scenario)
     names = setup.names
-    order = sorted(range(len(names)), key=lambda k: names[k])
-    agents = [Agent(setup.specs[names[k]], setup.initial_states[k]) for k in order]
+    carrier = (transport or InProcessTransport)(setup, scenario)
     steps = scenario.simulation.steps
     a_count = len(names)
-    col = {n: k for k, n in enumerate(names)}
     # Every log array is written in full up front (np.full, not np.empty/zeros), so its memory
     # is committed at the start and a long run's resident size does not creep while it fills.
     states = np.full((steps + 1, a_count, 4), np.nan)
@@ -158,39 +124,27 @@ def simulate(
     solve_time = np.full((steps, a_count), 0.0)
     evaluations = np.full((steps, a_count), 0, dtype=np.int64)
     trigger_bits = np.full((steps, a_count), 0, dtype=np.uint8)
+    late = np.full((steps, a_count), False)
     times = np.arange(steps) * scenario.simulation.dt_s
     reference = setup.reference.position(times)
     reference_heading = setup.reference.heading(times)
     traces: dict[str, np.ndarray] = {}
-    neighbours = {n: setup.specs[n].neighbours for n in names}
 
-    for t in range(steps):
-        for a in agents:  # 1. measure
-            a.measure(states[t, col[a.name]])
-        exchange(agents, neighbours, t)  # 2. exchange
-        decisions = {a.name: a.decide(t) for a in agents}  # 3. trigger
-        solving = [a for a in agents if decisions[a.name].solve]
-        row: list[tuple[str, ...]] = [()] * a_count
-        if solving:  # 4. solve
-            for name, (result, seconds) in _solve(setup, solving, t).items():
-                agent = agents[[a.name for a in agents].index(name)]
-                agent.adopt(t, result)  # type: ignore[arg-type]
-                k = col[name]
-                solved[t, k] = True
-                cost[t, k] = result.cost  # type: ignore[attr-defined]
-                solve_time[t, k] = seconds
-                evaluations[t, k] = result.evaluations  # type: ignore[attr-defined]
-                row[k] = decisions[name].fired
-                if t == 0:
-                    traces[name] = np.asarray(result.trace)  # type: ignore[attr-defined]
-        for a in agents:  # 5. apply
-            controls[t, col[a.name]] = a.next_control(t)
-        states[t + 1] = setup.model.step(states[t], controls[t])
-        if not np.all(np.isfinite(states[t + 1])):
-            raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
-        trigger_bits[t] = [bits_of_labels(labels) for labels in row]  # 6. record
-        if progress is not None:
-            progress(t + 1, steps)
+    try:
+        for t in range(steps):
+            out = carrier.step(t, states[t])  # 1.-5. measure, exchange, trigger, solve, apply
+            controls[t] = out.controls
+            states[t + 1] = setup.model.step(states[t], controls[t])
+            if not np.all(np.isfinite(states[t + 1])):
+                raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
+            solved[t], cost[t], solve_time[t] = out.solved, out.cost, out.solve_time_s  # 6.
+            evaluations[t], trigger_bits[t], late[t] = out.evaluations, out.trigger_bits, out.late
+            traces.update(out.traces)
+            if progress is not None:
+                progress(t + 1, steps)
+        network = carrier.accounting()
+    finally:
+        carrier.close()
 
     return SimulationLog(
         scenario=scenario,
@@ -208,4 +162,6 @@ def simulate(
         wall_time_s=time.perf_counter() - wall0,
         kernel=setup.kernel,
         kernel_threads=kernel_threads() if setup.kernel == "numba" else 1,
+        late=late,
+        network=network,
     )

@@ -1,0 +1,247 @@
+"""How the agents of one step are reached: the transport interface and the in-process transport.
+
+The simulator loop (:func:`swarmpc.sim.simulate`) owns the plant, the clock and the log. Per step
+it hands the measured states to a :class:`Transport` and gets back what every UAV applies and
+the solve records (:class:`StepResult`). Phases 1-5 of the step contract (measure, exchange,
+trigger, solve, apply) happen behind the transport:
+
+* :class:`InProcessTransport` (the default) keeps every :class:`~swarmpc.agent.Agent` in this
+  process, exchanges messages synchronously and solves the solving agents in one batched
+  optimizer run. It counts the messages (and their encoded bytes) that the networked transport
+  would send, and applies the seeded message loss and agent crashes of ``[network]``.
+* :class:`~swarmpc.zenoh_transport.ZenohTransport` talks to one agent process per UAV.
+
+Both run the same agent code; only the transport differs.
+"""
+
+from __future__ import annotations
+
+import abc
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .agent import Agent
+from .build import Setup
+from .errors import ScenarioError
+from .faults import FaultModel
+from .optimizers.base import minimize_many
+from .payload import plan_payload
+from .rules import CONDITIONS
+from .scenario import Scenario
+
+__all__ = [
+    "InProcessTransport",
+    "StepResult",
+    "Transport",
+    "UAVCounters",
+    "bits_of_labels",
+    "exchange",
+    "solve_batch",
+]
+
+_LABELS = tuple(label for label, _ in CONDITIONS)
+LOCAL_RUN = "local"
+
+
+def bits_of_labels(labels: tuple[str, ...]) -> int:
+    """Condition labels → bit mask (bit i for E(i+1))."""
+    return sum(1 << _LABELS.index(label) for label in labels)
+
+
+@dataclass
+class StepResult:
+    """What the UAVs do in one step, agent axis in scenario-file order (A agents).
+
+    ``controls (A, 2)`` applied inputs; ``solved``, ``late (A,)`` bool (late: the control did not
+    arrive by the deadline, the UAV flew its last plan); ``trigger_bits (A,)``; ``cost``,
+    ``solve_time_s (A,)``; ``evaluations (A,)``; ``traces`` name → best cost per iteration
+    (step 0 only).
+    """
+
+    controls: np.ndarray
+    solved: np.ndarray
+    trigger_bits: np.ndarray
+    cost: np.ndarray
+    solve_time_s: np.ndarray
+    evaluations: np.ndarray
+    late: np.ndarray
+    traces: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @classmethod
+    def empty(cls, count: int) -> StepResult:
+        return cls(
+            controls=np.zeros((count, 2)),
+            solved=np.zeros(count, dtype=bool),
+            trigger_bits=np.zeros(count, dtype=np.uint8),
+            cost=np.full(count, np.nan),
+            solve_time_s=np.zeros(count),
+            evaluations=np.zeros(count, dtype=np.int64),
+            late=np.zeros(count, dtype=bool),
+        )
+
+
+@dataclass
+class UAVCounters:
+    """Messages of one UAV: plan packets sent and received (and bytes), new plans broadcast."""
+
+    sent: int = 0
+    sent_bytes: int = 0
+    received: int = 0
+    received_bytes: int = 0
+    new_plans: int = 0
+    lost: int = 0
+    dropped: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(vars(self))
+
+
+class Transport(abc.ABC):
+    """Carries one step of the agents; see the module docstring."""
+
+    name = "abstract"
+
+    @abc.abstractmethod
+    def step(self, t: int, states: np.ndarray) -> StepResult:
+        """Run phases 1-5 of step ``t`` from the measured ``states (A, 4)``."""
+
+    @abc.abstractmethod
+    def accounting(self) -> dict[str, Any]:
+        """The ``network`` section of ``summary.json``."""
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release processes and sockets (nothing for the in-process transport)."""
+
+
+def exchange(
+    agents: Sequence[Agent],
+    neighbours: dict[str, tuple[str, ...]],
+    step: int,
+    counters: dict[str, UAVCounters] | None = None,
+    faults: FaultModel | None = None,
+) -> None:
+    """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3).
+
+    With ``counters`` every round's non-empty outbox counts as one message published by its
+    sender (one plan payload) and one received by each neighbour that gets it; with ``faults``
+    a delivery may be lost (seeded per receiver, sender, step and round).
+    """
+    by_name = {a.name: a for a in agents}
+    first = True
+    for rnd in range(len(agents) + 1):
+        outboxes = {a.name: a.outbox(step, first) for a in agents}
+        first = False
+        if not any(outboxes.values()):
+            return
+        for sender in sorted(outboxes):
+            msgs = outboxes[sender]
+            if not msgs:
+                continue
+            size = 0
+            if counters is not None:
+                size = len(plan_payload(LOCAL_RUN, sender, step, msgs))
+                counters[sender].sent += 1
+                counters[sender].sent_bytes += size
+            for nb in neighbours[sender]:
+                if nb not in by_name:  # crashed: nobody receives
+                    continue
+                if faults is not None and faults.lost(nb, sender, step, rnd):
+                    if counters is not None:
+                        counters[nb].lost += 1
+                    continue
+                if counters is not None:
+                    counters[nb].received += 1
+                    counters[nb].received_bytes += size
+                by_name[nb].receive(msgs, step)
+
+
+def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[Any, float]]:
+    """Solve the problems of ``solving`` at ``step`` in one batched run; name → (result, s)."""
+    problems = [a.problem(step) for a in solving]
+    objective = setup.objective(problems)
+    rngs = [a.rng(setup.seed, step) for a in solving]
+    warm = None
+    if setup.warm_start:
+        warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
+    t0 = time.perf_counter()
+    symbolic = getattr(setup.optimizer, "minimize_problems", None)
+    if symbolic is not None:  # gradient solvers (ipopt) build a symbolic cost from the problems
+        results = symbolic(setup.model, setup.cost, problems, setup.bounds, rngs, objective)
+    else:
+        results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
+    per_agent = (time.perf_counter() - t0) / len(solving)
+    return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
+
+
+class InProcessTransport(Transport):
+    """All agents in this process; synchronous exchange; one batched solve per step."""
+
+    name = "inprocess"
+
+    def __init__(self, setup: Setup, scenario: Scenario) -> None:
+        net = scenario.network
+        if net.delay_ms or net.jitter_ms:
+            raise ScenarioError(
+                "network.delay_ms",
+                net.delay_ms or net.jitter_ms,
+                "0 with the in-process transport (message delay needs --transport zenoh)",
+            )
+        self.setup = setup
+        self.names = setup.names
+        self.col = {n: k for k, n in enumerate(self.names)}
+        self.agents = {
+            n: Agent(setup.specs[n], setup.initial_states[k]) for k, n in enumerate(self.names)
+        }
+        self.neighbours = {n: setup.specs[n].neighbours for n in self.names}
+        self.counters = {n: UAVCounters() for n in self.names}
+        self.faults = FaultModel(scenario) if net.faulty else None
+
+    def step(self, t: int, states: np.ndarray) -> StepResult:
+        out = StepResult.empty(len(self.names))
+        faults = self.faults
+        if faults is not None:
+            for name in faults.restarts_at(t):  # a new agent: no plan, no messages held
+                self.agents[name] = Agent(self.setup.specs[name], states[self.col[name]])
+        live = [
+            self.agents[n] for n in sorted(self.names) if faults is None or not faults.down(n, t)
+        ]
+        for a in live:  # 1. measure
+            a.measure(states[self.col[a.name]])
+            if a.plan.solved_step == t - 1:
+                self.counters[a.name].new_plans += 1
+        exchange(live, self.neighbours, t, self.counters, faults)  # 2. exchange
+        decisions = {a.name: a.decide(t) for a in live}  # 3. trigger
+        solving = [a for a in live if decisions[a.name].solve]
+        if solving:  # 4. solve
+            for name, (result, seconds) in solve_batch(self.setup, solving, t).items():
+                self.agents[name].adopt(t, result)
+                k = self.col[name]
+                out.solved[k] = True
+                out.cost[k] = result.cost
+                out.solve_time_s[k] = seconds
+                out.evaluations[k] = result.evaluations
+                out.trigger_bits[k] = bits_of_labels(decisions[name].fired)
+                if t == 0:
+                    out.traces[name] = np.asarray(result.trace)
+        for name in sorted(self.names):  # 5. apply (a crashed agent's UAV flies its last plan)
+            out.controls[self.col[name]] = self.agents[name].next_control(t)
+        return out
+
+    def accounting(self) -> dict[str, Any]:
+        return network_summary(self.name, self.counters, late=dict.fromkeys(self.names, 0))
+
+
+def network_summary(
+    transport: str,
+    counters: dict[str, UAVCounters],
+    late: dict[str, int],
+    extra: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The ``network`` section of ``summary.json`` from per-UAV counters."""
+    per_uav = {n: {**c.as_dict(), "late_controls": late.get(n, 0)} for n, c in counters.items()}
+    total = {key: sum(v[key] for v in per_uav.values()) for key in next(iter(per_uav.values()))}
+    return {"transport": transport, "per_uav": per_uav, "total": total, **(extra or {})}
