@@ -1,4 +1,4 @@
-"""Command-line front end: ``swarmpc run | plot | animate | reproduce | scenarios | validate``.
+"""Command-line front end: ``swarmpc run | agent | plot | animate | reproduce | validate | ...``.
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
@@ -97,6 +97,36 @@ def _parser() -> argparse.ArgumentParser:
         help="threads of the compiled cost kernel (default: all cores; results do not change)",
     )
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
+    run.add_argument(
+        "--transport",
+        choices=("inprocess", "zenoh"),
+        default="inprocess",
+        help="inprocess (default) or zenoh: one agent process per UAV (docs/networking.md)",
+    )
+    run.add_argument("--listen", default=None, help="zenoh: the world's endpoint")
+    run.add_argument("--run", default=None, dest="run_id", help="zenoh: run id of the keys")
+    run.add_argument(
+        "--external",
+        action="append",
+        default=[],
+        metavar="UAV",
+        help="zenoh: a UAV whose agent is started by hand with `swarmpc agent` (repeatable)",
+    )
+
+    agent = command("agent", "run one UAV's agent process of a networked run (zenoh)")
+    agent.add_argument("scenario")
+    agent.add_argument("--uav", required=True, help="the UAV this agent controls")
+    agent.add_argument(
+        "--connect", required=True, action="append", help="the world's endpoint (repeatable)"
+    )
+    agent.add_argument("--run", default="swarmpc", dest="run_id", help="run id (default swarmpc)")
+    agent.add_argument(
+        "--listen",
+        action="append",
+        default=None,
+        help="this agent's endpoint for its neighbours (default tcp/127.0.0.1:0)",
+    )
+    agent.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
 
     val = command("validate", "check a scenario file and print the resolved scenario")
     val.add_argument("scenario")
@@ -175,12 +205,33 @@ def _cmd_run(args: argparse.Namespace) -> int:
         set_kernel_threads(args.threads)
     bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
     try:
-        log_ = simulate(scenario, progress=lambda done, total: bar.update(1))
+        if args.transport == "zenoh":
+            from .world import run_networked
+
+            log_ = run_networked(
+                scenario, lambda done, total: bar.update(1), args.listen, args.run_id, args.external
+            )
+        else:
+            log_ = simulate(scenario, progress=lambda done, total: bar.update(1))
     finally:
         bar.close()
+    for event in (log_.network or {}).get("events", []):  # type: ignore[attr-defined]
+        if "unexpectedly" in event:
+            print(f"WARNING: {event}", file=sys.stderr)
     write_run(log_, args.out, figures=not args.no_figures, force=args.force)
     print(format_summary(run_summary(log_)))
     print(f"results: {args.out}")
+    return EXIT_OK
+
+
+def _cmd_agent(args: argparse.Namespace) -> int:
+    from .agent_process import run_agent
+    from .catalog import resolve_scenario_path
+    from .scenario import load_scenario
+
+    scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
+    listen = args.listen or ["tcp/127.0.0.1:0"]
+    run_agent(scenario, args.uav, args.connect, args.run_id, listen)
     return EXIT_OK
 
 
@@ -241,6 +292,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 COMMANDS = {
     "run": _cmd_run,
+    "agent": _cmd_agent,
     "validate": _cmd_validate,
     "scenarios": _cmd_scenarios,
     "plot": _cmd_plot,

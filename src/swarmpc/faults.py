@@ -60,7 +60,9 @@ class FaultModel:
             for c in net.crash
         )
 
-    def _rng(self, purpose: int, receiver: str, step: int, sender: str, seq: int):  # type: ignore[no-untyped-def]
+    def _rng(
+        self, purpose: int, receiver: str, step: int, sender: str, seq: int
+    ) -> np.random.Generator:
         key = [self.seed, purpose, agent_key(receiver), step, agent_key(sender), seq]
         return np.random.default_rng(key)
 

@@ -21,6 +21,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
+from typing import Any
 
 from . import __version__
 from .errors import SwarmpcError
@@ -36,6 +37,14 @@ TRAJECTORY_COLUMNS = (
     "step,time_s,uav,x_m,y_m,heading_rad,speed_mps,accel_mps2,yaw_rate_radps,"
     "solved,triggers,cost,solve_time_s,evaluations"
 ).split(",")
+
+
+# The triggers cell of a step whose control did not come from a solve of that step (SPEC 11).
+_LATE_LABELS = ("", "late", "down")
+
+
+def _late_label(late: Any, t: int, k: int, labels: tuple[str, ...]) -> str:
+    return _LATE_LABELS[late[t, k]] if late is not None and late[t, k] else ";".join(labels)
 
 
 def _f(value: float) -> str:
@@ -104,8 +113,8 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(u[0]),
                 _f(u[1]),
                 "1" if solved else "0",
-                # A control that missed the deadline: the UAV flew its last plan (SPEC 11).
-                "late" if late is not None and late[t, k] else ";".join(triggers[t][k]),
+                # Late or down: the UAV flew the next element of its last plan (SPEC 11).
+                _late_label(late, t, k, triggers[t][k]),
                 _f(log_.cost[t, k]) if solved else "",
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),

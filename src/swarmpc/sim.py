@@ -70,7 +70,7 @@ class SimulationLog:
     wall_time_s: float = 0.0
     kernel: str = "numpy"
     kernel_threads: int = 1
-    late: np.ndarray | None = None  # (T, A) bool: the control missed the deadline
+    late: np.ndarray | None = None  # (T, A) 0 on time, 1 late (missed the deadline), 2 down
     network: dict[str, object] | None = None  # message accounting (summary.json "network")
 
     @property
@@ -124,7 +124,7 @@ def simulate(
     solve_time = np.full((steps, a_count), 0.0)
     evaluations = np.full((steps, a_count), 0, dtype=np.int64)
     trigger_bits = np.full((steps, a_count), 0, dtype=np.uint8)
-    late = np.full((steps, a_count), False)
+    late = np.full((steps, a_count), 0, dtype=np.uint8)
     times = np.arange(steps) * scenario.simulation.dt_s
     reference = setup.reference.position(times)
     reference_heading = setup.reference.heading(times)

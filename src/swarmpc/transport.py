@@ -56,8 +56,9 @@ def bits_of_labels(labels: tuple[str, ...]) -> int:
 class StepResult:
     """What the UAVs do in one step, agent axis in scenario-file order (A agents).
 
-    ``controls (A, 2)`` applied inputs; ``solved``, ``late (A,)`` bool (late: the control did not
-    arrive by the deadline, the UAV flew its last plan); ``trigger_bits (A,)``; ``cost``,
+    ``controls (A, 2)`` applied inputs; ``solved (A,)`` bool; ``late (A,)`` 0 on time, 1 late (the
+    control missed the deadline), 2 down (the agent is not running): in both cases the UAV flew
+    the next element of its last plan; ``trigger_bits (A,)``; ``cost``,
     ``solve_time_s (A,)``; ``evaluations (A,)``; ``traces`` name → best cost per iteration
     (step 0 only).
     """
@@ -80,7 +81,7 @@ class StepResult:
             cost=np.full(count, np.nan),
             solve_time_s=np.zeros(count),
             evaluations=np.zeros(count, dtype=np.int64),
-            late=np.zeros(count, dtype=bool),
+            late=np.zeros(count, dtype=np.uint8),
         )
 
 

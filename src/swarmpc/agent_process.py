@@ -1,0 +1,289 @@
+"""One UAV's agent as its own process over Zenoh (SPEC section 11; ``swarmpc agent``).
+
+The agent runs the same :class:`~swarmpc.agent.Agent` code as the in-process simulator. Per
+step ``t`` it waits for its measured state (``state/<uav>``), publishes its plan message
+(``plan/<uav>``), forwards what it receives from its neighbours as soon as it arrives (SPEC 3),
+and once it holds the step-t message of every other running UAV (or half the deadline has
+passed) it decides, solves with its own optimizer and random stream, and publishes its control
+with the rest of its plan (``control/<uav>``). The seeded message loss, delay and jitter of
+``[network]`` are applied here, to the plan messages it receives.
+
+A malformed, oversized or foreign payload is dropped and counted; the agent never crashes on
+one. The agent exits on the world's ``stop``, when its parent process is gone, or after
+``idle_s`` without a state message.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+
+from .agent import Agent
+from .build import Setup, build_setup
+from .errors import SwarmpcError
+from .faults import FaultModel
+from .kernels import set_kernel_threads
+from .messages import PlanMessage
+from .payload import WORLD, DropCounter, PayloadError, WireContext, decode, encode, plan_payload
+from .scenario import Scenario
+from .transport import UAVCounters, bits_of_labels, solve_batch
+from .zenoh_transport import Bus, key
+
+__all__ = ["AgentNode", "run_agent"]
+
+log = logging.getLogger(__name__)
+
+# Share of the deadline an agent waits for plan messages before it decides without the rest.
+EXCHANGE_SHARE = 0.5
+HELLO_PERIOD_S = 0.1
+
+
+class AgentNode:
+    """The networked agent of UAV ``uav``; :meth:`run` serves until the run stops."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        uav: str,
+        run: str,
+        bus: Bus,
+        *,
+        ready_timeout_s: float = 120.0,
+        idle_s: float | None = None,
+    ) -> None:
+        if uav not in scenario.uav_names:
+            raise SwarmpcError(f"--uav {uav!r}: expected one of {', '.join(scenario.uav_names)}")
+        set_kernel_threads(1)  # one kernel thread per agent: N agents share the machine
+        self.scenario, self.uav, self.run_id, self.bus = scenario, uav, run, bus
+        self.setup: Setup = build_setup(scenario)
+        self.spec = self.setup.specs[uav]
+        k = self.setup.names.index(uav)
+        self.agent = Agent(self.spec, self.setup.initial_states[k])
+        self.neighbours = set(self.spec.neighbours)
+        self.faults = FaultModel(scenario)
+        self.deadline_s = scenario.network.deadline_ms / 1000.0
+        self.ctx = WireContext(run, self.setup.names, self.setup.horizon, scenario.simulation.steps)
+        self.counters = UAVCounters()
+        self.dropped = DropCounter()
+        self.ready_timeout_s = ready_timeout_s
+        self.idle_s = idle_s if idle_s is not None else max(30.0, 20 * self.deadline_s)
+        self.parent = os.getppid()
+        self.future: dict[int, list[tuple[dict[str, Any], int]]] = defaultdict(list)
+        self.seq: dict[tuple[str, int], int] = defaultdict(int)
+        self.delay_seq: dict[tuple[str, int], int] = defaultdict(int)
+        self.got_from: set[str] = set()
+        self.stopped = False
+        self.state_msg: dict[str, Any] | None = None
+        self.heard: set[str] = set()
+        for part in ("state/" + uav, "hello/*", "stop"):
+            bus.subscribe(key(run, *part.split("/")))
+        for nb in self.spec.neighbours:
+            bus.subscribe(key(run, "plan", nb))
+
+    # -- wire helpers ---------------------------------------------------------------------
+    def _put(self, kind: str, body: dict[str, Any], *parts: str) -> None:
+        self.bus.put(key(self.run_id, kind, *parts), encode(kind, self.run_id, body))
+
+    def _delay(self, k: str, data: bytes) -> float:
+        """Seeded delay of a plan payload (0 for everything else, and for undecodable ones)."""
+        if "/plan/" not in k or not (self.faults.delay_s or self.faults.jitter_s):
+            return 0.0
+        try:
+            obj = decode(data, "plan", self.ctx)
+        except PayloadError:
+            return 0.0
+        seq_key = (obj["from"], obj["step"])
+        seq = self.delay_seq[seq_key]
+        self.delay_seq[seq_key] += 1
+        return self.faults.delay(self.uav, obj["from"], obj["step"], seq)
+
+    def _handle(self, k: str, data: bytes, step: int) -> None:
+        """Decode and act on one payload while at ``step`` (-1 before the first state)."""
+        kind = k.split("/")[2] if k.count("/") >= 2 else ""
+        try:
+            obj = decode(
+                data, kind if kind in ("state", "plan", "hello", "stop") else "?", self.ctx
+            )
+        except PayloadError as error:
+            self.dropped.add(error)
+            self.counters.dropped += 1
+            return
+        if kind == "hello":
+            self.heard.add(obj["uav"])
+            if obj.get("ask") is True and obj["uav"] != self.uav and self._is_ready():
+                self._say_hello(ask=False)
+        elif kind == "stop":
+            self.stopped = True
+        elif kind == "state":
+            if self.state_msg is None or obj["step"] > self.state_msg["step"]:
+                self.state_msg = obj
+        elif kind == "plan":
+            seq_key = (obj["from"], obj["step"])
+            seq = self.seq[seq_key]
+            self.seq[seq_key] += 1
+            if self.faults.lost(self.uav, obj["from"], obj["step"], seq):
+                self.counters.lost += 1
+                return
+            self.counters.received += 1
+            self.counters.received_bytes += len(data)
+            if obj["step"] > step:
+                self.future[obj["step"]].append((obj, len(data)))
+            elif step >= 0:
+                self._receive(obj, step)
+
+    def _receive(self, obj: dict[str, Any], step: int) -> None:
+        msgs: list[PlanMessage] = [m for m in obj["messages"] if m.step <= step]
+        if self.agent.receive(msgs, step):
+            forward = self.agent.buffer.to_forward(step)
+            if forward:
+                self._send(forward, step)
+        self.got_from.add(obj["from"])
+
+    def _send(self, msgs: list[PlanMessage], step: int) -> None:
+        data = plan_payload(self.run_id, self.uav, step, msgs)
+        self.bus.put(key(self.run_id, "plan", self.uav), data)
+        self.counters.sent += 1
+        self.counters.sent_bytes += len(data)
+
+    def _pump(self, timeout: float, step: int) -> bool:
+        """Handle at most one payload, waiting up to ``timeout``; False when none came."""
+        item = self.bus.get(timeout, self._delay)
+        if item is None:
+            return False
+        self._handle(*item, step)
+        return True
+
+    # -- start-up handshake ---------------------------------------------------------------
+    def _is_ready(self) -> bool:
+        return self.neighbours <= self.heard
+
+    def _say_hello(self, ask: bool) -> None:
+        self._put("hello", {"uav": self.uav, "ask": ask}, self.uav)
+
+    def handshake(self) -> None:
+        """Announce this agent until the world and every neighbour were heard, then ``ready``."""
+        end = time.monotonic() + self.ready_timeout_s
+        next_hello = 0.0
+        while not (WORLD in self.heard and self._is_ready()):
+            now = time.monotonic()
+            if now >= end:
+                missing = sorted((self.neighbours | {WORLD}) - self.heard)
+                raise SwarmpcError(f"agent {self.uav}: did not hear {', '.join(missing)}")
+            if now >= next_hello:
+                self._say_hello(ask=True)
+                next_hello = now + HELLO_PERIOD_S
+            self._pump(min(HELLO_PERIOD_S, end - now), -1)
+            self._check_alive()
+        self._put("ready", {"uav": self.uav}, self.uav)
+
+    def warm_up(self) -> None:
+        """Solve once on a throw-away agent so the compiled kernel is built before step 0."""
+        scratch = Agent(self.spec, self.agent.state)
+        scratch.measure(self.agent.state)
+        h = self.setup.horizon
+        others = [
+            PlanMessage(n, 0, self.setup.initial_states[k], np.zeros((h, 2)))
+            for k, n in enumerate(self.setup.names)
+            if n != self.uav
+        ]
+        scratch.receive(others, 0)
+        solve_batch(self.setup, [scratch], 0)
+
+    def _check_alive(self) -> None:
+        if os.getppid() != self.parent:
+            raise SwarmpcError(f"agent {self.uav}: its parent process is gone")
+
+    # -- steps ----------------------------------------------------------------------------
+    def _complete(self, step: int, alive: set[str]) -> bool:
+        if self.spec.relay_delay_steps == 0:
+            held = self.agent.buffer.newest
+            return all(n in held and held[n].step == step for n in alive if n != self.uav)
+        return (self.neighbours & alive) <= self.got_from
+
+    def serve_step(self, state: dict[str, Any]) -> None:
+        """Measure, exchange, decide, solve and publish the control of one step."""
+        t = int(state["step"])
+        t_start = time.monotonic()
+        agent = self.agent
+        agent.measure(state["state"])
+        agent.previous_control = np.asarray(state["applied"], dtype=float).copy()
+        if agent.plan.solved_step == t - 1:
+            self.counters.new_plans += 1
+        self.got_from = set()
+        self._send(agent.outbox(t, True), t)
+        for obj, _ in self.future.pop(t, []):
+            self._receive(obj, t)
+        for old in [s for s in self.future if s < t]:
+            for obj, _ in self.future.pop(old):
+                self._receive(obj, t)
+        alive = set(state["alive"])
+        end = t_start + EXCHANGE_SHARE * self.deadline_s
+        while not self._complete(t, alive) and not self.stopped:
+            remaining = end - time.monotonic()
+            if remaining <= 0:
+                break
+            self._pump(remaining, t)
+        decision = agent.decide(t)
+        body: dict[str, Any] = {"uav": self.uav, "step": t, "solved": False, "bits": 0}
+        body.update(cost=None, solve_time_s=0.0, evaluations=0, trace=None)
+        if decision.solve:
+            result, seconds = solve_batch(self.setup, [agent], t)[self.uav]
+            agent.adopt(t, result)
+            cost = float(result.cost)
+            body.update(solved=True, bits=bits_of_labels(decision.fired), solve_time_s=seconds)
+            body.update(
+                cost=cost if np.isfinite(cost) else None, evaluations=int(result.evaluations)
+            )
+            if t == 0:
+                body["trace"] = np.asarray(result.trace, dtype=float).tolist()
+        control = agent.next_control(t)
+        rest = agent.plan.remaining(t)
+        body["control"] = control.tolist()
+        body["plan"] = (rest if rest.shape[0] else control[None]).tolist()
+        body["counters"] = self.counters.as_dict()
+        try:
+            data = encode("control", self.run_id, body)
+        except PayloadError:  # a huge trace: the control matters, the trace does not
+            data = encode("control", self.run_id, {**body, "trace": None})
+        self.bus.put(key(self.run_id, "control", self.uav), data)
+
+    def run(self) -> int:
+        """Serve steps until ``stop``; returns the number of steps served."""
+        served = 0
+        last_state = time.monotonic()
+        while not self.stopped:
+            if self.state_msg is not None:
+                state, self.state_msg = self.state_msg, None
+                self.serve_step(state)
+                served += 1
+                last_state = time.monotonic()
+                continue
+            if not self._pump(0.2, -1):  # between steps: plan messages wait for their step
+                self._check_alive()
+                if time.monotonic() - last_state > self.idle_s:
+                    raise SwarmpcError(f"agent {self.uav}: no state for {self.idle_s:g} s")
+        return served
+
+
+def run_agent(
+    scenario: Scenario,
+    uav: str,
+    connect: list[str],
+    run: str,
+    listen: list[str],
+    ready_timeout_s: float = 120.0,
+) -> int:
+    """Start the agent of ``uav``, serve the run, return the steps served."""
+    bus = Bus(listen=listen, connect=connect)
+    try:
+        node = AgentNode(scenario, uav, run, bus, ready_timeout_s=ready_timeout_s)
+        node.warm_up()
+        node.handshake()
+        return node.run()
+    finally:
+        bus.close()

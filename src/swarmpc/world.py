@@ -1,0 +1,248 @@
+"""The world process of a networked run (``swarmpc run --transport zenoh``, SPEC section 11).
+
+The world owns the plant, the clock and the log: it runs the usual simulator loop
+(:func:`swarmpc.sim.simulate`) with a :class:`~swarmpc.zenoh_transport.ZenohTransport`, starts
+one agent process per UAV (``python -m swarmpc agent``) that connects to the world's endpoint,
+kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on its
+own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
+Ctrl-C or SIGTERM — every agent it started is stopped (SIGTERM, then SIGKILL after a grace
+period) and its session closed before it returns, so no process or port is left behind.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .build import Setup
+from .errors import SwarmpcError
+from .payload import WORLD, PayloadError, WireContext, decode, encode
+from .scenario import Scenario, dump_scenario
+from .sim import SimulationLog, simulate
+from .zenoh_transport import Bus, ZenohTransport, key
+
+__all__ = ["AgentProcesses", "free_port", "run_networked"]
+
+log = logging.getLogger(__name__)
+
+STOP_GRACE_S = 3.0
+READY_TIMEOUT_S = 180.0
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that is free now (the OS picks it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class AgentProcesses:
+    """Start, watch, kill and restart the agent processes of one run.
+
+    Parameters
+    ----------
+    scenario_file
+        The resolved scenario every agent reads.
+    endpoint
+        The world's endpoint the agents connect to.
+    run
+        Run id (the second part of every key expression).
+    log_dir
+        Folder for each agent's stderr (its last line is quoted when it fails).
+    external
+        UAVs whose agents are started by hand (never spawned or killed by the world).
+    """
+
+    def __init__(
+        self,
+        scenario_file: Path,
+        endpoint: str,
+        run: str,
+        log_dir: Path,
+        external: Sequence[str] = (),
+    ) -> None:
+        self.scenario_file, self.endpoint, self.run = scenario_file, endpoint, run
+        self.log_dir = log_dir
+        self.external = set(external)
+        self.procs: dict[str, subprocess.Popen[bytes]] = {}
+        self._reported: set[int] = set()
+
+    def spawn(self, name: str) -> None:
+        if name in self.external:
+            return
+        command = [sys.executable, "-m", "swarmpc", "-q", "agent", str(self.scenario_file)]
+        command += ["--uav", name, "--connect", self.endpoint, "--run", self.run]
+        env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # one kernel thread per agent
+        with open(self.log_dir / f"{name}.log", "ab") as err:
+            self.procs[name] = subprocess.Popen(
+                command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err, env=env
+            )
+
+    def last_line(self, name: str) -> str:
+        try:
+            lines = (self.log_dir / f"{name}.log").read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return lines[-1][:200] if lines else ""
+
+    def kill(self, name: str) -> None:
+        proc = self.procs.get(name)
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        if proc is not None:
+            self._reported.add(proc.pid)
+
+    def died(self) -> list[tuple[str, int]]:
+        """Agents that exited since the last call (and were not killed by the world)."""
+        out = []
+        for name, proc in self.procs.items():
+            code = proc.poll()
+            if code is not None and proc.pid not in self._reported:
+                self._reported.add(proc.pid)
+                out.append((name, code))
+        return out
+
+    def stop_all(self) -> None:
+        """SIGTERM every running agent, SIGKILL those still running after the grace period."""
+        running = [p for p in self.procs.values() if p.poll() is None]
+        for proc in running:
+            proc.send_signal(signal.SIGTERM)
+        end = time.monotonic() + STOP_GRACE_S
+        for proc in running:
+            try:
+                proc.wait(timeout=max(0.05, end - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+
+
+class _World(ZenohTransport):
+    """The Zenoh transport plus the start-up and restart handshakes."""
+
+    def __init__(self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any) -> None:
+        bus.subscribe(key(run, "ready", "*"))
+        super().__init__(setup, scenario, bus, run, agents)
+        self.ready_timeout_s = READY_TIMEOUT_S
+        for name in self.names:
+            agents.spawn(name)
+        self.wait_ready(self.names)
+
+    def wait_ready(self, names: Sequence[str]) -> set[str]:
+        """Say hello until every agent of ``names`` said ready; raise naming those that did not."""
+        ctx = WireContext(self.run, self.names, self.ctx.horizon, self.ctx.steps)
+        waiting = set(names)
+        end = time.monotonic() + self.ready_timeout_s
+        next_hello = 0.0
+        while waiting:
+            now = time.monotonic()
+            deaths = self.agents.died()
+            self.deferred_deaths += [(n, c) for n, c in deaths if n not in waiting]
+            dead = {n for n, _ in deaths} & waiting
+            if dead or now >= end:
+                what = "exited" if dead else f"did not start within {self.ready_timeout_s:g} s"
+                missing = sorted(dead or waiting)
+                hint = "; ".join(f"{n}: {self.agents.last_line(n)}" for n in missing)
+                raise SwarmpcError(f"agent(s) {', '.join(missing)} {what} ({hint or 'no output'})")
+            if now >= next_hello:
+                body = {"uav": WORLD, "ask": True}
+                self.bus.put(key(self.run, "hello", WORLD), encode("hello", self.run, body))
+                next_hello = now + 0.2
+            item = self.bus.get(min(0.2, end - now))
+            if item is None or "/ready/" not in item[0]:
+                continue
+            try:
+                waiting.discard(decode(item[1], "ready", ctx)["uav"])
+            except PayloadError as error:
+                self.dropped.add(error)
+        return set(names)
+
+
+class _Restartable:
+    """Adds ``restart`` to :class:`AgentProcesses` once the transport can wait for ready."""
+
+    def __init__(self, procs: AgentProcesses) -> None:
+        self.procs = procs
+        self.world: _World | None = None
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.procs, name)
+
+    def restart(self, name: str) -> bool:
+        self.procs.spawn(name)
+        assert self.world is not None
+        try:
+            self.world.wait_ready([name])
+        except SwarmpcError as error:
+            log.warning("restart of %s failed: %s", name, error)
+            self.procs.kill(name)
+            return False
+        return True
+
+
+def run_networked(
+    scenario: Scenario,
+    progress: Callable[[int, int], None] | None = None,
+    listen: str | None = None,
+    run: str | None = None,
+    external: Sequence[str] = (),
+) -> SimulationLog:
+    """Run ``scenario`` as a world process plus one agent process per UAV over Zenoh.
+
+    Parameters
+    ----------
+    scenario
+        A validated scenario.
+    progress
+        As for :func:`~swarmpc.sim.simulate`.
+    listen
+        The world's endpoint (default ``tcp/127.0.0.1:<free port>``).
+    run
+        Run id (default: random; give it when agents are started by hand).
+    external
+        UAVs whose agents are started by hand with ``swarmpc agent``.
+
+    Returns
+    -------
+    SimulationLog
+        With ``network`` accounting and ``late`` codes filled in.
+    """
+    unknown = sorted(set(external) - set(scenario.uav_names))
+    if unknown:
+        raise SwarmpcError(f"--external {', '.join(unknown)}: not a UAV of the scenario")
+    run = run or ("swarmpc" if external else secrets.token_hex(4))
+    endpoint = listen or f"tcp/127.0.0.1:{free_port()}"
+    # Agents started here reach the world on loopback even when it listens on every interface.
+    local = endpoint.replace("0.0.0.0", "127.0.0.1")
+    tmp = Path(tempfile.mkdtemp(prefix="swarmpc-world-"))
+    bus: Bus | None = None
+    procs = AgentProcesses(tmp / "scenario.toml", local, run, tmp, external)
+    try:
+        (tmp / "scenario.toml").write_text(dump_scenario(scenario), encoding="utf-8")
+        bus = Bus(listen=[endpoint])
+        agents = _Restartable(procs)
+
+        def factory(setup: Setup, sc: Scenario) -> _World:
+            world = _World(setup, sc, bus, run, agents)
+            agents.world = world
+            return world
+
+        log_ = simulate(scenario, progress, transport=factory)
+    finally:
+        procs.stop_all()
+        if bus is not None:
+            bus.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+    log_.kernel_threads = 1  # each agent solves on one kernel thread
+    return log_

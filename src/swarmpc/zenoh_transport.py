@@ -1,0 +1,279 @@
+"""The Zenoh transport: the world side of the networked step protocol (SPEC section 11).
+
+Sessions run in peer mode with explicit endpoints and no multicast scouting: the world listens
+on one endpoint, every agent connects to it and listens on its own (loopback by default); the
+gossip protocol (over those connections, never multicast) tells peers each other's endpoints, so
+agents exchange plan messages directly and no router is needed.
+
+Key expressions, all under ``swarmpc/<run>/``: ``state/<uav>`` (world → agent), ``plan/<uav>``
+(agent → its neighbours), ``control/<uav>`` (agent → world), ``hello/<uav|world>`` and
+``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads: :mod:`swarmpc.payload`.
+"""
+
+from __future__ import annotations
+
+import heapq
+import json
+import logging
+import queue
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .build import Setup
+from .errors import SwarmpcError
+from .payload import DropCounter, PayloadError, WireContext, decode, encode
+from .scenario import Scenario
+from .transport import StepResult, Transport, UAVCounters, network_summary
+
+__all__ = ["Bus", "ZenohTransport", "key", "zenoh_config"]
+
+log = logging.getLogger(__name__)
+
+LATE, DOWN = 1, 2  # codes of SimulationLog.late: missed the deadline, agent not running
+
+
+def key(run: str, *parts: str) -> str:
+    """Key expression ``swarmpc/<run>/<parts...>``."""
+    return "/".join(("swarmpc", run, *parts))
+
+
+def zenoh_config(listen: Iterable[str] = (), connect: Iterable[str] = ()) -> Any:
+    """A peer-mode :class:`zenoh.Config` with explicit endpoints and no multicast scouting."""
+    import zenoh
+
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps("peer"))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    return config
+
+
+@dataclass(order=True)
+class _Item:
+    ready: float
+    seq: int
+    key: str = field(compare=False)
+    data: bytes = field(compare=False)
+
+
+class Bus:
+    """A Zenoh session whose subscriptions feed one queue, read by one thread.
+
+    Callbacks run on Zenoh's threads and only enqueue ``(key, bytes, arrival time)``; all
+    decoding and state changes happen in the reading thread. ``delay(key, data)`` (optional)
+    returns extra seconds a payload waits before it is handed out (fault injection).
+    """
+
+    def __init__(self, listen: Iterable[str] = (), connect: Iterable[str] = ()) -> None:
+        import zenoh
+
+        try:
+            self.session = zenoh.open(zenoh_config(listen, connect))
+        except Exception as exc:  # zenoh raises its own ZError for a bad or busy endpoint
+            raise SwarmpcError(f"cannot open a Zenoh session ({exc})") from None
+        self._queue: queue.SimpleQueue[tuple[str, bytes, float]] = queue.SimpleQueue()
+        self._held: list[_Item] = []
+        self._seq = 0
+        self._subs: list[Any] = []
+        self._pubs: dict[str, Any] = {}
+
+    def subscribe(self, key_expr: str) -> None:
+        def on_sample(sample: Any) -> None:
+            self._queue.put(
+                (str(sample.key_expr), bytes(sample.payload.to_bytes()), time.monotonic())
+            )
+
+        self._subs.append(self.session.declare_subscriber(key_expr, on_sample))
+
+    def put(self, key_expr: str, data: bytes) -> None:
+        pub = self._pubs.get(key_expr)
+        if pub is None:
+            pub = self._pubs[key_expr] = self.session.declare_publisher(key_expr)
+        pub.put(data)
+
+    def get(
+        self, timeout: float, delay: Callable[[str, bytes], float] | None = None
+    ) -> tuple[str, bytes] | None:
+        """The next payload due, waiting at most ``timeout`` s; None when none came."""
+        end = time.monotonic() + max(0.0, timeout)
+        while True:
+            now = time.monotonic()
+            if self._held and self._held[0].ready <= now:
+                item = heapq.heappop(self._held)
+                return item.key, item.data
+            try:
+                if now >= end:
+                    k, data, arrived = self._queue.get_nowait()
+                else:
+                    wait = end - now
+                    if self._held:
+                        wait = min(wait, self._held[0].ready - now)
+                    k, data, arrived = self._queue.get(timeout=max(wait, 0.0))
+            except queue.Empty:
+                if now >= end:
+                    return None
+                continue
+            extra = delay(k, data) if delay is not None else 0.0
+            if extra <= 0.0:
+                return k, data
+            self._seq += 1
+            heapq.heappush(self._held, _Item(arrived + extra, self._seq, k, data))
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+        for pub in self._pubs.values():
+            pub.undeclare()
+        self.session.close()
+
+
+@dataclass
+class _Last:
+    """The newest plan the world received from a UAV: its rest from ``start`` on ``(K, 2)``."""
+
+    start: int = 0
+    rest: np.ndarray = field(default_factory=lambda: np.zeros((1, 2)))
+
+    def control(self, step: int) -> np.ndarray:
+        """Next element of the plan at ``step``, holding the last one when it runs out."""
+        k = min(max(step - self.start, 0), self.rest.shape[0] - 1)
+        return self.rest[k].copy()
+
+
+class ZenohTransport(Transport):
+    """World side: publish the measured states, collect controls until the deadline.
+
+    ``agents`` is the process manager of :mod:`swarmpc.world` (it starts, kills and watches the
+    agent processes; see :class:`swarmpc.world.AgentProcesses`).
+    """
+
+    name = "zenoh"
+
+    def __init__(self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any) -> None:
+        from .faults import FaultModel
+
+        self.bus, self.run, self.agents = bus, run, agents
+        self.names = setup.names
+        self.col = {n: k for k, n in enumerate(self.names)}
+        self.deadline_s = scenario.network.deadline_ms / 1000.0
+        self.faults = FaultModel(scenario)
+        self.ctx = WireContext(run, self.names, setup.horizon, scenario.simulation.steps)
+        self.last = {n: _Last() for n in self.names}
+        self.applied = {n: np.zeros(2) for n in self.names}
+        self.live = set(self.names)
+        self.late_count = dict.fromkeys(self.names, 0)
+        self.dropped = DropCounter()
+        self.world = {"state_sent": 0, "state_bytes": 0, "control_received": 0, "control_bytes": 0}
+        self.agent_counters: dict[tuple[str, int], dict[str, int]] = {}
+        self.incarnation = dict.fromkeys(self.names, 0)
+        self.events: list[str] = []
+        self.deferred_deaths: list[tuple[str, int]] = []  # seen while waiting for a restart
+        bus.subscribe(key(run, "control", "*"))
+
+    # -- life cycle of agents -------------------------------------------------------------
+    def _watch(self, t: int) -> None:
+        for name in self.faults.crashes_at(t):
+            if name in self.live:
+                self.agents.kill(name)
+                self.live.discard(name)
+                self.events.append(f"step {t}: {name}'s agent crashed (scheduled)")
+        for name in self.faults.restarts_at(t):
+            self.incarnation[name] += 1
+            if self.agents.restart(name):
+                self.live.add(name)
+                self.events.append(f"step {t}: {name}'s agent restarted")
+        deaths, self.deferred_deaths = [*self.deferred_deaths, *self.agents.died()], []
+        for name, code in deaths:
+            if name in self.live:
+                self.live.discard(name)
+                message = (
+                    f"agent {name} exited unexpectedly (code {code}) at step {t}; "
+                    "its UAV flies its last plan"
+                )
+                log.warning(message)
+                self.events.append(f"step {t}: {message}")
+
+    # -- one step -------------------------------------------------------------------------
+    def step(self, t: int, states: np.ndarray) -> StepResult:
+        self._watch(t)
+        out = StepResult.empty(len(self.names))
+        alive = sorted(self.live)
+        for name in alive:
+            body = {
+                "uav": name,
+                "step": t,
+                "state": states[self.col[name]].tolist(),
+                "applied": self.applied[name].tolist(),
+                "alive": alive,
+            }
+            data = encode("state", self.run, body)
+            self.bus.put(key(self.run, "state", name), data)
+            self.world["state_sent"] += 1
+            self.world["state_bytes"] += len(data)
+        end = time.monotonic() + self.deadline_s
+        got: dict[str, dict[str, Any]] = {}
+        while len(got) < len(alive):
+            item = self.bus.get(end - time.monotonic())
+            if item is None:
+                break
+            self._take(item[1], t, got)
+        for name in self.names:
+            k = self.col[name]
+            msg = got.get(name)
+            if msg is None:
+                out.late[k] = LATE if name in self.live else DOWN
+                if name in self.live:
+                    self.late_count[name] += 1
+                out.controls[k] = self.last[name].control(t)
+            else:
+                out.controls[k] = msg["control"]
+                out.solved[k] = msg["solved"]
+                out.trigger_bits[k] = msg["bits"]
+                out.cost[k] = np.nan if msg["cost"] is None else msg["cost"]
+                out.solve_time_s[k] = msg["solve_time_s"]
+                out.evaluations[k] = msg["evaluations"]
+                if msg["trace"] is not None:
+                    out.traces[name] = msg["trace"]
+            self.applied[name] = out.controls[k].copy()
+        return out
+
+    def _take(self, data: bytes, t: int, got: dict[str, dict[str, Any]]) -> None:
+        try:
+            msg = decode(data, "control", self.ctx)
+        except PayloadError as error:
+            self.dropped.add(error)
+            return
+        name, step = msg["uav"], msg["step"]
+        self.world["control_received"] += 1
+        self.world["control_bytes"] += len(data)
+        self.agent_counters[(name, self.incarnation[name])] = msg["counters"]
+        if step >= self.last[name].start:
+            self.last[name] = _Last(step, msg["plan"] if len(msg["plan"]) else msg["control"][None])
+        if step == t:
+            got[name] = msg
+
+    def accounting(self) -> dict[str, Any]:
+        counters = {n: UAVCounters() for n in self.names}
+        for (name, _), values in self.agent_counters.items():
+            c = counters[name]
+            for field_name in vars(c):
+                setattr(c, field_name, getattr(c, field_name) + int(values.get(field_name, 0)))
+        world = {
+            **self.world,
+            "dropped": self.dropped.total,
+            "dropped_by_reason": dict(self.dropped.reasons),
+        }
+        return network_summary(
+            self.name, counters, self.late_count, {"world": world, "events": list(self.events)}
+        )
+
+    def close(self) -> None:
+        try:
+            self.bus.put(key(self.run, "stop"), encode("stop", self.run, {"uav": "world"}))
+        except Exception:  # closing must not fail; the agents also stop on their own
+            log.debug("could not publish stop", exc_info=True)
