@@ -133,7 +133,8 @@ class Agent:
         n_known = 1 + len(estimates)
         times = (step + np.arange(1, h + 1)) * model.dt
         data = LocalData(
-            neighbour_positions=np.stack([estimates[n][1:, :2] for n in known_nb]).reshape(
+            # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
+            neighbour_positions=np.array([estimates[n][1:, :2] for n in known_nb]).reshape(
                 len(known_nb), h, 2
             ),
             neighbour_mask=np.ones(len(known_nb)),

@@ -230,6 +230,8 @@ class InProcessTransport(Transport):
                     out.traces[name] = np.asarray(result.trace)
         for name in sorted(self.names):  # 5. apply (a crashed agent's UAV flies its last plan)
             out.controls[self.col[name]] = self.agents[name].next_control(t)
+            if faults is not None and faults.down(name, t):
+                out.late[self.col[name]] = 2  # down
         return out
 
     def accounting(self) -> dict[str, Any]:

@@ -1,0 +1,102 @@
+"""In-process transport: message accounting, seeded loss, crashes, and [network] validation."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from swarmpc.cli import main
+from swarmpc.errors import ScenarioError
+from swarmpc.scenario import parse_scenario
+from swarmpc.sim import simulate
+from test_sim import _base, _trajectory_without_timing
+
+LINKS3 = [["u0", "u1"], ["u1", "u2"]]
+
+
+def _data(steps=16, **network):
+    data = _base(3, LINKS3, steps=steps)
+    if network:
+        data["network"] = network
+    return data
+
+
+def test_counts_are_consistent_without_faults():
+    log = simulate(parse_scenario(_data()))
+    net = log.network
+    neighbours = {"u0": 1, "u1": 2, "u2": 1}
+    per = net["per_uav"]
+    # Every published plan payload reaches each neighbour once.
+    assert sum(per[n]["sent"] * neighbours[n] for n in per) == net["total"]["received"]
+    assert net["total"]["lost"] == 0 and net["total"]["late_controls"] == 0
+    for k, name in enumerate(log.names):
+        # The first message and the one after every solve (but the last step's) carry a new plan.
+        assert per[name]["new_plans"] == 1 + int(log.solved[:-1, k].sum())
+        assert per[name]["sent_bytes"] > 100 * per[name]["sent"]
+
+
+def test_triggering_saves_new_plan_messages():
+    data = _data(steps=40)
+    data["trigger"] = {"enabled": True, "rule": "E1 | E2 | E7", "tracking_m": 50.0}
+    log = simulate(parse_scenario(data))
+    per = log.network["per_uav"]
+    assert sum(p["new_plans"] for p in per.values()) < 40 * 3
+    assert sum(p["new_plans"] for p in per.values()) == 3 + int(log.solved[:-1].sum())
+
+
+def test_seeded_loss_is_reproducible_and_changes_the_run():
+    clean = _trajectory_without_timing(simulate(parse_scenario(_data())))
+    a = simulate(parse_scenario(_data(loss=0.5)))
+    b = simulate(parse_scenario(_data(loss=0.5)))
+    assert _trajectory_without_timing(a) == _trajectory_without_timing(b)
+    assert _trajectory_without_timing(a) != clean
+    total = a.network["total"]
+    assert 0.3 < total["lost"] / (total["lost"] + total["received"]) < 0.7
+    assert np.all(np.isfinite(a.states))
+
+
+def test_crashed_agent_flies_its_last_plan_then_rejoins():
+    data = _data(steps=40, crash=[{"uav": "u1", "at_s": 5.0, "restart_s": 12.0}])
+    log = simulate(parse_scenario(data))
+    k = log.names.index("u1")
+    down = np.flatnonzero(log.late[:, k] == 2)
+    assert down.tolist() == list(range(10, 24))
+    assert not log.solved[10:24, k].any()
+    # The plan of the last solve (step 9, H = 10) runs out at step 19: then the input is held.
+    assert np.all(log.controls[19:24, k] == log.controls[18, k])
+    assert log.solved[24, k]  # the new agent has no plan: it solves at once
+    assert np.all(np.isfinite(log.states))
+
+
+@pytest.mark.parametrize(
+    ("network", "field"),
+    [
+        ({"loss": 1.5}, "network.loss"),
+        ({"deadline_ms": 0}, "network.deadline_ms"),
+        ({"stale_steps": -1}, "network.stale_steps"),
+        ({"crash": [{"uav": "nobody", "at_s": 1.0}]}, "network.crash[0].uav"),
+        ({"crash": [{"uav": "u0", "at_s": 4.0, "restart_s": 2.0}]}, "network.crash[0].restart_s"),
+        ({"crash": [{"uav": "u0", "at_s": 99.0}]}, "network.crash[0].at_s"),
+        ({"crash": [{"uav": "u0", "at": 1.0}]}, "network.crash[0].at"),
+        ({"los": 0.1}, "network.los"),
+    ],
+)
+def test_bad_network_tables_name_the_field(network, field):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(_data(**network))
+    assert info.value.field == field
+
+
+def test_cli_rejects_faults_it_cannot_model_in_process(tmp_path, capsys):
+    import tomli_w
+
+    path = tmp_path / "s.toml"
+    path.write_text(tomli_w.dumps(_data(delay_ms=50.0)))
+    assert main(["run", str(path), "--out", str(tmp_path / "o"), "--no-figures", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "network.delay_ms" in err and "zenoh" in err and "Traceback" not in err
+    assert not (tmp_path / "o").exists()
+    bad = copy.deepcopy(_data(loss=2))
+    path.write_text(tomli_w.dumps(bad))
+    assert main(["validate", str(path)]) == 2
+    assert "network.loss" in capsys.readouterr().err
