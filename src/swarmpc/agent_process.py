@@ -27,7 +27,7 @@ from .agent import Agent
 from .build import Setup, build_setup
 from .errors import SwarmpcError
 from .faults import FaultModel
-from .kernels import set_kernel_threads
+from .kernels import kernel_threads, set_kernel_threads
 from .messages import PlanMessage
 from .payload import WORLD, DropCounter, PayloadError, WireContext, decode, encode, plan_payload
 from .scenario import Scenario
@@ -179,7 +179,7 @@ class AgentNode:
                 next_hello = now + HELLO_PERIOD_S
             self._pump(min(HELLO_PERIOD_S, end - now), -1)
             self._check_alive()
-        self._put("ready", {"uav": self.uav}, self.uav)
+        self._put("ready", {"uav": self.uav, "threads": kernel_threads()}, self.uav)
 
     def warm_up(self) -> None:
         """Solve once on a throw-away agent so the compiled kernel is built before step 0."""

@@ -135,6 +135,7 @@ class _World(ZenohTransport):
         bus.subscribe(key(run, "ready", "*"))
         super().__init__(setup, scenario, bus, run, agents)
         self.ready_timeout_s = READY_TIMEOUT_S
+        self.threads: dict[str, int] = {}  # kernel threads each agent reported
         for name in self.names:
             agents.spawn(name)
         self.wait_ready(self.names)
@@ -163,9 +164,13 @@ class _World(ZenohTransport):
             if item is None or "/ready/" not in item[0]:
                 continue
             try:
-                waiting.discard(decode(item[1], "ready", ctx)["uav"])
+                ready = decode(item[1], "ready", ctx)
             except PayloadError as error:
                 self.dropped.add(error)
+                continue
+            waiting.discard(ready["uav"])
+            threads = ready.get("threads")
+            self.threads[ready["uav"]] = threads if isinstance(threads, int) else 0
         return set(names)
 
 
@@ -239,10 +244,12 @@ def run_networked(
             return world
 
         log_ = simulate(scenario, progress, transport=factory)
+        assert agents.world is not None
+        # The agents solve, not the world: report their kernel threads (1 each unless changed).
+        log_.kernel_threads = max(agents.world.threads.values(), default=1)
     finally:
         procs.stop_all()
         if bus is not None:
             bus.close()
         shutil.rmtree(tmp, ignore_errors=True)
-    log_.kernel_threads = 1  # each agent solves on one kernel thread
     return log_
