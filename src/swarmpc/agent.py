@@ -57,6 +57,7 @@ class AgentSpec:
     warm_start: bool = True
     kernel: KernelCost | None = None
     stale_steps: int | None = None  # messages older than this leave the estimates (None: keep)
+    slot_offsets: tuple[tuple[str, tuple[float, float]], ...] = ()  # every UAV's [along, left]
 
 
 @dataclass
@@ -132,6 +133,10 @@ class Agent:
         # from every UAV have arrived; fewer only while relayed messages are still on the way).
         n_known = 1 + len(estimates)
         times = (step + np.arange(1, h + 1)) * model.dt
+        stale = [n for n in self.buffer.newest if n not in estimates]
+        if stale and spec.slot_offsets:  # a UAV went silent (lost messages, crashed agent)
+            others_sum = others_sum + self._slots_of(stale, estimates, times)
+            n_known += len(stale)
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
             neighbour_positions=np.array([estimates[n][1:, :2] for n in known_nb]).reshape(
@@ -212,6 +217,31 @@ class Agent:
             cost_now=cost_now,
             cost_at_solve=self.plan.cost,
         )
+
+    def _slots_of(
+        self, names: list[str], estimates: dict[str, np.ndarray], times: np.ndarray
+    ) -> np.ndarray:
+        """Summed slot positions ``(H, 2)`` of UAVs whose messages went stale (SPEC 11).
+
+        Each is placed at its formation slot around the centre that the fresh estimates imply
+        (each known UAV's position minus its rotated offset, averaged; the reference when none
+        is known), so the centre stays the mean over all N UAVs instead of jumping to the mean
+        over the ones still heard.
+        """
+        spec = self.spec
+        offsets = dict(spec.slot_offsets)
+        heading = spec.reference.heading(times)
+        c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
+
+        def rotated(name: str) -> np.ndarray:  # (H, 2): [along, left] in the world frame
+            along, left = offsets[name]
+            return along * np.hstack((c, s)) + left * np.hstack((-s, c))
+
+        if estimates:
+            centre = np.mean([e[1:, :2] - rotated(n) for n, e in estimates.items()], axis=0)
+        else:
+            centre = spec.reference.position(times)
+        return np.sum([centre + rotated(n) for n in names], axis=0)
 
     def _fresh(self, step: int) -> list[tuple[str, PlanMessage]]:
         """Held messages by sender, without those older than ``stale_steps``."""

@@ -65,6 +65,7 @@ class AgentNode:
         k = self.setup.names.index(uav)
         self.agent = Agent(self.spec, self.setup.initial_states[k])
         self.neighbours = set(self.spec.neighbours)
+        self.expected = set(self.neighbours)  # neighbours to hear before saying ready
         self.faults = FaultModel(scenario)
         self.deadline_s = scenario.network.deadline_ms / 1000.0
         self.ctx = WireContext(run, self.setup.names, self.setup.horizon, scenario.simulation.steps)
@@ -115,6 +116,10 @@ class AgentNode:
             return
         if kind == "hello":
             self.heard.add(obj["uav"])
+            alive = obj.get("alive")
+            if obj["uav"] == WORLD and isinstance(alive, list):
+                # Wait in the hand-shake only for the neighbours whose agents are running.
+                self.expected = self.neighbours & {n for n in alive if isinstance(n, str)}
             if obj.get("ask") is True and obj["uav"] != self.uav and self._is_ready():
                 self._say_hello(ask=False)
         elif kind == "stop":
@@ -160,7 +165,7 @@ class AgentNode:
 
     # -- start-up handshake ---------------------------------------------------------------
     def _is_ready(self) -> bool:
-        return self.neighbours <= self.heard
+        return self.expected <= self.heard
 
     def _say_hello(self, ask: bool) -> None:
         self._put("hello", {"uav": self.uav, "ask": ask}, self.uav)
@@ -172,7 +177,7 @@ class AgentNode:
         while not (WORLD in self.heard and self._is_ready()):
             now = time.monotonic()
             if now >= end:
-                missing = sorted((self.neighbours | {WORLD}) - self.heard)
+                missing = sorted((self.expected | {WORLD}) - self.heard)
                 raise SwarmpcError(f"agent {self.uav}: did not hear {', '.join(missing)}")
             if now >= next_hello:
                 self._say_hello(ask=True)

@@ -162,6 +162,7 @@ def build_setup(scenario: Scenario) -> Setup:
             stale_steps=(
                 horizon if scenario.network.stale_steps is None else scenario.network.stale_steps
             ),
+            slot_offsets=scenario.formation.offsets_m,
         )
     sv = scenario.solver
     optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)

@@ -157,7 +157,7 @@ class _World(ZenohTransport):
                 hint = "; ".join(f"{n}: {self.agents.last_line(n)}" for n in missing)
                 raise SwarmpcError(f"agent(s) {', '.join(missing)} {what} ({hint or 'no output'})")
             if now >= next_hello:
-                body = {"uav": WORLD, "ask": True}
+                body = {"uav": WORLD, "ask": True, "alive": sorted(self.live | waiting)}
                 self.bus.put(key(self.run, "hello", WORLD), encode("hello", self.run, body))
                 next_hello = now + 0.2
             item = self.bus.get(min(0.2, end - now))
