@@ -127,3 +127,16 @@ def test_control_payload_checks_its_fields():
 def test_encode_refuses_an_oversized_payload():
     with pytest.raises(PayloadError, match="oversized"):
         encode("hello", "r1", {"uav": "x" * MAX_PAYLOAD_BYTES})
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(finite, finite), min_size=0, max_size=3))
+def test_payload_size_from_message_sizes_is_exact(values):
+    from swarmpc.payload import message_size, plan_payload_size
+
+    msgs = [
+        PlanMessage(n, 4, np.array([a, b, 0.5, 130.0]), np.full((3, 2), a))
+        for n, (a, b) in zip(("uav1", "uav2", "uav3"), values, strict=False)
+    ]
+    sizes = [message_size(m) for m in msgs]
+    assert plan_payload_size("r1", "uav2", 5, sizes) == len(plan_payload("r1", "uav2", 5, msgs))

@@ -44,8 +44,10 @@ __all__ = [
     "WireContext",
     "decode",
     "encode",
+    "message_size",
     "plan_messages",
     "plan_payload",
+    "plan_payload_size",
 ]
 
 VERSION = 1
@@ -236,6 +238,16 @@ def plan_payload(run: str, sender: str, step: int, messages: list[PlanMessage]) 
     return encode(
         "plan", run, {"from": sender, "step": step, "messages": [_message(m) for m in messages]}
     )
+
+
+def message_size(m: PlanMessage) -> int:
+    """Bytes one message takes inside a ``plan`` payload."""
+    return len(json.dumps(_message(m), separators=(",", ":")).encode("utf-8"))
+
+
+def plan_payload_size(run: str, sender: str, step: int, sizes: list[int]) -> int:
+    """``len(plan_payload(run, sender, step, msgs))`` from the messages' :func:`message_size`."""
+    return len(plan_payload(run, sender, step, [])) + sum(sizes) + max(len(sizes) - 1, 0)
 
 
 def plan_messages(obj: Mapping[str, Any]) -> list[PlanMessage]:

@@ -28,8 +28,9 @@ from .agent import Agent
 from .build import Setup
 from .errors import ScenarioError
 from .faults import FaultModel
+from .messages import PlanMessage
 from .optimizers.base import minimize_many
-from .payload import plan_payload
+from .payload import message_size, plan_payload_size
 from .rules import CONDITIONS
 from .scenario import Scenario
 
@@ -124,6 +125,7 @@ def exchange(
     step: int,
     counters: dict[str, UAVCounters] | None = None,
     faults: FaultModel | None = None,
+    sizes: dict[tuple[str, int], int] | None = None,
 ) -> None:
     """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3).
 
@@ -144,7 +146,7 @@ def exchange(
                 continue
             size = 0
             if counters is not None:
-                size = len(plan_payload(LOCAL_RUN, sender, step, msgs))
+                size = _payload_size(sender, step, msgs, {} if sizes is None else sizes)
                 counters[sender].sent += 1
                 counters[sender].sent_bytes += size
             for nb in neighbours[sender]:
@@ -158,6 +160,19 @@ def exchange(
                     counters[nb].received += 1
                     counters[nb].received_bytes += size
                 by_name[nb].receive(msgs, step)
+
+
+def _payload_size(
+    sender: str, step: int, msgs: list[PlanMessage], sizes: dict[tuple[str, int], int]
+) -> int:
+    """Encoded size of a plan payload; each message is encoded once (``sizes`` caches it)."""
+    parts = []
+    for m in msgs:
+        k = (m.sender, m.step)
+        if k not in sizes:
+            sizes[k] = message_size(m)
+        parts.append(sizes[k])
+    return plan_payload_size(LOCAL_RUN, sender, step, parts)
 
 
 def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[Any, float]]:
@@ -200,6 +215,8 @@ class InProcessTransport(Transport):
         self.neighbours = {n: setup.specs[n].neighbours for n in self.names}
         self.counters = {n: UAVCounters() for n in self.names}
         self.faults = FaultModel(scenario) if net.faulty else None
+        self.sizes: dict[tuple[str, int], int] = {}
+        self.keep = 16 + 2 * scenario.mpc.horizon * (1 + scenario.communication.relay_delay_steps)
 
     def step(self, t: int, states: np.ndarray) -> StepResult:
         out = StepResult.empty(len(self.names))
@@ -214,7 +231,9 @@ class InProcessTransport(Transport):
             a.measure(states[self.col[a.name]])
             if a.plan.solved_step == t - 1:
                 self.counters[a.name].new_plans += 1
-        exchange(live, self.neighbours, t, self.counters, faults)  # 2. exchange
+        exchange(live, self.neighbours, t, self.counters, faults, self.sizes)  # 2. exchange
+        if t % 16 == 0:  # forget the sizes of messages too old to be forwarded again
+            self.sizes = {k: v for k, v in self.sizes.items() if k[1] >= t - self.keep}
         decisions = {a.name: a.decide(t) for a in live}  # 3. trigger
         solving = [a for a in live if decisions[a.name].solve]
         if solving:  # 4. solve
