@@ -172,7 +172,9 @@ def test_an_agent_killed_mid_run_is_reported_and_the_run_completes(world):
     assert b"WARNING: " in err and b"agent uav3 exited unexpectedly" in err
     rows = list(csv.DictReader((out / "trajectory.csv").open()))
     down = [int(r["step"]) for r in rows if r["uav"] == "uav3" and r["triggers"] == "down"]
-    assert down and down[-1] == 39 and all(r["solved"] == "0" for r in rows if r["triggers"] == "down")
+    assert (
+        down and down[-1] == 39 and all(r["solved"] == "0" for r in rows if r["triggers"] == "down")
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert any("uav3" in e for e in summary["network"]["events"])
 
