@@ -231,7 +231,10 @@ def _cmd_agent(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     listen = args.listen or ["tcp/127.0.0.1:0"]
-    run_agent(scenario, args.uav, args.connect, args.run_id, listen)
+    try:
+        run_agent(scenario, args.uav, args.connect, args.run_id, listen)
+    except KeyboardInterrupt:  # Ctrl-C reaches the world and its agents: the world reports it
+        return EXIT_INTERRUPTED
     return EXIT_OK
 
 

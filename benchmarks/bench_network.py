@@ -1,0 +1,168 @@
+"""Networked agents (SPEC 11): wall time over Zenoh vs in-process, messages per UAV-step, faults.
+
+Run from the repository root (not a timed test; each part takes one to three minutes)::
+
+    PYTHONPATH=src python benchmarks/bench_network.py [--part wall|messages|faults|all]
+
+It prints markdown tables for ``benchmarks/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bench_common import line_scenario, machine_info
+from swarmpc.catalog import resolve_scenario_path
+from swarmpc.scenario import Scenario, load_scenario, parse_scenario
+from swarmpc.sim import SimulationLog, simulate
+
+HERE = Path(__file__).resolve().parent
+FAULT_SCENARIO = HERE / "scenarios" / "network-chain5-faults.toml"
+
+
+def _timed(run: Any, scenario: Scenario) -> tuple[SimulationLog, float, float]:
+    """(log, wall s, median s per step after the first) of one run."""
+    stamps: list[float] = []
+    t0 = time.perf_counter()
+    log = run(scenario, lambda done, total: stamps.append(time.perf_counter()))
+    wall = time.perf_counter() - t0
+    per_step = float(np.median(np.diff(stamps))) if len(stamps) > 2 else float("nan")
+    return log, wall, per_step
+
+
+def wall_rows() -> list[str]:
+    from swarmpc.world import run_networked
+
+    # A deadline far beyond any solve: this measures the transport, not missed deadlines (on a
+    # loaded 2-core machine 20 agents can miss the default 1 s, and then the runs differ).
+    generous = {"deadline_ms": 60_000.0}
+    twenty = line_scenario(20, name="net-20", steps=10)
+    twenty["network"] = generous
+    ex1 = resolve_scenario_path("example1-circle-cgwo-v1")
+    cases = [
+        ("Example 1 (3 UAVs)", load_scenario(ex1, ["simulation.steps=40",
+                                                   "network.deadline_ms=60000"])),
+        ("20 UAVs line, chain", parse_scenario(twenty)),
+    ]  # fmt: skip
+    rows = [
+        "| case | steps | in-process wall s | zenoh wall s | in-process s/step | zenoh s/step |"
+        " zenoh start-up s | identical |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for label, scenario in cases:
+        local, wall_l, step_l = _timed(lambda s, p: simulate(s, p), scenario)
+        net, wall_n, step_n = _timed(lambda s, p: run_networked(s, p), scenario)
+        steps = scenario.simulation.steps
+        startup = wall_n - step_n * steps
+        same = _same(local, net)
+        late = net.network["total"]["late_controls"]  # type: ignore[index]
+        rows.append(
+            f"| {label} | {steps} | {wall_l:.1f} | {wall_n:.1f} | {step_l:.3f} | {step_n:.3f} |"
+            f" {startup:.0f} | {'yes' if same else 'NO'} ({late} late) |"
+        )
+    return rows
+
+
+def _same(a: SimulationLog, b: SimulationLog) -> bool:
+    return bool(
+        np.array_equal(a.states, b.states)
+        and np.array_equal(a.controls, b.controls)
+        and np.array_equal(a.solved, b.solved)
+    )
+
+
+def message_rows(steps: int = 120) -> list[str]:
+    path = resolve_scenario_path("example2-circle-case-a-v1")
+    rows = [
+        "| Example 2 Case A | steps | solves per UAV-step | plan payloads sent per UAV-step |"
+        " bytes sent per UAV-step | new plans per UAV-step |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    for label, extra in (
+        ("event-triggered (as shipped)", []),
+        ("every step", ["trigger.enabled=false"]),
+    ):
+        scenario = load_scenario(path, [f"simulation.steps={steps}", *extra])
+        log = simulate(scenario)
+        total = log.network["total"]  # type: ignore[index]
+        uav_steps = steps * len(log.names)
+        rows.append(
+            f"| {label} | {steps} | {log.solved.sum() / uav_steps:.3f} |"
+            f" {total['sent'] / uav_steps:.2f} | {total['sent_bytes'] / uav_steps:.0f} |"
+            f" {total['new_plans'] / uav_steps:.3f} |"
+        )
+    return rows
+
+
+def slot_errors(log: SimulationLog) -> np.ndarray:
+    """Distance of every UAV from its formation slot, ``(T, A)`` m."""
+    offsets = dict(log.scenario.formation.offsets_m)
+    th = log.reference_heading[:, None]
+    along = np.array([offsets[n][0] for n in log.names])[None]
+    left = np.array([offsets[n][1] for n in log.names])[None]
+    sx = log.reference[:, None, 0] + along * np.cos(th) - left * np.sin(th)
+    sy = log.reference[:, None, 1] + along * np.sin(th) + left * np.cos(th)
+    p = log.states[:-1]
+    return np.hypot(p[..., 0] - sx, p[..., 1] - sy)
+
+
+def fault_rows(transport: str = "zenoh") -> list[str]:
+    from swarmpc.results import run_summary
+
+    scenario = load_scenario(FAULT_SCENARIO)
+    if transport == "zenoh":
+        from swarmpc.world import run_networked
+
+        log, wall, _ = _timed(lambda s, p: run_networked(s, p), scenario)
+    else:
+        scenario = load_scenario(FAULT_SCENARIO, ["network.delay_ms=0", "network.jitter_ms=0"])
+        log, wall, _ = _timed(lambda s, p: simulate(s, p), scenario)
+    steps = log.steps
+    err = slot_errors(log)[steps - steps // 4 :]
+    pos = log.states[:, :, :2]
+    a = len(log.names)
+    dmin = min(
+        float(np.hypot(*(pos[:, i] - pos[:, j]).T).min()) for i in range(a) for j in range(i + 1, a)
+    )
+    summary = run_summary(log)
+    zones = summary["no_fly_zones"]
+    net = log.network or {}
+    total = net.get("total", {})
+    lost_share = total["lost"] / max(1, total["lost"] + total["received"])
+    return [
+        f"- transport `{transport}`, wall {wall:.0f} s, {steps} steps;"
+        f" events: {net.get('events', [])}",
+        f"- NaN in states: {bool(np.isnan(log.states).any())}; zone violations:"
+        f" {sum(z['violations'] for z in zones)}"  # type: ignore[index, union-attr]
+        f" (min clearance {min(z['min_clearance_m'] for z in zones):.0f} m)",  # type: ignore[index, union-attr]
+        f"- minimum pairwise distance over the run: {dmin:.0f} m",
+        "- last quarter, max distance from slot per UAV (m): "
+        + ", ".join(f"{n} {e:.1f}" for n, e in zip(log.names, err.max(axis=0), strict=True)),
+        f"- plan payloads lost: {total['lost']} of {total['lost'] + total['received']}"
+        f" ({lost_share:.0%}); late controls: {total['late_controls']};"
+        f" down UAV-steps: {int((log.late == 2).sum())}",  # type: ignore[union-attr]
+    ]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=("wall", "messages", "faults", "all"), default="all")
+    args = parser.parse_args()
+    info = machine_info()
+    print(f"machine: {info.get('cpu', '?')}, {info.get('cores', '?')}, load {info.get('load')}")
+    if args.part in ("wall", "all"):
+        print("\n".join(wall_rows()), "\n")
+    if args.part in ("messages", "all"):
+        print("\n".join(message_rows()), "\n")
+    if args.part in ("faults", "all"):
+        for transport in ("zenoh", "inprocess"):
+            print("\n".join(fault_rows(transport)), "\n")
+
+
+if __name__ == "__main__":
+    main()
