@@ -149,19 +149,62 @@ def fault_rows(transport: str = "zenoh") -> list[str]:
     ]
 
 
+SECTION = "## 5. Networked agents (`benchmarks/bench_network.py`)"
+INTRO = (
+    "Written by `python benchmarks/bench_network.py --part PART --write` (each part replaces its"
+    " own subsection; `benchmarks/run.py` does not run it). Networked: `swarmpc run --transport"
+    " zenoh` in the same process as a library call (`swarmpc.world.run_networked`), one agent"
+    " process per UAV on loopback, each on one kernel thread; in-process: `swarmpc.sim.simulate`."
+    " s/step is the median time between steps after the first; start-up is the rest of the wall"
+    " time (agent processes importing, compiling and handshaking)."
+)
+TITLES = {
+    "wall": "### 5a. Wall time, networked vs in-process (no faults)",
+    "messages": "### 5b. Messages per UAV-step with and without event triggering (in-process)",
+    "faults": "### 5c. Faults: 5-UAV chain, 30 % loss, 50 ± 20 ms delay, relay agent down 40-55 s",
+}
+
+
+def write_section(part: str, lines: list[str], path: Path = HERE / "RESULTS.md") -> None:
+    """Replace (or add) subsection ``part`` of section 5 of ``RESULTS.md``."""
+    text = path.read_text(encoding="utf-8")
+    if SECTION not in text:
+        text = text.rstrip("\n") + f"\n\n{SECTION}\n\n{INTRO}\n"
+    head, _, section = text.partition(SECTION)
+    blocks: dict[str, str] = {}
+    for chunk in section.split("\n### ")[1:]:
+        title = "### " + chunk.splitlines()[0]
+        blocks[title] = "### " + chunk.rstrip("\n")
+    info = machine_info()
+    stamp = (
+        f"Measured {info.get('date', '?')}, commit {info.get('commit', '?')},"
+        f" load average at start {info.get('load', '?')} (2 cores, shared)."
+    )
+    blocks[TITLES[part]] = "\n".join([TITLES[part], "", stamp, "", *lines])
+    ordered = [blocks[t] for t in TITLES.values() if t in blocks]
+    path.write_text(
+        head + SECTION + "\n\n" + INTRO + "\n\n" + "\n\n".join(ordered) + "\n", encoding="utf-8"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", choices=("wall", "messages", "faults", "all"), default="all")
+    parser.add_argument("--write", action="store_true", help="write into RESULTS.md")
     args = parser.parse_args()
     info = machine_info()
     print(f"machine: {info.get('cpu', '?')}, {info.get('cores', '?')}, load {info.get('load')}")
-    if args.part in ("wall", "all"):
-        print("\n".join(wall_rows()), "\n")
-    if args.part in ("messages", "all"):
-        print("\n".join(message_rows()), "\n")
-    if args.part in ("faults", "all"):
-        for transport in ("zenoh", "inprocess"):
-            print("\n".join(fault_rows(transport)), "\n")
+    parts = {
+        "wall": wall_rows,
+        "messages": message_rows,
+        "faults": lambda: [*fault_rows("zenoh"), "", *fault_rows("inprocess")],
+    }
+    for part, rows in parts.items():
+        if args.part in (part, "all"):
+            lines = rows()
+            print("\n".join(lines), "\n")
+            if args.write:
+                write_section(part, lines)
 
 
 if __name__ == "__main__":
