@@ -281,11 +281,11 @@ def test_compiled_solver_is_reused_across_steps(ca):
 
 
 def test_closed_loop_with_the_simulator_hook(ca, monkeypatch):
-    """The lines proposed for ``sim._solve``: an optimizer with ``minimize_problems`` gets the
+    """The lines of ``transport.solve_batch``: an optimizer with ``minimize_problems`` gets the
     problems; the others keep ``minimize_many``."""
     import time
 
-    from swarmpc import sim
+    from swarmpc import sim, transport
     from swarmpc.optimizers.base import minimize_many
 
     def _solve(setup, solving, step):
@@ -304,7 +304,7 @@ def test_closed_loop_with_the_simulator_hook(ca, monkeypatch):
         per_agent = (time.perf_counter() - t0) / len(solving)
         return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
-    monkeypatch.setattr(sim, "_solve", _solve)
+    monkeypatch.setattr(transport, "solve_batch", _solve)
     log = sim.simulate(zone_scenario(solver__algorithm="ipopt", simulation__steps=4))
     assert log.solved.all() and np.isfinite(log.cost).all() and np.isfinite(log.states).all()
     assert (log.evaluations > 34).all()

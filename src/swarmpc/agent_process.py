@@ -53,7 +53,7 @@ class AgentNode:
         run: str,
         bus: Bus,
         *,
-        ready_timeout_s: float = 120.0,
+        ready_timeout_s: float = 300.0,
         idle_s: float | None = None,
     ) -> None:
         if uav not in scenario.uav_names:
@@ -281,7 +281,7 @@ def run_agent(
     connect: list[str],
     run: str,
     listen: list[str],
-    ready_timeout_s: float = 120.0,
+    ready_timeout_s: float = 300.0,
 ) -> int:
     """Start the agent of ``uav``, serve the run, return the steps served."""
     bus = Bus(listen=listen, connect=connect)

@@ -37,7 +37,7 @@ __all__ = ["AgentProcesses", "free_port", "run_networked"]
 log = logging.getLogger(__name__)
 
 STOP_GRACE_S = 3.0
-READY_TIMEOUT_S = 180.0
+READY_TIMEOUT_S = 300.0
 
 
 def free_port() -> int:
