@@ -100,3 +100,23 @@ def test_cli_rejects_faults_it_cannot_model_in_process(tmp_path, capsys):
     path.write_text(tomli_w.dumps(bad))
     assert main(["validate", str(path)]) == 2
     assert "network.loss" in capsys.readouterr().err
+
+
+def test_network_table_round_trips_and_is_omitted_when_default():
+    import tomllib
+
+    from swarmpc.scenario import dump_scenario
+
+    plain = parse_scenario(_data())
+    assert "[network]" not in dump_scenario(plain)
+    crash = [{"uav": "u1", "at_s": 2.0}, {"uav": "u0", "at_s": 4.0, "restart_s": 6.0}]
+    faulty = parse_scenario(_data(loss=0.25, stale_steps=3, crash=crash))
+    text = dump_scenario(faulty)
+    assert parse_scenario(tomllib.loads(text)) == faulty
+    assert faulty.network.crash[0].restart_s is None and faulty.network.stale_steps == 3
+
+
+def test_a_uav_cannot_crash_again_before_it_restarted():
+    crash = [{"uav": "u1", "at_s": 2.0, "restart_s": 5.0}, {"uav": "u1", "at_s": 4.0}]
+    with pytest.raises(ScenarioError, match="previous crash ends"):
+        parse_scenario(_data(crash=crash))
