@@ -178,7 +178,7 @@ def write_section(part: str, lines: list[str], path: Path = HERE / "RESULTS.md")
     info = machine_info()
     stamp = (
         f"Measured {info.get('date', '?')}, commit {info.get('commit', '?')},"
-        f" load average at start {info.get('load', '?')} (2 cores, shared)."
+        f" load average when written {info.get('load', '?')} (2 cores, shared)."
     )
     blocks[TITLES[part]] = "\n".join([TITLES[part], "", stamp, "", *lines])
     ordered = [blocks[t] for t in TITLES.values() if t in blocks]
