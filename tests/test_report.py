@@ -171,3 +171,20 @@ def test_report_from_run_figures(tmp_path: Path) -> None:
     (link,) = [m["link"] for m in MD_IMAGE.finditer(md_path.read_text())]
     assert (md_path.parent / unquote(link)).resolve() == figure.resolve()
     assert "data:image/png;base64," in html_path.read_text()
+
+
+def test_solves_table_reports_new_plan_messages_when_counted():
+    from swarmpc.report_sections import _solves_table
+
+    def summary(solves, new_plans):
+        return {
+            "uavs": ["uav1"],
+            "solves": {"uav1": {"total": solves, "without_triggering": 40}},
+            "network": {"per_uav": {"uav1": {"new_plans": new_plans}}},
+        }
+
+    s = {"trig": summary(12, 13), "untrig": summary(40, 40)}
+    table = _solves_table("t", s, [("A", "trig", "untrig")])
+    assert table.rows[0][5:] == (13, 40, "32%")
+    old = {"trig": {k: v for k, v in summary(12, 13).items() if k != "network"}}
+    assert _solves_table("t", old, [("A", "trig", "none")]).rows[0][5:] == ("—", 40, "—")

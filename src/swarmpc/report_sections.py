@@ -29,10 +29,17 @@ def _figure(folder: Path, name: str, make: Callable[[], Figure]) -> Path:
 def _solves_table(
     title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequence[tuple[str, str, str]]
 ) -> Table:
-    """Solves per UAV with and without triggering.
+    """Solves per UAV with and without triggering, and the new-plan messages they cost.
 
-    ``cases``: (case name, triggered run label, untriggered run label).
+    ``cases``: (case name, triggered run label, untriggered run label). New-plan messages are
+    the broadcasts that carry a plan not sent before (``summary.json`` → ``network``, see
+    docs/networking.md); "—" for a summary written before message accounting.
     """
+
+    def new_plans(summary: Mapping[str, Any] | None, u: str) -> int | None:
+        net = (summary or {}).get("network")
+        return None if net is None else int(net["per_uav"][u]["new_plans"])
+
     rows = []
     for name, trig, untrig in cases:
         if trig not in s:
@@ -42,10 +49,24 @@ def _solves_table(
         for u in st["uavs"]:
             n = st["solves"][u]["total"]
             n0 = without["solves"][u]["total"] if without else st["solves"][u]["without_triggering"]
-            rows.append([name, u, n, n0, f"{n / n0:.0%}"])
+            m, m0 = new_plans(st, u), new_plans(without, u)
+            if m0 is None and without is None:
+                m0 = n0  # solving every step, every broadcast carries a new plan
+            saved = "—" if m is None or not m0 else f"{m / m0:.0%}"
+            row = [name, u, n, n0, f"{n / n0:.0%}", "—" if m is None else m, m0 or "—", saved]
+            rows.append(row)
     return Table(
         title,
-        ("case", "UAV", "solves with triggering", "without", "ratio"),
+        (
+            "case",
+            "UAV",
+            "solves with triggering",
+            "without",
+            "ratio",
+            "new-plan messages with",
+            "without",
+            "ratio",
+        ),
         tuple(map(tuple, rows)),
     )
 
