@@ -120,3 +120,17 @@ def test_a_uav_cannot_crash_again_before_it_restarted():
     crash = [{"uav": "u1", "at_s": 2.0, "restart_s": 5.0}, {"uav": "u1", "at_s": 4.0}]
     with pytest.raises(ScenarioError, match="previous crash ends"):
         parse_scenario(_data(crash=crash))
+
+
+@pytest.mark.parametrize(
+    ("flags", "named"),
+    [
+        (["--listen", "tcp/127.0.0.1:7447"], "--listen"),
+        (["--external", "u0"], "--external"),
+        (["--transport", "zenoh", "--threads", "2"], "--threads"),
+    ],
+)
+def test_cli_rejects_flags_that_do_not_apply(tmp_path, capsys, flags, named):
+    args = ["run", "example1-circle-cgwo-v1", "--out", str(tmp_path / "o"), "-q", *flags]
+    assert main(args) == 2
+    assert named in capsys.readouterr().err and not (tmp_path / "o").exists()

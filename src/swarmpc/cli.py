@@ -196,6 +196,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .sim import simulate
     from .summary_text import format_summary
 
+    if args.transport != "zenoh":
+        given = [f for f, v in (("--listen", args.listen), ("--run", args.run_id)) if v]
+        if given or args.external:
+            flag = (given or ["--external"])[0]
+            raise SwarmpcError(f"{flag}: only with --transport zenoh")
+    elif args.threads is not None:
+        raise SwarmpcError("--threads: with --transport zenoh each agent uses one kernel thread")
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     if args.out.exists() and not args.force:
         raise SwarmpcError(f"output folder {args.out} exists; pass --force to replace it")
