@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from bench_common import line_scenario, machine_info
-from swarmpc.catalog import resolve_scenario_path
-from swarmpc.scenario import Scenario, load_scenario, parse_scenario
-from swarmpc.sim import SimulationLog, simulate
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import Scenario, load_scenario, parse_scenario
+from swarmpc.sim.loop import SimulationLog, simulate
 
 HERE = Path(__file__).resolve().parent
 FAULT_SCENARIO = HERE / "scenarios" / "network-chain5-faults.toml"
@@ -36,7 +36,7 @@ def _timed(run: Any, scenario: Scenario) -> tuple[SimulationLog, float, float]:
 
 
 def wall_rows() -> list[str]:
-    from swarmpc.world import run_networked
+    from swarmpc.sim.world import run_networked
 
     # A deadline far beyond any solve: this measures the transport, not missed deadlines (on a
     # loaded 2-core machine 20 agents can miss the default 1 s, and then the runs differ).
@@ -112,11 +112,11 @@ def slot_errors(log: SimulationLog) -> np.ndarray:
 
 
 def fault_rows(transport: str = "zenoh") -> list[str]:
-    from swarmpc.results import run_summary
+    from swarmpc.io.write import run_summary
 
     scenario = load_scenario(FAULT_SCENARIO)
     if transport == "zenoh":
-        from swarmpc.world import run_networked
+        from swarmpc.sim.world import run_networked
 
         log, wall, _ = _timed(lambda s, p: run_networked(s, p), scenario)
     else:
@@ -153,8 +153,8 @@ SECTION = "## 5. Networked agents (`benchmarks/bench_network.py`)"
 INTRO = (
     "Written by `python benchmarks/bench_network.py --part PART --write` (each part replaces its"
     " own subsection; `benchmarks/run.py` does not run it). Networked: `swarmpc run --transport"
-    " zenoh` in the same process as a library call (`swarmpc.world.run_networked`), one agent"
-    " process per UAV on loopback, each on one kernel thread; in-process: `swarmpc.sim.simulate`."
+    " zenoh` in the same process as a library call (`swarmpc.sim.world.run_networked`), one agent"
+    " process per UAV on loopback, each on one kernel thread; in-process: `swarmpc.sim.loop.simulate`."
     " s/step is the median time between steps after the first; start-up is the rest of the wall"
     " time (agent processes importing, compiling and handshaking)."
 )

@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from swarmpc.agent_process import AgentNode
-from swarmpc.catalog import resolve_scenario_path
-from swarmpc.payload import WireContext, decode, encode, plan_payload
-from swarmpc.scenario import load_scenario
-from swarmpc.sim import simulate
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import load_scenario
+from swarmpc.sim.agent_process import AgentNode
+from swarmpc.sim.loop import simulate
+from swarmpc.sim.payload import WireContext, decode, encode, plan_payload
 from test_payload import HOSTILE
 
 
@@ -115,7 +115,7 @@ def test_unknown_uav_is_an_input_error(scenario):
 def test_plan_payload_from_a_neighbour_is_relayed_once(scenario):
     node = AgentNode(scenario, "uav2", "r1", FakeBus())
     node.agent.measure(node.setup.initial_states[1])
-    from swarmpc.messages import PlanMessage
+    from swarmpc.control.messages import PlanMessage
 
     msg = PlanMessage("uav1", 0, node.setup.initial_states[0], np.zeros((10, 2)))
     data = plan_payload("r1", "uav1", 0, [msg])

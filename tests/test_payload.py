@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmpc.messages import PlanMessage
-from swarmpc.payload import (
+from swarmpc.control.messages import PlanMessage
+from swarmpc.sim.payload import (
     MAX_PAYLOAD_BYTES,
     VERSION,
     DropCounter,
@@ -132,7 +132,7 @@ def test_encode_refuses_an_oversized_payload():
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(finite, finite), min_size=0, max_size=3))
 def test_payload_size_from_message_sizes_is_exact(values):
-    from swarmpc.payload import message_size, plan_payload_size
+    from swarmpc.sim.payload import message_size, plan_payload_size
 
     msgs = [
         PlanMessage(n, 4, np.array([a, b, 0.5, 130.0]), np.full((3, 2), a))

@@ -13,11 +13,17 @@ import pytest
 from matplotlib.figure import Figure
 
 from conftest_runs import make_fake_run
-from swarmpc import plots
 from swarmpc.errors import SwarmpcError
-from swarmpc.plots_common import save_figure
-from swarmpc.report import ReportSection, Table, format_cell, markdown_to_html, write_report
-from swarmpc.rundata import RunData
+from swarmpc.io.read import RunData
+from swarmpc.report.document import (
+    ReportSection,
+    Table,
+    format_cell,
+    markdown_to_html,
+    write_report,
+)
+from swarmpc.viz import figures as plots
+from swarmpc.viz.common import save_figure
 
 MD_IMAGE = re.compile(r"!\[(?P<alt>[^\]]*)\]\((?P<link>[^)]+)\)")
 
@@ -174,7 +180,7 @@ def test_report_from_run_figures(tmp_path: Path) -> None:
 
 
 def test_solves_table_reports_new_plan_messages_when_counted():
-    from swarmpc.report_sections import _solves_table
+    from swarmpc.report.sections import _solves_table
 
     def summary(solves, new_plans):
         return {

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from swarmpc.cli import main
+from swarmpc.config.load import parse_scenario
 from swarmpc.errors import ScenarioError
-from swarmpc.scenario import parse_scenario
-from swarmpc.sim import simulate
+from swarmpc.sim.loop import simulate
 from test_sim import _base, _trajectory_without_timing
 
 LINKS3 = [["u0", "u1"], ["u1", "u2"]]
@@ -105,7 +105,7 @@ def test_cli_rejects_faults_it_cannot_model_in_process(tmp_path, capsys):
 def test_network_table_round_trips_and_is_omitted_when_default():
     import tomllib
 
-    from swarmpc.scenario import dump_scenario
+    from swarmpc.config.load import dump_scenario
 
     plain = parse_scenario(_data())
     assert "[network]" not in dump_scenario(plain)

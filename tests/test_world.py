@@ -20,12 +20,12 @@ import pytest
 
 zenoh = pytest.importorskip("zenoh", reason="the networked transport needs eclipse-zenoh")
 
-from swarmpc.catalog import resolve_scenario_path  # noqa: E402
-from swarmpc.results import run_files  # noqa: E402
-from swarmpc.scenario import load_scenario  # noqa: E402
-from swarmpc.sim import simulate  # noqa: E402
-from swarmpc.world import free_port, run_networked  # noqa: E402
-from swarmpc.zenoh_transport import zenoh_config  # noqa: E402
+from swarmpc.config.catalog import resolve_scenario_path  # noqa: E402
+from swarmpc.config.load import load_scenario  # noqa: E402
+from swarmpc.io.write import run_files  # noqa: E402
+from swarmpc.sim.loop import simulate  # noqa: E402
+from swarmpc.sim.world import free_port, run_networked  # noqa: E402
+from swarmpc.sim.zenoh_transport import zenoh_config  # noqa: E402
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
@@ -190,7 +190,7 @@ def test_faulty_networked_run_with_a_crash_and_restart_completes(tmp_path):
     scenario = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"), overrides)
     import dataclasses
 
-    from swarmpc.scenario_schema import CrashConfig
+    from swarmpc.config.schema import CrashConfig
 
     crash = CrashConfig(uav="uav3", at_s=4.0, restart_s=8.0)
     scenario = dataclasses.replace(

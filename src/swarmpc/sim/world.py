@@ -1,7 +1,7 @@
 """The world process of a networked run (``swarmpc run --transport zenoh``, SPEC section 11).
 
 The world owns the plant, the clock and the log: it runs the usual simulator loop
-(:func:`swarmpc.sim.simulate`) with a :class:`~swarmpc.zenoh_transport.ZenohTransport`, starts
+(:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`, starts
 one agent process per UAV (``python -m swarmpc agent``) that connects to the world's endpoint,
 kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on its
 own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
@@ -25,12 +25,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .build import Setup
-from .errors import SwarmpcError
-from .payload import WORLD, PayloadError, WireContext, decode, encode
-from .scenario import Scenario, dump_scenario
-from .sim import SimulationLog, simulate
-from .zenoh_transport import Bus, ZenohTransport, key
+from swarmpc.config.load import Scenario, dump_scenario
+from swarmpc.errors import SwarmpcError
+from swarmpc.sim.build import Setup
+from swarmpc.sim.loop import SimulationLog, simulate
+from swarmpc.sim.payload import WORLD, PayloadError, WireContext, decode, encode
+from swarmpc.sim.zenoh_transport import Bus, ZenohTransport, key
 
 __all__ = ["AgentProcesses", "free_port", "run_networked"]
 
@@ -210,7 +210,7 @@ def run_networked(
     scenario
         A validated scenario.
     progress
-        As for :func:`~swarmpc.sim.simulate`.
+        As for :func:`~swarmpc.sim.loop.simulate`.
     listen
         The world's endpoint (default ``tcp/127.0.0.1:<free port>``).
     run

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .messages import PlanMessage
+from swarmpc.control.messages import PlanMessage
 
 __all__ = [
     "KINDS",
@@ -141,7 +141,7 @@ def decode(data: bytes, kind: str, ctx: WireContext) -> dict[str, Any]:
     """Check and parse a payload of ``kind``; raises :class:`PayloadError`.
 
     Returns the JSON object with arrays as numpy arrays (``state``, ``applied``, ``control``,
-    ``plan``, ``trace``) and plan messages as :class:`~swarmpc.messages.PlanMessage` objects.
+    ``plan``, ``trace``) and plan messages as :class:`~swarmpc.control.messages.PlanMessage` objects.
     """
     if len(data) > MAX_PAYLOAD_BYTES:
         raise _fail("oversized", f"{len(data)} bytes")

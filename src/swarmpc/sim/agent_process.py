@@ -1,6 +1,6 @@
 """One UAV's agent as its own process over Zenoh (SPEC section 11; ``swarmpc agent``).
 
-The agent runs the same :class:`~swarmpc.agent.Agent` code as the in-process simulator. Per
+The agent runs the same :class:`~swarmpc.control.agent.Agent` code as the in-process simulator. Per
 step ``t`` it waits for its measured state (``state/<uav>``), publishes its plan message
 (``plan/<uav>``), forwards what it receives from its neighbours as soon as it arrives (SPEC 3),
 and once it holds the step-t message of every other running UAV (or half the deadline has
@@ -23,16 +23,24 @@ from typing import Any
 
 import numpy as np
 
-from .agent import Agent
-from .build import Setup, build_setup
-from .errors import SwarmpcError
-from .faults import FaultModel
-from .kernels import kernel_threads, set_kernel_threads
-from .messages import PlanMessage
-from .payload import WORLD, DropCounter, PayloadError, WireContext, decode, encode, plan_payload
-from .scenario import Scenario
-from .transport import UAVCounters, bits_of_labels, solve_batch
-from .zenoh_transport import Bus, key
+from swarmpc.config.load import Scenario
+from swarmpc.control.agent import Agent
+from swarmpc.control.messages import PlanMessage
+from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
+from swarmpc.errors import SwarmpcError
+from swarmpc.sim.build import Setup, build_setup
+from swarmpc.sim.faults import FaultModel
+from swarmpc.sim.payload import (
+    WORLD,
+    DropCounter,
+    PayloadError,
+    WireContext,
+    decode,
+    encode,
+    plan_payload,
+)
+from swarmpc.sim.transport import UAVCounters, bits_of_labels, solve_batch
+from swarmpc.sim.zenoh_transport import Bus, key
 
 __all__ = ["AgentNode", "run_agent"]
 

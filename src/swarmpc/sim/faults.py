@@ -1,7 +1,7 @@
 """Seeded network faults (SPEC section 11): message loss, delay with jitter, agent crashes.
 
 Every draw comes from its own generator keyed by ``[seed, purpose, receiver, step, sender,
-seq]`` (names through :func:`~swarmpc.agent.agent_key`), so whether a message is lost or how
+seq]`` (names through :func:`~swarmpc.control.agent.agent_key`), so whether a message is lost or how
 long it is delayed depends only on what the message is, never on the order in which messages
 happen to be handled: a faulty run is reproducible.
 """
@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .agent import agent_key
-from .scenario import Scenario
+from swarmpc.config.load import Scenario
+from swarmpc.control.agent import agent_key
 
 __all__ = ["FaultModel", "Outage"]
 

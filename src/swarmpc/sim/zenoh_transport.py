@@ -7,7 +7,7 @@ agents exchange plan messages directly and no router is needed.
 
 Key expressions, all under ``swarmpc/<run>/``: ``state/<uav>`` (world → agent), ``plan/<uav>``
 (agent → its neighbours), ``control/<uav>`` (agent → world), ``hello/<uav|world>`` and
-``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads: :mod:`swarmpc.payload`.
+``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads: :mod:`swarmpc.sim.payload`.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from .build import Setup
-from .errors import SwarmpcError
-from .payload import DropCounter, PayloadError, WireContext, decode, encode
-from .scenario import Scenario
-from .transport import StepResult, Transport, UAVCounters, network_summary
+from swarmpc.config.load import Scenario
+from swarmpc.errors import SwarmpcError
+from swarmpc.sim.build import Setup
+from swarmpc.sim.payload import DropCounter, PayloadError, WireContext, decode, encode
+from swarmpc.sim.transport import StepResult, Transport, UAVCounters, network_summary
 
 __all__ = ["Bus", "ZenohTransport", "key", "zenoh_config"]
 
@@ -148,14 +148,14 @@ class _Last:
 class ZenohTransport(Transport):
     """World side: publish the measured states, collect controls until the deadline.
 
-    ``agents`` is the process manager of :mod:`swarmpc.world` (it starts, kills and watches the
-    agent processes; see :class:`swarmpc.world.AgentProcesses`).
+    ``agents`` is the process manager of :mod:`swarmpc.sim.world` (it starts, kills and watches the
+    agent processes; see :class:`swarmpc.sim.world.AgentProcesses`).
     """
 
     name = "zenoh"
 
     def __init__(self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any) -> None:
-        from .faults import FaultModel
+        from swarmpc.sim.faults import FaultModel
 
         self.bus, self.run, self.agents = bus, run, agents
         self.names = setup.names

@@ -24,12 +24,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .build import build_setup
-from .errors import StateError
-from .kernels import kernel_threads
-from .rules import CONDITIONS
-from .scenario import Scenario
-from .transport import InProcessTransport, Transport, bits_of_labels, exchange
+from swarmpc.config.load import Scenario
+from swarmpc.control.rules import CONDITIONS
+from swarmpc.cost.kernel import kernel_threads
+from swarmpc.errors import StateError
+from swarmpc.sim.build import build_setup
+from swarmpc.sim.transport import InProcessTransport, Transport, bits_of_labels, exchange
 
 __all__ = ["SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "simulate"]
 
@@ -102,7 +102,7 @@ def simulate(
         Optional callback ``progress(step_done, steps)`` (the CLI draws a progress bar with it).
     transport
         Factory ``transport(setup, scenario) -> Transport`` of the transport that carries the
-        agents (default: :class:`~swarmpc.transport.InProcessTransport`).
+        agents (default: :class:`~swarmpc.sim.transport.InProcessTransport`).
 
     Returns
     -------

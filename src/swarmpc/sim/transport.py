@@ -1,15 +1,15 @@
 """How the agents of one step are reached: the transport interface and the in-process transport.
 
-The simulator loop (:func:`swarmpc.sim.simulate`) owns the plant, the clock and the log. Per step
+The simulator loop (:func:`swarmpc.sim.loop.simulate`) owns the plant, the clock and the log. Per step
 it hands the measured states to a :class:`Transport` and gets back what every UAV applies and
 the solve records (:class:`StepResult`). Phases 1-5 of the step contract (measure, exchange,
 trigger, solve, apply) happen behind the transport:
 
-* :class:`InProcessTransport` (the default) keeps every :class:`~swarmpc.agent.Agent` in this
+* :class:`InProcessTransport` (the default) keeps every :class:`~swarmpc.control.agent.Agent` in this
   process, exchanges messages synchronously and solves the solving agents in one batched
   optimizer run. It counts the messages (and their encoded bytes) that the networked transport
   would send, and applies the seeded message loss and agent crashes of ``[network]``.
-* :class:`~swarmpc.zenoh_transport.ZenohTransport` talks to one agent process per UAV.
+* :class:`~swarmpc.sim.zenoh_transport.ZenohTransport` talks to one agent process per UAV.
 
 Both run the same agent code; only the transport differs.
 """
@@ -24,15 +24,15 @@ from typing import Any
 
 import numpy as np
 
-from .agent import Agent
-from .build import Setup
-from .errors import ScenarioError
-from .faults import FaultModel
-from .messages import PlanMessage
-from .optimizers.base import minimize_many
-from .payload import message_size, plan_payload_size
-from .rules import CONDITIONS
-from .scenario import Scenario
+from swarmpc.config.load import Scenario
+from swarmpc.control.agent import Agent
+from swarmpc.control.messages import PlanMessage
+from swarmpc.control.rules import CONDITIONS
+from swarmpc.errors import ScenarioError
+from swarmpc.optimizers.base import minimize_many
+from swarmpc.sim.build import Setup
+from swarmpc.sim.faults import FaultModel
+from swarmpc.sim.payload import message_size, plan_payload_size
 
 __all__ = [
     "InProcessTransport",
