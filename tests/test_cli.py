@@ -2,7 +2,7 @@
 
 ``swarmpc.cli.main([...])`` returns the exit code and writes messages to stderr: 0 success,
 1 internal error (one short line; the traceback only with ``--debug``), 2 input error (one to
-three lines naming the field), 130 interrupted (see ``test_interrupt.py``).
+three lines naming the field), 130 interrupted, 143 terminated (see ``test_interrupt.py``).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import swarmpc
 from swarmpc import sim
 from swarmpc.catalog import shipped_scenarios
 from swarmpc.cli import main
-from swarmpc.results import TRAJECTORY_COLUMNS
+from swarmpc.results import TRAJECTORY_COLUMNS, write_marker
 
 SEED_NAME = "example1-circle-cgwo-v1"
 SEED_TEXT = shipped_scenarios()[SEED_NAME].read_text(encoding="utf-8")
@@ -217,6 +217,7 @@ def test_force_replaces_an_existing_output_folder(
     out = tmp_path / "out"
     out.mkdir()
     (out / "old.txt").write_text("old")
+    write_marker(out, "run")  # --force replaces only a folder swarmpc wrote (issue 16)
     code, _, _ = cli(capsys, "-q", "run", SEED_NAME, "--out", out, "--set", "simulation.steps=3",
                      "--no-figures", "--force")  # fmt: skip
     assert code == 0

@@ -1,9 +1,11 @@
 """Interrupted runs: Ctrl-C or SIGTERM leaves the output folder complete or absent (issue 6).
 
 ``swarmpc run`` assembles its folder as ``.<name>.tmp-<random>`` beside the target and renames
-it into place at the end (:func:`swarmpc.results.atomic_folder`); the CLI turns SIGTERM into
-the same exception as Ctrl-C, so both unwind through the clean-up. An existing folder is only
-replaced with ``--force``, and then the old one stays in place until the new one is complete.
+it into place at the end (:func:`swarmpc.results.atomic_folder`); during ``run`` the CLI's
+handlers only record SIGINT and SIGTERM, which are acted on at safe points
+(:mod:`swarmpc.interrupts`), exiting 130 and 143. An existing folder is only replaced with
+``--force`` (and only if swarmpc wrote it), and then the old one stays in place until the new
+one is complete.
 
 The subprocess tests send real signals to ``python -m swarmpc run`` while it simulates (after
 its progress bar has started) and while it writes its folder (once the temporary folder is
@@ -25,7 +27,7 @@ import pytest
 
 from swarmpc import plots, results, sim
 from swarmpc.cli import main
-from swarmpc.results import atomic_folder
+from swarmpc.results import atomic_folder, write_marker
 
 SEED_NAME = "example1-circle-cgwo-v1"
 RUN_FILES = ("scenario.toml", "trajectory.csv", "reference.csv", "summary.json")
@@ -71,6 +73,7 @@ def test_ctrl_c_while_writing_the_folder_leaves_no_partial_folder(
     if existing:
         out.mkdir()
         (out / "old.txt").write_text("old run")
+        write_marker(out, "run")
 
     def half_the_figures(data: object, folder: Path) -> None:
         (folder / "figures").mkdir()
@@ -84,7 +87,7 @@ def test_ctrl_c_while_writing_the_folder_leaves_no_partial_folder(
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert leftovers(tmp_path, "out") == []
     if existing:
-        assert [p.name for p in out.iterdir()] == ["old.txt"]
+        assert sorted(p.name for p in out.iterdir()) == [".swarmpc-output", "old.txt"]
     else:
         assert not out.exists()
 
@@ -95,19 +98,16 @@ def test_interrupt_between_the_renames_of_a_replacement_keeps_the_old_folder(
     target = tmp_path / "out"
     target.mkdir()
     (target / "old.txt").write_text("old run")
-    real_replace = os.replace
-    calls: list[tuple[str, str]] = []
+    write_marker(target, "run")
 
-    def replace(src: str | Path, dst: str | Path) -> None:
-        calls.append((Path(src).name, Path(dst).name))
-        if len(calls) == 2:  # old folder moved aside; the new one is about to take its place
-            raise KeyboardInterrupt
-        real_replace(src, dst)
+    def rename(src: str | Path, dst: str | Path) -> None:
+        # The old folder was moved aside; the new one is about to take its place.
+        raise KeyboardInterrupt
 
-    monkeypatch.setattr(results.os, "replace", replace)
+    monkeypatch.setattr(results, "rename_noreplace", rename)
     with pytest.raises(KeyboardInterrupt), atomic_folder(target, force=True) as tmp:
         (tmp / "new.txt").write_text("new run")
-    assert [p.name for p in target.iterdir()] == ["old.txt"]
+    assert sorted(p.name for p in target.iterdir()) == [".swarmpc-output", "old.txt"]
     assert leftovers(tmp_path, "out") == []
 
 
@@ -117,16 +117,18 @@ def test_a_signal_during_the_commit_is_deferred_until_the_folder_is_complete(
     target = tmp_path / "out"
     target.mkdir()
     (target / "old.txt").write_text("old run")
+    write_marker(target, "run")
     real_commit = results._commit
 
-    def commit_with_ctrl_c(tmp: Path, dst: Path) -> None:
+    def commit_with_ctrl_c(tmp: Path, dst: Path, force: bool) -> None:
         signal.raise_signal(signal.SIGINT)  # the user presses Ctrl-C in the middle
-        real_commit(tmp, dst)
+        real_commit(tmp, dst, force)
 
     monkeypatch.setattr(results, "_commit", commit_with_ctrl_c)
-    with pytest.raises(KeyboardInterrupt), atomic_folder(target, force=True) as tmp:
+    with pytest.raises(KeyboardInterrupt) as info, atomic_folder(target, force=True) as tmp:
         (tmp / "new.txt").write_text("new run")
     assert [p.name for p in target.iterdir()] == ["new.txt"]
+    assert info.value.swarmpc_kept == target  # type: ignore[attr-defined]
     assert leftovers(tmp_path, "out") == []
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
@@ -186,11 +188,12 @@ def last_line(stderr: str) -> str:
 
 
 @pytest.mark.parametrize(
-    ("sig", "word"), [(signal.SIGINT, "interrupted"), (signal.SIGTERM, "terminated")],
+    ("sig", "word", "exit_code"),
+    [(signal.SIGINT, "interrupted", 130), (signal.SIGTERM, "terminated", 143)],
     ids=["SIGINT", "SIGTERM"],
 )  # fmt: skip
 def test_a_signal_during_the_simulation_leaves_no_folder(
-    sig: signal.Signals, word: str, tmp_path: Path
+    sig: signal.Signals, word: str, exit_code: int, tmp_path: Path
 ) -> None:
     process = start(tmp_path, "run", SEED_NAME, "--out", "out")
     seen = read_until(process, b"/400 [", timeout=WAIT_S)  # the progress bar has started
@@ -198,7 +201,7 @@ def test_a_signal_during_the_simulation_leaves_no_folder(
     time.sleep(0.3)
     process.send_signal(sig)
     code, stderr = finish(process, seen)
-    assert code == 130, stderr
+    assert code == exit_code, stderr
     assert "Traceback" not in stderr
     assert last_line(stderr) == f"{word}; no partial results were kept"
     assert sorted(p.name for p in tmp_path.iterdir()) == []
@@ -232,6 +235,7 @@ def test_sigterm_while_writing_leaves_a_complete_folder_or_none(
     if existing:
         out.mkdir()
         (out / "old.txt").write_text("old run")
+        write_marker(out, "run")
         args.append("--force")
     process = start(tmp_path, *args)
     caught = _wait_for_temp_folder(process, tmp_path)  # figures take a second or more
@@ -240,14 +244,16 @@ def test_sigterm_while_writing_leaves_a_complete_folder_or_none(
     assert "Traceback" not in stderr
     assert leftovers(tmp_path, "out") == []
     if out.exists() and (out / "old.txt").exists():
-        assert existing and [p.name for p in out.iterdir()] == ["old.txt"]
+        assert existing and sorted(p.name for p in out.iterdir()) == [".swarmpc-output", "old.txt"]
+        assert stderr.splitlines() == ["terminated; no partial results were kept"]
     elif out.exists():
         assert_complete(out)  # finished, or the signal came during the (deferred) commit
+        assert "no partial results" not in stderr  # it says what is there (issue 16)
     else:
         assert not existing, "the old folder was lost"
-    if caught:
-        assert code == 130, stderr
         assert stderr.splitlines() == ["terminated; no partial results were kept"]
+    if caught:
+        assert code == 143, stderr
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -263,8 +269,8 @@ def test_a_signal_during_reproduce_leaves_a_complete_report_or_none(
     code, stderr = finish(process, seen)
     assert "Traceback" not in stderr
     assert leftovers(tmp_path, "out") == []
-    assert code in (0, 130), stderr
-    if code == 130:
+    assert code in (0, 130 if sig == signal.SIGINT else 143), stderr
+    if code != 0:
         assert not (tmp_path / "out").exists()
     else:
         assert (tmp_path / "out" / "report.md").is_file()
@@ -286,6 +292,6 @@ def test_sigterm_stops_a_parallel_reproduce_promptly(tmp_path: Path) -> None:
         os.killpg(process.pid, signal.SIGKILL)  # the workers too
         process.communicate()
         pytest.fail("reproduce did not stop within 5 s of SIGTERM")
-    assert process.returncode == 130
+    assert process.returncode == 143
     assert not (tmp_path / "out").exists()
     assert leftovers(tmp_path, "out") == []

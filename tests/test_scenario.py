@@ -159,13 +159,15 @@ def test_rich_scenario_values():
     assert [p.name for p in s.phases] == ["cruise", "zone 1"]
 
 
-def test_single_uav_without_links_is_valid():
+def test_single_uav_is_refused():
+    # Issue 16: a single UAV passed validation and then failed after building the run; there
+    # is no formation to keep, so the loader refuses it (validate and run give this message).
     data = minimal()
     data["uav"] = data["uav"][:1]
     data["communication"]["links"] = []
     data["formation"]["offsets_m"] = {"uav1": [0, 0]}
-    s = parse_scenario(data)
-    assert s.communication.links == ()
+    with pytest.raises(ScenarioError, match="at least two"):
+        parse_scenario(data)
 
 
 def test_max_interval_defaults_to_the_horizon():
@@ -411,7 +413,7 @@ CASES = [
     ),
     # cost
     ("negative weight", _set("cost.terminal", -1), "cost.terminal", ">= 0"),
-    ("zero scale", _set("cost.angle_scale_rad", 0), "cost.angle_scale_rad", "> 0"),
+    ("zero scale", _set("cost.angle_scale_rad", 0), "cost.angle_scale_rad", ">= 1e-06"),
     # no-fly zones
     (
         "zone radius",

@@ -11,6 +11,9 @@ from matplotlib.animation import PillowWriter
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from swarmpc import interrupts
+from swarmpc.errors import SwarmpcError
+from swarmpc.noreplace import rename_noreplace
 from swarmpc.plots_common import (
     REFERENCE_STYLE,
     ZONE_COLOUR,
@@ -21,7 +24,7 @@ from swarmpc.plots_common import (
 from swarmpc.plots_run import track_bounds_km, track_panel_size_in
 from swarmpc.rundata import RunData
 
-__all__ = ["frame_steps", "write_animation"]
+__all__ = ["check_gif_target", "frame_steps", "write_animation"]
 
 _log = logging.getLogger(__name__)
 
@@ -34,6 +37,43 @@ def frame_steps(run: RunData, max_frames: int) -> list[int]:
     return sorted(set(np.linspace(0, run.steps - 1, count).round().astype(int).tolist()))
 
 
+def _is_gif(path: Path) -> bool:
+    try:
+        with path.open("rb") as handle:
+            return handle.read(6) in (b"GIF87a", b"GIF89a")
+    except OSError:
+        return False
+
+
+def check_gif_target(path: str | Path, force: bool = False) -> None:
+    """Check that ``path`` may be written: absent, or with ``force`` a GIF file (not a link).
+
+    Raises
+    ------
+    SwarmpcError
+        For an existing path without ``force``; with ``force`` for anything but a regular GIF
+        file; for a parent that is a file or cannot be written.
+    """
+    path = Path(path)
+    if path.name in ("", ".", ".."):
+        raise SwarmpcError(f"animation {path}: expected a file name ending in .gif")
+    if os.path.lexists(path):
+        if not force:
+            raise SwarmpcError(f"animation {path} exists; pass --force to replace it")
+        if path.is_symlink() or not path.is_file() or not _is_gif(path):
+            raise SwarmpcError(
+                f"animation {path} is not a GIF file; --force replaces only a GIF, so it was "
+                "left untouched"
+            )
+    base = Path(os.path.abspath(path)).parent
+    while not os.path.lexists(base) and base != base.parent:
+        base = base.parent
+    if not base.is_dir():
+        raise SwarmpcError(f"cannot write animation {path}: {base} is not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise SwarmpcError(f"cannot write animation {path}: {base} is not writable")
+
+
 def write_animation(
     run: RunData,
     path: str | Path,
@@ -41,6 +81,7 @@ def write_animation(
     max_frames: int = 200,
     trail_s: float | None = None,
     dpi: int = 80,
+    force: bool = False,
 ) -> Path:
     """Write a GIF of the formation flying: tracks so far, links, reference and no-fly zones.
 
@@ -58,6 +99,9 @@ def write_animation(
         Length of the trail behind each UAV, s; ``None`` draws the whole track so far.
     dpi
         Resolution of the frames.
+    force
+        Replace an existing GIF at ``path``; without it an existing ``path`` is an error,
+        also when it appears while the frames are drawn (checked at the final rename).
 
     Returns
     -------
@@ -65,6 +109,7 @@ def write_animation(
         ``path``.
     """
     path = Path(path)
+    check_gif_target(path, force)
     steps = frame_steps(run, max_frames)
     km = 1e-3
     # A fixed layout (margins in inches) keeps the axes still from frame to frame.
@@ -109,6 +154,7 @@ def write_animation(
     try:
         with writer.saving(fig, temporary, dpi):
             for step in steps:
+                interrupts.check()
                 first = 0 if trail_steps is None else max(0, step - trail_steps)
                 for a, (trail, head) in enumerate(zip(trails, heads, strict=True)):
                     segment = run.positions[first : step + 1, a] * km
@@ -121,7 +167,17 @@ def write_animation(
                                        [run.reference[step, 1] * km])  # fmt: skip
                 title.set_text(f"{run.name}   t = {run.time_s[step]:.1f} s")
                 writer.grab_frame()
-        os.replace(temporary, path)
+        interrupts.check()
+        if force and os.path.lexists(path):
+            check_gif_target(path, force)
+            os.replace(temporary, path)
+        else:
+            try:
+                rename_noreplace(temporary, path)
+            except FileExistsError:
+                raise SwarmpcError(
+                    f"animation {path} was created by another process meanwhile; left as it is"
+                ) from None
     except BaseException:
         temporary.unlink(missing_ok=True)
         raise

@@ -2,8 +2,8 @@
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
-traceback); Ctrl-C or SIGTERM exits with 130 after one line. An interrupted run leaves its
-output folder complete or absent (see :func:`swarmpc.results.atomic_folder`).
+traceback); Ctrl-C exits with 130 and SIGTERM with 143 after one line. An interrupted run leaves
+its output folder complete or absent (see :func:`swarmpc.results.atomic_folder`).
 """
 
 from __future__ import annotations
@@ -22,12 +22,15 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from . import __version__
+from . import __version__, interrupts
 from .errors import SwarmpcError
 
 __all__ = ["entry_point", "main"]
 
-EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
+# Commands during which SIGINT/SIGTERM only set a flag, acted on at safe points (issue 16);
+# `reproduce` keeps the exceptions, which stop its worker pool promptly.
+_FLAGGED = ("run", "validate", "scenarios", "plot", "animate")
 
 # A message longer than this is cut: a hostile scenario must not flood the terminal.
 _MAX_MESSAGE_LINES, _MAX_LINE_CHARS = 3, 300
@@ -101,6 +104,8 @@ def _parser() -> argparse.ArgumentParser:
     val = command("validate", "check a scenario file and print the resolved scenario")
     val.add_argument("scenario")
     val.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+    val.add_argument("--out", type=Path, default=None, help="also check this results folder")
+    val.add_argument("--force", action="store_true", help="as `run --force` would")
 
     command("scenarios", "list the shipped scenarios")
 
@@ -113,6 +118,7 @@ def _parser() -> argparse.ArgumentParser:
         "--out", type=Path, default=None, help="GIF path (default FOLDER/formation.gif)"
     )
     anim.add_argument("--fps", type=int, default=15)
+    anim.add_argument("--force", action="store_true", help="replace an existing GIF")
 
     rep = command("reproduce", "run every paper example and write a report")
     rep.add_argument(
@@ -161,27 +167,44 @@ def _progress(enabled: bool, total: int, desc: str) -> Any:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from .catalog import resolve_scenario_path
-    from .results import run_summary, write_run
+    from .results import check_target, run_summary, write_run
     from .scenario import load_scenario
     from .sim import simulate
     from .summary_text import format_summary
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
-    if args.out.exists() and not args.force:
-        raise SwarmpcError(f"output folder {args.out} exists; pass --force to replace it")
+    check_target(args.out, args.force)  # before simulating, not after
     if args.threads is not None:
         from .kernels import set_kernel_threads
 
         set_kernel_threads(args.threads)
     bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
     try:
-        log_ = simulate(scenario, progress=lambda done, total: bar.update(1))
+        interrupts.check()
+        log_ = simulate(scenario, progress=lambda done, total: _step_done(bar))
     finally:
         bar.close()
     write_run(log_, args.out, figures=not args.no_figures, force=args.force)
+    kept = f"the results folder {args.out} is complete (the signal came after it was written)"
+    _check_interrupt(kept)
     print(format_summary(run_summary(log_)))
     print(f"results: {args.out}")
+    _check_interrupt(kept)
     return EXIT_OK
+
+
+def _step_done(bar: Any) -> None:
+    bar.update(1)
+    interrupts.check()  # the simulation loop's safe point
+
+
+def _check_interrupt(outcome: str) -> None:
+    """:func:`interrupts.check`, with ``outcome`` (what is on disk) for the message."""
+    try:
+        interrupts.check()
+    except KeyboardInterrupt as exc:
+        exc.swarmpc_outcome = outcome  # type: ignore[attr-defined]
+        raise
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -189,6 +212,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     from .scenario import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
+    if args.out is not None:
+        from .results import check_target
+
+        check_target(args.out, args.force)
     sys.stdout.write(dump_scenario(scenario))
     return EXIT_OK
 
@@ -206,7 +233,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .plots import save_run_figures
     from .rundata import RunData
 
-    paths = save_run_figures(RunData.load(args.folder), args.folder)
+    run = RunData.load(args.folder)
+    _check_interrupt("nothing was written")
+    try:
+        paths = save_run_figures(run, args.folder)
+    except KeyboardInterrupt as exc:
+        where = args.folder / "figures"
+        exc.swarmpc_outcome = f"the figures in {where} may be partly redrawn"  # type: ignore[attr-defined]
+        raise
     print(f"wrote {len(paths)} figures to {args.folder / 'figures'}")
     return EXIT_OK
 
@@ -216,7 +250,8 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from .rundata import RunData
 
     out = args.out or args.folder / "formation.gif"
-    write_animation(RunData.load(args.folder), out, fps=args.fps)
+    write_animation(RunData.load(args.folder), out, fps=args.fps, force=args.force)
+    _check_interrupt(f"{out} is complete (the signal came after it was written)")
     print(f"wrote {out}")
     return EXIT_OK
 
@@ -288,7 +323,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Exit codes: 0 success; 1 internal error (a short message, or the traceback with
     ``--debug``); 2 input error (a one-to-three line message); 130 interrupted by Ctrl-C
-    (SIGINT) or SIGTERM.
+    (SIGINT), 143 by SIGTERM.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in argv
@@ -296,14 +331,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with _sigterm_as_interrupt():
             args = _parser().parse_args(argv)
-            return COMMANDS[args.command](args)
+            if args.command not in _FLAGGED:
+                return COMMANDS[args.command](args)
+            with interrupts.flag_signals():
+                code = COMMANDS[args.command](args)
+                interrupts.check()
+                return code
     except SwarmpcError as exc:
         print(_short(f"error: {exc}"), file=sys.stderr)
         return EXIT_INPUT
     except KeyboardInterrupt as exc:
-        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
-        print(f"{what}; no partial results were kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        term = isinstance(exc, _Terminated) or getattr(exc, "signum", None) == signal.SIGTERM
+        kept = getattr(exc, "swarmpc_kept", None)
+        outcome = getattr(exc, "swarmpc_outcome", None) or (
+            f"the results folder {kept} is complete (the signal came after it was written)"
+            if kept is not None
+            else "no partial results were kept"
+        )
+        print(f"{'terminated' if term else 'interrupted'}; {outcome}", file=sys.stderr)
+        return EXIT_TERMINATED if term else EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader of stdout went away (`swarmpc scenarios | head -1`): nothing to report.
         # Point stdout at devnull so that flushing it at exit does not fail again.
@@ -327,7 +373,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             traceback.print_exc(file=sys.stderr)
         else:
             text = f"internal error: {type(exc).__name__}: {exc}"
-            print(_short(text) + " (rerun with --debug for the traceback)", file=sys.stderr)
+            notes = "".join(f"; {note}" for note in getattr(exc, "__notes__", ()))
+            text = _short(text) + " (rerun with --debug for the traceback)" + notes
+            print(text, file=sys.stderr)
         return EXIT_INTERNAL
 
 

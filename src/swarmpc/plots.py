@@ -26,6 +26,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from swarmpc import interrupts
 from swarmpc.plots_common import save_figure
 from swarmpc.plots_compare import (
     plot_angles_comparison,
@@ -126,6 +127,7 @@ def save_run_figures(run: RunData, folder: str | Path | None = None, dpi: int = 
     target = Path(folder if folder is not None else run.folder) / "figures"
     written = []
     for name, make in _figure_makers(run).items():
+        interrupts.check()  # a recorded Ctrl-C/SIGTERM stops between figures (issue 16)
         fig = make(run)
         written.append(save_figure(fig, target / f"{name}.png", dpi=dpi))
         fig.clear()

@@ -135,7 +135,7 @@ def reproduce(
     jobs = max(1, min(jobs or cores, len(specs)))
     per_worker = max(1, threads or cores // jobs)
     out = Path(out)
-    with atomic_folder(out, force=force) as tmp:
+    with atomic_folder(out, force=force, kind="reproduce") as tmp:
         runs_dir = tmp / "runs"
         runs_dir.mkdir()
         from tqdm import tqdm

@@ -3,7 +3,13 @@
 The folder is assembled under a temporary name beside the target and renamed into place at
 the end, so a reader sees either a complete folder or none. Every file is the same function of
 the run: ``scenario.toml``, ``trajectory.csv``, ``reference.csv``, ``centre.csv``,
-``links.csv``, ``traces.csv``, ``summary.json`` and, optionally, ``figures/``.
+``links.csv``, ``traces.csv``, ``summary.json``, the marker ``.swarmpc-output`` and,
+optionally, ``figures/``.
+
+``--force`` replaces only a folder that carries the marker (:func:`is_swarmpc_output`), and
+the commit never replaces a folder that appeared meanwhile (:func:`check_target`,
+:mod:`swarmpc.noreplace`). A run whose folder cannot be written is saved elsewhere and the
+error says where (:func:`write_run`).
 """
 
 from __future__ import annotations
@@ -22,13 +28,24 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
-from . import __version__
+from . import __version__, interrupts
 from .errors import SwarmpcError
 from .metrics import Series, compute_series, summarise
+from .noreplace import rename_noreplace
 from .scenario import dump_scenario
 from .sim import SimulationLog
 
-__all__ = ["TRAJECTORY_COLUMNS", "atomic_folder", "run_summary", "write_run"]
+__all__ = [
+    "MARKER",
+    "OUTPUT_KINDS",
+    "TRAJECTORY_COLUMNS",
+    "atomic_folder",
+    "check_target",
+    "is_swarmpc_output",
+    "run_summary",
+    "write_marker",
+    "write_run",
+]
 
 log = logging.getLogger(__name__)
 
@@ -229,26 +246,124 @@ def _make_temp_folder(target: Path) -> Path:
     raise SwarmpcError(f"cannot create a temporary folder beside {target}")
 
 
-@contextmanager
-def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
-    """Yield a temporary folder that replaces ``target`` when the block succeeds.
+MARKER = ".swarmpc-output"
+"""Name of the marker file in every folder swarmpc writes (JSON ``{"kind", "version"}``)."""
 
-    If the block raises (or is interrupted: KeyboardInterrupt, or SIGTERM turned into one by
-    the CLI), the temporary folder is removed and ``target`` is left as it was. An existing
-    ``target`` is an error unless ``force`` is true; with ``force`` the old folder is moved
-    aside, the new one renamed into place and only then the old one deleted, so at every
-    moment ``target`` is either the old complete folder or the new complete one. Signals are
-    deferred during that commit and during clean-up.
+OUTPUT_KINDS = ("run", "reproduce", "sweep")
+
+
+def write_marker(folder: str | os.PathLike[str], kind: str) -> Path:
+    """Mark ``folder`` as written by swarmpc, so that ``--force`` may replace it later.
+
+    Parameters
+    ----------
+    folder
+        An existing folder.
+    kind
+        One of :data:`OUTPUT_KINDS`.
+
+    Returns
+    -------
+    Path
+        The marker file.
+    """
+    if kind not in OUTPUT_KINDS:
+        raise ValueError(f"kind must be one of {OUTPUT_KINDS}, got {kind!r}")
+    path = Path(folder) / MARKER
+    text = json.dumps({"kind": kind, "version": __version__}) + "\n"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def is_swarmpc_output(folder: str | os.PathLike[str]) -> bool:
+    """Whether ``folder`` is a real folder (not a link) holding a valid swarmpc marker."""
+    folder = Path(folder)
+    marker = folder / MARKER
+    try:
+        if folder.is_symlink() or not folder.is_dir() or marker.is_symlink():
+            return False
+        if not marker.is_file() or marker.stat().st_size > 4096:
+            return False
+        data = json.loads(marker.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and data.get("kind") in OUTPUT_KINDS
+
+
+def _first_existing(path: Path) -> Path:
+    while not os.path.lexists(path) and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_target(target: str | os.PathLike[str], force: bool = False) -> None:
+    """Check, before any work, that ``target`` can be created (or, with ``force``, replaced).
+
+    Refused: ``/``, ``.``, ``..``, the working directory or any of its ancestors; an existing
+    path unless ``force``; with ``force`` anything but a folder swarmpc wrote (a regular
+    file, a symbolic link, dangling or not, a folder without the marker); a parent that is a
+    file or cannot be written.
 
     Raises
     ------
     SwarmpcError
-        If ``target`` exists and ``force`` is false, or its parent folder cannot be written.
+        Naming the folder and the reason.
     """
     target = Path(target)
-    if target.exists() and not force:
-        raise SwarmpcError(f"output folder {target} exists; pass --force to replace it")
+    what = f"output folder {target}"
+    if target.name in ("", ".", ".."):
+        raise SwarmpcError(f"{what}: expected the path of a folder to create, not {target}")
+    real = Path(os.path.realpath(target))
+    cwd = Path.cwd().resolve()
+    if real == cwd or real in cwd.parents:
+        raise SwarmpcError(f"{what} is the working directory or one of its parents; refused")
+    if os.path.lexists(target):
+        if not force:
+            raise SwarmpcError(f"{what} exists; pass --force to replace it")
+        if target.is_symlink() or not target.is_dir():
+            kind = "a symbolic link" if target.is_symlink() else "not a folder"
+            raise SwarmpcError(f"{what} is {kind}; --force replaces only a folder swarmpc wrote")
+        if not is_swarmpc_output(target):
+            raise SwarmpcError(
+                f"{what} was not written by swarmpc (it has no {MARKER} file); --force replaces "
+                "only a folder swarmpc wrote, so it was left untouched"
+            )
+    base = _first_existing(Path(os.path.abspath(target)).parent)
+    if not base.is_dir():
+        raise SwarmpcError(f"cannot create {what}: {base} is not a folder")
+    if not os.access(base, os.W_OK | os.X_OK):
+        raise SwarmpcError(f"cannot create {what}: {base} is not writable")
+
+
+@contextmanager
+def atomic_folder(
+    target: Path, force: bool = False, kind: str | None = None
+) -> Iterator[Path]:
+    """Yield a temporary folder that replaces ``target`` when the block succeeds.
+
+    If the block raises (or is interrupted: KeyboardInterrupt, or SIGTERM turned into one by
+    the CLI), the temporary folder is removed and ``target`` is left as it was. An existing
+    ``target`` is an error unless ``force`` is true, and even then only a folder swarmpc wrote
+    is replaced (:func:`check_target`): the old folder is moved aside, the new one renamed
+    into place and only then the old one deleted, so at every moment ``target`` is either the
+    old complete folder or the new complete one. The final rename never replaces anything
+    (:func:`swarmpc.noreplace.rename_noreplace`): a ``target`` that appeared while the block
+    ran is kept and the commit fails. Signals are deferred during the commit and clean-up.
+
+    Parameters
+    ----------
+    kind
+        If given, :func:`write_marker` marks the new folder with it.
+
+    Raises
+    ------
+    SwarmpcError
+        If ``target`` may not be written (see :func:`check_target`), or appeared meanwhile.
+    """
+    target = Path(target)
+    check_target(target, force)
     tmp: Path | None = None
+    committed = False
     try:
         # Created with signals deferred, so that once the folder exists `tmp` names it and
         # the clean-up below sees it (a signal right after mkdir would otherwise leak it).
@@ -256,35 +371,56 @@ def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
             try:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 tmp = _make_temp_folder(target)
+                if kind is not None:
+                    write_marker(tmp, kind)
             except OSError as error:
                 reason = error.strerror or type(error).__name__
                 raise SwarmpcError(f"cannot create output folder {target}: {reason}") from None
         yield tmp
         with _deferred_signals():
-            _commit(tmp, target)
-    except BaseException:
-        if tmp is not None:
+            _commit(tmp, target, force)
+            committed = True
+    except BaseException as error:
+        if committed and isinstance(error, KeyboardInterrupt):
+            # The signal was deferred until the folder was complete: say so.
+            error.swarmpc_kept = target  # type: ignore[attr-defined]
+        if tmp is not None and not committed:
             with _deferred_signals():
                 shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
-def _commit(tmp: Path, target: Path) -> None:
-    """Rename ``tmp`` to ``target``, replacing an existing ``target`` (kept if this fails)."""
-    if not (target.exists() or target.is_symlink()):
-        os.replace(tmp, target)
+def _commit(tmp: Path, target: Path, force: bool = False) -> None:
+    """Rename ``tmp`` to ``target``; replace an existing ``target`` only with ``force``.
+
+    The last rename never replaces: if another process created ``target`` meanwhile, it is
+    kept and :class:`SwarmpcError` is raised (``tmp`` is left for the caller to remove).
+    """
+    appeared = SwarmpcError(
+        f"output folder {target} was created by another process while this one was being "
+        "written; it was left as it is"
+    )
+    if not (force and os.path.lexists(target)):
+        try:
+            rename_noreplace(tmp, target)
+        except FileExistsError:
+            raise appeared from None
         return
+    check_target(target, force=True)  # still a folder swarmpc wrote
     trash = target.parent / f".{target.name}.old-{secrets.token_hex(4)}"
     os.replace(target, trash)
     try:
-        os.replace(tmp, target)
+        rename_noreplace(tmp, target)
+    except FileExistsError:
+        # Another process took the name between the two renames: keep both folders.
+        raise SwarmpcError(
+            f"output folder {target} was created by another process while it was being "
+            f"replaced; the previous folder is kept as {trash}"
+        ) from None
     except BaseException:
         os.replace(trash, target)
         raise
-    if trash.is_dir() and not trash.is_symlink():
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        trash.unlink(missing_ok=True)
+    shutil.rmtree(trash, ignore_errors=True)
 
 
 def write_run(
@@ -297,20 +433,50 @@ def write_run(
     """Write the run folder ``out`` atomically and return its path.
 
     ``figure_writer(folder)`` draws the figures into ``folder/figures``; by default
-    :func:`swarmpc.plots.save_run_figures` is used when ``figures`` is true.
+    :func:`swarmpc.plots.save_run_figures` is used when ``figures`` is true. Between files
+    :func:`swarmpc.interrupts.check` is called, so a recorded signal stops the writing there.
+
+    Raises
+    ------
+    SwarmpcError
+        If the folder cannot be written (it must not exist unless ``force``, see
+        :func:`check_target`). The finished simulation is not lost: it is saved to a rescue
+        folder beside ``out`` (or in the system's temporary folder) and the message says
+        where. Any other exception gets the same rescue and a note naming the folder.
     """
     out = Path(out)
-    files = run_files(log_)
-    with atomic_folder(out, force=force) as tmp:
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        if figures:
-            if figure_writer is None:
-                from .plots import save_run_figures
-                from .rundata import RunData
+    files: dict[str, str] | None = None
+    try:
+        files = run_files(log_)
+        with atomic_folder(out, force=force, kind="run") as tmp:
+            for name, text in files.items():
+                interrupts.check()
+                (tmp / name).write_text(text, encoding="utf-8")
+            interrupts.check()
+            if figures:
+                if figure_writer is None:
+                    from .plots import save_run_figures
+                    from .rundata import RunData
 
-                save_run_figures(RunData.load(tmp), tmp)
-            else:
-                figure_writer(tmp)
+                    save_run_figures(RunData.load(tmp), tmp)
+                else:
+                    figure_writer(tmp)
+            interrupts.check()
+    except Exception as error:
+        from .rescue import save_rescue
+
+        rescue = save_rescue(log_, files, out)
+        where = (
+            f"the finished simulation was saved to {rescue[0]}"
+            if rescue[0] is not None
+            else f"the finished simulation could not be saved anywhere ({rescue[1]})"
+        )
+        if isinstance(error, OSError):
+            reason = error.strerror or str(error)
+            raise SwarmpcError(f"cannot write {out}: {reason}; {where}") from error
+        if isinstance(error, SwarmpcError):
+            raise SwarmpcError(f"{error}; {where}") from error
+        error.add_note(where)
+        raise
     log.info("wrote %s", out)
     return out

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 import re
+import stat
 import tomllib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -246,6 +248,33 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>") -> Scena
         raise
 
 
+MAX_SCENARIO_BYTES = 1_000_000
+"""A scenario file larger than this is refused (a real one is a few kB)."""
+
+
+def _read_bounded(path: Path) -> bytes:
+    """The bytes of the regular file ``path``, at most :data:`MAX_SCENARIO_BYTES`.
+
+    Opened without blocking, so a FIFO does not hang; ``/dev/zero`` and other non-regular
+    files are refused before anything is read.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            kind = "a folder" if stat.S_ISDIR(os.fstat(fd).st_mode) else "not a regular file"
+            raise ScenarioError("scenario", str(path), f"a readable file (it is {kind})")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as handle:
+            raw = handle.read(MAX_SCENARIO_BYTES + 1)
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            "scenario", str(path), f"a TOML file of at most {MAX_SCENARIO_BYTES:,} bytes"
+        )
+    return raw
+
+
 def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> Scenario:
     """Read, override and validate a scenario TOML file.
 
@@ -268,7 +297,7 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
     """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        raw = _read_bounded(path)
     except FileNotFoundError:
         raise ScenarioError("scenario", str(path), "an existing TOML file") from None
     except OSError as error:

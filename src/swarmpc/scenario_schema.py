@@ -51,6 +51,7 @@ __all__ = [
     "check_str",
     "check_table",
     "check_table_list",
+    "check_uav_name",
     "listing",
     "registry",
     "to_tuples",
@@ -72,7 +73,23 @@ MAX_NAME_LENGTH = 64
 # overflow long before anything physical (1e9 m is 2.6 times the distance to the Moon).
 MAX_COORDINATE_M = 1.0e9
 MAX_DT_S = 3600.0
-MAX_STEPS = 10**9
+MIN_DT_S = 1e-6
+# Bounds that keep a run finite in time (issue 16): beyond them a run is effectively endless
+# or its arrays exceed numpy's limits. MAX_TIME_S bounds phase start times.
+MAX_STEPS = 10**7
+MAX_HORIZON = 1000
+MAX_POPULATION = 10_000
+MAX_ITERATIONS = 100_000
+MAX_TIME_S = MAX_DT_S * MAX_STEPS
+# Cost weights and scales within these keep every solved cost finite: with coordinates within
+# 1e9 m the largest term is far below 1e100 (no inf, no division by zero; issue 16).
+MAX_WEIGHT = 1.0e6
+MIN_SCALE_M, MAX_SCALE_M = 1.0e-3, 1.0e9
+MIN_SCALE_RAD, MAX_SCALE_RAD = 1.0e-6, 10.0
+# A UAV name appears in CSV cells and in link names "a-b": no "-" (links would be ambiguous:
+# "a-b"+"c" and "a"+"b-c"), and no leading = + @ (a spreadsheet would run it as a formula).
+UAV_NAME_FORBIDDEN = "-"
+UAV_NAME_FORBIDDEN_START = "=+@"
 MAX_LIMIT = {"accel_mps2": 1.0e4, "yaw_rate_radps": 1.0e2, "speed_mps": 1.0e5}
 
 
@@ -167,6 +184,17 @@ def check_name(field: str, value: Any, *, max_length: int = MAX_NAME_LENGTH) -> 
     ):
         raise ScenarioError(field, value, expected)
     return value
+
+
+def check_uav_name(field: str, value: Any) -> str:
+    """Check a UAV name: :func:`check_name`, without ``-`` and not starting with ``= + @``."""
+    name = check_name(field, value)
+    if UAV_NAME_FORBIDDEN in name or name[0] in UAV_NAME_FORBIDDEN_START:
+        raise ScenarioError(
+            field, value, "a name without '-' (it joins link names) that does not start "
+            "with =, + or @ (spreadsheet formulas)"
+        )  # fmt: skip
+    return name
 
 
 def check_choice(field: str, value: Any, choices: Collection[str]) -> str:
@@ -277,8 +305,8 @@ def _float(
     return functools.partial(check_float, gt=gt, ge=ge, lt=lt, le=le)
 
 
-def _int(*, ge: int | None = None) -> Check:
-    return functools.partial(check_int, ge=ge)
+def _int(*, ge: int | None = None, le: int | None = None) -> Check:
+    return functools.partial(check_int, ge=ge, le=le)
 
 
 _set = object.__setattr__  # frozen configs normalise their own fields in __post_init__
@@ -318,6 +346,8 @@ class SimulationConfig(_Table):
     seed: int = 0
 
     def _validate(self) -> None:
+        if self.dt_s < MIN_DT_S:  # phase times / dt_s must stay finite
+            raise ScenarioError("simulation.dt_s", self.dt_s, f"at least {MIN_DT_S:g} s")
         if self.steps > MAX_STEPS:
             raise ScenarioError("simulation.steps", self.steps, f"at most {MAX_STEPS:,} steps")
 
@@ -354,7 +384,7 @@ class UAVConfig(_Table):
 
     _where = "uav"
     _checks = _checked(
-        name=check_name,
+        name=check_uav_name,
         position_m=check_position,
         heading_deg=check_float,
         speed_mps=_float(ge=0),
@@ -496,9 +526,13 @@ class CostConfig(_Table):
     _where = "cost"
     _checks = _checked(
         **dict.fromkeys(
-            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal"), _float(ge=0)
+            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal"),
+            _float(ge=0, le=MAX_WEIGHT),
         ),
-        **dict.fromkeys(("distance_scale_m", "angle_scale_rad", "tracking_scale_m"), _float(gt=0)),
+        **dict.fromkeys(
+            ("distance_scale_m", "tracking_scale_m"), _float(ge=MIN_SCALE_M, le=MAX_SCALE_M)
+        ),
+        angle_scale_rad=_float(ge=MIN_SCALE_RAD, le=MAX_SCALE_RAD),
     )
     distance: float = 1.0
     angle: float = 1.0
@@ -541,7 +575,7 @@ class MPCConfig(_Table):
 
     _where = "mpc"
     _checks = _checked(
-        horizon=_int(ge=1),
+        horizon=_int(ge=1, le=MAX_HORIZON),
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
         kernel=functools.partial(check_choice, choices=KERNELS),
     )
@@ -575,7 +609,11 @@ class SolverConfig(_Table):
     """
 
     _where = "solver"
-    _checks = _checked(population=_int(ge=4), iterations=_int(ge=1), warm_start=check_bool)
+    _checks = _checked(
+        population=_int(ge=4, le=MAX_POPULATION),
+        iterations=_int(ge=1, le=MAX_ITERATIONS),
+        warm_start=check_bool,
+    )
     algorithm: str = "cgwo"
     population: int = 30
     iterations: int = 30
@@ -653,7 +691,7 @@ class PhaseConfig(_Table):
     """One ``[[phase]]``: a ``name`` and the time ``start_s`` (s) it starts at."""
 
     _where = "phase"
-    _checks = _checked(name=check_name, start_s=_float(ge=0))
+    _checks = _checked(name=check_name, start_s=_float(ge=0, le=MAX_TIME_S))
     name: str
     start_s: float
 
@@ -771,8 +809,9 @@ def _components(names: Sequence[str], links: Iterable[tuple[str, str]]) -> list[
 def _check_across(s: Scenario) -> None:
     """Check what no single table can: names that must match, limits, zones, horizon, phases."""
     names = [u.name for u in s.uavs]
-    if not names:
-        raise ScenarioError("uav", [], "at least one [[uav]] entry")
+    if len(names) < 2:
+        # One UAV has no formation to keep; the formation terms and link files assume one.
+        raise ScenarioError("uav", names, "at least two [[uav]] entries (a formation)")
     first: dict[str, int] = {}
     low, high = s.limits.speed_mps
     for i, uav in enumerate(s.uavs):

@@ -15,6 +15,9 @@ from swarmpc.optimizers.box import Bounds, Boxes
 from swarmpc.optimizers.chaos import CHAOTIC_MAPS
 from swarmpc.optimizers.population import Progress, check_choice, check_count, check_real
 
+MAX_CHAOTIC_STEPS = 1000
+"""Upper bound of ``chaotic_search_steps``: beyond it one solve takes practically for ever."""
+
 __all__ = ["CGWOBatch", "CGWOParams", "CGWOState"]
 
 
@@ -35,7 +38,8 @@ class CGWOParams:
     chaotic_search
         ``"carrier"`` (whole box) or ``"local"`` (shrinking box around the wolf).
     chaotic_search_steps
-        C_max >= 0 chaotic candidates per wolf and iteration (0 switches the search off).
+        C_max >= 0 chaotic candidates per wolf and iteration (0 switches the search off), at
+        most ``MAX_CHAOTIC_STEPS`` (1000).
     greedy_threshold
         ξ_G in [0, 1], probability that a better chaotic candidate is taken.
     """
@@ -56,7 +60,9 @@ class CGWOParams:
         for name in ("personal_best_weight", "greedy_threshold"):
             value = check_real(getattr(self, name), f"solver.cgwo.{name}", 0.0, 1.0)
             object.__setattr__(self, name, value)
-        steps = check_count(self.chaotic_search_steps, "solver.cgwo.chaotic_search_steps", 0)
+        steps = check_count(
+            self.chaotic_search_steps, "solver.cgwo.chaotic_search_steps", 0, MAX_CHAOTIC_STEPS
+        )
         object.__setattr__(self, "chaotic_search_steps", steps)
 
 

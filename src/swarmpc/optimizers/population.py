@@ -173,10 +173,17 @@ class Progress:
         )
 
 
-def check_count(value: Any, field_name: str, minimum: int) -> int:
-    """An integer ``>= minimum`` (bools refused), else :class:`ScenarioError` naming the field."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ScenarioError(field_name, value, f"an integer >= {minimum}")
+def check_count(value: Any, field_name: str, minimum: int, maximum: int | None = None) -> int:
+    """An integer ``>= minimum`` (and ``<= maximum`` if given; bools refused), else
+    :class:`ScenarioError` naming the field."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | np.integer)
+        or value < minimum
+        or (maximum is not None and value > maximum)
+    ):
+        upper = "" if maximum is None else f" and <= {maximum:,}"
+        raise ScenarioError(field_name, value, f"an integer >= {minimum}{upper}")
     return int(value)
 
 
