@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmpc.errors import SwarmpcError
+from swarmpc.rundata_checks import check_same_times, check_scenario, check_summary
 
 __all__ = ["Phase", "RunData", "Zone"]
 
@@ -246,6 +247,10 @@ class RunData:
         ref = _read_per_step(folder / "reference.csv", _REFERENCE_COLUMNS, steps)
         centre = _read_per_step(folder / "centre.csv", _CENTRE_COLUMNS, steps)
         links = _read_links(folder / "links.csv", steps, set(uavs))
+        for path, table in (("reference.csv", ref), ("centre.csv", centre), ("links.csv", links)):
+            check_same_times(folder / path, table["time_s"], table["lines"], traj["time_s"])
+        check_scenario(folder / "scenario.toml", scenario, steps, traj["dt_s"], links["pairs"])
+        check_summary(folder / "summary.json", summary, uavs, steps, traj["dt_s"])
         traces = _read_traces(folder / "traces.csv", set(uavs))
         zones = _scenario_zones(scenario, folder / "scenario.toml")
         phases = _phases(scenario, summary, float(traj["time_s"][-1]), float(traj["dt_s"]))
@@ -406,8 +411,9 @@ def _parse(
     except ValueError:
         what = f"line {line}: column '{column}' has {text!r}, expected a number"
         raise _fail(path, what) from None
-    if finite and isinstance(value, float) and math.isinf(value):
-        raise _fail(path, f"line {line}: column '{column}' is infinite")
+    # An empty optional cell reads as NaN; a written NaN or inf is refused (plots need numbers).
+    if finite and isinstance(value, float) and not math.isfinite(value) and text.strip():
+        raise _fail(path, f"line {line}: column '{column}' has {text!r}, expected a finite number")
     return value
 
 
@@ -419,6 +425,7 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     index = {uav: a for a, uav in enumerate(uavs)}
     records: dict[tuple[int, int], tuple[Any, ...]] = {}
     times: dict[int, float] = {}
+    lines: dict[int, int] = {}
     for line, row in _rows(path, _TRAJECTORY_COLUMNS):
         step = _parse(path, line, "step", row["step"], int)
         uav = row["uav"]
@@ -437,7 +444,11 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
         evaluations = _parse(path, line, "evaluations", row["evaluations"] or "0", int)
         is_solved = solved_text == "1"
         records[(step, index[uav])] = (*values, is_solved, labels, cost, solve_time, evaluations)
-        times.setdefault(step, _parse(path, line, "time_s", row["time_s"], float))
+        time = _parse(path, line, "time_s", row["time_s"], float)
+        if times.setdefault(step, time) != time:
+            what = f"has {time!r}, but line {lines[step]} gives step {step} {times[step]!r}"
+            raise _fail(path, f"line {line}: column 'time_s' {what}")
+        lines.setdefault(step, line)
     if not records:
         raise _fail(path, "has no data rows")
     steps = max(times) + 1
@@ -461,6 +472,10 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
         solve_time[step, a] = record[9] if record[6] else np.nan
         evaluations[step, a] = record[10]
     time_s = np.array([times[t] for t in range(steps)])
+    for t in range(1, steps):
+        if not time_s[t] > time_s[t - 1]:
+            what = f"step {t} has {time_s[t]!r}, not more than step {t - 1}'s {time_s[t - 1]!r}"
+            raise _fail(path, f"line {lines[t]}: column 'time_s': {what} (time must increase)")
     dt_s = float(np.median(np.diff(time_s))) if steps > 1 else 1.0
     return {
         "time_s": time_s,
@@ -478,8 +493,9 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     }
 
 
-def _read_per_step(path: Path, columns: tuple[str, ...], steps: int) -> dict[str, FloatArray]:
+def _read_per_step(path: Path, columns: tuple[str, ...], steps: int) -> dict[str, Any]:
     values: dict[int, list[float]] = {}
+    lines_of: dict[int, int] = {}
     for line, row in _rows(path, columns):
         step = _parse(path, line, "step", row["step"], int)
         if not 0 <= step < steps:
@@ -487,44 +503,55 @@ def _read_per_step(path: Path, columns: tuple[str, ...], steps: int) -> dict[str
         if step in values:
             raise _fail(path, f"line {line}: step {step} appears twice")
         values[step] = [_parse(path, line, c, row[c], float) for c in columns[1:]]
+        lines_of.setdefault(step, line)
     if len(values) != steps:
         raise _fail(path, f"expected {steps} rows (as trajectory.csv), found {len(values)}")
     table = np.array([values[t] for t in range(steps)])
-    return {column: table[:, k] for k, column in enumerate(columns[1:])}
+    result: dict[str, Any] = {column: table[:, k] for k, column in enumerate(columns[1:])}
+    result["lines"] = lines_of
+    return result
 
 
 def _read_links(path: Path, steps: int, uavs: set[str]) -> dict[str, Any]:
+    # A link is identified by its two UAVs, not by its name: names written by older versions
+    # could collide ("a-b" + "c" and "a" + "b-c" are both "a-b-c").
     names: list[str] = []
     pairs: list[tuple[str, str]] = []
-    values: dict[tuple[int, str], tuple[float, float, float]] = {}
+    values: dict[tuple[int, tuple[str, str]], tuple[float, float, float]] = {}
+    times: dict[int, float] = {}
+    lines: dict[int, int] = {}
     for line, row in _rows(path, _LINK_COLUMNS):
         step = _parse(path, line, "step", row["step"], int)
-        link = row["link"]
-        if link not in names:
-            if row["uav_i"] not in uavs or row["uav_j"] not in uavs:
-                raise _fail(path, f"line {line}: link {link!r} names a UAV not in scenario.toml")
-            names.append(link)
-            pairs.append((row["uav_i"], row["uav_j"]))
+        pair = (row["uav_i"], row["uav_j"])
+        if pair not in pairs:
+            if pair[0] not in uavs or pair[1] not in uavs:
+                raise _fail(path, f"line {line}: link {pair} names a UAV not in scenario.toml")
+            names.append(row["link"])
+            pairs.append(pair)
         if not 0 <= step < steps:
             raise _fail(path, f"line {line}: step {step} outside 0..{steps - 1} of trajectory.csv")
-        if (step, link) in values:
-            raise _fail(path, f"line {line}: step {step} of link {link} appears twice")
-        values[(step, link)] = (
+        if (step, pair) in values:
+            raise _fail(path, f"line {line}: step {step} of link {'-'.join(pair)} appears twice")
+        values[(step, pair)] = (
             _parse(path, line, "distance_m", row["distance_m"], float),
             _parse(path, line, "desired_distance_m", row["desired_distance_m"], float),
             _parse(path, line, "angle_error_rad", row["angle_error_rad"], float),
         )
+        times.setdefault(step, _parse(path, line, "time_s", row["time_s"], float))
+        lines.setdefault(step, line)
     if not names:
         raise _fail(path, "has no data rows")
     if len(values) != steps * len(names):
         raise _fail(path, f"expected {steps} steps × {len(names)} links rows, found {len(values)}")
-    table = np.array([[values[(t, link)] for link in names] for t in range(steps)])
+    table = np.array([[values[(t, pair)] for pair in pairs] for t in range(steps)])
     return {
         "names": tuple(names),
         "pairs": tuple(pairs),
         "distance": table[..., 0],
         "desired": table[..., 1],
         "angle": table[..., 2],
+        "time_s": np.array([times[t] for t in range(steps)]),
+        "lines": lines,
     }
 
 
