@@ -474,7 +474,8 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     time_s = np.array([times[t] for t in range(steps)])
     for t in range(1, steps):
         if not time_s[t] > time_s[t - 1]:
-            what = f"step {t} has {time_s[t]!r}, not more than step {t - 1}'s {time_s[t - 1]!r}"
+            now, before = float(time_s[t]), float(time_s[t - 1])
+            what = f"step {t} has {now!r}, not more than step {t - 1}'s {before!r}"
             raise _fail(path, f"line {lines[t]}: column 'time_s': {what} (time must increase)")
     dt_s = float(np.median(np.diff(time_s))) if steps > 1 else 1.0
     return {

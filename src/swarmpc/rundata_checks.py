@@ -64,8 +64,22 @@ def locate_toml(text: str, path: Sequence[Key]) -> str:
     The leading parts name tables (``[name]`` or, with an index ``k``, the ``k``-th
     ``[[name]]``); the last names the key of a ``key = value`` line.
     """
+    found_at = _locate_toml_tables(text, list(path))
+    if found_at:
+        return found_at
+    # Arrays of small tables may be written inline (`phase = [{name = ..., start_s = ...}]`):
+    # then take the k-th `key =` after the array's name.
+    names = [p for p in path if isinstance(p, str)]
+    index = next((p for p in path if isinstance(p, int)), 0)
+    start = re.compile(rf"^\s*{re.escape(names[0])}\s*=", re.MULTILINE).search(text)
+    if start is None or len(names) < 2:
+        return ""
+    matches = list(re.compile(rf"\b{re.escape(names[-1])}\s*=").finditer(text, start.start()))
+    return _line_column(text, matches[index].start()) if index < len(matches) else ""
+
+
+def _locate_toml_tables(text: str, parts: list[Key]) -> str:
     position = 0
-    parts = list(path)
     for i, part in enumerate(parts[:-1]):
         if isinstance(part, int):
             continue
@@ -246,6 +260,7 @@ def check_same_times(path: Path, times: Any, lines: dict[int, int], trajectory: 
     """Refuse a per-step file whose ``time_s`` column disagrees with ``trajectory.csv``."""
     for t in np.flatnonzero(~np.isclose(times, trajectory, rtol=1e-9, atol=1e-9))[:1]:
         where = f"line {lines[int(t)]}: " if int(t) in lines else ""
-        what = f"column 'time_s' has {times[t]!r} for step {t}, trajectory.csv {trajectory[t]!r}"
+        here, there = float(times[t]), float(trajectory[t])
+        what = f"column 'time_s' has {here!r} for step {t}, trajectory.csv {there!r}"
         what += " (are these files from the same run?)"
         raise SwarmpcError(f"{path.name}: {where}{what} (in {path.parent})")
