@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -294,3 +295,35 @@ def test_animate_replaces_a_gif_only_with_force(
     assert code == 0, err
     assert gif.read_bytes()[:4] == b"GIF8"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["anim.gif"]
+
+
+# --- reproduce folders are marked too -----------------------------------------------------------
+
+
+def test_reproduce_marks_its_folder_and_force_replaces_only_a_marked_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    reproduce = pytest.importorskip("swarmpc.reproduce")
+
+    def no_run(spec: Any, runs_dir: Path, overrides: object) -> tuple[str, float]:
+        return spec.label, 0.0
+
+    def report(folder: Path, *args: object, **kwargs: object) -> tuple[Path, Path]:
+        md, html = folder / "report.md", folder / "report.html"
+        md.write_text("# report")
+        html.write_text("<p>report</p>")
+        return md, html
+
+    # Only the folder handling is under test: no simulation, no figures.
+    monkeypatch.setattr(reproduce, "_run_one", no_run)
+    monkeypatch.setattr(reproduce, "_build_report", lambda *args: ([], "table"))
+    monkeypatch.setattr(reproduce, "write_report", report)
+    out = tmp_path / "results"
+    reproduce.reproduce(out, only=["example1"], jobs=1)
+    assert json.loads((out / MARKER).read_text())["kind"] == "reproduce"
+    reproduce.reproduce(out, force=True, only=["example1"], jobs=1)  # marked: replaced
+    assert is_swarmpc_output(out)
+    (out / MARKER).unlink()
+    with pytest.raises(SwarmpcError, match="not written by swarmpc"):
+        reproduce.reproduce(out, force=True, only=["example1"], jobs=1)
+    assert (out / "report.md").read_text() == "# report"

@@ -314,7 +314,10 @@ def check_target(target: str | os.PathLike[str], force: bool = False) -> None:
     if target.name in ("", ".", ".."):
         raise SwarmpcError(f"{what}: expected the path of a folder to create, not {target}")
     real = Path(os.path.realpath(target))
-    cwd = Path.cwd().resolve()
+    try:
+        cwd = Path.cwd().resolve()
+    except OSError:  # the working directory was removed: it cannot be replaced either
+        cwd = Path("/nonexistent-working-directory")
     if real == cwd or real in cwd.parents:
         raise SwarmpcError(f"{what} is the working directory or one of its parents; refused")
     if os.path.lexists(target):
