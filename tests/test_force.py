@@ -226,8 +226,26 @@ def test_a_run_whose_folder_appeared_meanwhile_exits_2_and_keeps_its_results_asi
     assert RunData.load(rescued[0]).steps == 2  # a readable run folder
 
 
+# Each process waits at its commit until both have reached theirs (bounded), so the two
+# commits really race; everything else is the real CLI in two real processes.
+_RACE = """
+import os, pathlib, sys, time
+from swarmpc import results
+from swarmpc.cli import main
+real_commit = results._commit
+def commit(*args):
+    pathlib.Path(f"ready-{os.getpid()}").touch()
+    deadline = time.monotonic() + 60
+    while len(list(pathlib.Path().glob("ready-*"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.005)
+    return real_commit(*args)
+results._commit = commit
+sys.exit(main(sys.argv[1:]))
+"""
+
+
 def test_two_concurrent_runs_into_one_folder_one_lands_the_other_exits_2(tmp_path: Path) -> None:
-    args = [sys.executable, "-m", "swarmpc", "-q", "run", SEED_NAME, "--out", "out", *QUICK]
+    args = [sys.executable, "-c", _RACE, "-q", "run", SEED_NAME, "--out", "out", *QUICK]
     env = {**os.environ, "PYTHONPATH": str(Path(sim.__file__).parents[1])}
     processes = [
         subprocess.Popen(
@@ -245,10 +263,12 @@ def test_two_concurrent_runs_into_one_folder_one_lands_the_other_exits_2(tmp_pat
                 p.communicate()
             pytest.fail("a run did not finish within 120 s")
         results.append((process.returncode, err.decode()))
+    assert len(list(tmp_path.glob("ready-*"))) == 2, results  # both reached the commit
     codes = sorted(code for code, _ in results)
     assert codes == [0, 2], results
     loser = next(err for code, err in results if code == 2)
-    assert "out" in loser and "Traceback" not in loser
+    assert "output folder out was created by another process" in loser, loser
+    assert "saved to out.rescued-" in loser and "Traceback" not in loser
     assert is_swarmpc_output(tmp_path / "out")
     assert RunData.load(tmp_path / "out").steps == 2
     assert not [p for p in tmp_path.iterdir() if ".tmp-" in p.name or ".old-" in p.name]

@@ -62,7 +62,7 @@ def save_rescue(
                     reference=log_.reference,
                     reference_heading=log_.reference_heading,
                 )
-            log.warning("saved the finished run to %s", folder)
+            log.info("saved the finished run to %s", folder)
             return folder, ""
         except Exception as error:  # a rescue must not hide the original error
             reason = getattr(error, "strerror", None) or str(error)
