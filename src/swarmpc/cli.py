@@ -381,4 +381,19 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def entry_point() -> None:
     """Console-script entry point."""
-    sys.exit(main())
+    code = main()
+    if threading.current_thread() is threading.main_thread():
+        # Everything is done and reported: a signal while the interpreter shuts down must not
+        # turn a finished command into a traceback or a kill by signal.
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+    if code in (EXIT_INTERRUPTED, EXIT_TERMINATED):
+        # Everything was cleaned up on the way out of `main`. An interrupt that landed inside
+        # a compiler callback can leave the interpreter's shutdown to crash (seen: SIGSEGV or
+        # death by SIGINT after `reproduce` was interrupted), so the exit code would lie.
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(OSError, ValueError):
+                stream.flush()
+        logging.shutdown()
+        os._exit(code)
+    sys.exit(code)
