@@ -335,7 +335,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 return COMMANDS[args.command](args)
             with interrupts.flag_signals():
                 code = COMMANDS[args.command](args)
-                interrupts.check()
+                _check_interrupt("the command had finished: its output is complete")
                 return code
     except SwarmpcError as exc:
         print(_short(f"error: {exc}"), file=sys.stderr)
