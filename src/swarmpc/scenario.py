@@ -293,7 +293,9 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
     Raises
     ------
     ScenarioError
-        If the file is missing, not UTF-8 or not TOML (naming the file and line), or invalid.
+        If the file is missing, not a regular file (a folder, a FIFO, a device), larger than
+        :data:`MAX_SCENARIO_BYTES`, not UTF-8 or not TOML (naming the file and line), or
+        invalid.
     """
     path = Path(path)
     try:
