@@ -18,17 +18,17 @@ from typing import Any
 import pytest
 
 from conftest_runs import make_fake_run
-from swarmpc import sim
 from swarmpc.cli import main
 from swarmpc.errors import SwarmpcError
-from swarmpc.results import (
+from swarmpc.io.read import RunData
+from swarmpc.io.write import (
     MARKER,
     atomic_folder,
     check_target,
     is_swarmpc_output,
     write_marker,
 )
-from swarmpc.rundata import RunData
+from swarmpc.sim import loop as sim
 
 SEED_NAME = "example1-circle-cgwo-v1"
 QUICK = ("--set", "simulation.steps=2", "--no-figures")
@@ -230,7 +230,7 @@ def test_a_run_whose_folder_appeared_meanwhile_exits_2_and_keeps_its_results_asi
 # commits really race; everything else is the real CLI in two real processes.
 _RACE = """
 import os, pathlib, sys, time
-from swarmpc import results
+from swarmpc.io import write as results
 from swarmpc.cli import main
 real_commit = results._commit
 def commit(*args):
@@ -323,7 +323,7 @@ def test_animate_replaces_a_gif_only_with_force(
 def test_reproduce_marks_its_folder_and_force_replaces_only_a_marked_one(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    reproduce = pytest.importorskip("swarmpc.reproduce")
+    reproduce = pytest.importorskip("swarmpc.report.reproduce")
 
     def no_run(spec: Any, runs_dir: Path, overrides: object) -> tuple[str, float]:
         return spec.label, 0.0

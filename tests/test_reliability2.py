@@ -29,15 +29,17 @@ import pytest
 import tomli_w
 
 from conftest_runs import make_fake_run
-from swarmpc import plots, results, sim
-from swarmpc.agent import Agent
-from swarmpc.build import build_setup
-from swarmpc.catalog import shipped_scenarios
 from swarmpc.cli import main
-from swarmpc.rundata import RunData
-from swarmpc.scenario import parse_scenario
-from swarmpc.scenario_schema import MAX_WEIGHT, MIN_SCALE_M, MIN_SCALE_RAD
-from swarmpc.sim import exchange
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.config.load import parse_scenario
+from swarmpc.config.schema import MAX_WEIGHT, MIN_SCALE_M, MIN_SCALE_RAD
+from swarmpc.control.agent import Agent
+from swarmpc.io import write as results
+from swarmpc.io.read import RunData
+from swarmpc.sim import loop as sim
+from swarmpc.sim.build import build_setup
+from swarmpc.sim.loop import exchange
+from swarmpc.viz import figures as plots
 
 SEED_NAME = "example1-circle-cgwo-v1"
 SEED_PATH = shipped_scenarios()[SEED_NAME]

@@ -3,7 +3,7 @@
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
 traceback); Ctrl-C exits with 130 and SIGTERM with 143 after one line. An interrupted run leaves
-its output folder complete or absent (see :func:`swarmpc.results.atomic_folder`).
+its output folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from . import __version__, interrupts
-from .errors import SwarmpcError
+from swarmpc import __version__, interrupts
+from swarmpc.errors import SwarmpcError
 
 __all__ = ["entry_point", "main"]
 
@@ -166,16 +166,16 @@ def _progress(enabled: bool, total: int, desc: str) -> Any:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .catalog import resolve_scenario_path
-    from .results import check_target, run_summary, write_run
-    from .scenario import load_scenario
-    from .sim import simulate
-    from .summary_text import format_summary
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.summary_text import format_summary
+    from swarmpc.io.write import check_target, run_summary, write_run
+    from swarmpc.sim.loop import simulate
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     check_target(args.out, args.force)  # before simulating, not after
     if args.threads is not None:
-        from .kernels import set_kernel_threads
+        from swarmpc.cost.kernel import set_kernel_threads
 
         set_kernel_threads(args.threads)
     bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
@@ -208,12 +208,12 @@ def _check_interrupt(outcome: str) -> None:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .catalog import resolve_scenario_path
-    from .scenario import dump_scenario, load_scenario
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     if args.out is not None:
-        from .results import check_target
+        from swarmpc.io.write import check_target
 
         check_target(args.out, args.force)
     sys.stdout.write(dump_scenario(scenario))
@@ -221,8 +221,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from .catalog import shipped_scenarios
-    from .scenario import load_scenario
+    from swarmpc.config.catalog import shipped_scenarios
+    from swarmpc.config.load import load_scenario
 
     for name, path in shipped_scenarios().items():
         print(f"{name:40s} {load_scenario(path).description}")
@@ -230,8 +230,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plots import save_run_figures
-    from .rundata import RunData
+    from swarmpc.io.read import RunData
+    from swarmpc.viz.figures import save_run_figures
 
     run = RunData.load(args.folder)
     _check_interrupt("nothing was written")
@@ -246,8 +246,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import write_animation
-    from .rundata import RunData
+    from swarmpc.io.read import RunData
+    from swarmpc.viz.animate import write_animation
 
     out = args.out or args.folder / "formation.gif"
     write_animation(RunData.load(args.folder), out, fps=args.fps, force=args.force)
@@ -257,7 +257,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from swarmpc.report.reproduce import reproduce
 
     t0 = time.perf_counter()
     report = reproduce(

@@ -8,7 +8,7 @@ optionally, ``figures/``.
 
 ``--force`` replaces only a folder that carries the marker (:func:`is_swarmpc_output`), and
 the commit never replaces a folder that appeared meanwhile (:func:`check_target`,
-:mod:`swarmpc.noreplace`). A run whose folder cannot be written is saved elsewhere and the
+:mod:`swarmpc.io.noreplace`). A run whose folder cannot be written is saved elsewhere and the
 error says where (:func:`write_run`).
 """
 
@@ -28,12 +28,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
-from . import __version__, interrupts
-from .errors import SwarmpcError
-from .metrics import Series, compute_series, summarise
-from .noreplace import rename_noreplace
-from .scenario import dump_scenario
-from .sim import SimulationLog
+from swarmpc import __version__, interrupts
+from swarmpc.config.load import dump_scenario
+from swarmpc.errors import SwarmpcError
+from swarmpc.io.metrics import Series, compute_series, summarise
+from swarmpc.io.noreplace import rename_noreplace
+from swarmpc.sim.loop import SimulationLog
 
 __all__ = [
     "MARKER",
@@ -350,7 +350,7 @@ def atomic_folder(
     is replaced (:func:`check_target`): the old folder is moved aside, the new one renamed
     into place and only then the old one deleted, so at every moment ``target`` is either the
     old complete folder or the new complete one. The final rename never replaces anything
-    (:func:`swarmpc.noreplace.rename_noreplace`): a ``target`` that appeared while the block
+    (:func:`swarmpc.io.noreplace.rename_noreplace`): a ``target`` that appeared while the block
     ran is kept and the commit fails. Signals are deferred during the commit and clean-up.
 
     Parameters
@@ -436,7 +436,7 @@ def write_run(
     """Write the run folder ``out`` atomically and return its path.
 
     ``figure_writer(folder)`` draws the figures into ``folder/figures``; by default
-    :func:`swarmpc.plots.save_run_figures` is used when ``figures`` is true. Between files
+    :func:`swarmpc.viz.figures.save_run_figures` is used when ``figures`` is true. Between files
     :func:`swarmpc.interrupts.check` is called, so a recorded signal stops the writing there.
 
     Raises
@@ -458,15 +458,15 @@ def write_run(
             interrupts.check()
             if figures:
                 if figure_writer is None:
-                    from .plots import save_run_figures
-                    from .rundata import RunData
+                    from swarmpc.io.read import RunData
+                    from swarmpc.viz.figures import save_run_figures
 
                     save_run_figures(RunData.load(tmp), tmp)
                 else:
                     figure_writer(tmp)
             interrupts.check()
     except Exception as error:
-        from .rescue import save_rescue
+        from swarmpc.io.rescue import save_rescue
 
         rescue = save_rescue(log_, files, out)
         where = (

@@ -2,10 +2,10 @@
 
 A run folder can be edited by hand or assembled from two runs (a ``scenario.toml`` copied from
 another scenario). :func:`check_scenario` and :func:`check_summary` verify what the readers of
-:class:`swarmpc.rundata.RunData` use, before any figure is drawn, so that ``swarmpc plot`` and
+:class:`swarmpc.io.read.RunData` use, before any figure is drawn, so that ``swarmpc plot`` and
 ``swarmpc animate`` exit with an input error naming the file, the key and, where it can be
 found in the text, its line and column, instead of a traceback or a silently wrong figure.
-CSV files are checked by :mod:`swarmpc.rundata` itself (line and column of each cell).
+CSV files are checked by :mod:`swarmpc.io.read` itself (line and column of each cell).
 """
 
 from __future__ import annotations

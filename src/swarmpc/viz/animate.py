@@ -13,16 +13,16 @@ from matplotlib.patches import Circle
 
 from swarmpc import interrupts
 from swarmpc.errors import SwarmpcError
-from swarmpc.noreplace import rename_noreplace
-from swarmpc.plots_common import (
+from swarmpc.io.noreplace import rename_noreplace
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import (
     REFERENCE_STYLE,
     ZONE_COLOUR,
     proxy_line,
     temporary_sibling,
     uav_colour,
 )
-from swarmpc.plots_run import track_bounds_km, track_panel_size_in
-from swarmpc.rundata import RunData
+from swarmpc.viz.run import track_bounds_km, track_panel_size_in
 
 __all__ = ["check_gif_target", "frame_steps", "write_animation"]
 

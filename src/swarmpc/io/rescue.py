@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .scenario import dump_scenario
-from .sim import SimulationLog
+from swarmpc.config.load import dump_scenario
+from swarmpc.sim.loop import SimulationLog
 
 __all__ = ["save_rescue"]
 
@@ -44,7 +44,7 @@ def save_rescue(
             if files is not None:
                 for name, text in files.items():
                     (folder / name).write_text(text, encoding="utf-8")
-                from .results import write_marker
+                from swarmpc.io.write import write_marker
 
                 write_marker(folder, "run")
             else:

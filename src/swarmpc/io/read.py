@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmpc.errors import SwarmpcError
-from swarmpc.rundata_checks import check_same_times, check_scenario, check_summary
+from swarmpc.io.read_checks import check_same_times, check_scenario, check_summary
 
 __all__ = ["Phase", "RunData", "Zone"]
 
