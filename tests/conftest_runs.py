@@ -164,6 +164,12 @@ def make_fake_run(
             for t in range(steps)
             for a, name in enumerate(names)
         ),
+        # The final state (step T), as swarmpc writes it: inputs and solve columns empty.
+        [[steps, f"{steps * DT_S:.3f}", name,
+          f"{positions[-1, a, 0] + DT_S * velocity[-1, a, 0]:.3f}",
+          f"{positions[-1, a, 1] + DT_S * velocity[-1, a, 1]:.3f}",
+          f"{heading[-1, a]:.6f}", f"{speed[-1, a]:.4f}", "", "", "", "", "", "", ""]
+         for a, name in enumerate(names)],
     )  # fmt: skip
     _write_csv(
         folder / "reference.csv",
@@ -323,8 +329,10 @@ def _solve_summary(
     }
 
 
-def _write_csv(path: Path, header: list[str], rows: Any) -> None:
+def _write_csv(path: Path, header: list[str], rows: Any, *more_rows: Any) -> None:
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
         writer.writerows(rows)
+        for extra in more_rows:
+            writer.writerows(extra)

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from swarmpc import scenario as scenario_module
 from swarmpc.errors import ScenarioError
 from swarmpc.optimizers import registry
 from swarmpc.rules import RuleError
@@ -560,7 +561,8 @@ def test_top_level_must_be_a_table():
 
 def test_long_unknown_key_lists_are_shortened():
     error = fails(edited(_set("colour", "red")), "colour", "a key of the top level")
-    assert "... (5 more)" in str(error)
+    # Ten keys are listed, then the count of the others.
+    assert str(error).endswith(f"... ({len(scenario_module._TOP_KEYS) - 10} more)")
 
 
 def test_errors_carry_the_source_as_a_note():
@@ -766,3 +768,37 @@ def test_file_errors_name_the_file(tmp_path):
         load_scenario(path)
     assert info.value.field == "simulation.dt_s"
     assert f"in scenario {path}" in info.value.__notes__
+
+
+# --- [metrics] ---------------------------------------------------------------------------------
+
+
+def test_metrics_table_defaults_to_the_papers_convergence_tolerance():
+    assert parse_scenario(minimal()).metrics.convergence_m == 6.0
+    scenario = parse_scenario(edited(_set("metrics.convergence_m", 2.5)))
+    assert scenario.metrics.convergence_m == 2.5
+    assert parse_scenario(tomllib.loads(dump_scenario(scenario))) == scenario
+
+
+@pytest.mark.parametrize("value", [0, -1.0, "six", math.inf])
+def test_metrics_convergence_must_be_a_positive_number(value):
+    fails(edited(_set("metrics.convergence_m", value)), "metrics.convergence_m", "> 0")
+
+
+def test_metrics_unknown_key_is_an_error():
+    fails(edited(_set("metrics.converge_m", 3.0)), "metrics.converge_m", "convergence_m")
+
+
+def test_convergence_does_not_follow_the_trigger_threshold():
+    from swarmpc.results import run_summary
+    from swarmpc.sim import simulate
+
+    base = edited(_set("simulation.steps", 6))
+    moved = copy.deepcopy(base)
+    moved["trigger"] = {"tracking_m": 1000.0}
+    wide = copy.deepcopy(base)
+    wide["metrics"] = {"convergence_m": 1.0e5}
+    summaries = [run_summary(simulate(parse_scenario(d)))["tracking"] for d in (base, moved, wide)]
+    assert summaries[0]["threshold_m"] == summaries[1]["threshold_m"] == 6.0
+    assert summaries[0]["convergence_time_s"] == summaries[1]["convergence_time_s"]
+    assert summaries[2]["threshold_m"] == 1.0e5 and summaries[2]["convergence_time_s"] == 0.0

@@ -120,7 +120,9 @@ def summarise(
     """
     dt = scenario.simulation.dt_s
     steps = controls.shape[0]
-    eps_p = scenario.trigger.tracking_m
+    # Convergence has its own tolerance ([metrics] convergence_m), so that changing a trigger
+    # threshold never changes the reported convergence.
+    eps_p = scenario.metrics.convergence_m
     quarter = _quarter(steps)
     labels = [label for label, _ in CONDITIONS]
 

@@ -106,6 +106,11 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),
             ]
+    # The final state (after the last input): step T, inputs and solve columns empty.
+    t = log_.steps
+    for k, name in enumerate(log_.names):
+        z = log_.states[t, k]
+        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), "", "", "", "", "", "", ""]
 
 
 def run_files(log_: SimulationLog) -> dict[str, str]:
@@ -247,7 +252,10 @@ def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
     """
     target = Path(target)
     if target.exists() and not force:
-        raise SwarmpcError(f"output folder {target} exists; pass --force to replace it")
+        raise SwarmpcError(
+            f"output folder {target} exists; pass force=True to replace it "
+            "(--force on the command line)"
+        )
     tmp: Path | None = None
     try:
         # Created with signals deferred, so that once the folder exists `tmp` names it and

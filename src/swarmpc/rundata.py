@@ -89,6 +89,10 @@ class RunData:
         Time of each step, ``(T,)``, s.
     positions
         UAV positions at the start of each step, ``(T, A, 2)``, m.
+    final_positions, final_heading, final_speed
+        State after the last input (``trajectory.csv``'s step-T rows): ``(A, 2)`` m,
+        ``(A,)`` rad, ``(A,)`` m/s. A folder written before that row existed gives the
+        step T-1 state here.
     heading, speed
         Yaw angle ``(T, A)`` rad (as written, not unwrapped) and speed ``(T, A)`` m/s.
     accel, yaw_rate
@@ -136,6 +140,9 @@ class RunData:
     dt_s: float
     time_s: FloatArray
     positions: FloatArray
+    final_positions: FloatArray
+    final_heading: FloatArray
+    final_speed: FloatArray
     heading: FloatArray
     speed: FloatArray
     accel: FloatArray
@@ -171,6 +178,11 @@ class RunData:
     def steps(self) -> int:
         """Number of simulation steps T."""
         return int(self.time_s.shape[0])
+
+    @property
+    def track(self) -> FloatArray:
+        """Positions of every step and the final state, ``(T+1, A, 2)``, m (for ground tracks)."""
+        return np.concatenate([self.positions, self.final_positions[None]])
 
     @property
     def algorithm(self) -> str:
@@ -256,6 +268,9 @@ class RunData:
             dt_s=float(traj["dt_s"]),
             time_s=_frozen(traj["time_s"]),
             positions=_frozen(traj["positions"]),
+            final_positions=_frozen(traj["final"][:, 0:2]),
+            final_heading=_frozen(traj["final"][:, 2]),
+            final_speed=_frozen(traj["final"][:, 3]),
             heading=_frozen(traj["heading"]),
             speed=_frozen(traj["speed"]),
             accel=_frozen(traj["accel"]),
@@ -419,11 +434,19 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     index = {uav: a for a, uav in enumerate(uavs)}
     records: dict[tuple[int, int], tuple[Any, ...]] = {}
     times: dict[int, float] = {}
+    # Final-state rows (step T, after the last input) have empty input and solve columns.
+    final: dict[int, tuple[int, list[float]]] = {}
     for line, row in _rows(path, _TRAJECTORY_COLUMNS):
         step = _parse(path, line, "step", row["step"], int)
         uav = row["uav"]
         if uav not in index:
             raise _fail(path, f"line {line}: UAV {uav!r} is not in scenario.toml ({uavs})")
+        if row["solved"].strip() == "" and row["accel_mps2"].strip() == "":
+            if index[uav] in final:
+                raise _fail(path, f"line {line}: a second final-state row of {uav}")
+            state = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:7]]
+            final[index[uav]] = (step, state)
+            continue
         if (step, index[uav]) in records:
             raise _fail(path, f"line {line}: step {step} of {uav} appears twice")
         values = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:9]]
@@ -447,6 +470,10 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
             f"expected one row per step 0..{steps - 1} and UAV ({steps * len(uavs)} rows), "
             f"found {len(records)}",
         )
+    if final and (
+        len(final) != len(uavs) or {step for step, _ in final.values()} != {steps}
+    ):
+        raise _fail(path, f"expected one final-state row per UAV at step {steps}")
     numbers = np.empty((steps, len(uavs), 6))
     solved = np.zeros((steps, len(uavs)), dtype=bool)
     cost = np.full((steps, len(uavs)), np.nan)
@@ -462,9 +489,14 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
         evaluations[step, a] = record[10]
     time_s = np.array([times[t] for t in range(steps)])
     dt_s = float(np.median(np.diff(time_s))) if steps > 1 else 1.0
+    if final:
+        last_state = np.array([final[a][1] for a in range(len(uavs))])
+    else:  # written before the final row existed: the last recorded state stands in
+        last_state = numbers[-1, :, 0:4].copy()
     return {
         "time_s": time_s,
         "dt_s": dt_s,
+        "final": last_state,
         "positions": numbers[..., 0:2],
         "heading": numbers[..., 2],
         "speed": numbers[..., 3],

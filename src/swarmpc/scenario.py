@@ -37,6 +37,7 @@ from swarmpc.scenario_schema import (
     FormationConfig,
     LimitsConfig,
     LineReferenceConfig,
+    MetricsConfig,
     MPCConfig,
     NoFlyZoneConfig,
     PhaseConfig,
@@ -65,6 +66,7 @@ __all__ = [
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "MetricsConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
@@ -93,7 +95,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase",
+    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "metrics",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -216,6 +218,7 @@ def _parse(data: Any) -> Scenario:
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
         notes=tuple(notes),
+        metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
     )
 
 
@@ -332,6 +335,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["trigger"] = _plain(s.trigger)
     if s.phases:
         data["phase"] = _plain(s.phases)
+    data["metrics"] = _plain(s.metrics)
     return data
 
 

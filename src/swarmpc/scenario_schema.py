@@ -32,6 +32,7 @@ __all__ = [
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "MetricsConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
@@ -649,6 +650,20 @@ class TriggerConfig(_Table):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class MetricsConfig(_Table):
+    """``[metrics]``: how the summary judges a run (never changes the control).
+
+    ``convergence_m``: the centre error (m) below which the formation counts as converged;
+    the convergence time is the time after which the error stays at or below it. Independent
+    of the trigger thresholds; the default 6 m is the paper's ε_p.
+    """
+
+    _where = "metrics"
+    _checks = _checked(convergence_m=_float(gt=0))
+    convergence_m: float = 6.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PhaseConfig(_Table):
     """One ``[[phase]]``: a ``name`` and the time ``start_s`` (s) it starts at."""
 
@@ -686,6 +701,7 @@ class Scenario(_Table):
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
     notes: tuple[str, ...] = ()
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
     def _validate(self) -> None:
         for name in ("uavs", "no_fly_zones", "phases", "notes"):
@@ -740,6 +756,7 @@ _PARTS: dict[str, type | tuple[type]] = {
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
     "notes": (str,),
+    "metrics": MetricsConfig,
 }
 
 
