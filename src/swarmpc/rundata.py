@@ -470,9 +470,7 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
             f"expected one row per step 0..{steps - 1} and UAV ({steps * len(uavs)} rows), "
             f"found {len(records)}",
         )
-    if final and (
-        len(final) != len(uavs) or {step for step, _ in final.values()} != {steps}
-    ):
+    if final and (len(final) != len(uavs) or {step for step, _ in final.values()} != {steps}):
         raise _fail(path, f"expected one final-state row per UAV at step {steps}")
     numbers = np.empty((steps, len(uavs), 6))
     solved = np.zeros((steps, len(uavs)), dtype=bool)
