@@ -154,14 +154,18 @@ def test_unknown_uav_in_trajectory(tmp_path: Path) -> None:
 
 Maker = Callable[..., Figure]
 SINGLE_AXES: list[Maker] = [
-    plots.plot_ground_tracks,
     plots.plot_centre_error,
     plots.plot_distances,
     plots.plot_angles,
     plots.plot_cost,
     plots.plot_zone_clearance,
 ]
-MULTI_AXES: list[Maker] = [plots.plot_states, plots.plot_triggers, plots.plot_phase_solves]
+MULTI_AXES: list[Maker] = [
+    plots.plot_ground_tracks,
+    plots.plot_states,
+    plots.plot_triggers,
+    plots.plot_phase_solves,
+]
 COMPARISONS: list[Maker] = [
     plots.plot_ground_tracks_comparison,
     plots.plot_centre_error_comparison,

@@ -3,13 +3,50 @@
 The method follows Wang, Zhang, Cai, Zhao and Wu, "Multi-UAV coordination control by chaotic
 grey wolf optimization based distributed MPC with event-triggered strategy", Chinese Journal of
 Aeronautics 33(11), 2020.
+
+The entry points of the Python API are importable from the package itself::
+
+    from swarmpc import RunData, load_scenario, run_summary, simulate, write_run
+
+They are imported on first use (module ``__getattr__``), so ``import swarmpc`` stays cheap.
 """
 
+from __future__ import annotations
+
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
+from typing import TYPE_CHECKING, Any
 
 try:
     __version__ = version("swarmpc")
 except PackageNotFoundError:  # running from a source tree that was not installed
     __version__ = "0.0.0+unknown"
 
-__all__ = ["__version__"]
+if TYPE_CHECKING:
+    from swarmpc.results import run_summary, write_run
+    from swarmpc.rundata import RunData
+    from swarmpc.scenario import load_scenario
+    from swarmpc.sim import simulate
+
+# Exported name -> module that defines it.
+_LAZY = {
+    "load_scenario": "swarmpc.scenario",
+    "simulate": "swarmpc.sim",
+    "write_run": "swarmpc.results",
+    "run_summary": "swarmpc.results",
+    "RunData": "swarmpc.rundata",
+}
+
+__all__ = ["RunData", "__version__", "load_scenario", "run_summary", "simulate", "write_run"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(import_module(_LAZY[name]), name)
+        globals()[name] = value  # later look-ups skip this function
+        return value
+    raise AttributeError(f"module 'swarmpc' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

@@ -1,4 +1,8 @@
-"""Animated GIF of a run: the formation flying along its reference, with trails and zones."""
+"""Animation of a run (GIF, or MP4 through ffmpeg): the formation flying, trails and zones.
+
+The view shows the whole track, or (``follow``) a window centred on the formation centre that
+moves with it, for a formation that is a dot on its long track.
+"""
 
 from __future__ import annotations
 
@@ -7,10 +11,11 @@ import os
 from pathlib import Path
 
 import numpy as np
-from matplotlib.animation import PillowWriter
+from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from swarmpc.errors import SwarmpcError
 from swarmpc.plots_common import (
     REFERENCE_STYLE,
     ZONE_COLOUR,
@@ -18,20 +23,58 @@ from swarmpc.plots_common import (
     temporary_sibling,
     uav_colour,
 )
+from swarmpc.plots_many import is_many
 from swarmpc.plots_run import track_bounds_km, track_panel_size_in
 from swarmpc.rundata import RunData
 
-__all__ = ["frame_steps", "write_animation"]
+__all__ = ["MAX_FPS", "check_animation_path", "frame_steps", "write_animation"]
 
 _log = logging.getLogger(__name__)
 
+#: Largest frame rate accepted (GIF viewers ignore faster rates, MP4 players need a sane one).
+MAX_FPS = 60
+_FORMATS = (".gif", ".mp4")
+
+
+def check_animation_path(path: str | Path) -> Path:
+    """Check that ``path`` can be written before anything is drawn; return it as a Path.
+
+    Raises
+    ------
+    SwarmpcError
+        If the suffix is neither ``.gif`` nor ``.mp4``, or it is ``.mp4`` and no ``ffmpeg``
+        is on PATH (matplotlib writes MP4 through it).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in _FORMATS:
+        raise SwarmpcError(
+            f"--out {path}: expected a file ending in .gif or .mp4, got {suffix or 'no suffix'!r}"
+        )
+    if suffix == ".mp4" and not FFMpegWriter.isAvailable():
+        raise SwarmpcError(
+            f"--out {path}: writing MP4 needs ffmpeg on PATH, and there is none; install "
+            "ffmpeg (e.g. apt-get install ffmpeg) or write a .gif"
+        )
+    return path
+
 
 def frame_steps(run: RunData, max_frames: int) -> list[int]:
-    """Steps shown as frames: all of them, or ``max_frames`` spread evenly (last included)."""
+    """Steps shown as frames, 0..T (T is the final state): all, or ``max_frames`` spread evenly.
+
+    The first and the last (final state) are always included.
+    """
     if max_frames < 1:
         raise ValueError(f"max_frames must be ≥ 1, got {max_frames}")
-    count = min(run.steps, max_frames)
-    return sorted(set(np.linspace(0, run.steps - 1, count).round().astype(int).tolist()))
+    count = min(run.steps + 1, max_frames)
+    return sorted(set(np.linspace(0, run.steps, count).round().astype(int).tolist()))
+
+
+def _follow_half_m(run: RunData) -> float:
+    """Half the side of the window that follows the formation, m: its widest spread, plus room."""
+    track = run.track
+    spread = np.abs(track - track.mean(axis=1, keepdims=True)).max()
+    return 1.4 * max(float(spread), 100.0)
 
 
 def write_animation(
@@ -41,85 +84,136 @@ def write_animation(
     max_frames: int = 200,
     trail_s: float | None = None,
     dpi: int = 80,
+    follow: bool = False,
 ) -> Path:
-    """Write a GIF of the formation flying: tracks so far, links, reference and no-fly zones.
+    """Write a GIF or MP4 of the formation flying: tracks so far, links, reference, zones.
 
     Parameters
     ----------
     run
         The run.
     path
-        Output file; should end in ``.gif``. Written atomically (temporary file, then rename).
+        Output file ending in ``.gif`` or ``.mp4`` (MP4 needs ffmpeg on PATH, see
+        :func:`check_animation_path`). Written atomically (temporary file, then rename).
     fps
-        Frames per second of the GIF.
+        Frames per second, 1 to :data:`MAX_FPS`.
     max_frames
-        Upper bound on the number of frames; steps are sub-sampled evenly to meet it.
+        Upper bound on the number of frames; steps are sub-sampled evenly to meet it. The last
+        frame is the final state.
     trail_s
         Length of the trail behind each UAV, s; ``None`` draws the whole track so far.
     dpi
         Resolution of the frames.
+    follow
+        A square view centred on the formation centre that moves with it (in metres from the
+        centre), instead of the whole track.
 
     Returns
     -------
     Path
         ``path``.
+
+    Raises
+    ------
+    SwarmpcError
+        For an unusable ``path`` or an ``fps`` outside 1..MAX_FPS, before anything is drawn.
     """
-    path = Path(path)
+    path = check_animation_path(path)
+    if isinstance(fps, bool) or not isinstance(fps, int) or not 1 <= fps <= MAX_FPS:
+        raise SwarmpcError(f"fps: got {fps!r}, expected an integer from 1 to {MAX_FPS}")
     steps = frame_steps(run, max_frames)
+    track = run.track  # (T+1, A, 2): every step and the final state
     km = 1e-3
+    many = is_many(len(run.uavs))
     # A fixed layout (margins in inches) keeps the axes still from frame to frame.
-    width, height = track_panel_size_in(run, longest_in=6.0)
-    left, bottom, top, right = 0.75, 0.6, 0.4, 1.5
-    fig_width, fig_height = width + left + right, height + bottom + top
+    width, height = (5.0, 5.0) if follow else track_panel_size_in(run, longest_in=6.0)
+    left, bottom, top, right = 0.75, 0.6, 0.4, 0.3 if many else 1.5
+    # Whole pixels in even numbers: the H.264 encoder needs even frame sizes.
+    fig_width = 2 * np.ceil((width + left + right) * dpi / 2) / dpi
+    fig_height = 2 * np.ceil((height + bottom + top) * dpi / 2) / dpi
     fig = Figure(figsize=(fig_width, fig_height))
     ax = fig.add_axes((left / fig_width, bottom / fig_height, width / fig_width,
                        height / fig_height))  # fmt: skip
+    scale = 1.0 if follow else km  # follow: metres from the centre; else km in the world
+    origin = np.zeros(2)
+    zone_patches = []
     for zone in run.zones:
-        ax.add_patch(Circle(tuple(zone.centre * km), zone.radius * km, facecolor=ZONE_COLOUR,
-                            alpha=0.35, edgecolor=ZONE_COLOUR))  # fmt: skip
-        ax.add_patch(Circle(tuple(zone.centre * km), zone.safe_radius * km, fill=False,
-                            edgecolor=ZONE_COLOUR, linestyle=":"))  # fmt: skip
-    ax.plot(run.reference[:, 0] * km, run.reference[:, 1] * km, alpha=0.6, **REFERENCE_STYLE)
+        inner = Circle(tuple(zone.centre * scale), zone.radius * scale, facecolor=ZONE_COLOUR,
+                       alpha=0.35, edgecolor=ZONE_COLOUR)  # fmt: skip
+        outer = Circle(tuple(zone.centre * scale), zone.safe_radius * scale, fill=False,
+                       edgecolor=ZONE_COLOUR, linestyle=":")  # fmt: skip
+        ax.add_patch(inner)
+        ax.add_patch(outer)
+        zone_patches.append((zone, inner, outer))
+    (reference_line,) = ax.plot(run.reference[:, 0] * scale, run.reference[:, 1] * scale,
+                                alpha=0.6, **REFERENCE_STYLE)  # fmt: skip
     (reference_dot,) = ax.plot([], [], marker="x", color="0.2", linestyle="none", markersize=7)
     index = {uav: a for a, uav in enumerate(run.uavs)}
     link_lines = [ax.plot([], [], color="0.4", linewidth=1.0)[0] for _ in run.link_pairs]
-    trails = [ax.plot([], [], color=uav_colour(a), linewidth=1.4)[0] for a in range(len(run.uavs))]
-    heads = [ax.plot([], [], color=uav_colour(a), marker="o", markersize=6)[0]
+    trails = [ax.plot([], [], color=uav_colour(a), linewidth=0.8 if many else 1.4)[0]
+              for a in range(len(run.uavs))]  # fmt: skip
+    heads = [ax.plot([], [], color=uav_colour(a), marker="o", markersize=3 if many else 6)[0]
              for a in range(len(run.uavs))]  # fmt: skip
-    low, high = track_bounds_km(run)
-    margin = 0.05 * float(np.max(high - low))
-    ax.set_xlim(low[0] - margin, high[0] + margin)
-    ax.set_ylim(low[1] - margin, high[1] + margin)
+    if follow:
+        half = _follow_half_m(run)
+        ax.set_xlim(-half, half)
+        ax.set_ylim(-half, half)
+        ax.set_xlabel("east of the formation centre (m)")
+        ax.set_ylabel("north of the formation centre (m)")
+    else:
+        low, high = track_bounds_km(run)
+        margin = 0.05 * float(np.max(high - low))
+        ax.set_xlim(low[0] - margin, high[0] + margin)
+        ax.set_ylim(low[1] - margin, high[1] + margin)
+        ax.set_xlabel("x (km)")
+        ax.set_ylabel("y (km)")
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x (km)")
-    ax.set_ylabel("y (km)")
     ax.grid(True, alpha=0.3)
-    handles = [proxy_line(color=uav_colour(a), marker="o", label=uav)
-               for a, uav in enumerate(run.uavs)]  # fmt: skip
-    handles.append(proxy_line(color="0.2", marker="x", linestyle="none", label="reference now"))
-    fig.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
-               bbox_to_anchor=((left + width + 0.1) / fig_width, 1 - top / fig_height))  # fmt: skip
-    title = ax.set_title(f"{run.name}   t = {run.time_s[0]:.1f} s")
+    if not many:
+        handles = [proxy_line(color=uav_colour(a), marker="o", label=uav)
+                   for a, uav in enumerate(run.uavs)]  # fmt: skip
+        handles.append(proxy_line(color="0.2", marker="x", linestyle="none",
+                                  label="reference now"))  # fmt: skip
+        anchor = ((left + width + 0.1) / fig_width, 1 - top / fig_height)
+        fig.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
+                   bbox_to_anchor=anchor)  # fmt: skip
+    title = ax.set_title(run.name)
     trail_steps = None if trail_s is None else max(1, round(trail_s / run.dt_s))
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    # Pillow picks the format from the suffix, so the temporary name keeps ".gif".
-    temporary = temporary_sibling(path.with_suffix(".gif"))
-    writer = PillowWriter(fps=fps)
+    # The writers pick the format from the suffix, so the temporary name keeps it.
+    temporary = temporary_sibling(path)
+    writer: FFMpegWriter | PillowWriter
+    if path.suffix.lower() == ".mp4":
+        writer = FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
+    else:
+        writer = PillowWriter(fps=fps)
     try:
         with writer.saving(fig, temporary, dpi):
             for step in steps:
+                if follow:
+                    origin = track[step].mean(axis=0)
+                    for zone, inner, outer in zone_patches:
+                        inner.set_center(tuple(zone.centre - origin))
+                        outer.set_center(tuple(zone.centre - origin))
+                    shifted = run.reference - origin
+                    reference_line.set_data(shifted[:, 0], shifted[:, 1])
                 first = 0 if trail_steps is None else max(0, step - trail_steps)
                 for a, (trail, head) in enumerate(zip(trails, heads, strict=True)):
-                    segment = run.positions[first : step + 1, a] * km
+                    segment = (track[first : step + 1, a] - origin) * scale
                     trail.set_data(segment[:, 0], segment[:, 1])
                     head.set_data([segment[-1, 0]], [segment[-1, 1]])
                 for line, (uav_i, uav_j) in zip(link_lines, run.link_pairs, strict=True):
-                    pair = run.positions[step, [index[uav_i], index[uav_j]]] * km
+                    pair = (track[step, [index[uav_i], index[uav_j]]] - origin) * scale
                     line.set_data(pair[:, 0], pair[:, 1])
-                reference_dot.set_data([run.reference[step, 0] * km],
-                                       [run.reference[step, 1] * km])  # fmt: skip
-                title.set_text(f"{run.name}   t = {run.time_s[step]:.1f} s")
+                if step < run.steps:
+                    now = (run.reference[step] - origin) * scale
+                    reference_dot.set_data([now[0]], [now[1]])
+                    time_s = float(run.time_s[step])
+                else:  # the final state: the reference file ends one step earlier
+                    reference_dot.set_data([], [])
+                    time_s = float(run.time_s[-1]) + run.dt_s
+                title.set_text(f"{run.name}   t = {time_s:.1f} s")
                 writer.grab_frame()
         os.replace(temporary, path)
     except BaseException:

@@ -70,8 +70,24 @@ def _positive(text: str) -> int:
     return value
 
 
+_MAX_FPS = 60
+
+
+def _fps(text: str) -> int:
+    """argparse type: frames per second, an integer in 1.._MAX_FPS."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= _MAX_FPS:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer from 1 to {_MAX_FPS}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="swarmpc", description=__doc__.splitlines()[0], parents=[_common(False)])
+    # The module docstring is reST; the help shows it without the ``literal`` markup.
+    description = __doc__.splitlines()[0].replace("``", "")
+    p = _Parser(prog="swarmpc", description=description, parents=[_common(False)])
     p.add_argument("--version", action="version", version=f"swarmpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     shared = [_common(argparse.SUPPRESS)]
@@ -99,20 +115,34 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
 
     val = command("validate", "check a scenario file and print the resolved scenario")
-    val.add_argument("scenario")
+    val.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
     val.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
 
-    command("scenarios", "list the shipped scenarios")
+    scen = command("scenarios", "list the shipped scenarios, where they are and how to copy one")
+    scen.add_argument("--show", metavar="NAME", help="print the file of one shipped scenario")
 
     plot = command("plot", "(re)draw a results folder's figures from the folder alone")
-    plot.add_argument("folder", type=Path)
+    plot.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
 
-    anim = command("animate", "write a GIF of the formation flying")
-    anim.add_argument("folder", type=Path)
+    anim = command("animate", "write a GIF (or MP4) of the formation flying")
+    anim.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
     anim.add_argument(
-        "--out", type=Path, default=None, help="GIF path (default FOLDER/formation.gif)"
+        "--out",
+        type=Path,
+        default=None,
+        help="output file, .gif or .mp4 (MP4 needs ffmpeg on PATH; default FOLDER/formation.gif)",
     )
-    anim.add_argument("--fps", type=int, default=15)
+    anim.add_argument(
+        "--fps",
+        type=_fps,
+        default=15,
+        help=f"frames per second, 1 to {_MAX_FPS} (default 15)",
+    )
+    anim.add_argument(
+        "--follow",
+        action="store_true",
+        help="a view centred on the formation that moves with it (default: the whole track)",
+    )
 
     rep = command("reproduce", "run every paper example and write a report")
     rep.add_argument(
@@ -146,17 +176,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _progress(enabled: bool, total: int, desc: str) -> Any:
-    from tqdm import tqdm
+    # A bar on a terminal; without one (a log, CI) a few plain lines instead.
+    from .progress_text import progress_reporter
 
-    return tqdm(
-        total=total,
-        desc=desc,
-        unit="step",
-        disable=not enabled,
-        file=sys.stderr,
-        leave=False,
-        dynamic_ncols=True,
-    )
+    return progress_reporter(enabled, total, desc)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -194,11 +217,23 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from .catalog import shipped_scenarios
+    from .catalog import resolve_scenario_path, shipped_scenarios
     from .scenario import load_scenario
 
-    for name, path in shipped_scenarios().items():
+    shipped = shipped_scenarios()
+    if args.show is not None:
+        if args.show.removesuffix(".toml") not in shipped:
+            raise SwarmpcError(
+                f"--show {args.show!r}: not a shipped scenario (shipped: {', '.join(shipped)})"
+            )
+        sys.stdout.write(resolve_scenario_path(args.show).read_text(encoding="utf-8"))
+        return EXIT_OK
+    for name, path in shipped.items():
         print(f"{name:40s} {load_scenario(path).description}")
+    if shipped:
+        first = next(iter(shipped))
+        print(f"\nfiles in {next(iter(shipped.values())).parent}")
+        print(f"copy one to edit it:  swarmpc scenarios --show {first} > my.toml")
     return EXIT_OK
 
 
@@ -212,11 +247,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import write_animation
+    from .animate import check_animation_path, write_animation
     from .rundata import RunData
 
     out = args.out or args.folder / "formation.gif"
-    write_animation(RunData.load(args.folder), out, fps=args.fps)
+    check_animation_path(out)  # before any rendering: a wrong suffix or no ffmpeg exits 2
+    write_animation(RunData.load(args.folder), out, fps=args.fps, follow=args.follow)
     print(f"wrote {out}")
     return EXIT_OK
 

@@ -4,7 +4,7 @@ Every ``plot_*`` function returns a :class:`matplotlib.figure.Figure` built with
 the caller owns it (a figure made here holds no global state and is freed with its last
 reference). Functions drawing a single panel accept ``ax``, multi-panel ones ``fig``.
 
-Single run (:mod:`swarmpc.plots_run`, :mod:`swarmpc.plots_triggers`):
+Single run (:mod:`swarmpc.plots_run`, :mod:`swarmpc.plots_tracks`, :mod:`swarmpc.plots_triggers`):
 :func:`plot_ground_tracks`, :func:`plot_centre_error`, :func:`plot_distances`,
 :func:`plot_angles`, :func:`plot_states`, :func:`plot_cost`, :func:`plot_zone_clearance`,
 :func:`plot_triggers`, :func:`plot_phase_solves`.
@@ -41,10 +41,10 @@ from swarmpc.plots_run import (
     plot_centre_error,
     plot_cost,
     plot_distances,
-    plot_ground_tracks,
     plot_states,
     plot_zone_clearance,
 )
+from swarmpc.plots_tracks import plot_ground_tracks
 from swarmpc.plots_triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 from swarmpc.rundata import RunData
 

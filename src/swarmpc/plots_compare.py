@@ -28,6 +28,7 @@ from swarmpc.plots_common import (
     uav_colour,
     unwrapped_heading_deg,
 )
+from swarmpc.plots_many import is_many, legend_outside
 from swarmpc.plots_run import draw_ground_tracks, track_panel_size_in
 from swarmpc.rundata import RunData
 
@@ -40,6 +41,9 @@ __all__ = [
     "plot_ground_tracks_comparison",
     "plot_states_comparison",
 ]
+
+
+_CONVERGENCE_COLUMNS = 4
 
 
 def _items(runs: Mapping[str, RunData]) -> list[tuple[str, RunData]]:
@@ -106,7 +110,7 @@ def plot_centre_error_comparison(
     ax.set_ylabel("centre tracking error (m)")
     time_axis(ax, max((run for _, run in items), key=lambda r: r.steps))
     mark_phases(ax, items[0][1])
-    ax.legend(loc="upper right")
+    legend_outside(ax)
     ax.set_title(f"Formation centre tracking error — {_title(items)}")
     return figure_of(ax)
 
@@ -245,8 +249,16 @@ def plot_convergence(runs: Mapping[str, RunData], fig: Figure | None = None) -> 
     """
     items = _items(runs)
     uavs = items[0][1].uavs
-    fig = prepare_figure(fig, 3.3 * len(uavs) + 1.0, 4.0)
-    axes = fig.subplots(1, len(uavs), squeeze=False)[0]
+    if is_many(len(uavs)):
+        return _convergence_many(items, fig)
+    # A grid of at most four panels a row, so 8 UAVs do not make one 3000-pixel-wide strip.
+    columns = min(len(uavs), _CONVERGENCE_COLUMNS)
+    rows = -(-len(uavs) // columns)
+    fig = prepare_figure(fig, 3.0 * columns + 1.0, 2.6 * rows + 1.2)
+    grid = fig.subplots(rows, columns, squeeze=False)
+    axes = grid.ravel()[: len(uavs)]
+    for spare in grid.ravel()[len(uavs) :]:
+        spare.set_axis_off()
     for ax, uav in zip(axes, uavs, strict=True):
         drawn = False
         for k, (label, run) in enumerate(items):
@@ -266,8 +278,41 @@ def plot_convergence(runs: Mapping[str, RunData], fig: Figure | None = None) -> 
         ax.set_xlabel("iteration")
         ax.set_ylabel("best cost so far J (-)")
         ax.grid(True, alpha=0.3)
+    for ax in grid[:-1].ravel():  # x labels only on the bottom row of panels
+        if ax.axison and len(uavs) > columns:
+            ax.set_xlabel("")
+    for ax in grid[:, 1:].ravel():
+        ax.set_ylabel("")
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
     fig.suptitle(f"Optimizer convergence at step 0 — {_title(items)}")
+    return fig
+
+
+def _convergence_many(items: list[tuple[str, RunData]], fig: Figure | None) -> Figure:
+    """Many UAVs: per run, the median and envelope of the UAVs' traces on one axes."""
+    fig = prepare_figure(fig, 8.0, 4.5)
+    ax = fig.add_subplot()
+    for k, (label, run) in enumerate(items):
+        traces = [run.traces[u] for u in run.uavs if u in run.traces and run.traces[u].size]
+        if not traces:
+            continue
+        length = max(t.size for t in traces)
+        # A shorter trace (an early stop) keeps its last value.
+        table = np.stack([np.pad(t, (0, length - t.size), mode="edge") for t in traces], axis=1)
+        colour, style = run_style(k)
+        name = label if label.lower() == run.algorithm.lower() else f"{label} ({run.algorithm})"
+        iterations = np.arange(length)
+        envelope = f"{name}: min–max of {len(traces)} UAVs"
+        ax.fill_between(iterations, table.min(axis=1), table.max(axis=1), color=colour,
+                        alpha=0.2, linewidth=0, label=envelope)  # fmt: skip
+        ax.plot(iterations, np.median(table, axis=1), color=colour, linestyle=style,
+                linewidth=1.5, label=f"{name}: median")  # fmt: skip
+    set_cost_scale(ax)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best cost so far J (-)")
+    ax.grid(True, alpha=0.3)
+    legend_outside(ax, where="below")
+    ax.set_title(f"Optimizer convergence at step 0 — {_title(items)}")
     return fig

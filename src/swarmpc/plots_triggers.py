@@ -20,6 +20,7 @@ from swarmpc.plots_common import (
     run_style,
     time_axis,
 )
+from swarmpc.plots_many import is_many
 from swarmpc.rundata import Phase, RunData
 
 __all__ = ["phase_condition_counts", "plot_phase_solves", "plot_triggers",
@@ -41,8 +42,10 @@ def plot_triggers(run: RunData, fig: Figure | None = None) -> Figure:
     Figure
     """
     labels = run_labels(run)
+    if is_many(len(run.uavs)):
+        return _plot_triggers_many(run, labels, fig)
     rows = [_SOLVE_ROW, *labels]
-    height = 1.0 + len(run.uavs) * (0.45 + 0.22 * len(rows))
+    height = 1.6 + len(run.uavs) * (0.45 + 0.22 * len(rows))
     fig = prepare_figure(fig, 10.0, height)
     axes = np.atleast_1d(fig.subplots(len(run.uavs), 1, sharex=True, squeeze=False)[:, 0])
     for a, (ax, uav) in enumerate(zip(axes, run.uavs, strict=True)):
@@ -69,7 +72,51 @@ def plot_triggers(run: RunData, fig: Figure | None = None) -> Figure:
         Patch(color=condition_colour(label), label=condition_legend_label(label))
         for label in labels
     ]
-    fig.legend(handles=handles, loc="outside right upper", title="condition")
+    # Below the panels: beside them it would reach up into the title.
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 4),
+               fontsize="small")  # fmt: skip
+    rule = f" — rule {run.trigger_rule}" if run.trigger_rule else ""
+    fig.suptitle(f"Triggered instants — {run.name}{rule}")
+    return fig
+
+
+def _fired(run: RunData, label: str) -> np.ndarray:
+    """Whether ``label`` fired, ``(T, A)`` bool."""
+    return np.array([[label in cell for cell in row] for row in run.triggers], dtype=bool)
+
+
+def _plot_triggers_many(run: RunData, labels: list[str], fig: Figure | None) -> Figure:
+    """Many UAVs: a solve raster with a row per UAV, and how many UAVs each condition fired for."""
+    count = len(run.uavs)
+    fig = prepare_figure(fig, 10.0, 3.0 + min(0.06 * count, 6.0))
+    raster, counts = fig.subplots(2, 1, sharex=True, height_ratios=[min(0.06 * count, 6.0) + 1.0,
+                                                                     2.2])  # fmt: skip
+    events = [run.time_s[run.solved[:, a]] for a in range(count)]
+    raster.eventplot(events, lineoffsets=np.arange(count)[::-1], linelengths=0.8,
+                     linewidths=0.6, colors="black")  # fmt: skip
+    ticks = sorted({0, count - 1, *range(0, count, max(1, count // 8))})
+    raster.set_yticks([count - 1 - k for k in ticks], [run.uavs[k] for k in ticks],
+                      fontsize="small")  # fmt: skip
+    raster.set_ylim(-0.6, count - 0.4)
+    raster.set_title(f"solves of {count} UAVs: {int(run.solved.sum())} in "
+                     f"{run.steps * count} UAV-steps", loc="left", fontsize="medium")  # fmt: skip
+    time_axis(raster, run)
+    raster.set_xlabel("")
+    raster.grid(False)
+    mark_phases(raster, run)
+    counts.plot(run.time_s, run.solved.sum(axis=1), color="black", linewidth=1.2,
+                label="any solve")  # fmt: skip
+    for label in labels:
+        counts.plot(run.time_s, _fired(run, label).sum(axis=1), color=condition_colour(label),
+                    linewidth=1.0, label=condition_legend_label(label))  # fmt: skip
+    counts.set_ylabel("UAVs")
+    counts.set_title("UAVs for which each condition fired, per step", loc="left",
+                     fontsize="medium")  # fmt: skip
+    time_axis(counts, run)
+    mark_phases(counts, run, label=False)
+    handles, names = counts.get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncols=min(len(handles), 4),
+               fontsize="small")  # fmt: skip
     rule = f" — rule {run.trigger_rule}" if run.trigger_rule else ""
     fig.suptitle(f"Triggered instants — {run.name}{rule}")
     return fig
@@ -119,8 +166,10 @@ def plot_phase_solves(run: RunData, fig: Figure | None = None) -> Figure:
     Figure
     """
     phases, labels, steps, solves, conditions = phase_condition_counts(run)
-    fig = prepare_figure(fig, 10.0, 1.0 + 2.4 * len(run.uavs))
-    axes = fig.subplots(len(run.uavs), 1, sharex=True, sharey=True, squeeze=False)[:, 0]
+    many = is_many(len(run.uavs))
+    fig = prepare_figure(fig, 10.0, 1.6 + 2.4 * (1 if many else len(run.uavs)))
+    rows = 1 if many else len(run.uavs)
+    axes = fig.subplots(rows, 1, sharex=True, sharey=True, squeeze=False)[:, 0]
     every_step = np.broadcast_to(steps, solves.shape)
     series = [("steps (solves without triggering)", "0.85", every_step),
               ("solves with triggering", "0.3", solves)]  # fmt: skip
@@ -130,7 +179,22 @@ def plot_phase_solves(run: RunData, fig: Figure | None = None) -> Figure:
     ]
     width = 0.8 / len(series)
     centres = np.arange(len(phases), dtype=float)
-    for a, (ax, uav) in enumerate(zip(axes, run.uavs, strict=True)):
+    if many:
+        # One panel: the mean over the UAVs, whiskers from the fewest to the most.
+        ax = axes[0]
+        for s, (name, colour, values) in enumerate(series):
+            values = np.asarray(values, dtype=float)
+            mean = values.mean(axis=0)
+            spread = np.stack([mean - values.min(axis=0), values.max(axis=0) - mean])
+            ax.bar(centres - 0.4 + (s + 0.5) * width, mean, width, color=colour, label=name,
+                   edgecolor="0.5" if s == 0 else None, linewidth=0.5, yerr=spread,
+                   error_kw={"elinewidth": 0.8, "capsize": 2, "ecolor": "0.2"})  # fmt: skip
+        ax.set_ylabel("count per UAV")
+        ax.grid(True, axis="y", alpha=0.3)
+        title = f"mean of {len(run.uavs)} UAVs (whiskers: min to max); {int(solves.sum())} solves"
+        ax.set_title(title, loc="left", fontsize="medium")
+    for a, ax in enumerate([] if many else axes):
+        uav = run.uavs[a]
         for s, (name, colour, values) in enumerate(series):
             ax.bar(centres - 0.4 + (s + 0.5) * width, values[a], width, color=colour, label=name,
                    edgecolor="0.5" if s == 0 else None, linewidth=0.5)  # fmt: skip
@@ -143,7 +207,8 @@ def plot_phase_solves(run: RunData, fig: Figure | None = None) -> Figure:
         centres, [f"{p.name}\n{p.start_s:g}–{p.end_s:g} s" for p in phases], fontsize="small"
     )
     handles, names = axes[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside right upper")
+    fig.legend(handles, names, loc="outside lower center", ncols=min(len(handles), 3),
+               fontsize="small")  # fmt: skip
     fig.suptitle(f"Solves per phase and condition — {run.name}")
     return fig
 

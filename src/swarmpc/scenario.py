@@ -255,7 +255,8 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
     Parameters
     ----------
     path
-        The ``.toml`` file.
+        The ``.toml`` file, or the name of a shipped scenario (``"example1-circle-cgwo-v1"``,
+        see ``swarmpc scenarios``), as the CLI accepts. An existing file wins over a name.
     overrides
         ``KEY=VALUE`` strings applied before validation, see :func:`apply_overrides`.
 
@@ -270,6 +271,10 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
         If the file is missing, not UTF-8 or not TOML (naming the file and line), or invalid.
     """
     path = Path(path)
+    if not path.exists() and len(path.parts) == 1:
+        from swarmpc.catalog import shipped_scenarios
+
+        path = shipped_scenarios().get(path.name.removesuffix(".toml"), path)
     try:
         raw = path.read_bytes()
     except FileNotFoundError:

@@ -52,7 +52,10 @@ class SimulationLog:
     """Everything recorded by one closed-loop run; agent axis in scenario-file order.
 
     Shapes: T steps, A agents, I optimizer iterations.
-    ``states (T+1, A, 4)``, ``controls (T, A, 2)``, ``solved (T, A)``, ``trigger_bits (T, A)``
+    ``states (T+1, A, 4)``: row t is the state at the start of step t, row T the final state;
+    the columns are x (m), y (m), heading (rad, from the x axis towards y) and speed (m/s).
+    ``controls (T, A, 2)``: acceleration (m/s²) and yaw rate (rad/s) applied during each step.
+    ``solved (T, A)``, ``trigger_bits (T, A)``
     (bit i set when condition E(i+1) fired; :attr:`triggers` gives the labels),
     ``cost (T, A)`` (NaN when not solved), ``solve_time_s (T, A)``,
     ``evaluations (T, A)``, ``reference (T, 2)``, ``reference_heading (T,)``,
@@ -76,6 +79,14 @@ class SimulationLog:
     wall_time_s: float = 0.0
     kernel: str = "numpy"
     kernel_threads: int = 1
+
+    def __repr__(self) -> str:
+        # The arrays would make a repr of tens of thousands of characters: summarise instead.
+        solves = int(self.solved.sum())
+        return (
+            f"SimulationLog({self.scenario.name!r}, {self.steps} steps of {self.dt:g} s, "
+            f"{len(self.names)} UAVs, {solves} solves, {self.wall_time_s:.1f} s)"
+        )
 
     @property
     def dt(self) -> float:
