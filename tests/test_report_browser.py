@@ -51,9 +51,10 @@ def test_report_html_loads_every_image_without_console_errors(tmp_path: Path) ->
     run = RunData.load(make_fake_run(tmp_path, steps=24, zones=True, triggered=True))
     figures = save_run_figures(run, dpi=40)
     assert [p.stem for p in figures] == run_figure_names(run)
-    table = Table("Run size", ("quantity", "value"), (("steps", run.steps), ("UAVs", len(run.uavs))))
-    _, html = write_report(tmp_path / "report", f"Run {run.name}",
-                           [ReportSection("Run", figures=tuple(figures), tables=(table,))])  # fmt: skip
+    rows = (("steps", run.steps), ("UAVs", len(run.uavs)))
+    table = Table("Run size", ("quantity", "value"), rows)
+    section = ReportSection("Run", figures=tuple(figures), tables=(table,))
+    _, html = write_report(tmp_path / "report", f"Run {run.name}", [section])
 
     profile = Path(tempfile.mkdtemp(prefix="chromium-profile-", dir=tmp_path))
     driver = _driver(profile)
