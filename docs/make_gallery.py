@@ -59,7 +59,7 @@ def grid_shape(count: int) -> tuple[int, int]:
     return rows, count // rows
 
 
-def gallery_scenario(count: int, steps: int) -> dict[str, Any]:
+def gallery_scenario(count: int, steps: int, solver_size: int = 20) -> dict[str, Any]:
     """A scenario of ``count`` UAVs in a grid formation flying a line past a no-fly zone."""
     rows, cols = grid_shape(count)
     names = [f"uav{k + 1}" for k in range(count)]
@@ -123,7 +123,7 @@ def gallery_scenario(count: int, steps: int) -> dict[str, Any]:
         ],
         "cost": {"rate": 0.2},
         "mpc": {"horizon": 10},
-        "solver": {"algorithm": "cgwo", "population": 20, "iterations": 20},
+        "solver": {"algorithm": "cgwo", "population": solver_size, "iterations": solver_size},
         "trigger": {"enabled": True, "rule": "E1 | (E6 & (E2 | E4 | E5)) | E7"},
         "phase": [
             {"name": "form up", "start_s": 0.0},
@@ -132,7 +132,9 @@ def gallery_scenario(count: int, steps: int) -> dict[str, Any]:
     }
 
 
-def make(count: int, steps: int, out: Path, dpi: int) -> tuple[RunData, float, float]:
+def make(
+    count: int, steps: int, out: Path, dpi: int, solver_size: int = 20
+) -> tuple[RunData, float, float]:
     """Run the gallery scenario of ``count`` UAVs; figures into ``out/<count>uav/``.
 
     Returns the run, the simulation time and the time to draw every figure, s.
@@ -140,16 +142,20 @@ def make(count: int, steps: int, out: Path, dpi: int) -> tuple[RunData, float, f
     target = out / f"{count}uav"
     target.mkdir(parents=True, exist_ok=True)
     toml_path = out / f"scenario-{count}uav.toml"
-    toml_path.write_text(tomli_w.dumps(gallery_scenario(count, steps)), encoding="utf-8")
+    toml_path.write_text(
+        tomli_w.dumps(gallery_scenario(count, steps, solver_size)), encoding="utf-8"
+    )
     t0 = time.perf_counter()
     log = simulate(load_scenario(toml_path))
     simulated = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as scratch:
         folder = write_run(log, Path(scratch) / "run", figures=False)
         run = RunData.load(folder)
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), time.process_time()
         written = save_run_figures(run, folder, dpi=dpi)
         drawn = time.perf_counter() - t0
+        print(f"{count} UAVs: figures took {time.process_time() - cpu0:.1f} s of CPU time",
+              file=sys.stderr)  # fmt: skip
         for old in target.glob("*.png"):
             old.unlink()
         for path in written:
@@ -185,13 +191,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=160, help="steps per run (default 160)")
     parser.add_argument("--out", type=Path, default=HERE / "figures")
     parser.add_argument("--dpi", type=int, default=80)
+    parser.add_argument("--solver-size", type=int, default=20,
+                        help="population and iterations of CGWO (default 20)")  # fmt: skip
     parser.add_argument("--no-page", action="store_true", help="do not write docs/figures.md")
     args = parser.parse_args(argv)
     runs = {}
     for count in args.uavs:
-        run, simulated, drawn = make(count, args.steps, args.out, args.dpi)
+        run, simulated, drawn = make(count, args.steps, args.out, args.dpi, args.solver_size)
         runs[count] = run
-        print(f"{count} UAVs: simulated in {simulated:.1f} s, figures drawn in {drawn:.1f} s",
+        print(f"{count} UAVs: simulated in {simulated:.1f} s, figures drawn in {drawn:.1f} s "
+              f"(wall clock)",
               file=sys.stderr)  # fmt: skip
     if not args.no_page:
         (HERE / "figures.md").write_text(page(runs), encoding="utf-8")

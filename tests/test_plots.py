@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 from matplotlib import _pylab_helpers
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
@@ -256,3 +257,110 @@ def test_animation_is_a_gif(runs: dict[str, RunData], tmp_path: Path) -> None:
         assert image.format == "GIF"
         assert getattr(image, "n_frames", 1) == 6
     assert [p.name for p in path.parent.iterdir()] == ["formation.gif"]
+
+
+# ---- readability: legends, many UAVs, grids -----------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def many(tmp_path_factory: pytest.TempPathFactory) -> RunData:
+    root = tmp_path_factory.mktemp("many")
+    return RunData.load(make_fake_run(root, steps=30, uavs=14, zones=True, triggered=True))
+
+
+def _overlaps(a: Any, b: Any) -> bool:
+    return bool(a.x0 < b.x1 - 1 and b.x0 < a.x1 - 1 and a.y0 < b.y1 - 1 and b.y0 < a.y1 - 1)
+
+
+@pytest.mark.parametrize("make", SINGLE_AXES + MULTI_AXES, ids=lambda f: f.__name__)
+@pytest.mark.parametrize("kind", ["zones", "many"])
+def test_legends_cover_no_axes_and_no_title(
+    runs: dict[str, RunData], many: RunData, make: Maker, kind: str
+) -> None:
+    run = many if kind == "many" else runs[kind]
+    fig = make(run)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    assert not any(ax.get_legend() for ax in fig.axes), "a legend inside the axes"
+    texts = [ax.title for ax in fig.axes if ax.get_title()]
+    if fig.get_suptitle():
+        texts.append(fig._suptitle)  # type: ignore[attr-defined]
+    for legend in fig.legends:
+        box = legend.get_window_extent(renderer)
+        for ax in fig.axes:
+            if ax.has_data():
+                assert not _overlaps(box, ax.get_window_extent(renderer)), make.__name__
+        for text in texts:
+            assert not _overlaps(box, text.get_window_extent(renderer)), text.get_text()
+        # Never taller than the figure (a legend of 100 UAVs would be).
+        assert box.height <= fig.bbox.height
+
+
+@pytest.mark.parametrize("make", SINGLE_AXES + MULTI_AXES, ids=lambda f: f.__name__)
+def test_many_uavs_are_summarised(many: RunData, make: Maker) -> None:
+    fig = make(many)
+    labels = [text.get_text() for legend in fig.legends for text in legend.get_texts()]
+    assert not any(label in labels for label in many.uavs[3:] if label not in labels[:8])
+    assert len(labels) <= 16
+    if make in (plots.plot_states, plots.plot_cost, plots.plot_zone_clearance):
+        assert "median" in labels and any(label.startswith("min–max of 14") for label in labels)
+        drawn = [line for ax in fig.axes for line in ax.get_lines() if line.get_label() in many.uavs]
+        assert 0 < len({line.get_label() for line in drawn}) <= 3
+    if make in (plots.plot_triggers, plots.plot_phase_solves):
+        assert len([ax for ax in fig.axes if ax.has_data()]) <= 2
+
+
+def test_convergence_wraps_into_a_grid(tmp_path: Path) -> None:
+    run = RunData.load(make_fake_run(tmp_path, steps=8, uavs=8, zones=False, triggered=False))
+    fig = plots.plot_convergence({"CGWO": run})
+    width, height = fig.get_size_inches()
+    assert width < 14 and height > 5  # 4 columns, 2 rows, not one 8-panel strip
+    rows = {round(ax.get_position().y0, 3) for ax in fig.axes if ax.has_data()}
+    assert len(rows) == 2
+
+
+def test_convergence_of_many_uavs_is_one_panel(many: RunData) -> None:
+    fig = plots.plot_convergence({"CGWO": many})
+    assert len([ax for ax in fig.axes if ax.has_data()]) == 1
+
+
+def test_angle_band_only_with_triggering(runs: dict[str, RunData]) -> None:
+    def bands(run: RunData) -> int:
+        return sum(1 for patch in plots.plot_angles(run).axes[0].patches)
+
+    assert runs["zones"].trigger_enabled and bands(runs["zones"]) >= 1
+    assert not runs["circle"].trigger_enabled and bands(runs["circle"]) == 0
+
+
+def test_ground_tracks_of_a_long_line_are_not_a_thin_strip(many: RunData) -> None:
+    fig = plots.plot_ground_tracks(many)
+    fig.draw_without_rendering()
+    main, *zooms = [ax for ax in fig.axes if ax.has_data()]
+    box = main.get_window_extent()
+    assert box.height >= 0.3 * box.width  # the panel fills its place (data limits grow instead)
+    assert len(zooms) == 5 and zooms[-1].get_title().endswith("(final)")
+    low, high = zooms[0].get_xlim()
+    assert high - low < 0.2 * 1e3 * np.ptp(many.track[..., 0])  # zoomed on the formation
+
+
+def test_tracks_end_at_the_final_state(runs: dict[str, RunData]) -> None:
+    run = runs["zones"]
+    assert run.track.shape == (run.steps + 1, len(run.uavs), 2)
+    np.testing.assert_array_equal(run.track[-1], run.final_positions)
+    assert not np.array_equal(run.final_positions, run.positions[-1])
+
+
+def test_a_folder_without_the_final_row_still_loads(tmp_path: Path) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    _rewrite_csv(folder / "trajectory.csv", lambda rows: rows.__delitem__(slice(-3, None)))
+    run = RunData.load(folder)
+    assert run.steps == 6
+    np.testing.assert_array_equal(run.final_positions, run.positions[-1])
+
+
+def test_a_partial_final_state_is_an_error(tmp_path: Path) -> None:
+    folder = make_fake_run(tmp_path, steps=6)
+    _rewrite_csv(folder / "trajectory.csv", lambda rows: rows.__delitem__(-1))
+    with pytest.raises(SwarmpcError, match="one final-state row per UAV at step 6"):
+        RunData.load(folder)

@@ -28,7 +28,7 @@ from swarmpc.plots_common import (
     uav_colour,
     unwrapped_heading_deg,
 )
-from swarmpc.plots_many import is_many, legend_outside
+from swarmpc.plots_many import HIGHLIGHT_COLOURS, is_many, legend_outside, worst_columns
 from swarmpc.plots_run import draw_ground_tracks, track_panel_size_in
 from swarmpc.rundata import RunData
 
@@ -291,28 +291,38 @@ def plot_convergence(runs: Mapping[str, RunData], fig: Figure | None = None) -> 
 
 
 def _convergence_many(items: list[tuple[str, RunData]], fig: Figure | None) -> Figure:
-    """Many UAVs: per run, the median and envelope of the UAVs' traces on one axes."""
+    """Many UAVs: per run, median and envelope of the traces relative to their first value.
+
+    The UAVs' costs differ by orders of magnitude, so each trace is divided by its own value
+    at iteration 0: the figure shows how much of the cost each optimizer run removed.
+    """
     fig = prepare_figure(fig, 8.0, 4.5)
     ax = fig.add_subplot()
     for k, (label, run) in enumerate(items):
-        traces = [run.traces[u] for u in run.uavs if u in run.traces and run.traces[u].size]
-        if not traces:
+        names = [u for u in run.uavs if u in run.traces and run.traces[u].size]
+        if not names:
             continue
+        traces = [run.traces[u] for u in names]
         length = max(t.size for t in traces)
         # A shorter trace (an early stop) keeps its last value.
         table = np.stack([np.pad(t, (0, length - t.size), mode="edge") for t in traces], axis=1)
+        start = np.where(np.abs(table[0]) > 0, table[0], 1.0)
+        relative = table / start
         colour, style = run_style(k)
         name = label if label.lower() == run.algorithm.lower() else f"{label} ({run.algorithm})"
         iterations = np.arange(length)
         envelope = f"{name}: min–max of {len(traces)} UAVs"
-        ax.fill_between(iterations, table.min(axis=1), table.max(axis=1), color=colour,
+        ax.fill_between(iterations, relative.min(axis=1), relative.max(axis=1), color=colour,
                         alpha=0.2, linewidth=0, label=envelope)  # fmt: skip
-        ax.plot(iterations, np.median(table, axis=1), color=colour, linestyle=style,
+        ax.plot(iterations, np.median(relative, axis=1), color=colour, linestyle=style,
                 linewidth=1.5, label=f"{name}: median")  # fmt: skip
-    set_cost_scale(ax)
+        if len(items) == 1:  # the UAVs whose solve improved least, named
+            for rank, column in enumerate(worst_columns(relative[-1])):
+                ax.plot(iterations, relative[:, column], linewidth=1.0,
+                        color=HIGHLIGHT_COLOURS[rank], label=names[column])  # fmt: skip
     ax.set_xlabel("iteration")
-    ax.set_ylabel("best cost so far J (-)")
+    ax.set_ylabel("best cost so far / at iteration 0 (-)")
     ax.grid(True, alpha=0.3)
-    legend_outside(ax, where="below")
+    legend_outside(ax)
     ax.set_title(f"Optimizer convergence at step 0 — {_title(items)}")
     return fig

@@ -52,10 +52,10 @@ def _uav_lines(s: Mapping[str, Any]) -> list[str]:
     names = list(s["uavs"])
     solves = {n: s["solves"][n]["total"] for n in names}
     last = s["last_quarter"]
-    header = f"solves = times a UAV solved its local problem, of {steps} steps"
+    header = f"solves: local problems solved in {steps} steps"
     if len(names) <= LIST_AT_MOST:
         lines = [
-            f"per UAV ({header}; speed and yaw rate: means over the last quarter):",
+            f"per UAV ({header}; speed, yaw rate: means over the last quarter):",
             f"  {'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}",
         ]
         for name in names:
