@@ -91,7 +91,8 @@ def test_progress_without_a_terminal_is_a_few_plain_lines(
 ) -> None:
     # capsys's stderr is not a terminal, as in a log file or CI.
     code, out, err = cli(capsys, "run", SEED_NAME, "--out", tmp_path / "run", "--no-figures",
-                         "--set", "simulation.steps=400", *FAST)  # fmt: skip
+                         "--set", "simulation.steps=400", "--set", "mpc.horizon=2",
+                         *FAST)  # fmt: skip
     assert code == 0, err
     assert len(err.encode()) < 2048, err
     assert "\r" not in err

@@ -94,7 +94,10 @@ def _plot_triggers_many(run: RunData, labels: list[str], fig: Figure | None) -> 
     events = [run.time_s[run.solved[:, a]] for a in range(count)]
     raster.eventplot(events, lineoffsets=np.arange(count)[::-1], linelengths=0.8,
                      linewidths=0.6, colors="black")  # fmt: skip
-    ticks = sorted({0, count - 1, *range(0, count, max(1, count // 8))})
+    spacing = max(1, count // 8)
+    ticks = list(range(0, count, spacing))
+    if count - 1 - ticks[-1] >= spacing / 2:  # the last UAV too, unless its label would collide
+        ticks.append(count - 1)
     raster.set_yticks([count - 1 - k for k in ticks], [run.uavs[k] for k in ticks],
                       fontsize="small")  # fmt: skip
     raster.set_ylim(-0.6, count - 0.4)
