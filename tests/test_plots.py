@@ -301,12 +301,12 @@ def test_legends_cover_no_axes_and_no_title(
 def test_many_uavs_are_summarised(many: RunData, make: Maker) -> None:
     fig = make(many)
     labels = [text.get_text() for legend in fig.legends for text in legend.get_texts()]
-    assert not any(label in labels for label in many.uavs[3:] if label not in labels[:8])
+    assert len([label for label in labels if label in many.uavs]) <= 3  # the worst few only
     assert len(labels) <= 16
     if make in (plots.plot_states, plots.plot_cost, plots.plot_zone_clearance):
         assert "median" in labels and any(label.startswith("min–max of 14") for label in labels)
-        drawn = [line for ax in fig.axes for line in ax.get_lines() if line.get_label() in many.uavs]
-        assert 0 < len({line.get_label() for line in drawn}) <= 3
+        drawn = {line.get_label() for ax in fig.axes for line in ax.get_lines()}
+        assert 0 < len(drawn & set(many.uavs)) <= 3
     if make in (plots.plot_triggers, plots.plot_phase_solves):
         assert len([ax for ax in fig.axes if ax.has_data()]) <= 2
 
