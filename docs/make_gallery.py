@@ -37,7 +37,8 @@ SPACING_M = 300.0
 
 CAPTIONS = {
     "ground_tracks": "Ground tracks of every UAV with the reference line, the no-fly zone and "
-    "its safe ring; the right panels zoom on the formation at a few instants.",
+    "its safe ring; the panels below zoom on the formation at five instants, from the start "
+    "to the final state.",
     "centre_error": "Distance of the formation centre from the reference (log scale), with the "
     "convergence tolerance `[metrics] convergence_m` and the convergence time.",
     "distances": "Distance of each communication link against its desired distance.",
