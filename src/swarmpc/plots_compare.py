@@ -86,7 +86,7 @@ def plot_ground_tracks_comparison(
 def plot_centre_error_comparison(
     runs: Mapping[str, RunData], ax: Axes | None = None, log: bool = True
 ) -> Figure:
-    """Centre tracking error of several runs on one axes, with ε_p.
+    """Centre tracking error of several runs on one axes, with the convergence tolerance.
 
     Returns
     -------
@@ -104,7 +104,7 @@ def plot_centre_error_comparison(
                 label=label + suffix)  # fmt: skip
         thresholds.add(run.tracking_threshold_m)
     for threshold in sorted(thresholds):
-        ax.axhline(threshold, label=rf"$\varepsilon_p$ = {threshold:g} m", **THRESHOLD_STYLE)
+        ax.axhline(threshold, label=f"convergence\ntolerance {threshold:g} m", **THRESHOLD_STYLE)
     if log:
         ax.set_yscale("log")
     ax.set_ylabel("centre tracking error (m)")
@@ -133,7 +133,8 @@ def _per_link(
                     linestyle=style, linewidth=1.3, label=label)  # fmt: skip
         first = items[0][1]
         if angles:
-            draw_angle_band(ax, first.angle_threshold_rad)
+            if any(run.trigger_enabled for _, run in items):  # ε_β is a trigger threshold
+                draw_angle_band(ax, first.angle_threshold_rad)
             ax.set_ylabel(f"{link}\nbearing error (deg)")
         else:
             column = first.links.index(link)
@@ -162,7 +163,7 @@ def plot_distances_comparison(runs: Mapping[str, RunData], fig: Figure | None = 
 
 
 def plot_angles_comparison(runs: Mapping[str, RunData], fig: Figure | None = None) -> Figure:
-    """Per link, the bearing error (deg) in each run with ±ε_β.
+    """Per link, the bearing error (deg) in each run, with ±ε_β when a run is event-triggered.
 
     Returns
     -------

@@ -204,10 +204,14 @@ class RunData:
 
     @property
     def tracking_threshold_m(self) -> float:
-        """Centre tracking threshold ε_p, m."""
+        """Convergence tolerance of the centre error, m (``[metrics] convergence_m``).
+
+        As used by the summary (``tracking.threshold_m``); folders written before
+        ``[metrics]`` existed used the trigger's ε_p.
+        """
         tracking = self.summary.get("tracking", {})
-        value = tracking.get("threshold_m", self.scenario.get("trigger", {}).get("tracking_m", 6.0))
-        return float(value)
+        default = self.scenario.get("metrics", {}).get("convergence_m", 6.0)
+        return float(tracking.get("threshold_m", default))
 
     @property
     def distance_threshold_m(self) -> float:
