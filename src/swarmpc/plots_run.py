@@ -145,10 +145,10 @@ def draw_ground_tracks(ax: Axes, run: RunData, snapshots: int = 5) -> list[Artis
         ax.plot(track[:, 0], track[:, 1], color=colour, linewidth=0.7 if many else 1.5,
                 label=None if many else uav, zorder=2)  # fmt: skip
     size = 3 if many else 6
-    for column, marker in ((0, "o"), (-1, "s")):
-        for a in range(len(run.uavs)):
-            ax.plot(*track_all[column, a], marker=marker, color=uav_colour(a), markersize=size,
-                    zorder=4)  # fmt: skip
+    colours = [uav_colour(a) for a in range(len(run.uavs))]
+    for column, marker in ((0, "o"), (-1, "s")):  # one scatter each: fast for 100 UAVs
+        ax.scatter(track_all[column, :, 0], track_all[column, :, 1], s=size**2, c=colours,
+                   marker=marker, zorder=4)  # fmt: skip
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (km)")
     ax.set_ylabel("y (km)")

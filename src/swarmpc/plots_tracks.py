@@ -61,9 +61,8 @@ def _draw_zoom(ax: Axes, run: RunData, step: int, half_m: float, pairs: np.ndarr
         ax.plot(*(slots - centre).T, linestyle="none", marker="o", markersize=7,
                 markerfacecolor="none", markeredgecolor="0.35", zorder=3)  # fmt: skip
     size = 3.5 if is_many(len(run.uavs)) else 6
-    for a in range(len(run.uavs)):
-        ax.plot(*rel[a], marker="o", color=uav_colour(a), markersize=size, linestyle="none",
-                zorder=4)  # fmt: skip
+    colours = [uav_colour(a) for a in range(len(run.uavs))]
+    ax.scatter(rel[:, 0], rel[:, 1], s=size**2, c=colours, zorder=4)
     if step < run.steps:
         ax.plot(*(run.reference[step] - centre), marker="x", color="0.1", markersize=8, zorder=5)
     for zone in run.zones:
