@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from swarmpc.plots import run_figure_names, save_run_figures
-from swarmpc.results import write_run
-from swarmpc.rundata import RunData
-from swarmpc.scenario import load_scenario
-from swarmpc.sim import simulate
+from swarmpc.config.load import load_scenario
+from swarmpc.io.read import RunData
+from swarmpc.io.write import write_run
+from swarmpc.sim.loop import simulate
+from swarmpc.viz.figures import run_figure_names, save_run_figures
 
 HERE = Path(__file__).resolve().parent
 HEADING_DEG = 30.0

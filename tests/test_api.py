@@ -16,10 +16,10 @@ SHORT = ["simulation.steps=3", "solver.population=6", "solver.iterations=2"]
 
 
 def test_package_exports_the_entry_points() -> None:
-    from swarmpc.results import run_summary, write_run
-    from swarmpc.rundata import RunData
-    from swarmpc.scenario import load_scenario
-    from swarmpc.sim import simulate
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.read import RunData
+    from swarmpc.io.write import run_summary, write_run
+    from swarmpc.sim.loop import simulate
 
     assert swarmpc.load_scenario is load_scenario
     assert swarmpc.simulate is simulate
@@ -34,7 +34,7 @@ def test_package_exports_the_entry_points() -> None:
 
 
 def test_import_swarmpc_stays_cheap() -> None:
-    code = "import sys, swarmpc; print('numpy' in sys.modules, 'swarmpc.sim' in sys.modules)"
+    code = "import sys, swarmpc; print('numpy' in sys.modules, 'swarmpc.sim.loop' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60, check=True)  # fmt: skip
     assert done.stdout.split() == ["False", "False"]

@@ -14,10 +14,10 @@ import pytest
 from PIL import Image
 
 from conftest_runs import make_fake_run
-from swarmpc.catalog import shipped_scenarios
 from swarmpc.cli import main
-from swarmpc.progress_text import PlainProgress
-from swarmpc.summary_text import format_summary
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.io.progress_text import PlainProgress
+from swarmpc.io.summary_text import format_summary
 
 SEED_NAME = "example1-circle-cgwo-v1"
 FAST = ("--set", "solver.population=6", "--set", "solver.iterations=2")

@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 
 from conftest_runs import make_fake_run
-from swarmpc.plots import run_figure_names, save_run_figures
-from swarmpc.report import ReportSection, Table, write_report
-from swarmpc.rundata import RunData
+from swarmpc.io.read import RunData
+from swarmpc.report.document import ReportSection, Table, write_report
+from swarmpc.viz.figures import run_figure_names, save_run_figures
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 CHROMEDRIVER = shutil.which("chromedriver")

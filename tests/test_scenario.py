@@ -12,11 +12,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmpc import scenario as scenario_module
-from swarmpc.errors import ScenarioError
-from swarmpc.optimizers import registry
-from swarmpc.rules import RuleError
-from swarmpc.scenario import (
+from swarmpc.config import load as scenario_module
+from swarmpc.config.load import (
     REFERENCE_KINDS,
     CircleReferenceConfig,
     LineReferenceConfig,
@@ -30,6 +27,9 @@ from swarmpc.scenario import (
     scenario_to_dict,
     with_seed,
 )
+from swarmpc.control.rules import RuleError
+from swarmpc.errors import ScenarioError
+from swarmpc.optimizers import registry
 
 
 def minimal() -> dict:
@@ -790,8 +790,8 @@ def test_metrics_unknown_key_is_an_error():
 
 
 def test_convergence_does_not_follow_the_trigger_threshold():
-    from swarmpc.results import run_summary
-    from swarmpc.sim import simulate
+    from swarmpc.io.write import run_summary
+    from swarmpc.sim.loop import simulate
 
     base = edited(_set("simulation.steps", 6))
     moved = copy.deepcopy(base)

@@ -23,18 +23,18 @@ except PackageNotFoundError:  # running from a source tree that was not installe
     __version__ = "0.0.0+unknown"
 
 if TYPE_CHECKING:
-    from swarmpc.results import run_summary, write_run
-    from swarmpc.rundata import RunData
-    from swarmpc.scenario import load_scenario
-    from swarmpc.sim import simulate
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.read import RunData
+    from swarmpc.io.write import run_summary, write_run
+    from swarmpc.sim.loop import simulate
 
 # Exported name -> module that defines it.
 _LAZY = {
-    "load_scenario": "swarmpc.scenario",
-    "simulate": "swarmpc.sim",
-    "write_run": "swarmpc.results",
-    "run_summary": "swarmpc.results",
-    "RunData": "swarmpc.rundata",
+    "load_scenario": "swarmpc.config.load",
+    "simulate": "swarmpc.sim.loop",
+    "write_run": "swarmpc.io.write",
+    "run_summary": "swarmpc.io.write",
+    "RunData": "swarmpc.io.read",
 }
 
 __all__ = ["RunData", "__version__", "load_scenario", "run_summary", "simulate", "write_run"]

@@ -13,7 +13,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from swarmpc.plots_common import (
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import (
     REFERENCE_STYLE,
     THRESHOLD_STYLE,
     ZONE_COLOUR,
@@ -28,7 +29,7 @@ from swarmpc.plots_common import (
     uav_colour,
     unwrapped_heading_deg,
 )
-from swarmpc.plots_many import (
+from swarmpc.viz.many import (
     deviation_score,
     draw_series,
     is_many,
@@ -36,7 +37,6 @@ from swarmpc.plots_many import (
     limit_handle,
     worst_columns,
 )
-from swarmpc.rundata import RunData
 
 __all__ = [
     "draw_ground_tracks",

@@ -17,7 +17,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
-from swarmpc.plots_common import figure_of, proxy_line
+from swarmpc.viz.common import figure_of, proxy_line
 
 __all__ = [
     "HIGHLIGHT_COLOURS",

@@ -5,7 +5,7 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from .errors import SwarmpcError
+from swarmpc.errors import SwarmpcError
 
 __all__ = ["resolve_scenario_path", "shipped_scenarios"]
 

@@ -17,10 +17,10 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from swarmpc.plots_common import ZONE_COLOUR, prepare_figure, proxy_line, uav_colour
-from swarmpc.plots_many import is_many
-from swarmpc.plots_run import draw_ground_tracks, track_extent_km
-from swarmpc.rundata import RunData
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import ZONE_COLOUR, prepare_figure, proxy_line, uav_colour
+from swarmpc.viz.many import is_many
+from swarmpc.viz.run import draw_ground_tracks, track_extent_km
 
 __all__ = ["desired_slots", "plot_ground_tracks"]
 

@@ -118,7 +118,7 @@ def format_summary(s: Mapping[str, Any]) -> str:
     Parameters
     ----------
     s
-        The summary, as returned by :func:`swarmpc.results.run_summary`.
+        The summary, as returned by :func:`swarmpc.io.write.run_summary`.
 
     Returns
     -------
