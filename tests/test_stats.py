@@ -17,8 +17,10 @@ def _brute_force_p(d: list[float]) -> float:
     a = np.abs(np.array(d))
     ranks = np.array([np.mean(np.flatnonzero(np.sort(a) == v)) + 1 for v in a])
     w = ranks[np.array(d) > 0].sum()
-    sums = [sum(r for r, s in zip(ranks, signs, strict=True) if s)
-            for signs in itertools.product([0, 1], repeat=len(d))]
+    sums = [
+        sum(r for r, s in zip(ranks, signs, strict=True) if s)
+        for signs in itertools.product([0, 1], repeat=len(d))
+    ]
     lower = np.mean([s <= w + 1e-9 for s in sums])
     upper = np.mean([s >= w - 1e-9 for s in sums])
     return min(1.0, 2 * min(lower, upper))

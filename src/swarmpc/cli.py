@@ -1,4 +1,4 @@
-"""Command-line front end: ``swarmpc run | plot | animate | reproduce | scenarios | validate``.
+"""Command-line front end: ``swarmpc run | plot | animate | reproduce | sweep | scenarios | ...``.
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
@@ -142,6 +142,20 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="threads of the compiled cost kernel per worker (default: cores / jobs)",
     )
+    rep.add_argument(
+        "--seeds", type=_positive, default=1, help="run every example over seeds 0..K-1 (default 1)"
+    )
+
+    swp = command("sweep", "run a scenario over a grid or list of cases and seeds")
+    swp.add_argument("sweep", help="sweep TOML file, or the name of a shipped sweep")
+    swp.add_argument("--out", required=True, type=Path, help="sweep folder (rerun to resume)")
+    swp.add_argument("--backend", choices=("process", "ray"), default="process")
+    swp.add_argument("--workers", type=_positive, default=None, help="runs at once (default cores)")
+    swp.add_argument("--address", default=None, help="Ray cluster to join, e.g. auto or HOST:6379")
+    swp.add_argument("--figures", action="store_true", help="draw each run's figures")
+    swp.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="override in every run"
+    )
     return p
 
 
@@ -233,9 +247,76 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         threads=args.threads,
         show_progress=not args.quiet,
+        seeds=args.seeds,
     )
     print(report.terminal_table)
     print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")
+    return EXIT_OK
+
+
+class _SweepProgress:
+    """A tqdm bar on a terminal; on a pipe or file, one plain line per finished run."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.t0 = enabled, time.perf_counter()
+        self.bar: Any = None
+
+    def __call__(self, done: int, total: int, failed: int) -> None:
+        if not self.enabled or total == 0:
+            return
+        if sys.stderr.isatty():
+            if self.bar is None:
+                self.bar = _progress(True, total, "sweep")
+                self.bar.unit = "run"
+            self.bar.n = done
+            self.bar.set_postfix_str(f"{failed} failed" if failed else "", refresh=True)
+        elif done:
+            elapsed = time.perf_counter() - self.t0
+            eta = elapsed / done * (total - done)
+            print(
+                f"sweep: {done}/{total} runs, {failed} failed, "
+                f"{elapsed:.0f} s elapsed, eta {eta:.0f} s",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_sweep
+    from .sweep_backends import run_sweep
+
+    spec = load_sweep(args.sweep)
+    if args.address and args.backend != "ray":
+        raise SwarmpcError("--address: only used with --backend ray")
+    progress = _SweepProgress(not args.quiet)
+    try:
+        result = run_sweep(
+            spec,
+            args.out,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            figures=args.figures,
+            overrides=args.set,
+            on_progress=progress,
+        )
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"interrupted; finished runs are kept in {args.out} (rerun the sweep to resume)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        progress.close()
+    print(
+        f"{result.total} runs: {result.skipped} already finished, {result.ran} run now, "
+        f"{result.failed} failed"
+    )
+    print(f"runs: {args.out / 'runs.csv'}; report: {result.markdown} and {result.html}")
     return EXIT_OK
 
 
@@ -246,6 +327,7 @@ COMMANDS = {
     "plot": _cmd_plot,
     "animate": _cmd_animate,
     "reproduce": _cmd_reproduce,
+    "sweep": _cmd_sweep,
 }
 
 

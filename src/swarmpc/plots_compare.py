@@ -7,7 +7,7 @@ line style where UAVs already use colour).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -34,6 +34,7 @@ from swarmpc.rundata import RunData
 __all__ = [
     "plot_angles_comparison",
     "plot_centre_error_comparison",
+    "plot_centre_error_spread",
     "plot_convergence",
     "plot_cost_comparison",
     "plot_distances_comparison",
@@ -271,3 +272,45 @@ def plot_convergence(runs: Mapping[str, RunData], fig: Figure | None = None) -> 
         fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
     fig.suptitle(f"Optimizer convergence at step 0 — {_title(items)}")
     return fig
+
+
+def plot_centre_error_spread(
+    groups: Mapping[str, Sequence[RunData]], ax: Axes | None = None
+) -> Figure:
+    """Centre tracking error over seeds: the median per step and the inter-quartile band.
+
+    ``groups``: label → the runs of that label, one per seed (same steps). The legend gives
+    the number of seeds and the median convergence time (never-converged seeds rank last).
+
+    Returns
+    -------
+    Figure
+    """
+    if not groups:
+        raise SwarmpcError("a spread figure needs at least one group of runs")
+    ax = new_axes(ax)
+    thresholds: set[float] = set()
+    longest = None
+    for k, (label, runs) in enumerate(groups.items()):
+        colour, style = run_style(k)
+        steps = min(r.steps for r in runs)
+        errors = np.maximum(np.stack([r.centre_error[:steps] for r in runs]), 1e-2)  # (K, T)
+        low, median, high = np.percentile(errors, [25, 50, 75], axis=0)
+        time = runs[0].time_s[:steps]
+        conv = [np.inf if r.convergence_time_s is None else r.convergence_time_s for r in runs]
+        mid = float(np.median(conv))
+        text = "not converged" if np.isinf(mid) else f"median convergence {mid:g} s"
+        ax.plot(time, median, color=colour, linestyle=style, linewidth=1.3,
+                label=f"{label}, {len(runs)} seeds ({text})")  # fmt: skip
+        ax.fill_between(time, low, high, color=colour, alpha=0.2, linewidth=0)
+        thresholds.update(r.tracking_threshold_m for r in runs)
+        longest = runs[0] if longest is None or runs[0].steps > longest.steps else longest
+    for threshold in sorted(thresholds):
+        ax.axhline(threshold, label=rf"$\varepsilon_p$ = {threshold:g} m", **THRESHOLD_STYLE)
+    ax.set_yscale("log")
+    ax.set_ylabel("centre tracking error (m)")
+    assert longest is not None
+    time_axis(ax, longest)
+    ax.legend(loc="upper right")
+    ax.set_title("Formation centre tracking error over seeds — median and inter-quartile band")
+    return figure_of(ax)

@@ -13,7 +13,7 @@ from .plots import plot_distances, plot_ground_tracks, plot_states
 from .plots_common import save_figure
 from .plots_triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 from .report import ReportSection, Table
-from .reproduce_targets import TARGET_HEADERS, targets_rows
+from .reproduce_targets import TARGET_HEADERS, combine_over_seeds, targets_rows
 from .rules import CONDITIONS
 from .rundata import RunData
 
@@ -70,23 +70,50 @@ def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
 
 
 def build_sections(
-    folder: Path, labels: Sequence[str], walls: Mapping[str, float]
+    folder: Path, labels: Sequence[str], walls: Mapping[str, float], seeds: int = 1
 ) -> tuple[list[ReportSection], str]:
-    """Draw the comparison figures and assemble the report sections; also a terminal table."""
-    from .reproduce import load_summaries
+    """Draw the comparison figures and assemble the report sections; also a terminal table.
 
-    runs = {label: RunData.load(folder / "runs" / label) for label in labels}
-    summaries = load_summaries(folder, labels)
+    With ``seeds`` K > 1 the runs are ``runs/<label>-s<k>``: claims become "k / K seeds",
+    per-run figures show seed 0 and the centre-error figures the spread over seeds.
+    """
+    from .reproduce import load_summaries, seed_label
+
+    seed0 = None if seeds == 1 else 0
+    runs = {label: RunData.load(folder / "runs" / seed_label(label, seed0)) for label in labels}
+    summaries = load_summaries(folder, labels, seed0)
     sections: list[ReportSection] = []
-    targets = targets_rows(summaries)
+    text = (
+        "Each statement of the paper (or of our issues), the measured value and a verdict. "
+        "'n/a' marks a paper number we report but do not hold ourselves to."
+    )
+    if seeds == 1:
+        targets = targets_rows(summaries)
+    else:
+        per_seed = [targets_rows(load_summaries(folder, labels, k)) for k in range(seeds)]
+        targets, claims = combine_over_seeds(per_seed)
+        text += (
+            f" Over {seeds} seeds (0..{seeds - 1}): the verdict counts the seeds where the "
+            "statement holds, 'ours' gives medians over seeds and, where two values are "
+            "compared, an exact paired Wilcoxon signed-rank p-value (two-sided).\n\n"
+            + "\n".join(f"- {c}" for c in claims)
+        )
     sections.append(
         ReportSection(
             "Targets of SPEC section 9",
-            "Each statement of the paper (or of our issues), the measured value and a verdict. "
-            "'n/a' marks a paper number we report but do not hold ourselves to.",
+            text,
             tables=(Table("Targets", TARGET_HEADERS, tuple(map(tuple, targets))),),
         )
     )
+
+    def centre(pair: Mapping[str, RunData]) -> Figure:
+        if seeds == 1:
+            return pc.plot_centre_error_comparison(pair)
+        groups = {
+            n: [RunData.load(folder / "runs" / seed_label(n, k)) for k in range(seeds)]
+            for n in pair
+        }
+        return pc.plot_centre_error_spread(groups)
 
     def pick(*names: str) -> dict[str, RunData]:
         return {n: runs[n] for n in names if n in runs}
@@ -97,7 +124,7 @@ def build_sections(
             _figure(
                 folder, "example1_ground_tracks", lambda: pc.plot_ground_tracks_comparison(pair)
             ),
-            _figure(folder, "example1_centre_error", lambda: pc.plot_centre_error_comparison(pair)),
+            _figure(folder, "example1_centre_error", lambda: centre(pair)),
             _figure(folder, "example1_distances", lambda: pc.plot_distances_comparison(pair)),
             _figure(folder, "example1_angles", lambda: pc.plot_angles_comparison(pair)),
             _figure(folder, "example1_states", lambda: pc.plot_states_comparison(pair)),
@@ -118,9 +145,7 @@ def build_sections(
             _figure(
                 folder, "example2_ab_ground_tracks", lambda: pc.plot_ground_tracks_comparison(ab)
             ),
-            _figure(
-                folder, "example2_ab_centre_error", lambda: pc.plot_centre_error_comparison(ab)
-            ),
+            _figure(folder, "example2_ab_centre_error", lambda: centre(ab)),
             _figure(folder, "example2_ab_distances", lambda: pc.plot_distances_comparison(ab)),
             _figure(folder, "example2_ab_triggers", lambda: plot_triggers_comparison(ab)),
         ]
@@ -145,9 +170,7 @@ def build_sections(
     cd = pick("example2-case-c", "example2-case-d")
     if cd:
         figs = [
-            _figure(
-                folder, "example2_cd_centre_error", lambda: pc.plot_centre_error_comparison(cd)
-            ),
+            _figure(folder, "example2_cd_centre_error", lambda: centre(cd)),
             _figure(folder, "example2_cd_triggers", lambda: plot_triggers_comparison(cd)),
         ]
         table7 = _solves_table(
@@ -189,8 +212,9 @@ def build_sections(
             )
         )
     timing_rows = []
-    for label in labels:
-        t = summaries[label]["timing"]
+    folders = [seed_label(lab, None if seeds == 1 else k) for lab in labels for k in range(seeds)]
+    for label in folders:
+        t = load_summaries(folder, [label])[label]["timing"]
         med = t["solve_time_median_s"]
         timing_rows.append(
             [

@@ -63,16 +63,28 @@ class ReproduceReport:
     terminal_table: str
 
 
-def _run_one(spec: RunSpec, folder: Path, overrides: Sequence[str]) -> tuple[str, float]:
-    # Top-level function: executed in worker processes.
+def _run_one(
+    spec: RunSpec, folder: Path, overrides: Sequence[str], seed: int | None = None
+) -> tuple[str, float]:
+    # Top-level function: executed in worker processes. With a seed (reproduce --seeds K > 1)
+    # the run folder is <label>-s<seed>.
     from .results import write_run
     from .scenario import load_scenario
     from .sim import simulate
 
-    scenario = load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
+    extra = () if seed is None else (f"simulation.seed={seed}",)
+    scenario = load_scenario(
+        resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides, *extra]
+    )
     result = simulate(scenario)
-    write_run(result, folder / spec.label, figures=True)
-    return spec.label, result.wall_time_s
+    name = seed_label(spec.label, seed)
+    write_run(result, folder / name, figures=True)
+    return name, result.wall_time_s
+
+
+def seed_label(label: str, seed: int | None) -> str:
+    """Folder name of a run: the label, or ``<label>-s<seed>`` over several seeds."""
+    return label if seed is None else f"{label}-s{seed}"
 
 
 def _worker_init(threads: int) -> None:
@@ -108,6 +120,7 @@ def reproduce(
     threads: int | None = None,
     show_progress: bool = False,
     on_run_done: Callable[[str], None] | None = None,
+    seeds: int = 1,
 ) -> ReproduceReport:
     """Run the paper examples and write ``report.md`` / ``report.html`` into ``out``.
 
@@ -124,15 +137,23 @@ def reproduce(
     threads
         Threads of the compiled cost kernel in each worker (default: the cores shared out
         among the workers, at least 1). Results do not depend on it.
+    seeds
+        K: with K > 1 every run is repeated with ``simulation.seed`` 0..K-1 into
+        ``runs/<label>-s<seed>`` and each claim is stated as a fraction of seeds.
     """
     specs = _select(only)
+    if seeds < 1:
+        from .errors import SwarmpcError
+
+        raise SwarmpcError(f"--seeds {seeds}: expected an integer >= 1")
+    items = [(s, None if seeds == 1 else k) for s in specs for k in range(seeds)]
     # Validate every scenario before starting any work: a bad override fails fast.
     from .scenario import load_scenario
 
     for spec in specs:
         load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
     cores = os.cpu_count() or 1
-    jobs = max(1, min(jobs or cores, len(specs)))
+    jobs = max(1, min(jobs or cores, len(items)))
     per_worker = max(1, threads or cores // jobs)
     out = Path(out)
     with atomic_folder(out, force=force) as tmp:
@@ -140,7 +161,7 @@ def reproduce(
         runs_dir.mkdir()
         from tqdm import tqdm
 
-        bar = tqdm(total=len(specs), desc="paper examples", unit="run", disable=not show_progress)
+        bar = tqdm(total=len(items), desc="paper examples", unit="run", disable=not show_progress)
         walls: dict[str, float] = {}
         try:
             if jobs == 1:
@@ -148,8 +169,8 @@ def reproduce(
                     from .kernels import set_kernel_threads
 
                     set_kernel_threads(threads)
-                for spec in specs:
-                    label, wall = _run_one(spec, runs_dir, overrides)
+                for spec, seed in items:
+                    label, wall = _run_one(spec, runs_dir, overrides, seed)
                     walls[label] = wall
                     bar.update(1)
             else:
@@ -157,7 +178,9 @@ def reproduce(
                     jobs, initializer=_worker_init, initargs=(per_worker,)
                 )
                 try:
-                    pending = [pool.apply_async(_run_one, (s, runs_dir, overrides)) for s in specs]
+                    pending = [
+                        pool.apply_async(_run_one, (s, runs_dir, overrides, k)) for s, k in items
+                    ]
                     for result in pending:
                         label, wall = result.get()
                         walls[label] = wall
@@ -171,7 +194,7 @@ def reproduce(
                     pool.join()
         finally:
             bar.close()
-        sections, table = _build_report(tmp, [s.label for s in specs], walls)
+        sections, table = _build_report(tmp, [s.label for s in specs], walls, seeds)
         md, html = write_report(
             tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
         )
@@ -188,19 +211,25 @@ _INTRO = (
 
 
 def _build_report(
-    folder: Path, labels: list[str], walls: Mapping[str, float]
+    folder: Path, labels: list[str], walls: Mapping[str, float], seeds: int = 1
 ) -> tuple[list[ReportSection], str]:
     from .report_sections import build_sections
 
-    return build_sections(folder, labels, walls)
+    return build_sections(folder, labels, walls, seeds)
 
 
-def load_summaries(folder: Path, labels: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """Read ``runs/<label>/summary.json`` for every label."""
+def load_summaries(
+    folder: Path, labels: Sequence[str], seed: int | None = None
+) -> dict[str, dict[str, Any]]:
+    """Read ``runs/<label>/summary.json`` (``runs/<label>-s<seed>/`` with a seed) per label."""
     import json
 
     return {
-        label: json.loads((folder / "runs" / label / "summary.json").read_text(encoding="utf-8"))
+        label: json.loads(
+            (folder / "runs" / seed_label(label, seed) / "summary.json").read_text(
+                encoding="utf-8"
+            )
+        )
         for label in labels
     }
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["TARGET_HEADERS", "targets_rows"]
+__all__ = ["TARGET_HEADERS", "combine_over_seeds", "targets_rows"]
 
 TARGET_HEADERS = ("example", "statement", "paper / target", "ours", "difference", "verdict")
 
@@ -18,8 +18,31 @@ def _verdict(ok: bool | None) -> str:
     return "n/a" if ok is None else ("met" if ok else "not met")
 
 
-def _row(example: str, what: str, paper: str, ours: str, diff: str, ok: bool | None) -> list[str]:
-    return [example, what, paper, ours, diff, _verdict(ok)]
+class TargetRow(list[str]):
+    """A row of the targets table that also carries its verdict and the numbers behind it.
+
+    ``values``: (name, value) pairs, e.g. ``(("CGWO", 33.0), ("PSO", 34.5))``; ``None`` means
+    never reached. With two values the claim compares them (a paired test over seeds).
+    """
+
+    ok: bool | None
+    values: tuple[tuple[str, float | None], ...]
+    unit: str
+
+
+def _row(
+    example: str,
+    what: str,
+    paper: str,
+    ours: str,
+    diff: str,
+    ok: bool | None,
+    values: Mapping[str, float | None] | None = None,
+    unit: str = "",
+) -> list[str]:
+    row = TargetRow([example, what, paper, ours, diff, _verdict(ok)])
+    row.ok, row.values, row.unit = ok, tuple((values or {}).items()), unit
+    return row
 
 
 def _solves(s: Mapping[str, Any]) -> list[int]:
@@ -44,6 +67,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 _fmt(conv, " s"),
                 "",
                 conv is not None and conv <= 40.0,
+                {"": conv},
+                " s",
             )
         )
         for u, paper, rigid in zip(
@@ -58,6 +83,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                     f"{v:.2f} m/s",
                     f"{v - paper:+.2f} m/s vs paper",
                     abs(v - rigid) <= 3.0,
+                    {"": v},
+                    " m/s",
                 )
             )
         w = [e1["last_quarter"][u]["mean_yaw_rate_radps"] for u in e1["uavs"]]
@@ -95,6 +122,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                     f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
                     "",
                     ok,
+                    {"CGWO": conv, "PSO": c2},
+                    " s",
                 )
             )
     a, b = summaries.get("example2-case-a"), summaries.get("example2-case-b")
@@ -110,6 +139,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 _fmt(first, " s"),
                 "" if first is None else f"{first - paper_conv:+.1f} s",
                 None,
+                {"": first},
+                " s",
             )
         )
         conv = s["tracking"]["convergence_time_s"]
@@ -121,6 +152,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 _fmt(conv, " s"),
                 "",
                 conv is not None,
+                {"": conv},
+                " s",
             )
         )
         rows.append(
@@ -131,6 +164,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 f"{s['tracking']['max_second_half_m']:.2f} m",
                 "",
                 s["tracking"]["max_second_half_m"] <= 8.0,
+                {"": s["tracking"]["max_second_half_m"]},
+                " m",
             )
         )
         sv = _solves(s)
@@ -142,6 +177,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 " / ".join(map(str, sv)),
                 f"{sum(sv) / len(sv) - 200:+.0f} mean",
                 max(sv) <= 0.625 * s["steps"],
+                {"mean": sum(sv) / len(sv)},
             )
         )
     if a and b:
@@ -154,6 +190,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 f"A {_fmt(fa, ' s')}, B {_fmt(fb, ' s')}",
                 "",
                 fa is not None and (fb is None or fb > fa),
+                {"A": fa, "B": fb},
+                " s",
             )
         )
         rows.append(
@@ -164,6 +202,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 f"A {sum(_solves(a))}, B {sum(_solves(b))}",
                 "",
                 sum(_solves(b)) > sum(_solves(a)),
+                {"A": sum(_solves(a)), "B": sum(_solves(b))},
             )
         )
     c, d = summaries.get("example2-case-c"), summaries.get("example2-case-d")
@@ -206,6 +245,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 f"{viol} (min clearance {clear:.0f} m)",
                 "",
                 viol == 0,
+                {"min clearance": clear},
+                " m",
             )
         )
         first = e3["links_all"]["distance_first_within_s"]
@@ -217,6 +258,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 _fmt(first, " s"),
                 "" if first is None else f"{first - 30:+.1f} s",
                 first is not None and first <= 60,
+                {"": first},
+                " s",
             )
         )
         for u in e3["uavs"]:
@@ -246,6 +289,59 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 f"{e1_out} E1 solves outside them",
                 "",
                 e1_out == 0,
+                {"": e1_out},
             )
         )
     return rows
+
+
+def _median_text(values: list[float | None], unit: str) -> str:
+    import math
+
+    import numpy as np
+
+    x = [math.inf if v is None else float(v) for v in values]
+    m = float(np.median(x))
+    return "never" if math.isinf(m) else f"{m:.4g}{unit}"
+
+
+def combine_over_seeds(per_seed: list[list[list[str]]]) -> tuple[list[list[str]], list[str]]:
+    """The targets table over K seeds, and one claim line per statement.
+
+    ``per_seed``: :func:`targets_rows` of each seed (same runs, so the same statements in the
+    same order). The verdict becomes "k / K seeds" (seeds where the statement holds); "ours"
+    the median over seeds of the numbers behind it; a statement comparing two values adds an
+    exact paired Wilcoxon signed-rank test over seeds (a value never reached ranks last).
+    """
+    from .stats import wilcoxon_exact
+
+    k_seeds = len(per_seed)
+    rows: list[list[str]] = []
+    claims: list[str] = []
+    for index, first in enumerate(per_seed[0]):
+        group = [seed_rows[index] for seed_rows in per_seed]
+        oks = [getattr(r, "ok", None) for r in group]
+        verdict = "n/a" if oks[0] is None else f"{sum(bool(o) for o in oks)} / {k_seeds} seeds"
+        values = getattr(first, "values", ())
+        unit = getattr(first, "unit", "")
+        if values:
+            series = [
+                [dict(getattr(r, "values", ())).get(name) for r in group] for name, _ in values
+            ]
+            medians = [_median_text(v, unit) for v in series]
+            names = [name for name, _ in values]
+            if len(values) == 2:
+                ours = f"median {medians[0]} vs {medians[1]}"
+                inf = float("inf")
+                a = [inf if v is None else v for v in series[0]]
+                b = [inf if v is None else v for v in series[1]]
+                ours += f", paired Wilcoxon p = {wilcoxon_exact(a, b).p_value:.2g}"
+                ours += f" ({names[0]} vs {names[1]})"
+            else:
+                label = f"{names[0]} " if names[0] else ""
+                ours = f"median {label}{medians[0]}"
+        else:
+            ours = f"seed 0: {first[3]}"
+        rows.append([first[0], first[1], first[2], ours, "", verdict])
+        claims.append(f"Example {first[0]}: {first[1]}: {verdict}, {ours}")
+    return rows, claims

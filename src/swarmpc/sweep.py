@@ -1,0 +1,573 @@
+"""``swarmpc sweep``: the sweep file, the plan of runs, and ``runs.csv`` (SPEC section 12).
+
+A sweep file names a ``scenario`` (a shipped name, or a path relative to the sweep file),
+``seeds`` (an int n for 0..n-1, or a list of ints >= 0), and either a ``[grid]`` table whose keys
+are ``--set`` paths and values lists (the full product is run) or ``[[case]]`` tables each with
+a ``name`` and a ``set`` table; optional ``name``, ``description`` and a top-level ``set`` table
+applied to every case. Each run is ``<case>-s<seed>`` and writes its folder under ``DIR/runs/``
+with the ordinary atomic writer, so a folder that exists is complete; that is what makes a
+sweep resumable. How runs are executed is :mod:`swarmpc.sweep_backends`' business.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import itertools
+import json
+import logging
+import math
+import os
+import re
+import secrets
+import shutil
+import tomllib
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from . import __version__
+from .errors import ScenarioError, SwarmpcError
+from .scenario_schema import check_keys, check_table, check_table_list
+
+__all__ = [
+    "MARKER",
+    "RunOutcome",
+    "RunTask",
+    "SweepCase",
+    "SweepSpec",
+    "execute_task",
+    "flatten_summary",
+    "load_sweep",
+    "plan_tasks",
+    "runs_csv_text",
+]
+
+log = logging.getLogger(__name__)
+
+MARKER = ".swarmpc-output"
+_TOP_KEYS = ("name", "description", "scenario", "seeds", "grid", "case", "set")
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,79}$")
+RUN_FILES = ("scenario.toml", "trajectory.csv", "summary.json")
+
+
+@dataclass(frozen=True)
+class SweepCase:
+    """One case: a name (used in folder names) and its ``--set`` overrides.
+
+    ``values`` holds the grid value of each grid key (empty for ``[[case]]`` sweeps).
+    """
+
+    name: str
+    overrides: tuple[str, ...]
+    values: tuple[tuple[str, Any], ...] = ()
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep file."""
+
+    name: str
+    description: str
+    scenario: str
+    seeds: tuple[int, ...]
+    grid_keys: tuple[str, ...]
+    cases: tuple[SweepCase, ...]
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run: scenario file, all overrides (seed last), and its folder name."""
+
+    case: str
+    seed: int
+    scenario: str
+    overrides: tuple[str, ...]
+
+    @property
+    def key(self) -> str:
+        return f"{self.case}-s{self.seed}"
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """What a backend reports for a finished task; ``files`` only when returned, not written."""
+
+    key: str
+    ok: bool
+    error: str = ""
+    files: Mapping[str, str] | None = None
+
+
+# --- the sweep file ----------------------------------------------------------------------------
+
+
+def _toml_value(value: Any) -> str:
+    """``value`` as one-line TOML text for a ``--set`` override (strings quoted)."""
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return tomli_w.dumps({"v": value}).partition("=")[2].strip()
+
+
+def _flatten_paths(table: Mapping[str, Any], where: str, prefix: str = "") -> dict[str, Any]:
+    """``{"solver": {"algorithm": x}}`` and ``{"solver.algorithm": x}`` both → dotted paths."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        path = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping):
+            if not value:
+                raise ScenarioError(f"{where}.{path}", value, "a value or a non-empty table")
+            out.update(_flatten_paths(value, where, path))
+        else:
+            out[path] = value
+    return out
+
+
+def _overrides(table: Any, where: str) -> tuple[str, ...]:
+    return tuple(
+        f"{k}={_toml_value(v)}" for k, v in _flatten_paths(check_table(table, where), where).items()
+    )
+
+
+def _check_name(name: Any, where: str) -> str:
+    if not isinstance(name, str) or not _SAFE_NAME.match(name):
+        raise ScenarioError(
+            where,
+            name,
+            "a name of letters, digits, '.', '_' and '-' (at most 80, not starting with '.')",
+        )
+    return name
+
+
+def _seeds(value: Any) -> tuple[int, ...]:
+    if isinstance(value, int) and not isinstance(value, bool):
+        if not 1 <= value <= 100_000:
+            raise ScenarioError("seeds", value, "an int n in 1..100000 (seeds 0..n-1) or a list")
+        return tuple(range(value))
+    if (
+        isinstance(value, list)
+        and value
+        and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in value)
+    ):
+        if len(set(value)) != len(value):
+            raise ScenarioError("seeds", value, "a list of distinct ints >= 0")
+        return tuple(value)
+    raise ScenarioError(
+        "seeds", value, "an int n >= 1 (seeds 0..n-1) or a non-empty list of ints >= 0"
+    )
+
+
+def _value_slug(value: Any) -> str:
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, list):
+        text = "-".join(_value_slug(v) for v in value)
+    else:
+        text = str(value)
+    return re.sub(r"[^A-Za-z0-9.]+", "-", text).strip("-.") or "x"
+
+
+def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCase, ...]]:
+    paths = _flatten_paths(check_table(grid, "grid"), "grid")
+    if not paths:
+        raise ScenarioError("grid", grid, "at least one --set path with a list of values")
+    for path, values in paths.items():
+        if not isinstance(values, list) or not values:
+            raise ScenarioError(f"grid.{path}", values, "a non-empty list of values")
+    keys = tuple(paths)
+    # Names from the last part of each path; the full path where two keys share a last part.
+    leaves = [k.rsplit(".", 1)[-1] for k in keys]
+    labels = [
+        k.replace(".", "-") if leaves.count(leaf) > 1 else leaf
+        for k, leaf in zip(keys, leaves, strict=True)
+    ]
+    cases: list[SweepCase] = []
+    used: set[str] = set()
+    for combo in itertools.product(*(paths[k] for k in keys)):
+        base = "_".join(f"{lab}-{_value_slug(v)}" for lab, v in zip(labels, combo, strict=True))
+        base = base[:72]
+        name, k = base, 2
+        while name in used:
+            name, k = f"{base}-{k}", k + 1
+        used.add(name)
+        overrides = tuple(f"{key}={_toml_value(v)}" for key, v in zip(keys, combo, strict=True))
+        cases.append(SweepCase(name, overrides, tuple(zip(keys, combo, strict=True))))
+    return keys, tuple(cases)
+
+
+def _listed_cases(raw: Any) -> tuple[SweepCase, ...]:
+    cases: list[SweepCase] = []
+    seen: set[str] = set()
+    for index, entry in enumerate(check_table_list(raw, "case")):
+        where = f"case[{index}]"
+        check_keys(entry, where, ("name", "set"))
+        if "name" not in entry:
+            raise ScenarioError(f"{where}.name", None, "a case name")
+        name = _check_name(entry["name"], f"{where}.name")
+        if name in seen:
+            raise ScenarioError(f"{where}.name", name, "a name no other case has")
+        seen.add(name)
+        cases.append(SweepCase(name, _overrides(entry.get("set", {}), f"{where}.set")))
+    if not cases:
+        raise ScenarioError("case", raw, "at least one [[case]]")
+    return tuple(cases)
+
+
+def parse_sweep(data: Mapping[str, Any], base: Path) -> SweepSpec:
+    """Validate sweep-file data; ``base`` is the folder a relative ``scenario`` path starts at."""
+    check_keys(data, "", _TOP_KEYS)
+    for field in ("scenario", "seeds"):
+        if field not in data:
+            raise ScenarioError(field, None, f"a {field!r} entry in the sweep file")
+    if "grid" in data and "case" in data:
+        raise ScenarioError(
+            "grid", "[grid] and [[case]]", "either a [grid] or [[case]] tables, not both"
+        )
+    scenario = data["scenario"]
+    if not isinstance(scenario, str) or not scenario:
+        raise ScenarioError("scenario", scenario, "a shipped scenario name or a path")
+    from .catalog import resolve_scenario_path, shipped_scenarios
+
+    candidate = base / scenario
+    if candidate.is_file():
+        resolved = str(candidate.resolve())
+    elif scenario.removesuffix(".toml") in shipped_scenarios() and "/" not in scenario:
+        resolved = str(resolve_scenario_path(scenario))
+    else:
+        raise ScenarioError(
+            "scenario",
+            scenario,
+            f"a shipped scenario or a file relative to {base} (see `swarmpc scenarios`)",
+        )
+    for field in ("name", "description"):
+        if field in data and not isinstance(data[field], str):
+            raise ScenarioError(field, data[field], "a string")
+    common = _overrides(data.get("set", {}), "set")
+    if "grid" in data:
+        keys, cases = _grid_cases(data["grid"])
+    elif "case" in data:
+        keys, cases = (), _listed_cases(data["case"])
+    else:
+        keys, cases = (), (SweepCase("base", ()),)
+    cases = tuple(SweepCase(c.name, (*common, *c.overrides), c.values) for c in cases)
+    return SweepSpec(
+        name=_check_name(data.get("name", "sweep"), "name"),
+        description=data.get("description", ""),
+        scenario=resolved,
+        seeds=_seeds(data["seeds"]),
+        grid_keys=keys,
+        cases=cases,
+    )
+
+
+def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
+    """Read and validate a sweep TOML file (a shipped sweep name is accepted too)."""
+    path = Path(path)
+    if not path.is_file():
+        shipped = shipped_sweeps()
+        if path.name.removesuffix(".toml") in shipped and len(path.parts) == 1:
+            path = shipped[path.name.removesuffix(".toml")]
+        else:
+            raise ScenarioError(
+                "sweep",
+                str(path),
+                f"an existing sweep TOML file or a shipped sweep ({', '.join(shipped)})",
+            )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise ScenarioError(
+            str(path), "(unreadable)", f"a UTF-8 TOML sweep file ({error})"
+        ) from None
+    try:
+        return parse_sweep(data, path.parent)
+    except SwarmpcError as error:
+        error.add_note(f"in sweep file {path}")
+        raise
+
+
+def shipped_sweeps() -> dict[str, Path]:
+    """Shipped sweep name (file stem) → path."""
+    from importlib import resources
+
+    folder = Path(str(resources.files("swarmpc") / "sweeps"))
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
+
+
+def plan_tasks(spec: SweepSpec, extra: Sequence[str] = ()) -> list[RunTask]:
+    """Every run of the sweep in report order (case order, then seed); ``extra`` overrides
+    (e.g. the CLI's ``--set``) apply to every run after the case's own."""
+    return [
+        RunTask(
+            case.name, seed, spec.scenario, (*case.overrides, *extra, f"simulation.seed={seed}")
+        )
+        for case in spec.cases
+        for seed in spec.seeds
+    ]
+
+
+# --- executing one run (called in worker processes) --------------------------------------------
+
+
+def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutcome:
+    """Run one task. With ``runs_dir`` the folder is written there; without, the files are
+    returned (for a cluster whose workers do not share the driver's disk).
+
+    Any failure of the run (a bad override, an exception in the simulation) is returned as a
+    failed outcome with its message; interrupts propagate.
+    """
+    from .results import run_files, write_run
+    from .scenario import load_scenario
+    from .sim import simulate
+
+    try:
+        scenario = load_scenario(task.scenario, task.overrides)
+        result = simulate(scenario)
+        if runs_dir is None:
+            return RunOutcome(task.key, True, files=run_files(result))
+        write_run(result, Path(runs_dir) / task.key, figures=figures, force=True)
+    except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
+        text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
+        log.warning("run %s failed: %s", task.key, text)
+        return RunOutcome(task.key, False, error=" ".join(text.split())[:500])
+    return RunOutcome(task.key, True)
+
+
+def write_returned_files(outcome: RunOutcome, runs_dir: Path, figures: bool) -> None:
+    """Write a run folder from the files a remote worker returned (atomically)."""
+    from .results import atomic_folder
+
+    assert outcome.files is not None
+    with atomic_folder(runs_dir / outcome.key, force=True) as tmp:
+        for name, text in outcome.files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        if figures:
+            from .plots import save_run_figures
+            from .rundata import RunData
+
+            save_run_figures(RunData.load(tmp), tmp)
+
+
+# --- the output folder -------------------------------------------------------------------------
+
+
+def is_complete(folder: Path) -> bool:
+    """A run folder counts as finished when it exists with its files (the writer is atomic)."""
+    return folder.is_dir() and all((folder / name).is_file() for name in RUN_FILES)
+
+
+def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
+    """Create or reopen the sweep folder ``out``: marker, plan check, stale temporaries removed.
+
+    Raises
+    ------
+    SwarmpcError
+        If ``out`` is a non-empty folder that is not a sweep, or holds a run made with other
+        settings than the plan's (a changed sweep file: use another folder).
+    """
+    marker = out / MARKER
+    if out.exists():
+        if not out.is_dir():
+            raise SwarmpcError(f"--out {out}: exists and is not a folder")
+        if marker.is_file():
+            try:
+                kind = json.loads(marker.read_text(encoding="utf-8")).get("kind")
+            except (ValueError, AttributeError):
+                kind = None
+            if kind != "sweep":
+                raise SwarmpcError(
+                    f"--out {out}: holds swarmpc output of kind {kind!r}, not a sweep"
+                )
+        elif any(out.iterdir()):
+            raise SwarmpcError(f"--out {out}: a non-empty folder that is not a sweep folder")
+    runs = out / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(marker, json.dumps({"kind": "sweep", "version": __version__}) + "\n")
+    plan_path = out / "plan.json"
+    plan = json.loads(plan_path.read_text(encoding="utf-8")) if plan_path.is_file() else {}
+    runs_plan = dict(plan.get("runs", {}))
+    for task in tasks:
+        before = runs_plan.get(task.key)
+        if (
+            before is not None
+            and is_complete(runs / task.key)
+            and list(before["overrides"]) != list(task.overrides)
+        ):
+            raise SwarmpcError(
+                f"--out {out}: run {task.key} was made with other settings "
+                f"({' '.join(before['overrides'])}); use another --out folder for a changed sweep"
+            )
+        runs_plan[task.key] = {"scenario": task.scenario, "overrides": list(task.overrides)}
+    write_text_atomic(
+        plan_path, json.dumps({"version": __version__, "runs": runs_plan}, indent=1) + "\n"
+    )
+    # Temporary folders of runs killed without clean-up (SIGKILL, power loss) are garbage.
+    for stale in runs.glob(".*.tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+# --- runs.csv ----------------------------------------------------------------------------------
+
+# Headline metrics first, under SPEC section 12's names; every other scalar follows generically.
+_HEADLINE: tuple[tuple[str, tuple[tuple[str, ...], ...]], ...] = (
+    ("centre_convergence_s", (("tracking", "convergence_time_s"),)),
+    ("centre_first_below_s", (("tracking", "first_below_threshold_s"),)),
+    ("centre_error_final_rms_m", (("tracking", "final_rms_m"),)),
+    ("centre_error_max_second_half_m", (("tracking", "max_second_half_m"),)),
+    (
+        "min_separation_m",
+        (
+            ("min_separation_m",),
+            ("separation", "min_distance_m"),
+            ("separation", "min_separation_m"),
+        ),
+    ),
+    ("links_distance_settled_s", (("links_all", "distance_settled_s"),)),
+    ("solves_total", (("timing", "uav_solves"),)),
+    ("evaluations_total", (("timing", "evaluations_total"),)),
+    ("wall_time_s", (("timing", "wall_time_s"),)),
+)
+_SKIP_TOP = frozenset({"seed", "version", "name", "rule", "algorithm", "uavs", "phases", "kernel"})
+# Measured on the machine, not functions of the scenario and seed.
+TIMING_COLUMNS = frozenset({"wall_time_s", "timing_solve_time_median_s", "timing_solve_time_p95_s"})
+
+
+def _get(summary: Mapping[str, Any], path: tuple[str, ...]) -> Any:
+    node: Any = summary
+    for part in path:
+        if not isinstance(node, Mapping) or part not in node:
+            return _MISSING
+        node = node[part]
+    return node
+
+
+_MISSING = object()
+
+
+def _scalar(value: Any) -> bool:
+    return value is None or isinstance(value, int | float | bool)
+
+
+def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """The scalar metrics of a ``summary.json`` as one flat row (name → value).
+
+    Headline metrics get fixed names; every other scalar leaf appears as its path joined by
+    ``_`` (``links_all_distance_first_within_s``), so a metric added to the summary appears
+    here without a change. Tables keyed by UAV or link are aggregated (totals, worst cases)
+    rather than spread over one column per UAV, so the columns do not depend on the formation.
+    """
+    row: dict[str, Any] = {}
+    used: set[tuple[str, ...]] = set()
+    for column, paths in _HEADLINE:
+        for path in paths:
+            value = _get(summary, path)
+            if value is not _MISSING and _scalar(value):
+                row[column] = value
+                used.add(path)
+                break
+    entities = set(summary.get("uavs", ())) | set(summary.get("links", {}) or ())
+    solves = summary.get("solves", {})
+    if isinstance(solves, Mapping) and solves:
+        per = [v for v in solves.values() if isinstance(v, Mapping)]
+        row["solves_max_per_uav"] = max(int(v.get("total", 0)) for v in per)
+        labels = sorted({lab for v in per for lab in v.get("per_condition", {})})
+        for lab in labels:
+            row[f"solves_{lab}"] = sum(int(v.get("per_condition", {}).get(lab, 0)) for v in per)
+    links = summary.get("links", {})
+    if isinstance(links, Mapping) and links:
+        vals = [v for v in links.values() if isinstance(v, Mapping)]
+        for key in (
+            "max_abs_distance_error_last_quarter_m",
+            "max_abs_angle_error_last_quarter_rad",
+        ):
+            got = [v[key] for v in vals if isinstance(v.get(key), int | float)]
+            if got:
+                row[f"links_{key}"] = max(got)
+    zones = summary.get("no_fly_zones", [])
+    if isinstance(zones, list) and zones:
+        row["zones_min_clearance_m"] = min(z["min_clearance_m"] for z in zones)
+        row["zones_violations"] = sum(int(z["violations"]) for z in zones)
+
+    def walk(node: Mapping[str, Any], path: tuple[str, ...]) -> None:
+        if path and set(node) & entities:
+            return  # per-UAV / per-link tables: aggregated above
+        for key, value in node.items():
+            here = (*path, str(key))
+            if not path and key in _SKIP_TOP:
+                continue
+            if isinstance(value, Mapping):
+                if key not in ("solves", "links", "last_quarter"):
+                    walk(value, here)
+            elif _scalar(value) and here not in used:
+                row.setdefault("_".join(here), value)
+
+    walk(summary, ())
+    return row
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    if isinstance(value, list):
+        return _toml_value(value)
+    return str(value)
+
+
+def runs_csv_text(
+    tasks: Sequence[RunTask],
+    grid_values: Mapping[str, Mapping[str, Any]],
+    grid_keys: Sequence[str],
+    results: Mapping[str, tuple[str, str, Mapping[str, Any]]],
+) -> str:
+    """``runs.csv`` text: one row per task with a result, in plan order.
+
+    ``results``: run key → (status, error, flat metrics). Metric columns: the headline ones in
+    their fixed order, then the others in order of first appearance in plan order.
+    """
+    metric_cols: list[str] = [c for c, _ in _HEADLINE if any(c in r[2] for r in results.values())]
+    for task in tasks:
+        if task.key in results:
+            for col in results[task.key][2]:
+                if col not in metric_cols:
+                    metric_cols.append(col)
+    header = ["case", "seed", *grid_keys, "status", "error", *metric_cols]
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for task in tasks:
+        if task.key not in results:
+            continue
+        status, error, metrics = results[task.key]
+        values = grid_values.get(task.case, {})
+        writer.writerow(
+            [task.case, task.seed, *(_cell(values.get(k)) for k in grid_keys), status, error]
+            + [_cell(metrics.get(c)) for c in metric_cols]
+        )
+    return buf.getvalue()
+
+
+def read_flat(folder: Path) -> dict[str, Any]:
+    """Flat metrics of a finished run folder."""
+    return flatten_summary(json.loads((folder / "summary.json").read_text(encoding="utf-8")))
+
+
+def pending(tasks: Iterable[RunTask], runs_dir: Path) -> list[RunTask]:
+    """The tasks whose folder is not complete yet."""
+    return [t for t in tasks if not is_complete(runs_dir / t.key)]

@@ -1,0 +1,257 @@
+"""Where a sweep's runs execute: a local process pool or a Ray cluster, behind one interface.
+
+A backend takes the pending :class:`~swarmpc.sweep.RunTask` list and yields one
+:class:`~swarmpc.sweep.RunOutcome` per task as tasks finish; :func:`run_sweep` turns outcomes
+into run folders, ``runs.csv`` rows and the report. Both backends run the same function
+(:func:`swarmpc.sweep.execute_task`) with one kernel thread per worker, so the rows are the
+same whichever ran them (timing columns aside).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from .errors import SwarmpcError
+from .sweep import (
+    RunOutcome,
+    RunTask,
+    SweepSpec,
+    execute_task,
+    is_complete,
+    plan_tasks,
+    prepare_folder,
+    read_flat,
+    runs_csv_text,
+    write_returned_files,
+    write_text_atomic,
+)
+
+__all__ = ["BACKENDS", "Backend", "SweepResult", "make_backend", "run_sweep"]
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("process", "ray")
+
+
+class Backend(Protocol):
+    """Runs tasks somewhere and yields their outcomes in completion order."""
+
+    def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
+        """Yield one outcome per task; an outcome with ``files`` is written by the caller."""
+        ...
+
+    def close(self) -> None:
+        """Cancel what has not started, stop the workers (also after an interrupt)."""
+        ...
+
+
+def _worker_init(threads: int) -> None:
+    # Ctrl-C is the parent's business: it cancels pending runs and stops the workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from .kernels import set_kernel_threads
+
+    set_kernel_threads(threads)
+
+
+class ProcessBackend:
+    """A local pool of ``workers`` processes (forkserver where available, else spawn).
+
+    Not fork: a forked child of a process whose numba threads already started cannot set its
+    own kernel threads, and a clean interpreter per worker is what a cluster node has too.
+    """
+
+    def __init__(self, workers: int) -> None:
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_worker_init, initargs=(1,)
+        )
+
+    def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
+        futures: dict[Future[RunOutcome], RunTask] = {
+            self._pool.submit(execute_task, t, str(runs_dir), figures): t for t in tasks
+        }
+        remaining = set(futures)
+        while remaining:
+            done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+            for future in sorted(done, key=lambda f: futures[f].key):
+                task = futures[future]
+                try:
+                    yield future.result()
+                except Exception as error:  # the worker died (killed, out of memory)
+                    yield RunOutcome(task.key, False, error=f"worker failed: {error!r}"[:500])
+
+    def close(self) -> None:
+        # Taken before shutdown, which forgets them. Runs in flight are abandoned: their
+        # temporary folders are removed on the next start.
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=10)
+
+
+def _ray_task(task: RunTask) -> RunOutcome:
+    from .kernels import set_kernel_threads
+
+    set_kernel_threads(1)
+    # The files come back to the driver, so workers need no disk shared with it.
+    return execute_task(task, None, False)
+
+
+class RayBackend:
+    """Tasks on a Ray cluster: ``address`` joins one (``auto``: the one this node belongs to),
+    without it a local cluster of ``workers`` CPUs is started and stopped again by :meth:`close`.
+    """
+
+    def __init__(self, workers: int, address: str | None) -> None:
+        try:
+            import ray
+        except ImportError:
+            raise SwarmpcError(
+                "--backend ray: the 'ray' package is not installed; "
+                "install it with pip install 'swarmpc[ray]'"
+            ) from None
+        self._ray = ray
+        common: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
+        try:
+            if address:
+                ray.init(address=address, **common)
+            else:
+                ray.init(num_cpus=workers, include_dashboard=False, **common)
+        except ConnectionError as error:
+            raise SwarmpcError(
+                f"--address {address}: cannot join a Ray cluster ({error})"
+            ) from None
+        self._remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+        self._refs: dict[Any, RunTask] = {}
+
+    def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
+        ray = self._ray
+        self._refs = {self._remote.remote(t): t for t in tasks}
+        while self._refs:
+            ready, _ = ray.wait(list(self._refs), num_returns=1)
+            for ref in ready:
+                task = self._refs.pop(ref)
+                try:
+                    yield ray.get(ref)
+                except Exception as error:  # the worker died or the task raised in Ray itself
+                    yield RunOutcome(task.key, False, error=f"ray task failed: {error}"[:500])
+
+    def close(self) -> None:
+        for ref in self._refs:
+            try:
+                self._ray.cancel(ref, force=True)
+            except Exception as error:  # already finished or its worker gone
+                log.debug("cancel: %s", error)
+        self._refs = {}
+        self._ray.shutdown()
+
+
+def make_backend(name: str, workers: int, address: str | None = None) -> Backend:
+    """The backend called ``name`` (see :data:`BACKENDS`)."""
+    if name == "process":
+        if address:
+            raise SwarmpcError("--address: only used with --backend ray")
+        return ProcessBackend(workers)
+    if name == "ray":
+        return RayBackend(workers, address)
+    raise SwarmpcError(f"--backend {name!r}: expected one of {', '.join(BACKENDS)}")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Counts and paths of a finished sweep."""
+
+    folder: Path
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    markdown: Path | None
+    html: Path | None
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    backend: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    figures: bool = False,
+    overrides: Sequence[str] = (),
+    on_progress: Callable[[int, int, int], None] | None = None,
+    report: bool = True,
+) -> SweepResult:
+    """Run every unfinished run of ``spec`` into ``out`` and write ``runs.csv`` and the report.
+
+    Parameters
+    ----------
+    out
+        Sweep folder; created, or reopened to resume (finished runs are skipped).
+    workers
+        Worker processes or Ray CPUs (default: the cores of this machine).
+    overrides
+        ``--set`` overrides applied to every run.
+    on_progress
+        Called as ``(finished, to_run, failed)`` after each run (and once at the start).
+
+    An interrupt (KeyboardInterrupt) cancels pending runs, stops the workers and propagates;
+    finished runs and ``runs.csv`` stay.
+    """
+    out = Path(out)
+    tasks = plan_tasks(spec, overrides)
+    runs_dir = out / "runs"
+    prepare_folder(out, tasks)
+    grid_values = {c.name: dict(c.values) for c in spec.cases}
+    results: dict[str, tuple[str, str, dict[str, Any]]] = {}
+    todo: list[RunTask] = []
+    for task in tasks:
+        if is_complete(runs_dir / task.key):
+            results[task.key] = ("ok", "", read_flat(runs_dir / task.key))
+        else:
+            todo.append(task)
+
+    def write_csv() -> None:
+        text = runs_csv_text(tasks, grid_values, spec.grid_keys, results)
+        write_text_atomic(out / "runs.csv", text)
+
+    write_csv()
+    failed = 0
+    if on_progress is not None:
+        on_progress(0, len(todo), 0)
+    if todo:
+        n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+        runner = make_backend(backend, n, address)
+        try:
+            for done, outcome in enumerate(runner.run(todo, runs_dir, figures), start=1):
+                if outcome.ok:
+                    if outcome.files is not None:
+                        write_returned_files(outcome, runs_dir, figures)
+                    results[outcome.key] = ("ok", "", read_flat(runs_dir / outcome.key))
+                else:
+                    failed += 1
+                    results[outcome.key] = ("failed", outcome.error, {})
+                write_csv()
+                if on_progress is not None:
+                    on_progress(done, len(todo), failed)
+        finally:
+            runner.close()
+    md = html = None
+    if report:
+        from .sweep_report import write_sweep_report
+
+        md, html = write_sweep_report(out, spec, tasks, results)
+    return SweepResult(out, len(tasks), len(tasks) - len(todo), len(todo), failed, md, html)
