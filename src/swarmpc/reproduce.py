@@ -78,7 +78,9 @@ def _run_one(
     )
     result = simulate(scenario)
     name = seed_label(spec.label, seed)
-    write_run(result, folder / name, figures=True)
+    # Over several seeds the report draws the per-run figures of seed 0 only; the other
+    # folders skip them (`swarmpc plot FOLDER` draws them from the folder alone).
+    write_run(result, folder / name, figures=not seed)
     return name, result.wall_time_s
 
 
