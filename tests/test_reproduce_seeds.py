@@ -10,7 +10,14 @@ import pytest
 from swarmpc.cli import main
 from swarmpc.reproduce_targets import combine_over_seeds, targets_rows
 
-FAST = ["--set", "simulation.steps=4", "--set", "solver.iterations=3", "--set", "solver.population=6"]
+FAST = [
+    "--set",
+    "simulation.steps=4",
+    "--set",
+    "solver.iterations=3",
+    "--set",
+    "solver.population=6",
+]
 
 
 def test_reproduce_example1_over_three_seeds_states_claims_as_fractions(
