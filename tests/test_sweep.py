@@ -226,3 +226,80 @@ def test_ray_backend_gives_the_same_rows(grid_sweep: tuple[Path, Path], tmp_path
             return [{k: v for k, v in r.items() if k != "solve_time_s"} for r in csv.DictReader(f)]
 
     assert trajectory(ray_out) == trajectory(out)
+
+
+def _descendants(pid: int) -> set[int]:
+    """Processes below ``pid`` (from /proc; Linux)."""
+    parents: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            parents[int(entry.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {c for c, p in parents.items() if p in frontier} - found
+        found |= frontier
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find worker processes")
+def test_ctrl_c_keeps_finished_runs_and_stops_the_workers(tmp_path: Path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    path = tmp_path / "seeds.toml"
+    path.write_text(
+        'scenario = "example1-circle-cgwo-v1"\nseeds = 8\n[set]\nsimulation.steps = 12\n'
+        "solver.iterations = 4\nsolver.population = 8\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).parents[1] / "src")}
+    process = subprocess.Popen(
+        [sys.executable, "-m", "swarmpc", "-q", "sweep", str(path), "--out", str(out),
+         "--workers", "1"],
+        stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if (out / "runs.csv").is_file() and len(_rows(out)) >= 1:
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail("no run finished within 120 s")
+        workers = _descendants(process.pid)
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=30)
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert process.returncode == 130, err
+    assert "finished runs are kept" in err and "Traceback" not in err
+    rows = _rows(out)
+    assert 1 <= len(rows) < 8
+    for r in rows:
+        assert (out / "runs" / f"base-s{r['seed']}" / "summary.json").is_file()
+    assert not list((out / "runs").glob(".*"))  # the run in flight left nothing behind
+
+    def alive() -> list[int]:
+        running = []
+        for pid in workers:
+            try:
+                state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+            except OSError:
+                continue
+            if state != "Z":  # a zombie has stopped; init reaps it
+                running.append(pid)
+        return running
+
+    deadline = time.monotonic() + 10  # the forkserver exits when it sees its parent gone
+    while alive() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not alive(), f"worker processes left running: {alive()}"

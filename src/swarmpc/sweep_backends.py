@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import shutil
 import signal
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
@@ -249,6 +250,9 @@ def run_sweep(
                     on_progress(done, len(todo), failed)
         finally:
             runner.close()
+            # Runs the stopped workers left half-written (after Ctrl-C): nothing to keep.
+            for stale in runs_dir.glob(".*.tmp-*"):
+                shutil.rmtree(stale, ignore_errors=True)
     md = html = None
     if report:
         from .sweep_report import write_sweep_report
