@@ -3,10 +3,11 @@
 A sweep file names a ``scenario`` (a shipped name, or a path relative to the sweep file),
 ``seeds`` (an int n for 0..n-1, or a list of ints >= 0), and either a ``[grid]`` table whose keys
 are ``--set`` paths and values lists (the full product is run) or ``[[case]]`` tables each with
-a ``name`` and a ``set`` table; optional ``name``, ``description`` and a top-level ``set`` table
-applied to every case. Each run is ``<case>-s<seed>`` and writes its folder under ``DIR/runs/``
-with the ordinary atomic writer, so a folder that exists is complete; that is what makes a
-sweep resumable. How runs are executed is :mod:`swarmpc.sweep_backends`' business.
+a ``name``, a ``set`` table and optionally its own ``scenario``; optional ``name``,
+``description`` and a top-level ``set`` table applied to every case. Each run is
+``<case>-s<seed>`` and writes its folder under ``DIR/runs/`` with the ordinary atomic writer,
+so a folder that exists is complete; that is what makes a sweep resumable. Executing runs and
+keeping the sweep folder is :mod:`swarmpc.sweep_backends`' business.
 """
 
 from __future__ import annotations
@@ -19,17 +20,14 @@ import logging
 import math
 import os
 import re
-import secrets
-import shutil
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
-from . import __version__
 from .errors import ScenarioError, SwarmpcError
 from .scenario_schema import check_keys, check_table, check_table_list
 
@@ -39,10 +37,10 @@ __all__ = [
     "RunTask",
     "SweepCase",
     "SweepSpec",
-    "execute_task",
     "flatten_summary",
     "load_sweep",
     "plan_tasks",
+    "read_flat",
     "runs_csv_text",
 ]
 
@@ -64,6 +62,7 @@ class SweepCase:
     name: str
     overrides: tuple[str, ...]
     values: tuple[tuple[str, Any], ...] = ()
+    scenario: str = ""
 
 
 @dataclass(frozen=True)
@@ -72,7 +71,7 @@ class SweepSpec:
 
     name: str
     description: str
-    scenario: str
+    scenario: str  # the top-level one ("" when every case names its own)
     seeds: tuple[int, ...]
     grid_keys: tuple[str, ...]
     cases: tuple[SweepCase, ...]
@@ -198,50 +197,51 @@ def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCa
     return keys, tuple(cases)
 
 
-def _listed_cases(raw: Any) -> tuple[SweepCase, ...]:
+def _listed_cases(raw: Any, base: Path) -> tuple[SweepCase, ...]:
     cases: list[SweepCase] = []
     seen: set[str] = set()
     for index, entry in enumerate(check_table_list(raw, "case")):
         where = f"case[{index}]"
-        check_keys(entry, where, ("name", "set"))
+        check_keys(entry, where, ("name", "set", "scenario"))
         if "name" not in entry:
             raise ScenarioError(f"{where}.name", None, "a case name")
         name = _check_name(entry["name"], f"{where}.name")
         if name in seen:
             raise ScenarioError(f"{where}.name", name, "a name no other case has")
         seen.add(name)
-        cases.append(SweepCase(name, _overrides(entry.get("set", {}), f"{where}.set")))
+        own = _scenario(entry["scenario"], base, f"{where}.scenario") if "scenario" in entry else ""
+        cases.append(SweepCase(name, _overrides(entry.get("set", {}), f"{where}.set"), (), own))
     if not cases:
         raise ScenarioError("case", raw, "at least one [[case]]")
     return tuple(cases)
 
 
+def _scenario(value: Any, base: Path, where: str) -> str:
+    """A shipped scenario name or a path relative to ``base``, as an absolute path."""
+    if not isinstance(value, str) or not value:
+        raise ScenarioError(where, value, "a shipped scenario name or a path")
+    from .catalog import resolve_scenario_path, shipped_scenarios
+
+    candidate = base / value
+    if candidate.is_file():
+        return str(candidate.resolve())
+    if value.removesuffix(".toml") in shipped_scenarios() and "/" not in value:
+        return str(resolve_scenario_path(value))
+    raise ScenarioError(
+        where, value, f"a shipped scenario or a file relative to {base} (see `swarmpc scenarios`)"
+    )
+
+
 def parse_sweep(data: Mapping[str, Any], base: Path) -> SweepSpec:
     """Validate sweep-file data; ``base`` is the folder a relative ``scenario`` path starts at."""
     check_keys(data, "", _TOP_KEYS)
-    for field in ("scenario", "seeds"):
-        if field not in data:
-            raise ScenarioError(field, None, f"a {field!r} entry in the sweep file")
+    if "seeds" not in data:
+        raise ScenarioError("seeds", None, "a 'seeds' entry in the sweep file")
     if "grid" in data and "case" in data:
         raise ScenarioError(
             "grid", "[grid] and [[case]]", "either a [grid] or [[case]] tables, not both"
         )
-    scenario = data["scenario"]
-    if not isinstance(scenario, str) or not scenario:
-        raise ScenarioError("scenario", scenario, "a shipped scenario name or a path")
-    from .catalog import resolve_scenario_path, shipped_scenarios
-
-    candidate = base / scenario
-    if candidate.is_file():
-        resolved = str(candidate.resolve())
-    elif scenario.removesuffix(".toml") in shipped_scenarios() and "/" not in scenario:
-        resolved = str(resolve_scenario_path(scenario))
-    else:
-        raise ScenarioError(
-            "scenario",
-            scenario,
-            f"a shipped scenario or a file relative to {base} (see `swarmpc scenarios`)",
-        )
+    resolved = _scenario(data["scenario"], base, "scenario") if "scenario" in data else ""
     for field in ("name", "description"):
         if field in data and not isinstance(data[field], str):
             raise ScenarioError(field, data[field], "a string")
@@ -249,10 +249,16 @@ def parse_sweep(data: Mapping[str, Any], base: Path) -> SweepSpec:
     if "grid" in data:
         keys, cases = _grid_cases(data["grid"])
     elif "case" in data:
-        keys, cases = (), _listed_cases(data["case"])
+        keys, cases = (), _listed_cases(data["case"], base)
     else:
         keys, cases = (), (SweepCase("base", ()),)
-    cases = tuple(SweepCase(c.name, (*common, *c.overrides), c.values) for c in cases)
+    for index, case in enumerate(cases):
+        if not (case.scenario or resolved):
+            where = f"case[{index}].scenario" if "case" in data else "scenario"
+            raise ScenarioError(where, None, "a scenario (at the top, or in every [[case]])")
+    cases = tuple(
+        SweepCase(c.name, (*common, *c.overrides), c.values, c.scenario or resolved) for c in cases
+    )
     return SweepSpec(
         name=_check_name(data.get("name", "sweep"), "name"),
         description=data.get("description", ""),
@@ -302,121 +308,11 @@ def plan_tasks(spec: SweepSpec, extra: Sequence[str] = ()) -> list[RunTask]:
     (e.g. the CLI's ``--set``) apply to every run after the case's own."""
     return [
         RunTask(
-            case.name, seed, spec.scenario, (*case.overrides, *extra, f"simulation.seed={seed}")
+            case.name, seed, case.scenario, (*case.overrides, *extra, f"simulation.seed={seed}")
         )
         for case in spec.cases
         for seed in spec.seeds
     ]
-
-
-# --- executing one run (called in worker processes) --------------------------------------------
-
-
-def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutcome:
-    """Run one task. With ``runs_dir`` the folder is written there; without, the files are
-    returned (for a cluster whose workers do not share the driver's disk).
-
-    Any failure of the run (a bad override, an exception in the simulation) is returned as a
-    failed outcome with its message; interrupts propagate.
-    """
-    from .results import run_files, write_run
-    from .scenario import load_scenario
-    from .sim import simulate
-
-    try:
-        scenario = load_scenario(task.scenario, task.overrides)
-        result = simulate(scenario)
-        if runs_dir is None:
-            return RunOutcome(task.key, True, files=run_files(result))
-        write_run(result, Path(runs_dir) / task.key, figures=figures, force=True)
-    except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
-        text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
-        log.warning("run %s failed: %s", task.key, text)
-        return RunOutcome(task.key, False, error=" ".join(text.split())[:500])
-    return RunOutcome(task.key, True)
-
-
-def write_returned_files(outcome: RunOutcome, runs_dir: Path, figures: bool) -> None:
-    """Write a run folder from the files a remote worker returned (atomically)."""
-    from .results import atomic_folder
-
-    assert outcome.files is not None
-    with atomic_folder(runs_dir / outcome.key, force=True) as tmp:
-        for name, text in outcome.files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        if figures:
-            from .plots import save_run_figures
-            from .rundata import RunData
-
-            save_run_figures(RunData.load(tmp), tmp)
-
-
-# --- the output folder -------------------------------------------------------------------------
-
-
-def is_complete(folder: Path) -> bool:
-    """A run folder counts as finished when it exists with its files (the writer is atomic)."""
-    return folder.is_dir() and all((folder / name).is_file() for name in RUN_FILES)
-
-
-def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
-    """Create or reopen the sweep folder ``out``: marker, plan check, stale temporaries removed.
-
-    Raises
-    ------
-    SwarmpcError
-        If ``out`` is a non-empty folder that is not a sweep, or holds a run made with other
-        settings than the plan's (a changed sweep file: use another folder).
-    """
-    marker = out / MARKER
-    if out.exists():
-        if not out.is_dir():
-            raise SwarmpcError(f"--out {out}: exists and is not a folder")
-        if marker.is_file():
-            try:
-                kind = json.loads(marker.read_text(encoding="utf-8")).get("kind")
-            except (ValueError, AttributeError):
-                kind = None
-            if kind != "sweep":
-                raise SwarmpcError(
-                    f"--out {out}: holds swarmpc output of kind {kind!r}, not a sweep"
-                )
-        elif any(out.iterdir()):
-            raise SwarmpcError(f"--out {out}: a non-empty folder that is not a sweep folder")
-    runs = out / "runs"
-    runs.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(marker, json.dumps({"kind": "sweep", "version": __version__}) + "\n")
-    plan_path = out / "plan.json"
-    plan = json.loads(plan_path.read_text(encoding="utf-8")) if plan_path.is_file() else {}
-    runs_plan = dict(plan.get("runs", {}))
-    for task in tasks:
-        before = runs_plan.get(task.key)
-        if (
-            before is not None
-            and is_complete(runs / task.key)
-            and list(before["overrides"]) != list(task.overrides)
-        ):
-            raise SwarmpcError(
-                f"--out {out}: run {task.key} was made with other settings "
-                f"({' '.join(before['overrides'])}); use another --out folder for a changed sweep"
-            )
-        runs_plan[task.key] = {"scenario": task.scenario, "overrides": list(task.overrides)}
-    write_text_atomic(
-        plan_path, json.dumps({"version": __version__, "runs": runs_plan}, indent=1) + "\n"
-    )
-    # Temporary folders of runs killed without clean-up (SIGKILL, power loss) are garbage.
-    for stale in runs.glob(".*.tmp-*"):
-        shutil.rmtree(stale, ignore_errors=True)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 # --- runs.csv ----------------------------------------------------------------------------------
@@ -566,8 +462,3 @@ def runs_csv_text(
 def read_flat(folder: Path) -> dict[str, Any]:
     """Flat metrics of a finished run folder."""
     return flatten_summary(json.loads((folder / "summary.json").read_text(encoding="utf-8")))
-
-
-def pending(tasks: Iterable[RunTask], runs_dir: Path) -> list[RunTask]:
-    """The tasks whose folder is not complete yet."""
-    return [t for t in tasks if not is_complete(runs_dir / t.key)]

@@ -9,37 +9,152 @@ same whichever ran them (timing columns aside).
 
 from __future__ import annotations
 
+import json
 import logging
 import multiprocessing
 import os
+import secrets
 import shutil
 import signal
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
+from . import __version__
 from .errors import SwarmpcError
 from .sweep import (
+    MARKER,
+    RUN_FILES,
     RunOutcome,
     RunTask,
     SweepSpec,
-    execute_task,
-    is_complete,
     plan_tasks,
-    prepare_folder,
     read_flat,
     runs_csv_text,
-    write_returned_files,
-    write_text_atomic,
 )
 
-__all__ = ["BACKENDS", "Backend", "SweepResult", "make_backend", "run_sweep"]
+__all__ = ["BACKENDS", "Backend", "SweepResult", "execute_task", "make_backend", "run_sweep"]
 
 log = logging.getLogger(__name__)
 
 BACKENDS = ("process", "ray")
+
+
+# --- executing one run (called in worker processes) --------------------------------------------
+
+
+def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutcome:
+    """Run one task. With ``runs_dir`` the folder is written there; without, the files are
+    returned (for a cluster whose workers do not share the driver's disk).
+
+    Any failure of the run (a bad override, an exception in the simulation) is returned as a
+    failed outcome with its message; interrupts propagate.
+    """
+    from .results import run_files, write_run
+    from .scenario import load_scenario
+    from .sim import simulate
+
+    try:
+        scenario = load_scenario(task.scenario, task.overrides)
+        result = simulate(scenario)
+        if runs_dir is None:
+            return RunOutcome(task.key, True, files=run_files(result))
+        write_run(result, Path(runs_dir) / task.key, figures=figures, force=True)
+    except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
+        text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
+        log.warning("run %s failed: %s", task.key, text)
+        return RunOutcome(task.key, False, error=" ".join(text.split())[:500])
+    return RunOutcome(task.key, True)
+
+
+def write_returned_files(outcome: RunOutcome, runs_dir: Path, figures: bool) -> None:
+    """Write a run folder from the files a remote worker returned (atomically)."""
+    from .results import atomic_folder
+
+    assert outcome.files is not None
+    with atomic_folder(runs_dir / outcome.key, force=True) as tmp:
+        for name, text in outcome.files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        if figures:
+            from .plots import save_run_figures
+            from .rundata import RunData
+
+            save_run_figures(RunData.load(tmp), tmp)
+
+
+# --- the output folder -------------------------------------------------------------------------
+
+
+def is_complete(folder: Path) -> bool:
+    """A run folder counts as finished when it exists with its files (the writer is atomic)."""
+    return folder.is_dir() and all((folder / name).is_file() for name in RUN_FILES)
+
+
+def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
+    """Create or reopen the sweep folder ``out``: marker, plan check, stale temporaries removed.
+
+    Raises
+    ------
+    SwarmpcError
+        If ``out`` is a non-empty folder that is not a sweep, or holds a run made with other
+        settings than the plan's (a changed sweep file: use another folder).
+    """
+    marker = out / MARKER
+    if out.exists():
+        if not out.is_dir():
+            raise SwarmpcError(f"--out {out}: exists and is not a folder")
+        if marker.is_file():
+            try:
+                kind = json.loads(marker.read_text(encoding="utf-8")).get("kind")
+            except (ValueError, AttributeError):
+                kind = None
+            if kind != "sweep":
+                raise SwarmpcError(
+                    f"--out {out}: holds swarmpc output of kind {kind!r}, not a sweep"
+                )
+        elif any(out.iterdir()):
+            raise SwarmpcError(f"--out {out}: a non-empty folder that is not a sweep folder")
+    runs = out / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(marker, json.dumps({"kind": "sweep", "version": __version__}) + "\n")
+    plan_path = out / "plan.json"
+    plan = json.loads(plan_path.read_text(encoding="utf-8")) if plan_path.is_file() else {}
+    runs_plan = dict(plan.get("runs", {}))
+    for task in tasks:
+        before = runs_plan.get(task.key)
+        if (
+            before is not None
+            and is_complete(runs / task.key)
+            and list(before["overrides"]) != list(task.overrides)
+        ):
+            raise SwarmpcError(
+                f"--out {out}: run {task.key} was made with other settings "
+                f"({' '.join(before['overrides'])}); use another --out folder for a changed sweep"
+            )
+        runs_plan[task.key] = {"scenario": task.scenario, "overrides": list(task.overrides)}
+    write_text_atomic(
+        plan_path, json.dumps({"version": __version__, "runs": runs_plan}, indent=1) + "\n"
+    )
+    # Temporary folders of runs killed without clean-up (SIGKILL, power loss) are garbage.
+    for stale in runs.glob(".*.tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def pending(tasks: Iterable[RunTask], runs_dir: Path) -> list[RunTask]:
+    """The tasks whose folder is not complete yet."""
+    return [t for t in tasks if not is_complete(runs_dir / t.key)]
 
 
 class Backend(Protocol):

@@ -171,6 +171,7 @@ def write_sweep_report(
                 tables=(Table("Failed runs", ("case", "seed", "error"), tuple(failed_rows)),),
             )
         )
-    intro = spec.description or f"Sweep of `{Path(spec.scenario).name}`."
+    scenarios = sorted({Path(c.scenario).stem for c in spec.cases})
+    intro = spec.description or f"Sweep of {', '.join(f'`{n}`' for n in scenarios)}."
     intro += " Every run's folder is under `runs/<case>-s<seed>/`; all rows are in `runs.csv`."
     return write_report(out, f"swarmpc sweep: {spec.name}", sections, intro_md=intro)
