@@ -303,3 +303,33 @@ def test_ctrl_c_keeps_finished_runs_and_stops_the_workers(tmp_path: Path) -> Non
     while alive() and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not alive(), f"worker processes left running: {alive()}"
+
+
+def test_shipped_optimizer_sweep_plans_every_case_with_a_valid_scenario() -> None:
+    from swarmpc.scenario import load_scenario
+
+    spec = load_sweep("optimizers-v1")
+    assert len(spec.seeds) == 20
+    algorithms = {c.name.rsplit("-", 1)[1] for c in spec.cases}
+    assert algorithms == {"cgwo", "gwo", "pso", "ipopt"}
+    assert len({Path(c.scenario).stem for c in spec.cases}) == 5
+    tasks = plan_tasks(spec)
+    assert len(tasks) == 20 * 20
+    for task in tasks[:: len(spec.seeds)]:  # seed 0 of every case
+        scenario = load_scenario(task.scenario, task.overrides)
+        assert scenario.solver.algorithm == task.case.rsplit("-", 1)[1]
+    sizes = {len(load_scenario(c.scenario).uavs) for c in spec.cases}
+    assert sizes == {3, 6, 10}
+
+
+def test_cases_without_any_scenario_are_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(
+        'seeds = 1\n[[case]]\nname = "a"\nscenario = "example1-circle-cgwo-v1"\n'
+        '[[case]]\nname = "b"\n',
+        encoding="utf-8",
+    )
+    assert main(["-q", "sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert "case[1].scenario" in capsys.readouterr().err
