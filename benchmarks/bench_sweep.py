@@ -40,16 +40,24 @@ def _spec(runs: int, steps: int) -> SweepSpec:
                      (SweepCase("base", overrides, (), scenario),))  # fmt: skip
 
 
-def _sweep_seconds(backend: str, workers: int, runs: int, steps: int) -> float:
+def _sweep_seconds(backend: str, workers: int, runs: int, steps: int) -> tuple[float, float, float]:
+    """(total s, s until the first run finished, runs/min after it: the steady rate)."""
     folder = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
+    stamps: list[float] = []
+
+    def progress(done: int, total: int, failed: int) -> None:
+        if done:
+            stamps.append(time.perf_counter())
+
     try:
         t0 = time.perf_counter()
         result = run_sweep(_spec(runs, steps), folder / "out", backend=backend, workers=workers,
-                           report=False)  # fmt: skip
+                           report=False, on_progress=progress)  # fmt: skip
         elapsed = time.perf_counter() - t0
         if result.ran != runs or result.failed:
             raise RuntimeError(f"{backend}: {result}")
-        return elapsed
+        steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) * 60 if len(stamps) > 1 else 0.0
+        return elapsed, stamps[0] - t0, steady
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
@@ -89,10 +97,11 @@ def main() -> None:
     for backend, workers in (("process", 1), ("process", 2), ("ray", 2)):
         if backend == "ray" and importlib.util.find_spec("ray") is None:
             continue
-        seconds = _sweep_seconds(backend, workers, args.runs, args.steps)
-        rows.append((backend, workers, seconds, args.runs / seconds * 60))
+        seconds, first, steady = _sweep_seconds(backend, workers, args.runs, args.steps)
+        rows.append((backend, workers, seconds, args.runs / seconds * 60, first, steady))
         print(f"{backend} x{workers}: {args.runs} runs in {seconds:.1f} s "
-              f"= {args.runs / seconds * 60:.1f} runs/min")  # fmt: skip
+              f"= {args.runs / seconds * 60:.1f} runs/min; first after {first:.1f} s, "
+              f"then {steady:.1f} runs/min")  # fmt: skip
     base = next(r for r in rows if r[:2] == ("process", 1))
     overhead = _ray_overhead(200)
     lines = [
@@ -103,12 +112,14 @@ def main() -> None:
         f"`simulation.steps={args.steps}`, population and iterations 10, no figures; time "
         "from `run_sweep` call to return (worker or cluster start included, report not).",
         "",
-        "| backend | workers | wall s | runs / min | speed-up vs process x1 |",
-        "| --- | ---: | ---: | ---: | ---: |",
+        "| backend | workers | wall s | runs / min | speed-up vs process x1 | first run done s "
+        "| runs / min after the first | steady speed-up |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    for backend, workers, seconds, rpm in rows:
+    for backend, workers, seconds, rpm, first, steady in rows:
         lines.append(f"| {backend} | {workers} | {seconds:.1f} | {rpm:.1f} | "
-                     f"{rpm / base[3]:.2f} |")  # fmt: skip
+                     f"{rpm / base[3]:.2f} | {first:.1f} | {steady:.1f} | "
+                     f"{steady / base[5]:.2f} |")  # fmt: skip
     if overhead is not None:
         lines += [
             "",

@@ -312,5 +312,5 @@ def plot_centre_error_spread(
     assert longest is not None
     time_axis(ax, longest)
     ax.legend(loc="upper right")
-    ax.set_title("Formation centre tracking error over seeds — median and inter-quartile band")
+    ax.set_title("Centre tracking error over seeds: median and inter-quartile band")
     return figure_of(ax)

@@ -189,6 +189,7 @@ class ProcessBackend:
         methods = multiprocessing.get_all_start_methods()
         context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         self.workers = workers
+        self._futures: list[Future[RunOutcome]] = []
         self._pool = ProcessPoolExecutor(
             workers, mp_context=context, initializer=_worker_init, initargs=(1,)
         )
@@ -197,6 +198,7 @@ class ProcessBackend:
         futures: dict[Future[RunOutcome], RunTask] = {
             self._pool.submit(execute_task, t, str(runs_dir), figures): t for t in tasks
         }
+        self._futures = list(futures)
         remaining = set(futures)
         while remaining:
             done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
@@ -208,6 +210,9 @@ class ProcessBackend:
                     yield RunOutcome(task.key, False, error=f"worker failed: {error!r}"[:500])
 
     def close(self) -> None:
+        if all(f.done() for f in self._futures):  # finished: let the workers exit cleanly
+            self._pool.shutdown(wait=True)
+            return
         # Taken before shutdown, which forgets them. Runs in flight are abandoned: their
         # temporary folders are removed on the next start.
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
@@ -230,9 +235,13 @@ def _ray_task(task: RunTask) -> RunOutcome:
 class RayBackend:
     """Tasks on a Ray cluster: ``address`` joins one (``auto``: the one this node belongs to),
     without it a local cluster of ``workers`` CPUs is started and stopped again by :meth:`close`.
+
+    ``in_flight`` caps the tasks submitted at once (on a joined cluster: ``--workers``, so a
+    sweep can leave part of a shared cluster free); None submits them all and lets Ray queue.
     """
 
-    def __init__(self, workers: int, address: str | None) -> None:
+    def __init__(self, workers: int, address: str | None, in_flight: int | None = None) -> None:
+        self._in_flight = in_flight
         try:
             import ray
         except ImportError:
@@ -256,8 +265,13 @@ class RayBackend:
 
     def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
         ray = self._ray
-        self._refs = {self._remote.remote(t): t for t in tasks}
-        while self._refs:
+        queue = list(tasks)
+        limit = self._in_flight or len(queue)
+        self._refs = {}
+        while queue or self._refs:
+            while queue and len(self._refs) < limit:
+                task = queue.pop(0)
+                self._refs[self._remote.remote(task)] = task
             ready, _ = ray.wait(list(self._refs), num_returns=1)
             for ref in ready:
                 task = self._refs.pop(ref)
@@ -276,14 +290,16 @@ class RayBackend:
         self._ray.shutdown()
 
 
-def make_backend(name: str, workers: int, address: str | None = None) -> Backend:
-    """The backend called ``name`` (see :data:`BACKENDS`)."""
+def make_backend(
+    name: str, workers: int, address: str | None = None, in_flight: int | None = None
+) -> Backend:
+    """The backend called ``name`` (see :data:`BACKENDS`); ``in_flight`` see :class:`RayBackend`."""
     if name == "process":
         if address:
             raise SwarmpcError("--address: only used with --backend ray")
         return ProcessBackend(workers)
     if name == "ray":
-        return RayBackend(workers, address)
+        return RayBackend(workers, address, in_flight)
     raise SwarmpcError(f"--backend {name!r}: expected one of {', '.join(BACKENDS)}")
 
 
@@ -350,7 +366,8 @@ def run_sweep(
         on_progress(0, len(todo), 0)
     if todo:
         n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
-        runner = make_backend(backend, n, address)
+        # On a joined cluster the cluster's CPUs set the pace; --workers, if given, caps it.
+        runner = make_backend(backend, n, address, workers if address else None)
         try:
             for done, outcome in enumerate(runner.run(todo, runs_dir, figures), start=1):
                 if outcome.ok:

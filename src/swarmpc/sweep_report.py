@@ -172,6 +172,10 @@ def write_sweep_report(
             )
         )
     scenarios = sorted({Path(c.scenario).stem for c in spec.cases})
-    intro = spec.description or f"Sweep of {', '.join(f'`{n}`' for n in scenarios)}."
+    intro = (
+        (spec.description.rstrip(". ") + ".")
+        if spec.description
+        else (f"Sweep of {', '.join(f'`{n}`' for n in scenarios)}.")
+    )
     intro += " Every run's folder is under `runs/<case>-s<seed>/`; all rows are in `runs.csv`."
     return write_report(out, f"swarmpc sweep: {spec.name}", sections, intro_md=intro)
