@@ -41,7 +41,11 @@ def _spec(runs: int, steps: int) -> SweepSpec:
 
 
 def _sweep_seconds(backend: str, workers: int, runs: int, steps: int) -> tuple[float, float, float]:
-    """(total s, s until the first run finished, runs/min after it: the steady rate)."""
+    """(total s, s until the first run finished, steady runs/min).
+
+    Steady: between the ``workers``-th finished run and the last one, so that workers
+    finishing their first runs together (after starting together) do not inflate it.
+    """
     folder = Path(tempfile.mkdtemp(prefix="bench-sweep-"))
     stamps: list[float] = []
 
@@ -56,7 +60,9 @@ def _sweep_seconds(backend: str, workers: int, runs: int, steps: int) -> tuple[f
         elapsed = time.perf_counter() - t0
         if result.ran != runs or result.failed:
             raise RuntimeError(f"{backend}: {result}")
-        steady = (len(stamps) - 1) / (stamps[-1] - stamps[0]) * 60 if len(stamps) > 1 else 0.0
+        w = min(workers, len(stamps)) - 1
+        span = stamps[-1] - stamps[w]
+        steady = (len(stamps) - 1 - w) / span * 60 if span > 0 else 0.0
         return elapsed, stamps[0] - t0, steady
     finally:
         shutil.rmtree(folder, ignore_errors=True)
@@ -110,10 +116,12 @@ def main() -> None:
         f"Measured {info['date']} at commit {info['commit']}, load average {info['load']} "
         f"({info['cores']}). Each sweep: {args.runs} runs of Example 1 with "
         f"`simulation.steps={args.steps}`, population and iterations 10, no figures; time "
-        "from `run_sweep` call to return (worker or cluster start included, report not).",
+        "from `run_sweep` call to return (worker or cluster start included, report not). "
+        "Steady: runs per minute from the moment every worker has finished one run to the "
+        "end, i.e. without worker start-up.",
         "",
         "| backend | workers | wall s | runs / min | speed-up vs process x1 | first run done s "
-        "| runs / min after the first | steady speed-up |",
+        "| steady runs / min | steady speed-up |",
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for backend, workers, seconds, rpm, first, steady in rows:
