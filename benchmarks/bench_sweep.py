@@ -134,6 +134,13 @@ def main() -> None:
             f"Ray: starting a local cluster (2 CPUs) took {overhead[0]:.1f} s; a no-op task "
             f"round trip costs {overhead[1]:.2f} ms per task (200 tasks, warm workers).",
         ]
+    lines += [
+        "",
+        "With a load average above the core count the machine was shared with other work, and "
+        "speed-ups with workers say little about the sweep; rerun on an idle machine to see "
+        "them. Ray's runs return their files to the driver, which writes the folders, so part "
+        "of each run's work moves to the driver process.",
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     if args.write:

@@ -333,3 +333,22 @@ def test_cases_without_any_scenario_are_an_error(
     )
     assert main(["-q", "sweep", str(path), "--out", str(tmp_path / "out")]) == 2
     assert "case[1].scenario" in capsys.readouterr().err
+
+
+def test_grid_over_whole_tables_gives_overrides_the_scenario_accepts(tmp_path: Path) -> None:
+    from swarmpc.scenario import load_scenario
+
+    path = tmp_path / "shapes.toml"
+    path.write_text(
+        'scenario = "example1-circle-cgwo-v1"\nseeds = 1\n[grid]\n"formation.offsets_m" = [\n'
+        "  { uav1 = [0.0, 1000.0], uav2 = [0.0, 0.0], uav3 = [0.0, -1000.0] },\n"
+        "  { uav1 = [-700.0, 700.0], uav2 = [0.0, 0.0], uav3 = [-700.0, -700.0] },\n]\n",
+        encoding="utf-8",
+    )
+    spec = load_sweep(path)
+    assert len({c.name for c in spec.cases}) == 2
+    second = plan_tasks(spec)[1]
+    scenario = load_scenario(second.scenario, second.overrides)
+    offsets = dict(scenario.formation.offsets_m)  # re-centred by the scenario: compare slots
+    assert offsets["uav1"][0] - offsets["uav2"][0] == pytest.approx(-700.0)
+    assert offsets["uav1"][1] - offsets["uav2"][1] == pytest.approx(700.0)

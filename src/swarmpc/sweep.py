@@ -108,6 +108,12 @@ def _toml_value(value: Any) -> str:
     """``value`` as one-line TOML text for a ``--set`` override (strings quoted)."""
     if isinstance(value, list):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):  # e.g. a grid over whole formation.offsets_m tables
+        return (
+            "{"
+            + ", ".join(f"{json.dumps(str(k))} = {_toml_value(v)}" for k, v in value.items())
+            + "}"
+        )
     return tomli_w.dumps({"v": value}).partition("=")[2].strip()
 
 
