@@ -21,14 +21,14 @@ import time
 from pathlib import Path
 
 from bench_common import REPO, machine_info
-from swarmpc.sweep import SweepCase, SweepSpec
-from swarmpc.sweep_backends import run_sweep
+from swarmpc.report.sweep import SweepCase, SweepSpec
+from swarmpc.report.sweep_backends import run_sweep
 
 SECTION = "## 5. Sweeps (`bench_sweep.py`)"
 
 
 def _spec(runs: int, steps: int) -> SweepSpec:
-    from swarmpc.catalog import resolve_scenario_path
+    from swarmpc.config.catalog import resolve_scenario_path
 
     scenario = str(resolve_scenario_path("example1-circle-cgwo-v1"))
     overrides = (

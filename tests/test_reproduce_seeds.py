@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from swarmpc.cli import main
-from swarmpc.reproduce_targets import combine_over_seeds, targets_rows
+from swarmpc.report.targets import combine_over_seeds, targets_rows
 
 FAST = [
     "--set",

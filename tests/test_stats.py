@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from swarmpc.stats import bootstrap_median, wilcoxon_exact
+from swarmpc.report.stats import bootstrap_median, wilcoxon_exact
 
 
 def _brute_force_p(d: list[float]) -> float:

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from swarmpc.cli import main
-from swarmpc.sweep import MARKER, TIMING_COLUMNS, flatten_summary, load_sweep, plan_tasks
+from swarmpc.report.sweep import MARKER, TIMING_COLUMNS, flatten_summary, load_sweep, plan_tasks
 
 QUICK = """
 [set]
@@ -306,7 +306,7 @@ def test_ctrl_c_keeps_finished_runs_and_stops_the_workers(tmp_path: Path) -> Non
 
 
 def test_shipped_optimizer_sweep_plans_every_case_with_a_valid_scenario() -> None:
-    from swarmpc.scenario import load_scenario
+    from swarmpc.config.load import load_scenario
 
     spec = load_sweep("optimizers-v1")
     assert len(spec.seeds) == 20
@@ -336,7 +336,7 @@ def test_cases_without_any_scenario_are_an_error(
 
 
 def test_grid_over_whole_tables_gives_overrides_the_scenario_accepts(tmp_path: Path) -> None:
-    from swarmpc.scenario import load_scenario
+    from swarmpc.config.load import load_scenario
 
     path = tmp_path / "shapes.toml"
     path.write_text(

@@ -313,7 +313,7 @@ def combine_over_seeds(per_seed: list[list[list[str]]]) -> tuple[list[list[str]]
     the median over seeds of the numbers behind it; a statement comparing two values adds an
     exact paired Wilcoxon signed-rank test over seeds (a value never reached ranks last).
     """
-    from .stats import wilcoxon_exact
+    from swarmpc.report.stats import wilcoxon_exact
 
     k_seeds = len(per_seed)
     rows: list[list[str]] = []

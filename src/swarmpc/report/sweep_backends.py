@@ -1,9 +1,9 @@
 """Where a sweep's runs execute: a local process pool or a Ray cluster, behind one interface.
 
-A backend takes the pending :class:`~swarmpc.sweep.RunTask` list and yields one
-:class:`~swarmpc.sweep.RunOutcome` per task as tasks finish; :func:`run_sweep` turns outcomes
+A backend takes the pending :class:`~swarmpc.report.sweep.RunTask` list and yields one
+:class:`~swarmpc.report.sweep.RunOutcome` per task as tasks finish; :func:`run_sweep` turns outcomes
 into run folders, ``runs.csv`` rows and the report. Both backends run the same function
-(:func:`swarmpc.sweep.execute_task`) with one kernel thread per worker, so the rows are the
+(:func:`swarmpc.report.sweep.execute_task`) with one kernel thread per worker, so the rows are the
 same whichever ran them (timing columns aside).
 """
 
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from . import __version__
-from .errors import SwarmpcError
-from .sweep import (
+from swarmpc import __version__
+from swarmpc.errors import SwarmpcError
+from swarmpc.report.sweep import (
     MARKER,
     RUN_FILES,
     RunOutcome,
@@ -52,9 +52,9 @@ def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutco
     Any failure of the run (a bad override, an exception in the simulation) is returned as a
     failed outcome with its message; interrupts propagate.
     """
-    from .results import run_files, write_run
-    from .scenario import load_scenario
-    from .sim import simulate
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.write import run_files, write_run
+    from swarmpc.sim.loop import simulate
 
     try:
         scenario = load_scenario(task.scenario, task.overrides)
@@ -71,15 +71,15 @@ def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutco
 
 def write_returned_files(outcome: RunOutcome, runs_dir: Path, figures: bool) -> None:
     """Write a run folder from the files a remote worker returned (atomically)."""
-    from .results import atomic_folder
+    from swarmpc.io.write import atomic_folder
 
     assert outcome.files is not None
     with atomic_folder(runs_dir / outcome.key, force=True) as tmp:
         for name, text in outcome.files.items():
             (tmp / name).write_text(text, encoding="utf-8")
         if figures:
-            from .plots import save_run_figures
-            from .rundata import RunData
+            from swarmpc.io.read import RunData
+            from swarmpc.viz.figures import save_run_figures
 
             save_run_figures(RunData.load(tmp), tmp)
 
@@ -173,7 +173,7 @@ def _worker_init(threads: int) -> None:
     # Ctrl-C is the parent's business: it cancels pending runs and stops the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    from .kernels import set_kernel_threads
+    from swarmpc.cost.kernel import set_kernel_threads
 
     set_kernel_threads(threads)
 
@@ -225,7 +225,7 @@ class ProcessBackend:
 
 
 def _ray_task(task: RunTask) -> RunOutcome:
-    from .kernels import set_kernel_threads
+    from swarmpc.cost.kernel import set_kernel_threads
 
     set_kernel_threads(1)
     # The files come back to the driver, so workers need no disk shared with it.
@@ -387,7 +387,7 @@ def run_sweep(
                 shutil.rmtree(stale, ignore_errors=True)
     md = html = None
     if report:
-        from .sweep_report import write_sweep_report
+        from swarmpc.report.sweep_report import write_sweep_report
 
         md, html = write_sweep_report(out, spec, tasks, results)
     return SweepResult(out, len(tasks), len(tasks) - len(todo), len(todo), failed, md, html)

@@ -8,14 +8,14 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from . import plots_compare as pc
-from .plots import plot_distances, plot_ground_tracks, plot_states
-from .plots_common import save_figure
-from .plots_triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
-from .report import ReportSection, Table
-from .reproduce_targets import TARGET_HEADERS, combine_over_seeds, targets_rows
-from .rules import CONDITIONS
-from .rundata import RunData
+from swarmpc.control.rules import CONDITIONS
+from swarmpc.io.read import RunData
+from swarmpc.report.document import ReportSection, Table
+from swarmpc.report.targets import TARGET_HEADERS, combine_over_seeds, targets_rows
+from swarmpc.viz import compare as pc
+from swarmpc.viz.common import save_figure
+from swarmpc.viz.figures import plot_distances, plot_ground_tracks, plot_states
+from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
 __all__ = ["build_sections"]
 
@@ -77,7 +77,7 @@ def build_sections(
     With ``seeds`` K > 1 the runs are ``runs/<label>-s<k>``: claims become "k / K seeds",
     per-run figures show seed 0 and the centre-error figures the spread over seeds.
     """
-    from .reproduce import load_summaries, seed_label
+    from swarmpc.report.reproduce import load_summaries, seed_label
 
     seed0 = None if seeds == 1 else 0
     runs = {label: RunData.load(folder / "runs" / seed_label(label, seed0)) for label in labels}

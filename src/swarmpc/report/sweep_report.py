@@ -1,6 +1,6 @@
 """The report of a sweep: distributions per metric and case, medians with bootstrap intervals.
 
-Written with the generic writer of :mod:`swarmpc.report` into ``DIR/report.md`` and a
+Written with the generic writer of :mod:`swarmpc.report.document` into ``DIR/report.md`` and a
 self-contained ``DIR/report.html``; the figures go to ``DIR/figures/``.
 """
 
@@ -16,10 +16,10 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from .plots_common import prepare_figure, save_figure
-from .report import ReportSection, Table, format_cell, write_report
-from .stats import MedianInterval, bootstrap_median
-from .sweep import RunTask, SweepSpec
+from swarmpc.report.document import ReportSection, Table, format_cell, write_report
+from swarmpc.report.stats import MedianInterval, bootstrap_median
+from swarmpc.report.sweep import RunTask, SweepSpec
+from swarmpc.viz.common import prepare_figure, save_figure
 
 __all__ = ["REPORT_METRICS", "plot_distribution", "write_sweep_report"]
 

@@ -7,7 +7,7 @@ a ``name``, a ``set`` table and optionally its own ``scenario``; optional ``name
 ``description`` and a top-level ``set`` table applied to every case. Each run is
 ``<case>-s<seed>`` and writes its folder under ``DIR/runs/`` with the ordinary atomic writer,
 so a folder that exists is complete; that is what makes a sweep resumable. Executing runs and
-keeping the sweep folder is :mod:`swarmpc.sweep_backends`' business.
+keeping the sweep folder is :mod:`swarmpc.report.sweep_backends`' business.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from typing import Any
 
 import tomli_w
 
-from .errors import ScenarioError, SwarmpcError
-from .scenario_schema import check_keys, check_table, check_table_list
+from swarmpc.config.schema import check_keys, check_table, check_table_list
+from swarmpc.errors import ScenarioError, SwarmpcError
 
 __all__ = [
     "MARKER",
@@ -226,7 +226,7 @@ def _scenario(value: Any, base: Path, where: str) -> str:
     """A shipped scenario name or a path relative to ``base``, as an absolute path."""
     if not isinstance(value, str) or not value:
         raise ScenarioError(where, value, "a shipped scenario name or a path")
-    from .catalog import resolve_scenario_path, shipped_scenarios
+    from swarmpc.config.catalog import resolve_scenario_path, shipped_scenarios
 
     candidate = base / value
     if candidate.is_file():
@@ -305,7 +305,7 @@ def shipped_sweeps() -> dict[str, Path]:
     """Shipped sweep name (file stem) → path."""
     from importlib import resources
 
-    folder = Path(str(resources.files("swarmpc") / "sweeps"))
+    folder = Path(str(resources.files("swarmpc.config") / "sweeps"))
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
 
