@@ -15,11 +15,11 @@ from typing import Any
 
 import numpy as np
 
-from swarmpc.agent import Agent
-from swarmpc.build import Setup, build_setup
-from swarmpc.mpc import LocalProblem
-from swarmpc.scenario import Scenario
-from swarmpc.sim import exchange
+from swarmpc.config.load import Scenario
+from swarmpc.control.agent import Agent
+from swarmpc.control.mpc import LocalProblem
+from swarmpc.sim.build import Setup, build_setup
+from swarmpc.sim.loop import exchange
 
 __all__ = [
     "Spread",
@@ -116,7 +116,7 @@ def machine_info() -> dict[str, str]:
 
 
 def agents_at_start(setup: Setup) -> list[Agent]:
-    """Agents as :func:`swarmpc.sim.simulate` builds them (sorted by name), at the start."""
+    """Agents as :func:`swarmpc.sim.loop.simulate` builds them (sorted by name), at the start."""
     names = setup.names
     order = sorted(range(len(names)), key=lambda k: names[k])
     return [Agent(setup.specs[names[k]], setup.initial_states[k]) for k in order]

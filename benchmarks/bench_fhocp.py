@@ -16,14 +16,14 @@ from typing import Any
 import numpy as np
 
 from bench_common import Spread, agents_at_start, line_scenario, spread, step_zero_problems
-from swarmpc.build import Setup, build_setup
-from swarmpc.catalog import resolve_scenario_path, shipped_scenarios
-from swarmpc.costs import LocalData
-from swarmpc.mpc import LocalProblem, batched_objective, candidates_from
+from swarmpc.config.catalog import resolve_scenario_path, shipped_scenarios
+from swarmpc.config.load import load_scenario, parse_scenario
+from swarmpc.control.mpc import LocalProblem, batched_objective, candidates_from
+from swarmpc.cost.terms import LocalData
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Optimizer, OptimizeResult, minimize, minimize_many
-from swarmpc.scenario import load_scenario, parse_scenario
-from swarmpc.sim import exchange
+from swarmpc.sim.build import Setup, build_setup
+from swarmpc.sim.loop import exchange
 
 __all__ = [
     "YARDSTICK",
@@ -98,7 +98,7 @@ def example3_snapshot(min_no_fly: float = 1.0, max_steps: int = 400) -> Snapshot
     """Example 3 (shipped ``example3-line-nofly-v1``) at the first step where the no-fly term
     of some UAV's stored plan (its warm start) is at least ``min_no_fly``.
 
-    The closed loop is run exactly as :func:`swarmpc.sim.simulate` runs it (measure, exchange,
+    The closed loop is run exactly as :func:`swarmpc.sim.loop.simulate` runs it (measure, exchange,
     trigger, batched solve, apply) up to that step. ``None`` if the scenario is not shipped or the
     step is not reached.
     """

@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from bench_common import Spread, line_scenario, spread
-from swarmpc.catalog import resolve_scenario_path
-from swarmpc.scenario import load_scenario, parse_scenario
-from swarmpc.sim import simulate
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import load_scenario, parse_scenario
+from swarmpc.sim.loop import simulate
 
 __all__ = [
     "LoopRow",
@@ -172,7 +172,7 @@ def scaling_benchmark(
     """N UAVs line abreast (1000 m), chain topology, straight line, CGWO solving every step.
 
     Each step's wall time is taken between consecutive progress callbacks of
-    :func:`swarmpc.sim.simulate` (in-process, so interpreter start-up is not counted).
+    :func:`swarmpc.sim.loop.simulate` (in-process, so interpreter start-up is not counted).
     """
     rows = []
     solver = {"algorithm": "cgwo", "population": population, "iterations": iterations}
@@ -208,7 +208,7 @@ def fit_slope(rows: Sequence[ScalingRow]) -> float:
 
 
 def profile_closed_loop(name: str, steps: int, lines: int = 25) -> tuple[str, str, str]:
-    """pyinstrument profile of :func:`swarmpc.sim.simulate` on a shipped scenario.
+    """pyinstrument profile of :func:`swarmpc.sim.loop.simulate` on a shipped scenario.
 
     The compiled kernel runs on one thread (pyinstrument samples the main thread only), after
     a 2-step warm-up run that loads the compiled code, so one-time start-up is not in it.
@@ -217,7 +217,7 @@ def profile_closed_loop(name: str, steps: int, lines: int = 25) -> tuple[str, st
     """
     from pyinstrument import Profiler
 
-    from swarmpc.kernels import kernel_threads, set_kernel_threads
+    from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 
     before = kernel_threads()
     set_kernel_threads(1)

@@ -45,8 +45,8 @@ from bench_loop import (
     profile_closed_loop,
     scaling_benchmark,
 )
-from swarmpc.catalog import shipped_scenarios
-from swarmpc.kernels import kernel_threads, set_kernel_threads
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 
 __all__ = ["Config", "fhocp_benchmark", "main", "render", "run"]
 
@@ -430,7 +430,7 @@ def _scaling_section(res: Results) -> list[str]:
         f"N UAVs line abreast (1000 m apart, a few tens of metres off their slots), chain "
         f"topology (≤ 2 neighbours), straight line reference at 135 m/s, every UAV solving every "
         f"step with CGWO at its default budget (30 wolves, 30 iterations, C_max 5), "
-        f"{cfg.scaling_steps} steps, in-process (`swarmpc.sim.simulate`); time per step taken "
+        f"{cfg.scaling_steps} steps, in-process (`swarmpc.sim.loop.simulate`); time per step taken "
         "between progress callbacks, median [min–max] over the steps.",
         "",
     ]
@@ -455,7 +455,8 @@ def _profile_section(res: Results) -> list[str]:
     return [
         "## 4. Profile of the Example 1 closed loop",
         "",
-        f"pyinstrument (1 ms sampling, wall clock) of `swarmpc.sim.simulate` on `{EXAMPLE1}` for "
+        f"pyinstrument (1 ms sampling, wall clock) of `swarmpc.sim.loop.simulate` on "
+        f"`{EXAMPLE1}` for "
         f"{res.config.profile_steps} steps, the compiled kernel on one thread, after a 2-step "
         f"warm-up ({summary}). pyinstrument cannot see the Python caller of compiled numba "
         "code, so the compiled kernels appear at the root of the tree under their Python "

@@ -37,10 +37,10 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmpc.catalog import shipped_scenarios
-from swarmpc.results import run_summary, write_run
-from swarmpc.scenario import Scenario, load_scenario
-from swarmpc.sim import SimulationLog, simulate
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.config.load import Scenario, load_scenario
+from swarmpc.io.write import run_summary, write_run
+from swarmpc.sim.loop import SimulationLog, simulate
 
 TRIGGERED_SCENARIO = ("example2", "case-a")
 FALLBACK_SCENARIO = "example1-circle-cgwo-v1"

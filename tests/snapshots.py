@@ -1,8 +1,8 @@
 """Helpers: the first-step local problems of a scenario, built as the simulator builds them."""
 
-from swarmpc.agent import Agent
-from swarmpc.build import build_setup
-from swarmpc.sim import exchange
+from swarmpc.control.agent import Agent
+from swarmpc.sim.build import build_setup
+from swarmpc.sim.loop import exchange
 
 
 def first_problems_of(scenario):

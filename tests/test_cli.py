@@ -19,10 +19,10 @@ import pytest
 import tomli_w
 
 import swarmpc
-from swarmpc import sim
-from swarmpc.catalog import shipped_scenarios
 from swarmpc.cli import main
-from swarmpc.results import TRAJECTORY_COLUMNS
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.io.write import TRAJECTORY_COLUMNS
+from swarmpc.sim import loop as sim
 
 SEED_NAME = "example1-circle-cgwo-v1"
 SEED_TEXT = shipped_scenarios()[SEED_NAME].read_text(encoding="utf-8")
@@ -228,7 +228,7 @@ def test_force_replaces_an_existing_output_folder(
 def test_threads_option_reaches_the_kernel_and_the_summary(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from swarmpc.kernels import kernel_threads, set_kernel_threads
+    from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 
     before = kernel_threads()
     try:
@@ -353,7 +353,7 @@ def test_out_of_memory_is_an_input_error(
 def test_a_message_is_cut_to_three_short_lines(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from swarmpc import catalog
+    from swarmpc.config import catalog as catalog
     from swarmpc.errors import SwarmpcError
 
     def flood(text: str) -> Path:
@@ -447,7 +447,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
     assert _without_timing(again / "trajectory.csv") == _without_timing(moved / "trajectory.csv")
 
     # ... and `swarmpc plot` draws its figures from it.
-    pytest.importorskip("swarmpc.plots", reason="swarmpc.plots is not importable yet")
     code, stdout, err = cli(capsys, "plot", moved)
     assert code == 0, err
     figures = sorted(p.name for p in (moved / "figures").glob("*.png"))
@@ -458,7 +457,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
 def test_reproduce_keeps_an_existing_report_folder_without_force(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    pytest.importorskip("swarmpc.reproduce", reason="swarmpc.reproduce is not written yet")
     out = tmp_path / "report"
     out.mkdir()
     (out / "precious.txt").write_text("keep me")

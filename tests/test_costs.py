@@ -7,7 +7,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmpc.costs import (
+from swarmpc.control.mpc import candidates_from
+from swarmpc.core.model import UAVModel
+from swarmpc.cost.terms import (
     NO_FLY_INSIDE_PENALTY,
     AngleTerm,
     Candidates,
@@ -22,8 +24,6 @@ from swarmpc.costs import (
     TrackingTerm,
     no_fly_penalty,
 )
-from swarmpc.model import UAVModel
-from swarmpc.mpc import candidates_from
 
 H, B, J = 6, 9, 2
 ZONES = NoFlyZones(

@@ -25,21 +25,21 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from swarmpc.agent import Agent
-from swarmpc.build import Setup, build_setup
-from swarmpc.catalog import shipped_scenarios
-from swarmpc.costs import (
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.config.load import Scenario, parse_scenario
+from swarmpc.control.agent import Agent
+from swarmpc.control.mpc import LocalProblem
+from swarmpc.cost.terms import (
     NO_FLY_INSIDE_PENALTY,
     Candidates,
     LocalData,
     NoFlyZones,
     no_fly_penalty,
 )
-from swarmpc.mpc import LocalProblem
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Bounds, minimize, minimize_many
-from swarmpc.scenario import Scenario, parse_scenario
-from swarmpc.sim import exchange, simulate
+from swarmpc.sim.build import Setup, build_setup
+from swarmpc.sim.loop import exchange, simulate
 
 SEED = tomllib.loads(shipped_scenarios()["example1-circle-cgwo-v1"].read_text(encoding="utf-8"))
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from swarmpc.agent import Agent, AgentSpec
-from swarmpc.costs import CostFunction, NoFlyZones, TrackingTerm
-from swarmpc.messages import PlanMessage, RelayBuffer, pad_controls
-from swarmpc.model import UAVModel
-from swarmpc.reference import LineReference
-from swarmpc.sim import exchange
-from swarmpc.topology import Topology
-from swarmpc.triggers import TriggerPolicy, TriggerThresholds
+from swarmpc.control.agent import Agent, AgentSpec
+from swarmpc.control.messages import PlanMessage, RelayBuffer, pad_controls
+from swarmpc.control.triggers import TriggerPolicy, TriggerThresholds
+from swarmpc.core.model import UAVModel
+from swarmpc.core.reference import LineReference
+from swarmpc.core.topology import Topology
+from swarmpc.cost.terms import CostFunction, NoFlyZones, TrackingTerm
+from swarmpc.sim.loop import exchange
 
 MODEL = UAVModel(0.5, 80.0, 200.0)
 H = 5

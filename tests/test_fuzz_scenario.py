@@ -4,8 +4,8 @@ The seed is the shipped ``example1-circle-cgwo-v1.toml`` read with :mod:`tomllib
 applies one to four mutations anywhere in its tree: replace a value (wrong types, extreme,
 negative, NaN and inf numbers, empty and nested lists, long and unicode strings, TOML dates),
 delete a key, add an unknown key, empty a table or list, duplicate a list entry, turn a table
-into a list (or back), or nudge a number. The property: :func:`swarmpc.scenario.parse_scenario`
-returns a :class:`~swarmpc.scenario.Scenario` or raises :class:`~swarmpc.errors.SwarmpcError`
+into a list (or back), or nudge a number. The property: :func:`swarmpc.config.load.parse_scenario`
+returns a :class:`~swarmpc.config.load.Scenario` or raises :class:`~swarmpc.errors.SwarmpcError`
 whose message has one to three lines. Nothing else may escape.
 
 The suite runs a few hundred cases (``SWARMPC_FUZZ_EXAMPLES``, default 300). For the long run
@@ -36,9 +36,9 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from swarmpc.catalog import shipped_scenarios
+from swarmpc.config.catalog import shipped_scenarios
+from swarmpc.config.load import Scenario, load_scenario, parse_scenario
 from swarmpc.errors import SwarmpcError
-from swarmpc.scenario import Scenario, load_scenario, parse_scenario
 
 SEED_NAME = "example1-circle-cgwo-v1"
 SEED: dict[str, Any] = tomllib.loads(shipped_scenarios()[SEED_NAME].read_text(encoding="utf-8"))

@@ -1,7 +1,7 @@
 """Interrupted runs: Ctrl-C or SIGTERM leaves the output folder complete or absent (issue 6).
 
 ``swarmpc run`` assembles its folder as ``.<name>.tmp-<random>`` beside the target and renames
-it into place at the end (:func:`swarmpc.results.atomic_folder`); the CLI turns SIGTERM into
+it into place at the end (:func:`swarmpc.io.write.atomic_folder`); the CLI turns SIGTERM into
 the same exception as Ctrl-C, so both unwind through the clean-up. An existing folder is only
 replaced with ``--force``, and then the old one stays in place until the new one is complete.
 
@@ -23,9 +23,11 @@ from pathlib import Path
 
 import pytest
 
-from swarmpc import plots, results, sim
 from swarmpc.cli import main
-from swarmpc.results import atomic_folder
+from swarmpc.io import write as results
+from swarmpc.io.write import atomic_folder
+from swarmpc.sim import loop as sim
+from swarmpc.viz import figures as plots
 
 SEED_NAME = "example1-circle-cgwo-v1"
 RUN_FILES = ("scenario.toml", "trajectory.csv", "reference.csv", "summary.json")
@@ -254,7 +256,6 @@ def test_sigterm_while_writing_leaves_a_complete_folder_or_none(
 def test_a_signal_during_reproduce_leaves_a_complete_report_or_none(
     sig: signal.Signals, tmp_path: Path
 ) -> None:
-    pytest.importorskip("swarmpc.reproduce", reason="swarmpc.reproduce is not written yet")
     process = start(tmp_path, "reproduce", "--out", "out", "--only", "example1",
                     "--set", "simulation.steps=60", "--jobs", "1")  # fmt: skip
     seen = read_until(process, b"paper examples", timeout=WAIT_S)
@@ -271,7 +272,6 @@ def test_a_signal_during_reproduce_leaves_a_complete_report_or_none(
 
 
 def test_sigterm_stops_a_parallel_reproduce_promptly(tmp_path: Path) -> None:
-    pytest.importorskip("swarmpc.reproduce", reason="swarmpc.reproduce is not written yet")
     process = subprocess.Popen(
         [sys.executable, "-m", "swarmpc", "-q", "reproduce", "--out", "out", "--only",
          "example1", "--set", "simulation.steps=400", "--jobs", "2"],

@@ -11,15 +11,15 @@ import textwrap
 import numpy as np
 import pytest
 
-from swarmpc.agent import Agent
-from swarmpc.build import Setup, build_setup
-from swarmpc.catalog import resolve_scenario_path
-from swarmpc.costs import LocalData
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import Scenario, load_scenario, parse_scenario
+from swarmpc.control.agent import Agent
+from swarmpc.control.mpc import LocalProblem, candidates_from, decode
+from swarmpc.cost.terms import LocalData
 from swarmpc.errors import ScenarioError, StateError
-from swarmpc.mpc import LocalProblem, candidates_from, decode
 from swarmpc.optimizers import minimize, registry
-from swarmpc.scenario import Scenario, load_scenario, parse_scenario
-from swarmpc.sim import exchange
+from swarmpc.sim.build import Setup, build_setup
+from swarmpc.sim.loop import exchange
 
 MISSING = "casadi installed: pip install 'swarmpc[ipopt]'"
 
@@ -106,7 +106,7 @@ def breakdown(setup: Setup, problem: LocalProblem, x: np.ndarray) -> dict[str, n
 
 
 def assert_symbolic_equals_numpy(scenario: Scenario, count: int = 60, seed: int = 0) -> list:
-    from swarmpc.casadi_cost import ParameterLayout, symbolic_cost
+    from swarmpc.cost.symbolic import ParameterLayout, symbolic_cost
 
     setup, problems = problems_at_start(scenario)
     terms = []
@@ -157,7 +157,7 @@ def test_speed_clipping_binds_in_the_zone_snapshot(ca):
 
 
 def test_unknown_cost_term_is_refused(ca):
-    from swarmpc.casadi_cost import ParameterLayout, symbolic_cost
+    from swarmpc.cost.symbolic import ParameterLayout, symbolic_cost
 
     setup, problems = problems_at_start(example1())
 
@@ -261,7 +261,7 @@ def test_ipopt_in_a_scenario_file(ca):
 
 
 def _raw_zone() -> dict:
-    from swarmpc.scenario import scenario_to_dict
+    from swarmpc.config.load import scenario_to_dict
 
     data = scenario_to_dict(zone_scenario())
     data.pop("solver", None)
@@ -285,8 +285,8 @@ def test_closed_loop_with_the_simulator_hook(ca, monkeypatch):
     problems; the others keep ``minimize_many``."""
     import time
 
-    from swarmpc import sim
     from swarmpc.optimizers.base import minimize_many
+    from swarmpc.sim import loop as sim
 
     def _solve(setup, solving, step):
         problems = [a.problem(step) for a in solving]
@@ -325,9 +325,9 @@ def test_without_casadi_the_package_works_and_ipopt_says_what_is_missing():
             assert (e.field, e.value, e.expected) == ("solver.algorithm", "ipopt", {MISSING!r}), e
         else:
             raise AssertionError("no error")
-        from swarmpc.build import build_setup
-        from swarmpc.catalog import resolve_scenario_path
-        from swarmpc.scenario import load_scenario
+        from swarmpc.sim.build import build_setup
+        from swarmpc.config.catalog import resolve_scenario_path
+        from swarmpc.config.load import load_scenario
         path = resolve_scenario_path("example1-circle-cgwo-v1")
         build_setup(load_scenario(path))  # the default algorithm still works
         scenario = load_scenario(path, ["solver.algorithm=ipopt"])

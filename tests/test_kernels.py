@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from snapshots import first_problems_of
-from swarmpc.build import build_setup
-from swarmpc.catalog import resolve_scenario_path
-from swarmpc.costs import LocalData
-from swarmpc.kernels import KernelCost, numba_available, resolve_kernel
-from swarmpc.mpc import batched_objective
-from swarmpc.scenario import load_scenario
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import load_scenario
+from swarmpc.control.mpc import batched_objective
+from swarmpc.cost.kernel import KernelCost, numba_available, resolve_kernel
+from swarmpc.cost.terms import LocalData
+from swarmpc.sim.build import build_setup
 
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba not installed")
 
@@ -94,8 +94,7 @@ def two_threads(monkeypatch):
     """Two kernel threads and the parallel kernel for every call; restores numba's setting."""
     import numba
 
-    from swarmpc import kernels
-
+    from swarmpc.cost import kernel as kernels
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba may use only one thread here")
     before = kernels.kernel_threads()
@@ -130,8 +129,8 @@ def test_kernel_called_from_several_threads_at_once(two_threads):
 
 
 def test_closed_loop_does_not_depend_on_kernel_threads(two_threads):
-    from swarmpc.results import run_summary
-    from swarmpc.sim import simulate
+    from swarmpc.io.write import run_summary
+    from swarmpc.sim.loop import simulate
 
     scenario = load_scenario(
         resolve_scenario_path("example3-line-nofly-v1"), ["simulation.steps=12"]

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from swarmpc.model import UAVModel
+from swarmpc.core.model import UAVModel
 
 
 def test_euler_step_matches_the_formula():

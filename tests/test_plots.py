@@ -15,11 +15,11 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from conftest_runs import make_fake_run
-from swarmpc import plots
-from swarmpc.animate import write_animation
 from swarmpc.errors import SwarmpcError
-from swarmpc.plots_common import save_figure
-from swarmpc.rundata import RunData
+from swarmpc.io.read import RunData
+from swarmpc.viz import figures as plots
+from swarmpc.viz.animate import write_animation
+from swarmpc.viz.common import save_figure
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -209,7 +209,7 @@ def test_comparison_figures(runs: dict[str, RunData], make: Maker) -> None:
 
 
 def test_phase_condition_counts_match_summary(runs: dict[str, RunData]) -> None:
-    from swarmpc.plots_triggers import phase_condition_counts
+    from swarmpc.viz.triggers import phase_condition_counts
 
     run = runs["zones"]
     phases, labels, steps, solves, conditions = phase_condition_counts(run)

@@ -13,11 +13,17 @@ import pytest
 from matplotlib.figure import Figure
 
 from conftest_runs import make_fake_run
-from swarmpc import plots
 from swarmpc.errors import SwarmpcError
-from swarmpc.plots_common import save_figure
-from swarmpc.report import ReportSection, Table, format_cell, markdown_to_html, write_report
-from swarmpc.rundata import RunData
+from swarmpc.io.read import RunData
+from swarmpc.report.document import (
+    ReportSection,
+    Table,
+    format_cell,
+    markdown_to_html,
+    write_report,
+)
+from swarmpc.viz import figures as plots
+from swarmpc.viz.common import save_figure
 
 MD_IMAGE = re.compile(r"!\[(?P<alt>[^\]]*)\]\((?P<link>[^)]+)\)")
 

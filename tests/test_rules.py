@@ -8,8 +8,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from swarmpc.control.rules import (
+    CONDITIONS,
+    LABEL_OF_NAME,
+    NAME_OF_LABEL,
+    Rule,
+    RuleError,
+    parse_rule,
+)
 from swarmpc.errors import ScenarioError, SwarmpcError
-from swarmpc.rules import CONDITIONS, LABEL_OF_NAME, NAME_OF_LABEL, Rule, RuleError, parse_rule
 
 LABELS = [label for label, _ in CONDITIONS]
 

@@ -12,10 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmpc.errors import ScenarioError
-from swarmpc.optimizers import registry
-from swarmpc.rules import RuleError
-from swarmpc.scenario import (
+from swarmpc.config.load import (
     REFERENCE_KINDS,
     CircleReferenceConfig,
     LineReferenceConfig,
@@ -29,6 +26,9 @@ from swarmpc.scenario import (
     scenario_to_dict,
     with_seed,
 )
+from swarmpc.control.rules import RuleError
+from swarmpc.errors import ScenarioError
+from swarmpc.optimizers import registry
 
 
 def minimal() -> dict:

@@ -7,11 +7,11 @@ import io
 import numpy as np
 import pytest
 
-from swarmpc.catalog import resolve_scenario_path
-from swarmpc.metrics import compute_series
-from swarmpc.results import run_files
-from swarmpc.scenario import load_scenario, parse_scenario
-from swarmpc.sim import simulate
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import load_scenario, parse_scenario
+from swarmpc.io.metrics import compute_series
+from swarmpc.io.write import run_files
+from swarmpc.sim.loop import simulate
 
 
 def _base(n, links, kind="line", steps=30, **solver):

@@ -3,7 +3,12 @@
 import numpy as np
 import pytest
 
-from swarmpc.triggers import CONDITION_PREDICATES, TriggerPolicy, TriggerSnapshot, TriggerThresholds
+from swarmpc.control.triggers import (
+    CONDITION_PREDICATES,
+    TriggerPolicy,
+    TriggerSnapshot,
+    TriggerThresholds,
+)
 
 TH = TriggerThresholds(
     tracking_m=6,

@@ -3,7 +3,7 @@
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
 traceback); Ctrl-C or SIGTERM exits with 130 after one line. An interrupted run leaves its
-output folder complete or absent (see :func:`swarmpc.results.atomic_folder`).
+output folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from . import __version__
-from .errors import SwarmpcError
+from swarmpc import __version__
+from swarmpc.errors import SwarmpcError
 
 __all__ = ["entry_point", "main"]
 
@@ -160,17 +160,17 @@ def _progress(enabled: bool, total: int, desc: str) -> Any:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .catalog import resolve_scenario_path
-    from .results import run_summary, write_run
-    from .scenario import load_scenario
-    from .sim import simulate
-    from .summary_text import format_summary
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.summary_text import format_summary
+    from swarmpc.io.write import run_summary, write_run
+    from swarmpc.sim.loop import simulate
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     if args.out.exists() and not args.force:
         raise SwarmpcError(f"output folder {args.out} exists; pass --force to replace it")
     if args.threads is not None:
-        from .kernels import set_kernel_threads
+        from swarmpc.cost.kernel import set_kernel_threads
 
         set_kernel_threads(args.threads)
     bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
@@ -185,8 +185,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from .catalog import resolve_scenario_path
-    from .scenario import dump_scenario, load_scenario
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     sys.stdout.write(dump_scenario(scenario))
@@ -194,8 +194,8 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from .catalog import shipped_scenarios
-    from .scenario import load_scenario
+    from swarmpc.config.catalog import shipped_scenarios
+    from swarmpc.config.load import load_scenario
 
     for name, path in shipped_scenarios().items():
         print(f"{name:40s} {load_scenario(path).description}")
@@ -203,8 +203,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plots import save_run_figures
-    from .rundata import RunData
+    from swarmpc.io.read import RunData
+    from swarmpc.viz.figures import save_run_figures
 
     paths = save_run_figures(RunData.load(args.folder), args.folder)
     print(f"wrote {len(paths)} figures to {args.folder / 'figures'}")
@@ -212,8 +212,8 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_animate(args: argparse.Namespace) -> int:
-    from .animate import write_animation
-    from .rundata import RunData
+    from swarmpc.io.read import RunData
+    from swarmpc.viz.animate import write_animation
 
     out = args.out or args.folder / "formation.gif"
     write_animation(RunData.load(args.folder), out, fps=args.fps)
@@ -222,7 +222,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from swarmpc.report.reproduce import reproduce
 
     t0 = time.perf_counter()
     report = reproduce(

@@ -5,7 +5,7 @@ for large-scale nonlinear programming", Mathematical Programming 106(1), 2006,
 doi:10.1007/s10107-004-0559-y, called through CasADi (Andersson et al., "CasADi: a software
 framework for nonlinear optimization and optimal control", Mathematical Programming Computation
 11, 2019, doi:10.1007/s12532-018-0139-4) with exact derivatives of the cost of
-:mod:`swarmpc.casadi_cost`.
+:mod:`swarmpc.cost.symbolic`.
 
 A solve is a multi-start ask/tell in two rounds, so it keeps every invariant of the optimizer
 interface (box, warm start, best never worse, NaN never wins):
@@ -17,7 +17,7 @@ interface (box, warm start, best never worse, NaN never wins):
    result. ``solver.iterations`` is not used (IPOPT stops at ``max_iter`` or ``tol``).
 
 IPOPT needs the cost itself, not just its values, so a solve needs the problem in symbolic form:
-:meth:`IPOPT.symbolic` builds it from a :class:`~swarmpc.mpc.LocalProblem`, and
+:meth:`IPOPT.symbolic` builds it from a :class:`~swarmpc.control.mpc.LocalProblem`, and
 :meth:`IPOPT.init` takes it as ``problem=``. The closed loop uses the hook
 :meth:`IPOPT.minimize_problems`, the counterpart of
 :func:`~swarmpc.optimizers.base.minimize_many` for optimizers that need the problems (one batched
@@ -54,9 +54,9 @@ from swarmpc.optimizers.base import (
 from swarmpc.optimizers.registry import register
 
 if TYPE_CHECKING:
-    from swarmpc.costs import CostFunction
-    from swarmpc.model import UAVModel
-    from swarmpc.mpc import LocalProblem
+    from swarmpc.control.mpc import LocalProblem
+    from swarmpc.core.model import UAVModel
+    from swarmpc.cost.terms import CostFunction
 
 __all__ = ["IPOPT", "IpoptParams", "IpoptState", "SymbolicProblem", "casadi_available"]
 
@@ -73,10 +73,10 @@ def casadi_available() -> bool:
 
 
 def _casadi_cost() -> Any:
-    """The :mod:`swarmpc.casadi_cost` module; imported late because it needs casadi and because
-    it imports :mod:`swarmpc.mpc`, which imports this package."""
+    """The :mod:`swarmpc.cost.symbolic` module; imported late because it needs casadi and because
+    it imports :mod:`swarmpc.control.mpc`, which imports this package."""
     try:
-        return importlib.import_module("swarmpc.casadi_cost")
+        return importlib.import_module("swarmpc.cost.symbolic")
     except ImportError:
         raise ScenarioError("solver.algorithm", "ipopt", MISSING_CASADI) from None
 
@@ -113,7 +113,7 @@ class _CompiledNLP:
     """A parametric IPOPT solver ``solver(x0, p, lbx, ubx)`` for one problem structure."""
 
     solver: Any
-    cost: Any  # swarmpc.casadi_cost.SymbolicCost
+    cost: Any  # swarmpc.cost.symbolic.SymbolicCost
 
 
 @dataclass(frozen=True, eq=False)

@@ -5,13 +5,13 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-from .errors import SwarmpcError
+from swarmpc.errors import SwarmpcError
 
 __all__ = ["resolve_scenario_path", "shipped_scenarios"]
 
 
 def _folder() -> Path:
-    return Path(str(resources.files("swarmpc") / "scenarios"))
+    return Path(str(resources.files("swarmpc.config") / "scenarios"))
 
 
 def shipped_scenarios() -> dict[str, Path]:

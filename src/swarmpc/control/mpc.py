@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .costs import Candidates, CostFunction, LocalData
-from .kernels import KernelCost
-from .model import UAVModel
-from .optimizers.base import Bounds
+from swarmpc.core.model import UAVModel
+from swarmpc.cost.kernel import KernelCost
+from swarmpc.cost.terms import Candidates, CostFunction, LocalData
+from swarmpc.optimizers.base import Bounds
 
 __all__ = ["LocalProblem", "Plan", "batched_objective", "control_bounds", "decode", "encode"]
 
@@ -73,7 +73,7 @@ class Plan:
 
     def shifted(self, step: int, horizon: int) -> np.ndarray:
         """Warm start: the rest of the plan padded by holding its last element, ``(H, 2)``."""
-        from .messages import pad_controls
+        from swarmpc.control.messages import pad_controls
 
         rest = self.remaining(step)
         if rest.shape[0] == 0:

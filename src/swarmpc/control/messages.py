@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .model import UAVModel
+from swarmpc.core.model import UAVModel
 
 __all__ = ["PlanMessage", "RelayBuffer", "pad_controls"]
 

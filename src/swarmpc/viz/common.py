@@ -18,7 +18,7 @@ from matplotlib.figure import Figure, SubFigure
 from matplotlib.lines import Line2D
 from numpy.typing import NDArray
 
-from swarmpc.rundata import RunData
+from swarmpc.io.read import RunData
 
 __all__ = [
     "CONDITION_NAMES",

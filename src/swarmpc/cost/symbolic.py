@@ -1,11 +1,11 @@
 """The local cost J_i of SPEC section 4 in CasADi symbolic form, for gradient solvers (IPOPT).
 
-This mirrors :mod:`swarmpc.costs` and :mod:`swarmpc.model` term by term, so that the symbolic
-cost equals the numpy cost to rounding (``tests/test_ipopt.py`` checks it at random points). It is
-*parametric*: everything a UAV knows at one step (its measured state and the contents of
-:class:`~swarmpc.costs.LocalData`) enters as one parameter vector ``p``, so one compiled function
-serves every step of a run; only the structure (model, cost terms and weights, horizon H,
-neighbour count J, zones) is fixed when it is built.
+This mirrors :mod:`swarmpc.cost.terms` and :mod:`swarmpc.core.model` term by term, so that the
+symbolic cost equals the numpy cost to rounding (``tests/test_ipopt.py`` checks it at random
+points). It is *parametric*: everything a UAV knows at one step (its measured state and the
+contents of :class:`~swarmpc.cost.terms.LocalData`) enters as one parameter vector ``p``, so one
+compiled function serves every step of a run; only the structure (model, cost terms and weights,
+horizon H, neighbour count J, zones) is fixed when it is built.
 
 Non-smooth parts are kept as they are in numpy: speed clipping with ``fmin``/``fmax``, the bands
 with ``fmax``, the wrap of the bearing error with ``floor``, and the no-fly penalty with its
@@ -24,7 +24,8 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from .costs import (
+from swarmpc.core.model import UAVModel
+from swarmpc.cost.terms import (
     NO_FLY_INSIDE_PENALTY,
     AngleTerm,
     CostFunction,
@@ -38,10 +39,9 @@ from .costs import (
     TerminalTerm,
     TrackingTerm,
 )
-from .model import UAVModel
 
 if TYPE_CHECKING:
-    from .mpc import LocalProblem
+    from swarmpc.control.mpc import LocalProblem
 
 __all__ = [
     "ParameterLayout",
@@ -227,7 +227,10 @@ def _banded_square(error: Expr, width: float) -> Expr:
 
 
 def _wrap(angle: Expr) -> Expr:
-    """Wrap to (−π, π] as :func:`~swarmpc.formation.wrap_angle`: π − mod(π − a, 2π), floored mod."""
+    """Wrap to (−π, π] as :func:`~swarmpc.core.formation.wrap_angle`.
+
+    π − mod(π − a, 2π), floored mod.
+    """
     shifted = math.pi - angle
     two_pi = 2.0 * math.pi
     return math.pi - (shifted - two_pi * ca.floor(shifted / two_pi))
@@ -279,7 +282,9 @@ def _terminal(term: TerminalTerm, cand: _Rollout, sym: _Symbols) -> Expr:
 
 
 def no_fly_penalty_symbolic(position: tuple[Expr, Expr], heading: Expr, zones: NoFlyZones) -> Expr:
-    """Σ over zones of the no-fly penalty at one position, as :func:`~swarmpc.costs.no_fly_penalty`.
+    """Σ over zones of the no-fly penalty at one position.
+
+    As :func:`~swarmpc.cost.terms.no_fly_penalty`.
 
     Inside a zone M; in the safe ring heading inwards ``min(cos σ (d_safe − d)/gap, M)`` with the
     same guards (distance replaced outside the ring, gap floored at 1e-9 R); else 0.
@@ -377,7 +382,7 @@ class SymbolicCost:
     x, p, expression
         Its symbolic input vectors and output (``casadi.SX``), for building an NLP.
     layout
-        How :meth:`parameters` packs a :class:`~swarmpc.mpc.LocalProblem` into ``p``.
+        How :meth:`parameters` packs a :class:`~swarmpc.control.mpc.LocalProblem` into ``p``.
     """
 
     function: Any

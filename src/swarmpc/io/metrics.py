@@ -1,6 +1,6 @@
 """Derived series and summary metrics of a run (SPEC section 8).
 
-Works on plain arrays so that both a fresh :class:`~swarmpc.sim.SimulationLog` and a run folder
+Works on plain arrays so that both a fresh :class:`~swarmpc.sim.loop.SimulationLog` and a run folder
 read back from disk give the same numbers.
 """
 
@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .build import build_formation
-from .formation import wrap_angle
-from .rules import CONDITIONS
-from .scenario import Scenario
+from swarmpc.config.load import Scenario
+from swarmpc.control.rules import CONDITIONS
+from swarmpc.core.formation import wrap_angle
+from swarmpc.sim.build import build_formation
 
 __all__ = ["Series", "compute_series", "settling_time", "summarise"]
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .rules import CONDITIONS, Rule, parse_rule
+from swarmpc.control.rules import CONDITIONS, Rule, parse_rule
 
 __all__ = [
     "CONDITION_PREDICATES",

@@ -8,14 +8,14 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from . import plots_compare as pc
-from .plots import plot_distances, plot_ground_tracks, plot_states
-from .plots_common import save_figure
-from .plots_triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
-from .report import ReportSection, Table
-from .reproduce_targets import TARGET_HEADERS, targets_rows
-from .rules import CONDITIONS
-from .rundata import RunData
+from swarmpc.control.rules import CONDITIONS
+from swarmpc.io.read import RunData
+from swarmpc.report.document import ReportSection, Table
+from swarmpc.report.targets import TARGET_HEADERS, targets_rows
+from swarmpc.viz import compare as pc
+from swarmpc.viz.common import save_figure
+from swarmpc.viz.figures import plot_distances, plot_ground_tracks, plot_states
+from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
 __all__ = ["build_sections"]
 
@@ -73,7 +73,7 @@ def build_sections(
     folder: Path, labels: Sequence[str], walls: Mapping[str, float]
 ) -> tuple[list[ReportSection], str]:
     """Draw the comparison figures and assemble the report sections; also a terminal table."""
-    from .reproduce import load_summaries
+    from swarmpc.report.reproduce import load_summaries
 
     runs = {label: RunData.load(folder / "runs" / label) for label in labels}
     summaries = load_summaries(folder, labels)

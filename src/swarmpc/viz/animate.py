@@ -11,15 +11,15 @@ from matplotlib.animation import PillowWriter
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from swarmpc.plots_common import (
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import (
     REFERENCE_STYLE,
     ZONE_COLOUR,
     proxy_line,
     temporary_sibling,
     uav_colour,
 )
-from swarmpc.plots_run import track_bounds_km, track_panel_size_in
-from swarmpc.rundata import RunData
+from swarmpc.viz.run import track_bounds_km, track_panel_size_in
 
 __all__ = ["frame_steps", "write_animation"]
 

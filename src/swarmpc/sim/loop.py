@@ -24,13 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .agent import Agent
-from .build import Setup, build_setup
-from .errors import StateError
-from .kernels import kernel_threads
-from .optimizers.base import minimize_many
-from .rules import CONDITIONS
-from .scenario import Scenario
+from swarmpc.config.load import Scenario
+from swarmpc.control.agent import Agent
+from swarmpc.control.rules import CONDITIONS
+from swarmpc.cost.kernel import kernel_threads
+from swarmpc.errors import StateError
+from swarmpc.optimizers.base import minimize_many
+from swarmpc.sim.build import Setup, build_setup
 
 __all__ = ["SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "simulate"]
 

@@ -4,7 +4,7 @@ A :class:`Scenario` describes one whole run. :func:`load_scenario` reads a TOML 
 optional ``--set KEY=VALUE`` overrides), :func:`parse_scenario` validates already-read data,
 and :func:`dump_scenario` writes the fully resolved scenario (every default filled in) so that
 ``parse_scenario(tomllib.loads(dump_scenario(s))) == s``. The config classes live in
-:mod:`swarmpc.scenario_schema` and are re-exported here.
+:mod:`swarmpc.config.schema` and are re-exported here.
 
 Units are in the field names: metres, seconds, m/s, and degrees where a name ends in ``_deg``.
 Errors are :class:`~swarmpc.errors.ScenarioError` naming the dotted field (``uav[1].speed_mps``;
@@ -26,8 +26,7 @@ from typing import Any
 
 import tomli_w
 
-from swarmpc.errors import ScenarioError, SwarmpcError
-from swarmpc.scenario_schema import (
+from swarmpc.config.schema import (
     INTEGRATORS,
     MISSING,
     REFERENCE_KINDS,
@@ -54,6 +53,7 @@ from swarmpc.scenario_schema import (
     registry,
     to_tuples,
 )
+from swarmpc.errors import ScenarioError, SwarmpcError
 
 __all__ = [
     "INTEGRATORS",

@@ -4,7 +4,7 @@ Every config class validates itself on construction, so :func:`dataclasses.repla
 re-validates too. Each field check takes the dotted field it reports, returns the value
 normalised (ints to floats where a float is asked for, lists to tuples) and raises
 :class:`~swarmpc.errors.ScenarioError` naming the field, the value and what was expected.
-Reading and writing files lives in :mod:`swarmpc.scenario`, which re-exports these classes.
+Reading and writing files lives in :mod:`swarmpc.config.load`, which re-exports these classes.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, ClassVar
 
+from swarmpc.control.rules import Rule, parse_rule
 from swarmpc.errors import ScenarioError
-from swarmpc.rules import Rule, parse_rule
 
 __all__ = [
     "INTEGRATORS",

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .catalog import resolve_scenario_path
-from .report import ReportSection, Table, write_report
-from .reproduce_targets import TARGET_HEADERS, targets_rows
-from .results import atomic_folder
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.io.write import atomic_folder
+from swarmpc.report.document import ReportSection, Table, write_report
+from swarmpc.report.targets import TARGET_HEADERS, targets_rows
 
 __all__ = ["RUNS", "ReproduceReport", "RunSpec", "reproduce"]
 
@@ -65,9 +65,9 @@ class ReproduceReport:
 
 def _run_one(spec: RunSpec, folder: Path, overrides: Sequence[str]) -> tuple[str, float]:
     # Top-level function: executed in worker processes.
-    from .results import write_run
-    from .scenario import load_scenario
-    from .sim import simulate
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.write import write_run
+    from swarmpc.sim.loop import simulate
 
     scenario = load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
     result = simulate(scenario)
@@ -80,13 +80,13 @@ def _worker_init(threads: int) -> None:
     # worker at once and silently) and then cleans up.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    from .kernels import set_kernel_threads
+    from swarmpc.cost.kernel import set_kernel_threads
 
     set_kernel_threads(threads)
 
 
 def _select(only: Sequence[str]) -> list[RunSpec]:
-    from .errors import SwarmpcError
+    from swarmpc.errors import SwarmpcError
 
     if not only:
         return list(RUNS)
@@ -127,7 +127,7 @@ def reproduce(
     """
     specs = _select(only)
     # Validate every scenario before starting any work: a bad override fails fast.
-    from .scenario import load_scenario
+    from swarmpc.config.load import load_scenario
 
     for spec in specs:
         load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
@@ -145,7 +145,7 @@ def reproduce(
         try:
             if jobs == 1:
                 if threads is not None:  # in this process: only when asked for
-                    from .kernels import set_kernel_threads
+                    from swarmpc.cost.kernel import set_kernel_threads
 
                     set_kernel_threads(threads)
                 for spec in specs:
@@ -190,7 +190,7 @@ _INTRO = (
 def _build_report(
     folder: Path, labels: list[str], walls: Mapping[str, float]
 ) -> tuple[list[ReportSection], str]:
-    from .report_sections import build_sections
+    from swarmpc.report.sections import build_sections
 
     return build_sections(folder, labels, walls)
 

@@ -1,15 +1,15 @@
-"""The paper's figures, drawn from a run folder (see :class:`~swarmpc.rundata.RunData`).
+"""The paper's figures, drawn from a run folder (see :class:`~swarmpc.io.read.RunData`).
 
 Every ``plot_*`` function returns a :class:`matplotlib.figure.Figure` built without ``pyplot``;
 the caller owns it (a figure made here holds no global state and is freed with its last
 reference). Functions drawing a single panel accept ``ax``, multi-panel ones ``fig``.
 
-Single run (:mod:`swarmpc.plots_run`, :mod:`swarmpc.plots_triggers`):
+Single run (:mod:`swarmpc.viz.run`, :mod:`swarmpc.viz.triggers`):
 :func:`plot_ground_tracks`, :func:`plot_centre_error`, :func:`plot_distances`,
 :func:`plot_angles`, :func:`plot_states`, :func:`plot_cost`, :func:`plot_zone_clearance`,
 :func:`plot_triggers`, :func:`plot_phase_solves`.
 
-Comparisons of several runs, ``runs: Mapping[label, RunData]`` (:mod:`swarmpc.plots_compare`):
+Comparisons of several runs, ``runs: Mapping[label, RunData]`` (:mod:`swarmpc.viz.compare`):
 :func:`plot_ground_tracks_comparison`, :func:`plot_centre_error_comparison`,
 :func:`plot_distances_comparison`, :func:`plot_angles_comparison`,
 :func:`plot_states_comparison`, :func:`plot_cost_comparison`, :func:`plot_convergence`,
@@ -26,8 +26,9 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from swarmpc.plots_common import save_figure
-from swarmpc.plots_compare import (
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import save_figure
+from swarmpc.viz.compare import (
     plot_angles_comparison,
     plot_centre_error_comparison,
     plot_convergence,
@@ -36,7 +37,7 @@ from swarmpc.plots_compare import (
     plot_ground_tracks_comparison,
     plot_states_comparison,
 )
-from swarmpc.plots_run import (
+from swarmpc.viz.run import (
     plot_angles,
     plot_centre_error,
     plot_cost,
@@ -45,8 +46,7 @@ from swarmpc.plots_run import (
     plot_states,
     plot_zone_clearance,
 )
-from swarmpc.plots_triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
-from swarmpc.rundata import RunData
+from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
 __all__ = [
     "plot_angles",

@@ -1,7 +1,7 @@
 """Figures that compare runs: CGWO vs PSO (paper Figs. 14–19), Case A vs B, C vs D (Figs. 22–32).
 
 Every function takes ``runs``, a mapping from a short label (``"CGWO"``, ``"Case A"``) to a
-:class:`~swarmpc.rundata.RunData`, in the order to draw them. Runs are told apart by colour (and
+:class:`~swarmpc.io.read.RunData`, in the order to draw them. Runs are told apart by colour (and
 line style where UAVs already use colour).
 """
 
@@ -14,7 +14,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from swarmpc.errors import SwarmpcError
-from swarmpc.plots_common import (
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import (
     THRESHOLD_STYLE,
     draw_angle_band,
     figure_of,
@@ -28,8 +29,7 @@ from swarmpc.plots_common import (
     uav_colour,
     unwrapped_heading_deg,
 )
-from swarmpc.plots_run import draw_ground_tracks, track_panel_size_in
-from swarmpc.rundata import RunData
+from swarmpc.viz.run import draw_ground_tracks, track_panel_size_in
 
 __all__ = [
     "plot_angles_comparison",

@@ -1,4 +1,4 @@
-"""Turn a validated :class:`~swarmpc.scenario.Scenario` into model, reference, agents and solver."""
+"""Turn a validated :class:`~swarmpc.config.load.Scenario` into model, reference, agents, solver."""
 
 from __future__ import annotations
 
@@ -8,8 +8,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .agent import AgentSpec
-from .costs import (
+from swarmpc.config.load import Scenario
+from swarmpc.control.agent import AgentSpec
+from swarmpc.control.mpc import LocalProblem, batched_objective, control_bounds
+from swarmpc.control.triggers import TriggerPolicy, TriggerThresholds
+from swarmpc.core.formation import Formation
+from swarmpc.core.model import UAVModel
+from swarmpc.core.reference import Reference, make_reference
+from swarmpc.core.topology import Topology
+from swarmpc.cost.kernel import KernelCost, resolve_kernel
+from swarmpc.cost.terms import (
     AngleTerm,
     CostFunction,
     DistanceTerm,
@@ -20,16 +28,8 @@ from .costs import (
     TerminalTerm,
     TrackingTerm,
 )
-from .formation import Formation
-from .kernels import KernelCost, resolve_kernel
-from .model import UAVModel
-from .mpc import LocalProblem, batched_objective, control_bounds
-from .optimizers import registry
-from .optimizers.base import Bounds, Optimizer
-from .reference import Reference, make_reference
-from .scenario import Scenario
-from .topology import Topology
-from .triggers import TriggerPolicy, TriggerThresholds
+from swarmpc.optimizers import registry
+from swarmpc.optimizers.base import Bounds, Optimizer
 
 __all__ = ["Setup", "build_cost", "build_setup", "initial_states"]
 

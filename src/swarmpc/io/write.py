@@ -22,11 +22,11 @@ from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 
-from . import __version__
-from .errors import SwarmpcError
-from .metrics import Series, compute_series, summarise
-from .scenario import dump_scenario
-from .sim import SimulationLog
+from swarmpc import __version__
+from swarmpc.config.load import dump_scenario
+from swarmpc.errors import SwarmpcError
+from swarmpc.io.metrics import Series, compute_series, summarise
+from swarmpc.sim.loop import SimulationLog
 
 __all__ = ["TRAJECTORY_COLUMNS", "atomic_folder", "run_summary", "write_run"]
 
@@ -297,7 +297,7 @@ def write_run(
     """Write the run folder ``out`` atomically and return its path.
 
     ``figure_writer(folder)`` draws the figures into ``folder/figures``; by default
-    :func:`swarmpc.plots.save_run_figures` is used when ``figures`` is true.
+    :func:`swarmpc.viz.figures.save_run_figures` is used when ``figures`` is true.
     """
     out = Path(out)
     files = run_files(log_)
@@ -306,8 +306,8 @@ def write_run(
             (tmp / name).write_text(text, encoding="utf-8")
         if figures:
             if figure_writer is None:
-                from .plots import save_run_figures
-                from .rundata import RunData
+                from swarmpc.io.read import RunData
+                from swarmpc.viz.figures import save_run_figures
 
                 save_run_figures(RunData.load(tmp), tmp)
             else:

@@ -12,7 +12,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from swarmpc.plots_common import (
+from swarmpc.io.read import RunData
+from swarmpc.viz.common import (
     REFERENCE_STYLE,
     THRESHOLD_STYLE,
     ZONE_COLOUR,
@@ -27,7 +28,6 @@ from swarmpc.plots_common import (
     uav_colour,
     unwrapped_heading_deg,
 )
-from swarmpc.rundata import RunData
 
 __all__ = [
     "draw_ground_tracks",

@@ -11,7 +11,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from swarmpc.plots_common import (
+from swarmpc.io.read import Phase, RunData
+from swarmpc.viz.common import (
     condition_colour,
     condition_legend_label,
     mark_phases,
@@ -20,7 +21,6 @@ from swarmpc.plots_common import (
     run_style,
     time_axis,
 )
-from swarmpc.rundata import Phase, RunData
 
 __all__ = ["phase_condition_counts", "plot_phase_solves", "plot_triggers",
            "plot_triggers_comparison"]  # fmt: skip

@@ -1,6 +1,7 @@
 """Compiled cost kernel: the Euler rollout and every term of J_i fused in one loop (numba).
 
-The numpy path (:mod:`swarmpc.costs`, :meth:`swarmpc.model.UAVModel.rollout_positions`) is the
+The numpy path (:mod:`swarmpc.cost.terms`, :meth:`swarmpc.core.model.UAVModel.rollout_positions`)
+is the
 reference; this kernel computes the same cost to 1e-12 (tested) about twice as fast on the
 batched problems of a closed-loop step, because it makes no temporary arrays. It is used when
 ``mpc.kernel`` is ``"numba"``, or ``"auto"`` with numba installed and the Euler integrator.
@@ -19,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from .costs import (
+from swarmpc.core.model import UAVModel
+from swarmpc.cost.terms import (
     NO_FLY_INSIDE_PENALTY,
     AngleTerm,
     CostFunction,
@@ -31,7 +33,6 @@ from .costs import (
     TerminalTerm,
     TrackingTerm,
 )
-from .model import UAVModel
 
 __all__ = [
     "PARALLEL_MIN_ROWS",
@@ -60,11 +61,11 @@ def resolve_kernel(requested: str, integrator: str) -> str:
         return "numpy"
     if requested == "numba":
         if not numba_available():
-            from .errors import ScenarioError
+            from swarmpc.errors import ScenarioError
 
             raise ScenarioError("mpc.kernel", "numba", "numba installed (pip install numba)")
         if integrator != "euler":
-            from .errors import ScenarioError
+            from swarmpc.errors import ScenarioError
 
             raise ScenarioError(
                 "mpc.kernel", "numba", "mpc.integrator = 'euler' (rk4 runs on numpy)"
@@ -285,7 +286,7 @@ def _run(args: Sequence[Any], rows: int, threads: int) -> None:
 
 @dataclass(frozen=True)
 class KernelCost:
-    """The parameters of a standard :class:`~swarmpc.costs.CostFunction` for the kernel."""
+    """The parameters of a standard :class:`~swarmpc.cost.terms.CostFunction` for the kernel."""
 
     params: np.ndarray
     zone_centers: np.ndarray

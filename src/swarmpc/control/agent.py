@@ -2,7 +2,7 @@
 
 An :class:`Agent` knows its own measured state, its own plan and the messages it received. It
 never reads another agent's memory, so the same code can run as a separate networked process;
-only the transport that carries :class:`~swarmpc.messages.PlanMessage` objects differs.
+only the transport that carries :class:`~swarmpc.control.messages.PlanMessage` objects differs.
 
 Per step the driver calls, in order: :meth:`Agent.measure`, then messages go out and in through
 :meth:`Agent.outbox` / :meth:`Agent.receive` until nothing new is sent, then :meth:`Agent.decide`,
@@ -16,15 +16,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .costs import CostFunction, LocalData, NoFlyZones
-from .formation import wrap_angle
-from .kernels import KernelCost
-from .messages import PlanMessage, RelayBuffer
-from .model import THETA, UAVModel
-from .mpc import LocalProblem, Plan, batched_objective, decode, encode
-from .optimizers.base import OptimizeResult
-from .reference import Reference
-from .triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
+from swarmpc.control.messages import PlanMessage, RelayBuffer
+from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
+from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
+from swarmpc.core.formation import wrap_angle
+from swarmpc.core.model import THETA, UAVModel
+from swarmpc.core.reference import Reference
+from swarmpc.cost.kernel import KernelCost
+from swarmpc.cost.terms import CostFunction, LocalData, NoFlyZones
+from swarmpc.optimizers.base import OptimizeResult
 
 __all__ = ["Agent", "AgentSpec", "agent_key"]
 
@@ -87,7 +87,7 @@ class Agent:
         """Take the measured state ``(4,)`` at the start of the step."""
         state = np.asarray(state, dtype=float)
         if state.shape != (4,) or not np.all(np.isfinite(state)):
-            from .errors import StateError
+            from swarmpc.errors import StateError
 
             raise StateError(f"{self.name}: measured state must be 4 finite numbers, got {state}")
         self.state = state.copy()

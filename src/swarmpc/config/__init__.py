@@ -1,0 +1,3 @@
+"""Scenario configuration: the frozen, validated schema, loading/dumping/overrides, and the shipped
+scenario files.
+"""

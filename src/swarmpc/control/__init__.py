@@ -1,0 +1,3 @@
+"""One UAV's controller: messages and relay, the local MPC problem, trigger conditions and rules,
+the agent.
+"""

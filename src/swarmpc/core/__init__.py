@@ -1,0 +1,1 @@
+"""Core models: UAV dynamics and rollout, references, formations and communication topologies."""

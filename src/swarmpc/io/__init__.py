@@ -1,0 +1,1 @@
+"""Run folders: writing them atomically, reading them back, and the metrics of summary.json."""

@@ -1,0 +1,1 @@
+"""Reports: the paper reproduction (runs, targets table, Markdown/HTML document)."""
