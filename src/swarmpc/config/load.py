@@ -26,6 +26,7 @@ from typing import Any
 
 import tomli_w
 
+from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.schema import (
     INTEGRATORS,
     MISSING,
@@ -40,6 +41,7 @@ from swarmpc.config.schema import (
     NoFlyZoneConfig,
     PhaseConfig,
     ReferenceConfig,
+    SafetyConfig,
     Scenario,
     SimulationConfig,
     SolverConfig,
@@ -68,6 +70,7 @@ __all__ = [
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -93,7 +96,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase",
+    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -189,22 +192,26 @@ def _parse(data: Any) -> Scenario:
     uavs = _build_list(UAVConfig, top.get("uav", MISSING), "uav")
     if not uavs:
         raise ScenarioError("uav", [], "at least one [[uav]] entry")
-    formation_table = dict(check_table(top.get("formation", MISSING), "formation"))
+    names = [u.name for u in uavs]
+    formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())
+    communication, links_note = expand_communication(
+        top.get("communication", MISSING), names, offsets
+    )
     mpc = _build(MPCConfig, top.get("mpc", {}), "mpc")
     notes = top.get("notes", [])
     if not isinstance(notes, list | tuple):
         raise ScenarioError("notes", notes, "a list of strings")
+    # A re-read resolved file already carries these notes; add each once.
+    notes = [*notes, *(n for n in (formation_note, links_note) if n and n not in notes)]
     return Scenario(
         name=top.get("name", MISSING),
         description=top.get("description", ""),
         simulation=simulation,
         limits=_build(LimitsConfig, top.get("limits", {}), "limits"),
         uavs=uavs,
-        communication=_build(
-            CommunicationConfig, top.get("communication", MISSING), "communication"
-        ),
+        communication=_build(CommunicationConfig, communication, "communication"),
         reference=_build_reference(top.get("reference", MISSING)),
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
@@ -215,6 +222,7 @@ def _parse(data: Any) -> Scenario:
             TriggerConfig, top.get("trigger", {}), "trigger", {"max_interval_steps": mpc.horizon}
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
+        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         notes=tuple(notes),
     )
 
@@ -332,6 +340,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["trigger"] = _plain(s.trigger)
     if s.phases:
         data["phase"] = _plain(s.phases)
+    data["safety"] = _plain(s.safety)
     return data
 
 

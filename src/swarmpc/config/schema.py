@@ -35,6 +35,7 @@ __all__ = [
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -491,12 +492,13 @@ class FormationConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CostConfig(_Table):
-    """``[cost]``: weights w_1..w_4, w_u, w_r, γ (≥ 0) and scales s_d (m), s_β (rad), s_p (m)."""
+    """``[cost]``: weights w_1..w_4, w_u, w_r, γ, slot (≥ 0); scales s_d (m), s_β (rad), s_p (m)."""
 
     _where = "cost"
     _checks = _checked(
         **dict.fromkeys(
-            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal"), _float(ge=0)
+            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal", "slot"),
+            _float(ge=0),
         ),
         **dict.fromkeys(("distance_scale_m", "angle_scale_rad", "tracking_scale_m"), _float(gt=0)),
     )
@@ -507,6 +509,7 @@ class CostConfig(_Table):
     effort: float = 0.0
     rate: float = 0.0
     terminal: float = 5.0
+    slot: float = 0.0
     distance_scale_m: float = 100.0
     angle_scale_rad: float = 0.1
     tracking_scale_m: float = 100.0
@@ -537,17 +540,29 @@ class MPCConfig(_Table):
     """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator`` and the cost
     ``kernel`` (``"auto"``: the compiled kernel when numba is installed and the integrator is
     Euler, else numpy; ``"numpy"``; ``"numba"``). Both kernels compute the same cost to 1e-12;
-    the resolved choice is recorded in ``summary.json``."""
+    the resolved choice is recorded in ``summary.json``. ``block_steps``: each decision is held
+    for that many steps (move blocking; 1 is the paper's problem)."""
 
     _where = "mpc"
     _checks = _checked(
         horizon=_int(ge=1),
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
         kernel=functools.partial(check_choice, choices=KERNELS),
+        block_steps=_int(ge=1),
     )
     horizon: int = 10
     integrator: str = "euler"
     kernel: str = "auto"
+    block_steps: int = 1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SafetyConfig(_Table):
+    """``[safety]``: ``min_separation_m``, the distance (m) no two UAVs should come closer than."""
+
+    _where = "safety"
+    _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
+    min_separation_m: float = 100.0
 
 
 def registry() -> Any:
@@ -685,6 +700,7 @@ class Scenario(_Table):
     solver: SolverConfig = field(default_factory=SolverConfig)
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     notes: tuple[str, ...] = ()
 
     def _validate(self) -> None:
@@ -739,6 +755,7 @@ _PARTS: dict[str, type | tuple[type]] = {
     "solver": SolverConfig,
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
+    "safety": SafetyConfig,
     "notes": (str,),
 }
 
