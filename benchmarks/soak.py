@@ -127,7 +127,7 @@ def non_finite_parts(log_: SimulationLog, summary: object) -> list[str]:
     if not np.isfinite(log_.solve_time_s).all():
         bad.append("solve_time_s")
     try:
-        json.dumps(summary, allow_nan=False)
+        json.dumps(summary.to_dict() if hasattr(summary, "to_dict") else summary, allow_nan=False)
     except ValueError:
         bad.append("summary.json")
     return bad

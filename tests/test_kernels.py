@@ -139,7 +139,7 @@ def test_closed_loop_does_not_depend_on_kernel_threads(two_threads):
     two_threads.set_kernel_threads(1)
     one = simulate(scenario)
     assert (two.kernel, two.kernel_threads, one.kernel_threads) == ("numba", 2, 1)
-    assert run_summary(two)["kernel_threads"] == 2
+    assert run_summary(two).kernel_threads == 2
     np.testing.assert_array_equal(two.states, one.states)
     np.testing.assert_array_equal(two.cost, one.cost)
 

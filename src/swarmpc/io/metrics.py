@@ -7,7 +7,7 @@ read back from disk give the same numbers.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,9 +15,26 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.core.formation import wrap_angle
+from swarmpc.core.reference import make_reference
+from swarmpc.io.summary import (
+    Chatter,
+    InputChatter,
+    LastQuarter,
+    LinkMetrics,
+    LinksAll,
+    PhaseSolves,
+    PhaseSpan,
+    Separation,
+    SlotError,
+    SolveCounts,
+    Summary,
+    Timing,
+    Tracking,
+    ZoneMetrics,
+)
 from swarmpc.sim.build import build_formation
 
-__all__ = ["Series", "compute_series", "settling_time", "summarise"]
+__all__ = ["RunArrays", "Series", "compute_series", "settling_time", "summarise"]
 
 
 @dataclass(frozen=True)
@@ -101,141 +118,267 @@ def _phase_bounds(scenario: Scenario, steps: int) -> list[tuple[str, int, int]]:
     return out
 
 
-def summarise(
-    scenario: Scenario,
-    names: Sequence[str],
-    states: np.ndarray,
-    controls: np.ndarray,
-    solved: np.ndarray,
-    triggers: Sequence[Sequence[tuple[str, ...]]],
-    evaluations: np.ndarray,
-    solve_time_s: np.ndarray,
-    series: Series,
-    wall_time_s: float,
-    version: str,
-) -> dict[str, object]:
-    """The ``summary.json`` metrics (see SPEC section 8 and docs/outputs.md).
+@dataclass(frozen=True)
+class RunArrays:
+    """What a run recorded, as plain arrays; T steps, A agents (scenario-file order).
 
-    ``states (T+1, A, 4)`` or ``(T, A, 4)``; ``controls (T, A, 2)``; ``solved (T, A)``.
+    ``states (T+1, A, 4)`` or ``(T, A, 4)``; ``controls (T, A, 2)``; ``solved (T, A)``;
+    ``triggers[t][a]`` the labels that fired; ``evaluations (T, A)``; ``solve_time_s (T, A)``.
     """
-    dt = scenario.simulation.dt_s
-    steps = controls.shape[0]
-    eps_p = scenario.trigger.tracking_m
-    quarter = _quarter(steps)
-    labels = [label for label, _ in CONDITIONS]
 
-    solves: dict[str, object] = {}
-    for k, name in enumerate(names):
-        per_cond = {lab: 0 for lab in labels}
-        for t in range(steps):
-            for lab in triggers[t][k]:
-                per_cond[lab] += 1
-        per_phase = {}
-        for ph, s0, s1 in _phase_bounds(scenario, steps):
-            cond = {lab: 0 for lab in labels}
-            for t in range(s0, s1):
-                for lab in triggers[t][k]:
-                    cond[lab] += 1
-            per_phase[ph] = {
-                "total": int(solved[s0:s1, k].sum()),
-                "steps": s1 - s0,
-                "per_condition": cond,
-            }
-        solves[name] = {
-            "total": int(solved[:, k].sum()),
-            "without_triggering": steps,
-            "per_condition": per_cond,
-            "per_phase": per_phase,
-        }
+    names: tuple[str, ...]
+    states: np.ndarray
+    controls: np.ndarray
+    solved: np.ndarray
+    triggers: Sequence[Sequence[tuple[str, ...]]]
+    evaluations: np.ndarray
+    solve_time_s: np.ndarray
+    wall_time_s: float = 0.0
+    kernel: str = "numpy"
+    kernel_threads: int = 1
 
+    @property
+    def steps(self) -> int:
+        """Number of control steps T."""
+        return int(self.controls.shape[0])
+
+
+def summarise(scenario: Scenario, run: RunArrays, series: Series, version: str) -> Summary:
+    """The ``summary.json`` metrics of a run (SPEC sections 8 and 10)."""
+    steps = run.steps
+    conv = settling_time(series.centre_error, scenario.trigger.tracking_m, scenario.simulation.dt_s)
+    return Summary(
+        name=scenario.name,
+        seed=scenario.simulation.seed,
+        version=version,
+        algorithm=scenario.solver.algorithm,
+        steps=steps,
+        dt_s=scenario.simulation.dt_s,
+        uavs=tuple(run.names),
+        triggered=scenario.trigger.enabled,
+        rule=scenario.trigger.rule,
+        solves=solve_counts(scenario, run),
+        tracking=tracking(scenario, series, steps),
+        links=link_metrics(scenario, series, steps),
+        links_all=links_all(scenario, series),
+        no_fly_zones=zone_metrics(scenario, run),
+        last_quarter=last_quarter(run),
+        timing=timing(run),
+        phases=tuple(
+            PhaseSpan(ph, s0 * scenario.simulation.dt_s, s1 * scenario.simulation.dt_s)
+            for ph, s0, s1 in _phase_bounds(scenario, steps)
+        ),
+        kernel=run.kernel,
+        kernel_threads=run.kernel_threads,
+        separation=separation(scenario, run),
+        slots=slot_errors(scenario, run, series),
+        chatter=chatter(scenario, run, conv),
+    )
+
+
+def _count(triggers: Sequence[Sequence[tuple[str, ...]]], k: int, s0: int, s1: int) -> dict:
+    per = {label: 0 for label, _ in CONDITIONS}
+    for t in range(s0, s1):
+        for label in triggers[t][k]:
+            per[label] += 1
+    return per
+
+
+def solve_counts(scenario: Scenario, run: RunArrays) -> dict[str, SolveCounts]:
+    """Solves per UAV: total, per condition, per phase."""
+    steps = run.steps
+    bounds = _phase_bounds(scenario, steps)
+    return {
+        name: SolveCounts(
+            total=int(run.solved[:, k].sum()),
+            without_triggering=steps,
+            per_condition=_count(run.triggers, k, 0, steps),
+            per_phase={
+                ph: PhaseSolves(
+                    int(run.solved[s0:s1, k].sum()), s1 - s0, _count(run.triggers, k, s0, s1)
+                )
+                for ph, s0, s1 in bounds
+            },
+        )
+        for k, name in enumerate(run.names)
+    }
+
+
+def tracking(scenario: Scenario, series: Series, steps: int) -> Tracking:
+    """Centre tracking error against ε_p (``trigger.tracking_m``)."""
+    dt, eps_p = scenario.simulation.dt_s, scenario.trigger.tracking_m
     err = series.centre_error
     conv = settling_time(err, eps_p, dt)
     after = err[round(conv / dt) :] if conv is not None else np.zeros(0)
-    tracking = {
-        "threshold_m": eps_p,
-        "final_error_m": float(err[-1]),
-        "final_rms_m": float(np.sqrt(np.mean(err[quarter] ** 2))),
-        "max_second_half_m": float(err[steps // 2 :].max()),
-        "first_below_threshold_s": first_time_within(err, eps_p, dt),
-        "max_after_convergence_m": float(after.max()) if after.size else None,
-        "convergence_time_s": conv,
-    }
+    return Tracking(
+        threshold_m=eps_p,
+        final_error_m=float(err[-1]),
+        final_rms_m=float(np.sqrt(np.mean(err[_quarter(steps)] ** 2))),
+        max_second_half_m=float(err[steps // 2 :].max()),
+        first_below_threshold_s=first_time_within(err, eps_p, dt),
+        max_after_convergence_m=float(after.max()) if after.size else None,
+        convergence_time_s=conv,
+    )
 
-    dist_tol = scenario.trigger.distance_m
-    links = {}
+
+def link_metrics(scenario: Scenario, series: Series, steps: int) -> dict[str, LinkMetrics]:
+    """Distance and angle errors per link over the last quarter."""
+    quarter, tol, dt = _quarter(steps), scenario.trigger.distance_m, scenario.simulation.dt_s
+    out = {}
     for k, link in enumerate(series.links):
         derr = series.distance[:, k] - series.desired_distance[k]
-        aerr = series.angle_error[:, k]
-        links[link] = {
-            "desired_distance_m": float(series.desired_distance[k]),
-            "mean_distance_last_quarter_m": float(series.distance[quarter, k].mean()),
-            "max_abs_distance_error_last_quarter_m": float(np.abs(derr[quarter]).max()),
-            "mean_abs_angle_error_last_quarter_rad": float(np.abs(aerr[quarter]).mean()),
-            "max_abs_angle_error_last_quarter_rad": float(np.abs(aerr[quarter]).max()),
-            "distance_tolerance_m": dist_tol,
-            "distance_first_within_s": first_time_within(np.abs(derr), dist_tol, dt),
-        }
-    all_derr = np.abs(series.distance - series.desired_distance).max(axis=1)
-    links_all = {
-        "distance_first_within_s": first_time_within(all_derr, dist_tol, dt),
-        "distance_settled_s": settling_time(all_derr, dist_tol, dt),
-    }
-
-    zones_out = []
-    pos = states[..., :2]
-    for z in scenario.no_fly_zones:
-        d = np.hypot(pos[..., 0] - z.center_m[0], pos[..., 1] - z.center_m[1])
-        zones_out.append(
-            {
-                "center_m": list(z.center_m),
-                "radius_m": z.radius_m,
-                "safe_radius_m": z.radius_m * z.safe_factor,
-                "min_clearance_m": float((d - z.radius_m).min()),
-                "violations": int((d <= z.radius_m).sum()),
-            }
+        aerr = np.abs(series.angle_error[quarter, k])
+        out[link] = LinkMetrics(
+            desired_distance_m=float(series.desired_distance[k]),
+            mean_distance_last_quarter_m=float(series.distance[quarter, k].mean()),
+            max_abs_distance_error_last_quarter_m=float(np.abs(derr[quarter]).max()),
+            mean_abs_angle_error_last_quarter_rad=float(aerr.mean()),
+            max_abs_angle_error_last_quarter_rad=float(aerr.max()),
+            distance_tolerance_m=tol,
+            distance_first_within_s=first_time_within(np.abs(derr), tol, dt),
         )
+    return out
 
-    last = {}
-    for k, name in enumerate(names):
-        heading = states[:steps][quarter, k, 2]
-        last[name] = {
-            "mean_speed_mps": float(states[:steps][quarter, k, 3].mean()),
-            "mean_yaw_rate_radps": float(controls[quarter, k, 1].mean()),
-            "mean_accel_mps2": float(controls[quarter, k, 0].mean()),
-            "mean_heading_deg": math.degrees(
+
+def links_all(scenario: Scenario, series: Series) -> LinksAll:
+    """When the worst link came, and stayed, within ε_d (``trigger.distance_m``)."""
+    tol, dt = scenario.trigger.distance_m, scenario.simulation.dt_s
+    worst = np.abs(series.distance - series.desired_distance).max(axis=1, initial=0.0)
+    return LinksAll(first_time_within(worst, tol, dt), settling_time(worst, tol, dt))
+
+
+def zone_metrics(scenario: Scenario, run: RunArrays) -> tuple[ZoneMetrics, ...]:
+    """Clearance d − R of every UAV to each zone, steps inside, first entry and depth."""
+    pos = run.states[..., :2]
+    out = []
+    for z in scenario.no_fly_zones:
+        d = np.hypot(pos[..., 0] - z.center_m[0], pos[..., 1] - z.center_m[1])  # (T, A)
+        inside = d <= z.radius_m
+        first_s, first_uav = None, None
+        if inside.any():
+            t, a = np.argwhere(inside)[0]
+            first_s, first_uav = float(t * scenario.simulation.dt_s), run.names[int(a)]
+        out.append(
+            ZoneMetrics(
+                center_m=z.center_m,
+                radius_m=z.radius_m,
+                safe_radius_m=z.radius_m * z.safe_factor,
+                min_clearance_m=float((d - z.radius_m).min()),
+                violations=int(inside.sum()),
+                first_violation_s=first_s,
+                first_violation_uav=first_uav,
+                max_depth_m=float(max(0.0, (z.radius_m - d).max())),
+            )
+        )
+    return tuple(out)
+
+
+def last_quarter(run: RunArrays) -> dict[str, LastQuarter]:
+    """Mean speed, yaw rate, acceleration and heading of each UAV over the last quarter."""
+    quarter, states = _quarter(run.steps), run.states[: run.steps]
+    out = {}
+    for k, name in enumerate(run.names):
+        heading = states[quarter, k, 2]
+        out[name] = LastQuarter(
+            mean_speed_mps=float(states[quarter, k, 3].mean()),
+            mean_yaw_rate_radps=float(run.controls[quarter, k, 1].mean()),
+            mean_accel_mps2=float(run.controls[quarter, k, 0].mean()),
+            mean_heading_deg=math.degrees(
                 math.atan2(float(np.sin(heading).mean()), float(np.cos(heading).mean()))
             ),
-        }
+        )
+    return out
 
-    times = solve_time_s[solved]
-    timing = {
-        "wall_time_s": wall_time_s,
-        "uav_solves": int(solved.sum()),
-        "solve_time_median_s": float(np.median(times)) if times.size else None,
-        "solve_time_p95_s": float(np.percentile(times, 95)) if times.size else None,
-        "evaluations_total": int(evaluations.sum()),
-        "evaluations_per_solve": float(evaluations[solved].mean()) if times.size else None,
-    }
-    phases = [
-        {"name": ph, "start_s": s0 * dt, "end_s": s1 * dt}
-        for ph, s0, s1 in _phase_bounds(scenario, steps)
-    ]
+
+def timing(run: RunArrays) -> Timing:
+    """Wall time, solve-time median and p95, evaluations."""
+    times = run.solve_time_s[run.solved]
+    return Timing(
+        wall_time_s=run.wall_time_s,
+        uav_solves=int(run.solved.sum()),
+        solve_time_median_s=float(np.median(times)) if times.size else None,
+        solve_time_p95_s=float(np.percentile(times, 95)) if times.size else None,
+        evaluations_total=int(run.evaluations.sum()),
+        evaluations_per_solve=float(run.evaluations[run.solved].mean()) if times.size else None,
+    )
+
+
+def _pair_distances(pos: np.ndarray, chunk: int = 256) -> Iterator[tuple[int, np.ndarray]]:
+    """``(t0, d (t, P))``: distances of every pair (upper triangle order) for steps in chunks,
+    so that N = 100 over long runs stays within a few MB."""
+    i, j = np.triu_indices(pos.shape[1], 1)
+    for t0 in range(0, pos.shape[0], chunk):
+        p = pos[t0 : t0 + chunk]
+        yield t0, np.hypot(p[:, j, 0] - p[:, i, 0], p[:, j, 1] - p[:, i, 1])
+
+
+def separation(scenario: Scenario, run: RunArrays) -> Separation:
+    """Smallest distance between any two UAVs and the steps closer than the minimum."""
+    minimum, dt, names = scenario.safety.min_separation_m, scenario.simulation.dt_s, run.names
+    if len(names) < 2:
+        return Separation(minimum, None, None, None, 0, None, None)
+    i, j = np.triu_indices(len(names), 1)
+    best: tuple[float, int, int] | None = None  # (distance, step, pair index)
+    first: tuple[int, int] | None = None
+    below = 0
+    for t0, d in _pair_distances(run.states[..., :2]):
+        step_min = d.min(axis=1)
+        t, p = np.unravel_index(int(np.argmin(d)), d.shape)
+        if best is None or d[t, p] < best[0]:
+            best = (float(d[t, p]), t0 + int(t), int(p))
+        close = step_min < minimum
+        below += int(close.sum())
+        if first is None and close.any():
+            row = int(np.flatnonzero(close)[0])
+            first = (t0 + row, int(np.flatnonzero(d[row] < minimum)[0]))
+    assert best is not None
+    pair = (names[i[best[2]]], names[j[best[2]]])
+    return Separation(
+        minimum_m=minimum,
+        min_distance_m=best[0],
+        min_pair=pair,
+        min_time_s=best[1] * dt,
+        steps_below=below,
+        first_below_s=None if first is None else first[0] * dt,
+        first_below_pair=None if first is None else (names[i[first[1]]], names[j[first[1]]]),
+    )
+
+
+def slot_errors(scenario: Scenario, run: RunArrays, series: Series) -> dict[str, SlotError]:
+    """Distance of each UAV from its slot p_c + R(θ_ref) o_i over the last quarter (m)."""
+    steps = run.steps
+    heading = _reference_heading(scenario, steps)
+    formation = build_formation(scenario)
+    slots = formation.slot_positions(series.centre[:steps], heading, list(run.names))  # (T, A, 2)
+    err = np.hypot(*(run.states[:steps, :, :2] - slots).transpose(2, 0, 1))[_quarter(steps)]
     return {
-        "name": scenario.name,
-        "seed": scenario.simulation.seed,
-        "version": version,
-        "algorithm": scenario.solver.algorithm,
-        "steps": steps,
-        "dt_s": dt,
-        "uavs": list(names),
-        "triggered": scenario.trigger.enabled,
-        "rule": scenario.trigger.rule,
-        "solves": solves,
-        "tracking": tracking,
-        "links": links,
-        "links_all": links_all,
-        "no_fly_zones": zones_out,
-        "last_quarter": last,
-        "timing": timing,
-        "phases": phases,
+        name: SlotError(float(err[:, k].max()), float(np.sqrt(np.mean(err[:, k] ** 2))))
+        for k, name in enumerate(run.names)
     }
+
+
+def _reference_heading(scenario: Scenario, steps: int) -> np.ndarray:
+    reference = make_reference(scenario.reference)
+    return np.asarray(reference.heading(np.arange(steps) * scenario.simulation.dt_s), dtype=float)
+
+
+def chatter(scenario: Scenario, run: RunArrays, converged_s: float | None) -> Chatter:
+    """Mean |Δu| per step over the input's range, overall and after ``converged_s``."""
+    lim = scenario.limits
+    spans = (lim.accel_mps2[1] - lim.accel_mps2[0], lim.yaw_rate_radps[1] - lim.yaw_rate_radps[0])
+    du = np.abs(np.diff(run.controls, axis=0))  # (T-1, A, 2)
+    start = None if converged_s is None else round(converged_s / scenario.simulation.dt_s)
+    parts = []
+    for c, span in enumerate(spans):
+        rel = du[..., c] / span
+        after = rel[start:] if start is not None and start < rel.shape[0] else None
+        parts.append(
+            InputChatter(
+                overall=float(rel.mean()) if rel.size else 0.0,
+                after_convergence=None if after is None else float(after.mean()),
+                worst_uav_after_convergence=None
+                if after is None
+                else float(after.mean(axis=0).max()),
+            )
+        )
+    return Chatter(accel=parts[0], yaw_rate=parts[1])

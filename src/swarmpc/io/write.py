@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import logging
 import os
 import secrets
@@ -25,7 +24,8 @@ from types import FrameType
 from swarmpc import __version__
 from swarmpc.config.load import dump_scenario
 from swarmpc.errors import SwarmpcError
-from swarmpc.io.metrics import Series, compute_series, summarise
+from swarmpc.io.metrics import RunArrays, Series, compute_series, summarise
+from swarmpc.io.summary import Summary
 from swarmpc.sim.loop import SimulationLog
 
 __all__ = ["TRAJECTORY_COLUMNS", "atomic_folder", "run_summary", "write_run"]
@@ -53,25 +53,21 @@ def series_of(log_: SimulationLog) -> Series:
     )
 
 
-def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, object]:
+def run_summary(log_: SimulationLog, series: Series | None = None) -> Summary:
     """The summary metrics of a run (the content of ``summary.json``)."""
-    series = series or series_of(log_)
-    summary = summarise(
-        log_.scenario,
-        log_.names,
-        log_.states,
-        log_.controls,
-        log_.solved,
-        log_.triggers,
-        log_.evaluations,
-        log_.solve_time_s,
-        series,
-        log_.wall_time_s,
-        __version__,
+    run = RunArrays(
+        names=log_.names,
+        states=log_.states,
+        controls=log_.controls,
+        solved=log_.solved,
+        triggers=log_.triggers,
+        evaluations=log_.evaluations,
+        solve_time_s=log_.solve_time_s,
+        wall_time_s=log_.wall_time_s,
+        kernel=log_.kernel,
+        kernel_threads=log_.kernel_threads,
     )
-    summary["kernel"] = log_.kernel
-    summary["kernel_threads"] = log_.kernel_threads
-    return summary
+    return summarise(log_.scenario, run, series or series_of(log_), __version__)
 
 
 def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
@@ -174,7 +170,7 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
         for i, v in enumerate(log_.traces[name])
     ]
     traces = _csv(trace_rows, ["step", "uav", "iteration", "best_cost"])
-    summary = json.dumps(run_summary(log_, series), indent=2, allow_nan=False) + "\n"
+    summary = run_summary(log_, series).to_json()
     return {
         "scenario.toml": dump_scenario(log_.scenario),
         "trajectory.csv": _csv(_trajectory_rows(log_), TRAJECTORY_COLUMNS),

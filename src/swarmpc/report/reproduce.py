@@ -15,9 +15,9 @@ import signal
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.io.summary import Summary, read_summary
 from swarmpc.io.write import atomic_folder
 from swarmpc.report.document import ReportSection, Table, write_report
 from swarmpc.report.targets import TARGET_HEADERS, targets_rows
@@ -195,14 +195,9 @@ def _build_report(
     return build_sections(folder, labels, walls)
 
 
-def load_summaries(folder: Path, labels: Sequence[str]) -> dict[str, dict[str, Any]]:
+def load_summaries(folder: Path, labels: Sequence[str]) -> dict[str, Summary]:
     """Read ``runs/<label>/summary.json`` for every label."""
-    import json
-
-    return {
-        label: json.loads((folder / "runs" / label / "summary.json").read_text(encoding="utf-8"))
-        for label in labels
-    }
+    return {label: read_summary(folder / "runs" / label) for label in labels}
 
 
 __all__ += ["TARGET_HEADERS", "Table", "load_summaries", "targets_rows"]

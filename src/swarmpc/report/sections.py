@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.io.read import RunData
+from swarmpc.io.summary import Summary
 from swarmpc.report.document import ReportSection, Table
 from swarmpc.report.targets import TARGET_HEADERS, targets_rows
 from swarmpc.viz import compare as pc
@@ -27,7 +28,7 @@ def _figure(folder: Path, name: str, make: Callable[[], Figure]) -> Path:
 
 
 def _solves_table(
-    title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequence[tuple[str, str, str]]
+    title: str, s: Mapping[str, Summary], cases: Sequence[tuple[str, str, str]]
 ) -> Table:
     """Solves per UAV with and without triggering.
 
@@ -39,9 +40,9 @@ def _solves_table(
             continue
         st = s[trig]
         without = s.get(untrig)
-        for u in st["uavs"]:
-            n = st["solves"][u]["total"]
-            n0 = without["solves"][u]["total"] if without else st["solves"][u]["without_triggering"]
+        for u in st.uavs:
+            n = st.solves[u].total
+            n0 = without.solves[u].total if without else st.solves[u].without_triggering
             rows.append([name, u, n, n0, f"{n / n0:.0%}"])
     return Table(
         title,
@@ -50,14 +51,12 @@ def _solves_table(
     )
 
 
-def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
+def _table11(s: Summary, s0: Summary | None) -> Table:
     rows = []
-    for u in s["uavs"]:
-        for phase, v in s["solves"][u]["per_phase"].items():
-            without = s0["solves"][u]["per_phase"][phase]["total"] if s0 else v["steps"]
-            rows.append(
-                [u, phase, v["total"], without, *(v["per_condition"][lab] for lab in LABELS)]
-            )
+    for u in s.uavs:
+        for phase, v in s.solves[u].per_phase.items():
+            without = s0.solves[u].per_phase[phase].total if s0 else v.steps
+            rows.append([u, phase, v.total, without, *(v.per_condition[lab] for lab in LABELS)])
     return Table(
         "Table 11 — solves per phase and condition, with / without triggering (Example 3)",
         ("UAV", "phase", "with", "without", *LABELS),
@@ -190,15 +189,15 @@ def build_sections(
         )
     timing_rows = []
     for label in labels:
-        t = summaries[label]["timing"]
-        med = t["solve_time_median_s"]
+        t = summaries[label].timing
+        med = t.solve_time_median_s
         timing_rows.append(
             [
                 label,
-                f"{walls.get(label, t['wall_time_s']):.1f}",
-                t["uav_solves"],
+                f"{walls.get(label, t.wall_time_s):.1f}",
+                t.uav_solves,
                 "—" if med is None else f"{med * 1e3:.1f}",
-                t["evaluations_total"],
+                t.evaluations_total,
             ]
         )
     timing = Table(

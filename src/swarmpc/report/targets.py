@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+
+from swarmpc.io.summary import Summary
 
 __all__ = ["TARGET_HEADERS", "targets_rows"]
 
@@ -22,20 +23,20 @@ def _row(example: str, what: str, paper: str, ours: str, diff: str, ok: bool | N
     return [example, what, paper, ours, diff, _verdict(ok)]
 
 
-def _solves(s: Mapping[str, Any]) -> list[int]:
-    return [s["solves"][u]["total"] for u in s["uavs"]]
+def _solves(s: Summary) -> list[int]:
+    return [s.solves[u].total for u in s.uavs]
 
 
-def _first_below(s: Mapping[str, Any]) -> float | None:
-    return s["tracking"].get("first_below_threshold_s")
+def _first_below(s: Summary) -> float | None:
+    return s.tracking.first_below_threshold_s
 
 
-def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
+def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
     """Rows of the targets table for the runs present in ``summaries`` (label → summary)."""
     rows: list[list[str]] = []
     e1 = summaries.get("example1-cgwo")
     if e1:
-        conv = e1["tracking"]["convergence_time_s"]
+        conv = e1.tracking.convergence_time_s
         rows.append(
             _row(
                 "1",
@@ -46,10 +47,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 conv is not None and conv <= 40.0,
             )
         )
-        for u, paper, rigid in zip(
-            e1["uavs"], (158, 134, 114), (157.5, 135.0, 112.5), strict=False
-        ):
-            v = e1["last_quarter"][u]["mean_speed_mps"]
+        for u, paper, rigid in zip(e1.uavs, (158, 134, 114), (157.5, 135.0, 112.5), strict=False):
+            v = e1.last_quarter[u].mean_speed_mps
             rows.append(
                 _row(
                     "1",
@@ -60,7 +59,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                     abs(v - rigid) <= 3.0,
                 )
             )
-        w = [e1["last_quarter"][u]["mean_yaw_rate_radps"] for u in e1["uavs"]]
+        w = [e1.last_quarter[u].mean_yaw_rate_radps for u in e1.uavs]
         worst = max(w, key=lambda x: abs(x + 0.0225))
         rows.append(
             _row(
@@ -72,7 +71,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 all(abs(x + 0.0225) <= 0.001 for x in w),
             )
         )
-        dists = [m["mean_distance_last_quarter_m"] for m in e1["links"].values()]
+        dists = [m.mean_distance_last_quarter_m for m in e1.links.values()]
         rows.append(
             _row(
                 "1",
@@ -85,7 +84,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
         )
         pso = summaries.get("example1-pso")
         if pso:
-            c2 = pso["tracking"]["convergence_time_s"]
+            c2 = pso.tracking.convergence_time_s
             ok = conv is not None and (c2 is None or conv <= c2)
             rows.append(
                 _row(
@@ -112,7 +111,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 None,
             )
         )
-        conv = s["tracking"]["convergence_time_s"]
+        conv = s.tracking.convergence_time_s
         rows.append(
             _row(
                 "2",
@@ -128,20 +127,20 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 "2",
                 f"Case {label}: max centre error, second half",
                 "≤ 8 m (issue #3)",
-                f"{s['tracking']['max_second_half_m']:.2f} m",
+                f"{s.tracking.max_second_half_m:.2f} m",
                 "",
-                s["tracking"]["max_second_half_m"] <= 8.0,
+                s.tracking.max_second_half_m <= 8.0,
             )
         )
         sv = _solves(s)
         rows.append(
             _row(
                 "2",
-                f"Case {label}: solves per UAV (of {s['steps']})",
+                f"Case {label}: solves per UAV (of {s.steps})",
                 "≈ 200",
                 " / ".join(map(str, sv)),
                 f"{sum(sv) / len(sv) - 200:+.0f} mean",
-                max(sv) <= 0.625 * s["steps"],
+                max(sv) <= 0.625 * s.steps,
             )
         )
     if a and b:
@@ -196,8 +195,8 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
         )
     e3 = summaries.get("example3")
     if e3:
-        viol = sum(z["violations"] for z in e3["no_fly_zones"])
-        clear = min(z["min_clearance_m"] for z in e3["no_fly_zones"])
+        viol = sum(z.violations for z in e3.no_fly_zones)
+        clear = min(z.min_clearance_m for z in e3.no_fly_zones)
         rows.append(
             _row(
                 "3",
@@ -208,7 +207,7 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 viol == 0,
             )
         )
-        first = e3["links_all"]["distance_first_within_s"]
+        first = e3.links_all.distance_first_within_s
         rows.append(
             _row(
                 "3",
@@ -219,23 +218,23 @@ def targets_rows(summaries: Mapping[str, Mapping[str, Any]]) -> list[list[str]]:
                 first is not None and first <= 60,
             )
         )
-        for u in e3["uavs"]:
-            lq = e3["last_quarter"][u]
-            ok = abs(lq["mean_speed_mps"] - 135) <= 3 and abs(lq["mean_heading_deg"] - 30) <= 1
+        for u in e3.uavs:
+            lq = e3.last_quarter[u]
+            ok = abs(lq.mean_speed_mps - 135) <= 3 and abs(lq.mean_heading_deg - 30) <= 1
             rows.append(
                 _row(
                     "3",
                     f"{u} speed and yaw, last quarter",
                     "≈ 135 m/s, ≈ 30°",
-                    f"{lq['mean_speed_mps']:.1f} m/s, {lq['mean_heading_deg']:.2f}°",
+                    f"{lq.mean_speed_mps:.1f} m/s, {lq.mean_heading_deg:.2f}°",
                     "",
                     ok,
                 )
             )
         e1_out = sum(
-            v["per_condition"]["E1"]
-            for u in e3["uavs"]
-            for name, v in e3["solves"][u]["per_phase"].items()
+            v.per_condition["E1"]
+            for u in e3.uavs
+            for name, v in e3.solves[u].per_phase.items()
             if name not in ("phase2", "phase4")
         )
         rows.append(
