@@ -2,8 +2,10 @@
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
-traceback); Ctrl-C or SIGTERM exits with 130 after one line. An interrupted run leaves its
-output folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
+traceback); ``run --strict`` exits with 3 when the run ended outside its tolerances (each is
+printed as a ``WARNING:`` line either way); Ctrl-C or SIGTERM exits with 130 after one line.
+``init FILE`` writes a commented template scenario. An interrupted run leaves its output folder
+complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from swarmpc.errors import SwarmpcError
 __all__ = ["entry_point", "main"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_TOLERANCE = 3  # `run --strict`: the run ended outside its tolerances
 
 # A message longer than this is cut: a hostile scenario must not flood the terminal.
 _MAX_MESSAGE_LINES, _MAX_LINE_CHARS = 3, 300
@@ -97,10 +100,19 @@ def _parser() -> argparse.ArgumentParser:
         help="threads of the compiled cost kernel (default: all cores; results do not change)",
     )
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
+    run.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 if the run ends outside its tolerances (not converged, separation or "
+        "zone violated)",
+    )
 
     val = command("validate", "check a scenario file and print the resolved scenario")
     val.add_argument("scenario")
     val.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
+
+    init = command("init", "write a commented template scenario file")
+    init.add_argument("file", type=Path, help="the file to create (never overwritten)")
 
     command("scenarios", "list the shipped scenarios")
 
@@ -162,6 +174,7 @@ def _progress(enabled: bool, total: int, desc: str) -> Any:
 def _cmd_run(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
     from swarmpc.config.load import load_scenario
+    from swarmpc.io.checks import check_tolerances
     from swarmpc.io.summary_text import format_summary
     from swarmpc.io.write import run_summary, write_run
     from swarmpc.sim.loop import simulate
@@ -179,17 +192,45 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     write_run(log_, args.out, figures=not args.no_figures, force=args.force)
-    print(format_summary(run_summary(log_)))
+    summary = run_summary(log_)
+    print(format_summary(summary))
     print(f"results: {args.out}")
-    return EXIT_OK
+    warnings = check_tolerances(summary)
+    for warning in warnings:
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    return EXIT_TOLERANCE if warnings and args.strict else EXIT_OK
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.feasibility import check_setup
     from swarmpc.config.load import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     sys.stdout.write(dump_scenario(scenario))
+    for warning in check_setup(scenario):
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    from swarmpc.config.template import TEMPLATE
+
+    target: Path = args.file
+    if target.exists() or target.is_symlink():
+        raise SwarmpcError(f"{target} exists; init never overwrites a file")
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(TEMPLATE, encoding="utf-8")
+        # A hard link fails if the target appeared meanwhile: written whole, never over a file.
+        os.link(tmp, target)
+    except FileExistsError:
+        raise SwarmpcError(f"{target} exists; init never overwrites a file") from None
+    except OSError as error:
+        raise SwarmpcError(f"cannot write {target}: {error.strerror or error}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    print(f"wrote {target}; check it with `swarmpc validate {target}`")
     return EXIT_OK
 
 
@@ -242,6 +283,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 COMMANDS = {
     "run": _cmd_run,
     "validate": _cmd_validate,
+    "init": _cmd_init,
     "scenarios": _cmd_scenarios,
     "plot": _cmd_plot,
     "animate": _cmd_animate,

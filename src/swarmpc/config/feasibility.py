@@ -1,0 +1,149 @@
+"""Warnings before a run: set-ups that validate but cannot work as asked (``swarmpc validate``).
+
+Each check is cheap (geometry only, no simulation) and returns :class:`SetupWarning` records;
+the CLI prints them as ``WARNING:`` lines. They are necessary conditions: a set-up that passes
+them can still fail, one that fails them will.
+
+- **spacing**: the two closest formation slots are nearer than ``safety.min_separation_m``, so
+  holding the formation means breaking the separation.
+- **start separation**: two UAVs start nearer than ``safety.min_separation_m``.
+- **zone look-ahead**: a UAV flying straight at a zone must turn before it. Flying at the cruise
+  speed v (the fastest of the reference speed and the UAVs' start speeds) its tightest turn
+  has radius r = v / ω_max. Turning away at once from heading straight at the centre of a zone
+  of radius R, it misses the zone only if it starts turning at least
+  ``D = sqrt(R² + 2 R r) − R`` before the zone's edge. The local problem first sees the zone
+  when the end of its horizon enters the safe ring, i.e. ``w + L`` before the edge, with the
+  ring width ``w = d_safe − R`` and the look-ahead ``L = horizon · block_steps · dt_s · v``.
+  The check warns when ``w + L < D``.
+- **circle speeds**: on a circle reference the slots off the centre line fly faster (outside)
+  or slower (inside) than the reference: slot speed ``v · ρ / R_c`` with ρ the slot's distance
+  from the circle's centre; a slot whose speed is outside ``limits.speed_mps``, or a circle
+  needing a yaw rate ``v / R_c`` beyond ``limits.yaw_rate_radps``, cannot be held.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from swarmpc.config.generators import closest_pair
+from swarmpc.config.schema import CircleReferenceConfig, Scenario
+
+__all__ = ["SetupWarning", "check_setup", "cruise_speed", "look_ahead_m", "zone_turn_distance_m"]
+
+
+@dataclass(frozen=True)
+class SetupWarning:
+    """A set-up problem: ``kind`` (``spacing``, ``start_separation``, ``zone_look_ahead``,
+    ``circle_speed``) and a one-line ``message`` naming the fields and numbers."""
+
+    kind: str
+    message: str
+
+
+def cruise_speed(s: Scenario) -> float:
+    """The speed v (m/s) the checks assume: the reference speed or the fastest start speed."""
+    speeds = [u.speed_mps for u in s.uavs]
+    ref = getattr(s.reference, "speed_mps", None)
+    return max([*speeds, *([ref] if ref is not None else [])])
+
+
+def look_ahead_m(s: Scenario, speed_mps: float) -> float:
+    """How far ahead the local problem sees (m): ``horizon · block_steps · dt_s · v``."""
+    return s.mpc.horizon * s.mpc.block_steps * s.simulation.dt_s * speed_mps
+
+
+def zone_turn_distance_m(radius_m: float, turn_radius_m: float) -> float:
+    """Distance before a zone's edge (m) at which a UAV heading at its centre must start a
+    turn of radius ``turn_radius_m`` to miss it: ``sqrt(R² + 2 R r) − R``."""
+    return math.sqrt(radius_m**2 + 2.0 * radius_m * turn_radius_m) - radius_m
+
+
+def _spacing(s: Scenario) -> list[SetupWarning]:
+    minimum = s.safety.min_separation_m
+    out = []
+    slots = [o for _, o in s.formation.offsets_m]
+    closest = closest_pair(slots)
+    if closest is not None and closest[0] < minimum:
+        d, i, j = closest
+        a, b = s.formation.offsets_m[i][0], s.formation.offsets_m[j][0]
+        out.append(
+            SetupWarning(
+                "spacing",
+                f"spacing: the slots of {a} and {b} are {d:.1f} m apart, below "
+                f"safety.min_separation_m = {minimum:g} m: the formation cannot be held "
+                "without breaking the separation",
+            )
+        )
+    starts = closest_pair([u.position_m for u in s.uavs])
+    if starts is not None and starts[0] < minimum:
+        d, i, j = starts
+        out.append(
+            SetupWarning(
+                "start_separation",
+                f"start separation: {s.uavs[i].name} and {s.uavs[j].name} start {d:.1f} m "
+                f"apart, below safety.min_separation_m = {minimum:g} m",
+            )
+        )
+    return out
+
+
+def _zones(s: Scenario) -> list[SetupWarning]:
+    v = cruise_speed(s)
+    omega = max(abs(w) for w in s.limits.yaw_rate_radps)
+    turn = v / omega
+    ahead = look_ahead_m(s, v)
+    out = []
+    for k, z in enumerate(s.no_fly_zones):
+        ring = z.safe_radius_m - z.radius_m
+        need = zone_turn_distance_m(z.radius_m, turn)
+        if ring + ahead < need:
+            out.append(
+                SetupWarning(
+                    "zone_look_ahead",
+                    f"zone look-ahead: no_fly_zone[{k}] is seen {ring + ahead:.0f} m before its "
+                    f"edge (safe ring {ring:.0f} m + look-ahead {ahead:.0f} m = mpc.horizon "
+                    f"{s.mpc.horizon} x block_steps {s.mpc.block_steps} x {s.simulation.dt_s:g} s "
+                    f"x {v:g} m/s), but a UAV heading at it must start turning {need:.0f} m "
+                    f"before (turn radius {turn:.0f} m); raise mpc.block_steps, mpc.horizon or "
+                    "safe_factor",
+                )
+            )
+    return out
+
+
+def _circle(s: Scenario) -> list[SetupWarning]:
+    ref = s.reference
+    if not isinstance(ref, CircleReferenceConfig):
+        return []
+    out = []
+    low, high = s.limits.speed_mps
+    omega = max(abs(w) for w in s.limits.yaw_rate_radps)
+    if ref.speed_mps / ref.radius_m > omega:
+        out.append(
+            SetupWarning(
+                "circle_speed",
+                f"circle: flying reference.radius_m = {ref.radius_m:g} m at {ref.speed_mps:g} m/s "
+                f"needs a yaw rate of {ref.speed_mps / ref.radius_m:.4f} rad/s, beyond "
+                f"limits.yaw_rate_radps ({omega:g})",
+            )
+        )
+    # The centre of a clockwise circle lies to the right of the heading: a left offset is outside.
+    side = 1.0 if ref.clockwise else -1.0
+    for name, (along, left) in s.formation.offsets_m:
+        rho = math.hypot(ref.radius_m + side * left, along)
+        speed = ref.speed_mps * rho / ref.radius_m
+        if not low <= speed <= high:
+            out.append(
+                SetupWarning(
+                    "circle_speed",
+                    f"circle: the slot of {name} is {rho:.0f} m from the circle's centre and "
+                    f"must fly {speed:.1f} m/s, outside limits.speed_mps [{low:g}, {high:g}]",
+                )
+            )
+    return out
+
+
+def check_setup(s: Scenario) -> tuple[SetupWarning, ...]:
+    """Every set-up warning of scenario ``s`` (empty when none applies)."""
+    return (*_spacing(s), *_zones(s), *_circle(s))

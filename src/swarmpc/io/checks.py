@@ -1,0 +1,98 @@
+"""Did a run stay within its tolerances? Checks on a finished run's :class:`Summary`.
+
+A run ends outside its tolerances when
+
+- **convergence**: the formation centre never settled below ε_p (``trigger.tracking_m``, the
+  threshold the convergence time of ``summary.json`` is measured against);
+- **separation**: two UAVs came closer than ``safety.min_separation_m``;
+- **zone**: a UAV entered a no-fly zone (d ≤ R).
+
+:func:`check_tolerances` returns one :class:`ToleranceWarning` per failed check, each naming
+what and when; the CLI prints them as ``WARNING:`` lines and ``swarmpc run --strict`` exits 3.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from swarmpc.io.summary import Summary
+
+__all__ = ["ToleranceWarning", "check_tolerances"]
+
+
+@dataclass(frozen=True)
+class ToleranceWarning:
+    """One tolerance a run did not hold.
+
+    Attributes
+    ----------
+    kind
+        ``"convergence"``, ``"separation"`` or ``"zone"``.
+    message
+        One line naming what and when, e.g. ``"separation: uav3-uav4 came within 41.2 m
+        (minimum 100 m) at t = 37.5 s ..."``.
+    time_s
+        When it happened (s), if it happened at a time.
+    """
+
+    kind: str
+    message: str
+    time_s: float | None = None
+
+
+def _convergence(s: Summary) -> list[ToleranceWarning]:
+    tr = s.tracking
+    if tr.convergence_time_s is not None:
+        return []
+    end = s.steps * s.dt_s
+    return [
+        ToleranceWarning(
+            "convergence",
+            f"convergence: the centre error never settled below {tr.threshold_m:g} m "
+            f"(trigger.tracking_m); {tr.final_error_m:.1f} m at the end (t = {end:g} s), "
+            f"up to {tr.max_second_half_m:.1f} m in the second half",
+        )
+    ]
+
+
+def _separation(s: Summary) -> list[ToleranceWarning]:
+    sep = s.separation
+    if sep is None or sep.steps_below == 0 or sep.min_pair is None:
+        return []
+    assert sep.min_distance_m is not None and sep.min_time_s is not None
+    first = ""
+    if sep.first_below_pair is not None and sep.first_below_s is not None:
+        first = f", first {'-'.join(sep.first_below_pair)} at t = {sep.first_below_s:g} s"
+    return [
+        ToleranceWarning(
+            "separation",
+            f"separation: {'-'.join(sep.min_pair)} came within {sep.min_distance_m:.1f} m "
+            f"(minimum {sep.minimum_m:g} m) at t = {sep.min_time_s:g} s; "
+            f"{sep.steps_below} steps below the minimum{first}",
+            sep.first_below_s,
+        )
+    ]
+
+
+def _zones(s: Summary) -> list[ToleranceWarning]:
+    out = []
+    for k, z in enumerate(s.no_fly_zones):
+        if z.violations == 0:
+            continue
+        who = "a UAV" if z.first_violation_uav is None else z.first_violation_uav
+        when = "" if z.first_violation_s is None else f" at t = {z.first_violation_s:g} s"
+        out.append(
+            ToleranceWarning(
+                "zone",
+                f"zone: {who} entered no_fly_zone[{k}] (centre [{z.center_m[0]:g}, "
+                f"{z.center_m[1]:g}] m, radius {z.radius_m:g} m){when}, up to "
+                f"{z.max_depth_m:.1f} m deep; {z.violations} UAV-steps inside",
+                z.first_violation_s,
+            )
+        )
+    return out
+
+
+def check_tolerances(summary: Summary) -> tuple[ToleranceWarning, ...]:
+    """Every tolerance the run of ``summary`` did not hold (empty when it held them all)."""
+    return (*_convergence(summary), *_separation(summary), *_zones(summary))

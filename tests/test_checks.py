@@ -1,0 +1,184 @@
+"""Saying when it failed: run tolerances (WARNING lines, --strict exit 3), set-up warnings from
+``swarmpc validate``, and the ``swarmpc init`` template (SPEC section 10)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+import tomli_w
+
+from swarmpc.cli import main
+from swarmpc.config.feasibility import check_setup, zone_turn_distance_m
+from swarmpc.config.load import load_scenario, parse_scenario
+from swarmpc.config.template import TEMPLATE
+from swarmpc.io.checks import check_tolerances
+from swarmpc.io.summary import read_summary
+
+
+def two_uavs(**tables: Any) -> dict[str, Any]:
+    """Two UAVs 300 m apart flying east; a short, cheap run."""
+    data: dict[str, Any] = {
+        "name": "checks-v1",
+        "simulation": {"steps": 4},
+        "uav": [
+            {"name": "uav1", "position_m": [0, 150], "heading_deg": 0, "speed_mps": 135},
+            {"name": "uav2", "position_m": [0, -150], "heading_deg": 0, "speed_mps": 135},
+        ],
+        "communication": {"topology": "chain"},
+        "reference": {"kind": "line", "start_m": [0, 0], "heading_deg": 0, "speed_mps": 135},
+        "formation": {"shape": "line", "spacing_m": 300},
+        "mpc": {"horizon": 3, "kernel": "numpy"},
+        "solver": {"population": 6, "iterations": 2},
+    }
+    data.update(tables)
+    return data
+
+
+def write(tmp_path: Path, data: dict[str, Any], name: str = "s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(tomli_w.dumps(data), encoding="utf-8")
+    return path
+
+
+def run(capsys, tmp_path, data, *flags):
+    out = tmp_path / "out"
+    code = main(
+        ["-q", "run", str(write(tmp_path, data)), "--out", str(out), "--no-figures", *flags]
+    )
+    captured = capsys.readouterr()
+    warnings = [line for line in captured.err.splitlines() if line.startswith("WARNING: ")]
+    return code, warnings, out
+
+
+def test_a_separation_violating_run_warns_and_exits_3_with_strict(tmp_path, capsys):
+    data = two_uavs(safety={"min_separation_m": 1000})
+    code, warnings, out = run(capsys, tmp_path, data)
+    assert code == 0
+    (line,) = (w for w in warnings if w.startswith("WARNING: separation: "))
+    assert "uav1-uav2 came within" in line and "(minimum 1000 m) at t = " in line
+    sep = read_summary(out).separation
+    assert sep is not None and sep.steps_below == 5  # every recorded state, 4 steps + the end
+    code, warnings, _ = run(capsys, tmp_path, data, "--strict", "--force")
+    assert code == 3
+    assert any(w.startswith("WARNING: separation: ") for w in warnings)
+
+
+def test_a_zone_violating_run_warns_and_exits_3_with_strict(tmp_path, capsys):
+    # 150 m straight ahead of uav1 with a 100 m radius: at 135 m/s it is inside within a step.
+    data = two_uavs(no_fly_zone=[{"center_m": [150, 150], "radius_m": 100}])
+    code, warnings, out = run(capsys, tmp_path, data, "--strict")
+    assert code == 3
+    (line,) = (w for w in warnings if w.startswith("WARNING: zone: "))
+    assert "uav1 entered no_fly_zone[0] (centre [150, 150] m, radius 100 m) at t = 0.5 s" in line
+    assert read_summary(out).no_fly_zones[0].violations > 0
+
+
+def test_a_run_within_its_tolerances_has_no_warnings(tmp_path, capsys):
+    # Start on the slots, tolerance wide: converged from the start, far apart, no zone.
+    data = two_uavs(trigger={"tracking_m": 500})
+    code, warnings, _ = run(capsys, tmp_path, data, "--strict")
+    assert (code, warnings) == (0, [])
+
+
+def test_tolerance_checks_name_what_and_when(tmp_path, capsys):
+    # The reference runs 400 m to the side: 4 steps cannot bring the centre within 6 m.
+    reference = {"kind": "line", "start_m": [0, 400], "heading_deg": 0, "speed_mps": 135}
+    data = two_uavs(safety={"min_separation_m": 1000}, reference=reference)
+    run(capsys, tmp_path, data)
+    warnings = check_tolerances(read_summary(tmp_path / "out"))
+    assert [w.kind for w in warnings] == ["convergence", "separation"]
+    assert "never settled below 6 m (trigger.tracking_m)" in warnings[0].message
+    assert warnings[1].time_s == 0.0
+
+
+# --- before the run: swarmpc validate ----------------------------------------------------------
+
+
+def kinds(data: dict[str, Any]) -> list[str]:
+    return [w.kind for w in check_setup(parse_scenario(data))]
+
+
+def test_spacing_below_the_minimum_separation_warns():
+    assert kinds(two_uavs()) == []
+    assert kinds(two_uavs(safety={"min_separation_m": 350})) == ["spacing", "start_separation"]
+    moved = two_uavs(safety={"min_separation_m": 50})
+    moved["uav"][1]["position_m"] = [0, 120]
+    assert kinds(moved) == ["start_separation"]
+
+
+def test_zone_look_ahead_warns_when_the_ring_and_horizon_are_shorter_than_the_turn():
+    # H = 10 at 0.5 s and 135 m/s looks 675 m ahead; the turn radius is 1350 m.
+    zone = {"center_m": [30000, 0], "radius_m": 600, "safe_factor": 1.1}
+    data = two_uavs(mpc={"horizon": 10}, no_fly_zone=[zone])
+    need = zone_turn_distance_m(600, 1350)
+    assert 60 + 675 < need < 300 + 675  # a 60 m ring is too narrow, a 300 m ring is not
+    assert kinds(data) == ["zone_look_ahead"]
+    (warning,) = check_setup(parse_scenario(data))
+    assert f"must start turning {need:.0f} m before (turn radius 1350 m)" in warning.message
+    zone["safe_factor"] = 1.5
+    assert kinds(data) == []
+    zone["safe_factor"] = 1.1
+    data["mpc"]["block_steps"] = 2  # the look-ahead doubles to 1350 m
+    assert kinds(data) == []
+
+
+def test_turn_distance_is_the_tangent_geometry():
+    # Turning on radius r from heading at the centre, the path circle just touches the zone.
+    r, radius = 1000.0, 500.0
+    d = zone_turn_distance_m(radius, r)
+    centre_distance = math.hypot(radius + d, r)
+    assert centre_distance == pytest.approx(radius + r)
+
+
+def test_a_circle_whose_outer_slot_would_exceed_the_speed_limit_warns():
+    circle = {"kind": "circle", "center_m": [0, 0], "radius_m": 2000, "speed_mps": 135,
+              "clockwise": True, "start_angle_deg": 90}  # fmt: skip
+    data = two_uavs(reference=circle, formation={"shape": "line", "spacing_m": 1000})
+    data["uav"][0]["position_m"], data["uav"][1]["position_m"] = [0, 2500], [0, 1500]
+    scenario = parse_scenario(data)
+    # Slots 2500 m and 1500 m from the centre: 168.75 and 101.25 m/s, inside [80, 200].
+    assert check_setup(scenario) == ()
+    data["formation"]["spacing_m"] = 3000  # 3500 m and 500 m: 236.25 and 33.75 m/s
+    outer, inner = check_setup(parse_scenario(data))
+    assert "slot of uav1 is 3500 m from the circle's centre and must fly 236.2 m/s" in outer.message
+    assert "uav2" in inner.message and "33.8 m/s" in inner.message
+
+
+def test_validate_prints_setup_warnings_and_still_exits_0(tmp_path, capsys):
+    path = write(tmp_path, two_uavs(safety={"min_separation_m": 350}))
+    assert main(["validate", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith("WARNING: spacing: the slots of uav1 and uav2 are 300.0 m apart")
+
+
+# --- swarmpc init ------------------------------------------------------------------------------
+
+
+def test_init_writes_a_template_that_validates_without_warnings(tmp_path, capsys):
+    target = tmp_path / "mine.toml"
+    assert main(["init", str(target)]) == 0
+    assert target.read_text(encoding="utf-8") == TEMPLATE
+    scenario = load_scenario(target)
+    assert check_setup(scenario) == ()
+    assert len(scenario.uavs) == 6 and scenario.solver.algorithm == "cgwo"
+    assert "shape = " in TEMPLATE and "topology = " in TEMPLATE
+    assert "[cost]" not in TEMPLATE and "[solver]" not in TEMPLATE
+    assert main(["validate", str(target)]) == 0
+    assert "WARNING" not in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == [target]  # no temporary file left
+
+
+def test_init_never_overwrites(tmp_path, capsys):
+    target = tmp_path / "mine.toml"
+    target.write_text("keep me", encoding="utf-8")
+    assert main(["init", str(target)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert target.read_text(encoding="utf-8") == "keep me"
+
+
+def test_init_into_a_missing_folder_is_an_input_error(tmp_path, capsys):
+    assert main(["init", str(tmp_path / "no" / "such" / "dir.toml")]) == 2
+    assert capsys.readouterr().err.startswith("error: cannot write")
