@@ -33,7 +33,7 @@ __all__ = [
 
 FORMATION_GENERATOR_KEYS: dict[str, tuple[str, str, str]] = {
     "shape": ("str", "—", "formation shape: " + " | ".join(generators.SHAPES)),
-    "spacing_m": ("float > 0, m", "— (required with shape)", "distance between neighbouring slots"),
+    "spacing_m": ("float > 0, m", "required with shape", "distance between neighbouring slots"),
     "vee_angle_deg": (
         "float in [0, 90), deg",
         "45",
