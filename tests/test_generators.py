@@ -221,3 +221,27 @@ def test_generator_errors_name_the_field(formation, communication, field, fragme
         parse_scenario(swarm(4, formation, communication))
     assert info.value.field == field
     assert fragment in str(info.value)
+
+
+def test_both_forms_exit_2_from_the_cli_and_run_folders_list_the_explicit_forms(tmp_path, capsys):
+    import tomli_w
+
+    from swarmpc.cli import main
+
+    data = swarm(3, {"shape": "line", "spacing_m": 300, "offsets_m": {}}, {"topology": "chain"})
+    bad = tmp_path / "bad.toml"
+    bad.write_text(tomli_w.dumps(data), encoding="utf-8")
+    assert main(["validate", str(bad)]) == 2
+    assert "formation.shape" in capsys.readouterr().err
+    del data["formation"]["offsets_m"]
+    good = tmp_path / "good.toml"
+    good.write_text(tomli_w.dumps(data), encoding="utf-8")
+    out = tmp_path / "run"
+    argv = ["-q", "run", str(good), "--out", str(out), "--no-figures",
+            "--set", "simulation.steps=2", "--set", "solver.population=4",
+            "--set", "solver.iterations=1"]  # fmt: skip
+    assert main(argv) == 0
+    resolved = tomllib.loads((out / "scenario.toml").read_text(encoding="utf-8"))
+    assert set(resolved["formation"]["offsets_m"]) == {"u0", "u1", "u2"}
+    assert resolved["communication"]["links"] == [["u0", "u1"], ["u1", "u2"]]
+    assert "shape" not in resolved["formation"] and "topology" not in resolved["communication"]
