@@ -455,7 +455,8 @@ def _profile_section(res: Results) -> list[str]:
     return [
         "## 4. Profile of the Example 1 closed loop",
         "",
-        f"pyinstrument (1 ms sampling, wall clock) of `swarmpc.sim.loop.simulate` on `{EXAMPLE1}` for "
+        f"pyinstrument (1 ms sampling, wall clock) of `swarmpc.sim.loop.simulate` on "
+        f"`{EXAMPLE1}` for "
         f"{res.config.profile_steps} steps, the compiled kernel on one thread, after a 2-step "
         f"warm-up ({summary}). pyinstrument cannot see the Python caller of compiled numba "
         "code, so the compiled kernels appear at the root of the tree under their Python "

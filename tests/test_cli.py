@@ -447,7 +447,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
     assert _without_timing(again / "trajectory.csv") == _without_timing(moved / "trajectory.csv")
 
     # ... and `swarmpc plot` draws its figures from it.
-    pytest.importorskip("swarmpc.viz.figures", reason="swarmpc.viz.figures is not importable yet")
     code, stdout, err = cli(capsys, "plot", moved)
     assert code == 0, err
     figures = sorted(p.name for p in (moved / "figures").glob("*.png"))
@@ -458,7 +457,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
 def test_reproduce_keeps_an_existing_report_folder_without_force(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    pytest.importorskip("swarmpc.report.reproduce", reason="swarmpc.report.reproduce is not written yet")
     out = tmp_path / "report"
     out.mkdir()
     (out / "precious.txt").write_text("keep me")

@@ -256,7 +256,6 @@ def test_sigterm_while_writing_leaves_a_complete_folder_or_none(
 def test_a_signal_during_reproduce_leaves_a_complete_report_or_none(
     sig: signal.Signals, tmp_path: Path
 ) -> None:
-    pytest.importorskip("swarmpc.report.reproduce", reason="swarmpc.report.reproduce is not written yet")
     process = start(tmp_path, "reproduce", "--out", "out", "--only", "example1",
                     "--set", "simulation.steps=60", "--jobs", "1")  # fmt: skip
     seen = read_until(process, b"paper examples", timeout=WAIT_S)
@@ -273,7 +272,6 @@ def test_a_signal_during_reproduce_leaves_a_complete_report_or_none(
 
 
 def test_sigterm_stops_a_parallel_reproduce_promptly(tmp_path: Path) -> None:
-    pytest.importorskip("swarmpc.report.reproduce", reason="swarmpc.report.reproduce is not written yet")
     process = subprocess.Popen(
         [sys.executable, "-m", "swarmpc", "-q", "reproduce", "--out", "out", "--only",
          "example1", "--set", "simulation.steps=400", "--jobs", "2"],

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
 
 import pytest
 
@@ -38,16 +40,17 @@ def test_reproduce_example1_over_three_seeds_states_claims_as_fractions(
     assert "inter-quartile band" in md or (out / "figures" / "example1_centre_error.png").is_file()
 
 
-def _summary(conv: float | None, speed: float) -> dict[str, object]:
+def _summary(conv: float | None, speed: float) -> Any:
+    # Only the fields the Example 1 targets read, as attributes like the typed Summary's.
     uavs = ["uav1", "uav2", "uav3"]
-    return {
-        "uavs": uavs,
-        "tracking": {"convergence_time_s": conv},
-        "last_quarter": {
-            u: {"mean_speed_mps": speed, "mean_yaw_rate_radps": -0.0225} for u in uavs
+    return SimpleNamespace(
+        uavs=uavs,
+        tracking=SimpleNamespace(convergence_time_s=conv),
+        last_quarter={
+            u: SimpleNamespace(mean_speed_mps=speed, mean_yaw_rate_radps=-0.0225) for u in uavs
         },
-        "links": {"uav1-uav2": {"mean_distance_last_quarter_m": 1000.0}},
-    }
+        links={"uav1-uav2": SimpleNamespace(mean_distance_last_quarter_m=1000.0)},
+    )
 
 
 def test_combine_over_seeds_counts_seeds_and_tests_pairs() -> None:
