@@ -65,7 +65,7 @@ def test_log_repr_is_one_short_line_and_write_run_names_the_argument(tmp_path: P
     assert text.startswith(f"SimulationLog('{SEED_NAME}', 3 steps of 0.5 s, 3 UAVs, 9 solves")
     assert "x (m), y (m), heading (rad" in (type(log).__doc__ or "")
     summary = swarmpc.run_summary(log)
-    assert summary["tracking"]["threshold_m"] == 6.0
+    assert summary.tracking.threshold_m == 6.0
     out = swarmpc.write_run(log, tmp_path / "run", figures=False)
     with pytest.raises(SwarmpcError, match=r"pass force=True"):
         swarmpc.write_run(log, out, figures=False)

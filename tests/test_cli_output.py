@@ -9,6 +9,8 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
+from typing import Any
 
 import pytest
 from PIL import Image
@@ -114,9 +116,23 @@ def test_plain_progress_writes_one_line_per_quarter() -> None:
     ]  # fmt: skip
 
 
-def _summary(converged: float | None, zones: int = 1, uavs: int = 3) -> dict:
+def _records(value: Any, keyed: bool = False) -> Any:
+    # The parts of a Summary that format_summary reads, as attributes (tables keyed by UAV or
+    # link name stay mappings of records).
+    if isinstance(value, dict):
+        items = {k: _records(v, k in _KEYED) for k, v in value.items()}
+        return items if keyed else SimpleNamespace(**items)
+    if isinstance(value, list):
+        return [_records(v) for v in value]
+    return value
+
+
+_KEYED = {"solves", "last_quarter", "links", "slots"}
+
+
+def _summary(converged: float | None, zones: int = 1, uavs: int = 3) -> Any:
     names = [f"uav{k}" for k in range(uavs)]
-    return {
+    return _records({
         "name": "s-v1", "seed": 0, "algorithm": "cgwo", "steps": 400, "dt_s": 0.5,
         "uavs": names,
         "tracking": {"threshold_m": 6.0, "convergence_time_s": converged, "final_error_m": 40.0,
@@ -131,7 +147,8 @@ def _summary(converged: float | None, zones: int = 1, uavs: int = 3) -> dict:
                   for a, b in itertools.pairwise(names)},
         "no_fly_zones": [{"min_clearance_m": 120.0, "violations": 0}] * zones,
         "timing": {"wall_time_s": 3.0, "uav_solves": 1200, "solve_time_median_s": 0.002},
-    }  # fmt: skip
+        "slots": {}, "separation": None, "chatter": None,
+    })  # fmt: skip
 
 
 def test_summary_of_an_unconverged_run_says_so() -> None:

@@ -12,7 +12,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmpc.config import load as scenario_module
 from swarmpc.config.load import (
     REFERENCE_KINDS,
     CircleReferenceConfig,
@@ -561,8 +560,9 @@ def test_top_level_must_be_a_table():
 
 def test_long_unknown_key_lists_are_shortened():
     error = fails(edited(_set("colour", "red")), "colour", "a key of the top level")
-    # Ten keys are listed, then the count of the others.
-    assert str(error).endswith(f"... ({len(scenario_module._TOP_KEYS) - 10} more)")
+    from swarmpc.config.load import _TOP_KEYS
+
+    assert f"... ({len(_TOP_KEYS) - 10} more)" in str(error)
 
 
 def test_errors_carry_the_source_as_a_note():
@@ -798,7 +798,7 @@ def test_convergence_does_not_follow_the_trigger_threshold():
     moved["trigger"] = {"tracking_m": 1000.0}
     wide = copy.deepcopy(base)
     wide["metrics"] = {"convergence_m": 1.0e5}
-    summaries = [run_summary(simulate(parse_scenario(d)))["tracking"] for d in (base, moved, wide)]
-    assert summaries[0]["threshold_m"] == summaries[1]["threshold_m"] == 6.0
-    assert summaries[0]["convergence_time_s"] == summaries[1]["convergence_time_s"]
-    assert summaries[2]["threshold_m"] == 1.0e5 and summaries[2]["convergence_time_s"] == 0.0
+    summaries = [run_summary(simulate(parse_scenario(d))).tracking for d in (base, moved, wide)]
+    assert summaries[0].threshold_m == summaries[1].threshold_m == 6.0
+    assert summaries[0].convergence_time_s == summaries[1].convergence_time_s
+    assert summaries[2].threshold_m == 1.0e5 and summaries[2].convergence_time_s == 0.0

@@ -1,9 +1,11 @@
-"""Command-line front end: ``swarmpc run | plot | animate | reproduce | scenarios | validate``.
+"""Command-line front end: ``swarmpc run | plot | animate | reproduce | sweep | scenarios | ...``.
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
-traceback); Ctrl-C or SIGTERM exits with 130 after one line. An interrupted run leaves its
-output folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
+traceback); ``run --strict`` exits with 3 when the run ended outside its tolerances (each is
+printed as a ``WARNING:`` line either way); Ctrl-C or SIGTERM exits with 130 after one line.
+``init FILE`` writes a commented template scenario. An interrupted run leaves its output folder
+complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from swarmpc.errors import SwarmpcError
 __all__ = ["entry_point", "main"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_TOLERANCE = 3  # `run --strict`: the run ended outside its tolerances
 
 # A message longer than this is cut: a hostile scenario must not flood the terminal.
 _MAX_MESSAGE_LINES, _MAX_LINE_CHARS = 3, 300
@@ -113,6 +116,12 @@ def _parser() -> argparse.ArgumentParser:
         help="threads of the compiled cost kernel (default: all cores; results do not change)",
     )
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
+    run.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 if the run ends outside its tolerances (not converged, separation or "
+        "zone violated)",
+    )
 
     val = command("validate", "check a scenario file and print the resolved scenario")
     val.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
@@ -120,6 +129,9 @@ def _parser() -> argparse.ArgumentParser:
 
     scen = command("scenarios", "list the shipped scenarios, where they are and how to copy one")
     scen.add_argument("--show", metavar="NAME", help="print the file of one shipped scenario")
+    init = command("init", "write a commented template scenario file")
+    init.add_argument("file", type=Path, help="the file to create (never overwritten)")
+
 
     plot = command("plot", "(re)draw a results folder's figures from the folder alone")
     plot.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
@@ -172,6 +184,20 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="threads of the compiled cost kernel per worker (default: cores / jobs)",
     )
+    rep.add_argument(
+        "--seeds", type=_positive, default=1, help="run every example over seeds 0..K-1 (default 1)"
+    )
+
+    swp = command("sweep", "run a scenario over a grid or list of cases and seeds")
+    swp.add_argument("sweep", help="sweep TOML file, or the name of a shipped sweep")
+    swp.add_argument("--out", required=True, type=Path, help="sweep folder (rerun to resume)")
+    swp.add_argument("--backend", choices=("process", "ray"), default="process")
+    swp.add_argument("--workers", type=_positive, default=None, help="runs at once (default cores)")
+    swp.add_argument("--address", default=None, help="Ray cluster to join, e.g. auto or HOST:6379")
+    swp.add_argument("--figures", action="store_true", help="draw each run's figures")
+    swp.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="override in every run"
+    )
     return p
 
 
@@ -185,6 +211,7 @@ def _progress(enabled: bool, total: int, desc: str) -> Any:
 def _cmd_run(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
     from swarmpc.config.load import load_scenario
+    from swarmpc.io.checks import check_tolerances
     from swarmpc.io.summary_text import format_summary
     from swarmpc.io.write import run_summary, write_run
     from swarmpc.sim.loop import simulate
@@ -202,17 +229,45 @@ def _cmd_run(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     write_run(log_, args.out, figures=not args.no_figures, force=args.force)
-    print(format_summary(run_summary(log_)))
+    summary = run_summary(log_)
+    print(format_summary(summary))
     print(f"results: {args.out}")
-    return EXIT_OK
+    warnings = check_tolerances(summary)
+    for warning in warnings:
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    return EXIT_TOLERANCE if warnings and args.strict else EXIT_OK
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.feasibility import check_setup
     from swarmpc.config.load import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     sys.stdout.write(dump_scenario(scenario))
+    for warning in check_setup(scenario):
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    from swarmpc.config.template import TEMPLATE
+
+    target: Path = args.file
+    if target.exists() or target.is_symlink():
+        raise SwarmpcError(f"{target} exists; init never overwrites a file")
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(TEMPLATE, encoding="utf-8")
+        # A hard link fails if the target appeared meanwhile: written whole, never over a file.
+        os.link(tmp, target)
+    except FileExistsError:
+        raise SwarmpcError(f"{target} exists; init never overwrites a file") from None
+    except OSError as error:
+        raise SwarmpcError(f"cannot write {target}: {error.strerror or error}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    print(f"wrote {target}; check it with `swarmpc validate {target}`")
     return EXIT_OK
 
 
@@ -269,19 +324,88 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         threads=args.threads,
         show_progress=not args.quiet,
+        seeds=args.seeds,
     )
     print(report.terminal_table)
     print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")
     return EXIT_OK
 
 
+class _SweepProgress:
+    """A tqdm bar on a terminal; on a pipe or file, one plain line per finished run."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.t0 = enabled, time.perf_counter()
+        self.bar: Any = None
+
+    def __call__(self, done: int, total: int, failed: int) -> None:
+        if not self.enabled or total == 0:
+            return
+        if sys.stderr.isatty():
+            if self.bar is None:
+                self.bar = _progress(True, total, "sweep")
+                self.bar.unit = "run"
+            self.bar.n = done
+            self.bar.set_postfix_str(f"{failed} failed" if failed else "", refresh=True)
+        elif done:
+            elapsed = time.perf_counter() - self.t0
+            eta = elapsed / done * (total - done)
+            print(
+                f"sweep: {done}/{total} runs, {failed} failed, "
+                f"{elapsed:.0f} s elapsed, eta {eta:.0f} s",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from swarmpc.report.sweep import load_sweep
+    from swarmpc.report.sweep_backends import run_sweep
+
+    spec = load_sweep(args.sweep)
+    if args.address and args.backend != "ray":
+        raise SwarmpcError("--address: only used with --backend ray")
+    progress = _SweepProgress(not args.quiet)
+    try:
+        result = run_sweep(
+            spec,
+            args.out,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            figures=args.figures,
+            overrides=args.set,
+            on_progress=progress,
+        )
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"interrupted; finished runs are kept in {args.out} (rerun the sweep to resume)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        progress.close()
+    print(
+        f"{result.total} runs: {result.skipped} already finished, {result.ran} run now, "
+        f"{result.failed} failed"
+    )
+    print(f"runs: {args.out / 'runs.csv'}; report: {result.markdown} and {result.html}")
+    return EXIT_OK
+
+
 COMMANDS = {
     "run": _cmd_run,
     "validate": _cmd_validate,
+    "init": _cmd_init,
     "scenarios": _cmd_scenarios,
     "plot": _cmd_plot,
     "animate": _cmd_animate,
     "reproduce": _cmd_reproduce,
+    "sweep": _cmd_sweep,
 }
 
 

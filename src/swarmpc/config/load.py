@@ -26,6 +26,7 @@ from typing import Any
 
 import tomli_w
 
+from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.schema import (
     INTEGRATORS,
     MISSING,
@@ -41,6 +42,7 @@ from swarmpc.config.schema import (
     NoFlyZoneConfig,
     PhaseConfig,
     ReferenceConfig,
+    SafetyConfig,
     Scenario,
     SimulationConfig,
     SolverConfig,
@@ -70,6 +72,7 @@ __all__ = [
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -95,7 +98,8 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "metrics",
+    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
+    "metrics",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -191,22 +195,26 @@ def _parse(data: Any) -> Scenario:
     uavs = _build_list(UAVConfig, top.get("uav", MISSING), "uav")
     if not uavs:
         raise ScenarioError("uav", [], "at least one [[uav]] entry")
-    formation_table = dict(check_table(top.get("formation", MISSING), "formation"))
+    names = [u.name for u in uavs]
+    formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())
+    communication, links_note = expand_communication(
+        top.get("communication", MISSING), names, offsets
+    )
     mpc = _build(MPCConfig, top.get("mpc", {}), "mpc")
     notes = top.get("notes", [])
     if not isinstance(notes, list | tuple):
         raise ScenarioError("notes", notes, "a list of strings")
+    # A re-read resolved file already carries these notes; add each once.
+    notes = [*notes, *(n for n in (formation_note, links_note) if n and n not in notes)]
     return Scenario(
         name=top.get("name", MISSING),
         description=top.get("description", ""),
         simulation=simulation,
         limits=_build(LimitsConfig, top.get("limits", {}), "limits"),
         uavs=uavs,
-        communication=_build(
-            CommunicationConfig, top.get("communication", MISSING), "communication"
-        ),
+        communication=_build(CommunicationConfig, communication, "communication"),
         reference=_build_reference(top.get("reference", MISSING)),
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
@@ -217,6 +225,7 @@ def _parse(data: Any) -> Scenario:
             TriggerConfig, top.get("trigger", {}), "trigger", {"max_interval_steps": mpc.horizon}
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
+        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         notes=tuple(notes),
         metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
     )
@@ -341,6 +350,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     if s.phases:
         data["phase"] = _plain(s.phases)
     data["metrics"] = _plain(s.metrics)
+    data["safety"] = _plain(s.safety)
     return data
 
 

@@ -7,13 +7,18 @@ are summarised as median and range, with the worst ones named, so the summary st
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from typing import Any
+from collections.abc import Sequence
+
+from swarmpc.io.summary import Summary
 
 __all__ = ["LIST_AT_MOST", "format_summary"]
 
 #: Up to this many UAVs (or links) get a line each; beyond it they are summarised.
 LIST_AT_MOST = 10
+
+
+def _num(v: float | None, fmt: str = ".3g") -> str:
+    return "—" if v is None else format(v, fmt)
 
 
 def _spread(values: Sequence[float], fmt: str) -> str:
@@ -22,77 +27,93 @@ def _spread(values: Sequence[float], fmt: str) -> str:
     return f"median {median:{fmt}}, range {ordered[0]:{fmt}} to {ordered[-1]:{fmt}}"
 
 
-def _tracking_lines(s: Mapping[str, Any]) -> list[str]:
-    tr = s["tracking"]
-    tolerance = tr["threshold_m"]
-    steps, dt = s["steps"], s["dt_s"]
-    quarter = max(1, steps // 4)
+def _tracking_lines(s: Summary) -> list[str]:
+    tr = s.tracking
+    quarter = max(1, s.steps // 4)
     lines = ["centre error (distance of the formation centre from the reference):"]
-    converged = tr.get("convergence_time_s")
-    if converged is None:
+    if tr.convergence_time_s is None:
         lines.append(
-            f"  did not converge (centre error above {tolerance:g} m at the end; "
-            f"final {tr['final_error_m']:.3g} m)"
+            f"  did not converge (centre error above {tr.threshold_m:g} m at the end; "
+            f"final {tr.final_error_m:.3g} m)"
         )
     else:
-        after = tr.get("max_after_convergence_m")
         lines.append(
-            f"  converged at {converged:g} s: within {tolerance:g} m from then on "
-            f"(largest afterwards {after:.3g} m)"
+            f"  converged at {tr.convergence_time_s:g} s: within {tr.threshold_m:g} m from then "
+            f"on (largest afterwards {_num(tr.max_after_convergence_m)} m)"
         )
     lines.append(
-        f"  final RMS {tr['final_rms_m']:.3g} m (root mean square over the last quarter, "
-        f"t >= {(steps - quarter) * dt:g} s)"
+        f"  final RMS {tr.final_rms_m:.3g} m (root mean square over the last quarter, "
+        f"t >= {(s.steps - quarter) * s.dt_s:g} s)"
     )
     return lines
 
 
-def _uav_lines(s: Mapping[str, Any]) -> list[str]:
-    steps = s["steps"]
-    names = list(s["uavs"])
-    solves = {n: s["solves"][n]["total"] for n in names}
-    last = s["last_quarter"]
-    header = f"solves: local problems solved in {steps} steps"
+def _slot_m(s: Summary, name: str) -> float | None:
+    slot = s.slots.get(name)
+    return None if slot is None else slot.max_last_quarter_m
+
+
+def _uav_lines(s: Summary) -> list[str]:
+    names = list(s.uavs)
+    solves = {n: s.solves[n].total for n in names}
+    last = s.last_quarter
+    header = f"solves: local problems solved in {s.steps} steps"
     if len(names) <= LIST_AT_MOST:
+        slots = bool(s.slots)
+        slot_note = (
+            "; slot error: largest distance from its formation slot over the last quarter"
+            if slots else ""
+        )
         lines = [
-            f"per UAV ({header}; speed, yaw rate: means over the last quarter):",
-            f"  {'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}",
+            f"per UAV ({header}; speed, yaw rate: means over the last quarter{slot_note}):",
+            f"  {'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}"
+            + (f" {'slot err m':>11s}" if slots else ""),
         ]
         for name in names:
             lq = last[name]
+            slot = _slot_m(s, name)
             lines.append(
-                f"  {name:10s} {solves[name]:7d} {lq['mean_speed_mps']:10.2f} "
-                f"{lq['mean_yaw_rate_radps']:15.5f}"
+                f"  {name:10s} {solves[name]:7d} {lq.mean_speed_mps:10.2f} "
+                f"{lq.mean_yaw_rate_radps:15.5f}"
+                + (f" {_num(slot, '11.1f')}" if slots else "")
             )
         return lines
-    return [
+    lines = [
         f"{len(names)} UAVs ({header}):",
         f"  solves per UAV: {_spread(list(solves.values()), 'd')}",
         "  mean speed over the last quarter: "
-        + _spread([last[n]["mean_speed_mps"] for n in names], ".2f")
+        + _spread([last[n].mean_speed_mps for n in names], ".2f")
         + " m/s",
     ]
+    slots = {n: v for n in names if (v := _slot_m(s, n)) is not None}
+    if slots:
+        worst = sorted(slots, key=slots.__getitem__, reverse=True)[:3]
+        lines.append(
+            f"  slot error over the last quarter: {_spread(list(slots.values()), '.1f')} m; "
+            "worst " + ", ".join(f"{n} {slots[n]:.1f} m" for n in worst)
+        )
+    return lines
 
 
-def _link_lines(s: Mapping[str, Any]) -> list[str]:
-    links = s["links"]
+def _link_lines(s: Summary) -> list[str]:
+    links = s.links
     if not links:
         return []
     if len(links) <= LIST_AT_MOST:
         lines = ["links (means over the last quarter):"]
         for link, m in links.items():
             lines.append(
-                f"  {link}: distance {m['mean_distance_last_quarter_m']:.1f} m "
-                f"(desired {m['desired_distance_m']:.1f} m), bearing error "
-                f"{m['mean_abs_angle_error_last_quarter_rad']:.4f} rad"
+                f"  {link}: distance {m.mean_distance_last_quarter_m:.1f} m "
+                f"(desired {m.desired_distance_m:.1f} m), bearing error "
+                f"{m.mean_abs_angle_error_last_quarter_rad:.4f} rad"
             )
         return lines
     errors = {
-        link: abs(m["mean_distance_last_quarter_m"] - m["desired_distance_m"])
+        link: abs(m.mean_distance_last_quarter_m - m.desired_distance_m)
         for link, m in links.items()
     }
     worst = sorted(errors, key=errors.__getitem__, reverse=True)[:3]
-    angles = [m["mean_abs_angle_error_last_quarter_rad"] for m in links.values()]
+    angles = [m.mean_abs_angle_error_last_quarter_rad for m in links.values()]
     return [
         f"{len(links)} links (means over the last quarter):",
         f"  |distance - desired|: {_spread(list(errors.values()), '.1f')} m; worst "
@@ -101,41 +122,51 @@ def _link_lines(s: Mapping[str, Any]) -> list[str]:
     ]
 
 
-def _zone_lines(s: Mapping[str, Any]) -> list[str]:
+def _safety_lines(s: Summary) -> list[str]:
     lines = []
-    for k, z in enumerate(s["no_fly_zones"]):
+    sep = s.separation
+    if sep is not None and sep.min_distance_m is not None and sep.min_pair is not None:
         lines.append(
-            f"no-fly zone {k}: closest approach {z['min_clearance_m']:.0f} m from its edge "
-            f"(negative = inside); violations {z['violations']} "
-            "(UAV-steps inside the zone)"
+            f"separation: closest pair {sep.min_distance_m:.1f} m apart ({'-'.join(sep.min_pair)}"
+            f" at t = {_num(sep.min_time_s, '.1f')} s); {sep.steps_below} steps with some pair "
+            f"closer than {sep.minimum_m:g} m"
+        )
+    if s.chatter is not None:
+        a, w = s.chatter.accel, s.chatter.yaw_rate
+        after = (
+            "not converged" if a.after_convergence is None or w.after_convergence is None
+            else f"{a.after_convergence:.3f}, {w.after_convergence:.3f}"
+        )
+        lines.append(
+            f"chatter (mean |change of input| per step, as a fraction of its range): accel "
+            f"{a.overall:.3f}, yaw rate {w.overall:.3f}; after convergence {after}"
+        )
+    for k, z in enumerate(s.no_fly_zones):
+        lines.append(
+            f"no-fly zone {k}: closest approach {z.min_clearance_m:.0f} m from its edge "
+            f"(negative = inside); violations {z.violations} (UAV-steps inside the zone)"
         )
     return lines
 
 
-def format_summary(s: Mapping[str, Any]) -> str:
-    """Format ``summary.json`` content as a short, self-explaining text.
-
-    Parameters
-    ----------
-    s
-        The summary, as returned by :func:`swarmpc.io.write.run_summary`.
+def format_summary(s: Summary) -> str:
+    """Format a run's :class:`Summary` as a short, self-explaining text.
 
     Returns
     -------
     str
         Lines without a trailing newline.
     """
-    steps, dt = s["steps"], s["dt_s"]
     lines = [
-        f"{s['name']}  (seed {s['seed']}, {s['algorithm']}, {steps} steps of {dt:g} s "
-        f"= {steps * dt:g} s)",
+        f"{s.name}  (seed {s.seed}, {s.algorithm}, {s.steps} steps of {s.dt_s:g} s "
+        f"= {s.steps * s.dt_s:g} s)",
         *_tracking_lines(s),
         *_uav_lines(s),
         *_link_lines(s),
-        *_zone_lines(s),
+        *_safety_lines(s),
     ]
-    t = s["timing"]
-    median = t["solve_time_median_s"]
+    t = s.timing
+    median = t.solve_time_median_s
     solve = f", median solve {median * 1e3:.3g} ms" if median is not None else ""
-    lines.append(f"wall time {t['wall_time_s']:.1f} s, {t['uav_solves']} UAV-solves{solve}")
+    lines.append(f"wall time {t.wall_time_s:.1f} s, {t.uav_solves} UAV-solves{solve}")
     return "\n".join(lines)

@@ -15,9 +15,9 @@ import signal
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.io.summary import Summary, read_summary
 from swarmpc.io.write import atomic_folder
 from swarmpc.report.document import ReportSection, Table, write_report
 from swarmpc.report.targets import TARGET_HEADERS, targets_rows
@@ -63,16 +63,30 @@ class ReproduceReport:
     terminal_table: str
 
 
-def _run_one(spec: RunSpec, folder: Path, overrides: Sequence[str]) -> tuple[str, float]:
-    # Top-level function: executed in worker processes.
+def _run_one(
+    spec: RunSpec, folder: Path, overrides: Sequence[str], seed: int | None = None
+) -> tuple[str, float]:
+    # Top-level function: executed in worker processes. With a seed (reproduce --seeds K > 1)
+    # the run folder is <label>-s<seed>.
     from swarmpc.config.load import load_scenario
     from swarmpc.io.write import write_run
     from swarmpc.sim.loop import simulate
 
-    scenario = load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
+    extra = () if seed is None else (f"simulation.seed={seed}",)
+    scenario = load_scenario(
+        resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides, *extra]
+    )
     result = simulate(scenario)
-    write_run(result, folder / spec.label, figures=True)
-    return spec.label, result.wall_time_s
+    name = seed_label(spec.label, seed)
+    # Over several seeds the report draws the per-run figures of seed 0 only; the other
+    # folders skip them (`swarmpc plot FOLDER` draws them from the folder alone).
+    write_run(result, folder / name, figures=not seed)
+    return name, result.wall_time_s
+
+
+def seed_label(label: str, seed: int | None) -> str:
+    """Folder name of a run: the label, or ``<label>-s<seed>`` over several seeds."""
+    return label if seed is None else f"{label}-s{seed}"
 
 
 def _worker_init(threads: int) -> None:
@@ -108,6 +122,7 @@ def reproduce(
     threads: int | None = None,
     show_progress: bool = False,
     on_run_done: Callable[[str], None] | None = None,
+    seeds: int = 1,
 ) -> ReproduceReport:
     """Run the paper examples and write ``report.md`` / ``report.html`` into ``out``.
 
@@ -124,15 +139,23 @@ def reproduce(
     threads
         Threads of the compiled cost kernel in each worker (default: the cores shared out
         among the workers, at least 1). Results do not depend on it.
+    seeds
+        K: with K > 1 every run is repeated with ``simulation.seed`` 0..K-1 into
+        ``runs/<label>-s<seed>`` and each claim is stated as a fraction of seeds.
     """
     specs = _select(only)
+    if seeds < 1:
+        from swarmpc.errors import SwarmpcError
+
+        raise SwarmpcError(f"--seeds {seeds}: expected an integer >= 1")
+    items = [(s, None if seeds == 1 else k) for s in specs for k in range(seeds)]
     # Validate every scenario before starting any work: a bad override fails fast.
     from swarmpc.config.load import load_scenario
 
     for spec in specs:
         load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
     cores = os.cpu_count() or 1
-    jobs = max(1, min(jobs or cores, len(specs)))
+    jobs = max(1, min(jobs or cores, len(items)))
     per_worker = max(1, threads or cores // jobs)
     out = Path(out)
     with atomic_folder(out, force=force) as tmp:
@@ -140,7 +163,7 @@ def reproduce(
         runs_dir.mkdir()
         from tqdm import tqdm
 
-        bar = tqdm(total=len(specs), desc="paper examples", unit="run", disable=not show_progress)
+        bar = tqdm(total=len(items), desc="paper examples", unit="run", disable=not show_progress)
         walls: dict[str, float] = {}
         try:
             if jobs == 1:
@@ -148,8 +171,8 @@ def reproduce(
                     from swarmpc.cost.kernel import set_kernel_threads
 
                     set_kernel_threads(threads)
-                for spec in specs:
-                    label, wall = _run_one(spec, runs_dir, overrides)
+                for spec, seed in items:
+                    label, wall = _run_one(spec, runs_dir, overrides, seed)
                     walls[label] = wall
                     bar.update(1)
             else:
@@ -157,7 +180,9 @@ def reproduce(
                     jobs, initializer=_worker_init, initargs=(per_worker,)
                 )
                 try:
-                    pending = [pool.apply_async(_run_one, (s, runs_dir, overrides)) for s in specs]
+                    pending = [
+                        pool.apply_async(_run_one, (s, runs_dir, overrides, k)) for s, k in items
+                    ]
                     for result in pending:
                         label, wall = result.get()
                         walls[label] = wall
@@ -171,7 +196,7 @@ def reproduce(
                     pool.join()
         finally:
             bar.close()
-        sections, table = _build_report(tmp, [s.label for s in specs], walls)
+        sections, table = _build_report(tmp, [s.label for s in specs], walls, seeds)
         md, html = write_report(
             tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
         )
@@ -188,21 +213,18 @@ _INTRO = (
 
 
 def _build_report(
-    folder: Path, labels: list[str], walls: Mapping[str, float]
+    folder: Path, labels: list[str], walls: Mapping[str, float], seeds: int = 1
 ) -> tuple[list[ReportSection], str]:
     from swarmpc.report.sections import build_sections
 
-    return build_sections(folder, labels, walls)
+    return build_sections(folder, labels, walls, seeds)
 
 
-def load_summaries(folder: Path, labels: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """Read ``runs/<label>/summary.json`` for every label."""
-    import json
-
-    return {
-        label: json.loads((folder / "runs" / label / "summary.json").read_text(encoding="utf-8"))
-        for label in labels
-    }
+def load_summaries(
+    folder: Path, labels: Sequence[str], seed: int | None = None
+) -> dict[str, Summary]:
+    """Read ``runs/<label>/summary.json`` (``runs/<label>-s<seed>/`` with a seed) per label."""
+    return {label: read_summary(folder / "runs" / seed_label(label, seed)) for label in labels}
 
 
 __all__ += ["TARGET_HEADERS", "Table", "load_summaries", "targets_rows"]

@@ -10,8 +10,9 @@ from matplotlib.figure import Figure
 
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.io.read import RunData
+from swarmpc.io.summary import Summary
 from swarmpc.report.document import ReportSection, Table
-from swarmpc.report.targets import TARGET_HEADERS, targets_rows
+from swarmpc.report.targets import TARGET_HEADERS, combine_over_seeds, targets_rows
 from swarmpc.viz import compare as pc
 from swarmpc.viz.common import save_figure
 from swarmpc.viz.figures import plot_distances, plot_ground_tracks, plot_states
@@ -27,7 +28,7 @@ def _figure(folder: Path, name: str, make: Callable[[], Figure]) -> Path:
 
 
 def _solves_table(
-    title: str, s: Mapping[str, Mapping[str, Any]], cases: Sequence[tuple[str, str, str]]
+    title: str, s: Mapping[str, Summary], cases: Sequence[tuple[str, str, str]]
 ) -> Table:
     """Solves per UAV with and without triggering.
 
@@ -39,9 +40,9 @@ def _solves_table(
             continue
         st = s[trig]
         without = s.get(untrig)
-        for u in st["uavs"]:
-            n = st["solves"][u]["total"]
-            n0 = without["solves"][u]["total"] if without else st["solves"][u]["without_triggering"]
+        for u in st.uavs:
+            n = st.solves[u].total
+            n0 = without.solves[u].total if without else st.solves[u].without_triggering
             rows.append([name, u, n, n0, f"{n / n0:.0%}"])
     return Table(
         title,
@@ -50,14 +51,12 @@ def _solves_table(
     )
 
 
-def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
+def _table11(s: Summary, s0: Summary | None) -> Table:
     rows = []
-    for u in s["uavs"]:
-        for phase, v in s["solves"][u]["per_phase"].items():
-            without = s0["solves"][u]["per_phase"][phase]["total"] if s0 else v["steps"]
-            rows.append(
-                [u, phase, v["total"], without, *(v["per_condition"][lab] for lab in LABELS)]
-            )
+    for u in s.uavs:
+        for phase, v in s.solves[u].per_phase.items():
+            without = s0.solves[u].per_phase[phase].total if s0 else v.steps
+            rows.append([u, phase, v.total, without, *(v.per_condition[lab] for lab in LABELS)])
     return Table(
         "Table 11 — solves per phase and condition, with / without triggering (Example 3)",
         ("UAV", "phase", "with", "without", *LABELS),
@@ -70,23 +69,50 @@ def _table11(s: Mapping[str, Any], s0: Mapping[str, Any] | None) -> Table:
 
 
 def build_sections(
-    folder: Path, labels: Sequence[str], walls: Mapping[str, float]
+    folder: Path, labels: Sequence[str], walls: Mapping[str, float], seeds: int = 1
 ) -> tuple[list[ReportSection], str]:
-    """Draw the comparison figures and assemble the report sections; also a terminal table."""
-    from swarmpc.report.reproduce import load_summaries
+    """Draw the comparison figures and assemble the report sections; also a terminal table.
 
-    runs = {label: RunData.load(folder / "runs" / label) for label in labels}
-    summaries = load_summaries(folder, labels)
+    With ``seeds`` K > 1 the runs are ``runs/<label>-s<k>``: claims become "k / K seeds",
+    per-run figures show seed 0 and the centre-error figures the spread over seeds.
+    """
+    from swarmpc.report.reproduce import load_summaries, seed_label
+
+    seed0 = None if seeds == 1 else 0
+    runs = {label: RunData.load(folder / "runs" / seed_label(label, seed0)) for label in labels}
+    summaries = load_summaries(folder, labels, seed0)
     sections: list[ReportSection] = []
-    targets = targets_rows(summaries)
+    text = (
+        "Each statement of the paper (or of our issues), the measured value and a verdict. "
+        "'n/a' marks a paper number we report but do not hold ourselves to."
+    )
+    if seeds == 1:
+        targets = targets_rows(summaries)
+    else:
+        per_seed = [targets_rows(load_summaries(folder, labels, k)) for k in range(seeds)]
+        targets, claims = combine_over_seeds(per_seed)
+        text += (
+            f" Over {seeds} seeds (0..{seeds - 1}): the verdict counts the seeds where the "
+            "statement holds, 'ours' gives medians over seeds and, where two values are "
+            "compared, an exact paired Wilcoxon signed-rank p-value (two-sided).\n\n"
+            + "\n".join(f"- {c}" for c in claims)
+        )
     sections.append(
         ReportSection(
             "Targets of SPEC section 9",
-            "Each statement of the paper (or of our issues), the measured value and a verdict. "
-            "'n/a' marks a paper number we report but do not hold ourselves to.",
+            text,
             tables=(Table("Targets", TARGET_HEADERS, tuple(map(tuple, targets))),),
         )
     )
+
+    def centre(pair: Mapping[str, RunData]) -> Figure:
+        if seeds == 1:
+            return pc.plot_centre_error_comparison(pair)
+        groups = {
+            n: [RunData.load(folder / "runs" / seed_label(n, k)) for k in range(seeds)]
+            for n in pair
+        }
+        return pc.plot_centre_error_spread(groups)
 
     def pick(*names: str) -> dict[str, RunData]:
         return {n: runs[n] for n in names if n in runs}
@@ -97,7 +123,7 @@ def build_sections(
             _figure(
                 folder, "example1_ground_tracks", lambda: pc.plot_ground_tracks_comparison(pair)
             ),
-            _figure(folder, "example1_centre_error", lambda: pc.plot_centre_error_comparison(pair)),
+            _figure(folder, "example1_centre_error", lambda: centre(pair)),
             _figure(folder, "example1_distances", lambda: pc.plot_distances_comparison(pair)),
             _figure(folder, "example1_angles", lambda: pc.plot_angles_comparison(pair)),
             _figure(folder, "example1_states", lambda: pc.plot_states_comparison(pair)),
@@ -118,9 +144,7 @@ def build_sections(
             _figure(
                 folder, "example2_ab_ground_tracks", lambda: pc.plot_ground_tracks_comparison(ab)
             ),
-            _figure(
-                folder, "example2_ab_centre_error", lambda: pc.plot_centre_error_comparison(ab)
-            ),
+            _figure(folder, "example2_ab_centre_error", lambda: centre(ab)),
             _figure(folder, "example2_ab_distances", lambda: pc.plot_distances_comparison(ab)),
             _figure(folder, "example2_ab_triggers", lambda: plot_triggers_comparison(ab)),
         ]
@@ -145,9 +169,7 @@ def build_sections(
     cd = pick("example2-case-c", "example2-case-d")
     if cd:
         figs = [
-            _figure(
-                folder, "example2_cd_centre_error", lambda: pc.plot_centre_error_comparison(cd)
-            ),
+            _figure(folder, "example2_cd_centre_error", lambda: centre(cd)),
             _figure(folder, "example2_cd_triggers", lambda: plot_triggers_comparison(cd)),
         ]
         table7 = _solves_table(
@@ -189,16 +211,17 @@ def build_sections(
             )
         )
     timing_rows = []
-    for label in labels:
-        t = summaries[label]["timing"]
-        med = t["solve_time_median_s"]
+    folders = [seed_label(lab, None if seeds == 1 else k) for lab in labels for k in range(seeds)]
+    for label in folders:
+        t = load_summaries(folder, [label])[label].timing
+        med = t.solve_time_median_s
         timing_rows.append(
             [
                 label,
-                f"{walls.get(label, t['wall_time_s']):.1f}",
-                t["uav_solves"],
+                f"{walls.get(label, t.wall_time_s):.1f}",
+                t.uav_solves,
                 "—" if med is None else f"{med * 1e3:.1f}",
-                t["evaluations_total"],
+                t.evaluations_total,
             ]
         )
     timing = Table(

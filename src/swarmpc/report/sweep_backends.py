@@ -1,0 +1,393 @@
+"""Where a sweep's runs execute: a local process pool or a Ray cluster, behind one interface.
+
+A backend takes the pending :class:`~swarmpc.report.sweep.RunTask` list and yields one
+:class:`~swarmpc.report.sweep.RunOutcome` per task as tasks finish; :func:`run_sweep` turns outcomes
+into run folders, ``runs.csv`` rows and the report. Both backends run the same function
+(:func:`swarmpc.report.sweep.execute_task`) with one kernel thread per worker, so the rows are the
+same whichever ran them (timing columns aside).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import multiprocessing
+import os
+import secrets
+import shutil
+import signal
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from swarmpc import __version__
+from swarmpc.errors import SwarmpcError
+from swarmpc.report.sweep import (
+    MARKER,
+    RUN_FILES,
+    RunOutcome,
+    RunTask,
+    SweepSpec,
+    plan_tasks,
+    read_flat,
+    runs_csv_text,
+)
+
+__all__ = ["BACKENDS", "Backend", "SweepResult", "execute_task", "make_backend", "run_sweep"]
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("process", "ray")
+
+
+# --- executing one run (called in worker processes) --------------------------------------------
+
+
+def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutcome:
+    """Run one task. With ``runs_dir`` the folder is written there; without, the files are
+    returned (for a cluster whose workers do not share the driver's disk).
+
+    Any failure of the run (a bad override, an exception in the simulation) is returned as a
+    failed outcome with its message; interrupts propagate.
+    """
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.write import run_files, write_run
+    from swarmpc.sim.loop import simulate
+
+    try:
+        scenario = load_scenario(task.scenario, task.overrides)
+        result = simulate(scenario)
+        if runs_dir is None:
+            return RunOutcome(task.key, True, files=run_files(result))
+        write_run(result, Path(runs_dir) / task.key, figures=figures, force=True)
+    except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
+        text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
+        log.warning("run %s failed: %s", task.key, text)
+        return RunOutcome(task.key, False, error=" ".join(text.split())[:500])
+    return RunOutcome(task.key, True)
+
+
+def write_returned_files(outcome: RunOutcome, runs_dir: Path, figures: bool) -> None:
+    """Write a run folder from the files a remote worker returned (atomically)."""
+    from swarmpc.io.write import atomic_folder
+
+    assert outcome.files is not None
+    with atomic_folder(runs_dir / outcome.key, force=True) as tmp:
+        for name, text in outcome.files.items():
+            (tmp / name).write_text(text, encoding="utf-8")
+        if figures:
+            from swarmpc.io.read import RunData
+            from swarmpc.viz.figures import save_run_figures
+
+            save_run_figures(RunData.load(tmp), tmp)
+
+
+# --- the output folder -------------------------------------------------------------------------
+
+
+def is_complete(folder: Path) -> bool:
+    """A run folder counts as finished when it exists with its files (the writer is atomic)."""
+    return folder.is_dir() and all((folder / name).is_file() for name in RUN_FILES)
+
+
+def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
+    """Create or reopen the sweep folder ``out``: marker, plan check, stale temporaries removed.
+
+    Raises
+    ------
+    SwarmpcError
+        If ``out`` is a non-empty folder that is not a sweep, or holds a run made with other
+        settings than the plan's (a changed sweep file: use another folder).
+    """
+    marker = out / MARKER
+    if out.exists():
+        if not out.is_dir():
+            raise SwarmpcError(f"--out {out}: exists and is not a folder")
+        if marker.is_file():
+            try:
+                kind = json.loads(marker.read_text(encoding="utf-8")).get("kind")
+            except (ValueError, AttributeError):
+                kind = None
+            if kind != "sweep":
+                raise SwarmpcError(
+                    f"--out {out}: holds swarmpc output of kind {kind!r}, not a sweep"
+                )
+        elif any(out.iterdir()):
+            raise SwarmpcError(f"--out {out}: a non-empty folder that is not a sweep folder")
+    runs = out / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(marker, json.dumps({"kind": "sweep", "version": __version__}) + "\n")
+    plan_path = out / "plan.json"
+    plan = json.loads(plan_path.read_text(encoding="utf-8")) if plan_path.is_file() else {}
+    runs_plan = dict(plan.get("runs", {}))
+    for task in tasks:
+        before = runs_plan.get(task.key)
+        if (
+            before is not None
+            and is_complete(runs / task.key)
+            and list(before["overrides"]) != list(task.overrides)
+        ):
+            raise SwarmpcError(
+                f"--out {out}: run {task.key} was made with other settings "
+                f"({' '.join(before['overrides'])}); use another --out folder for a changed sweep"
+            )
+        runs_plan[task.key] = {"scenario": task.scenario, "overrides": list(task.overrides)}
+    write_text_atomic(
+        plan_path, json.dumps({"version": __version__, "runs": runs_plan}, indent=1) + "\n"
+    )
+    # Temporary folders of runs killed without clean-up (SIGKILL, power loss) are garbage.
+    for stale in runs.glob(".*.tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def pending(tasks: Iterable[RunTask], runs_dir: Path) -> list[RunTask]:
+    """The tasks whose folder is not complete yet."""
+    return [t for t in tasks if not is_complete(runs_dir / t.key)]
+
+
+class Backend(Protocol):
+    """Runs tasks somewhere and yields their outcomes in completion order."""
+
+    def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
+        """Yield one outcome per task; an outcome with ``files`` is written by the caller."""
+        ...
+
+    def close(self) -> None:
+        """Cancel what has not started, stop the workers (also after an interrupt)."""
+        ...
+
+
+def _worker_init(threads: int) -> None:
+    # Ctrl-C is the parent's business: it cancels pending runs and stops the workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    from swarmpc.cost.kernel import set_kernel_threads
+
+    set_kernel_threads(threads)
+
+
+class ProcessBackend:
+    """A local pool of ``workers`` processes (forkserver where available, else spawn).
+
+    Not fork: a forked child of a process whose numba threads already started cannot set its
+    own kernel threads, and a clean interpreter per worker is what a cluster node has too.
+    """
+
+    def __init__(self, workers: int) -> None:
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        self.workers = workers
+        self._futures: list[Future[RunOutcome]] = []
+        self._pool = ProcessPoolExecutor(
+            workers, mp_context=context, initializer=_worker_init, initargs=(1,)
+        )
+
+    def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
+        futures: dict[Future[RunOutcome], RunTask] = {
+            self._pool.submit(execute_task, t, str(runs_dir), figures): t for t in tasks
+        }
+        self._futures = list(futures)
+        remaining = set(futures)
+        while remaining:
+            done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+            for future in sorted(done, key=lambda f: futures[f].key):
+                task = futures[future]
+                try:
+                    yield future.result()
+                except Exception as error:  # the worker died (killed, out of memory)
+                    yield RunOutcome(task.key, False, error=f"worker failed: {error!r}"[:500])
+
+    def close(self) -> None:
+        if all(f.done() for f in self._futures):  # finished: let the workers exit cleanly
+            self._pool.shutdown(wait=True)
+            return
+        # Taken before shutdown, which forgets them. Runs in flight are abandoned: their
+        # temporary folders are removed on the next start.
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=10)
+
+
+def _ray_task(task: RunTask) -> RunOutcome:
+    from swarmpc.cost.kernel import set_kernel_threads
+
+    set_kernel_threads(1)
+    # The files come back to the driver, so workers need no disk shared with it.
+    return execute_task(task, None, False)
+
+
+class RayBackend:
+    """Tasks on a Ray cluster: ``address`` joins one (``auto``: the one this node belongs to),
+    without it a local cluster of ``workers`` CPUs is started and stopped again by :meth:`close`.
+
+    ``in_flight`` caps the tasks submitted at once (on a joined cluster: ``--workers``, so a
+    sweep can leave part of a shared cluster free); None submits them all and lets Ray queue.
+    """
+
+    def __init__(self, workers: int, address: str | None, in_flight: int | None = None) -> None:
+        self._in_flight = in_flight
+        try:
+            import ray
+        except ImportError:
+            raise SwarmpcError(
+                "--backend ray: the 'ray' package is not installed; "
+                "install it with pip install 'swarmpc[ray]'"
+            ) from None
+        self._ray = ray
+        common: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
+        try:
+            if address:
+                ray.init(address=address, **common)
+            else:
+                ray.init(num_cpus=workers, include_dashboard=False, **common)
+        except ConnectionError as error:
+            raise SwarmpcError(
+                f"--address {address}: cannot join a Ray cluster ({error})"
+            ) from None
+        self._remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+        self._refs: dict[Any, RunTask] = {}
+
+    def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
+        ray = self._ray
+        queue = list(tasks)
+        limit = self._in_flight or len(queue)
+        self._refs = {}
+        while queue or self._refs:
+            while queue and len(self._refs) < limit:
+                task = queue.pop(0)
+                self._refs[self._remote.remote(task)] = task
+            ready, _ = ray.wait(list(self._refs), num_returns=1)
+            for ref in ready:
+                task = self._refs.pop(ref)
+                try:
+                    yield ray.get(ref)
+                except Exception as error:  # the worker died or the task raised in Ray itself
+                    yield RunOutcome(task.key, False, error=f"ray task failed: {error}"[:500])
+
+    def close(self) -> None:
+        for ref in self._refs:
+            try:
+                self._ray.cancel(ref, force=True)
+            except Exception as error:  # already finished or its worker gone
+                log.debug("cancel: %s", error)
+        self._refs = {}
+        self._ray.shutdown()
+
+
+def make_backend(
+    name: str, workers: int, address: str | None = None, in_flight: int | None = None
+) -> Backend:
+    """The backend called ``name`` (see :data:`BACKENDS`); ``in_flight`` see :class:`RayBackend`."""
+    if name == "process":
+        if address:
+            raise SwarmpcError("--address: only used with --backend ray")
+        return ProcessBackend(workers)
+    if name == "ray":
+        return RayBackend(workers, address, in_flight)
+    raise SwarmpcError(f"--backend {name!r}: expected one of {', '.join(BACKENDS)}")
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Counts and paths of a finished sweep."""
+
+    folder: Path
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+    markdown: Path | None
+    html: Path | None
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: Path,
+    backend: str = "process",
+    workers: int | None = None,
+    address: str | None = None,
+    figures: bool = False,
+    overrides: Sequence[str] = (),
+    on_progress: Callable[[int, int, int], None] | None = None,
+    report: bool = True,
+) -> SweepResult:
+    """Run every unfinished run of ``spec`` into ``out`` and write ``runs.csv`` and the report.
+
+    Parameters
+    ----------
+    out
+        Sweep folder; created, or reopened to resume (finished runs are skipped).
+    workers
+        Worker processes or Ray CPUs (default: the cores of this machine).
+    overrides
+        ``--set`` overrides applied to every run.
+    on_progress
+        Called as ``(finished, to_run, failed)`` after each run (and once at the start).
+
+    An interrupt (KeyboardInterrupt) cancels pending runs, stops the workers and propagates;
+    finished runs and ``runs.csv`` stay.
+    """
+    out = Path(out)
+    tasks = plan_tasks(spec, overrides)
+    runs_dir = out / "runs"
+    prepare_folder(out, tasks)
+    grid_values = {c.name: dict(c.values) for c in spec.cases}
+    results: dict[str, tuple[str, str, dict[str, Any]]] = {}
+    todo: list[RunTask] = []
+    for task in tasks:
+        if is_complete(runs_dir / task.key):
+            results[task.key] = ("ok", "", read_flat(runs_dir / task.key))
+        else:
+            todo.append(task)
+
+    def write_csv() -> None:
+        text = runs_csv_text(tasks, grid_values, spec.grid_keys, results)
+        write_text_atomic(out / "runs.csv", text)
+
+    write_csv()
+    failed = 0
+    if on_progress is not None:
+        on_progress(0, len(todo), 0)
+    if todo:
+        n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+        # On a joined cluster the cluster's CPUs set the pace; --workers, if given, caps it.
+        runner = make_backend(backend, n, address, workers if address else None)
+        try:
+            for done, outcome in enumerate(runner.run(todo, runs_dir, figures), start=1):
+                if outcome.ok:
+                    if outcome.files is not None:
+                        write_returned_files(outcome, runs_dir, figures)
+                    results[outcome.key] = ("ok", "", read_flat(runs_dir / outcome.key))
+                else:
+                    failed += 1
+                    results[outcome.key] = ("failed", outcome.error, {})
+                write_csv()
+                if on_progress is not None:
+                    on_progress(done, len(todo), failed)
+        finally:
+            runner.close()
+            # Runs the stopped workers left half-written (after Ctrl-C): nothing to keep.
+            for stale in runs_dir.glob(".*.tmp-*"):
+                shutil.rmtree(stale, ignore_errors=True)
+    md = html = None
+    if report:
+        from swarmpc.report.sweep_report import write_sweep_report
+
+        md, html = write_sweep_report(out, spec, tasks, results)
+    return SweepResult(out, len(tasks), len(tasks) - len(todo), len(todo), failed, md, html)
