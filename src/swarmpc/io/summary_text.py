@@ -59,15 +59,15 @@ def _uav_lines(s: Summary) -> list[str]:
     last = s.last_quarter
     header = f"solves: local problems solved in {s.steps} steps"
     if len(names) <= LIST_AT_MOST:
-        slots = bool(s.slots)
+        has_slots = bool(s.slots)
         slot_note = (
             "; slot error: largest distance from its formation slot over the last quarter"
-            if slots else ""
+            if has_slots else ""
         )
         lines = [
             f"per UAV ({header}; speed, yaw rate: means over the last quarter{slot_note}):",
             f"  {'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}"
-            + (f" {'slot err m':>11s}" if slots else ""),
+            + (f" {'slot err m':>11s}" if has_slots else ""),
         ]
         for name in names:
             lq = last[name]
@@ -75,7 +75,7 @@ def _uav_lines(s: Summary) -> list[str]:
             lines.append(
                 f"  {name:10s} {solves[name]:7d} {lq.mean_speed_mps:10.2f} "
                 f"{lq.mean_yaw_rate_radps:15.5f}"
-                + (f" {_num(slot, '11.1f')}" if slots else "")
+                + (f" {_num(slot, '11.1f')}" if has_slots else "")
             )
         return lines
     lines = [
