@@ -258,7 +258,8 @@ def test_short_run_writes_the_spec_files(
     with (out / "trajectory.csv").open(newline="") as handle:
         rows = list(csv.reader(handle))
     assert rows[0] == TRAJECTORY_COLUMNS
-    assert len(rows) == 1 + 5 * 3
+    assert len(rows) == 1 + (5 + 1) * 3  # steps 0..4 and the final state (step 5)
+    assert all(row[0] == "5" and row[7:] == [""] * 7 for row in rows[-3:])
     assert {row[2] for row in rows[1:]} == {"uav1", "uav2", "uav3"}
     with (out / "reference.csv").open(newline="") as handle:
         reference = list(csv.reader(handle))
@@ -448,7 +449,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
     assert _without_timing(again / "trajectory.csv") == _without_timing(moved / "trajectory.csv")
 
     # ... and `swarmpc plot` draws its figures from it.
-    pytest.importorskip("swarmpc.viz.figures", reason="swarmpc.viz.figures is not importable yet")
     code, stdout, err = cli(capsys, "plot", moved)
     assert code == 0, err
     figures = sorted(p.name for p in (moved / "figures").glob("*.png"))
@@ -459,7 +459,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
 def test_reproduce_keeps_an_existing_report_folder_without_force(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    pytest.importorskip("swarmpc.report.reproduce", reason="swarmpc.report.reproduce is not written yet")
     out = tmp_path / "report"
     out.mkdir()
     (out / "precious.txt").write_text("keep me")

@@ -246,7 +246,7 @@ sys.exit(main(sys.argv[1:]))
 
 def test_two_concurrent_runs_into_one_folder_one_lands_the_other_exits_2(tmp_path: Path) -> None:
     args = [sys.executable, "-c", _RACE, "-q", "run", SEED_NAME, "--out", "out", *QUICK]
-    env = {**os.environ, "PYTHONPATH": str(Path(sim.__file__).parents[1])}
+    env = {**os.environ, "PYTHONPATH": str(Path(sim.__file__).parents[2])}
     processes = [
         subprocess.Popen(
             args, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
@@ -325,7 +325,9 @@ def test_reproduce_marks_its_folder_and_force_replaces_only_a_marked_one(
 ) -> None:
     reproduce = pytest.importorskip("swarmpc.report.reproduce")
 
-    def no_run(spec: Any, runs_dir: Path, overrides: object) -> tuple[str, float]:
+    def no_run(
+        spec: Any, runs_dir: Path, overrides: object, seed: object = None
+    ) -> tuple[str, float]:
         return spec.label, 0.0
 
     def report(folder: Path, *args: object, **kwargs: object) -> tuple[Path, Path]:

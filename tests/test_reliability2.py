@@ -45,7 +45,7 @@ SEED_NAME = "example1-circle-cgwo-v1"
 SEED_PATH = shipped_scenarios()[SEED_NAME]
 SEED = tomllib.loads(SEED_PATH.read_text(encoding="utf-8"))
 QUICK = ("--set", "simulation.steps=2", "--no-figures")
-SRC = str(Path(sim.__file__).parents[1])
+SRC = str(Path(sim.__file__).parents[2])
 
 
 def run_cli(capsys: pytest.CaptureFixture[str], *argv: object) -> tuple[int, str]:

@@ -1,9 +1,11 @@
-"""Command-line front end: ``swarmpc run | plot | animate | reproduce | scenarios | validate``.
+"""Command-line front end: ``swarmpc run | plot | animate | reproduce | sweep | scenarios | ...``.
 
 The CLI owns the terminal: progress on stderr, a short summary at the end. Input errors exit with
 code 2 and a one-to-three line message; internal errors exit with 1 (``--debug`` shows the
-traceback); Ctrl-C exits with 130 and SIGTERM with 143 after one line. An interrupted run leaves
-its output folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
+traceback); ``run --strict`` exits with 3 when the run ended outside its tolerances (each is
+printed as a ``WARNING:`` line either way); Ctrl-C exits with 130 and SIGTERM with 143 after one
+line. ``init FILE`` writes a commented template scenario. An interrupted run leaves its output
+folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
 """
 
 from __future__ import annotations
@@ -28,9 +30,10 @@ from swarmpc.errors import SwarmpcError
 __all__ = ["entry_point", "main"]
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
+EXIT_TOLERANCE = 3  # `run --strict`: the run ended outside its tolerances
 # Commands during which SIGINT/SIGTERM only set a flag, acted on at safe points (issue 16);
 # `reproduce` keeps the exceptions, which stop its worker pool promptly.
-_FLAGGED = ("run", "validate", "scenarios", "plot", "animate")
+_FLAGGED = ("run", "validate", "scenarios", "plot", "animate", "init")
 
 # A message longer than this is cut: a hostile scenario must not flood the terminal.
 _MAX_MESSAGE_LINES, _MAX_LINE_CHARS = 3, 300
@@ -73,8 +76,24 @@ def _positive(text: str) -> int:
     return value
 
 
+_MAX_FPS = 60
+
+
+def _fps(text: str) -> int:
+    """argparse type: frames per second, an integer in 1.._MAX_FPS."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if not 1 <= value <= _MAX_FPS:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer from 1 to {_MAX_FPS}")
+    return value
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="swarmpc", description=__doc__.splitlines()[0], parents=[_common(False)])
+    # The module docstring is reST; the help shows it without the ``literal`` markup.
+    description = __doc__.splitlines()[0].replace("``", "")
+    p = _Parser(prog="swarmpc", description=description, parents=[_common(False)])
     p.add_argument("--version", action="version", version=f"swarmpc {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     shared = [_common(argparse.SUPPRESS)]
@@ -100,24 +119,47 @@ def _parser() -> argparse.ArgumentParser:
         help="threads of the compiled cost kernel (default: all cores; results do not change)",
     )
     run.add_argument("--force", action="store_true", help="replace an existing results folder")
+    run.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 3 if the run ends outside its tolerances (not converged, separation or "
+        "zone violated)",
+    )
 
     val = command("validate", "check a scenario file and print the resolved scenario")
-    val.add_argument("scenario")
+    val.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
     val.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
     val.add_argument("--out", type=Path, default=None, help="also check this results folder")
     val.add_argument("--force", action="store_true", help="as `run --force` would")
 
-    command("scenarios", "list the shipped scenarios")
+    scen = command("scenarios", "list the shipped scenarios, where they are and how to copy one")
+    scen.add_argument("--show", metavar="NAME", help="print the file of one shipped scenario")
+    init = command("init", "write a commented template scenario file")
+    init.add_argument("file", type=Path, help="the file to create (never overwritten)")
+
 
     plot = command("plot", "(re)draw a results folder's figures from the folder alone")
-    plot.add_argument("folder", type=Path)
+    plot.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
 
-    anim = command("animate", "write a GIF of the formation flying")
-    anim.add_argument("folder", type=Path)
+    anim = command("animate", "write a GIF (or MP4) of the formation flying")
+    anim.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
     anim.add_argument(
-        "--out", type=Path, default=None, help="GIF path (default FOLDER/formation.gif)"
+        "--out",
+        type=Path,
+        default=None,
+        help="output file, .gif or .mp4 (MP4 needs ffmpeg on PATH; default FOLDER/formation.gif)",
     )
-    anim.add_argument("--fps", type=int, default=15)
+    anim.add_argument(
+        "--fps",
+        type=_fps,
+        default=15,
+        help=f"frames per second, 1 to {_MAX_FPS} (default 15)",
+    )
+    anim.add_argument(
+        "--follow",
+        action="store_true",
+        help="a view centred on the formation that moves with it (default: the whole track)",
+    )
     anim.add_argument("--force", action="store_true", help="replace an existing GIF")
 
     rep = command("reproduce", "run every paper example and write a report")
@@ -148,26 +190,34 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="threads of the compiled cost kernel per worker (default: cores / jobs)",
     )
+    rep.add_argument(
+        "--seeds", type=_positive, default=1, help="run every example over seeds 0..K-1 (default 1)"
+    )
+
+    swp = command("sweep", "run a scenario over a grid or list of cases and seeds")
+    swp.add_argument("sweep", help="sweep TOML file, or the name of a shipped sweep")
+    swp.add_argument("--out", required=True, type=Path, help="sweep folder (rerun to resume)")
+    swp.add_argument("--backend", choices=("process", "ray"), default="process")
+    swp.add_argument("--workers", type=_positive, default=None, help="runs at once (default cores)")
+    swp.add_argument("--address", default=None, help="Ray cluster to join, e.g. auto or HOST:6379")
+    swp.add_argument("--figures", action="store_true", help="draw each run's figures")
+    swp.add_argument(
+        "--set", action="append", default=[], metavar="FIELD=VALUE", help="override in every run"
+    )
     return p
 
 
 def _progress(enabled: bool, total: int, desc: str) -> Any:
-    from tqdm import tqdm
+    # A bar on a terminal; without one (a log, CI) a few plain lines instead.
+    from swarmpc.io.progress_text import progress_reporter
 
-    return tqdm(
-        total=total,
-        desc=desc,
-        unit="step",
-        disable=not enabled,
-        file=sys.stderr,
-        leave=False,
-        dynamic_ncols=True,
-    )
+    return progress_reporter(enabled, total, desc)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
     from swarmpc.config.load import load_scenario
+    from swarmpc.io.checks import check_tolerances
     from swarmpc.io.summary_text import format_summary
     from swarmpc.io.write import check_target, run_summary, write_run
     from swarmpc.sim.loop import simulate
@@ -187,10 +237,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     write_run(log_, args.out, figures=not args.no_figures, force=args.force)
     kept = f"the results folder {args.out} is complete (the signal came after it was written)"
     _check_interrupt(kept)
-    print(format_summary(run_summary(log_)))
+    summary = run_summary(log_)
+    print(format_summary(summary))
     print(f"results: {args.out}")
+    warnings = check_tolerances(summary)
+    for warning in warnings:
+        print(f"WARNING: {warning.message}", file=sys.stderr)
     _check_interrupt(kept)
-    return EXIT_OK
+    return EXIT_TOLERANCE if warnings and args.strict else EXIT_OK
 
 
 def _step_done(bar: Any) -> None:
@@ -209,6 +263,7 @@ def _check_interrupt(outcome: str) -> None:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.feasibility import check_setup
     from swarmpc.config.load import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
@@ -217,15 +272,50 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
         check_target(args.out, args.force)
     sys.stdout.write(dump_scenario(scenario))
+    for warning in check_setup(scenario):
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    from swarmpc.config.template import TEMPLATE
+
+    target: Path = args.file
+    if target.exists() or target.is_symlink():
+        raise SwarmpcError(f"{target} exists; init never overwrites a file")
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(TEMPLATE, encoding="utf-8")
+        # A hard link fails if the target appeared meanwhile: written whole, never over a file.
+        os.link(tmp, target)
+    except FileExistsError:
+        raise SwarmpcError(f"{target} exists; init never overwrites a file") from None
+    except OSError as error:
+        raise SwarmpcError(f"cannot write {target}: {error.strerror or error}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    print(f"wrote {target}; check it with `swarmpc validate {target}`")
     return EXIT_OK
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from swarmpc.config.catalog import shipped_scenarios
+    from swarmpc.config.catalog import resolve_scenario_path, shipped_scenarios
     from swarmpc.config.load import load_scenario
 
-    for name, path in shipped_scenarios().items():
+    shipped = shipped_scenarios()
+    if args.show is not None:
+        if args.show.removesuffix(".toml") not in shipped:
+            raise SwarmpcError(
+                f"--show {args.show!r}: not a shipped scenario (shipped: {', '.join(shipped)})"
+            )
+        sys.stdout.write(resolve_scenario_path(args.show).read_text(encoding="utf-8"))
+        return EXIT_OK
+    for name, path in shipped.items():
         print(f"{name:40s} {load_scenario(path).description}")
+    if shipped:
+        first = next(iter(shipped))
+        print(f"\nfiles in {next(iter(shipped.values())).parent}")
+        print(f"copy one to edit it:  swarmpc scenarios --show {first} > my.toml")
     return EXIT_OK
 
 
@@ -247,10 +337,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 def _cmd_animate(args: argparse.Namespace) -> int:
     from swarmpc.io.read import RunData
-    from swarmpc.viz.animate import write_animation
+    from swarmpc.viz.animate import check_animation_path, write_animation
 
     out = args.out or args.folder / "formation.gif"
-    write_animation(RunData.load(args.folder), out, fps=args.fps, force=args.force)
+    check_animation_path(out, force=args.force)  # before rendering: exits 2 on a bad --out
+    write_animation(RunData.load(args.folder), out, fps=args.fps, follow=args.follow,
+                    force=args.force)  # fmt: skip
     _check_interrupt(f"{out} is complete (the signal came after it was written)")
     print(f"wrote {out}")
     return EXIT_OK
@@ -268,19 +360,88 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         threads=args.threads,
         show_progress=not args.quiet,
+        seeds=args.seeds,
     )
     print(report.terminal_table)
     print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")
     return EXIT_OK
 
 
+class _SweepProgress:
+    """A tqdm bar on a terminal; on a pipe or file, one plain line per finished run."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.t0 = enabled, time.perf_counter()
+        self.bar: Any = None
+
+    def __call__(self, done: int, total: int, failed: int) -> None:
+        if not self.enabled or total == 0:
+            return
+        if sys.stderr.isatty():
+            if self.bar is None:
+                self.bar = _progress(True, total, "sweep")
+                self.bar.unit = "run"
+            self.bar.n = done
+            self.bar.set_postfix_str(f"{failed} failed" if failed else "", refresh=True)
+        elif done:
+            elapsed = time.perf_counter() - self.t0
+            eta = elapsed / done * (total - done)
+            print(
+                f"sweep: {done}/{total} runs, {failed} failed, "
+                f"{elapsed:.0f} s elapsed, eta {eta:.0f} s",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from swarmpc.report.sweep import load_sweep
+    from swarmpc.report.sweep_backends import run_sweep
+
+    spec = load_sweep(args.sweep)
+    if args.address and args.backend != "ray":
+        raise SwarmpcError("--address: only used with --backend ray")
+    progress = _SweepProgress(not args.quiet)
+    try:
+        result = run_sweep(
+            spec,
+            args.out,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            figures=args.figures,
+            overrides=args.set,
+            on_progress=progress,
+        )
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"interrupted; finished runs are kept in {args.out} (rerun the sweep to resume)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        progress.close()
+    print(
+        f"{result.total} runs: {result.skipped} already finished, {result.ran} run now, "
+        f"{result.failed} failed"
+    )
+    print(f"runs: {args.out / 'runs.csv'}; report: {result.markdown} and {result.html}")
+    return EXIT_OK
+
+
 COMMANDS = {
     "run": _cmd_run,
     "validate": _cmd_validate,
+    "init": _cmd_init,
     "scenarios": _cmd_scenarios,
     "plot": _cmd_plot,
     "animate": _cmd_animate,
     "reproduce": _cmd_reproduce,
+    "sweep": _cmd_sweep,
 }
 
 

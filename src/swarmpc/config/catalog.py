@@ -11,7 +11,7 @@ __all__ = ["resolve_scenario_path", "shipped_scenarios"]
 
 
 def _folder() -> Path:
-    return Path(str(resources.files("swarmpc") / "scenarios"))
+    return Path(str(resources.files("swarmpc.config") / "scenarios"))
 
 
 def shipped_scenarios() -> dict[str, Path]:

@@ -28,6 +28,7 @@ from typing import Any
 
 import tomli_w
 
+from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.schema import (
     INTEGRATORS,
     MISSING,
@@ -38,10 +39,12 @@ from swarmpc.config.schema import (
     FormationConfig,
     LimitsConfig,
     LineReferenceConfig,
+    MetricsConfig,
     MPCConfig,
     NoFlyZoneConfig,
     PhaseConfig,
     ReferenceConfig,
+    SafetyConfig,
     Scenario,
     SimulationConfig,
     SolverConfig,
@@ -67,9 +70,11 @@ __all__ = [
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "MetricsConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -95,7 +100,8 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase",
+    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
+    "metrics",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -191,22 +197,26 @@ def _parse(data: Any) -> Scenario:
     uavs = _build_list(UAVConfig, top.get("uav", MISSING), "uav")
     if not uavs:
         raise ScenarioError("uav", [], "at least one [[uav]] entry")
-    formation_table = dict(check_table(top.get("formation", MISSING), "formation"))
+    names = [u.name for u in uavs]
+    formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())
+    communication, links_note = expand_communication(
+        top.get("communication", MISSING), names, offsets
+    )
     mpc = _build(MPCConfig, top.get("mpc", {}), "mpc")
     notes = top.get("notes", [])
     if not isinstance(notes, list | tuple):
         raise ScenarioError("notes", notes, "a list of strings")
+    # A re-read resolved file already carries these notes; add each once.
+    notes = [*notes, *(n for n in (formation_note, links_note) if n and n not in notes)]
     return Scenario(
         name=top.get("name", MISSING),
         description=top.get("description", ""),
         simulation=simulation,
         limits=_build(LimitsConfig, top.get("limits", {}), "limits"),
         uavs=uavs,
-        communication=_build(
-            CommunicationConfig, top.get("communication", MISSING), "communication"
-        ),
+        communication=_build(CommunicationConfig, communication, "communication"),
         reference=_build_reference(top.get("reference", MISSING)),
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
@@ -217,7 +227,9 @@ def _parse(data: Any) -> Scenario:
             TriggerConfig, top.get("trigger", {}), "trigger", {"max_interval_steps": mpc.horizon}
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
+        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         notes=tuple(notes),
+        metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
     )
 
 
@@ -281,7 +293,8 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
     Parameters
     ----------
     path
-        The ``.toml`` file.
+        The ``.toml`` file, or the name of a shipped scenario (``"example1-circle-cgwo-v1"``,
+        see ``swarmpc scenarios``), as the CLI accepts. An existing file wins over a name.
     overrides
         ``KEY=VALUE`` strings applied before validation, see :func:`apply_overrides`.
 
@@ -298,6 +311,10 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
         invalid.
     """
     path = Path(path)
+    if not path.exists() and len(path.parts) == 1:
+        from swarmpc.config.catalog import shipped_scenarios
+
+        path = shipped_scenarios().get(path.name.removesuffix(".toml"), path)
     try:
         raw = _read_bounded(path)
     except FileNotFoundError:
@@ -363,6 +380,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["trigger"] = _plain(s.trigger)
     if s.phases:
         data["phase"] = _plain(s.phases)
+    data["metrics"] = _plain(s.metrics)
+    data["safety"] = _plain(s.safety)
     return data
 
 

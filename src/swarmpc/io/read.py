@@ -90,6 +90,10 @@ class RunData:
         Time of each step, ``(T,)``, s.
     positions
         UAV positions at the start of each step, ``(T, A, 2)``, m.
+    final_positions, final_heading, final_speed
+        State after the last input (``trajectory.csv``'s step-T rows): ``(A, 2)`` m,
+        ``(A,)`` rad, ``(A,)`` m/s. A folder written before that row existed gives the
+        step T-1 state here.
     heading, speed
         Yaw angle ``(T, A)`` rad (as written, not unwrapped) and speed ``(T, A)`` m/s.
     accel, yaw_rate
@@ -137,6 +141,9 @@ class RunData:
     dt_s: float
     time_s: FloatArray
     positions: FloatArray
+    final_positions: FloatArray
+    final_heading: FloatArray
+    final_speed: FloatArray
     heading: FloatArray
     speed: FloatArray
     accel: FloatArray
@@ -174,6 +181,11 @@ class RunData:
         return int(self.time_s.shape[0])
 
     @property
+    def track(self) -> FloatArray:
+        """Positions of every step and the final state, ``(T+1, A, 2)``, m (for ground tracks)."""
+        return np.concatenate([self.positions, self.final_positions[None]])
+
+    @property
     def algorithm(self) -> str:
         """Optimizer name, e.g. ``"cgwo"``."""
         solver = self.scenario.get("solver", {})
@@ -193,10 +205,14 @@ class RunData:
 
     @property
     def tracking_threshold_m(self) -> float:
-        """Centre tracking threshold ε_p, m."""
+        """Convergence tolerance of the centre error, m (``[metrics] convergence_m``).
+
+        As used by the summary (``tracking.threshold_m``); folders written before
+        ``[metrics]`` existed used the trigger's ε_p.
+        """
         tracking = self.summary.get("tracking", {})
-        value = tracking.get("threshold_m", self.scenario.get("trigger", {}).get("tracking_m", 6.0))
-        return float(value)
+        default = self.scenario.get("metrics", {}).get("convergence_m", 6.0)
+        return float(tracking.get("threshold_m", default))
 
     @property
     def distance_threshold_m(self) -> float:
@@ -261,6 +277,9 @@ class RunData:
             dt_s=float(traj["dt_s"]),
             time_s=_frozen(traj["time_s"]),
             positions=_frozen(traj["positions"]),
+            final_positions=_frozen(traj["final"][:, 0:2]),
+            final_heading=_frozen(traj["final"][:, 2]),
+            final_speed=_frozen(traj["final"][:, 3]),
             heading=_frozen(traj["heading"]),
             speed=_frozen(traj["speed"]),
             accel=_frozen(traj["accel"]),
@@ -426,11 +445,19 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     records: dict[tuple[int, int], tuple[Any, ...]] = {}
     times: dict[int, float] = {}
     lines: dict[int, int] = {}
+    # Final-state rows (step T, after the last input) have empty input and solve columns.
+    final: dict[int, tuple[int, list[float]]] = {}
     for line, row in _rows(path, _TRAJECTORY_COLUMNS):
         step = _parse(path, line, "step", row["step"], int)
         uav = row["uav"]
         if uav not in index:
             raise _fail(path, f"line {line}: UAV {uav!r} is not in scenario.toml ({uavs})")
+        if row["solved"].strip() == "" and row["accel_mps2"].strip() == "":
+            if index[uav] in final:
+                raise _fail(path, f"line {line}: a second final-state row of {uav}")
+            state = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:7]]
+            final[index[uav]] = (step, state)
+            continue
         if (step, index[uav]) in records:
             raise _fail(path, f"line {line}: step {step} of {uav} appears twice")
         values = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:9]]
@@ -458,6 +485,8 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
             f"expected one row per step 0..{steps - 1} and UAV ({steps * len(uavs)} rows), "
             f"found {len(records)}",
         )
+    if final and (len(final) != len(uavs) or {step for step, _ in final.values()} != {steps}):
+        raise _fail(path, f"expected one final-state row per UAV at step {steps}")
     numbers = np.empty((steps, len(uavs), 6))
     solved = np.zeros((steps, len(uavs)), dtype=bool)
     cost = np.full((steps, len(uavs)), np.nan)
@@ -478,9 +507,14 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
             what = f"step {t} has {now!r}, not more than step {t - 1}'s {before!r}"
             raise _fail(path, f"line {lines[t]}: column 'time_s': {what} (time must increase)")
     dt_s = float(np.median(np.diff(time_s))) if steps > 1 else 1.0
+    if final:
+        last_state = np.array([final[a][1] for a in range(len(uavs))])
+    else:  # written before the final row existed: the last recorded state stands in
+        last_state = numbers[-1, :, 0:4].copy()
     return {
         "time_s": time_s,
         "dt_s": dt_s,
+        "final": last_state,
         "positions": numbers[..., 0:2],
         "heading": numbers[..., 2],
         "speed": numbers[..., 3],

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmpc.config.load import dump_scenario
+from swarmpc.io.folders import write_marker
 from swarmpc.sim.loop import SimulationLog
 
 __all__ = ["save_rescue"]
@@ -44,8 +45,6 @@ def save_rescue(
             if files is not None:
                 for name, text in files.items():
                     (folder / name).write_text(text, encoding="utf-8")
-                from swarmpc.io.write import write_marker
-
                 write_marker(folder, "run")
             else:
                 (folder / "scenario.toml").write_text(dump_scenario(log_.scenario), "utf-8")

@@ -1,46 +1,172 @@
-"""One-screen text summary of a run's metrics (for the terminal)."""
+"""One-screen text summary of a run's metrics (for the terminal).
+
+Every figure printed says what it is: which quantity, over which part of the run, in which
+unit. With many UAVs or links (more than :data:`LIST_AT_MOST`) the per-UAV and per-link lines
+are summarised as median and range, with the worst ones named, so the summary stays one screen.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Sequence
 
-__all__ = ["format_summary"]
+from swarmpc.io.summary import Summary
+
+__all__ = ["LIST_AT_MOST", "format_summary"]
+
+#: Up to this many UAVs (or links) get a line each; beyond it they are summarised.
+LIST_AT_MOST = 10
 
 
-def _num(v: Any, fmt: str = ".3g") -> str:
+def _num(v: float | None, fmt: str = ".3g") -> str:
     return "—" if v is None else format(v, fmt)
 
 
-def format_summary(s: Mapping[str, Any]) -> str:
-    """Format ``summary.json`` content as a short table."""
-    tr = s["tracking"]
-    lines = [
-        f"{s['name']}  (seed {s['seed']}, {s['algorithm']}, {s['steps']} steps of {s['dt_s']} s)",
-        f"centre error: converged {_num(tr['convergence_time_s'])} s, final RMS "
-        f"{_num(tr['final_rms_m'])} m, "
-        f"max after convergence {_num(tr['max_after_convergence_m'])} m",
-        f"{'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}",
-    ]
-    for name in s["uavs"]:
-        lq = s["last_quarter"][name]
+def _spread(values: Sequence[float], fmt: str) -> str:
+    ordered = sorted(values)
+    median = ordered[len(ordered) // 2]
+    return f"median {median:{fmt}}, range {ordered[0]:{fmt}} to {ordered[-1]:{fmt}}"
+
+
+def _tracking_lines(s: Summary) -> list[str]:
+    tr = s.tracking
+    quarter = max(1, s.steps // 4)
+    lines = ["centre error (distance of the formation centre from the reference):"]
+    if tr.convergence_time_s is None:
         lines.append(
-            f"{name:10s} {s['solves'][name]['total']:7d} {lq['mean_speed_mps']:10.2f} "
-            f"{lq['mean_yaw_rate_radps']:15.5f}"
+            f"  did not converge (centre error above {tr.threshold_m:g} m at the end; "
+            f"final {tr.final_error_m:.3g} m)"
         )
-    for link, m in s["links"].items():
+    else:
         lines.append(
-            f"link {link}: distance {m['mean_distance_last_quarter_m']:.1f} m "
-            f"(desired {m['desired_distance_m']:.1f}), angle error "
-            f"{m['mean_abs_angle_error_last_quarter_rad']:.4f} rad (last quarter)"
+            f"  converged at {tr.convergence_time_s:g} s: within {tr.threshold_m:g} m from then "
+            f"on (largest afterwards {_num(tr.max_after_convergence_m)} m)"
         )
-    for k, z in enumerate(s["no_fly_zones"]):
-        lines.append(
-            f"zone {k}: min clearance {z['min_clearance_m']:.0f} m, violations {z['violations']}"
-        )
-    t = s["timing"]
     lines.append(
-        f"wall {t['wall_time_s']:.1f} s, {t['uav_solves']} solves, median solve "
-        f"{_num(t['solve_time_median_s'] and t['solve_time_median_s'] * 1e3)} ms"
+        f"  final RMS {tr.final_rms_m:.3g} m (root mean square over the last quarter, "
+        f"t >= {(s.steps - quarter) * s.dt_s:g} s)"
     )
+    return lines
+
+
+def _slot_m(s: Summary, name: str) -> float | None:
+    slot = s.slots.get(name)
+    return None if slot is None else slot.max_last_quarter_m
+
+
+def _uav_lines(s: Summary) -> list[str]:
+    names = list(s.uavs)
+    solves = {n: s.solves[n].total for n in names}
+    last = s.last_quarter
+    header = f"solves: local problems solved in {s.steps} steps"
+    if len(names) <= LIST_AT_MOST:
+        has_slots = bool(s.slots)
+        slot_note = (
+            "; slot error: largest distance from its formation slot over the last quarter"
+            if has_slots else ""
+        )
+        lines = [
+            f"per UAV ({header}; speed, yaw rate: means over the last quarter{slot_note}):",
+            f"  {'uav':10s} {'solves':>7s} {'speed m/s':>10s} {'yaw rate rad/s':>15s}"
+            + (f" {'slot err m':>11s}" if has_slots else ""),
+        ]
+        for name in names:
+            lq = last[name]
+            slot = _slot_m(s, name)
+            lines.append(
+                f"  {name:10s} {solves[name]:7d} {lq.mean_speed_mps:10.2f} "
+                f"{lq.mean_yaw_rate_radps:15.5f}"
+                + (f" {_num(slot, '11.1f')}" if has_slots else "")
+            )
+        return lines
+    lines = [
+        f"{len(names)} UAVs ({header}):",
+        f"  solves per UAV: {_spread(list(solves.values()), 'd')}",
+        "  mean speed over the last quarter: "
+        + _spread([last[n].mean_speed_mps for n in names], ".2f")
+        + " m/s",
+    ]
+    slots = {n: v for n in names if (v := _slot_m(s, n)) is not None}
+    if slots:
+        worst = sorted(slots, key=slots.__getitem__, reverse=True)[:3]
+        lines.append(
+            f"  slot error over the last quarter: {_spread(list(slots.values()), '.1f')} m; "
+            "worst " + ", ".join(f"{n} {slots[n]:.1f} m" for n in worst)
+        )
+    return lines
+
+
+def _link_lines(s: Summary) -> list[str]:
+    links = s.links
+    if not links:
+        return []
+    if len(links) <= LIST_AT_MOST:
+        lines = ["links (means over the last quarter):"]
+        for link, m in links.items():
+            lines.append(
+                f"  {link}: distance {m.mean_distance_last_quarter_m:.1f} m "
+                f"(desired {m.desired_distance_m:.1f} m), bearing error "
+                f"{m.mean_abs_angle_error_last_quarter_rad:.4f} rad"
+            )
+        return lines
+    errors = {
+        link: abs(m.mean_distance_last_quarter_m - m.desired_distance_m)
+        for link, m in links.items()
+    }
+    worst = sorted(errors, key=errors.__getitem__, reverse=True)[:3]
+    angles = [m.mean_abs_angle_error_last_quarter_rad for m in links.values()]
+    return [
+        f"{len(links)} links (means over the last quarter):",
+        f"  |distance - desired|: {_spread(list(errors.values()), '.1f')} m; worst "
+        + ", ".join(f"{link} {errors[link]:.1f} m" for link in worst),
+        f"  bearing error: {_spread(angles, '.4f')} rad",
+    ]
+
+
+def _safety_lines(s: Summary) -> list[str]:
+    lines = []
+    sep = s.separation
+    if sep is not None and sep.min_distance_m is not None and sep.min_pair is not None:
+        lines.append(
+            f"separation: closest pair {sep.min_distance_m:.1f} m apart ({'-'.join(sep.min_pair)}"
+            f" at t = {_num(sep.min_time_s, '.1f')} s); {sep.steps_below} steps with some pair "
+            f"closer than {sep.minimum_m:g} m"
+        )
+    if s.chatter is not None:
+        a, w = s.chatter.accel, s.chatter.yaw_rate
+        after = (
+            "not converged" if a.after_convergence is None or w.after_convergence is None
+            else f"{a.after_convergence:.3f}, {w.after_convergence:.3f}"
+        )
+        lines.append(
+            f"chatter (mean |change of input| per step, as a fraction of its range): accel "
+            f"{a.overall:.3f}, yaw rate {w.overall:.3f}; after convergence {after}"
+        )
+    for k, z in enumerate(s.no_fly_zones):
+        lines.append(
+            f"no-fly zone {k}: closest approach {z.min_clearance_m:.0f} m from its edge "
+            f"(negative = inside); violations {z.violations} (UAV-steps inside the zone)"
+        )
+    return lines
+
+
+def format_summary(s: Summary) -> str:
+    """Format a run's :class:`Summary` as a short, self-explaining text.
+
+    Returns
+    -------
+    str
+        Lines without a trailing newline.
+    """
+    lines = [
+        f"{s.name}  (seed {s.seed}, {s.algorithm}, {s.steps} steps of {s.dt_s:g} s "
+        f"= {s.steps * s.dt_s:g} s)",
+        *_tracking_lines(s),
+        *_uav_lines(s),
+        *_link_lines(s),
+        *_safety_lines(s),
+    ]
+    t = s.timing
+    median = t.solve_time_median_s
+    solve = f", median solve {median * 1e3:.3g} ms" if median is not None else ""
+    lines.append(f"wall time {t.wall_time_s:.1f} s, {t.uav_solves} UAV-solves{solve}")
     return "\n".join(lines)

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import logging
 import os
 import secrets
@@ -31,8 +30,10 @@ from types import FrameType
 from swarmpc import __version__, interrupts
 from swarmpc.config.load import dump_scenario
 from swarmpc.errors import SwarmpcError
-from swarmpc.io.metrics import Series, compute_series, summarise
+from swarmpc.io.folders import MARKER, OUTPUT_KINDS, check_target, is_swarmpc_output, write_marker
+from swarmpc.io.metrics import RunArrays, Series, compute_series, summarise
 from swarmpc.io.noreplace import rename_noreplace
+from swarmpc.io.summary import Summary
 from swarmpc.sim.loop import SimulationLog
 
 __all__ = [
@@ -70,25 +71,21 @@ def series_of(log_: SimulationLog) -> Series:
     )
 
 
-def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, object]:
+def run_summary(log_: SimulationLog, series: Series | None = None) -> Summary:
     """The summary metrics of a run (the content of ``summary.json``)."""
-    series = series or series_of(log_)
-    summary = summarise(
-        log_.scenario,
-        log_.names,
-        log_.states,
-        log_.controls,
-        log_.solved,
-        log_.triggers,
-        log_.evaluations,
-        log_.solve_time_s,
-        series,
-        log_.wall_time_s,
-        __version__,
+    run = RunArrays(
+        names=log_.names,
+        states=log_.states,
+        controls=log_.controls,
+        solved=log_.solved,
+        triggers=log_.triggers,
+        evaluations=log_.evaluations,
+        solve_time_s=log_.solve_time_s,
+        wall_time_s=log_.wall_time_s,
+        kernel=log_.kernel,
+        kernel_threads=log_.kernel_threads,
     )
-    summary["kernel"] = log_.kernel
-    summary["kernel_threads"] = log_.kernel_threads
-    return summary
+    return summarise(log_.scenario, run, series or series_of(log_), __version__)
 
 
 def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
@@ -123,6 +120,11 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),
             ]
+    # The final state (after the last input): step T, inputs and solve columns empty.
+    t = log_.steps
+    for k, name in enumerate(log_.names):
+        z = log_.states[t, k]
+        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), "", "", "", "", "", "", ""]
 
 
 def run_files(log_: SimulationLog) -> dict[str, str]:
@@ -191,7 +193,7 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
         for i, v in enumerate(log_.traces[name])
     ]
     traces = _csv(trace_rows, ["step", "uav", "iteration", "best_cost"])
-    summary = json.dumps(run_summary(log_, series), indent=2, allow_nan=False) + "\n"
+    summary = run_summary(log_, series).to_json()
     return {
         "scenario.toml": dump_scenario(log_.scenario),
         "trajectory.csv": _csv(_trajectory_rows(log_), TRAJECTORY_COLUMNS),
@@ -244,98 +246,6 @@ def _make_temp_folder(target: Path) -> Path:
             continue
         return tmp
     raise SwarmpcError(f"cannot create a temporary folder beside {target}")
-
-
-MARKER = ".swarmpc-output"
-"""Name of the marker file in every folder swarmpc writes (JSON ``{"kind", "version"}``)."""
-
-OUTPUT_KINDS = ("run", "reproduce", "sweep")
-
-
-def write_marker(folder: str | os.PathLike[str], kind: str) -> Path:
-    """Mark ``folder`` as written by swarmpc, so that ``--force`` may replace it later.
-
-    Parameters
-    ----------
-    folder
-        An existing folder.
-    kind
-        One of :data:`OUTPUT_KINDS`.
-
-    Returns
-    -------
-    Path
-        The marker file.
-    """
-    if kind not in OUTPUT_KINDS:
-        raise ValueError(f"kind must be one of {OUTPUT_KINDS}, got {kind!r}")
-    path = Path(folder) / MARKER
-    text = json.dumps({"kind": kind, "version": __version__}) + "\n"
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
-def is_swarmpc_output(folder: str | os.PathLike[str]) -> bool:
-    """Whether ``folder`` is a real folder (not a link) holding a valid swarmpc marker."""
-    folder = Path(folder)
-    marker = folder / MARKER
-    try:
-        if folder.is_symlink() or not folder.is_dir() or marker.is_symlink():
-            return False
-        if not marker.is_file() or marker.stat().st_size > 4096:
-            return False
-        data = json.loads(marker.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return False
-    return isinstance(data, dict) and data.get("kind") in OUTPUT_KINDS
-
-
-def _first_existing(path: Path) -> Path:
-    while not os.path.lexists(path) and path != path.parent:
-        path = path.parent
-    return path
-
-
-def check_target(target: str | os.PathLike[str], force: bool = False) -> None:
-    """Check, before any work, that ``target`` can be created (or, with ``force``, replaced).
-
-    Refused: ``/``, ``.``, ``..``, the working directory or any of its ancestors; an existing
-    path unless ``force``; with ``force`` anything but a folder swarmpc wrote (a regular
-    file, a symbolic link, dangling or not, a folder without the marker); a parent that is a
-    file or cannot be written.
-
-    Raises
-    ------
-    SwarmpcError
-        Naming the folder and the reason.
-    """
-    target = Path(target)
-    what = f"output folder {target}"
-    if target.name in ("", ".", ".."):
-        raise SwarmpcError(f"{what}: expected the path of a folder to create, not {target}")
-    real = Path(os.path.realpath(target))
-    try:
-        cwd = Path.cwd().resolve()
-    except OSError:  # the working directory was removed: it cannot be replaced either
-        cwd = Path("/nonexistent-working-directory")
-    if real == cwd or real in cwd.parents:
-        raise SwarmpcError(f"{what} is the working directory or one of its parents; refused")
-    if os.path.lexists(target):
-        if not force:
-            raise SwarmpcError(f"{what} exists; pass --force to replace it")
-        if target.is_symlink() or not target.is_dir():
-            kind = "a symbolic link" if target.is_symlink() else "not a folder"
-            raise SwarmpcError(f"{what} is {kind}; --force replaces only a folder swarmpc wrote")
-        if not is_swarmpc_output(target):
-            raise SwarmpcError(
-                f"{what} was not written by swarmpc (it has no {MARKER} file); --force replaces "
-                "only a folder swarmpc wrote, so it was left untouched"
-            )
-    base = _first_existing(Path(os.path.abspath(target)).parent)
-    if not base.is_dir():
-        raise SwarmpcError(f"cannot create {what}: {base} is not a folder")
-    if not os.access(base, os.W_OK | os.X_OK):
-        raise SwarmpcError(f"cannot create {what}: {base} is not writable")
 
 
 @contextmanager

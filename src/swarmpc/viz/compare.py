@@ -7,7 +7,7 @@ line style where UAVs already use colour).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -29,17 +29,22 @@ from swarmpc.viz.common import (
     uav_colour,
     unwrapped_heading_deg,
 )
+from swarmpc.viz.many import HIGHLIGHT_COLOURS, is_many, legend_outside, worst_columns
 from swarmpc.viz.run import draw_ground_tracks, track_panel_size_in
 
 __all__ = [
     "plot_angles_comparison",
     "plot_centre_error_comparison",
+    "plot_centre_error_spread",
     "plot_convergence",
     "plot_cost_comparison",
     "plot_distances_comparison",
     "plot_ground_tracks_comparison",
     "plot_states_comparison",
 ]
+
+
+_CONVERGENCE_COLUMNS = 4
 
 
 def _items(runs: Mapping[str, RunData]) -> list[tuple[str, RunData]]:
@@ -82,7 +87,7 @@ def plot_ground_tracks_comparison(
 def plot_centre_error_comparison(
     runs: Mapping[str, RunData], ax: Axes | None = None, log: bool = True
 ) -> Figure:
-    """Centre tracking error of several runs on one axes, with ε_p.
+    """Centre tracking error of several runs on one axes, with the convergence tolerance.
 
     Returns
     -------
@@ -100,13 +105,13 @@ def plot_centre_error_comparison(
                 label=label + suffix)  # fmt: skip
         thresholds.add(run.tracking_threshold_m)
     for threshold in sorted(thresholds):
-        ax.axhline(threshold, label=rf"$\varepsilon_p$ = {threshold:g} m", **THRESHOLD_STYLE)
+        ax.axhline(threshold, label=f"convergence\ntolerance {threshold:g} m", **THRESHOLD_STYLE)
     if log:
         ax.set_yscale("log")
     ax.set_ylabel("centre tracking error (m)")
     time_axis(ax, max((run for _, run in items), key=lambda r: r.steps))
     mark_phases(ax, items[0][1])
-    ax.legend(loc="upper right")
+    legend_outside(ax)
     ax.set_title(f"Formation centre tracking error — {_title(items)}")
     return figure_of(ax)
 
@@ -129,7 +134,8 @@ def _per_link(
                     linestyle=style, linewidth=1.3, label=label)  # fmt: skip
         first = items[0][1]
         if angles:
-            draw_angle_band(ax, first.angle_threshold_rad)
+            if any(run.trigger_enabled for _, run in items):  # ε_β is a trigger threshold
+                draw_angle_band(ax, first.angle_threshold_rad)
             ax.set_ylabel(f"{link}\nbearing error (deg)")
         else:
             column = first.links.index(link)
@@ -158,7 +164,7 @@ def plot_distances_comparison(runs: Mapping[str, RunData], fig: Figure | None = 
 
 
 def plot_angles_comparison(runs: Mapping[str, RunData], fig: Figure | None = None) -> Figure:
-    """Per link, the bearing error (deg) in each run with ±ε_β.
+    """Per link, the bearing error (deg) in each run, with ±ε_β when a run is event-triggered.
 
     Returns
     -------
@@ -245,8 +251,16 @@ def plot_convergence(runs: Mapping[str, RunData], fig: Figure | None = None) -> 
     """
     items = _items(runs)
     uavs = items[0][1].uavs
-    fig = prepare_figure(fig, 3.3 * len(uavs) + 1.0, 4.0)
-    axes = fig.subplots(1, len(uavs), squeeze=False)[0]
+    if is_many(len(uavs)):
+        return _convergence_many(items, fig)
+    # A grid of at most four panels a row, so 8 UAVs do not make one 3000-pixel-wide strip.
+    columns = min(len(uavs), _CONVERGENCE_COLUMNS)
+    rows = -(-len(uavs) // columns)
+    fig = prepare_figure(fig, 3.0 * columns + 1.0, 2.6 * rows + 1.2)
+    grid = fig.subplots(rows, columns, squeeze=False)
+    axes = grid.ravel()[: len(uavs)]
+    for spare in grid.ravel()[len(uavs) :]:
+        spare.set_axis_off()
     for ax, uav in zip(axes, uavs, strict=True):
         drawn = False
         for k, (label, run) in enumerate(items):
@@ -266,8 +280,91 @@ def plot_convergence(runs: Mapping[str, RunData], fig: Figure | None = None) -> 
         ax.set_xlabel("iteration")
         ax.set_ylabel("best cost so far J (-)")
         ax.grid(True, alpha=0.3)
+    for ax in grid[:-1].ravel():  # x labels only on the bottom row of panels
+        if ax.axison and len(uavs) > columns:
+            ax.set_xlabel("")
+    for ax in grid[:, 1:].ravel():
+        ax.set_ylabel("")
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
         fig.legend(handles, labels, loc="outside lower center", ncols=len(labels))
     fig.suptitle(f"Optimizer convergence at step 0 — {_title(items)}")
     return fig
+
+
+def _convergence_many(items: list[tuple[str, RunData]], fig: Figure | None) -> Figure:
+    """Many UAVs: per run, median and envelope of the traces relative to their first value.
+
+    The UAVs' costs differ by orders of magnitude, so each trace is divided by its own value
+    at iteration 0: the figure shows how much of the cost each optimizer run removed.
+    """
+    fig = prepare_figure(fig, 8.0, 4.5)
+    ax = fig.add_subplot()
+    for k, (label, run) in enumerate(items):
+        names = [u for u in run.uavs if u in run.traces and run.traces[u].size]
+        if not names:
+            continue
+        traces = [run.traces[u] for u in names]
+        length = max(t.size for t in traces)
+        # A shorter trace (an early stop) keeps its last value.
+        table = np.stack([np.pad(t, (0, length - t.size), mode="edge") for t in traces], axis=1)
+        start = np.where(np.abs(table[0]) > 0, table[0], 1.0)
+        relative = table / start
+        colour, style = run_style(k)
+        name = label if label.lower() == run.algorithm.lower() else f"{label} ({run.algorithm})"
+        iterations = np.arange(length)
+        envelope = f"{name}: min–max of {len(traces)} UAVs"
+        ax.fill_between(iterations, relative.min(axis=1), relative.max(axis=1), color=colour,
+                        alpha=0.2, linewidth=0, label=envelope)  # fmt: skip
+        ax.plot(iterations, np.median(relative, axis=1), color=colour, linestyle=style,
+                linewidth=1.5, label=f"{name}: median")  # fmt: skip
+        if len(items) == 1:  # the UAVs whose solve improved least, named
+            for rank, column in enumerate(worst_columns(relative[-1])):
+                ax.plot(iterations, relative[:, column], linewidth=1.0,
+                        color=HIGHLIGHT_COLOURS[rank], label=names[column])  # fmt: skip
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("best cost so far / at iteration 0 (-)")
+    ax.grid(True, alpha=0.3)
+    legend_outside(ax)
+    ax.set_title(f"Optimizer convergence at step 0 — {_title(items)}")
+    return fig
+def plot_centre_error_spread(
+    groups: Mapping[str, Sequence[RunData]], ax: Axes | None = None
+) -> Figure:
+    """Centre tracking error over seeds: the median per step and the inter-quartile band.
+
+    ``groups``: label → the runs of that label, one per seed (same steps). The legend gives
+    the number of seeds and the median convergence time (never-converged seeds rank last).
+
+    Returns
+    -------
+    Figure
+    """
+    if not groups:
+        raise SwarmpcError("a spread figure needs at least one group of runs")
+    ax = new_axes(ax)
+    thresholds: set[float] = set()
+    longest = None
+    for k, (label, runs) in enumerate(groups.items()):
+        colour, style = run_style(k)
+        steps = min(r.steps for r in runs)
+        errors = np.maximum(np.stack([r.centre_error[:steps] for r in runs]), 1e-2)  # (K, T)
+        low, median, high = np.percentile(errors, [25, 50, 75], axis=0)
+        time = runs[0].time_s[:steps]
+        conv = [np.inf if r.convergence_time_s is None else r.convergence_time_s for r in runs]
+        mid = float(np.median(conv))
+        text = "not converged" if np.isinf(mid) else f"median convergence {mid:g} s"
+        ax.plot(time, median, color=colour, linestyle=style, linewidth=1.3,
+                label=f"{label}, {len(runs)} seeds ({text})")  # fmt: skip
+        ax.fill_between(time, low, high, color=colour, alpha=0.2, linewidth=0)
+        thresholds.update(r.tracking_threshold_m for r in runs)
+        longest = runs[0] if longest is None or runs[0].steps > longest.steps else longest
+    for threshold in sorted(thresholds):
+        ax.axhline(threshold, label=rf"$\varepsilon_p$ = {threshold:g} m", **THRESHOLD_STYLE)
+    ax.set_yscale("log")
+    ax.set_ylabel("centre tracking error (m)")
+    assert longest is not None
+    time_axis(ax, longest)
+    legend_outside(ax)
+    ax.set_title("Centre tracking error over seeds: median and inter-quartile band")
+    return figure_of(ax)

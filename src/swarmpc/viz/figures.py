@@ -4,7 +4,7 @@ Every ``plot_*`` function returns a :class:`matplotlib.figure.Figure` built with
 the caller owns it (a figure made here holds no global state and is freed with its last
 reference). Functions drawing a single panel accept ``ax``, multi-panel ones ``fig``.
 
-Single run (:mod:`swarmpc.viz.run`, :mod:`swarmpc.viz.triggers`):
+Single run (:mod:`swarmpc.viz.run`, :mod:`swarmpc.viz.tracks`, :mod:`swarmpc.viz.triggers`):
 :func:`plot_ground_tracks`, :func:`plot_centre_error`, :func:`plot_distances`,
 :func:`plot_angles`, :func:`plot_states`, :func:`plot_cost`, :func:`plot_zone_clearance`,
 :func:`plot_triggers`, :func:`plot_phase_solves`.
@@ -43,10 +43,10 @@ from swarmpc.viz.run import (
     plot_centre_error,
     plot_cost,
     plot_distances,
-    plot_ground_tracks,
     plot_states,
     plot_zone_clearance,
 )
+from swarmpc.viz.tracks import plot_ground_tracks
 from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
 __all__ = [
