@@ -154,7 +154,8 @@ INTRO = (
     "Written by `python benchmarks/bench_network.py --part PART --write` (each part replaces its"
     " own subsection; `benchmarks/run.py` does not run it). Networked: `swarmpc run --transport"
     " zenoh` in the same process as a library call (`swarmpc.sim.world.run_networked`), one agent"
-    " process per UAV on loopback, each on one kernel thread; in-process: `swarmpc.sim.loop.simulate`."
+    " process per UAV on loopback, each on one kernel thread; in-process:"
+    " `swarmpc.sim.loop.simulate`."
     " s/step is the median time between steps after the first; start-up is the rest of the wall"
     " time (agent processes importing, compiling and handshaking)."
 )

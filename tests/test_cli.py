@@ -2,7 +2,7 @@
 
 ``swarmpc.cli.main([...])`` returns the exit code and writes messages to stderr: 0 success,
 1 internal error (one short line; the traceback only with ``--debug``), 2 input error (one to
-three lines naming the field), 130 interrupted (see ``test_interrupt.py``).
+three lines naming the field), 130 interrupted, 143 terminated (see ``test_interrupt.py``).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import tomli_w
 import swarmpc
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
-from swarmpc.io.write import TRAJECTORY_COLUMNS
+from swarmpc.io.write import TRAJECTORY_COLUMNS, write_marker
 from swarmpc.sim import loop as sim
 
 SEED_NAME = "example1-circle-cgwo-v1"
@@ -217,6 +217,7 @@ def test_force_replaces_an_existing_output_folder(
     out = tmp_path / "out"
     out.mkdir()
     (out / "old.txt").write_text("old")
+    write_marker(out, "run")  # --force replaces only a folder swarmpc wrote (issue 16)
     code, _, _ = cli(capsys, "-q", "run", SEED_NAME, "--out", out, "--set", "simulation.steps=3",
                      "--no-figures", "--force")  # fmt: skip
     assert code == 0
@@ -257,7 +258,8 @@ def test_short_run_writes_the_spec_files(
     with (out / "trajectory.csv").open(newline="") as handle:
         rows = list(csv.reader(handle))
     assert rows[0] == TRAJECTORY_COLUMNS
-    assert len(rows) == 1 + 5 * 3
+    assert len(rows) == 1 + (5 + 1) * 3  # steps 0..4 and the final state (step 5)
+    assert all(row[0] == "5" and row[7:] == [""] * 7 for row in rows[-3:])
     assert {row[2] for row in rows[1:]} == {"uav1", "uav2", "uav3"}
     with (out / "reference.csv").open(newline="") as handle:
         reference = list(csv.reader(handle))
@@ -447,7 +449,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
     assert _without_timing(again / "trajectory.csv") == _without_timing(moved / "trajectory.csv")
 
     # ... and `swarmpc plot` draws its figures from it.
-    pytest.importorskip("swarmpc.viz.figures", reason="swarmpc.viz.figures is not importable yet")
     code, stdout, err = cli(capsys, "plot", moved)
     assert code == 0, err
     figures = sorted(p.name for p in (moved / "figures").glob("*.png"))
@@ -458,7 +459,6 @@ def test_a_run_folder_is_self_describing_and_replots_from_itself_alone(
 def test_reproduce_keeps_an_existing_report_folder_without_force(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    pytest.importorskip("swarmpc.report.reproduce", reason="swarmpc.report.reproduce is not written yet")
     out = tmp_path / "report"
     out.mkdir()
     (out / "precious.txt").write_text("keep me")

@@ -180,17 +180,21 @@ def test_report_from_run_figures(tmp_path: Path) -> None:
 
 
 def test_solves_table_reports_new_plan_messages_when_counted():
+    from types import SimpleNamespace as Record
+
     from swarmpc.report.sections import _solves_table
 
-    def summary(solves, new_plans):
-        return {
-            "uavs": ["uav1"],
-            "solves": {"uav1": {"total": solves, "without_triggering": 40}},
-            "network": {"per_uav": {"uav1": {"new_plans": new_plans}}},
-        }
+    def summary(solves, new_plans, network=True):
+        # Only the fields the table reads, as attributes like the typed Summary's.
+        net = Record(per_uav={"uav1": Record(new_plans=new_plans)}) if network else None
+        return Record(
+            uavs=["uav1"],
+            solves={"uav1": Record(total=solves, without_triggering=40)},
+            network=net,
+        )
 
     s = {"trig": summary(12, 13), "untrig": summary(40, 40)}
     table = _solves_table("t", s, [("A", "trig", "untrig")])
     assert table.rows[0][5:] == (13, 40, "32%")
-    old = {"trig": {k: v for k, v in summary(12, 13).items() if k != "network"}}
+    old = {"trig": summary(12, 13, network=False)}
     assert _solves_table("t", old, [("A", "trig", "none")]).rows[0][5:] == ("—", 40, "—")

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import os
 import re
+import stat
 import tomllib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -26,6 +28,7 @@ from typing import Any
 
 import tomli_w
 
+from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.schema import (
     INTEGRATORS,
     MISSING,
@@ -37,11 +40,13 @@ from swarmpc.config.schema import (
     FormationConfig,
     LimitsConfig,
     LineReferenceConfig,
+    MetricsConfig,
     MPCConfig,
     NetworkConfig,
     NoFlyZoneConfig,
     PhaseConfig,
     ReferenceConfig,
+    SafetyConfig,
     Scenario,
     SimulationConfig,
     SolverConfig,
@@ -67,10 +72,12 @@ __all__ = [
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "MetricsConfig",
     "NetworkConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -96,7 +103,8 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "network",
+    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
+    "metrics", "network",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -198,22 +206,26 @@ def _parse(data: Any) -> Scenario:
     uavs = _build_list(UAVConfig, top.get("uav", MISSING), "uav")
     if not uavs:
         raise ScenarioError("uav", [], "at least one [[uav]] entry")
-    formation_table = dict(check_table(top.get("formation", MISSING), "formation"))
+    names = [u.name for u in uavs]
+    formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())
+    communication, links_note = expand_communication(
+        top.get("communication", MISSING), names, offsets
+    )
     mpc = _build(MPCConfig, top.get("mpc", {}), "mpc")
     notes = top.get("notes", [])
     if not isinstance(notes, list | tuple):
         raise ScenarioError("notes", notes, "a list of strings")
+    # A re-read resolved file already carries these notes; add each once.
+    notes = [*notes, *(n for n in (formation_note, links_note) if n and n not in notes)]
     return Scenario(
         name=top.get("name", MISSING),
         description=top.get("description", ""),
         simulation=simulation,
         limits=_build(LimitsConfig, top.get("limits", {}), "limits"),
         uavs=uavs,
-        communication=_build(
-            CommunicationConfig, top.get("communication", MISSING), "communication"
-        ),
+        communication=_build(CommunicationConfig, communication, "communication"),
         reference=_build_reference(top.get("reference", MISSING)),
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
@@ -225,7 +237,9 @@ def _parse(data: Any) -> Scenario:
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
         network=_build_network(top.get("network", {})),
+        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         notes=tuple(notes),
+        metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
     )
 
 
@@ -256,13 +270,41 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<scenario>") -> Scena
         raise
 
 
+MAX_SCENARIO_BYTES = 1_000_000
+"""A scenario file larger than this is refused (a real one is a few kB)."""
+
+
+def _read_bounded(path: Path) -> bytes:
+    """The bytes of the regular file ``path``, at most :data:`MAX_SCENARIO_BYTES`.
+
+    Opened without blocking, so a FIFO does not hang; ``/dev/zero`` and other non-regular
+    files are refused before anything is read.
+    """
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            kind = "a folder" if stat.S_ISDIR(os.fstat(fd).st_mode) else "not a regular file"
+            raise ScenarioError("scenario", str(path), f"a readable file (it is {kind})")
+        os.set_blocking(fd, True)
+        with os.fdopen(fd, "rb", closefd=False) as handle:
+            raw = handle.read(MAX_SCENARIO_BYTES + 1)
+    finally:
+        os.close(fd)
+    if len(raw) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            "scenario", str(path), f"a TOML file of at most {MAX_SCENARIO_BYTES:,} bytes"
+        )
+    return raw
+
+
 def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> Scenario:
     """Read, override and validate a scenario TOML file.
 
     Parameters
     ----------
     path
-        The ``.toml`` file.
+        The ``.toml`` file, or the name of a shipped scenario (``"example1-circle-cgwo-v1"``,
+        see ``swarmpc scenarios``), as the CLI accepts. An existing file wins over a name.
     overrides
         ``KEY=VALUE`` strings applied before validation, see :func:`apply_overrides`.
 
@@ -274,11 +316,17 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
     Raises
     ------
     ScenarioError
-        If the file is missing, not UTF-8 or not TOML (naming the file and line), or invalid.
+        If the file is missing, not a regular file (a folder, a FIFO, a device), larger than
+        :data:`MAX_SCENARIO_BYTES`, not UTF-8 or not TOML (naming the file and line), or
+        invalid.
     """
     path = Path(path)
+    if not path.exists() and len(path.parts) == 1:
+        from swarmpc.config.catalog import shipped_scenarios
+
+        path = shipped_scenarios().get(path.name.removesuffix(".toml"), path)
     try:
-        raw = path.read_bytes()
+        raw = _read_bounded(path)
     except FileNotFoundError:
         raise ScenarioError("scenario", str(path), "an existing TOML file") from None
     except OSError as error:
@@ -346,6 +394,8 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         network = _plain(s.network)
         network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
         data["network"] = {k: v for k, v in network.items() if v is not None and v != []}
+    data["metrics"] = _plain(s.metrics)
+    data["safety"] = _plain(s.safety)
     return data
 
 

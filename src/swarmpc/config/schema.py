@@ -33,10 +33,12 @@ __all__ = [
     "LimitsConfig",
     "LineReferenceConfig",
     "MPCConfig",
+    "MetricsConfig",
     "NetworkConfig",
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -53,6 +55,7 @@ __all__ = [
     "check_str",
     "check_table",
     "check_table_list",
+    "check_uav_name",
     "listing",
     "registry",
     "to_tuples",
@@ -74,7 +77,23 @@ MAX_NAME_LENGTH = 64
 # overflow long before anything physical (1e9 m is 2.6 times the distance to the Moon).
 MAX_COORDINATE_M = 1.0e9
 MAX_DT_S = 3600.0
-MAX_STEPS = 10**9
+MIN_DT_S = 1e-6
+# Bounds that keep a run finite in time (issue 16): beyond them a run is effectively endless
+# or its arrays exceed numpy's limits. MAX_TIME_S bounds phase start times.
+MAX_STEPS = 10**7
+MAX_HORIZON = 1000
+MAX_POPULATION = 10_000
+MAX_ITERATIONS = 100_000
+MAX_TIME_S = MAX_DT_S * MAX_STEPS
+# Cost weights and scales within these keep every solved cost finite: with coordinates within
+# 1e9 m the largest term is far below 1e100 (no inf, no division by zero; issue 16).
+MAX_WEIGHT = 1.0e6
+MIN_SCALE_M, MAX_SCALE_M = 1.0e-3, 1.0e9
+MIN_SCALE_RAD, MAX_SCALE_RAD = 1.0e-6, 10.0
+# A UAV name appears in CSV cells and in link names "a-b": no "-" (links would be ambiguous:
+# "a-b"+"c" and "a"+"b-c"), and no leading = + @ (a spreadsheet would run it as a formula).
+UAV_NAME_FORBIDDEN = "-"
+UAV_NAME_FORBIDDEN_START = "=+@"
 MAX_LIMIT = {"accel_mps2": 1.0e4, "yaw_rate_radps": 1.0e2, "speed_mps": 1.0e5}
 
 
@@ -169,6 +188,17 @@ def check_name(field: str, value: Any, *, max_length: int = MAX_NAME_LENGTH) -> 
     ):
         raise ScenarioError(field, value, expected)
     return value
+
+
+def check_uav_name(field: str, value: Any) -> str:
+    """Check a UAV name: :func:`check_name`, without ``-`` and not starting with ``= + @``."""
+    name = check_name(field, value)
+    if UAV_NAME_FORBIDDEN in name or name[0] in UAV_NAME_FORBIDDEN_START:
+        raise ScenarioError(
+            field, value, "a name without '-' (it joins link names) that does not start "
+            "with =, + or @ (spreadsheet formulas)"
+        )  # fmt: skip
+    return name
 
 
 def check_choice(field: str, value: Any, choices: Collection[str]) -> str:
@@ -279,8 +309,8 @@ def _float(
     return functools.partial(check_float, gt=gt, ge=ge, lt=lt, le=le)
 
 
-def _int(*, ge: int | None = None) -> Check:
-    return functools.partial(check_int, ge=ge)
+def _int(*, ge: int | None = None, le: int | None = None) -> Check:
+    return functools.partial(check_int, ge=ge, le=le)
 
 
 _set = object.__setattr__  # frozen configs normalise their own fields in __post_init__
@@ -320,6 +350,8 @@ class SimulationConfig(_Table):
     seed: int = 0
 
     def _validate(self) -> None:
+        if self.dt_s < MIN_DT_S:  # phase times / dt_s must stay finite
+            raise ScenarioError("simulation.dt_s", self.dt_s, f"at least {MIN_DT_S:g} s")
         if self.steps > MAX_STEPS:
             raise ScenarioError("simulation.steps", self.steps, f"at most {MAX_STEPS:,} steps")
 
@@ -356,7 +388,7 @@ class UAVConfig(_Table):
 
     _where = "uav"
     _checks = _checked(
-        name=check_name,
+        name=check_uav_name,
         position_m=check_position,
         heading_deg=check_float,
         speed_mps=_float(ge=0),
@@ -493,14 +525,18 @@ class FormationConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CostConfig(_Table):
-    """``[cost]``: weights w_1..w_4, w_u, w_r, γ (≥ 0) and scales s_d (m), s_β (rad), s_p (m)."""
+    """``[cost]``: weights w_1..w_4, w_u, w_r, γ, slot (≥ 0); scales s_d (m), s_β (rad), s_p (m)."""
 
     _where = "cost"
     _checks = _checked(
         **dict.fromkeys(
-            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal"), _float(ge=0)
+            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal", "slot"),
+            _float(ge=0, le=MAX_WEIGHT),
         ),
-        **dict.fromkeys(("distance_scale_m", "angle_scale_rad", "tracking_scale_m"), _float(gt=0)),
+        **dict.fromkeys(
+            ("distance_scale_m", "tracking_scale_m"), _float(ge=MIN_SCALE_M, le=MAX_SCALE_M)
+        ),
+        angle_scale_rad=_float(ge=MIN_SCALE_RAD, le=MAX_SCALE_RAD),
     )
     distance: float = 1.0
     angle: float = 1.0
@@ -509,6 +545,7 @@ class CostConfig(_Table):
     effort: float = 0.0
     rate: float = 0.0
     terminal: float = 5.0
+    slot: float = 0.0
     distance_scale_m: float = 100.0
     angle_scale_rad: float = 0.1
     tracking_scale_m: float = 100.0
@@ -539,17 +576,29 @@ class MPCConfig(_Table):
     """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator`` and the cost
     ``kernel`` (``"auto"``: the compiled kernel when numba is installed and the integrator is
     Euler, else numpy; ``"numpy"``; ``"numba"``). Both kernels compute the same cost to 1e-12;
-    the resolved choice is recorded in ``summary.json``."""
+    the resolved choice is recorded in ``summary.json``. ``block_steps``: each decision is held
+    for that many steps (move blocking; 1 is the paper's problem)."""
 
     _where = "mpc"
     _checks = _checked(
-        horizon=_int(ge=1),
+        horizon=_int(ge=1, le=MAX_HORIZON),
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
         kernel=functools.partial(check_choice, choices=KERNELS),
+        block_steps=_int(ge=1),
     )
     horizon: int = 10
     integrator: str = "euler"
     kernel: str = "auto"
+    block_steps: int = 1
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SafetyConfig(_Table):
+    """``[safety]``: ``min_separation_m``, the distance (m) no two UAVs should come closer than."""
+
+    _where = "safety"
+    _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
+    min_separation_m: float = 100.0
 
 
 def registry() -> Any:
@@ -577,7 +626,11 @@ class SolverConfig(_Table):
     """
 
     _where = "solver"
-    _checks = _checked(population=_int(ge=4), iterations=_int(ge=1), warm_start=check_bool)
+    _checks = _checked(
+        population=_int(ge=4, le=MAX_POPULATION),
+        iterations=_int(ge=1, le=MAX_ITERATIONS),
+        warm_start=check_bool,
+    )
     algorithm: str = "cgwo"
     population: int = 30
     iterations: int = 30
@@ -651,11 +704,25 @@ class TriggerConfig(_Table):
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
+class MetricsConfig(_Table):
+    """``[metrics]``: how the summary judges a run (never changes the control).
+
+    ``convergence_m``: the centre error (m) below which the formation counts as converged;
+    the convergence time is the time after which the error stays at or below it. Independent
+    of the trigger thresholds; the default 6 m is the paper's ε_p.
+    """
+
+    _where = "metrics"
+    _checks = _checked(convergence_m=_float(gt=0))
+    convergence_m: float = 6.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
 class PhaseConfig(_Table):
     """One ``[[phase]]``: a ``name`` and the time ``start_s`` (s) it starts at."""
 
     _where = "phase"
-    _checks = _checked(name=check_name, start_s=_float(ge=0))
+    _checks = _checked(name=check_name, start_s=_float(ge=0, le=MAX_TIME_S))
     name: str
     start_s: float
 
@@ -749,7 +816,9 @@ class Scenario(_Table):
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
     network: NetworkConfig = field(default_factory=NetworkConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     notes: tuple[str, ...] = ()
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
     def _validate(self) -> None:
         for name in ("uavs", "no_fly_zones", "phases", "notes"):
@@ -804,7 +873,9 @@ _PARTS: dict[str, type | tuple[type]] = {
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
     "network": NetworkConfig,
+    "safety": SafetyConfig,
     "notes": (str,),
+    "metrics": MetricsConfig,
 }
 
 
@@ -836,8 +907,9 @@ def _components(names: Sequence[str], links: Iterable[tuple[str, str]]) -> list[
 def _check_across(s: Scenario) -> None:
     """Check what no single table can: names that must match, limits, zones, horizon, phases."""
     names = [u.name for u in s.uavs]
-    if not names:
-        raise ScenarioError("uav", [], "at least one [[uav]] entry")
+    if len(names) < 2:
+        # One UAV has no formation to keep; the formation terms and link files assume one.
+        raise ScenarioError("uav", names, "at least two [[uav]] entries (a formation)")
     first: dict[str, int] = {}
     low, high = s.limits.speed_mps
     for i, uav in enumerate(s.uavs):

@@ -1,6 +1,7 @@
 """Compiled cost kernel: the Euler rollout and every term of J_i fused in one loop (numba).
 
-The numpy path (:mod:`swarmpc.cost.terms`, :meth:`swarmpc.core.model.UAVModel.rollout_positions`) is the
+The numpy path (:mod:`swarmpc.cost.terms`, :meth:`swarmpc.core.model.UAVModel.rollout_positions`)
+is the
 reference; this kernel computes the same cost to 1e-12 (tested) about twice as fast on the
 batched problems of a closed-loop step, because it makes no temporary arrays. It is used when
 ``mpc.kernel`` is ``"numba"``, or ``"auto"`` with numba installed and the Euler integrator.

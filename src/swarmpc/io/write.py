@@ -3,14 +3,20 @@
 The folder is assembled under a temporary name beside the target and renamed into place at
 the end, so a reader sees either a complete folder or none. Every file is the same function of
 the run: ``scenario.toml``, ``trajectory.csv``, ``reference.csv``, ``centre.csv``,
-``links.csv``, ``traces.csv``, ``summary.json`` and, optionally, ``figures/``.
+``links.csv``, ``traces.csv``, ``summary.json``, the marker ``.swarmpc-output`` and,
+optionally, ``figures/``.
+
+``--force`` replaces only a folder that carries the marker (:func:`is_swarmpc_output`), and
+the commit never replaces a folder that appeared meanwhile (:func:`check_target`,
+:mod:`swarmpc.io.noreplace`). A run whose folder cannot be written is saved elsewhere and the
+error says where (:func:`write_run`).
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
-import json
 import logging
 import os
 import secrets
@@ -23,13 +29,26 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from swarmpc import __version__
+from swarmpc import __version__, interrupts
 from swarmpc.config.load import dump_scenario
 from swarmpc.errors import SwarmpcError
-from swarmpc.io.metrics import Series, compute_series, summarise
+from swarmpc.io.folders import MARKER, OUTPUT_KINDS, check_target, is_swarmpc_output, write_marker
+from swarmpc.io.metrics import RunArrays, Series, compute_series, summarise
+from swarmpc.io.noreplace import rename_noreplace
+from swarmpc.io.summary import Summary, network_from_dict
 from swarmpc.sim.loop import SimulationLog
 
-__all__ = ["TRAJECTORY_COLUMNS", "atomic_folder", "run_summary", "write_run"]
+__all__ = [
+    "MARKER",
+    "OUTPUT_KINDS",
+    "TRAJECTORY_COLUMNS",
+    "atomic_folder",
+    "check_target",
+    "is_swarmpc_output",
+    "run_summary",
+    "write_marker",
+    "write_run",
+]
 
 log = logging.getLogger(__name__)
 
@@ -62,27 +81,24 @@ def series_of(log_: SimulationLog) -> Series:
     )
 
 
-def run_summary(log_: SimulationLog, series: Series | None = None) -> dict[str, object]:
+def run_summary(log_: SimulationLog, series: Series | None = None) -> Summary:
     """The summary metrics of a run (the content of ``summary.json``)."""
-    series = series or series_of(log_)
-    summary = summarise(
-        log_.scenario,
-        log_.names,
-        log_.states,
-        log_.controls,
-        log_.solved,
-        log_.triggers,
-        log_.evaluations,
-        log_.solve_time_s,
-        series,
-        log_.wall_time_s,
-        __version__,
+    run = RunArrays(
+        names=log_.names,
+        states=log_.states,
+        controls=log_.controls,
+        solved=log_.solved,
+        triggers=log_.triggers,
+        evaluations=log_.evaluations,
+        solve_time_s=log_.solve_time_s,
+        wall_time_s=log_.wall_time_s,
+        kernel=log_.kernel,
+        kernel_threads=log_.kernel_threads,
     )
-    summary["kernel"] = log_.kernel
-    summary["kernel_threads"] = log_.kernel_threads
-    if log_.network is not None:
-        summary["network"] = log_.network
-    return summary
+    summary = summarise(log_.scenario, run, series or series_of(log_), __version__)
+    if log_.network is None:
+        return summary
+    return dataclasses.replace(summary, network=network_from_dict(log_.network))
 
 
 def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
@@ -119,6 +135,11 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),
             ]
+    # The final state (after the last input): step T, inputs and solve columns empty.
+    t = log_.steps
+    for k, name in enumerate(log_.names):
+        z = log_.states[t, k]
+        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), "", "", "", "", "", "", ""]
 
 
 def run_files(log_: SimulationLog) -> dict[str, str]:
@@ -187,7 +208,7 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
         for i, v in enumerate(log_.traces[name])
     ]
     traces = _csv(trace_rows, ["step", "uav", "iteration", "best_cost"])
-    summary = json.dumps(run_summary(log_, series), indent=2, allow_nan=False) + "\n"
+    summary = run_summary(log_, series).to_json()
     return {
         "scenario.toml": dump_scenario(log_.scenario),
         "trajectory.csv": _csv(_trajectory_rows(log_), TRAJECTORY_COLUMNS),
@@ -243,25 +264,34 @@ def _make_temp_folder(target: Path) -> Path:
 
 
 @contextmanager
-def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
+def atomic_folder(
+    target: Path, force: bool = False, kind: str | None = None
+) -> Iterator[Path]:
     """Yield a temporary folder that replaces ``target`` when the block succeeds.
 
     If the block raises (or is interrupted: KeyboardInterrupt, or SIGTERM turned into one by
     the CLI), the temporary folder is removed and ``target`` is left as it was. An existing
-    ``target`` is an error unless ``force`` is true; with ``force`` the old folder is moved
-    aside, the new one renamed into place and only then the old one deleted, so at every
-    moment ``target`` is either the old complete folder or the new complete one. Signals are
-    deferred during that commit and during clean-up.
+    ``target`` is an error unless ``force`` is true, and even then only a folder swarmpc wrote
+    is replaced (:func:`check_target`): the old folder is moved aside, the new one renamed
+    into place and only then the old one deleted, so at every moment ``target`` is either the
+    old complete folder or the new complete one. The final rename never replaces anything
+    (:func:`swarmpc.io.noreplace.rename_noreplace`): a ``target`` that appeared while the block
+    ran is kept and the commit fails. Signals are deferred during the commit and clean-up.
+
+    Parameters
+    ----------
+    kind
+        If given, :func:`write_marker` marks the new folder with it.
 
     Raises
     ------
     SwarmpcError
-        If ``target`` exists and ``force`` is false, or its parent folder cannot be written.
+        If ``target`` may not be written (see :func:`check_target`), or appeared meanwhile.
     """
     target = Path(target)
-    if target.exists() and not force:
-        raise SwarmpcError(f"output folder {target} exists; pass --force to replace it")
+    check_target(target, force)
     tmp: Path | None = None
+    committed = False
     try:
         # Created with signals deferred, so that once the folder exists `tmp` names it and
         # the clean-up below sees it (a signal right after mkdir would otherwise leak it).
@@ -269,35 +299,56 @@ def atomic_folder(target: Path, force: bool = False) -> Iterator[Path]:
             try:
                 target.parent.mkdir(parents=True, exist_ok=True)
                 tmp = _make_temp_folder(target)
+                if kind is not None:
+                    write_marker(tmp, kind)
             except OSError as error:
                 reason = error.strerror or type(error).__name__
                 raise SwarmpcError(f"cannot create output folder {target}: {reason}") from None
         yield tmp
         with _deferred_signals():
-            _commit(tmp, target)
-    except BaseException:
-        if tmp is not None:
+            _commit(tmp, target, force)
+            committed = True
+    except BaseException as error:
+        if committed and isinstance(error, KeyboardInterrupt):
+            # The signal was deferred until the folder was complete: say so.
+            error.swarmpc_kept = target  # type: ignore[attr-defined]
+        if tmp is not None and not committed:
             with _deferred_signals():
                 shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
-def _commit(tmp: Path, target: Path) -> None:
-    """Rename ``tmp`` to ``target``, replacing an existing ``target`` (kept if this fails)."""
-    if not (target.exists() or target.is_symlink()):
-        os.replace(tmp, target)
+def _commit(tmp: Path, target: Path, force: bool = False) -> None:
+    """Rename ``tmp`` to ``target``; replace an existing ``target`` only with ``force``.
+
+    The last rename never replaces: if another process created ``target`` meanwhile, it is
+    kept and :class:`SwarmpcError` is raised (``tmp`` is left for the caller to remove).
+    """
+    appeared = SwarmpcError(
+        f"output folder {target} was created by another process while this one was being "
+        "written; it was left as it is"
+    )
+    if not (force and os.path.lexists(target)):
+        try:
+            rename_noreplace(tmp, target)
+        except FileExistsError:
+            raise appeared from None
         return
+    check_target(target, force=True)  # still a folder swarmpc wrote
     trash = target.parent / f".{target.name}.old-{secrets.token_hex(4)}"
     os.replace(target, trash)
     try:
-        os.replace(tmp, target)
+        rename_noreplace(tmp, target)
+    except FileExistsError:
+        # Another process took the name between the two renames: keep both folders.
+        raise SwarmpcError(
+            f"output folder {target} was created by another process while it was being "
+            f"replaced; the previous folder is kept as {trash}"
+        ) from None
     except BaseException:
         os.replace(trash, target)
         raise
-    if trash.is_dir() and not trash.is_symlink():
-        shutil.rmtree(trash, ignore_errors=True)
-    else:
-        trash.unlink(missing_ok=True)
+    shutil.rmtree(trash, ignore_errors=True)
 
 
 def write_run(
@@ -310,20 +361,50 @@ def write_run(
     """Write the run folder ``out`` atomically and return its path.
 
     ``figure_writer(folder)`` draws the figures into ``folder/figures``; by default
-    :func:`swarmpc.viz.figures.save_run_figures` is used when ``figures`` is true.
+    :func:`swarmpc.viz.figures.save_run_figures` is used when ``figures`` is true. Between files
+    :func:`swarmpc.interrupts.check` is called, so a recorded signal stops the writing there.
+
+    Raises
+    ------
+    SwarmpcError
+        If the folder cannot be written (it must not exist unless ``force``, see
+        :func:`check_target`). The finished simulation is not lost: it is saved to a rescue
+        folder beside ``out`` (or in the system's temporary folder) and the message says
+        where. Any other exception gets the same rescue and a note naming the folder.
     """
     out = Path(out)
-    files = run_files(log_)
-    with atomic_folder(out, force=force) as tmp:
-        for name, text in files.items():
-            (tmp / name).write_text(text, encoding="utf-8")
-        if figures:
-            if figure_writer is None:
-                from swarmpc.io.read import RunData
-                from swarmpc.viz.figures import save_run_figures
+    files: dict[str, str] | None = None
+    try:
+        files = run_files(log_)
+        with atomic_folder(out, force=force, kind="run") as tmp:
+            for name, text in files.items():
+                interrupts.check()
+                (tmp / name).write_text(text, encoding="utf-8")
+            interrupts.check()
+            if figures:
+                if figure_writer is None:
+                    from swarmpc.io.read import RunData
+                    from swarmpc.viz.figures import save_run_figures
 
-                save_run_figures(RunData.load(tmp), tmp)
-            else:
-                figure_writer(tmp)
+                    save_run_figures(RunData.load(tmp), tmp)
+                else:
+                    figure_writer(tmp)
+            interrupts.check()
+    except Exception as error:
+        from swarmpc.io.rescue import save_rescue
+
+        rescue = save_rescue(log_, files, out)
+        where = (
+            f"the finished simulation was saved to {rescue[0]}"
+            if rescue[0] is not None
+            else f"the finished simulation could not be saved anywhere ({rescue[1]})"
+        )
+        if isinstance(error, OSError):
+            reason = error.strerror or str(error)
+            raise SwarmpcError(f"cannot write {out}: {reason}; {where}") from error
+        if isinstance(error, SwarmpcError):
+            raise SwarmpcError(f"{error}; {where}") from error
+        error.add_note(where)
+        raise
     log.info("wrote %s", out)
     return out

@@ -1,4 +1,4 @@
-"""Turn a validated :class:`~swarmpc.config.load.Scenario` into model, reference, agents and solver."""
+"""Turn a validated :class:`~swarmpc.config.load.Scenario` into model, reference, agents, solver."""
 
 from __future__ import annotations
 

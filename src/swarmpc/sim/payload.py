@@ -141,7 +141,8 @@ def decode(data: bytes, kind: str, ctx: WireContext) -> dict[str, Any]:
     """Check and parse a payload of ``kind``; raises :class:`PayloadError`.
 
     Returns the JSON object with arrays as numpy arrays (``state``, ``applied``, ``control``,
-    ``plan``, ``trace``) and plan messages as :class:`~swarmpc.control.messages.PlanMessage` objects.
+    ``plan``, ``trace``) and plan messages as
+    :class:`~swarmpc.control.messages.PlanMessage` objects.
     """
     if len(data) > MAX_PAYLOAD_BYTES:
         raise _fail("oversized", f"{len(data)} bytes")

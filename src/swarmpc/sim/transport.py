@@ -1,12 +1,12 @@
 """How the agents of one step are reached: the transport interface and the in-process transport.
 
-The simulator loop (:func:`swarmpc.sim.loop.simulate`) owns the plant, the clock and the log. Per step
-it hands the measured states to a :class:`Transport` and gets back what every UAV applies and
+The simulator loop (:func:`swarmpc.sim.loop.simulate`) owns the plant, the clock and the log. Per
+step it hands the measured states to a :class:`Transport` and gets back what every UAV applies and
 the solve records (:class:`StepResult`). Phases 1-5 of the step contract (measure, exchange,
 trigger, solve, apply) happen behind the transport:
 
-* :class:`InProcessTransport` (the default) keeps every :class:`~swarmpc.control.agent.Agent` in this
-  process, exchanges messages synchronously and solves the solving agents in one batched
+* :class:`InProcessTransport` (the default) keeps every :class:`~swarmpc.control.agent.Agent` in
+  this process, exchanges messages synchronously and solves the solving agents in one batched
   optimizer run. It counts the messages (and their encoded bytes) that the networked transport
   would send, and applies the seeded message loss and agent crashes of ``[network]``.
 * :class:`~swarmpc.sim.zenoh_transport.ZenohTransport` talks to one agent process per UAV.

@@ -1,13 +1,12 @@
 """The world process of a networked run (``swarmpc run --transport zenoh``, SPEC section 11).
 
 The world owns the plant, the clock and the log: it runs the usual simulator loop
-(:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`, starts
-one agent process per UAV (``python -m swarmpc agent``) that connects to the world's endpoint,
-kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on its
-own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
-Ctrl-C or SIGTERM — every agent it started is stopped (SIGTERM, then SIGKILL after a grace
-period) and its session closed before it returns, so no process or port is left behind.
-"""
+(:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`,
+starts one agent process per UAV (``python -m swarmpc agent``) that connects to the world's
+endpoint, kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on
+its own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
+Ctrl-C or SIGTERM — every agent it started is stopped (SIGTERM, then SIGKILL after a grace period)
+and its session closed before it returns, so no process or port is left behind."""
 
 from __future__ import annotations
 

@@ -7,7 +7,8 @@ agents exchange plan messages directly and no router is needed.
 
 Key expressions, all under ``swarmpc/<run>/``: ``state/<uav>`` (world → agent), ``plan/<uav>``
 (agent → its neighbours), ``control/<uav>`` (agent → world), ``hello/<uav|world>`` and
-``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads: :mod:`swarmpc.sim.payload`.
+``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads:
+:mod:`swarmpc.sim.payload`.
 """
 
 from __future__ import annotations
@@ -263,14 +264,13 @@ class ZenohTransport(Transport):
             c = counters[name]
             for field_name in vars(c):
                 setattr(c, field_name, getattr(c, field_name) + int(values.get(field_name, 0)))
-        world = {
-            **self.world,
-            "dropped": self.dropped.total,
+        world = {**self.world, "dropped": self.dropped.total}
+        extra = {
+            "world": world,
             "dropped_by_reason": dict(self.dropped.reasons),
+            "events": list(self.events),
         }
-        return network_summary(
-            self.name, counters, self.late_count, {"world": world, "events": list(self.events)}
-        )
+        return network_summary(self.name, counters, self.late_count, extra)
 
     def close(self) -> None:
         try:

@@ -4,7 +4,7 @@ Every ``plot_*`` function returns a :class:`matplotlib.figure.Figure` built with
 the caller owns it (a figure made here holds no global state and is freed with its last
 reference). Functions drawing a single panel accept ``ax``, multi-panel ones ``fig``.
 
-Single run (:mod:`swarmpc.viz.run`, :mod:`swarmpc.viz.triggers`):
+Single run (:mod:`swarmpc.viz.run`, :mod:`swarmpc.viz.tracks`, :mod:`swarmpc.viz.triggers`):
 :func:`plot_ground_tracks`, :func:`plot_centre_error`, :func:`plot_distances`,
 :func:`plot_angles`, :func:`plot_states`, :func:`plot_cost`, :func:`plot_zone_clearance`,
 :func:`plot_triggers`, :func:`plot_phase_solves`.
@@ -26,6 +26,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from swarmpc import interrupts
 from swarmpc.io.read import RunData
 from swarmpc.viz.common import save_figure
 from swarmpc.viz.compare import (
@@ -42,10 +43,10 @@ from swarmpc.viz.run import (
     plot_centre_error,
     plot_cost,
     plot_distances,
-    plot_ground_tracks,
     plot_states,
     plot_zone_clearance,
 )
+from swarmpc.viz.tracks import plot_ground_tracks
 from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
 __all__ = [
@@ -126,6 +127,7 @@ def save_run_figures(run: RunData, folder: str | Path | None = None, dpi: int = 
     target = Path(folder if folder is not None else run.folder) / "figures"
     written = []
     for name, make in _figure_makers(run).items():
+        interrupts.check()  # a recorded Ctrl-C/SIGTERM stops between figures (issue 16)
         fig = make(run)
         written.append(save_figure(fig, target / f"{name}.png", dpi=dpi))
         fig.clear()
