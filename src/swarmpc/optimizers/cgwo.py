@@ -45,7 +45,7 @@ from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled
 from swarmpc.optimizers.batch import BatchProgress, WarmStarts, Workspace, draw, scratch
-from swarmpc.optimizers.box import Bounds, Boxes, readonly
+from swarmpc.optimizers.box import Bounds, Boxes, clip_into, readonly
 from swarmpc.optimizers.cgwo_state import CGWOBatch, CGWOParams, CGWOState
 from swarmpc.optimizers.cgwo_steps import (
     LOCAL_RADIUS_END,
@@ -58,6 +58,7 @@ from swarmpc.optimizers.cgwo_steps import (
     leader_weights,
     local_radius,
     odd_ranks,
+    select_pack,
 )
 from swarmpc.optimizers.chaos import (
     avoid_table,
@@ -182,6 +183,8 @@ class CGWO(PopulationOptimizer[CGWOParams]):
                 x,
                 f,
                 None if draws is None else draws[0],
+                state.positions,
+                state.costs,
                 state.personal_best,
                 state.personal_best_costs,
                 state.leaders,
@@ -225,7 +228,8 @@ class CGWO(PopulationOptimizer[CGWOParams]):
     def tell_many(self, state: CGWOBatch, candidates: np.ndarray, costs: ArrayLike) -> CGWOBatch:
         """:meth:`tell` of every problem: costs (A, B) of the batches (A, B, D)."""
         steps = self.params.chaotic_search_steps
-        if state.positions is not None and steps > 0 and compiled.enabled():
+        legacy = self.params.legacy()
+        if state.positions is not None and steps > 0 and legacy and compiled.enabled():
             return self._tell_compiled(state, candidates, costs)
         x, f = self._begin_tell_many(state, candidates, costs)
         progress = state.progress.record(x, f)
@@ -236,6 +240,8 @@ class CGWO(PopulationOptimizer[CGWOParams]):
                 x,
                 f,
                 self._greedy_draws(state.rngs),
+                state.positions,
+                state.costs,
                 state.personal_best,
                 state.personal_best_costs,
                 state.leaders,
@@ -305,50 +311,56 @@ class CGWO(PopulationOptimizer[CGWOParams]):
             decay = 0.5 * float(linear_a(iteration, self.iterations))
         shape = (2, LEADERS + 1, P, D)
         r = draw(rngs, shape, out=scratch(work, "draws", (A, *shape)))
-        batch = np.empty((A, P * (1 + steps), D))
+        K = params.centres(P)
+        batch = np.empty((A, P + K * steps, D))
         # Splitting the row axis of these rows never needs a copy: a view.
-        chaos = batch[:, P:].reshape(A, P, steps, D)
+        chaos = batch[:, P:].reshape(A, K, steps, D)
         radius = local_radius(iteration, self.iterations)
         lam = params.personal_best_weight
+        around = params.chaotic_search_around
+        rows = boxes.rows(P)
         if self._compiled and steps > 0 and compiled.enabled():
             fitness = params.leader_weights == "fitness"
-            stepped, coefficients, moves = compiled.encircle_moves(
+            theta, coefficients, moves = compiled.encircle_moves(
                 r, leaders, leader_costs, personal_best, positions, theta, decay, fitness, lam
             )
             mixed = leader_mix(moves, coefficients, work)
-            local = params.chaotic_search == "local"
-            compiled.search_from_mix(mixed, boxes, self._avoid, local, radius, batch, steps)
-            return stepped, batch
-        weights = leader_weights(leader_costs, params.leader_weights)
-        theta = self._map(theta)
-        a = 2.0 * theta
-        if decay is not None:
-            a *= decay
-        rows = boxes.rows(P)
-        moved = cgwo_move(
-            positions,
-            leaders,
-            personal_best,
-            weights,
-            lam,
-            a,
-            r[:, 0],
-            r[:, 1],
-            rows,
-            out=batch[:, :P],
-            work=work,
-        )
-        if steps > 0:
-            chaotic_candidates(
-                moved, rows, self._map, steps, params.chaotic_search, radius, out=chaos, work=work
+            if around == "wolves":
+                local = params.chaotic_search == "local"
+                compiled.search_from_mix(mixed, boxes, self._avoid, local, radius, batch, steps)
+                return theta, batch
+            moved = clip_into(mixed.reshape(A, P, D), rows, out=batch[:, :P])
+        else:
+            weights = leader_weights(leader_costs, params.leader_weights)
+            theta = self._map(theta)
+            a = 2.0 * theta
+            if decay is not None:
+                a *= decay
+            moved = cgwo_move(
+                positions,
+                leaders,
+                personal_best,
+                weights,
+                lam,
+                a,
+                r[:, 0],
+                r[:, 1],
+                rows,
+                out=batch[:, :P],
+                work=work,
             )
+        if steps > 0:
+            # The search starts from the moved wolves, or from the leaders before the move.
+            centres, box = (moved, rows) if around == "wolves" else (leaders[:, :K], boxes.rows(K))
+            mode = params.chaotic_search
+            chaotic_candidates(centres, box, self._map, steps, mode, radius, out=chaos, work=work)
         return theta, batch
 
     def _greedy_draws(self, rngs: Sequence[np.random.Generator]) -> np.ndarray | None:
         """r3 (A, P) of the greedy selection, or ``None`` without chaotic search."""
         if self.params.chaotic_search_steps == 0:
             return None
-        return draw(rngs, (self.population_size,))
+        return draw(rngs, (self.params.centres(self.population_size),))
 
     @staticmethod
     def _first_pack(x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:
@@ -370,21 +382,44 @@ class CGWO(PopulationOptimizer[CGWOParams]):
         x: np.ndarray,
         f: np.ndarray,
         draws: np.ndarray | None,
+        positions: np.ndarray | None,
+        costs: np.ndarray | None,
         personal_best: np.ndarray | None,
         personal_best_costs: np.ndarray | None,
         leaders: np.ndarray | None,
         leader_costs: np.ndarray | None,
     ) -> dict[str, np.ndarray]:
         """Pack after greedy selection, personal bests and leaders, from an iteration's batch."""
-        P = self.population_size
-        if draws is None:
-            pack, pack_f = x[..., :P, :], f[..., :P]
+        P, params = self.population_size, self.params
+        steps, threshold = params.chaotic_search_steps, params.greedy_threshold
+        if params.legacy():
+            if draws is None:
+                pack, pack_f = x[..., :P, :], f[..., :P]
+            else:
+                pack, pack_f = greedy_pick(x, f, steps, draws, threshold)
+            pool, pool_f = pack, pack_f
         else:
-            steps, threshold = self.params.chaotic_search_steps, self.params.greedy_threshold
-            pack, pack_f = greedy_pick(x, f, steps, draws, threshold)
+            every = params.greedy_selection == "every_move"
+            pack, pack_f, picks, picks_f = select_pack(
+                x,
+                f,
+                P,
+                steps,
+                draws,
+                threshold,
+                around=params.chaotic_search_around,
+                rule=params.greedy_rule,
+                previous=positions if every else None,
+                previous_costs=costs if every else None,
+            )
+            pool, pool_f = pack, pack_f
+            if params.chaotic_search_around != "wolves":
+                # A chaotic best around a leader competes for the lead whatever the draw.
+                pool = np.concatenate((pack, picks), axis=-2)
+                pool_f = np.concatenate((pack_f, picks_f), axis=-1)
         pack, pack_f = readonly(pack), readonly(pack_f)
         best, best_f = personal_bests(personal_best, personal_best_costs, pack, pack_f)
-        leaders, leader_costs = select_leaders(leaders, leader_costs, pack, pack_f)
+        leaders, leader_costs = select_leaders(leaders, leader_costs, pool, pool_f)
         return {
             "positions": pack,
             "costs": pack_f,

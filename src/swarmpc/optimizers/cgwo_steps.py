@@ -34,6 +34,7 @@ __all__ = [
     "local_radius",
     "mix_coefficients",
     "odd_ranks",
+    "select_pack",
 ]
 
 LOCAL_RADIUS_START = 0.2
@@ -293,3 +294,91 @@ def greedy_pick(
     chaos_x = candidates[..., P:, :].reshape(-1, steps, candidates.shape[-1])
     pick_x = chaos_x[rows, pick].reshape(moved.shape)
     return np.where(accept[..., None], pick_x, moved), np.where(accept, pick_f, moved_f)
+
+
+def select_pack(
+    candidates: np.ndarray,
+    costs: np.ndarray,
+    population: int,
+    steps: int,
+    draws: np.ndarray | None,
+    threshold: float,
+    *,
+    around: str = "wolves",
+    rule: str = "if_better",
+    previous: np.ndarray | None = None,
+    previous_costs: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The pack after an iteration under any reading of the DE greedy selection.
+
+    Parameters
+    ----------
+    candidates, costs
+        A batch as asked for, (..., P + K·steps, D), and its sanitized costs: the P moved
+        wolves, then the ``steps`` chaotic candidates of each of the K centres.
+    population
+        P.
+    steps
+        C_max >= 0.
+    draws
+        r3 ~ U(0, 1), shape (..., K), or ``None`` when ``steps`` is 0.
+    threshold
+        ξ_G.
+    around
+        ``"wolves"``: centre k is wolf k (K = P), its chaotic best may replace it;
+        ``"leaders"`` / ``"best"``: the centres are leaders, and centre k's chaotic best may
+        replace the worst wolf of the pack (centres taken in order).
+    rule
+        ``"if_better"``: replace when r3 < ξ_G and the chaotic best is better;
+        ``"threshold"``: replace when r3 < ξ_G.
+    previous, previous_costs
+        The pack before the move, (..., P, D) and (..., P): given (DE greedy selection on
+        every move), a wolf keeps its previous position unless the move is strictly better.
+
+    Returns
+    -------
+    tuple of np.ndarray
+        Pack (..., P, D), its costs (..., P), and the chaotic best of each centre (..., K, D)
+        and costs (..., K) (empty along K when ``steps`` is 0).
+    """
+    P, D = population, candidates.shape[-1]
+    lead = costs.shape[:-1]
+    x = candidates.reshape(-1, candidates.shape[-2], D)
+    f = costs.reshape(-1, costs.shape[-1])
+    pack, pack_f = x[:, :P], f[:, :P]
+    if previous is not None and previous_costs is not None:
+        take = pack_f < previous_costs.reshape(-1, P)
+        pack = np.where(take[..., None], pack, previous.reshape(-1, P, D))
+        pack_f = np.where(take, pack_f, previous_costs.reshape(-1, P))
+    if steps == 0 or draws is None:
+        empty = np.empty((*lead, 0, D)), np.empty((*lead, 0))
+        return pack.reshape(*lead, P, D), pack_f.reshape(*lead, P), *empty
+    n = f.shape[0]
+    chaos_f = f[:, P:].reshape(n, -1, steps)
+    K = chaos_f.shape[1]
+    pick = np.argmin(chaos_f, axis=-1)
+    pick_f = np.take_along_axis(chaos_f, pick[..., None], axis=-1)[..., 0]
+    chaos_x = x[:, P:].reshape(n, K, steps, D)
+    pick_x = np.take_along_axis(chaos_x, pick[..., None, None], axis=-2)[..., 0, :]
+    gate = draws.reshape(n, K) < threshold
+    if around == "wolves":
+        accept = gate if rule == "threshold" else gate & (pick_f < pack_f)
+        pack = np.where(accept[..., None], pick_x, pack)
+        pack_f = np.where(accept, pick_f, pack_f)
+    else:
+        pack, pack_f = np.array(pack), np.array(pack_f)
+        rows = np.arange(n)
+        for k in range(K):
+            worst = np.argmax(pack_f, axis=-1)
+            accept = gate[:, k]
+            if rule != "threshold":
+                accept = accept & (pick_f[:, k] < pack_f[rows, worst])
+            hit = rows[accept]
+            pack[hit, worst[hit]] = pick_x[hit, k]
+            pack_f[hit, worst[hit]] = pick_f[hit, k]
+    return (
+        pack.reshape(*lead, P, D),
+        pack_f.reshape(*lead, P),
+        pick_x.reshape(*lead, K, D),
+        pick_f.reshape(*lead, K),
+    )
