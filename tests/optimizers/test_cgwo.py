@@ -19,6 +19,20 @@ from swarmpc.optimizers.chaos import CHAOTIC_MAPS, chaotic_sequence, nudge
 
 from .objectives import box, rastrigin, small_box, sphere
 
+# SPEC section 5's first reading, whose mechanics these tests check step by step (the defaults
+# are another reading now, docs/method.md "Readings of the chaotic search").
+FIRST = {
+    "chaotic_map": "logistic",
+    "chaotic_search": "carrier",
+    "chaotic_search_around": "wolves",
+    "greedy_selection": "chaotic",
+}
+
+
+def first(**changes):
+    """CGWOParams of the first reading with ``changes``."""
+    return CGWOParams(**{**FIRST, **changes})
+
 
 def loop_cgwo_move(positions, leaders, pbest, weights, lam, a, r1, r2, bounds):
     """Per-wolf, per-dimension reference of the enhanced-leadership move (SPEC 5, step 4)."""
@@ -73,7 +87,7 @@ def test_odd_ranks_keep_the_best_and_every_other():
 
 def test_initial_batch_is_2p_chaotic_points_with_the_warm_start_last():
     bounds = small_box()
-    opt = CGWO(population_size=7, iterations=3)
+    opt = CGWO(population_size=7, iterations=3, params=first())
     warm = bounds.center
     state = opt.init(bounds, np.random.default_rng(0), warm)
     clone = copy.deepcopy(state.rng)
@@ -89,7 +103,7 @@ def test_initial_batch_is_2p_chaotic_points_with_the_warm_start_last():
 
 def test_initial_pack_is_the_odd_ranked_half_and_keeps_the_best():
     bounds = small_box()
-    opt = CGWO(population_size=7, iterations=3)
+    opt = CGWO(population_size=7, iterations=3, params=first())
     state, x = run_to_first_iteration(opt, bounds)
     f = rastrigin(x)
     order = np.argsort(f, kind="stable")
@@ -133,7 +147,7 @@ def test_chaotic_candidates_equal_the_loop_reference(mode, name):
 def test_one_iteration_equals_the_loop_reference(chaotic_a, weights, search):
     """A whole ask, rebuilt from the same draws with the per-wolf references."""
     bounds = small_box()
-    params = CGWOParams(chaotic_a=chaotic_a, leader_weights=weights, chaotic_search=search)
+    params = first(chaotic_a=chaotic_a, leader_weights=weights, chaotic_search=search)
     opt = CGWO(population_size=6, iterations=4, params=params)
     state, _ = run_to_first_iteration(opt, bounds, seed=5)
     for t in range(2):
@@ -165,7 +179,7 @@ def tell_with(opt, state, x, moved_costs, chaos_costs):
 @pytest.mark.parametrize("threshold", [0.0, 1.0])
 def test_greedy_selection_follows_the_threshold(threshold):
     bounds = small_box()
-    opt = CGWO(population_size=4, iterations=3, params=CGWOParams(greedy_threshold=threshold))
+    opt = CGWO(population_size=4, iterations=3, params=first(greedy_threshold=threshold))
     state, _ = run_to_first_iteration(opt, bounds)
     state, x = opt.ask(state)
     moved_f = np.array([5.0, 5.0, 5.0, 5.0])
@@ -187,7 +201,7 @@ def test_greedy_selection_follows_the_threshold(threshold):
 
 def test_personal_bests_only_improve():
     bounds = small_box()
-    opt = CGWO(population_size=5, iterations=6)
+    opt = CGWO(population_size=5, iterations=6, params=first())
     state, _ = run_to_first_iteration(opt, bounds)
     while not opt.done(state):
         previous = state.personal_best_costs
@@ -241,7 +255,7 @@ def test_local_radius_shrinks_from_0_2_to_0_01():
 
 
 def test_no_chaotic_search_asks_only_the_moved_wolves():
-    opt = CGWO(population_size=5, iterations=4, params=CGWOParams(chaotic_search_steps=0))
+    opt = CGWO(population_size=5, iterations=4, params=first(chaotic_search_steps=0))
     result = minimize(opt, sphere, small_box(), np.random.default_rng(0))
     assert result.evaluations == 2 * 5 + 4 * 5
 
@@ -261,8 +275,8 @@ def test_no_chaotic_search_asks_only_the_moved_wolves():
 )
 def test_every_option_runs_and_changes_the_result(change):
     bounds = box(6)
-    opt = CGWO(population_size=10, iterations=8)
-    variant = CGWO(population_size=10, iterations=8, params=CGWOParams(**change))
+    opt = CGWO(population_size=10, iterations=8, params=first())
+    variant = CGWO(population_size=10, iterations=8, params=first(**change))
     base = minimize(opt, rastrigin, bounds, np.random.default_rng(11))
     other = minimize(variant, rastrigin, bounds, np.random.default_rng(11))
     assert np.isfinite(other.cost)
@@ -272,6 +286,6 @@ def test_every_option_runs_and_changes_the_result(change):
 
 @pytest.mark.parametrize("name", sorted(CHAOTIC_MAPS))
 def test_every_chaotic_map_drives_a_solve(name):
-    opt = CGWO(population_size=6, iterations=4, params=CGWOParams(chaotic_map=name))
+    opt = CGWO(population_size=6, iterations=4, params=first(chaotic_map=name))
     result = minimize(opt, sphere, small_box(), np.random.default_rng(0), small_box().center)
     assert result.cost <= float(sphere(small_box().center[None])[0])

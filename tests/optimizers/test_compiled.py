@@ -163,9 +163,18 @@ CONFIGS = [
 ]
 
 
+# The compiled steps cover the logistic map's search from the wolves: the first reading.
+FIRST = {
+    "chaotic_map": "logistic",
+    "chaotic_search": "carrier",
+    "chaotic_search_around": "wolves",
+    "greedy_selection": "chaotic",
+}
+
+
 @pytest.mark.parametrize("params", CONFIGS, ids=lambda c: ",".join(c) or "defaults")
 def test_solves_are_the_same_with_and_without_the_compiled_steps(params):
-    opt = CGWO(population_size=9, iterations=7, params=CGWOParams(**params))
+    opt = CGWO(population_size=9, iterations=7, params=CGWOParams(**{**FIRST, **params}))
     boxes = [small_box(), Bounds(small_box().lower - 1.0, small_box().upper + 3.0)]
 
     def solve(on: bool):
@@ -192,7 +201,7 @@ def test_the_switch_restores_the_previous_setting():
 
 def test_default_budget_in_the_paper_box():
     """The shape the closed loop runs: P = 30, 30 iterations, D = 20, three agents."""
-    opt = CGWO()
+    opt = CGWO(params=CGWOParams(**FIRST))
     bounds = box(20, -5.0, 5.0)
     results = {}
     for on in (True, False):
