@@ -307,7 +307,18 @@ def test_closed_loop_with_the_simulator_hook(ca, monkeypatch):
     monkeypatch.setattr(sim, "_solve", _solve)
     log = sim.simulate(zone_scenario(solver__algorithm="ipopt", simulation__steps=4))
     assert log.solved.all() and np.isfinite(log.cost).all() and np.isfinite(log.states).all()
-    assert (log.evaluations > 34).all()
+    # Step 0 screens P = 30 points and runs 4 starts; later steps run once from the warm start
+    # (its row plus the solution's, plus IPOPT's own cost calls).
+    assert (log.evaluations[0] > 34).all()
+    assert (log.evaluations[1:] >= 2).all() and (log.evaluations[1:] < 30).all()
+    screened = sim.simulate(
+        zone_scenario(
+            solver__algorithm="ipopt",
+            simulation__steps=2,
+            solver__ipopt={"later_starts": "screened"},
+        )
+    )
+    assert (screened.evaluations > 34).all()
 
 
 # -- without casadi -------------------------------------------------------------------------------

@@ -45,6 +45,7 @@ from swarmpc.optimizers.base import (
     OptimizeResult,
     PopulationOptimizer,
     Progress,
+    check_choice,
     check_count,
     check_real,
     check_warm_start,
@@ -93,11 +94,16 @@ class IpoptParams:
         IPOPT's iteration limit per run.
     tol
         IPOPT's convergence tolerance (``tol``, > 0).
+    later_starts
+        ``"warm"``: after step 0, a problem with a warm start (the shifted previous plan) gets
+        one IPOPT run from it and no screening; ``"screened"``: every solve screens P points and
+        runs ``multi_starts`` times, as at step 0.
     """
 
     multi_starts: int = 4
     max_iter: int = 200
     tol: float = 1e-8
+    later_starts: str = "warm"
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -106,6 +112,7 @@ class IpoptParams:
         object.__setattr__(self, "max_iter", check_count(self.max_iter, "solver.ipopt.max_iter", 1))
         tol = check_real(self.tol, "solver.ipopt.tol", 0.0, open_low=True)
         object.__setattr__(self, "tol", tol)
+        check_choice(self.later_starts, "solver.ipopt.later_starts", ("warm", "screened"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,6 +160,8 @@ class IpoptState:
         Cost evaluations made inside IPOPT (``n_call_nlp_f`` summed over the runs).
     statuses
         IPOPT return status of each run.
+    single
+        No screening: the first batch is the warm start alone, IPOPT runs once from it.
     """
 
     bounds: Bounds
@@ -164,6 +173,7 @@ class IpoptState:
     pending: np.ndarray | None = None
     ipopt_evaluations: int = 0
     statuses: tuple[str, ...] = ()
+    single: bool = False
 
 
 class IPOPT(PopulationOptimizer[IpoptParams]):
@@ -241,8 +251,12 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         rng: np.random.Generator,
         warm_start: ArrayLike | None = None,
         problem: SymbolicProblem | None = None,
+        screen: bool = True,
     ) -> IpoptState:
         """Start a solve of ``problem`` (from :meth:`symbolic`); ``warm_start`` (D,) is screened.
+
+        With ``screen=False`` and a warm start, the first batch is the warm start alone (1, D)
+        and IPOPT runs once, from it.
 
         Raises
         ------
@@ -255,11 +269,18 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
                 "IPOPT.init(..., problem=IPOPT.symbolic(...))), not minimize with a numpy objective"
             )
         start = check_warm_start(warm_start, bounds)
-        return IpoptState(bounds, rng, Progress(best_x=start), problem, warm_start=start)
+        state = IpoptState(bounds, rng, Progress(best_x=start), problem, warm_start=start)
+        if not screen and start is not None:
+            state = dataclasses.replace(state, single=True)
+        return state
 
     def ask(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
         """Screening candidates (P, D) first, then the IPOPT solutions (K, D)."""
         self._begin_ask(state)
+        if state.starts is None and state.single:
+            assert state.warm_start is not None
+            batch = readonly(np.array(state.warm_start[None, :]))
+            return dataclasses.replace(state, pending=batch), batch
         if state.starts is None:
             draws = state.rng.random((self.population_size, state.bounds.dim))
             batch = state.bounds.from_unit(draws)
@@ -304,7 +325,8 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         x, f = self._begin_tell(state, candidates, costs)
         progress = state.progress.record(x, f)
         if state.starts is None:
-            starts = readonly(np.array(x[np.argsort(f, kind="stable")[: self.multi_starts]]))
+            count = 1 if state.single else self.multi_starts
+            starts = readonly(np.array(x[np.argsort(f, kind="stable")[:count]]))
             return dataclasses.replace(state, progress=progress, starts=starts, pending=None)
         return dataclasses.replace(state, progress=progress, pending=None)
 
@@ -355,8 +377,15 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         """
         if len(problems) != len(rngs):
             raise StateError(f"expected one rng per problem, got {len(rngs)} for {len(problems)}")
+        later = self.params.later_starts
         states = [
-            self.init(bounds, rng, p.warm_start, problem=self.symbolic(model, cost, p))
+            self.init(
+                bounds,
+                rng,
+                p.warm_start,
+                problem=self.symbolic(model, cost, p),
+                screen=later == "screened" or p.step == 0,
+            )
             for p, rng in zip(problems, rngs, strict=True)
         ]
         while states and not all(self.done(s) for s in states):
@@ -364,13 +393,21 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
             for i, s in enumerate(states):
                 states[i], batch = self.ask(s)
                 batches.append(batch)
-            stacked = np.stack(batches)
+            size = max(b.shape[0] for b in batches)
+            # Batches of unequal sizes (screened and warm problems together) are padded with
+            # their last row; the padding's costs are dropped.
+            stacked = np.stack(
+                [np.concatenate((b, np.repeat(b[-1:], size - b.shape[0], 0))) for b in batches]
+            )
             costs = np.asarray(objective(stacked), dtype=float)
             if costs.shape != stacked.shape[:2]:
                 raise StateError(
                     f"objective must return shape {stacked.shape[:2]}, got {costs.shape}"
                 )
-            states = [self.tell(s, b, c) for s, b, c in zip(states, batches, costs, strict=True)]
+            states = [
+                self.tell(s, b, c[: b.shape[0]])
+                for s, b, c in zip(states, batches, costs, strict=True)
+            ]
         return [result_of(self, s) for s in states]
 
 
