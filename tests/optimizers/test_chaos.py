@@ -110,7 +110,7 @@ def test_logistic_special_points_include_the_textbook_ones():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_numerical_fixed_points_are_fixed_or_jumps(name):
-    raw = chaos._RAW[CHAOTIC_MAPS[name]]
+    raw = chaos.RAW_MAPS[CHAOTIC_MAPS[name]]
     for p in chaos._fixed_points(raw):
         h = 1e-9
         fixed = abs(float(raw(np.array(p))) - p) < 1e-6

@@ -33,7 +33,7 @@ NAMES = tuple(name for name in available() if _runs_on_values(name))
 def expected_evaluations(name: str, population: int, iterations: int) -> int | None:
     """The documented budget of the built-in optimizers at default parameters."""
     if name == "cgwo":
-        return 2 * population + iterations * (population + 5)  # C_max 5 around the best
+        return 2 * population + iterations * population * (1 + 5)
     if name in ("gwo", "pso"):
         return population + iterations * population
     return None
@@ -259,9 +259,8 @@ def test_evaluations_match_the_budget_formula(name):
         assert result.evaluations == expected
 
 
-def test_default_cgwo_budget_is_1110():
-    """2P + t_max·(P + C_max) at P = t_max = 30, C_max = 5 (search around the best wolf)."""
-    assert minimize(make("cgwo"), sphere, box(3), np.random.default_rng(0)).evaluations == 1110
+def test_default_cgwo_budget_is_5460():
+    assert minimize(make("cgwo"), sphere, box(3), np.random.default_rng(0)).evaluations == 5460
 
 
 @pytest.mark.parametrize("name", NAMES)

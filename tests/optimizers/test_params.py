@@ -51,18 +51,18 @@ def test_bad_pso_params(field, value):
     assert info.value.field == f"solver.pso.{field}"
 
 
-def test_defaults_are_the_documented_reading():
-    """Reading R7 of docs/method.md (issue 17), SPEC section 5's other values unchanged."""
+def test_defaults_are_the_spec_values():
+    """SPEC section 5, its chaotic search read as R0 of docs/method.md (issue 17)."""
     assert CGWOParams() == CGWOParams(
-        chaotic_map="sinusoidal",
+        chaotic_map="logistic",
         chaotic_a="decaying",
         leader_weights="fitness",
         personal_best_weight=0.2,
-        chaotic_search="local",
+        chaotic_search="carrier",
         chaotic_search_steps=5,
         greedy_threshold=0.5,
-        chaotic_search_around="best",
-        greedy_selection="every_move",
+        chaotic_search_around="wolves",
+        greedy_selection="chaotic",
         greedy_rule="if_better",
     )
     assert GWOParams() == GWOParams()

@@ -33,12 +33,9 @@ GREEDY_RULES = ("if_better", "threshold")
 class CGWOParams:
     """Parameters of CGWO (scenario table ``[solver.cgwo]``).
 
-    The defaults are reading R7 of docs/method.md ("Readings of the chaotic search"): DE's
-    greedy selection on every move, a chaotic local search around the best wolf with a
-    shrinking radius, the sinusoidal map; 2P + t_max·(P + C_max) = 1110 evaluations at
-    P = t_max = 30. The first reading (SPEC section 5 as first built) is ``chaotic_map =
-    "logistic"``, ``chaotic_search = "carrier"``, ``chaotic_search_around = "wolves"``,
-    ``greedy_selection = "chaotic"``.
+    The defaults are SPEC section 5's reading (R0 of docs/method.md, "Readings of the chaotic
+    search"): no other reading measured showed the paper's reported advantage without losing
+    the Example 1 closed-loop target (benchmarks/RESULTS.md section 5).
 
     Attributes
     ----------
@@ -71,15 +68,15 @@ class CGWOParams:
         pack move (r3 < ξ_G takes the chaotic best).
     """
 
-    chaotic_map: str = "sinusoidal"
+    chaotic_map: str = "logistic"
     chaotic_a: str = "decaying"
     leader_weights: str = "fitness"
     personal_best_weight: float = 0.2
-    chaotic_search: str = "local"
+    chaotic_search: str = "carrier"
     chaotic_search_steps: int = 5
     greedy_threshold: float = 0.5
-    chaotic_search_around: str = "best"
-    greedy_selection: str = "every_move"
+    chaotic_search_around: str = "wolves"
+    greedy_selection: str = "chaotic"
     greedy_rule: str = "if_better"
 
     def __post_init__(self) -> None:

@@ -33,11 +33,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers.chaos_maps import (
-    _PIECEWISE_P,
-    _RAW,
-    _TENT_PEAK,
     CHAOTIC_MAPS,
     LOWER,
+    PIECEWISE_P,
+    RAW_MAPS,
+    TENT_PEAK,
     UPPER,
     ChaoticMap,
     chaotic_iterates,
@@ -88,10 +88,10 @@ _NUDGE = 1e-3
 # found numerically below: e.g. logistic 0.5 -> 1 -> 0, 0.25 -> 0.75 (fixed).
 _PREIMAGES: dict[ChaoticMap, tuple[float, ...]] = {
     logistic: (0.25, 0.5),
-    tent: (_TENT_PEAK,),
+    tent: (TENT_PEAK,),
     sine: (0.5,),
     chebyshev: (0.5, 0.5 * (1.0 - math.sqrt(0.5)), 0.5 * (1.0 + math.sqrt(0.5))),
-    piecewise: (_PIECEWISE_P, 0.5, 1.0 - _PIECEWISE_P),
+    piecewise: (PIECEWISE_P, 0.5, 1.0 - PIECEWISE_P),
     gauss: tuple(1.0 / n for n in range(2, 21)),
 }
 
@@ -116,7 +116,7 @@ def _fixed_points(raw: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
 
 def _special_table() -> dict[ChaoticMap, np.ndarray]:
     table = {}
-    for fn, raw in _RAW.items():
+    for fn, raw in RAW_MAPS.items():
         points = np.concatenate(([0.0, 1.0], _fixed_points(raw), _PREIMAGES.get(fn, ())))
         table[fn] = np.unique(points)
     return table

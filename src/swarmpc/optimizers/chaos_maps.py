@@ -24,6 +24,10 @@ from numpy.typing import ArrayLike
 __all__ = [
     "CHAOTIC_MAPS",
     "LOWER",
+    "PIECEWISE_P",
+    "RAW_MAPS",
+    "REINJECT_SHIFT",
+    "TENT_PEAK",
     "UPPER",
     "ChaoticMap",
     "chaotic_iterates",
@@ -49,13 +53,13 @@ UPPER = 1.0 - 1e-9
 
 # An irrational shift, so that a replaced value bears no simple relation to the fixed point or
 # interval end it came from (a rational shift could map one special point onto another).
-_REINJECT_SHIFT = 1.0 / math.pi
+REINJECT_SHIFT = 1.0 / math.pi
 
-_TENT_PEAK = 0.7
+TENT_PEAK = 0.7
 _CHEBYSHEV_ORDER = 4
 _CIRCLE_A, _CIRCLE_B = 0.5, 0.2
 _ITERATIVE_A = 0.7
-_PIECEWISE_P = 0.4
+PIECEWISE_P = 0.4
 _SINGER_MU = 1.07
 _SINUSOIDAL_A = 2.3
 # The sinusoidal map has a superstable fixed point at 0 whose basin is everything outside
@@ -83,7 +87,7 @@ def _keep(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     ok = (y > LOWER) & (y < UPPER) & (y != x)
     if ok.all():
         return y
-    return np.where(ok, y, _inside(np.mod(x + _REINJECT_SHIFT, 1.0)))
+    return np.where(ok, y, _inside(np.mod(x + REINJECT_SHIFT, 1.0)))
 
 
 def _logistic(x: np.ndarray) -> np.ndarray:
@@ -91,7 +95,7 @@ def _logistic(x: np.ndarray) -> np.ndarray:
 
 
 def _tent(x: np.ndarray) -> np.ndarray:
-    return np.where(x < _TENT_PEAK, x / _TENT_PEAK, (1.0 - x) / (1.0 - _TENT_PEAK))
+    return np.where(x < TENT_PEAK, x / TENT_PEAK, (1.0 - x) / (1.0 - TENT_PEAK))
 
 
 def _sine(x: np.ndarray) -> np.ndarray:
@@ -115,7 +119,7 @@ def _iterative(x: np.ndarray) -> np.ndarray:
 
 
 def _piecewise(x: np.ndarray) -> np.ndarray:
-    p = _PIECEWISE_P
+    p = PIECEWISE_P
     return np.where(
         x < p,
         x / p,
@@ -233,7 +237,7 @@ CHAOTIC_MAPS: Mapping[str, ChaoticMap] = MappingProxyType(
 )
 """The chaotic maps by name; ``"mouse"`` is another name of ``"gauss"``."""
 
-_RAW: dict[ChaoticMap, Callable[[np.ndarray], np.ndarray]] = {
+RAW_MAPS: dict[ChaoticMap, Callable[[np.ndarray], np.ndarray]] = {
     logistic: _logistic,
     tent: _tent,
     sine: _sine,
@@ -254,7 +258,7 @@ def _unchecked(raw: Callable[[np.ndarray], np.ndarray]) -> ChaoticMap:
     return step
 
 
-_FAST: dict[ChaoticMap, ChaoticMap] = {fn: _unchecked(raw) for fn, raw in _RAW.items()}
+_FAST: dict[ChaoticMap, ChaoticMap] = {fn: _unchecked(raw) for fn, raw in RAW_MAPS.items()}
 _PUBLIC: dict[ChaoticMap, ChaoticMap] = {fast: fn for fn, fast in _FAST.items()}
 
 
@@ -318,7 +322,7 @@ def chaotic_iterates(
     start = np.asarray(start, dtype=float)
     if out is None:
         out = np.empty((steps, *start.shape))
-    raw = _RAW.get(fn)
+    raw = RAW_MAPS.get(fn)
     if raw is None:  # a map from elsewhere: step it as it is
         x = start
         for k in range(steps):

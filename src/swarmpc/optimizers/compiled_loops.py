@@ -14,7 +14,7 @@ import numpy as np
 
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
 from swarmpc.optimizers.chaos import _CELL, _CELL_HIGH, _CELL_LOW, _CELL_SHIFT, _KEEP, _MIXED
-from swarmpc.optimizers.chaos_maps import _REINJECT_SHIFT, LOWER, UPPER
+from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
 
 __all__ = ["encircle_source", "search_source", "tell_source"]
 
@@ -44,7 +44,7 @@ def encircle_source(
         x = theta[i]
         y = 4.0 * x * (1.0 - x)
         if not (y > LOWER and y < UPPER and y != x):
-            y = min(max(np.mod(x + _REINJECT_SHIFT, 1.0), LOWER), UPPER)
+            y = min(max(np.mod(x + REINJECT_SHIFT, 1.0), LOWER), UPPER)
         theta_out[i] = y
         a = 2.0 * y
         if decay >= 0.0:
@@ -178,7 +178,7 @@ def search_source(
                     for k in range(steps):
                         y = 4.0 * x * (1.0 - x)
                         if not (y > LOWER and y < UPPER and y != x):
-                            y = min(max(np.mod(x + _REINJECT_SHIFT, 1.0), LOWER), UPPER)
+                            y = min(max(np.mod(x + REINJECT_SHIFT, 1.0), LOWER), UPPER)
                         batch[i, row + k, d] = y
                         x = y
             for k in range(steps):
