@@ -94,17 +94,19 @@ def _no_fly_at(setup: Setup, problem: LocalProblem, x: np.ndarray) -> float:
     return snap.breakdown(0, x)["no_fly"]
 
 
-def example3_snapshot(min_no_fly: float = 1.0, max_steps: int = 400) -> Snapshot | None:
+def example3_snapshot(
+    min_no_fly: float = 1.0, max_steps: int = 400, overrides: Sequence[str] = ()
+) -> Snapshot | None:
     """Example 3 (shipped ``example3-line-nofly-v1``) at the first step where the no-fly term
     of some UAV's stored plan (its warm start) is at least ``min_no_fly``.
 
     The closed loop is run exactly as :func:`swarmpc.sim.loop.simulate` runs it (measure, exchange,
-    trigger, batched solve, apply) up to that step. ``None`` if the scenario is not shipped or the
-    step is not reached.
+    trigger, batched solve, apply) up to that step, with the scenario's ``overrides`` (``--set``
+    strings) applied. ``None`` if the scenario is not shipped or the step is not reached.
     """
     if "example3-line-nofly-v1" not in shipped_scenarios():
         return None
-    scenario = load_scenario(resolve_scenario_path("example3-line-nofly-v1"))
+    scenario = load_scenario(resolve_scenario_path("example3-line-nofly-v1"), overrides)
     setup = build_setup(scenario)
     agents = agents_at_start(setup)
     col = {n: k for k, n in enumerate(setup.names)}
