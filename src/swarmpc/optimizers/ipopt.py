@@ -16,6 +16,11 @@ interface (box, warm start, best never worse, NaN never wins):
    solutions are evaluated by the numpy objective, and the best point of both rounds is the
    result. ``solver.iterations`` is not used (IPOPT stops at ``max_iter`` or ``tol``).
 
+In the closed loop (:meth:`IPOPT.minimize_problems`), after step 0 a problem with a warm start
+skips the screening and gets one IPOPT run from the warm start, the shifted previous plan
+(``later_starts = "warm"``, the default; ``"screened"`` screens at every step): a fair
+gradient baseline warm-starts as MPC does.
+
 IPOPT needs the cost itself, not just its values, so a solve needs the problem in symbolic form:
 :meth:`IPOPT.symbolic` builds it from a :class:`~swarmpc.control.mpc.LocalProblem`, and
 :meth:`IPOPT.init` takes it as ``problem=``. The closed loop uses the hook
