@@ -19,6 +19,7 @@ from bench_common import Spread, agents_at_start, line_scenario, spread, step_ze
 from swarmpc.config.catalog import resolve_scenario_path, shipped_scenarios
 from swarmpc.config.load import load_scenario, parse_scenario
 from swarmpc.control.mpc import LocalProblem, batched_objective, candidates_from
+from swarmpc.control.solver import problem_solver
 from swarmpc.cost.terms import LocalData
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Optimizer, OptimizeResult, minimize, minimize_many
@@ -211,20 +212,15 @@ def reference_solutions(
     snapshot: Snapshot, starts: int = 32, screening: int = 512, seed: int = 12345
 ) -> list[tuple[np.ndarray, float]]:
     """J_ref of every problem: best point and cost of a many-start IPOPT solve (needs casadi)."""
+    from swarmpc.control.solver import IpoptSolver
     from swarmpc.optimizers.ipopt import IPOPT, IpoptParams
 
-    solver = IPOPT(screening, params=IpoptParams(multi_starts=starts, max_iter=1000, tol=1e-10))
+    params = IpoptParams(multi_starts=starts, max_iter=1000, tol=1e-10, later_starts="screened")
+    s = snapshot.setup
+    solver = IpoptSolver(IPOPT(screening, params=params), s.model, s.cost, s.bounds, s.objective)
     out = []
     for k, p in enumerate(snapshot.problems):
-        f = snapshot.setup.objective([p])
-        (r,) = solver.minimize_problems(
-            snapshot.setup.model,
-            snapshot.setup.cost,
-            [p],
-            snapshot.setup.bounds,
-            [np.random.default_rng([seed, k])],
-            f,
-        )
+        (r,) = solver.solve([p], [np.random.default_rng([seed, k])])
         out.append((np.asarray(r.x), float(r.cost)))
     return out
 
@@ -256,12 +252,12 @@ def _solve_once(
         t0 = time.perf_counter()
         _, cost, used = yardstick_gwo(f, bounds.lower, bounds.upper, rng, p.warm_start)
         return time.perf_counter() - t0, used, cost
-    hook = getattr(optimizer, "minimize_problems", None)
     t0 = time.perf_counter()
     result: OptimizeResult
-    if hook is not None:
-        batched = snap.setup.objective([p])
-        (result,) = hook(snap.setup.model, snap.setup.cost, [p], bounds, [rng], batched)
+    if getattr(optimizer, "requires_problem", False):  # IPOPT: through the MPC layer's seam
+        s = snap.setup
+        solver = problem_solver(optimizer, s.model, s.cost, bounds, s.objective, s.warm_start)
+        (result,) = solver.solve([p], [rng])
     else:
         result = minimize(optimizer, f, bounds, rng, p.warm_start)
     return time.perf_counter() - t0, result.evaluations, result.cost

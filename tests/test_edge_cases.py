@@ -29,6 +29,7 @@ from swarmpc.config.catalog import shipped_scenarios
 from swarmpc.config.load import Scenario, parse_scenario
 from swarmpc.control.agent import Agent
 from swarmpc.control.mpc import LocalProblem
+from swarmpc.control.solver import problem_solver
 from swarmpc.cost.terms import (
     NO_FLY_INSIDE_PENALTY,
     Candidates,
@@ -383,9 +384,8 @@ def test_problem_optimizers_stay_in_the_box_with_a_broken_objective(
     seen: list[int] = []
     objective = _checked(setup.bounds, PATHOLOGIES[pathology], rng, seen)
     rngs = [np.random.default_rng([5, a]) for a in range(len(problems))]
-    results = optimizer.minimize_problems(  # type: ignore[attr-defined]
-        setup.model, setup.cost, problems, setup.bounds, rngs, objective
-    )
+    solver = problem_solver(optimizer, setup.model, setup.cost, setup.bounds, lambda _: objective)
+    results = solver.solve(problems, rngs)
     for result in results:
         assert np.isfinite(result.x).all()
         assert setup.bounds.contains(result.x)

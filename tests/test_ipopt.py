@@ -175,13 +175,13 @@ def test_unknown_cost_term_is_refused(ca):
 
 # -- the solver -----------------------------------------------------------------------------------
 def solve(setup: Setup, problems: list[LocalProblem], seed: int = 0, **params):
+    from swarmpc.control.solver import IpoptSolver
     from swarmpc.optimizers.ipopt import IpoptParams
 
     opt = registry.make("ipopt", params=IpoptParams(**params))
     rngs = [np.random.default_rng([seed, k]) for k in range(len(problems))]
-    return opt.minimize_problems(
-        setup.model, setup.cost, problems, setup.bounds, rngs, setup.objective(problems)
-    )
+    solver = IpoptSolver(opt, setup.model, setup.cost, setup.bounds, setup.objective)
+    return solver.solve(problems, rngs)
 
 
 @pytest.mark.parametrize("scenario", [example1, zone_scenario])
@@ -270,9 +270,17 @@ def _raw_zone() -> dict:
 
 def test_compiled_solver_is_reused_across_steps(ca):
     setup, problems = problems_at_start(example1())
+    from swarmpc.control.solver import IpoptSolver
+
     opt = registry.make("ipopt")
-    first = [opt.symbolic(setup.model, setup.cost, p) for p in problems]
-    again = [opt.symbolic(setup.model, setup.cost, p) for p in problems]
+    first = [
+        IpoptSolver(opt, setup.model, setup.cost, setup.bounds, setup.objective).symbolic(p)
+        for p in problems
+    ]
+    again = [
+        IpoptSolver(opt, setup.model, setup.cost, setup.bounds, setup.objective).symbolic(p)
+        for p in problems
+    ]
     assert all(a.nlp is b.nlp for a, b in zip(first, again, strict=True))
     assert len({id(s.nlp) for s in first}) == 2  # uav2 has two neighbours, the others one
     for s, p in zip(first, problems, strict=True):
@@ -280,31 +288,11 @@ def test_compiled_solver_is_reused_across_steps(ca):
         np.testing.assert_allclose(s.cost(x), setup.objective([p])(x[None])[0], rtol=1e-9)
 
 
-def test_closed_loop_with_the_simulator_hook(ca, monkeypatch):
-    """The lines proposed for ``sim._solve``: an optimizer with ``minimize_problems`` gets the
-    problems; the others keep ``minimize_many``."""
-    import time
-
-    from swarmpc.optimizers.base import minimize_many
+def test_closed_loop_with_the_solver_seam(ca):
+    """The simulator solves through ``Setup.solver`` (control/solver.py): IPOPT needs no special
+    case there."""
     from swarmpc.sim import loop as sim
 
-    def _solve(setup, solving, step):
-        problems = [a.problem(step) for a in solving]
-        objective = setup.objective(problems)
-        rngs = [a.rng(setup.seed, step) for a in solving]
-        warm = None
-        if setup.warm_start:
-            warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
-        t0 = time.perf_counter()
-        symbolic = getattr(setup.optimizer, "minimize_problems", None)
-        if symbolic is not None:  # gradient solvers (ipopt) build the symbolic cost themselves
-            results = symbolic(setup.model, setup.cost, problems, setup.bounds, rngs, objective)
-        else:
-            results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
-        per_agent = (time.perf_counter() - t0) / len(solving)
-        return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
-
-    monkeypatch.setattr(sim, "_solve", _solve)
     log = sim.simulate(zone_scenario(solver__algorithm="ipopt", simulation__steps=4))
     assert log.solved.all() and np.isfinite(log.cost).all() and np.isfinite(log.states).all()
     # Step 0 screens P = 30 points and runs 4 starts; later steps run once from the warm start

@@ -79,11 +79,9 @@ MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 # delete it here, so the list can only shrink.
 KNOWN_UPWARD = {
     ("swarmpc.cost.symbolic", "swarmpc.control.mpc"),
-    ("swarmpc.optimizers.ipopt", "swarmpc.control.mpc"),
     ("swarmpc.io.write", "swarmpc.viz.figures"),
 }
 KNOWN_CYCLES = {
-    ("swarmpc.optimizers.ipopt", "swarmpc.optimizers.registry"),
     ("swarmpc.report.sections", "swarmpc.report.reproduce"),
 }
 

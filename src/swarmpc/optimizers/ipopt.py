@@ -16,18 +16,15 @@ interface (box, warm start, best never worse, NaN never wins):
    solutions are evaluated by the numpy objective, and the best point of both rounds is the
    result. ``solver.iterations`` is not used (IPOPT stops at ``max_iter`` or ``tol``).
 
-In the closed loop (:meth:`IPOPT.minimize_problems`), after step 0 a problem with a warm start
-skips the screening and gets one IPOPT run from the warm start, the shifted previous plan
-(``later_starts = "warm"``, the default; ``"screened"`` screens at every step): a fair
-gradient baseline warm-starts as MPC does.
-
-IPOPT needs the cost itself, not just its values, so a solve needs the problem in symbolic form:
-:meth:`IPOPT.symbolic` builds it from a :class:`~swarmpc.control.mpc.LocalProblem`, and
-:meth:`IPOPT.init` takes it as ``problem=``. The closed loop uses the hook
-:meth:`IPOPT.minimize_problems`, the counterpart of
-:func:`~swarmpc.optimizers.base.minimize_many` for optimizers that need the problems (one batched
-numpy objective call per round, as there). Calling :func:`~swarmpc.optimizers.base.minimize` on a
-plain numpy objective raises :class:`~swarmpc.errors.StateError`.
+IPOPT needs the cost itself, not just its values, so a solve needs the problem in symbolic form
+(a :class:`SymbolicProblem`, plain arrays and a compiled solver): :meth:`IPOPT.init` takes it as
+``problem=``. The MPC layer builds it from a local problem and drives the solve
+(:class:`swarmpc.control.solver.IpoptSolver`, behind the same ``ProblemSolver`` seam as the
+population optimizers); there, after step 0 a problem with a warm start skips the screening and
+gets one IPOPT run from the warm start, the shifted previous plan (``later_starts = "warm"``, the
+default; ``"screened"`` screens at every step). Calling
+:func:`~swarmpc.optimizers.base.minimize` on a plain numpy objective raises
+:class:`~swarmpc.errors.StateError`.
 
 CasADi is imported on first use; without it, building an :class:`IPOPT` raises
 ``ScenarioError("solver.algorithm", "ipopt", "casadi installed: pip install 'swarmpc[ipopt]'")``.
@@ -37,9 +34,9 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -47,7 +44,6 @@ from numpy.typing import ArrayLike
 from swarmpc.errors import ScenarioError, StateError
 from swarmpc.optimizers.base import (
     Bounds,
-    OptimizeResult,
     PopulationOptimizer,
     Progress,
     check_choice,
@@ -55,16 +51,16 @@ from swarmpc.optimizers.base import (
     check_real,
     check_warm_start,
     readonly,
-    result_of,
 )
-from swarmpc.optimizers.registry import register
 
-if TYPE_CHECKING:
-    from swarmpc.control.mpc import LocalProblem
-    from swarmpc.core.model import UAVModel
-    from swarmpc.cost.terms import CostFunction
-
-__all__ = ["IPOPT", "IpoptParams", "IpoptState", "SymbolicProblem", "casadi_available"]
+__all__ = [
+    "IPOPT",
+    "IpoptParams",
+    "IpoptState",
+    "SymbolicProblem",
+    "casadi_available",
+    "symbolic_module",
+]
 
 MISSING_CASADI = "casadi installed: pip install 'swarmpc[ipopt]'"
 
@@ -78,7 +74,7 @@ def casadi_available() -> bool:
     return True
 
 
-def _casadi_cost() -> Any:
+def symbolic_module() -> Any:
     """The :mod:`swarmpc.cost.symbolic` module; imported late because it needs casadi and because
     it imports :mod:`swarmpc.control.mpc`, which imports this package."""
     try:
@@ -206,7 +202,7 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
     name = "ipopt"
     params_type = IpoptParams
     requires_problem: ClassVar[bool] = True
-    """Marks optimizers that cannot run on a numpy objective alone (see minimize_problems)."""
+    """Marks optimizers that cannot run on a numpy objective alone (see control/solver.py)."""
 
     def __init__(
         self,
@@ -223,18 +219,13 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         self._compiled: dict[tuple[Any, ...], _CompiledNLP] = {}
 
     # -- symbolic problems --------------------------------------------------------------------
-    def symbolic(
-        self, model: UAVModel, cost: CostFunction, problem: LocalProblem
-    ) -> SymbolicProblem:
-        """The symbolic form of ``problem`` (its compiled solver is built once per structure)."""
-        cc = _casadi_cost()
-        layout = cc.ParameterLayout.of(problem)
-        key = cc.cost_signature(model, cost, layout)
+    def nlp_for(self, key: tuple[Any, ...], build: Callable[[], Any]) -> _CompiledNLP:
+        """The compiled solver of the problem structure ``key``; ``build()`` gives its symbolic
+        cost (:func:`swarmpc.cost.symbolic.symbolic_cost`) the first time ``key`` is seen."""
         nlp = self._compiled.get(key)
         if nlp is None:
-            nlp = self._compile(cc.symbolic_cost(model, cost, layout))
-            self._compiled[key] = nlp
-        return SymbolicProblem(nlp, readonly(nlp.cost.parameters(problem)))
+            nlp = self._compiled[key] = self._compile(build())
+        return nlp
 
     def _compile(self, symbolic_cost: Any) -> _CompiledNLP:
         import casadi as ca
@@ -270,8 +261,9 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         """
         if problem is None:
             raise StateError(
-                "ipopt needs the problem in symbolic form: call IPOPT.minimize_problems (or "
-                "IPOPT.init(..., problem=IPOPT.symbolic(...))), not minimize with a numpy objective"
+                "ipopt needs the problem in symbolic form: solve through "
+                "swarmpc.control.solver.IpoptSolver (or IPOPT.init(..., problem=...)), not "
+                "minimize with a numpy objective"
             )
         start = check_warm_start(warm_start, bounds)
         state = IpoptState(bounds, rng, Progress(best_x=start), problem, warm_start=start)
@@ -346,74 +338,3 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         values, counts = np.unique(np.array(state.statuses), return_counts=True)
         return f"ipopt: {values[int(np.argmax(counts))]}"
 
-    # -- the closed-loop hook --------------------------------------------------------------------
-    def minimize_problems(
-        self,
-        model: UAVModel,
-        cost: CostFunction,
-        problems: Sequence[LocalProblem],
-        bounds: Bounds,
-        rngs: Sequence[np.random.Generator],
-        objective: Callable[[np.ndarray], ArrayLike],
-    ) -> list[OptimizeResult]:
-        """Solve A local problems, each with its own symbolic cost; one numpy call per round.
-
-        The counterpart of :func:`~swarmpc.optimizers.base.minimize_many` for this optimizer:
-        the simulator calls it instead when the optimizer defines it.
-
-        Parameters
-        ----------
-        model, cost
-            The UAV model and weighted cost the problems were built with (as in ``Setup``).
-        problems
-            A problems; each one's ``warm_start`` (2H,) or ``None`` is screened first.
-        bounds
-            The box of the decision vector (D = 2H), shared by all problems.
-        rngs
-            One generator per problem.
-        objective
-            The batched numpy objective ``f(X (A, B, D)) -> (A, B)`` of the same problems
-            (``Setup.objective(problems)``); it scores the screening and the IPOPT solutions.
-
-        Returns
-        -------
-        list of OptimizeResult
-            One per problem, in order.
-        """
-        if len(problems) != len(rngs):
-            raise StateError(f"expected one rng per problem, got {len(rngs)} for {len(problems)}")
-        later = self.params.later_starts
-        states = [
-            self.init(
-                bounds,
-                rng,
-                p.warm_start,
-                problem=self.symbolic(model, cost, p),
-                screen=later == "screened" or p.step == 0,
-            )
-            for p, rng in zip(problems, rngs, strict=True)
-        ]
-        while states and not all(self.done(s) for s in states):
-            batches = []
-            for i, s in enumerate(states):
-                states[i], batch = self.ask(s)
-                batches.append(batch)
-            size = max(b.shape[0] for b in batches)
-            # Batches of unequal sizes (screened and warm problems together) are padded with
-            # their last row; the padding's costs are dropped.
-            stacked = np.stack(
-                [np.concatenate((b, np.repeat(b[-1:], size - b.shape[0], 0))) for b in batches]
-            )
-            costs = np.asarray(objective(stacked), dtype=float)
-            if costs.shape != stacked.shape[:2]:
-                raise StateError(
-                    f"objective must return shape {stacked.shape[:2]}, got {costs.shape}"
-                )
-            states = [
-                self.tell(s, b, c[: b.shape[0]])
-                for s, b, c in zip(states, batches, costs, strict=True)
-            ]
-        return [result_of(self, s) for s in states]
-
-
-register(IPOPT.name, IPOPT)

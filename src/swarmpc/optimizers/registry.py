@@ -17,6 +17,7 @@ from swarmpc.errors import ScenarioError
 from swarmpc.optimizers.base import Optimizer
 from swarmpc.optimizers.cgwo import CGWO, CGWOState
 from swarmpc.optimizers.gwo import GWO, GWOState
+from swarmpc.optimizers.ipopt import IPOPT
 from swarmpc.optimizers.pso import PSO, PSOState
 
 __all__ = ["available", "make", "make_params", "params_type", "register"]
@@ -106,7 +107,7 @@ def make(
 register(CGWO.name, CGWO)
 register(GWO.name, GWO)
 register(PSO.name, PSO)
-import swarmpc.optimizers.ipopt  # noqa: E402, F401, I001 - registers "ipopt"; casadi loads on use
+register(IPOPT.name, IPOPT)  # casadi loads on use
 
 
 if TYPE_CHECKING:

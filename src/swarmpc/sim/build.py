@@ -11,6 +11,7 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import AgentSpec
 from swarmpc.control.mpc import LocalProblem, batched_objective, control_bounds
+from swarmpc.control.solver import ProblemSolver, problem_solver
 from swarmpc.control.triggers import TriggerPolicy, TriggerThresholds
 from swarmpc.core.formation import Formation
 from swarmpc.core.model import UAVModel
@@ -111,6 +112,14 @@ class Setup:
     def objective(self, problems: Sequence[LocalProblem]) -> Callable[[np.ndarray], np.ndarray]:
         """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems."""
         return batched_objective(self.model, self.cost, problems, self.horizon, self.kernel_cost)
+
+    @property
+    def solver(self) -> ProblemSolver:
+        """The :class:`~swarmpc.control.solver.ProblemSolver` of the optimizer (a light
+        wrapper; compiled state lives in the optimizer)."""
+        return problem_solver(
+            self.optimizer, self.model, self.cost, self.bounds, self.objective, self.warm_start
+        )
 
 
 def build_setup(scenario: Scenario) -> Setup:

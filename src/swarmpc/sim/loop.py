@@ -29,7 +29,6 @@ from swarmpc.control.agent import Agent
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.cost.kernel import kernel_threads
 from swarmpc.errors import StateError
-from swarmpc.optimizers.base import minimize_many
 from swarmpc.sim.build import Setup, build_setup
 
 __all__ = ["SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "simulate"]
@@ -109,17 +108,9 @@ def exchange(agents: Sequence[Agent], neighbours: dict[str, tuple[str, ...]], st
 
 def _solve(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[object, float]]:
     problems = [a.problem(step) for a in solving]
-    objective = setup.objective(problems)
     rngs = [a.rng(setup.seed, step) for a in solving]
-    warm = None
-    if setup.warm_start:
-        warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
     t0 = time.perf_counter()
-    symbolic = getattr(setup.optimizer, "minimize_problems", None)
-    if symbolic is not None:  # gradient solvers (ipopt) build a symbolic cost from the problems
-        results = symbolic(setup.model, setup.cost, problems, setup.bounds, rngs, objective)
-    else:
-        results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
+    results = setup.solver.solve(problems, rngs)
     per_agent = (time.perf_counter() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
