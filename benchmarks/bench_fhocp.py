@@ -19,6 +19,7 @@ from bench_common import Spread, agents_at_start, line_scenario, spread, step_ze
 from swarmpc.config.catalog import resolve_scenario_path, shipped_scenarios
 from swarmpc.config.load import load_scenario, parse_scenario
 from swarmpc.control.mpc import LocalProblem, batched_objective, candidates_from
+from swarmpc.control.solver import problem_solver
 from swarmpc.cost.terms import LocalData
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Optimizer, OptimizeResult, minimize, minimize_many
@@ -94,17 +95,19 @@ def _no_fly_at(setup: Setup, problem: LocalProblem, x: np.ndarray) -> float:
     return snap.breakdown(0, x)["no_fly"]
 
 
-def example3_snapshot(min_no_fly: float = 1.0, max_steps: int = 400) -> Snapshot | None:
+def example3_snapshot(
+    min_no_fly: float = 1.0, max_steps: int = 400, overrides: Sequence[str] = ()
+) -> Snapshot | None:
     """Example 3 (shipped ``example3-line-nofly-v1``) at the first step where the no-fly term
     of some UAV's stored plan (its warm start) is at least ``min_no_fly``.
 
     The closed loop is run exactly as :func:`swarmpc.sim.loop.simulate` runs it (measure, exchange,
-    trigger, batched solve, apply) up to that step. ``None`` if the scenario is not shipped or the
-    step is not reached.
+    trigger, batched solve, apply) up to that step, with the scenario's ``overrides`` (``--set``
+    strings) applied. ``None`` if the scenario is not shipped or the step is not reached.
     """
     if "example3-line-nofly-v1" not in shipped_scenarios():
         return None
-    scenario = load_scenario(resolve_scenario_path("example3-line-nofly-v1"))
+    scenario = load_scenario(resolve_scenario_path("example3-line-nofly-v1"), overrides)
     setup = build_setup(scenario)
     agents = agents_at_start(setup)
     col = {n: k for k, n in enumerate(setup.names)}
@@ -209,20 +212,15 @@ def reference_solutions(
     snapshot: Snapshot, starts: int = 32, screening: int = 512, seed: int = 12345
 ) -> list[tuple[np.ndarray, float]]:
     """J_ref of every problem: best point and cost of a many-start IPOPT solve (needs casadi)."""
+    from swarmpc.control.solver import IpoptSolver
     from swarmpc.optimizers.ipopt import IPOPT, IpoptParams
 
-    solver = IPOPT(screening, params=IpoptParams(multi_starts=starts, max_iter=1000, tol=1e-10))
+    params = IpoptParams(multi_starts=starts, max_iter=1000, tol=1e-10, later_starts="screened")
+    s = snapshot.setup
+    solver = IpoptSolver(IPOPT(screening, params=params), s.model, s.cost, s.bounds, s.objective)
     out = []
     for k, p in enumerate(snapshot.problems):
-        f = snapshot.setup.objective([p])
-        (r,) = solver.minimize_problems(
-            snapshot.setup.model,
-            snapshot.setup.cost,
-            [p],
-            snapshot.setup.bounds,
-            [np.random.default_rng([seed, k])],
-            f,
-        )
+        (r,) = solver.solve([p], [np.random.default_rng([seed, k])])
         out.append((np.asarray(r.x), float(r.cost)))
     return out
 
@@ -254,12 +252,12 @@ def _solve_once(
         t0 = time.perf_counter()
         _, cost, used = yardstick_gwo(f, bounds.lower, bounds.upper, rng, p.warm_start)
         return time.perf_counter() - t0, used, cost
-    hook = getattr(optimizer, "minimize_problems", None)
     t0 = time.perf_counter()
     result: OptimizeResult
-    if hook is not None:
-        batched = snap.setup.objective([p])
-        (result,) = hook(snap.setup.model, snap.setup.cost, [p], bounds, [rng], batched)
+    if getattr(optimizer, "requires_problem", False):  # IPOPT: through the MPC layer's seam
+        s = snap.setup
+        solver = problem_solver(optimizer, s.model, s.cost, bounds, s.objective, s.warm_start)
+        (result,) = solver.solve([p], [rng])
     else:
         result = minimize(optimizer, f, bounds, rng, p.warm_start)
     return time.perf_counter() - t0, result.evaluations, result.cost

@@ -296,7 +296,7 @@ def markdown(
     return "\n".join(lines)
 
 
-SECTION = "## 5. Generality"
+SECTION = "## 7. Generality"
 
 
 def splice_section(document: str, section: str) -> str:

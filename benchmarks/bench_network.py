@@ -149,7 +149,7 @@ def fault_rows(transport: str = "zenoh") -> list[str]:
     ]
 
 
-SECTION = "## 5. Networked agents (`benchmarks/bench_network.py`)"
+SECTION = "## 6. Networked agents (`benchmarks/bench_network.py`)"
 INTRO = (
     "Written by `python benchmarks/bench_network.py --part PART --write` (each part replaces its"
     " own subsection; `benchmarks/run.py` does not run it). Networked: `swarmpc run --transport"
@@ -160,14 +160,14 @@ INTRO = (
     " time (agent processes importing, compiling and handshaking)."
 )
 TITLES = {
-    "wall": "### 5a. Wall time, networked vs in-process (no faults)",
-    "messages": "### 5b. Messages per UAV-step with and without event triggering (in-process)",
-    "faults": "### 5c. Faults: 5-UAV chain, 30 % loss, 50 ± 20 ms delay, relay agent down 40-55 s",
+    "wall": "### 6a. Wall time, networked vs in-process (no faults)",
+    "messages": "### 6b. Messages per UAV-step with and without event triggering (in-process)",
+    "faults": "### 6c. Faults: 5-UAV chain, 30 % loss, 50 ± 20 ms delay, relay agent down 40-55 s",
 }
 
 
 def write_section(part: str, lines: list[str], path: Path = HERE / "RESULTS.md") -> None:
-    """Replace (or add) subsection ``part`` of section 5 of ``RESULTS.md``."""
+    """Replace (or add) subsection ``part`` of section 6 of ``RESULTS.md``."""
     text = path.read_text(encoding="utf-8")
     if SECTION not in text:
         text = text.rstrip("\n") + f"\n\n{SECTION}\n\n{INTRO}\n"

@@ -15,6 +15,7 @@ profile of the Example 1 closed loop. See ``benchmarks/README.md``.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from collections.abc import Sequence
@@ -491,12 +492,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     config = QUICK if args.quick else FULL
     out = args.out or HERE / ("RESULTS-quick.md" if args.quick else "RESULTS.md")
-    text = render(run(config))
+    text = render(run(config)) + _kept_sections(out)
     tmp = out.with_suffix(out.suffix + ".tmp")
     tmp.write_text(text, encoding="utf-8")
     tmp.replace(out)
     _log(f"wrote {out}")
     return 0
+
+
+def _kept_sections(path: Path) -> str:
+    """Sections 5 and later of an existing report: other scripts write them (bench_sweep.py,
+    bench_network.py, bench_generality.py, bench_cgwo_readings.py), so a full run keeps them."""
+    if not path.is_file():
+        return ""
+    text = path.read_text(encoding="utf-8")
+    match = re.search(r"^## (?:[5-9]|\d{2,})\. ", text, flags=re.M)
+    return "" if match is None else "\n" + text[match.start():]
 
 
 if __name__ == "__main__":

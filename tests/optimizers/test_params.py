@@ -52,6 +52,7 @@ def test_bad_pso_params(field, value):
 
 
 def test_defaults_are_the_spec_values():
+    """SPEC section 5, its chaotic search read as R0 of docs/method.md (issue 17)."""
     assert CGWOParams() == CGWOParams(
         chaotic_map="logistic",
         chaotic_a="decaying",
@@ -60,6 +61,9 @@ def test_defaults_are_the_spec_values():
         chaotic_search="carrier",
         chaotic_search_steps=5,
         greedy_threshold=0.5,
+        chaotic_search_around="wolves",
+        greedy_selection="chaotic",
+        greedy_rule="if_better",
     )
     assert GWOParams() == GWOParams()
 

@@ -29,7 +29,6 @@ from swarmpc.control.agent import Agent
 from swarmpc.control.messages import PlanMessage
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.errors import ScenarioError
-from swarmpc.optimizers.base import minimize_many
 from swarmpc.sim.build import Setup
 from swarmpc.sim.faults import FaultModel
 from swarmpc.sim.payload import message_size, plan_payload_size
@@ -178,17 +177,9 @@ def _payload_size(
 def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[Any, float]]:
     """Solve the problems of ``solving`` at ``step`` in one batched run; name → (result, s)."""
     problems = [a.problem(step) for a in solving]
-    objective = setup.objective(problems)
     rngs = [a.rng(setup.seed, step) for a in solving]
-    warm = None
-    if setup.warm_start:
-        warm = np.stack([p.warm_start for p in problems if p.warm_start is not None])
     t0 = time.perf_counter()
-    symbolic = getattr(setup.optimizer, "minimize_problems", None)
-    if symbolic is not None:  # gradient solvers (ipopt) build a symbolic cost from the problems
-        results = symbolic(setup.model, setup.cost, problems, setup.bounds, rngs, objective)
-    else:
-        results = minimize_many(setup.optimizer, objective, setup.bounds, rngs, warm)
+    results = setup.solver.solve(problems, rngs)
     per_agent = (time.perf_counter() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
