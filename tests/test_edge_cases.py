@@ -181,9 +181,13 @@ def test_cost_is_finite_on_zone_boundaries_and_centres(
         p1 = np.array([50.0, 0.0])
         d = math.dist(p1, zone["center_m"])
         assert d in (zone["radius_m"], 1.5 * zone["radius_m"], 0.0)
-        penalty = no_fly_penalty(p1, np.array(0.0), setup.specs["uav1"].zones)[0]
-        # d <= R costs M (boundary, centre, tangent); d = d_safe is outside the ring: 0.
-        assert penalty == (0.0 if d == 1.5 * zone["radius_m"] else NO_FLY_INSIDE_PENALTY)
+        zones = setup.specs["uav1"].zones
+        penalty = no_fly_penalty(p1, np.array(0.0), zones)[0]
+        # d <= R costs M (1 + g (R − d)/R): M on the boundary (and tangent), M (1 + g) at the
+        # centre; d = d_safe is outside the ring: 0.
+        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (1.0 - d / zone["radius_m"]))
+        assert penalty == pytest.approx(0.0 if d == 1.5 * zone["radius_m"] else inside)
+        assert zones.depth_gain > 0.0  # the default: a UAV inside is pushed out
 
 
 @FAST
@@ -235,7 +239,8 @@ def test_cost_is_finite_with_every_position_at_a_zone_centre() -> None:
     assert np.isfinite(total).all()
     parts = setup.cost.breakdown(cand, data)
     assert all(np.isfinite(v).all() and (v >= 0).all() for v in parts.values())
-    assert np.allclose(parts["no_fly"], h * NO_FLY_INSIDE_PENALTY)
+    gain = setup.specs["uav1"].zones.depth_gain  # at the centre: depth R, M (1 + g) per step
+    assert np.allclose(parts["no_fly"], h * NO_FLY_INSIDE_PENALTY * (1.0 + gain))
 
 
 @pytest.mark.parametrize(

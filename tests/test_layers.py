@@ -78,7 +78,6 @@ MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 # Upward imports still being removed (issue 10). Each entry must still exist: when it is fixed,
 # delete it here, so the list can only shrink.
 KNOWN_UPWARD = {
-    ("swarmpc.cost.symbolic", "swarmpc.control.mpc"),
     ("swarmpc.optimizers.ipopt", "swarmpc.control.mpc"),
     ("swarmpc.io.write", "swarmpc.viz.figures"),
 }

@@ -559,8 +559,10 @@ def test_top_level_must_be_a_table():
 
 
 def test_long_unknown_key_lists_are_shortened():
+    from swarmpc.config.load import _TOP_KEYS
+
     error = fails(edited(_set("colour", "red")), "colour", "a key of the top level")
-    assert "... (5 more)" in str(error)
+    assert f"... ({len(_TOP_KEYS) - 10} more)" in str(error)
 
 
 def test_errors_carry_the_source_as_a_note():

@@ -40,6 +40,7 @@ from swarmpc.config.schema import (
     NoFlyZoneConfig,
     PhaseConfig,
     ReferenceConfig,
+    SafetyConfig,
     Scenario,
     SimulationConfig,
     SolverConfig,
@@ -68,6 +69,7 @@ __all__ = [
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -93,7 +95,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
-    "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase",
+    "formation", "cost", "safety", "no_fly_zone", "mpc", "solver", "trigger", "phase",
 )  # fmt: skip
 _SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
@@ -208,6 +210,7 @@ def _parse(data: Any) -> Scenario:
         reference=_build_reference(top.get("reference", MISSING)),
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
+        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         no_fly_zones=_build_list(NoFlyZoneConfig, top.get("no_fly_zone", []), "no_fly_zone"),
         mpc=mpc,
         solver=_build_solver(top.get("solver", {})),
@@ -324,6 +327,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["formation"] = _plain(s.formation)
     data["formation"]["offsets_m"] = {name: list(o) for name, o in s.formation.offsets_m}
     data["cost"] = _plain(s.cost)
+    data["safety"] = _plain(s.safety)
     if s.no_fly_zones:
         data["no_fly_zone"] = _plain(s.no_fly_zones)
     data["mpc"] = _plain(s.mpc)

@@ -35,6 +35,7 @@ __all__ = [
     "NoFlyZoneConfig",
     "PhaseConfig",
     "ReferenceConfig",
+    "SafetyConfig",
     "Scenario",
     "SimulationConfig",
     "SolverConfig",
@@ -491,15 +492,24 @@ class FormationConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CostConfig(_Table):
-    """``[cost]``: weights w_1..w_4, w_u, w_r, γ (≥ 0) and scales s_d (m), s_β (rad), s_p (m)."""
+    """``[cost]``: weights w_1..w_4, w_u, w_r, γ, the slot and separation weights (≥ 0), the
+    growth of the zone penalty with depth (``no_fly_depth``, 0: the paper's flat penalty) and
+    scales s_d (m), s_β (rad), s_p (m), s_o (``slot_scale_m``)."""
 
     _where = "cost"
     _checks = _checked(
         **dict.fromkeys(
-            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal"), _float(ge=0)
+            (
+                "distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal", "slot",
+                "separation", "no_fly_depth",
+            ),
+            _float(ge=0),
         ),
-        **dict.fromkeys(("distance_scale_m", "angle_scale_rad", "tracking_scale_m"), _float(gt=0)),
-    )
+        **dict.fromkeys(
+            ("distance_scale_m", "angle_scale_rad", "tracking_scale_m", "slot_scale_m"),
+            _float(gt=0),
+        ),
+    )  # fmt: skip
     distance: float = 1.0
     angle: float = 1.0
     tracking: float = 1.0
@@ -507,9 +517,22 @@ class CostConfig(_Table):
     effort: float = 0.0
     rate: float = 0.0
     terminal: float = 5.0
+    slot: float = 1.0
+    separation: float = 1000.0
+    no_fly_depth: float = 1.0
     distance_scale_m: float = 100.0
     angle_scale_rad: float = 0.1
     tracking_scale_m: float = 100.0
+    slot_scale_m: float = 100.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SafetyConfig(_Table):
+    """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns the separation term off)."""
+
+    _where = "safety"
+    _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
+    min_separation_m: float = 100.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -542,12 +565,14 @@ class MPCConfig(_Table):
     _where = "mpc"
     _checks = _checked(
         horizon=_int(ge=1),
+        block_steps=_int(ge=1),
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
         kernel=functools.partial(check_choice, choices=KERNELS),
     )
     horizon: int = 10
     integrator: str = "euler"
     kernel: str = "auto"
+    block_steps: int = 1
 
 
 def registry() -> Any:
@@ -680,6 +705,7 @@ class Scenario(_Table):
     reference: ReferenceConfig
     formation: FormationConfig
     cost: CostConfig = field(default_factory=CostConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     no_fly_zones: tuple[NoFlyZoneConfig, ...] = ()
     mpc: MPCConfig = field(default_factory=MPCConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
@@ -734,6 +760,7 @@ _PARTS: dict[str, type | tuple[type]] = {
     "reference": ReferenceConfig,
     "formation": FormationConfig,
     "cost": CostConfig,
+    "safety": SafetyConfig,
     "no_fly_zones": (NoFlyZoneConfig,),
     "mpc": MPCConfig,
     "solver": SolverConfig,
@@ -829,6 +856,10 @@ def _check_across(s: Scenario) -> None:
             "reference.speed_mps", speed, f"a value inside limits.speed_mps [{low!r}, {high!r}]"
         )
     horizon = s.mpc.horizon
+    if s.mpc.block_steps > horizon:
+        raise ScenarioError(
+            "mpc.block_steps", s.mpc.block_steps, f"at most mpc.horizon ({horizon})"
+        )
     for key in ("max_interval_steps", "predict_steps"):
         value = getattr(s.trigger, key)
         if value > horizon:

@@ -11,6 +11,7 @@ Per step the driver calls, in order: :meth:`Agent.measure`, then messages go out
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from dataclasses import dataclass
 
@@ -39,7 +40,9 @@ class AgentSpec:
     """Everything fixed about UAV i's controller.
 
     ``neighbours`` are the names of N_i (sorted); ``desired_distance`` and ``desired_bearing``
-    ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order.
+    ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offset``
+    ``(2,)`` is o_i (m, [along, left]); other UAVs closer than ``separation_reach_m`` (m, 0:
+    none) enter the separation term; ``block_steps`` is the move blocking of the decisions.
     """
 
     name: str
@@ -56,6 +59,9 @@ class AgentSpec:
     relay_delay_steps: int = 0
     warm_start: bool = True
     kernel: KernelCost | None = None
+    slot_offset: np.ndarray | None = None
+    separation_reach_m: float = 0.0
+    block_steps: int = 1
 
 
 @dataclass
@@ -131,6 +137,14 @@ class Agent:
         # from every UAV have arrived; fewer only while relayed messages are still on the way).
         n_known = 1 + len(estimates)
         times = (step + np.arange(1, h + 1)) * model.dt
+        # Separation: only the UAVs that can come within reach over the horizon (both flying
+        # straight at each other at top speed) enter the term.
+        near = [
+            e[1:, :2]
+            for e in estimates.values()
+            if spec.separation_reach_m > 0.0
+            and float(np.hypot(*(e[0, :2] - self.state[:2]))) < spec.separation_reach_m
+        ]
         data = LocalData(
             neighbour_positions=np.stack([estimates[n][1:, :2] for n in known_nb]).reshape(
                 len(known_nb), h, 2
@@ -143,6 +157,10 @@ class Agent:
             reference_position=spec.reference.position(times),
             reference_heading=spec.reference.heading(times),
             previous_control=self.previous_control.copy(),
+            slot_offset=spec.slot_offset,
+            others_positions=np.stack(near) if near else np.zeros((0, h, 2)),
+            others_mask=np.ones(len(near)),
+            block_steps=spec.block_steps,
         )
         know = _Knowledge(data, {n: estimates[n] for n in known_nb}, others_now)
         self._knowledge = (step, know)
@@ -227,12 +245,21 @@ class Agent:
     def problem(self, step: int) -> LocalProblem:
         """The FHOCP at ``step`` with the shifted previous plan as warm start."""
         know = self._know(step)
-        warm = encode(self.plan.shifted(step, self.spec.horizon)) if self.spec.warm_start else None
+        spec = self.spec
+        warm = (
+            encode(self.plan.shifted(step, spec.horizon), spec.block_steps)
+            if spec.warm_start
+            else None
+        )
         return LocalProblem(self.name, step, self.state.copy(), know.data, warm)
 
     def evaluate(self, step: int, x: np.ndarray) -> np.ndarray:
-        """Cost of decision vectors ``x (..., 2H)`` for this UAV now, shape ``x.shape[:-1]``."""
+        """Cost of step-by-step decision vectors ``x (..., 2H)`` (no move blocking: a plan as
+        it is flown, e.g. the shifted one) for this UAV now, shape ``x.shape[:-1]``."""
         problem = self.problem(step)
+        problem = dataclasses.replace(
+            problem, data=dataclasses.replace(problem.data, block_steps=1), warm_start=None
+        )
         spec = self.spec
         f = batched_objective(spec.model, spec.cost, [problem], spec.horizon, spec.kernel)
         x = np.asarray(x, dtype=float)
@@ -246,7 +273,7 @@ class Agent:
         """Store the solved plan; remember the neighbour predictions for condition E3."""
         know = self._know(step)
         self.plan = Plan(
-            controls=decode(np.asarray(result.x), self.spec.horizon),
+            controls=decode(np.asarray(result.x), self.spec.horizon, self.spec.block_steps),
             solved_step=step,
             cost=float(result.cost),
             neighbour_prediction={n: e[:, :2] for n, e in know.neighbour_estimates.items()},

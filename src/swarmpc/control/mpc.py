@@ -1,6 +1,8 @@
 """The local finite-horizon problem of one UAV (SPEC section 4) and its plan record.
 
-The decision vector is ``X = [a_0..a_{H-1}, ω_0..ω_{H-1}]`` (length D = 2H). The objective is
+The decision vector is ``X = [a_0..a_{n-1}, ω_0..ω_{n-1}]`` with n = ceil(H / block_steps)
+(length D = 2n; block_steps = 1, the paper, gives D = 2H): decision k // block_steps drives step
+k (move blocking). The objective is
 vectorised over candidates and, through a leading agent axis, over several UAVs' problems so that
 all solving UAVs of a step share one batched rollout.
 """
@@ -14,28 +16,54 @@ import numpy as np
 
 from swarmpc.core.model import UAVModel
 from swarmpc.cost.kernel import KernelCost
+from swarmpc.cost.problem import LocalProblem, decision_blocks
 from swarmpc.cost.terms import Candidates, CostFunction, LocalData
 from swarmpc.optimizers.base import Bounds
 
-__all__ = ["LocalProblem", "Plan", "batched_objective", "control_bounds", "decode", "encode"]
+__all__ = [
+    "LocalProblem",
+    "Plan",
+    "batched_objective",
+    "control_bounds",
+    "decision_blocks",
+    "decode",
+    "encode",
+    "expand",
+]
 
 
-def decode(x: np.ndarray, horizon: int) -> np.ndarray:
-    """Decision vectors ``(..., 2H)`` → control sequences ``(..., H, 2)``."""
-    return np.stack((x[..., :horizon], x[..., horizon:]), axis=-1)
+def expand(x: np.ndarray, horizon: int, block_steps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """Decision vectors ``(..., 2n)`` → per-step ``accel``, ``yaw_rate`` ``(..., H)``."""
+    n = x.shape[-1] // 2
+    accel, yaw_rate = x[..., :n], x[..., n:]
+    if block_steps == 1:
+        return accel, yaw_rate
+    return (
+        np.repeat(accel, block_steps, axis=-1)[..., :horizon],
+        np.repeat(yaw_rate, block_steps, axis=-1)[..., :horizon],
+    )
 
 
-def encode(controls: np.ndarray) -> np.ndarray:
-    """Control sequences ``(..., H, 2)`` → decision vectors ``(..., 2H)``."""
-    return np.concatenate((controls[..., 0], controls[..., 1]), axis=-1)
+def decode(x: np.ndarray, horizon: int, block_steps: int = 1) -> np.ndarray:
+    """Decision vectors ``(..., 2n)`` → control sequences ``(..., H, 2)`` (blocks expanded)."""
+    accel, yaw_rate = expand(x, horizon, block_steps)
+    return np.stack((accel, yaw_rate), axis=-1)
+
+
+def encode(controls: np.ndarray, block_steps: int = 1) -> np.ndarray:
+    """Control sequences ``(..., H, 2)`` → decision vectors ``(..., 2n)``: each block takes the
+    control of its first step (exact for a blocked plan; a shifted plan's nearest blocked one)."""
+    picked = controls[..., ::block_steps, :]
+    return np.concatenate((picked[..., 0], picked[..., 1]), axis=-1)
 
 
 def control_bounds(
-    accel: tuple[float, float], yaw_rate: tuple[float, float], horizon: int
+    accel: tuple[float, float], yaw_rate: tuple[float, float], horizon: int, block_steps: int = 1
 ) -> Bounds:
-    """Box of the decision vector: acceleration for the first H entries, yaw rate for the rest."""
-    lower = np.concatenate((np.full(horizon, accel[0]), np.full(horizon, yaw_rate[0])))
-    upper = np.concatenate((np.full(horizon, accel[1]), np.full(horizon, yaw_rate[1])))
+    """Box of the decision vector: acceleration for the first n entries, yaw rate for the rest."""
+    n = decision_blocks(horizon, block_steps)
+    lower = np.concatenate((np.full(n, accel[0]), np.full(n, yaw_rate[0])))
+    upper = np.concatenate((np.full(n, accel[1]), np.full(n, yaw_rate[1])))
     return Bounds(lower, upper)
 
 
@@ -81,24 +109,11 @@ class Plan:
         return pad_controls(rest, horizon)
 
 
-@dataclass(frozen=True)
-class LocalProblem:
-    """UAV i's FHOCP at one step: its measured state and what it knows.
-
-    ``state (4,)``, ``data`` without a leading agent axis, ``warm_start (2H,)`` or None.
-    """
-
-    name: str
-    step: int
-    state: np.ndarray
-    data: LocalData
-    warm_start: np.ndarray | None
-
-
-def candidates_from(model: UAVModel, states: np.ndarray, x: np.ndarray, horizon: int) -> Candidates:
-    """Roll out decision vectors ``x (..., B, 2H)`` from ``states (..., 4)``."""
-    accel = x[..., :horizon]
-    yaw_rate = x[..., horizon:]
+def candidates_from(
+    model: UAVModel, states: np.ndarray, x: np.ndarray, horizon: int, block_steps: int = 1
+) -> Candidates:
+    """Roll out decision vectors ``x (..., B, D)`` from ``states (..., 4)``."""
+    accel, yaw_rate = expand(x, horizon, block_steps)
     px, py, heading = model.rollout_positions(states[..., None, :], accel, yaw_rate)
     return Candidates(x=px, y=py, headings=heading, accel=accel, yaw_rate=yaw_rate)
 
@@ -110,7 +125,7 @@ def batched_objective(
     horizon: int,
     kernel: KernelCost | None = None,
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """Objective ``f(X (A, B, 2H)) -> (A, B)`` for A problems solved in lockstep.
+    """Objective ``f(X (A, B, D)) -> (A, B)`` for A problems solved in lockstep.
 
     With ``kernel`` (the compiled kernel's parameters of the same ``cost``) the fused kernel
     computes it; otherwise the numpy terms of ``cost`` do (the reference path).
@@ -121,6 +136,6 @@ def batched_objective(
         return kernel.objective(states, data)
 
     def objective(x: np.ndarray) -> np.ndarray:
-        return cost.total(candidates_from(model, states, x, horizon), data)
+        return cost.total(candidates_from(model, states, x, horizon, data.block_steps), data)
 
     return objective

@@ -6,17 +6,73 @@ held over one sampling period; the speed is clipped to its box after each step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ACCEL", "INTEGRATORS", "THETA", "YAW_RATE", "UAVModel", "V", "X", "Y"]
+__all__ = [
+    "ACCEL",
+    "INTEGRATORS",
+    "THETA",
+    "YAW_RATE",
+    "UAVModel",
+    "V",
+    "X",
+    "Y",
+    "euler_advance",
+    "euler_positions_loop",
+]
 
 # Named indices into the state and input vectors (no magic slices elsewhere).
 X, Y, THETA, V = 0, 1, 2, 3
 ACCEL, YAW_RATE = 0, 1
 
 INTEGRATORS = ("euler", "rk4")
+
+
+def euler_advance(
+    px: float,
+    py: float,
+    theta: float,
+    speed: float,
+    cos_theta: float,
+    sin_theta: float,
+    accel: float,
+    yaw_rate: float,
+    dt: float,
+    speed_min: float,
+    speed_max: float,
+) -> tuple[float, float, float, float, float, float]:
+    """One forward-Euler step of one UAV on scalars: the model's single scalar definition.
+
+    ``cos_theta``, ``sin_theta`` are cos θ and sin θ of the current heading (carried from the
+    previous step, so that a caller using them for the heading's own cost computes them once).
+    Returns ``(x, y, θ, v, cos θ, sin θ)`` after the step. Plain Python on floats: the compiled
+    cost kernel compiles it with numba; :func:`euler_positions_loop` runs it in Python.
+    """
+    step = dt * speed
+    px += step * cos_theta
+    py += step * sin_theta
+    theta += dt * yaw_rate
+    speed = min(max(speed + dt * accel, speed_min), speed_max)
+    return px, py, theta, speed, math.cos(theta), math.sin(theta)
+
+
+def euler_positions_loop(
+    model: UAVModel, z0: np.ndarray, accel: np.ndarray, yaw_rate: np.ndarray
+) -> np.ndarray:
+    """States z(1..H) ``(H, 4)`` of one UAV by :func:`euler_advance` (the per-step reference
+    the vectorised rollouts are tested against)."""
+    px, py, th, v = (float(c) for c in z0)
+    c, s = math.cos(th), math.sin(th)
+    out = np.empty((len(accel), 4))
+    for k, (a, w) in enumerate(zip(accel, yaw_rate, strict=True)):
+        px, py, th, v, c, s = euler_advance(
+            px, py, th, v, c, s, float(a), float(w), model.dt, model.speed_min, model.speed_max
+        )
+        out[k] = (px, py, th, v)
+    return out
 
 
 def _derivative(z: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -1,10 +1,14 @@
-"""Compiled cost kernel: the Euler rollout and every term of J_i fused in one loop (numba).
+"""Compiled cost kernel: the Euler rollout and every registered term of J_i fused in one loop.
 
-The numpy path (:mod:`swarmpc.cost.terms`, :meth:`swarmpc.core.model.UAVModel.rollout_positions`)
-is the
-reference; this kernel computes the same cost to 1e-12 (tested) about twice as fast on the
-batched problems of a closed-loop step, because it makes no temporary arrays. It is used when
-``mpc.kernel`` is ``"numba"``, or ``"auto"`` with numba installed and the Euler integrator.
+The numpy terms (:mod:`swarmpc.cost.terms`) are the reference; this kernel computes the same
+cost to 1e-12 (``tests/cost/test_terms_generic.py`` checks every registered term) about twice
+as fast on the batched problems of a closed-loop step, because it makes no temporary arrays.
+It is used when ``mpc.kernel`` is ``"numba"``, or ``"auto"`` with numba installed and the
+Euler integrator. A cost holding a term kind the kernel does not implement is refused at
+set-up (:class:`KernelUnsupported`), never run on numpy behind the user's back.
+
+Parameters reach the compiled code as two named tuples: :class:`KernelParams` (weights and
+scales, fixed for a run) and :class:`KernelData` (the stacked problems of one call).
 """
 
 from __future__ import annotations
@@ -16,38 +20,104 @@ import sys
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from swarmpc.core.model import UAVModel
-from swarmpc.cost.terms import (
-    NO_FLY_INSIDE_PENALTY,
-    AngleTerm,
-    CostFunction,
-    DistanceTerm,
-    EffortTerm,
-    LocalData,
-    NoFlyTerm,
-    RateTerm,
-    TerminalTerm,
-    TrackingTerm,
-)
+from swarmpc.core.model import UAVModel, euler_advance
+from swarmpc.cost.base import CostFunction, LocalData
+from swarmpc.cost.formation_terms import AngleTerm, DistanceTerm, SlotTerm, slot_targets
+from swarmpc.cost.inputs import EffortTerm, RateTerm
+from swarmpc.cost.no_fly import NO_FLY_INSIDE_PENALTY, NoFlyTerm
+from swarmpc.cost.separation import SeparationTerm
+from swarmpc.cost.tracking import TerminalTerm, TrackingTerm, size_factor
+from swarmpc.errors import SwarmpcError
 
 __all__ = [
+    "KERNEL_TERMS",
     "PARALLEL_MIN_ROWS",
     "KernelCost",
+    "KernelData",
+    "KernelParams",
+    "KernelUnsupported",
     "kernel_threads",
     "numba_available",
     "resolve_kernel",
     "set_kernel_threads",
 ]
 
-# Indices into the parameter vector of the kernel.
-_P = (
-    "dt v_min v_max w_distance w_angle w_tracking w_no_fly w_effort w_rate w_terminal "
-    "inv_sd2 inv_sb2 inv_sp2 band_d band_b accel_max yaw_max accel_range yaw_range"
-).split()
+
+class KernelUnsupported(SwarmpcError, ValueError):
+    """The cost holds a term kind the compiled kernel does not implement."""
+
+
+class KernelParams(NamedTuple):
+    """Weights, scales and model constants of one cost, by name (all floats)."""
+
+    dt: float
+    v_min: float
+    v_max: float
+    w_distance: float
+    w_angle: float
+    w_tracking: float
+    w_terminal: float
+    w_no_fly: float
+    w_effort: float
+    w_rate: float
+    w_slot: float
+    w_separation: float
+    inv_sd2: float  # 1/s_d²
+    inv_sb2: float  # 1/s_β²
+    inv_sp2: float  # 1/s_p² of the tracking term
+    inv_st2: float  # 1/s_p² of the terminal term
+    inv_so2: float  # 1/s_o² of the slot term
+    band_d: float
+    band_b: float
+    accel_max: float
+    yaw_max: float
+    accel_range: float
+    yaw_range: float
+    inv_min_sep: float  # 1/d_min of the separation term
+    big: float  # the inside penalty M
+    depth_gain: float  # growth of the inside penalty with depth
+
+
+class KernelData(NamedTuple):
+    """The stacked problems of one call (A agents, B candidates, J neighbours, M others)."""
+
+    z0: np.ndarray  # (A, 4) measured states
+    x: np.ndarray  # (A, B, 2 ceil(H/block)) decision vectors
+    block: int  # move blocking: decision k // block drives step k
+    nbp: np.ndarray  # (A, J, H, 2) estimated neighbour positions
+    mask: np.ndarray  # (A, J) neighbour mask
+    dd: np.ndarray  # (A, J) desired distances
+    phic: np.ndarray  # (A, J, H) cos(θ_ref + β_des)
+    phis: np.ndarray  # (A, J, H) sin(θ_ref + β_des)
+    target: np.ndarray  # (A, H, 2) r_p − Σ others / N
+    inv_n: np.ndarray  # (A,) 1/N
+    size: np.ndarray  # (A,) (N/3)², the tracking pull's size factor
+    slot_target: np.ndarray  # (A, H, 2) Σ others / N + R(θ_ref) o_i
+    slot_gain: np.ndarray  # (A,) 1 − 1/N
+    others: np.ndarray  # (A, M, H, 2) other UAVs within reach
+    others_mask: np.ndarray  # (A, M)
+    prev: np.ndarray  # (A, 2) previous control
+    zc: np.ndarray  # (Z, 2) zone centres
+    zr: np.ndarray  # (Z,) zone radii
+    zs: np.ndarray  # (Z,) safe radii
+
+
+KERNEL_TERMS = (
+    DistanceTerm,
+    AngleTerm,
+    TrackingTerm,
+    TerminalTerm,
+    NoFlyTerm,
+    EffortTerm,
+    RateTerm,
+    SlotTerm,
+    SeparationTerm,
+)
+"""Term kinds the kernel implements (the generic test checks it covers every registered one)."""
 
 
 def numba_available() -> bool:
@@ -75,110 +145,116 @@ def resolve_kernel(requested: str, integrator: str) -> str:
 
 
 def _row_source(
-    a: int, b: int, arrays: tuple[np.ndarray, ...], p: np.ndarray, big: float
+    a: int, b: int, d: KernelData, p: KernelParams
 ) -> float:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    """J of candidate b of agent a (one row): the Euler rollout and every term, fused.
-
-    ``arrays`` = (z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs), see
-    :meth:`KernelCost.objective`; ``p`` the parameter vector (``_P``), ``big`` the penalty M.
-    """
-    z0, x, nbp, mask, dd, phic, phis, target, inv_n, prev, zc, zr, zs = arrays
-    horizon = x.shape[2] // 2
-    n_nb = nbp.shape[1]
-    n_zones = zr.shape[0]
-    dt, v_min, v_max = p[0], p[1], p[2]
-    w1, w2, w3, w4, wu, wr, wt = p[3], p[4], p[5], p[6], p[7], p[8], p[9]
-    inv_sd2, inv_sb2, inv_sp2 = p[10], p[11], p[12]
-    band_d, band_b = p[13], p[14]
-    a_max, y_max, a_rng, y_rng = p[15], p[16], p[17], p[18]
-    px = z0[a, 0]
-    py = z0[a, 1]
-    th = z0[a, 2]
-    v = z0[a, 3]
+    """J of candidate b of agent a (one row): the Euler rollout and every term, fused."""
+    horizon = d.target.shape[1]
+    n_blocks = d.x.shape[2] // 2
+    n_nb = d.nbp.shape[1]
+    n_other = d.others.shape[1]
+    n_zones = d.zr.shape[0]
+    px = d.z0[a, 0]
+    py = d.z0[a, 1]
+    th = d.z0[a, 2]
+    v = d.z0[a, 3]
     # cos and sin of the heading, carried from step to step: the no-fly term of step k and the
     # position update of step k + 1 use the same heading.
     cth = math.cos(th)
     sth = math.sin(th)
     total = 0.0
     f3 = 0.0
-    prev_a = prev[a, 0]
-    prev_w = prev[a, 1]
+    prev_a = d.prev[a, 0]
+    prev_w = d.prev[a, 1]
+    g3 = p.inv_sp2 * d.size[a]
     for k in range(horizon):
-        acc = x[a, b, k]
-        om = x[a, b, horizon + k]
-        step = dt * v
-        px += step * cth
-        py += step * sth
-        th += dt * om
-        cth = math.cos(th)
-        sth = math.sin(th)
-        v = min(max(v + dt * acc, v_min), v_max)
-        if w1 != 0.0 or w2 != 0.0:
+        blk = k // d.block
+        acc = d.x[a, b, blk]
+        om = d.x[a, b, n_blocks + blk]
+        px, py, th, v, cth, sth = _advance(
+            px, py, th, v, cth, sth, acc, om, p.dt, p.v_min, p.v_max
+        )
+        if p.w_distance != 0.0 or p.w_angle != 0.0:
             f1 = 0.0
             f2 = 0.0
             for j in range(n_nb):
-                if mask[a, j] == 0.0:
+                if d.mask[a, j] == 0.0:
                     continue
-                dx = nbp[a, j, k, 0] - px
-                dy = nbp[a, j, k, 1] - py
-                e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
-                if band_d != 0.0:
-                    e = max(abs(e) - band_d, 0.0)
-                f1 += mask[a, j] * e * e
-                c = phic[a, j, k]
-                s = phis[a, j, k]
+                dx = d.nbp[a, j, k, 0] - px
+                dy = d.nbp[a, j, k, 1] - py
+                e = math.sqrt(dx * dx + dy * dy) - d.dd[a, j]
+                if p.band_d != 0.0:
+                    e = max(abs(e) - p.band_d, 0.0)
+                f1 += d.mask[a, j] * e * e
+                c = d.phic[a, j, k]
+                s = d.phis[a, j, k]
                 g = math.atan2(dy * c - dx * s, dx * c + dy * s)
-                if band_b != 0.0:
-                    g = max(abs(g) - band_b, 0.0)
-                f2 += mask[a, j] * g * g
-            total += w1 * f1 * inv_sd2 + w2 * f2 * inv_sb2
-        ex = px * inv_n[a] - target[a, k, 0]
-        ey = py * inv_n[a] - target[a, k, 1]
-        f3 = (ex * ex + ey * ey) * inv_sp2
-        total += w3 * f3
-        if w4 != 0.0:
+                if p.band_b != 0.0:
+                    g = max(abs(g) - p.band_b, 0.0)
+                f2 += d.mask[a, j] * g * g
+            total += p.w_distance * f1 * p.inv_sd2 + p.w_angle * f2 * p.inv_sb2
+        ex = px * d.inv_n[a] - d.target[a, k, 0]
+        ey = py * d.inv_n[a] - d.target[a, k, 1]
+        f3 = ex * ex + ey * ey
+        total += p.w_tracking * (f3 * g3)
+        if p.w_slot != 0.0:
+            sx = px * d.slot_gain[a] - d.slot_target[a, k, 0]
+            sy = py * d.slot_gain[a] - d.slot_target[a, k, 1]
+            total += p.w_slot * ((sx * sx + sy * sy) * p.inv_so2)
+        if p.w_separation != 0.0:
+            sep = 0.0
+            for m in range(n_other):
+                if d.others_mask[a, m] == 0.0:
+                    continue
+                ox = d.others[a, m, k, 0] - px
+                oy = d.others[a, m, k, 1] - py
+                gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
+                if gap > 0.0:
+                    sep += gap * gap * d.others_mask[a, m]
+            total += p.w_separation * sep
+        if p.w_no_fly != 0.0:
             for z in range(n_zones):
-                zx = zc[z, 0] - px
-                zy = zc[z, 1] - py
-                d = math.sqrt(zx * zx + zy * zy)
-                if d <= zr[z]:
-                    total += w4 * big
-                elif d < zs[z]:
-                    cos_sigma = (zx * cth + zy * sth) / d
+                zx = d.zc[z, 0] - px
+                zy = d.zc[z, 1] - py
+                dz = math.sqrt(zx * zx + zy * zy)
+                radius = d.zr[z]
+                if dz <= radius:
+                    total += p.w_no_fly * (p.big * (1.0 + p.depth_gain * (radius - dz) / radius))
+                elif dz < d.zs[z]:
+                    cos_sigma = (zx * cth + zy * sth) / dz
                     if cos_sigma > 0.0:
-                        gap = max(d - zr[z], 1e-9 * zr[z])
-                        total += w4 * min(cos_sigma * (zs[z] - d) / gap, big)
-        if wu != 0.0:
-            ua = acc / a_max
-            uw = om / y_max
-            total += wu * (ua * ua + uw * uw)
-        if wr != 0.0:
-            da = (acc - prev_a) / a_rng
-            dw = (om - prev_w) / y_rng
-            total += wr * (da * da + dw * dw)
+                        gap = max(dz - radius, 1e-9 * radius)
+                        total += p.w_no_fly * min(cos_sigma * (d.zs[z] - dz) / gap, p.big)
+        if p.w_effort != 0.0:
+            ua = acc / p.accel_max
+            uw = om / p.yaw_max
+            total += p.w_effort * (ua * ua + uw * uw)
+        if p.w_rate != 0.0:
+            da = (acc - prev_a) / p.accel_range
+            dw = (om - prev_w) / p.yaw_range
+            total += p.w_rate * (da * da + dw * dw)
         prev_a = acc
         prev_w = om
-    total += wt * f3
+    total += p.w_terminal * (f3 * (p.inv_st2 * d.size[a]))
     return total if math.isfinite(total) else math.inf
 
 
 def _kernel_source(
-    arrays: tuple[np.ndarray, ...], p: np.ndarray, big: float, out: np.ndarray
+    d: KernelData, p: KernelParams, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    """``out[a, b]`` = J of every row (``arrays[1]`` is X (A, B, 2H)), one after the other."""
-    n_cand = arrays[1].shape[1]
+    """``out[a, b]`` = J of every row (``d.x`` is X (A, B, D)), one after the other."""
+    n_cand = d.x.shape[1]
     for r in range(out.size):
-        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, arrays, p, big)
+        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, d, p)
 
 
 def _parallel_source(
-    arrays: tuple[np.ndarray, ...], p: np.ndarray, big: float, out: np.ndarray
+    d: KernelData, p: KernelParams, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled by numba; checked against the serial kernel in tests
     """:func:`_kernel_source` with the rows shared among numba's threads (same bits: each row
     is computed by the same code, alone)."""
-    n_cand = arrays[1].shape[1]
+    n_cand = d.x.shape[1]
     for r in _prange(out.size):
-        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, arrays, p, big)
+        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, d, p)
 
 
 # Rows per call from which the parallel kernel is used (below it, starting the threads costs
@@ -187,6 +263,7 @@ PARALLEL_MIN_ROWS = 64
 
 _prange: Any = range  # numba.prange once numba is loaded (the parallel kernel's loop)
 _row: Any = None  # the compiled _row_source, called by both kernels
+_advance: Any = euler_advance  # core.model.euler_advance, compiled once numba is loaded
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
 # One parallel kernel at a time: a call that finds the lock taken (another Python thread is in
 # the parallel kernel) runs the serial one rather than oversubscribe the cores.
@@ -213,11 +290,12 @@ def _own_threads() -> bool:
 
 def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
     """The serial and the parallel kernel, compiled on first use (and cached on disk)."""
-    global _compiled, _row, _prange  # a cache of compiled code, not state that changes results
+    global _compiled, _row, _prange, _advance  # a cache of compiled code, not changing results
     if _compiled is None:
         import numba
 
         _prange = numba.prange
+        _advance = numba.njit(cache=True, nogil=True, inline="always")(euler_advance)
         _row = numba.njit(cache=True, nogil=True)(_row_source)
         _compiled = (
             numba.njit(cache=True, nogil=True)(_kernel_source),
@@ -286,82 +364,114 @@ def _run(args: Sequence[Any], rows: int, threads: int) -> None:
 
 @dataclass(frozen=True)
 class KernelCost:
-    """The parameters of a standard :class:`~swarmpc.cost.terms.CostFunction` for the kernel."""
+    """A :class:`~swarmpc.cost.base.CostFunction` in the kernel's form: named parameters and
+    the zone arrays."""
 
-    params: np.ndarray
+    params: KernelParams
     zone_centers: np.ndarray
     zone_radii: np.ndarray
     zone_safe: np.ndarray
 
     @classmethod
-    def from_cost(cls, model: UAVModel, cost: CostFunction) -> KernelCost | None:
-        """Extract the parameters, or None if the cost has a term the kernel does not know."""
-        values: dict[str, float] = dict.fromkeys(_P, 0.0)
+    def from_cost(cls, model: UAVModel, cost: CostFunction) -> KernelCost:
+        """The kernel form of ``cost``.
+
+        Raises
+        ------
+        KernelUnsupported
+            If ``cost`` holds a term kind the kernel does not implement (or two of one kind).
+        """
+        values: dict[str, float] = dict.fromkeys(KernelParams._fields, 0.0)
         values.update(dt=model.dt, v_min=model.speed_min, v_max=model.speed_max)
-        values.update(inv_sd2=1.0, inv_sb2=1.0, inv_sp2=1.0, accel_max=1.0, yaw_max=1.0)
-        values.update(accel_range=1.0, yaw_range=1.0)
+        values.update(inv_sd2=1.0, inv_sb2=1.0, inv_sp2=1.0, inv_st2=1.0, inv_so2=1.0)
+        values.update(accel_max=1.0, yaw_max=1.0, accel_range=1.0, yaw_range=1.0)
+        values.update(inv_min_sep=1.0, big=NO_FLY_INSIDE_PENALTY)
         zones = None
-        tracking_scale: float | None = None
+        seen: set[type] = set()
         for term in cost.terms:
+            kind = type(term)
+            if kind not in KERNEL_TERMS:
+                known = ", ".join(t.__name__ for t in KERNEL_TERMS)
+                raise KernelUnsupported(
+                    f"the compiled kernel has no form of cost term {term.name!r} "
+                    f"({kind.__name__}); it implements {known}. Add the term to "
+                    "swarmpc/cost/kernel.py, or set mpc.kernel = 'numpy'"
+                )
+            if kind in seen:
+                raise KernelUnsupported(f"the compiled kernel takes one {kind.__name__}, got two")
+            seen.add(kind)
             w = float(cost.weights[term.name])
             if isinstance(term, DistanceTerm):
                 values.update(w_distance=w, inv_sd2=1.0 / term.scale**2, band_d=term.band)
             elif isinstance(term, AngleTerm):
                 values.update(w_angle=w, inv_sb2=1.0 / term.scale**2, band_b=term.band)
-            elif isinstance(term, TrackingTerm | TerminalTerm):
-                if tracking_scale is not None and tracking_scale != term.scale:
-                    return None  # the kernel shares one scale between the two
-                tracking_scale = term.scale
-                key = "w_tracking" if isinstance(term, TrackingTerm) else "w_terminal"
-                values.update({key: w, "inv_sp2": 1.0 / term.scale**2})
+            elif isinstance(term, TrackingTerm):
+                values.update(w_tracking=w, inv_sp2=1.0 / (term.scale * term.scale))
+            elif isinstance(term, TerminalTerm):
+                values.update(w_terminal=w, inv_st2=1.0 / (term.scale * term.scale))
             elif isinstance(term, NoFlyTerm):
-                values.update(w_no_fly=w)
+                values.update(w_no_fly=w, depth_gain=term.zones.depth_gain)
                 zones = term.zones
             elif isinstance(term, EffortTerm):
                 values.update(w_effort=w, accel_max=term.accel_max, yaw_max=term.yaw_rate_max)
             elif isinstance(term, RateTerm):
                 values.update(w_rate=w, accel_range=term.accel_range, yaw_range=term.yaw_rate_range)
-            else:
-                return None
+            elif isinstance(term, SlotTerm):
+                values.update(w_slot=w, inv_so2=1.0 / (term.scale * term.scale))
+            elif isinstance(term, SeparationTerm):
+                on = term.min_distance > 0.0
+                values.update(
+                    w_separation=w if on else 0.0,
+                    inv_min_sep=1.0 / term.min_distance if on else 1.0,
+                )
         if zones is None or len(zones) == 0:
             centers, radii, safe = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
             values["w_no_fly"] = 0.0
         else:
             centers, radii, safe = zones.centers, zones.radii, zones.safe_radii
         return cls(
-            np.array([values[k] for k in _P], dtype=float),
+            KernelParams(**values),
             np.ascontiguousarray(centers, dtype=float),
             np.ascontiguousarray(radii, dtype=float),
             np.ascontiguousarray(safe, dtype=float),
         )
 
     def objective(self, states: np.ndarray, data: LocalData) -> Callable[[np.ndarray], np.ndarray]:
-        """``f(X (A, B, 2H)) -> (A, B)`` for stacked agents ``states (A, 4)``, ``data`` (A, ...)."""
+        """``f(X (A, B, D)) -> (A, B)`` for stacked agents ``states (A, 4)``, ``data`` (A, ...)."""
         threads = kernel_threads()
         n_agents = states.shape[0]
         phi = data.reference_heading[:, None, :] + data.desired_bearing[:, :, None]
         inv_n = np.full(n_agents, 1.0 / data.n_uavs)
         target = data.reference_position - data.others_position_sum * inv_n[:, None, None]
-        prepared: Sequence[Any] = (
-            np.ascontiguousarray(states, dtype=float),
-            np.ascontiguousarray(data.neighbour_positions, dtype=float),
-            np.ascontiguousarray(data.neighbour_mask, dtype=float),
-            np.ascontiguousarray(data.desired_distance, dtype=float),
-            np.cos(phi),
-            np.sin(phi),
-            np.ascontiguousarray(target),
-            inv_n,
-            np.ascontiguousarray(data.previous_control, dtype=float),
+        slot_target, slot_gain = slot_targets(data)
+        others, others_mask = data.others()
+        base = KernelData(
+            z0=np.ascontiguousarray(states, dtype=float),
+            x=np.zeros((n_agents, 0, 0)),
+            block=int(data.block_steps),
+            nbp=np.ascontiguousarray(data.neighbour_positions, dtype=float),
+            mask=np.ascontiguousarray(data.neighbour_mask, dtype=float),
+            dd=np.ascontiguousarray(data.desired_distance, dtype=float),
+            phic=np.cos(phi),
+            phis=np.sin(phi),
+            target=np.ascontiguousarray(target),
+            inv_n=inv_n,
+            size=np.full(n_agents, float(size_factor(data.n_uavs))),
+            slot_target=np.ascontiguousarray(slot_target, dtype=float),
+            slot_gain=np.full(n_agents, slot_gain),
+            others=np.ascontiguousarray(others, dtype=float),
+            others_mask=np.ascontiguousarray(others_mask, dtype=float),
+            prev=np.ascontiguousarray(data.previous_control, dtype=float),
+            zc=self.zone_centers,
+            zr=self.zone_radii,
+            zs=self.zone_safe,
         )
-        z0, nbp, mask, dd, phic, phis, tgt, inv, prev = prepared
-        zones = (self.zone_centers, self.zone_radii, self.zone_safe)
+        params = self.params
 
         def objective(x: np.ndarray) -> np.ndarray:
             x = np.ascontiguousarray(x, dtype=float)
             out = np.empty(x.shape[:2])
-            arrays = (z0, x, nbp, mask, dd, phic, phis, tgt, inv, prev, *zones)
-            args = (arrays, self.params, NO_FLY_INSIDE_PENALTY, out)
-            _run(args, out.size, threads)
+            _run((base._replace(x=x), params, out), out.size, threads)
             return out
 
         return objective

@@ -16,38 +16,21 @@ Requires ``casadi`` (the optional extra ``swarmpc[ipopt]``).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from swarmpc.core.model import UAVModel
-from swarmpc.cost.terms import (
-    NO_FLY_INSIDE_PENALTY,
-    AngleTerm,
-    CostFunction,
-    CostTerm,
-    DistanceTerm,
-    EffortTerm,
-    LocalData,
-    NoFlyTerm,
-    NoFlyZones,
-    RateTerm,
-    TerminalTerm,
-    TrackingTerm,
-)
-
-if TYPE_CHECKING:
-    from swarmpc.control.mpc import LocalProblem
+from swarmpc.cost.base import CostFunction, CostTerm, LocalData
+from swarmpc.cost.problem import LocalProblem, decision_blocks
 
 __all__ = [
     "ParameterLayout",
     "SymbolicCost",
     "cost_signature",
-    "no_fly_penalty_symbolic",
     "symbolic_cost",
     "symbolic_rollout",
 ]
@@ -60,11 +43,20 @@ class ParameterLayout:
     """Order of the problem data in the parameter vector ``p`` (length :attr:`size`).
 
     ``p = [z0 (4), p̂_j (J·H·2, neighbour-major, then step, then x/y), mask (J), d_des (J),
-    β_des (J), Σ_{l≠i} p̂_l (H·2), 1/N (1), r_p (H·2), θ_ref (H), u_prev (2)]``.
+    β_des (J), Σ_{l≠i} p̂_l (H·2), 1/N (1), r_p (H·2), θ_ref (H), u_prev (2), o_i (2),
+    p̂_m (M·H·2, the others within reach), mask_m (M)]``; the decision vector has
+    ``2 ceil(H / block_steps)`` entries.
     """
 
     horizon: int
     neighbours: int
+    others: int = 0
+    block_steps: int = 1
+
+    @property
+    def decisions(self) -> int:
+        """Length D of the decision vector."""
+        return 2 * decision_blocks(self.horizon, self.block_steps)
 
     def _sizes(self) -> tuple[tuple[str, int], ...]:
         h, j = self.horizon, self.neighbours
@@ -79,6 +71,9 @@ class ParameterLayout:
             ("reference_position", h * 2),
             ("reference_heading", h),
             ("previous_control", 2),
+            ("slot_offset", 2),
+            ("others_positions", self.others * h * 2),
+            ("others_mask", self.others),
         )
 
     @property
@@ -97,6 +92,7 @@ class ParameterLayout:
     def pack(self, state: np.ndarray, data: LocalData) -> np.ndarray:
         """Parameter vector ``(size,)`` of a state ``(4,)`` and its data (no agent axis)."""
         h, j = self.horizon, self.neighbours
+        others, others_mask = data.others()
         parts = (
             np.asarray(state, dtype=float).reshape(4),
             np.asarray(data.neighbour_positions, dtype=float).reshape(j * h * 2),
@@ -108,14 +104,24 @@ class ParameterLayout:
             np.asarray(data.reference_position, dtype=float).reshape(h * 2),
             np.asarray(data.reference_heading, dtype=float).reshape(h),
             np.asarray(data.previous_control, dtype=float).reshape(2),
+            np.asarray(data.slot(), dtype=float).reshape(2),
+            np.asarray(others, dtype=float).reshape(self.others * h * 2),
+            np.asarray(others_mask, dtype=float).reshape(self.others),
         )
         return np.concatenate(parts)
 
     @classmethod
     def of(cls, problem: LocalProblem) -> ParameterLayout:
-        """The layout that fits ``problem`` (H from its reference, J from its neighbours)."""
+        """The layout that fits ``problem`` (H from its reference, J from its neighbours, M from
+        the others within reach, and its move blocking)."""
         data = problem.data
-        return cls(int(data.reference_heading.shape[-1]), int(data.neighbour_mask.shape[-1]))
+        _, others_mask = data.others()
+        return cls(
+            int(data.reference_heading.shape[-1]),
+            int(data.neighbour_mask.shape[-1]),
+            int(others_mask.shape[-1]),
+            int(data.block_steps),
+        )
 
 
 @dataclass(frozen=True)
@@ -132,6 +138,9 @@ class _Symbols:
     reference_position: list[tuple[Expr, Expr]]  # [k]
     reference_heading: list[Expr]  # [k]
     previous_control: tuple[Expr, Expr]
+    slot_offset: tuple[Expr, Expr]
+    others_positions: list[list[tuple[Expr, Expr]]]  # [m][k] -> (x, y), k = 1..H
+    others_mask: list[Expr]
 
     @classmethod
     def from_vector(cls, p: Expr, layout: ParameterLayout) -> _Symbols:
@@ -145,6 +154,8 @@ class _Symbols:
         nb = seg("neighbour_positions")
         others, ref = seg("others_position_sum"), seg("reference_position")
         prev = seg("previous_control")
+        slot = seg("slot_offset")
+        oth = seg("others_positions")
         return cls(
             state=seg("state"),
             neighbour_positions=[
@@ -158,6 +169,12 @@ class _Symbols:
             reference_position=[(ref[2 * k], ref[2 * k + 1]) for k in range(h)],
             reference_heading=seg("reference_heading"),
             previous_control=(prev[0], prev[1]),
+            slot_offset=(slot[0], slot[1]),
+            others_positions=[
+                [(oth[(m * h + k) * 2], oth[(m * h + k) * 2 + 1]) for k in range(h)]
+                for m in range(layout.others)
+            ],
+            others_mask=seg("others_mask"),
         )
 
 
@@ -218,141 +235,11 @@ def symbolic_rollout(
     return out
 
 
-def _banded_square(error: Expr, width: float) -> Expr:
-    """ρ(e; δ)² with ρ = max(0, |e| − δ); δ = 0 gives e² (the same value, and smooth)."""
-    if width == 0.0:
-        return error * error
-    r = ca.fmax(ca.fabs(error) - width, 0.0)
-    return r * r
-
-
-def _wrap(angle: Expr) -> Expr:
-    """Wrap to (−π, π] as :func:`~swarmpc.core.formation.wrap_angle`.
-
-    π − mod(π − a, 2π), floored mod.
-    """
-    shifted = math.pi - angle
-    two_pi = 2.0 * math.pi
-    return math.pi - (shifted - two_pi * ca.floor(shifted / two_pi))
-
-
-def _distance(term: DistanceTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    total = 0.0
-    for j, track in enumerate(sym.neighbour_positions):
-        link = 0.0
-        for (px, py), (nx, ny) in zip(cand.positions, track, strict=True):
-            dx, dy = nx - px, ny - py
-            link += _banded_square(ca.sqrt(dx * dx + dy * dy) - sym.desired_distance[j], term.band)
-        total += link * sym.neighbour_mask[j]
-    return total / (term.scale * term.scale)
-
-
-def _angle(term: AngleTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    total = 0.0
-    for j, track in enumerate(sym.neighbour_positions):
-        link = 0.0
-        for k, ((px, py), (nx, ny)) in enumerate(zip(cand.positions, track, strict=True)):
-            target = sym.reference_heading[k] + sym.desired_bearing[j]
-            link += _banded_square(_wrap(ca.atan2(ny - py, nx - px) - target), term.band)
-        total += link * sym.neighbour_mask[j]
-    return total / (term.scale * term.scale)
-
-
-def _centre_errors(cand: _Rollout, sym: _Symbols) -> list[Expr]:
-    """‖p̂_c(k) − r_p(t+k)‖² for k = 1..H."""
-    out = []
-    for (px, py), (ox, oy), (rx, ry) in zip(
-        cand.positions, sym.others_position_sum, sym.reference_position, strict=True
-    ):
-        ex = (px + ox) * sym.inverse_n - rx
-        ey = (py + oy) * sym.inverse_n - ry
-        out.append(ex * ex + ey * ey)
-    return out
-
-
-def _tracking(term: TrackingTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    total: Expr = ca.SX(0.0)
-    for error in _centre_errors(cand, sym):
-        total = total + error
-    return total / (term.scale * term.scale)
-
-
-def _terminal(term: TerminalTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    return _centre_errors(cand, sym)[-1] / (term.scale * term.scale)
-
-
-def no_fly_penalty_symbolic(position: tuple[Expr, Expr], heading: Expr, zones: NoFlyZones) -> Expr:
-    """Σ over zones of the no-fly penalty at one position.
-
-    As :func:`~swarmpc.cost.terms.no_fly_penalty`.
-
-    Inside a zone M; in the safe ring heading inwards ``min(cos σ (d_safe − d)/gap, M)`` with the
-    same guards (distance replaced outside the ring, gap floored at 1e-9 R); else 0.
-    """
-    px, py = position
-    c, s = ca.cos(heading), ca.sin(heading)
-    total = 0.0
-    for (cx, cy), radius, safe in zip(
-        zones.centers.tolist(), zones.radii.tolist(), zones.safe_radii.tolist(), strict=True
-    ):
-        dx, dy = cx - px, cy - py
-        d = ca.sqrt(dx * dx + dy * dy)
-        in_ring = ca.logic_and(d > radius, d < safe)
-        safe_d = ca.if_else(in_ring, d, 2.0 * radius + 1.0)
-        cos_sigma = (dx * c + dy * s) / safe_d
-        gap = ca.fmax(safe_d - radius, 1e-9 * radius)
-        ring = ca.fmin(cos_sigma * (safe - safe_d) / gap, NO_FLY_INSIDE_PENALTY)
-        out = ca.if_else(ca.logic_and(in_ring, cos_sigma > 0.0), ring, 0.0)
-        total += ca.if_else(d <= radius, NO_FLY_INSIDE_PENALTY, out)
-    return total
-
-
-def _no_fly(term: NoFlyTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    if len(term.zones) == 0:
-        return 0.0
-    total: Expr = ca.SX(0.0)
-    for position, heading in zip(cand.positions, cand.headings, strict=True):
-        total = total + no_fly_penalty_symbolic(position, heading, term.zones)
-    return total
-
-
-def _effort(term: EffortTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    total = 0.0
-    for a, w in cand.controls:
-        an, wn = a / term.accel_max, w / term.yaw_rate_max
-        total += an * an + wn * wn
-    return total
-
-
-def _rate(term: RateTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    total = 0.0
-    prev = sym.previous_control
-    for a, w in cand.controls:
-        da, dw = (a - prev[0]) / term.accel_range, (w - prev[1]) / term.yaw_rate_range
-        total += da * da + dw * dw
-        prev = (a, w)
-    return total
-
-
-_BUILDERS: dict[type, Callable[[Any, _Rollout, _Symbols], Expr]] = {
-    DistanceTerm: _distance,
-    AngleTerm: _angle,
-    TrackingTerm: _tracking,
-    TerminalTerm: _terminal,
-    NoFlyTerm: _no_fly,
-    EffortTerm: _effort,
-    RateTerm: _rate,
-}
-
-
 def _term_expression(term: CostTerm, cand: _Rollout, sym: _Symbols) -> Expr:
-    builder = _BUILDERS.get(type(term))
+    builder = getattr(term, "symbolic", None)
     if builder is None:
-        known = ", ".join(sorted(t.__name__ for t in _BUILDERS))
-        raise TypeError(
-            f"no symbolic form of cost term {term.name!r} ({type(term).__name__}); known: {known}"
-        )
-    return builder(term, cand, sym)
+        raise TypeError(f"no symbolic form of cost term {term.name!r} ({type(term).__name__})")
+    return builder(cand, sym)
 
 
 def cost_signature(model: UAVModel, cost: CostFunction, layout: ParameterLayout) -> tuple[Any, ...]:
@@ -364,7 +251,12 @@ def cost_signature(model: UAVModel, cost: CostFunction, layout: ParameterLayout)
         zone_key = (
             None
             if zones is None
-            else (zones.centers.tolist(), zones.radii.tolist(), zones.safe_radii.tolist())
+            else (
+                zones.centers.tolist(),
+                zones.radii.tolist(),
+                zones.safe_radii.tolist(),
+                zones.depth_gain,
+            )
         )
         terms.append((type(term).__name__, tuple(sorted(fields.items())), repr(zone_key)))
     weights = tuple(sorted((k, float(v)) for k, v in cost.weights.items()))
@@ -430,11 +322,13 @@ def symbolic_cost(model: UAVModel, cost: CostFunction, layout: ParameterLayout) 
     TypeError
         If ``cost`` holds a term with no symbolic form.
     """
-    h = layout.horizon
-    x = ca.SX.sym("x", 2 * h)
+    h, block = layout.horizon, layout.block_steps
+    n_blocks = layout.decisions // 2
+    x = ca.SX.sym("x", layout.decisions)
     p = ca.SX.sym("p", layout.size)
     sym = _Symbols.from_vector(p, layout)
-    controls = [(x[k], x[h + k]) for k in range(h)]  # X = [a_0..a_{H-1}, ω_0..ω_{H-1}]
+    # X = [a_0..a_{D/2-1}, ω_0..ω_{D/2-1}]; decision k // block drives step k.
+    controls = [(x[k // block], x[n_blocks + k // block]) for k in range(h)]
     states = symbolic_rollout(model, sym.state, controls)
     cand = _Rollout(
         positions=[(z[0], z[1]) for z in states[1:]],

@@ -16,7 +16,8 @@ from swarmpc.core.formation import Formation
 from swarmpc.core.model import UAVModel
 from swarmpc.core.reference import Reference, make_reference
 from swarmpc.core.topology import Topology
-from swarmpc.cost.kernel import KernelCost, resolve_kernel
+from swarmpc.cost.kernel import KernelCost, KernelUnsupported, resolve_kernel
+from swarmpc.cost.separation import reach_m
 from swarmpc.cost.terms import (
     AngleTerm,
     CostFunction,
@@ -25,9 +26,12 @@ from swarmpc.cost.terms import (
     NoFlyTerm,
     NoFlyZones,
     RateTerm,
+    SeparationTerm,
+    SlotTerm,
     TerminalTerm,
     TrackingTerm,
 )
+from swarmpc.errors import ScenarioError
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Bounds, Optimizer
 
@@ -53,6 +57,7 @@ def build_zones(scenario: Scenario) -> NoFlyZones:
         centers=np.array([z.center_m for z in zones], dtype=float),
         radii=np.array([z.radius_m for z in zones], dtype=float),
         safe_radii=np.array([z.radius_m * z.safe_factor for z in zones], dtype=float),
+        depth_gain=scenario.cost.no_fly_depth,
     )
 
 
@@ -76,6 +81,8 @@ def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
             lim.accel_mps2[1] - lim.accel_mps2[0], lim.yaw_rate_radps[1] - lim.yaw_rate_radps[0]
         ),
         TerminalTerm(c.tracking_scale_m),
+        SlotTerm(c.slot_scale_m),
+        SeparationTerm(scenario.safety.min_separation_m),
     )
     weights = {
         "distance": c.distance,
@@ -85,8 +92,16 @@ def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
         "effort": c.effort,
         "rate": c.rate,
         "terminal": c.terminal,
+        "slot": c.slot,
+        "separation": c.separation if scenario.safety.min_separation_m > 0.0 else 0.0,
     }
     return CostFunction(terms, weights)
+
+
+def separation_on(cost: CostFunction) -> bool:
+    """Whether the separation term counts (a minimum distance and a weight above 0)."""
+    term = cost.term("separation")
+    return term is not None and term.min_distance > 0.0 and cost.weights["separation"] > 0.0
 
 
 @dataclass(frozen=True)
@@ -138,9 +153,15 @@ def build_setup(scenario: Scenario) -> Setup:
     )
     policy = TriggerPolicy.build(tr.enabled, tr.rule, thresholds)
     kernel = resolve_kernel(scenario.mpc.kernel, scenario.mpc.integrator)
-    kernel_cost = KernelCost.from_cost(model, cost) if kernel == "numba" else None
-    if kernel_cost is None:
-        kernel = "numpy"
+    kernel_cost = None
+    if kernel == "numba":
+        try:
+            kernel_cost = KernelCost.from_cost(model, cost)
+        except KernelUnsupported as error:
+            raise ScenarioError("mpc.kernel", scenario.mpc.kernel, str(error)) from None
+    block = scenario.mpc.block_steps
+    min_sep = scenario.safety.min_separation_m
+    reach = reach_m(min_sep, lim.speed_mps[1], horizon, model.dt) if separation_on(cost) else 0.0
     specs = {}
     for name in names:
         nbs = topology.neighbours(name)
@@ -159,10 +180,13 @@ def build_setup(scenario: Scenario) -> Setup:
             relay_delay_steps=scenario.communication.relay_delay_steps,
             warm_start=scenario.solver.warm_start,
             kernel=kernel_cost,
+            slot_offset=formation.offset(name),
+            separation_reach_m=reach,
+            block_steps=block,
         )
     sv = scenario.solver
     optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)
-    bounds = control_bounds(lim.accel_mps2, lim.yaw_rate_radps, horizon)
+    bounds = control_bounds(lim.accel_mps2, lim.yaw_rate_radps, horizon, block)
     return Setup(
         names=names,
         initial_states=initial_states(scenario),

@@ -1,0 +1,189 @@
+"""Formation-keeping terms: link distances F_i1, link bearings F_i2 (paper) and the per-UAV slot
+term (ours, SPEC section 10)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from swarmpc.cost.base import Candidates, LocalData, StepTerm, register, squared
+
+__all__ = ["AngleTerm", "DistanceTerm", "SlotTerm", "slot_targets"]
+
+
+def _neighbour_sum(
+    data: LocalData, per_link: Callable[[int], np.ndarray], shape: tuple[int, ...]
+) -> np.ndarray:
+    """Σ_j mask_j · per_link(j) over neighbours, each ``(..., B, H)``; zeros if J = 0."""
+    mask = data.neighbour_mask
+    total: np.ndarray | None = None
+    for j in range(mask.shape[-1]):
+        value = per_link(j)
+        m = mask[..., j]
+        if not np.all(m == 1.0):
+            value = value * m[..., None, None]
+        total = value if total is None else total + value
+    return np.zeros(shape) if total is None else total
+
+
+def _link_vectors(cand: Candidates, data: LocalData, j: int) -> tuple[np.ndarray, np.ndarray]:
+    """Vector from UAV i to neighbour j, dx and dy ``(..., B, H)`` (cached per candidate set)."""
+
+    def compute() -> tuple[np.ndarray, np.ndarray]:
+        nb = data.neighbour_positions[..., j, None, :, :]  # (..., 1, H, 2)
+        return nb[..., 0] - cand.x, nb[..., 1] - cand.y
+
+    return cand.memo(f"link{j}-{id(data)}", compute)
+
+
+def _banded_square_sym(error: Any, width: float) -> Any:
+    """ρ(e; δ)² symbolically; δ = 0 gives e² (the same value, and smooth)."""
+    import casadi as ca
+
+    if width == 0.0:
+        return error * error
+    r = ca.fmax(ca.fabs(error) - width, 0.0)
+    return r * r
+
+
+@register
+@dataclass(frozen=True)
+class DistanceTerm(StepTerm):
+    """Σ_k F_i1(k): squared banded link-distance errors over s_d² (formation distances)."""
+
+    scale: float
+    band: float = 0.0
+    name: str = "distance"
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> DistanceTerm:
+        """A random instance (for the generic tests)."""
+        return cls(float(rng.uniform(50.0, 150.0)), float(rng.choice([0.0, 3.0])))
+
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        inv = 1.0 / (self.scale * self.scale)
+
+        def link(j: int) -> np.ndarray:
+            dx, dy = _link_vectors(cand, data, j)
+            dist = np.sqrt(dx * dx + dy * dy)
+            dist -= data.desired_distance[..., j, None, None]
+            return squared(dist, self.band)
+
+        return _neighbour_sum(data, link, cand.x.shape) * inv
+
+    def symbolic(self, cand: Any, sym: Any) -> Any:
+        import casadi as ca
+
+        total = 0.0
+        for j, track in enumerate(sym.neighbour_positions):
+            link = 0.0
+            for (px, py), (nx, ny) in zip(cand.positions, track, strict=True):
+                dx, dy = nx - px, ny - py
+                e = ca.sqrt(dx * dx + dy * dy) - sym.desired_distance[j]
+                link += _banded_square_sym(e, self.band)
+            total += link * sym.neighbour_mask[j]
+        return total / (self.scale * self.scale)
+
+
+@register
+@dataclass(frozen=True)
+class AngleTerm(StepTerm):
+    """Σ_k F_i2(k): squared banded bearing errors (relative to θ_ref) over s_β²."""
+
+    scale: float
+    band: float = 0.0
+    name: str = "angle"
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> AngleTerm:
+        """A random instance (for the generic tests)."""
+        return cls(float(rng.uniform(0.05, 0.2)), float(rng.choice([0.0, 0.01])))
+
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        inv = 1.0 / (self.scale * self.scale)
+        # wrap(β_ij − φ) with φ = θ_ref + β_des is the angle of the link vector rotated by −φ;
+        # one arctan2 of the rotated vector gives it in (−π, π] without a separate wrap.
+        phi = data.reference_heading[..., None, :] + data.desired_bearing[..., :, None]
+        cos_phi, sin_phi = np.cos(phi), np.sin(phi)  # (..., J, H)
+
+        def link(j: int) -> np.ndarray:
+            dx, dy = _link_vectors(cand, data, j)
+            c = cos_phi[..., j, None, :]
+            s = sin_phi[..., j, None, :]
+            err = np.arctan2(dy * c - dx * s, dx * c + dy * s)
+            return squared(err, self.band)
+
+        return _neighbour_sum(data, link, cand.x.shape) * inv
+
+    def symbolic(self, cand: Any, sym: Any) -> Any:
+        import casadi as ca
+
+        total = 0.0
+        for j, track in enumerate(sym.neighbour_positions):
+            link = 0.0
+            for k, ((px, py), (nx, ny)) in enumerate(zip(cand.positions, track, strict=True)):
+                phi = sym.reference_heading[k] + sym.desired_bearing[j]
+                c, s = ca.cos(phi), ca.sin(phi)
+                dx, dy = nx - px, ny - py
+                err = ca.atan2(dy * c - dx * s, dx * c + dy * s)
+                link += _banded_square_sym(err, self.band)
+            total += link * sym.neighbour_mask[j]
+        return total / (self.scale * self.scale)
+
+
+def slot_targets(data: LocalData) -> tuple[np.ndarray, float]:
+    """``(target (..., H, 2), gain)`` with slot error ``e(k) = gain · p_i(k) − target(k)``.
+
+    e = p_i − (p̂_c + R(θ_ref) o_i) and p̂_c = (p_i + Σ_{l≠i} p̂_l)/N, so gain = 1 − 1/N and
+    target = Σ_{l≠i} p̂_l / N + R(θ_ref) o_i (o_i = [along, left] in the reference frame).
+    """
+    inv_n = 1.0 / data.n_uavs
+    o = data.slot()
+    c, s = np.cos(data.reference_heading), np.sin(data.reference_heading)  # (..., H)
+    along, left = o[..., 0, None], o[..., 1, None]
+    target = data.others_position_sum * inv_n
+    target[..., 0] += c * along - s * left
+    target[..., 1] += s * along + c * left
+    return target, 1.0 - inv_n
+
+
+@register
+@dataclass(frozen=True)
+class SlotTerm(StepTerm):
+    """Σ_k ‖p_i(k) − (p̂_c(k) + R(θ_ref(k)) o_i)‖² / s_o²: this UAV's distance to its slot.
+
+    Unlike the link terms it pulls every UAV towards one point, so errors cannot build up
+    along a chain of links; unlike the centre term it does not fade as 1/N².
+    """
+
+    scale: float
+    name: str = "slot"
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> SlotTerm:
+        """A random instance (for the generic tests)."""
+        return cls(float(rng.uniform(50.0, 150.0)))
+
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        target, gain = slot_targets(data)
+        ex = cand.x * gain - target[..., None, :, 0]
+        ey = cand.y * gain - target[..., None, :, 1]
+        return (ex * ex + ey * ey) * (1.0 / (self.scale * self.scale))
+
+    def symbolic(self, cand: Any, sym: Any) -> Any:
+        import casadi as ca
+
+        total = 0.0
+        along, left = sym.slot_offset
+        for k, (px, py) in enumerate(cand.positions):
+            th = sym.reference_heading[k]
+            c, s = ca.cos(th), ca.sin(th)
+            ox, oy = sym.others_position_sum[k]
+            cx = (px + ox) * sym.inverse_n + c * along - s * left
+            cy = (py + oy) * sym.inverse_n + s * along + c * left
+            ex, ey = px - cx, py - cy
+            total += ex * ex + ey * ey
+        return total / (self.scale * self.scale)

@@ -1,0 +1,98 @@
+"""Centre tracking F_i3 and its terminal penalty γ F_i3(H) (paper), with the pull scaled by
+(N/3)² so that it does not fade as 1/N² in larger formations (equal to the paper at N = 3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
+
+__all__ = ["PAPER_N", "TerminalTerm", "TrackingTerm", "centre_error_squared", "size_factor"]
+
+PAPER_N = 3
+"""Formation size of the paper's examples: the tracking pull is scaled by (N/PAPER_N)²."""
+
+
+def size_factor(n_uavs: Any) -> Any:
+    """(N/3)²: the centre's error moves by 1/N of a UAV's move, so its square fades as 1/N²."""
+    r = n_uavs / PAPER_N
+    return r * r
+
+
+def centre_error_squared(cand: Candidates, data: LocalData) -> np.ndarray:
+    """‖p̂_c(k) − r_p(t+k)‖², shape ``(..., B, H)`` (cached per candidate set)."""
+
+    def compute() -> np.ndarray:
+        inv_n = 1.0 / data.n_uavs
+        target = data.reference_position - data.others_position_sum * inv_n  # (..., H, 2)
+        ex = cand.x * inv_n
+        ex -= target[..., None, :, 0]
+        ey = cand.y * inv_n
+        ey -= target[..., None, :, 1]
+        ex *= ex
+        ey *= ey
+        ex += ey
+        return ex
+
+    return cand.memo(f"centre{id(data)}", compute)
+
+
+def _centre_errors_sym(cand: Any, sym: Any) -> list[Any]:
+    """‖p̂_c(k) − r_p(t+k)‖² for k = 1..H, symbolically."""
+    out = []
+    for (px, py), (ox, oy), (rx, ry) in zip(
+        cand.positions, sym.others_position_sum, sym.reference_position, strict=True
+    ):
+        ex = (px + ox) * sym.inverse_n - rx
+        ey = (py + oy) * sym.inverse_n - ry
+        out.append(ex * ex + ey * ey)
+    return out
+
+
+@register
+@dataclass(frozen=True)
+class TrackingTerm(StepTerm):
+    """Σ_k (N/3)² F_i3(k): squared error of the estimated centre to the reference over s_p²."""
+
+    scale: float
+    name: str = "tracking"
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> TrackingTerm:
+        """A random instance (for the generic tests)."""
+        return cls(float(rng.uniform(50.0, 150.0)))
+
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        gain = (1.0 / (self.scale * self.scale)) * size_factor(data.n_uavs)
+        return centre_error_squared(cand, data) * gain
+
+    def symbolic(self, cand: Any, sym: Any) -> Any:
+        total = 0.0
+        for error in _centre_errors_sym(cand, sym):
+            total = total + error
+        return total * size_factor(1.0 / sym.inverse_n) / (self.scale * self.scale)
+
+
+@register
+@dataclass(frozen=True)
+class TerminalTerm:
+    """(N/3)² F_i3(H): the centre-tracking error at the end of the horizon (terminal penalty)."""
+
+    scale: float
+    name: str = "terminal"
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> TerminalTerm:
+        """A random instance (for the generic tests)."""
+        return cls(float(rng.uniform(50.0, 150.0)))
+
+    def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        gain = (1.0 / (self.scale * self.scale)) * size_factor(data.n_uavs)
+        return centre_error_squared(cand, data)[..., -1] * gain
+
+    def symbolic(self, cand: Any, sym: Any) -> Any:
+        error = _centre_errors_sym(cand, sym)[-1]
+        return error * size_factor(1.0 / sym.inverse_n) / (self.scale * self.scale)
