@@ -61,3 +61,32 @@ def test_bad_model_parameters():
         UAVModel(0.0, 80, 200)
     with pytest.raises(ValueError, match="integrator"):
         UAVModel(0.5, 80, 200, "midpoint")
+
+
+def test_every_euler_rollout_agrees_with_the_scalar_step():
+    # One scalar definition (core.model.euler_advance, also compiled into the cost kernel);
+    # the vectorised rollouts, the step-by-step loop and the symbolic rollout must equal it.
+    import importlib.util
+
+    from swarmpc.core.model import euler_positions_loop
+
+    model = UAVModel(0.5, 80.0, 200.0)
+    rng = np.random.default_rng(4)
+    z0 = np.array([10.0, -20.0, 0.4, 195.0])  # near v_max: the clipping is exercised
+    accel = rng.uniform(-5.0, 5.0, 12)
+    yaw = rng.uniform(-0.1, 0.1, 12)
+    reference = euler_positions_loop(model, z0, accel, yaw)
+    controls = np.stack((accel, yaw), axis=-1)
+    np.testing.assert_allclose(model.rollout(z0, controls)[1:], reference, rtol=1e-12)
+    px, py, th = model.rollout_positions(z0, accel, yaw)
+    np.testing.assert_allclose(np.stack((px, py, th), -1), reference[:, :3], rtol=1e-12)
+    z = z0
+    for k in range(12):
+        z = model.step(z, controls[k])
+        np.testing.assert_allclose(z, reference[k], rtol=1e-12)
+    if importlib.util.find_spec("casadi") is not None:
+        from swarmpc.cost.symbolic import symbolic_rollout
+
+        states = symbolic_rollout(model, list(z0), [tuple(u) for u in controls])
+        got = np.array([[float(v) for v in s] for s in states[1:]])
+        np.testing.assert_allclose(got, reference, rtol=1e-12)

@@ -50,12 +50,12 @@ def _base(n, links, kind="line", steps=30, **solver):
             }
         },
         "solver": {"algorithm": "cgwo", "population": 12, "iterations": 8, **solver},
-        # Each UAV moves the estimated centre by only 1/N of its own motion, so the tracking
-        # gradient shrinks like 1/N^2 against the formation terms: scale the weights by (N/3)^2
-        # to keep the balance of the 3-UAV paper examples (see docs/method.md).
-        # A small control-rate penalty smooths the small-budget plans (as in the Example 2 and 3
-        # files); without it convergence with this tiny budget depends on the seed.
-        "cost": {"tracking": (n / 3) ** 2, "terminal": 5 * (n / 3) ** 2, "rate": 0.2},
+        # The paper's weights: the tracking term itself scales by (N/3)^2, keeping the balance
+        # of the 3-UAV paper examples (see docs/method.md). A small control-rate penalty smooths
+        # the small-budget plans (as in the Example 2 and 3 files); without it convergence with
+        # this tiny budget depends on the seed. No slot term, no separation (paper terms only).
+        "cost": {"tracking": 1.0, "terminal": 5.0, "rate": 0.2, "slot": 0.0},
+        "safety": {"min_separation_m": 0.0},
     }
 
 
