@@ -98,7 +98,7 @@ def _connect(edges: list[Any], slots: np.ndarray) -> list[tuple[int, int]]:
     while True:
         comp = list(range(n))
 
-        def root(i: int) -> int:
+        def root(i: int, comp: list[int] = comp) -> int:
             while comp[i] != i:
                 i = comp[i]
             return i
