@@ -115,13 +115,15 @@ def test_minimal_scenario_loads_with_defaults():
     assert isinstance(s.reference, CircleReferenceConfig)
     assert s.reference.kind == "circle"
     assert s.formation.offset("uav1") == (0.0, 1000.0)
-    assert s.mpc.horizon == 10
+    assert (s.mpc.horizon, s.mpc.block_steps) == (40, 4)  # v2 defaults (docs/method.md)
     assert s.mpc.integrator == "euler"
+    assert s.safety.min_separation_m == 100.0
+    assert (s.cost.slot, s.cost.rate, s.cost.no_fly_depth) == (1.0, 10.0, 1.0)
     assert s.solver.algorithm == "cgwo"
     assert s.solver.params == registry.params_type("cgwo")()
     assert dict(s.solver.tables) == {"cgwo": s.solver.params}
     assert s.trigger.enabled is False
-    assert s.trigger.max_interval_steps == 10
+    assert s.trigger.max_interval_steps == 40  # = mpc.horizon
     assert s.trigger.parsed_rule is None
     assert s.no_fly_zones == ()
     assert s.phases == ()
@@ -316,6 +318,11 @@ CASES = [
     ("dt negative", _set("simulation.dt_s", -0.5), "simulation.dt_s", "> 0"),
     ("steps zero", _set("simulation.steps", 0), "simulation.steps", ">= 1"),
     ("horizon zero", _set("mpc.horizon", 0), "mpc.horizon", ">= 1"),
+    ("block zero", _set("mpc.block_steps", 0), "mpc.block_steps", ">= 1"),
+    ("block long", _set("mpc.block_steps", 41), "mpc.block_steps", "at most mpc.horizon (40)"),
+    ("separation negative", _set("safety.min_separation_m", -1.0), "safety.min_separation_m",
+     ">= 0"),
+    ("slot negative", _set("cost.slot", -0.5), "cost.slot", ">= 0"),
     ("seed negative", _set("simulation.seed", -1), "simulation.seed", ">= 0"),
     # limits
     ("inverted speed", _set("limits.speed_mps", [200, 80]), "limits.speed_mps", "min < max"),
@@ -496,16 +503,16 @@ CASES = [
     ("interval zero", _set("trigger.max_interval_steps", 0), "trigger.max_interval_steps", ">= 1"),
     (
         "interval long",
-        _set("trigger.max_interval_steps", 11),
+        _set("trigger.max_interval_steps", 41),
         "trigger.max_interval_steps",
-        "at most mpc.horizon (10)",
+        "at most mpc.horizon (40)",
     ),
     ("predict negative", _set("trigger.predict_steps", -1), "trigger.predict_steps", ">= 0"),
     (
         "predict long",
-        _set("trigger.predict_steps", 11),
+        _set("trigger.predict_steps", 41),
         "trigger.predict_steps",
-        "at most mpc.horizon (10)",
+        "at most mpc.horizon (40)",
     ),
     # phases
     (
@@ -670,7 +677,9 @@ def test_round_trip_minimal_and_rich():
 def test_dump_is_fully_resolved():
     data = tomllib.loads(dump_scenario(parse_scenario(minimal())))
     assert data["simulation"] == {"dt_s": 0.5, "steps": 40, "seed": 0}
-    assert data["trigger"]["max_interval_steps"] == 10
+    assert data["trigger"]["max_interval_steps"] == 40  # = the default mpc.horizon
+    assert data["safety"] == {"min_separation_m": 100.0}
+    assert data["mpc"]["block_steps"] == 4
     assert data["solver"]["algorithm"] == "cgwo"
     assert set(data["solver"]["cgwo"]) == {
         f.name for f in dataclasses.fields(registry.params_type("cgwo"))

@@ -56,6 +56,7 @@ def _base(n, links, kind="line", steps=30, **solver):
         # this tiny budget depends on the seed. No slot term, no separation (paper terms only).
         "cost": {"tracking": 1.0, "terminal": 5.0, "rate": 0.2, "slot": 0.0},
         "safety": {"min_separation_m": 0.0},
+        "mpc": {"horizon": 10, "block_steps": 1},
     }
 
 

@@ -510,12 +510,14 @@ class CostConfig(_Table):
             _float(gt=0),
         ),
     )  # fmt: skip
+    # Defaults chosen by measurement (docs/method.md, "Defaults for any swarm"); the paper's
+    # values (angle 1, rate 0, slot 0, no_fly_depth 0) are stated in its scenario files.
     distance: float = 1.0
-    angle: float = 1.0
+    angle: float = 0.1
     tracking: float = 1.0
     no_fly: float = 1.0
     effort: float = 0.0
-    rate: float = 0.0
+    rate: float = 10.0
     terminal: float = 5.0
     slot: float = 1.0
     separation: float = 1000.0
@@ -569,10 +571,12 @@ class MPCConfig(_Table):
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
         kernel=functools.partial(check_choice, choices=KERNELS),
     )
-    horizon: int = 10
+    # 40 steps of 0.5 s in blocks of 4: 20 s of look-ahead (a zone straight ahead is seen in
+    # time to go round it) with the paper's 20 decision variables (docs/method.md).
+    horizon: int = 40
     integrator: str = "euler"
     kernel: str = "auto"
-    block_steps: int = 1
+    block_steps: int = 4
 
 
 def registry() -> Any:
