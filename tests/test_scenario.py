@@ -319,7 +319,6 @@ CASES = [
     ("steps zero", _set("simulation.steps", 0), "simulation.steps", ">= 1"),
     ("horizon zero", _set("mpc.horizon", 0), "mpc.horizon", ">= 1"),
     ("block zero", _set("mpc.block_steps", 0), "mpc.block_steps", ">= 1"),
-    ("block long", _set("mpc.block_steps", 41), "mpc.block_steps", "at most mpc.horizon (40)"),
     ("separation negative", _set("safety.min_separation_m", -1.0), "safety.min_separation_m",
      ">= 0"),
     ("slot negative", _set("cost.slot", -0.5), "cost.slot", ">= 0"),

@@ -559,10 +559,11 @@ class NoFlyZoneConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MPCConfig(_Table):
-    """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator`` and the cost
+    """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator``, the cost
     ``kernel`` (``"auto"``: the compiled kernel when numba is installed and the integrator is
-    Euler, else numpy; ``"numpy"``; ``"numba"``). Both kernels compute the same cost to 1e-12;
-    the resolved choice is recorded in ``summary.json``."""
+    Euler, else numpy; ``"numpy"``; ``"numba"``; both compute the same cost to 1e-12, the
+    resolved choice is recorded in ``summary.json``) and ``block_steps`` (move blocking: each
+    decision held that many steps, 2 ceil(H / block_steps) decisions; 1 is the paper)."""
 
     _where = "mpc"
     _checks = _checked(
@@ -860,10 +861,6 @@ def _check_across(s: Scenario) -> None:
             "reference.speed_mps", speed, f"a value inside limits.speed_mps [{low!r}, {high!r}]"
         )
     horizon = s.mpc.horizon
-    if s.mpc.block_steps > horizon:
-        raise ScenarioError(
-            "mpc.block_steps", s.mpc.block_steps, f"at most mpc.horizon ({horizon})"
-        )
     for key in ("max_interval_steps", "predict_steps"):
         value = getattr(s.trigger, key)
         if value > horizon:
