@@ -181,7 +181,7 @@ def line_scenario(
             "speed_mps": 135.0,
         },
         "formation": {"offsets_m": offsets},
-        "mpc": {"horizon": 10},
+        "mpc": {"horizon": 10, "block_steps": 1},  # the paper's 20 decisions, as measured before
         "solver": solver or {"algorithm": "cgwo"},
     }
     if zones:

@@ -75,7 +75,9 @@ class Snapshot:
     def breakdown(self, k: int, x: np.ndarray) -> dict[str, float]:
         """Unweighted cost terms of problem k at one decision vector ``x (D,)``."""
         p = self.problems[k]
-        cand = candidates_from(self.setup.model, p.state[None], x[None, None], self.setup.horizon)
+        cand = candidates_from(
+            self.setup.model, p.state[None], x[None, None], self.setup.horizon, p.data.block_steps
+        )
         terms = self.setup.cost.breakdown(cand, LocalData.stack([p.data]))
         return {name: float(v.reshape(-1)[0]) for name, v in terms.items()}
 
