@@ -101,7 +101,8 @@ def random_points(setup: Setup, problem: LocalProblem, count: int, seed: int) ->
 
 
 def breakdown(setup: Setup, problem: LocalProblem, x: np.ndarray) -> dict[str, np.ndarray]:
-    cand = candidates_from(setup.model, problem.state[None], x[None], setup.horizon)
+    block = problem.data.block_steps
+    cand = candidates_from(setup.model, problem.state[None], x[None], setup.horizon, block)
     return {k: v[0] for k, v in setup.cost.breakdown(cand, LocalData.stack([problem.data])).items()}
 
 
@@ -151,7 +152,7 @@ def test_symbolic_cost_equals_numpy_with_bands_effort_rate_and_rk4(ca):
 
 def test_speed_clipping_binds_in_the_zone_snapshot(ca):
     setup, problems = problems_at_start(zone_scenario())
-    full_throttle = decode(setup.bounds.upper, setup.horizon)
+    full_throttle = decode(setup.bounds.upper, setup.horizon, problems[0].data.block_steps)
     traj = setup.model.rollout(problems[0].state, full_throttle)
     assert traj[-1, 3] == setup.model.speed_max  # uav1 starts at 195 m/s
 
