@@ -345,21 +345,46 @@ def set_kernel_threads(threads: int | None) -> int:
     return kernel_threads()
 
 
-def _run(args: Sequence[Any], rows: int, threads: int) -> None:
-    """Call the parallel kernel if it pays and no other thread is in it, else the serial one."""
+def _entry(dispatcher: Any, sig: tuple[Any, ...]) -> Callable[..., None]:
+    """The compiled entry point of ``dispatcher`` for the argument types ``sig``.
+
+    numba types a named tuple argument in Python on every call (about 0.2 ms for these two
+    records, as much as a whole small batch costs); the objective of one step always passes
+    the same types, so they are resolved once here and each call goes straight to the code.
+    """
+    result = dispatcher.overloads.get(sig)
+    if result is None:
+        dispatcher.compile(sig)
+        result = dispatcher.overloads[sig]
+    entry: Callable[..., None] = result.entry_point
+    return entry
+
+
+def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int], None]:
+    """``run(args, rows)`` for arguments typed like ``args``: the parallel kernel if it pays
+    and no other thread is in it, else the serial one."""
+    import numba
+
     serial, parallel = _kernels()
-    if (
-        threads > 1
-        and rows >= PARALLEL_MIN_ROWS
-        and _own_threads()
-        and _parallel_lock.acquire(blocking=False)
-    ):
-        try:
-            parallel(*args)
-        finally:
-            _parallel_lock.release()
-    else:
-        serial(*args)
+    sig = tuple(numba.typeof(a) for a in args)
+    serial_entry = _entry(serial, sig)
+    parallel_entry = _entry(parallel, sig) if threads > 1 else serial_entry
+
+    def run(call_args: Sequence[Any], rows: int) -> None:
+        if (
+            threads > 1
+            and rows >= PARALLEL_MIN_ROWS
+            and _own_threads()
+            and _parallel_lock.acquire(blocking=False)
+        ):
+            try:
+                parallel_entry(*call_args)
+            finally:
+                _parallel_lock.release()
+        else:
+            serial_entry(*call_args)
+
+    return run
 
 
 @dataclass(frozen=True)
@@ -467,11 +492,16 @@ class KernelCost:
             zs=self.zone_safe,
         )
         params = self.params
+        run: Callable[[Sequence[Any], int], None] | None = None
 
         def objective(x: np.ndarray) -> np.ndarray:
+            nonlocal run
             x = np.ascontiguousarray(x, dtype=float)
             out = np.empty(x.shape[:2])
-            _run((base._replace(x=x), params, out), out.size, threads)
+            args = (base._replace(x=x), params, out)
+            if run is None:  # typed on the first call: every later call has the same types
+                run = _runner(args, threads)
+            run(args, out.size)
             return out
 
         return objective
