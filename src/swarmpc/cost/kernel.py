@@ -148,10 +148,13 @@ def _row_source(
     a: int, b: int, d: KernelData, p: KernelParams
 ) -> float:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
     """J of candidate b of agent a (one row): the Euler rollout and every term, fused."""
-    horizon = d.target.shape[1]
-    n_blocks = d.x.shape[2] // 2
-    n_nb = d.nbp.shape[1]
-    n_other = d.others.shape[1]
+    # The records' arrays as locals: the loops below index them directly.
+    x, nbp, mask, dd, phic, phis = d.x, d.nbp, d.mask, d.dd, d.phic, d.phis
+    target, others, others_mask = d.target, d.others, d.others_mask
+    horizon = target.shape[1]
+    n_blocks = x.shape[2] // 2
+    n_nb = nbp.shape[1]
+    n_other = others.shape[1]
     n_zones = d.zr.shape[0]
     px = d.z0[a, 0]
     py = d.z0[a, 1]
@@ -166,10 +169,16 @@ def _row_source(
     prev_a = d.prev[a, 0]
     prev_w = d.prev[a, 1]
     g3 = p.inv_sp2 * d.size[a]
+    inv_n = d.inv_n[a]
+    blk = 0  # decision k // block, counted (no division per step)
+    left = d.block
     for k in range(horizon):
-        blk = k // d.block
-        acc = d.x[a, b, blk]
-        om = d.x[a, b, n_blocks + blk]
+        acc = x[a, b, blk]
+        om = x[a, b, n_blocks + blk]
+        left -= 1
+        if left == 0:
+            blk += 1
+            left = d.block
         px, py, th, v, cth, sth = _advance(
             px, py, th, v, cth, sth, acc, om, p.dt, p.v_min, p.v_max
         )
@@ -177,23 +186,23 @@ def _row_source(
             f1 = 0.0
             f2 = 0.0
             for j in range(n_nb):
-                if d.mask[a, j] == 0.0:
+                if mask[a, j] == 0.0:
                     continue
-                dx = d.nbp[a, j, k, 0] - px
-                dy = d.nbp[a, j, k, 1] - py
-                e = math.sqrt(dx * dx + dy * dy) - d.dd[a, j]
+                dx = nbp[a, j, k, 0] - px
+                dy = nbp[a, j, k, 1] - py
+                e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
                 if p.band_d != 0.0:
                     e = max(abs(e) - p.band_d, 0.0)
-                f1 += d.mask[a, j] * e * e
-                c = d.phic[a, j, k]
-                s = d.phis[a, j, k]
+                f1 += mask[a, j] * e * e
+                c = phic[a, j, k]
+                s = phis[a, j, k]
                 g = math.atan2(dy * c - dx * s, dx * c + dy * s)
                 if p.band_b != 0.0:
                     g = max(abs(g) - p.band_b, 0.0)
-                f2 += d.mask[a, j] * g * g
+                f2 += mask[a, j] * g * g
             total += p.w_distance * f1 * p.inv_sd2 + p.w_angle * f2 * p.inv_sb2
-        ex = px * d.inv_n[a] - d.target[a, k, 0]
-        ey = py * d.inv_n[a] - d.target[a, k, 1]
+        ex = px * inv_n - target[a, k, 0]
+        ey = py * inv_n - target[a, k, 1]
         f3 = ex * ex + ey * ey
         total += p.w_tracking * (f3 * g3)
         if p.w_slot != 0.0:
@@ -203,13 +212,13 @@ def _row_source(
         if p.w_separation != 0.0:
             sep = 0.0
             for m in range(n_other):
-                if d.others_mask[a, m] == 0.0:
+                if others_mask[a, m] == 0.0:
                     continue
-                ox = d.others[a, m, k, 0] - px
-                oy = d.others[a, m, k, 1] - py
+                ox = others[a, m, k, 0] - px
+                oy = others[a, m, k, 1] - py
                 gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
                 if gap > 0.0:
-                    sep += gap * gap * d.others_mask[a, m]
+                    sep += gap * gap * others_mask[a, m]
             total += p.w_separation * sep
         if p.w_no_fly != 0.0:
             for z in range(n_zones):
@@ -296,7 +305,7 @@ def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
 
         _prange = numba.prange
         _advance = numba.njit(cache=True, nogil=True, inline="always")(euler_advance)
-        _row = numba.njit(cache=True, nogil=True)(_row_source)
+        _row = numba.njit(cache=True, nogil=True, inline="always")(_row_source)
         _compiled = (
             numba.njit(cache=True, nogil=True)(_kernel_source),
             numba.njit(cache=True, nogil=True, parallel=True)(_parallel_source),
