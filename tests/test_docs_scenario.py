@@ -37,7 +37,16 @@ TABLES: dict[str, Any] = {
     "trigger": schema.TriggerConfig,
     "phase": schema.PhaseConfig,
     "metrics": schema.MetricsConfig,
+    "network": schema.NetworkConfig,
+    "network.crash": schema.CrashConfig,
 }
+# Fields whose default the schema states as None: the text the docs give instead.
+NONE_DEFAULTS = {
+    ("network", "stale_steps"): "`mpc.horizon`",
+    ("network.crash", "restart_s"): "none (no restart)",
+}
+# Fields documented as a table of their own (``[[network.crash]]``), not as a row.
+SUBTABLES = {("network", "crash")}
 GENERATED = {"communication": COMMUNICATION_GENERATOR_KEYS, "formation": FORMATION_GENERATOR_KEYS}
 # Defaults the loader fills in from another field, not the dataclass.
 LOADER_DEFAULTS = {("trigger", "max_interval_steps"): "= mpc.horizon"}
@@ -58,7 +67,11 @@ def expected_fields() -> dict[tuple[str, str], str]:
         for f in dataclasses.fields(cls):
             if not f.init or (only is not None and f.name not in only):
                 continue
-            if f.default is not dataclasses.MISSING:
+            if (table, f.name) in SUBTABLES:
+                continue
+            if f.default is None:
+                out[table, f.name] = NONE_DEFAULTS[table, f.name]
+            elif f.default is not dataclasses.MISSING:
                 out[table, f.name] = f"`{_toml(f.default)}`"
             elif f.default_factory is not dataclasses.MISSING:
                 out[table, f.name] = f"`{_toml(f.default_factory())}`"

@@ -229,6 +229,7 @@ def _parse(data: Any) -> Scenario:
         reference=_build_reference(top.get("reference", MISSING)),
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
+        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         no_fly_zones=_build_list(NoFlyZoneConfig, top.get("no_fly_zone", []), "no_fly_zone"),
         mpc=mpc,
         solver=_build_solver(top.get("solver", {})),
@@ -237,7 +238,6 @@ def _parse(data: Any) -> Scenario:
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
         network=_build_network(top.get("network", {})),
-        safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
         notes=tuple(notes),
         metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
     )
@@ -382,6 +382,7 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["formation"] = _plain(s.formation)
     data["formation"]["offsets_m"] = {name: list(o) for name, o in s.formation.offsets_m}
     data["cost"] = _plain(s.cost)
+    data["safety"] = _plain(s.safety)
     if s.no_fly_zones:
         data["no_fly_zone"] = _plain(s.no_fly_zones)
     data["mpc"] = _plain(s.mpc)
@@ -395,7 +396,6 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
         data["network"] = {k: v for k, v in network.items() if v is not None and v != []}
     data["metrics"] = _plain(s.metrics)
-    data["safety"] = _plain(s.safety)
     return data
 
 

@@ -525,30 +525,50 @@ class FormationConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CostConfig(_Table):
-    """``[cost]``: weights w_1..w_4, w_u, w_r, γ, slot (≥ 0); scales s_d (m), s_β (rad), s_p (m)."""
+    """``[cost]``: weights w_1..w_4, w_u, w_r, γ, the slot and separation weights (≥ 0), the
+    growth of the zone penalty with depth (``no_fly_depth``, 0: the paper's flat penalty) and
+    scales s_d (m), s_β (rad), s_p (m), s_o (``slot_scale_m``)."""
 
     _where = "cost"
     _checks = _checked(
         **dict.fromkeys(
-            ("distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal", "slot"),
+            (
+                "distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal", "slot",
+                "separation", "no_fly_depth",
+            ),
             _float(ge=0, le=MAX_WEIGHT),
         ),
         **dict.fromkeys(
-            ("distance_scale_m", "tracking_scale_m"), _float(ge=MIN_SCALE_M, le=MAX_SCALE_M)
+            ("distance_scale_m", "tracking_scale_m", "slot_scale_m"),
+            _float(ge=MIN_SCALE_M, le=MAX_SCALE_M),
         ),
         angle_scale_rad=_float(ge=MIN_SCALE_RAD, le=MAX_SCALE_RAD),
-    )
+    )  # fmt: skip
+    # Defaults chosen by measurement (docs/method.md, "Defaults for any swarm"); the paper's
+    # values (angle 1, rate 0, slot 0, no_fly_depth 0) are stated in its scenario files.
     distance: float = 1.0
-    angle: float = 1.0
+    angle: float = 0.1
     tracking: float = 1.0
     no_fly: float = 1.0
     effort: float = 0.0
-    rate: float = 0.0
+    rate: float = 10.0
     terminal: float = 5.0
-    slot: float = 0.0
+    slot: float = 1.0
+    separation: float = 1000.0
+    no_fly_depth: float = 1.0
     distance_scale_m: float = 100.0
     angle_scale_rad: float = 0.1
     tracking_scale_m: float = 100.0
+    slot_scale_m: float = 100.0
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class SafetyConfig(_Table):
+    """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns the separation term off)."""
+
+    _where = "safety"
+    _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
+    min_separation_m: float = 100.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -573,32 +593,25 @@ class NoFlyZoneConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MPCConfig(_Table):
-    """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator`` and the cost
+    """``[mpc]``: prediction ``horizon`` H in steps, the model ``integrator``, the cost
     ``kernel`` (``"auto"``: the compiled kernel when numba is installed and the integrator is
-    Euler, else numpy; ``"numpy"``; ``"numba"``). Both kernels compute the same cost to 1e-12;
-    the resolved choice is recorded in ``summary.json``. ``block_steps``: each decision is held
-    for that many steps (move blocking; 1 is the paper's problem)."""
+    Euler, else numpy; ``"numpy"``; ``"numba"``; both compute the same cost to 1e-12, the
+    resolved choice is recorded in ``summary.json``) and ``block_steps`` (move blocking: each
+    decision held that many steps, 2 ceil(H / block_steps) decisions; 1 is the paper)."""
 
     _where = "mpc"
     _checks = _checked(
         horizon=_int(ge=1, le=MAX_HORIZON),
         integrator=functools.partial(check_choice, choices=INTEGRATORS),
         kernel=functools.partial(check_choice, choices=KERNELS),
-        block_steps=_int(ge=1),
+        block_steps=_int(ge=1, le=MAX_HORIZON),
     )
-    horizon: int = 10
+    # 40 steps of 0.5 s in blocks of 4: 20 s of look-ahead (a zone straight ahead is seen in
+    # time to go round it) with the paper's 20 decision variables (docs/method.md).
+    horizon: int = 40
     integrator: str = "euler"
     kernel: str = "auto"
-    block_steps: int = 1
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class SafetyConfig(_Table):
-    """``[safety]``: ``min_separation_m``, the distance (m) no two UAVs should come closer than."""
-
-    _where = "safety"
-    _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
-    min_separation_m: float = 100.0
+    block_steps: int = 4
 
 
 def registry() -> Any:
@@ -810,13 +823,13 @@ class Scenario(_Table):
     reference: ReferenceConfig
     formation: FormationConfig
     cost: CostConfig = field(default_factory=CostConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     no_fly_zones: tuple[NoFlyZoneConfig, ...] = ()
     mpc: MPCConfig = field(default_factory=MPCConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
     network: NetworkConfig = field(default_factory=NetworkConfig)
-    safety: SafetyConfig = field(default_factory=SafetyConfig)
     notes: tuple[str, ...] = ()
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
@@ -867,13 +880,13 @@ _PARTS: dict[str, type | tuple[type]] = {
     "reference": ReferenceConfig,
     "formation": FormationConfig,
     "cost": CostConfig,
+    "safety": SafetyConfig,
     "no_fly_zones": (NoFlyZoneConfig,),
     "mpc": MPCConfig,
     "solver": SolverConfig,
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
     "network": NetworkConfig,
-    "safety": SafetyConfig,
     "notes": (str,),
     "metrics": MetricsConfig,
 }
