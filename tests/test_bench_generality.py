@@ -132,7 +132,7 @@ def test_short_runs_are_measured_from_their_files_and_judged(bench, tmp_path, ca
 
 def test_the_section_replaces_its_old_self_and_keeps_the_rest(bench):
     doc = "# R\n\n## 4. Profile\nx\n"
-    first = bench.splice_section(doc, "## 5. Generality: a\nrows\n")
-    assert first == "# R\n\n## 4. Profile\nx\n\n## 5. Generality: a\nrows\n"
-    again = bench.splice_section(first + "## 6. Later\ny\n", "## 5. Generality: b\n")
-    assert again == "# R\n\n## 4. Profile\nx\n\n## 5. Generality: b\n\n## 6. Later\ny\n"
+    first = bench.splice_section(doc, "## 7. Generality: a\nrows\n")
+    assert first == "# R\n\n## 4. Profile\nx\n\n## 7. Generality: a\nrows\n"
+    again = bench.splice_section(first + "## 8. Later\ny\n", "## 7. Generality: b\n")
+    assert again == "# R\n\n## 4. Profile\nx\n\n## 7. Generality: b\n\n## 8. Later\ny\n"

@@ -15,7 +15,9 @@ from pathlib import Path
 from swarmpc import __version__
 from swarmpc.errors import SwarmpcError
 
-__all__ = ["MARKER", "OUTPUT_KINDS", "check_target", "is_swarmpc_output", "write_marker"]
+__all__ = [
+    "MARKER", "OUTPUT_KINDS", "check_target", "is_swarmpc_output", "marker_kind", "write_marker",
+]
 
 MARKER = ".swarmpc-output"
 """Name of the marker file in every folder swarmpc writes (JSON ``{"kind", "version"}``)."""
@@ -42,23 +44,34 @@ def write_marker(folder: str | os.PathLike[str], kind: str) -> Path:
         raise ValueError(f"kind must be one of {OUTPUT_KINDS}, got {kind!r}")
     path = Path(folder) / MARKER
     text = json.dumps({"kind": kind, "version": __version__}) + "\n"
-    path.write_text(text, encoding="utf-8")
+    tmp = path.with_name(f"{MARKER}.tmp-{os.getpid()}")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)  # atomic: a marker is never half written
     return path
 
 
-def is_swarmpc_output(folder: str | os.PathLike[str]) -> bool:
-    """Whether ``folder`` is a real folder (not a link) holding a valid swarmpc marker."""
+def marker_kind(folder: str | os.PathLike[str]) -> str | None:
+    """The kind in ``folder``'s marker (one of :data:`OUTPUT_KINDS`), or None.
+
+    None for anything that is not a real folder (not a link) holding a valid marker.
+    """
     folder = Path(folder)
     marker = folder / MARKER
     try:
         if folder.is_symlink() or not folder.is_dir() or marker.is_symlink():
-            return False
+            return None
         if not marker.is_file() or marker.stat().st_size > 4096:
-            return False
+            return None
         data = json.loads(marker.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return False
-    return isinstance(data, dict) and data.get("kind") in OUTPUT_KINDS
+        return None
+    kind = data.get("kind") if isinstance(data, dict) else None
+    return kind if kind in OUTPUT_KINDS else None
+
+
+def is_swarmpc_output(folder: str | os.PathLike[str]) -> bool:
+    """Whether ``folder`` is a real folder (not a link) holding a valid swarmpc marker."""
+    return marker_kind(folder) is not None
 
 
 def _first_existing(path: Path) -> Path:

@@ -30,6 +30,7 @@ import tomli_w
 
 from swarmpc.config.schema import check_keys, check_table, check_table_list
 from swarmpc.errors import ScenarioError, SwarmpcError
+from swarmpc.io.folders import MARKER
 
 __all__ = [
     "MARKER",
@@ -46,7 +47,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-MARKER = ".swarmpc-output"
 _TOP_KEYS = ("name", "description", "scenario", "seeds", "grid", "case", "set")
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,79}$")
 RUN_FILES = ("scenario.toml", "trajectory.csv", "summary.json")

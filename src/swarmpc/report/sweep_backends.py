@@ -24,6 +24,7 @@ from typing import Any, Protocol
 
 from swarmpc import __version__
 from swarmpc.errors import SwarmpcError
+from swarmpc.io.folders import marker_kind, write_marker
 from swarmpc.report.sweep import (
     MARKER,
     RUN_FILES,
@@ -106,10 +107,7 @@ def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
         if not out.is_dir():
             raise SwarmpcError(f"--out {out}: exists and is not a folder")
         if marker.is_file():
-            try:
-                kind = json.loads(marker.read_text(encoding="utf-8")).get("kind")
-            except (ValueError, AttributeError):
-                kind = None
+            kind = marker_kind(out)
             if kind != "sweep":
                 raise SwarmpcError(
                     f"--out {out}: holds swarmpc output of kind {kind!r}, not a sweep"
@@ -118,7 +116,7 @@ def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
             raise SwarmpcError(f"--out {out}: a non-empty folder that is not a sweep folder")
     runs = out / "runs"
     runs.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(marker, json.dumps({"kind": "sweep", "version": __version__}) + "\n")
+    write_marker(out, "sweep")
     plan_path = out / "plan.json"
     plan = json.loads(plan_path.read_text(encoding="utf-8")) if plan_path.is_file() else {}
     runs_plan = dict(plan.get("runs", {}))
