@@ -112,7 +112,7 @@ def test_spacing_below_the_minimum_separation_warns():
 def test_zone_look_ahead_warns_when_the_ring_and_horizon_are_shorter_than_the_turn():
     # H = 10 at 0.5 s and 135 m/s looks 675 m ahead; the turn radius is 1350 m.
     zone = {"center_m": [30000, 0], "radius_m": 600, "safe_factor": 1.1}
-    data = two_uavs(mpc={"horizon": 10}, no_fly_zone=[zone])
+    data = two_uavs(mpc={"horizon": 10, "block_steps": 1}, no_fly_zone=[zone])
     need = zone_turn_distance_m(600, 1350)
     assert 60 + 675 < need < 300 + 675  # a 60 m ring is too narrow, a 300 m ring is not
     assert kinds(data) == ["zone_look_ahead"]
