@@ -39,7 +39,7 @@ class CGWOParams:
 
     The defaults are SPEC section 5's reading (R0 of docs/method.md, "Readings of the chaotic
     search"): no other reading measured showed the paper's reported advantage without losing
-    the Example 1 closed-loop target (benchmarks/RESULTS.md section 5).
+    the Example 1 closed-loop target (benchmarks/RESULTS.md section 8).
 
     Attributes
     ----------
