@@ -38,7 +38,7 @@ def test_top_level_help_has_no_rest_markup(capsys: pytest.CaptureFixture[str]) -
     code, out, _ = cli(capsys, "--help")
     assert code == 0
     assert "``" not in out
-    assert "swarmpc run | plot | animate" in out
+    assert "swarmpc run | agent | sweep" in out
 
 
 @pytest.mark.parametrize(

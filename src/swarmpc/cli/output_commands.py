@@ -1,0 +1,131 @@
+"""The commands that draw or compose run folders: ``plot``, ``animate``, ``reproduce``, ``sweep``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from typing import Any
+
+from swarmpc.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    _check_interrupt,
+    _progress,
+)
+from swarmpc.errors import SwarmpcError
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from swarmpc.io.read import RunData
+    from swarmpc.viz.figures import save_run_figures
+
+    run = RunData.load(args.folder)
+    _check_interrupt("nothing was written")
+    try:
+        paths = save_run_figures(run, args.folder)
+    except KeyboardInterrupt as exc:
+        where = args.folder / "figures"
+        exc.swarmpc_outcome = f"the figures in {where} may be partly redrawn"  # type: ignore[attr-defined]
+        raise
+    print(f"wrote {len(paths)} figures to {args.folder / 'figures'}")
+    return EXIT_OK
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from swarmpc.io.read import RunData
+    from swarmpc.viz.animate import check_animation_path, write_animation
+
+    out = args.out or args.folder / "formation.gif"
+    check_animation_path(out, force=args.force)  # before rendering: exits 2 on a bad --out
+    write_animation(RunData.load(args.folder), out, fps=args.fps, follow=args.follow,
+                    force=args.force)  # fmt: skip
+    _check_interrupt(f"{out} is complete (the signal came after it was written)")
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from swarmpc.report.reproduce import reproduce
+
+    t0 = time.perf_counter()
+    report = reproduce(
+        args.out,
+        force=args.force,
+        only=args.only,
+        overrides=args.set,
+        jobs=args.jobs,
+        threads=args.threads,
+        show_progress=not args.quiet,
+        seeds=args.seeds,
+    )
+    print(report.terminal_table)
+    print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")
+    return EXIT_OK
+
+
+class _SweepProgress:
+    """A tqdm bar on a terminal; on a pipe or file, one plain line per finished run."""
+
+    def __init__(self, enabled: bool) -> None:
+        self.enabled, self.t0 = enabled, time.perf_counter()
+        self.bar: Any = None
+
+    def __call__(self, done: int, total: int, failed: int) -> None:
+        if not self.enabled or total == 0:
+            return
+        if sys.stderr.isatty():
+            if self.bar is None:
+                self.bar = _progress(True, total, "sweep")
+                self.bar.unit = "run"
+            self.bar.n = done
+            self.bar.set_postfix_str(f"{failed} failed" if failed else "", refresh=True)
+        elif done:
+            elapsed = time.perf_counter() - self.t0
+            eta = elapsed / done * (total - done)
+            print(
+                f"sweep: {done}/{total} runs, {failed} failed, "
+                f"{elapsed:.0f} s elapsed, eta {eta:.0f} s",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from swarmpc.report.sweep import load_sweep
+    from swarmpc.report.sweep_backends import run_sweep
+
+    spec = load_sweep(args.sweep)
+    if args.address and args.backend != "ray":
+        raise SwarmpcError("--address: only used with --backend ray")
+    progress = _SweepProgress(not args.quiet)
+    try:
+        result = run_sweep(
+            spec,
+            args.out,
+            backend=args.backend,
+            workers=args.workers,
+            address=args.address,
+            figures=args.figures,
+            overrides=args.set,
+            on_progress=progress,
+        )
+    except KeyboardInterrupt:
+        progress.close()
+        print(
+            f"interrupted; finished runs are kept in {args.out} (rerun the sweep to resume)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+    finally:
+        progress.close()
+    print(
+        f"{result.total} runs: {result.skipped} already finished, {result.ran} run now, "
+        f"{result.failed} failed"
+    )
+    print(f"runs: {args.out / 'runs.csv'}; report: {result.markdown} and {result.html}")
+    return EXIT_OK

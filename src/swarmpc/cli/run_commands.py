@@ -1,0 +1,145 @@
+"""The commands that run or inspect one scenario.
+
+``run``, ``agent``, ``validate``, ``init``, ``scenarios``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from swarmpc import interrupts
+from swarmpc.cli.common import (
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_TOLERANCE,
+    _check_interrupt,
+    _progress,
+    _step_done,
+)
+from swarmpc.errors import SwarmpcError
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.checks import check_tolerances
+    from swarmpc.io.summary_text import format_summary
+    from swarmpc.io.write import check_target, run_summary, write_run
+    from swarmpc.sim.loop import simulate
+
+    if args.transport != "zenoh":
+        given = [f for f, v in (("--listen", args.listen), ("--run", args.run_id)) if v]
+        if given or args.external:
+            flag = (given or ["--external"])[0]
+            raise SwarmpcError(f"{flag}: only with --transport zenoh")
+    elif args.threads is not None:
+        raise SwarmpcError("--threads: with --transport zenoh each agent uses one kernel thread")
+    scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
+    check_target(args.out, args.force)  # before simulating, not after
+    if args.threads is not None:
+        from swarmpc.cost.kernel import set_kernel_threads
+
+        set_kernel_threads(args.threads)
+    bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
+    try:
+        interrupts.check()
+        if args.transport == "zenoh":
+            from swarmpc.sim.world import run_networked
+
+            log_ = run_networked(
+                scenario, lambda done, total: _step_done(bar), args.listen, args.run_id,
+                args.external,
+            )  # fmt: skip
+        else:
+            log_ = simulate(scenario, progress=lambda done, total: _step_done(bar))
+    finally:
+        bar.close()
+    for event in (log_.network or {}).get("events", []):  # type: ignore[attr-defined]
+        if "unexpectedly" in event:
+            print(f"WARNING: {event}", file=sys.stderr)
+    write_run(log_, args.out, figures=not args.no_figures, force=args.force)
+    kept = f"the results folder {args.out} is complete (the signal came after it was written)"
+    _check_interrupt(kept)
+    summary = run_summary(log_)
+    print(format_summary(summary))
+    print(f"results: {args.out}")
+    warnings = check_tolerances(summary)
+    for warning in warnings:
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    _check_interrupt(kept)
+    return EXIT_TOLERANCE if warnings and args.strict else EXIT_OK
+
+
+def _cmd_agent(args: argparse.Namespace) -> int:
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import load_scenario
+    from swarmpc.sim.agent_process import run_agent
+
+    scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
+    listen = args.listen or ["tcp/127.0.0.1:0"]
+    try:
+        run_agent(scenario, args.uav, args.connect, args.run_id, listen)
+    except KeyboardInterrupt:  # Ctrl-C reaches the world and its agents: the world reports it
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.feasibility import check_setup
+    from swarmpc.config.load import dump_scenario, load_scenario
+
+    scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
+    if args.out is not None:
+        from swarmpc.io.write import check_target
+
+        check_target(args.out, args.force)
+    sys.stdout.write(dump_scenario(scenario))
+    for warning in check_setup(scenario):
+        print(f"WARNING: {warning.message}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _cmd_init(args: argparse.Namespace) -> int:
+    from swarmpc.config.template import TEMPLATE
+
+    target: Path = args.file
+    if target.exists() or target.is_symlink():
+        raise SwarmpcError(f"{target} exists; init never overwrites a file")
+    tmp = target.with_name(f".{target.name}.tmp-{os.getpid()}")
+    try:
+        tmp.write_text(TEMPLATE, encoding="utf-8")
+        # A hard link fails if the target appeared meanwhile: written whole, never over a file.
+        os.link(tmp, target)
+    except FileExistsError:
+        raise SwarmpcError(f"{target} exists; init never overwrites a file") from None
+    except OSError as error:
+        raise SwarmpcError(f"cannot write {target}: {error.strerror or error}") from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    print(f"wrote {target}; check it with `swarmpc validate {target}`")
+    return EXIT_OK
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from swarmpc.config.catalog import resolve_scenario_path, shipped_scenarios
+    from swarmpc.config.load import load_scenario
+
+    shipped = shipped_scenarios()
+    if args.show is not None:
+        if args.show.removesuffix(".toml") not in shipped:
+            raise SwarmpcError(
+                f"--show {args.show!r}: not a shipped scenario (shipped: {', '.join(shipped)})"
+            )
+        sys.stdout.write(resolve_scenario_path(args.show).read_text(encoding="utf-8"))
+        return EXIT_OK
+    for name, path in shipped.items():
+        print(f"{name:40s} {load_scenario(path).description}")
+    if shipped:
+        first = next(iter(shipped))
+        print(f"\nfiles in {next(iter(shipped.values())).parent}")
+        print(f"copy one to edit it:  swarmpc scenarios --show {first} > my.toml")
+    return EXIT_OK
