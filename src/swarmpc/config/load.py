@@ -4,7 +4,8 @@ A :class:`Scenario` describes one whole run. :func:`load_scenario` reads a TOML 
 optional ``--set KEY=VALUE`` overrides), :func:`parse_scenario` validates already-read data,
 and :func:`dump_scenario` writes the fully resolved scenario (every default filled in) so that
 ``parse_scenario(tomllib.loads(dump_scenario(s))) == s``. The config classes live in
-:mod:`swarmpc.config.schema` and are re-exported here.
+:mod:`swarmpc.config.schema`, writing in :mod:`swarmpc.config.dump` and the overrides in
+:mod:`swarmpc.config.overrides`; all are re-exported here.
 
 Units are in the field names: metres, seconds, m/s, and degrees where a name ends in ``_deg``.
 Errors are :class:`~swarmpc.errors.ScenarioError` naming the dotted field (``uav[1].speed_mps``;
@@ -13,22 +14,20 @@ array indices are 0-based), the value and what was expected.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import os
 import re
 import stat
 import tomllib
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from enum import Enum
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
-import tomli_w
-
+from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
 from swarmpc.config.expand import expand_communication, expand_formation
+from swarmpc.config.overrides import apply_overrides
 from swarmpc.config.schema import (
     INTEGRATORS,
     MISSING,
@@ -106,7 +105,6 @@ _TOP_KEYS = (
     "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
     "metrics", "network",
 )  # fmt: skip
-_SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
 
 
 @contextmanager
@@ -350,189 +348,3 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
         shown = lines[min(line, len(lines)) - 1].strip()
         raise ScenarioError(f"{path}:{line}", shown, f"valid TOML ({error})") from None
     return parse_scenario(apply_overrides(data, overrides), source=str(path))
-
-
-# --- writing -----------------------------------------------------------------------------------
-
-
-def _plain(value: Any) -> Any:
-    """A TOML-ready copy of ``value``: dataclasses to tables, tuples to arrays."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value) if f.init}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, Enum):
-        return _plain(value.value)
-    if isinstance(value, bool | int | float | str) or value is None:
-        return value
-    raise TypeError(f"cannot write {value!r} ({type(value).__name__}) to TOML")
-
-
-def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
-    """The fully resolved scenario as TOML-ready data that :func:`parse_scenario` reads back."""
-    s = scenario
-    data: dict[str, Any] = {"name": s.name, "description": s.description, "notes": list(s.notes)}
-    data["simulation"] = _plain(s.simulation)
-    data["limits"] = _plain(s.limits)
-    data["uav"] = _plain(s.uavs)
-    data["communication"] = _plain(s.communication)
-    data["reference"] = {"kind": s.reference.kind, **_plain(s.reference)}
-    data["formation"] = _plain(s.formation)
-    data["formation"]["offsets_m"] = {name: list(o) for name, o in s.formation.offsets_m}
-    data["cost"] = _plain(s.cost)
-    data["safety"] = _plain(s.safety)
-    if s.no_fly_zones:
-        data["no_fly_zone"] = _plain(s.no_fly_zones)
-    data["mpc"] = _plain(s.mpc)
-    solver = {key: getattr(s.solver, key) for key in _SOLVER_KEYS}
-    data["solver"] = solver | {name: _plain(params) for name, params in s.solver.tables}
-    data["trigger"] = _plain(s.trigger)
-    if s.phases:
-        data["phase"] = _plain(s.phases)
-    if s.network != NetworkConfig():  # written only when set: older run folders stay the same
-        network = _plain(s.network)
-        network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
-        data["network"] = {k: v for k, v in network.items() if v is not None and v != []}
-    data["metrics"] = _plain(s.metrics)
-    return data
-
-
-_ARRAYS_OF_TABLES = ("uav", "no_fly_zone", "phase")
-
-
-def _inline_arrays(text: str, width: int = 100) -> str:
-    """Put the arrays tomli_w writes one item per line on one line when they fit ``width``."""
-    out: list[str] = []
-    block: list[str] | None = None
-    for line in text.splitlines():
-        if block is None:
-            if line.endswith(" = [") and not line.startswith((" ", "#")):
-                block = [line]
-            else:
-                out.append(line)
-            continue
-        block.append(line)
-        if line == "]":  # tomli_w closes a top-level array with an unindented bracket
-            joined = ""
-            for token in (part.strip() for part in block):
-                if token.startswith("]"):
-                    joined = joined.removesuffix(",") + token
-                elif joined.endswith("[") or not joined:
-                    joined += token
-                else:
-                    joined += " " + token
-            out.extend([joined] if len(joined) <= width else block)
-            block = None
-    return "\n".join(out) + "\n"
-
-
-def dump_scenario(scenario: Scenario) -> str:
-    """The fully resolved scenario as TOML text (every default and the seed written out)."""
-    header = f"# Resolved swarmpc scenario {scenario.name!r}: every default is written out.\n"
-    data = scenario_to_dict(scenario)
-    top = {key: value for key, value in data.items() if not isinstance(value, dict | list)}
-    top["notes"] = data["notes"]
-    chunks = [tomli_w.dumps(top)]
-    for key, value in data.items():
-        if isinstance(value, dict):
-            chunks.append(tomli_w.dumps({key: value}))
-        elif key in _ARRAYS_OF_TABLES:
-            # Written by hand: tomli_w would put small entries inline, unlike the other tables.
-            chunks.extend(f"[[{key}]]\n" + tomli_w.dumps(entry) for entry in value)
-    return header + _inline_arrays("\n".join(chunks))
-
-
-# --- command-line overrides --------------------------------------------------------------------
-
-_SET_HELP = "KEY=VALUE with a dotted KEY, e.g. simulation.seed=3 or uav.uav1.speed_mps=130"
-
-
-def _parse_key(key: str, text: str) -> list[str]:
-    """Split a dotted TOML key (quoted parts allowed) into its parts."""
-    try:
-        parsed = tomllib.loads(f"{key} = 0")
-    except tomllib.TOMLDecodeError:
-        raise ScenarioError("--set", text, _SET_HELP) from None
-    parts: list[str] = []
-    node: Any = parsed
-    while isinstance(node, dict):
-        (part, node), *_ = node.items()
-        parts.append(part)
-    return parts
-
-
-def _parse_value(text: str) -> Any:
-    """A TOML value if ``text`` is one (``3``, ``[80, 210]``, ``true``), else the plain string."""
-    try:
-        parsed = tomllib.loads(f"v = {text}")
-    except (tomllib.TOMLDecodeError, RecursionError):
-        return text.strip()
-    if set(parsed) != {"v"}:
-        return text.strip()
-    return parsed["v"]
-
-
-def _select(entries: list[Any], part: str, path: str, text: str) -> int:
-    """Index of the entry of an array of tables named ``part`` (or at index ``part``)."""
-    for index, entry in enumerate(entries):
-        if isinstance(entry, Mapping) and entry.get("name") == part:
-            return index
-    if part.isdigit() and int(part) < len(entries):
-        return int(part)
-    names = [str(e.get("name")) for e in entries if isinstance(e, Mapping) and "name" in e]
-    which = f"a name ({listing(names)}) or an index" if names else "an index"
-    raise ScenarioError("--set", text, f"{path}.<entry> with <entry> {which} < {len(entries)}")
-
-
-def apply_overrides(data: Mapping[str, Any], overrides: Iterable[str]) -> dict[str, Any]:
-    """Apply ``--set KEY=VALUE`` overrides to raw scenario data.
-
-    Parameters
-    ----------
-    data
-        Scenario data as read from TOML; it is not modified.
-    overrides
-        Strings ``KEY=VALUE``. ``KEY`` is a dotted path; missing tables are created; in an
-        array of tables the next part picks an entry by its ``name`` (or its 0-based index),
-        e.g. ``uav.uav2.speed_mps=130`` or ``no_fly_zone.0.radius_m=1200``. ``VALUE`` is read
-        as a TOML value (``3``, ``0.5``, ``true``, ``[80, 210]``, ``"text"``) and otherwise
-        taken as a plain string (``solver.algorithm=pso``).
-
-    Returns
-    -------
-    dict
-        A new, updated copy of ``data``.
-
-    Raises
-    ------
-    ScenarioError
-        On field ``"--set"`` when an override is malformed or addresses inside a value.
-    """
-    result: dict[str, Any] = copy.deepcopy(dict(data))
-    for text in overrides:
-        if not isinstance(text, str) or "=" not in text:
-            raise ScenarioError("--set", text, _SET_HELP)
-        key, _, value_text = text.partition("=")
-        parts = _parse_key(key.strip(), text)
-        value = _parse_value(value_text)
-        node: Any = result
-        path = ""
-        for i, part in enumerate(parts):
-            last = i == len(parts) - 1
-            if isinstance(node, list):
-                index = _select(node, part, path, text)
-                if last:
-                    node[index] = value
-                else:
-                    node = node[index]
-            elif isinstance(node, dict):
-                if last:
-                    node[part] = value
-                else:
-                    node = node.setdefault(part, {})
-            else:
-                raise ScenarioError("--set", text, f"a KEY inside a table, but {path} is a value")
-            path = f"{path}.{part}" if path else part
-    return result

@@ -1,0 +1,113 @@
+"""Write a scenario back as TOML: the fully resolved file, every default filled in.
+
+``parse_scenario(tomllib.loads(dump_scenario(s))) == s`` (:mod:`swarmpc.config.load` reads).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from enum import Enum
+from typing import Any
+
+import tomli_w
+
+from swarmpc.config.schema import (
+    NetworkConfig,
+    Scenario,
+)
+
+__all__ = ["dump_scenario", "scenario_to_dict"]
+
+# The keys of [solver] itself (its other keys are the per-algorithm tables); the reader checks
+# them too.
+_SOLVER_KEYS = ("algorithm", "population", "iterations", "warm_start")
+
+
+def _plain(value: Any) -> Any:
+    """A TOML-ready copy of ``value``: dataclasses to tables, tuples to arrays."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value) if f.init}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, Enum):
+        return _plain(value.value)
+    if isinstance(value, bool | int | float | str) or value is None:
+        return value
+    raise TypeError(f"cannot write {value!r} ({type(value).__name__}) to TOML")
+
+
+def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
+    """The fully resolved scenario as TOML-ready data that :func:`parse_scenario` reads back."""
+    s = scenario
+    data: dict[str, Any] = {"name": s.name, "description": s.description, "notes": list(s.notes)}
+    data["simulation"] = _plain(s.simulation)
+    data["limits"] = _plain(s.limits)
+    data["uav"] = _plain(s.uavs)
+    data["communication"] = _plain(s.communication)
+    data["reference"] = {"kind": s.reference.kind, **_plain(s.reference)}
+    data["formation"] = _plain(s.formation)
+    data["formation"]["offsets_m"] = {name: list(o) for name, o in s.formation.offsets_m}
+    data["cost"] = _plain(s.cost)
+    data["safety"] = _plain(s.safety)
+    if s.no_fly_zones:
+        data["no_fly_zone"] = _plain(s.no_fly_zones)
+    data["mpc"] = _plain(s.mpc)
+    solver = {key: getattr(s.solver, key) for key in _SOLVER_KEYS}
+    data["solver"] = solver | {name: _plain(params) for name, params in s.solver.tables}
+    data["trigger"] = _plain(s.trigger)
+    if s.phases:
+        data["phase"] = _plain(s.phases)
+    if s.network != NetworkConfig():  # written only when set: older run folders stay the same
+        network = _plain(s.network)
+        network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
+        data["network"] = {k: v for k, v in network.items() if v is not None and v != []}
+    data["metrics"] = _plain(s.metrics)
+    return data
+
+
+_ARRAYS_OF_TABLES = ("uav", "no_fly_zone", "phase")
+
+
+def _inline_arrays(text: str, width: int = 100) -> str:
+    """Put the arrays tomli_w writes one item per line on one line when they fit ``width``."""
+    out: list[str] = []
+    block: list[str] | None = None
+    for line in text.splitlines():
+        if block is None:
+            if line.endswith(" = [") and not line.startswith((" ", "#")):
+                block = [line]
+            else:
+                out.append(line)
+            continue
+        block.append(line)
+        if line == "]":  # tomli_w closes a top-level array with an unindented bracket
+            joined = ""
+            for token in (part.strip() for part in block):
+                if token.startswith("]"):
+                    joined = joined.removesuffix(",") + token
+                elif joined.endswith("[") or not joined:
+                    joined += token
+                else:
+                    joined += " " + token
+            out.extend([joined] if len(joined) <= width else block)
+            block = None
+    return "\n".join(out) + "\n"
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The fully resolved scenario as TOML text (every default and the seed written out)."""
+    header = f"# Resolved swarmpc scenario {scenario.name!r}: every default is written out.\n"
+    data = scenario_to_dict(scenario)
+    top = {key: value for key, value in data.items() if not isinstance(value, dict | list)}
+    top["notes"] = data["notes"]
+    chunks = [tomli_w.dumps(top)]
+    for key, value in data.items():
+        if isinstance(value, dict):
+            chunks.append(tomli_w.dumps({key: value}))
+        elif key in _ARRAYS_OF_TABLES:
+            # Written by hand: tomli_w would put small entries inline, unlike the other tables.
+            chunks.extend(f"[[{key}]]\n" + tomli_w.dumps(entry) for entry in value)
+    return header + _inline_arrays("\n".join(chunks))
