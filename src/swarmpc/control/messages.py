@@ -77,16 +77,6 @@ class PlanMessage:
             "controls": self.controls.tolist(),
         }
 
-    @classmethod
-    def from_dict(cls, data: dict[str, object]) -> PlanMessage:
-        """Inverse of :meth:`to_dict`."""
-        return cls(
-            sender=str(data["sender"]),
-            step=int(data["step"]),  # type: ignore[call-overload]
-            state=np.asarray(data["state"], dtype=float),
-            controls=np.asarray(data["controls"], dtype=float),
-        )
-
 
 @dataclass
 class RelayBuffer:

@@ -88,8 +88,3 @@ class Topology:
                     dist[nxt] = dist[node] + 1
                     queue.append(nxt)
         return dist
-
-    @property
-    def diameter(self) -> int:
-        """Longest shortest path in hops."""
-        return max(max(self.hops(n).values()) for n in self.names)

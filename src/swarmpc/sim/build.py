@@ -113,7 +113,6 @@ class Setup:
     initial_states: np.ndarray
     model: UAVModel
     reference: Reference
-    topology: Topology
     cost: CostFunction
     specs: dict[str, AgentSpec]
     optimizer: Optimizer
@@ -205,7 +204,6 @@ def build_setup(scenario: Scenario) -> Setup:
         initial_states=initial_states(scenario),
         model=model,
         reference=reference,
-        topology=topology,
         cost=cost,
         specs=specs,
         optimizer=optimizer,
