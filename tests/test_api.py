@@ -16,9 +16,10 @@ SHORT = ["simulation.steps=3", "solver.population=6", "solver.iterations=2"]
 
 
 def test_package_exports_the_entry_points() -> None:
+    from swarmpc.api import write_run
     from swarmpc.config.load import load_scenario
     from swarmpc.io.read import RunData
-    from swarmpc.io.write import run_summary, write_run
+    from swarmpc.io.write import run_summary
     from swarmpc.sim.loop import simulate
 
     assert swarmpc.load_scenario is load_scenario

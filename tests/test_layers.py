@@ -81,12 +81,8 @@ MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 # Upward imports still being removed (issue 10). Each entry must still exist: when it is fixed,
 # delete it here, so the list can only shrink.
-KNOWN_UPWARD = {
-    ("swarmpc.io.write", "swarmpc.viz.figures"),
-}
-KNOWN_CYCLES = {
-    ("swarmpc.report.sections", "swarmpc.report.reproduce"),
-}
+KNOWN_UPWARD: set[tuple[str, str]] = set()
+KNOWN_CYCLES: set[tuple[str, str]] = set()
 
 
 def test_every_module_belongs_to_a_known_layer() -> None:

@@ -23,16 +23,17 @@ except PackageNotFoundError:  # running from a source tree that was not installe
     __version__ = "0.0.0+unknown"
 
 if TYPE_CHECKING:
+    from swarmpc.api import write_run
     from swarmpc.config.load import load_scenario
     from swarmpc.io.read import RunData
-    from swarmpc.io.write import run_summary, write_run
+    from swarmpc.io.write import run_summary
     from swarmpc.sim.loop import simulate
 
 # Exported name -> module that defines it.
 _LAZY = {
     "load_scenario": "swarmpc.config.load",
     "simulate": "swarmpc.sim.loop",
-    "write_run": "swarmpc.io.write",
+    "write_run": "swarmpc.api",
     "run_summary": "swarmpc.io.write",
     "RunData": "swarmpc.io.read",
 }

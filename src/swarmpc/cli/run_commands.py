@@ -23,11 +23,12 @@ from swarmpc.errors import SwarmpcError
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from swarmpc.api import write_run
     from swarmpc.config.catalog import resolve_scenario_path
     from swarmpc.config.load import load_scenario
     from swarmpc.io.checks import check_tolerances
     from swarmpc.io.summary_text import format_summary
-    from swarmpc.io.write import check_target, run_summary, write_run
+    from swarmpc.io.write import check_target, run_summary
     from swarmpc.sim.loop import simulate
 
     if args.transport != "zenoh":

@@ -29,6 +29,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+import numpy as np
+
 from swarmpc import __version__, interrupts
 from swarmpc.config.load import dump_scenario
 from swarmpc.errors import SwarmpcError
@@ -147,31 +149,16 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
     series = series_of(log_)
     dt = log_.dt
     steps = range(log_.steps)
-    reference = _csv(
-        (
-            [
-                str(t),
-                _f(t * dt),
-                _f(log_.reference[t, 0]),
-                _f(log_.reference[t, 1]),
-                _f(log_.reference_heading[t]),
-            ]
-            for t in steps
-        ),
-        ["step", "time_s", "x_m", "y_m", "heading_rad"],
+    def per_step(xy: np.ndarray, value: np.ndarray, columns: list[str]) -> str:
+        # One row a step: step, time, a point (T, 2) and one value (T,).
+        rows = ([str(t), _f(t * dt), _f(xy[t, 0]), _f(xy[t, 1]), _f(value[t])] for t in steps)
+        return _csv(rows, columns)
+
+    reference = per_step(
+        log_.reference, log_.reference_heading, ["step", "time_s", "x_m", "y_m", "heading_rad"]
     )
-    centre = _csv(
-        (
-            [
-                str(t),
-                _f(t * dt),
-                _f(series.centre[t, 0]),
-                _f(series.centre[t, 1]),
-                _f(series.centre_error[t]),
-            ]
-            for t in steps
-        ),
-        ["step", "time_s", "x_m", "y_m", "error_m"],
+    centre = per_step(
+        series.centre, series.centre_error, ["step", "time_s", "x_m", "y_m", "error_m"]
     )
     link_rows = []
     for t in steps:
@@ -360,18 +347,23 @@ def write_run(
 ) -> Path:
     """Write the run folder ``out`` atomically and return its path.
 
-    ``figure_writer(folder)`` draws the figures into ``folder/figures``; by default
-    :func:`swarmpc.viz.figures.save_run_figures` is used when ``figures`` is true. Between files
+    ``figure_writer(folder)`` draws the figures into ``folder/figures`` when ``figures`` is true
+    (it is required then: this layer draws nothing itself; :func:`swarmpc.write_run` passes
+    :func:`swarmpc.viz.figures.write_run_figures`). Between files
     :func:`swarmpc.interrupts.check` is called, so a recorded signal stops the writing there.
 
     Raises
     ------
+    TypeError
+        If ``figures`` is true and no ``figure_writer`` is given.
     SwarmpcError
         If the folder cannot be written (it must not exist unless ``force``, see
         :func:`check_target`). The finished simulation is not lost: it is saved to a rescue
         folder beside ``out`` (or in the system's temporary folder) and the message says
         where. Any other exception gets the same rescue and a note naming the folder.
     """
+    if figures and figure_writer is None:
+        raise TypeError("write_run: figures=True needs a figure_writer (swarmpc.write_run has one)")
     out = Path(out)
     files: dict[str, str] | None = None
     try:
@@ -381,14 +373,8 @@ def write_run(
                 interrupts.check()
                 (tmp / name).write_text(text, encoding="utf-8")
             interrupts.check()
-            if figures:
-                if figure_writer is None:
-                    from swarmpc.io.read import RunData
-                    from swarmpc.viz.figures import save_run_figures
-
-                    save_run_figures(RunData.load(tmp), tmp)
-                else:
-                    figure_writer(tmp)
+            if figures and figure_writer is not None:
+                figure_writer(tmp)
             interrupts.check()
     except Exception as error:
         from swarmpc.io.rescue import save_rescue

@@ -189,12 +189,13 @@ def write_report(
         for figure in section.figures:
             if not figure.is_file():
                 raise SwarmpcError(f"report section {section.title!r}: figure {figure} not found")
-    md_path = _write_atomic(out / "report.md", _markdown(out, title, sections, intro_md))
-    html_path = _write_atomic(out / "report.html", _html(title, sections, intro_md))
+    md_path = write_text_atomic(out / "report.md", _markdown(out, title, sections, intro_md))
+    html_path = write_text_atomic(out / "report.html", _html(title, sections, intro_md))
     return md_path, html_path
 
 
-def _write_atomic(path: Path, text: str) -> Path:
+def write_text_atomic(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` atomically: a temporary sibling, then a rename."""
     temporary = path.with_name(f".{path.stem}.{secrets.token_hex(4)}.tmp{path.suffix}")
     try:
         temporary.write_text(text, encoding="utf-8")

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from swarmpc.config.catalog import resolve_scenario_path
-from swarmpc.io.summary import Summary, read_summary
 from swarmpc.io.write import atomic_folder
 from swarmpc.report.document import ReportSection, Table, write_report
+from swarmpc.report.run_folders import load_summaries, seed_label
 from swarmpc.report.targets import TARGET_HEADERS, targets_rows
 
 __all__ = ["RUNS", "ReproduceReport", "RunSpec", "reproduce"]
@@ -71,6 +71,7 @@ def _run_one(
     from swarmpc.config.load import load_scenario
     from swarmpc.io.write import write_run
     from swarmpc.sim.loop import simulate
+    from swarmpc.viz.figures import write_run_figures
 
     extra = () if seed is None else (f"simulation.seed={seed}",)
     scenario = load_scenario(
@@ -80,13 +81,8 @@ def _run_one(
     name = seed_label(spec.label, seed)
     # Over several seeds the report draws the per-run figures of seed 0 only; the other
     # folders skip them (`swarmpc plot FOLDER` draws them from the folder alone).
-    write_run(result, folder / name, figures=not seed)
+    write_run(result, folder / name, figures=not seed, figure_writer=write_run_figures)
     return name, result.wall_time_s
-
-
-def seed_label(label: str, seed: int | None) -> str:
-    """Folder name of a run: the label, or ``<label>-s<seed>`` over several seeds."""
-    return label if seed is None else f"{label}-s{seed}"
 
 
 def _worker_init(threads: int) -> None:
@@ -218,13 +214,6 @@ def _build_report(
     from swarmpc.report.sections import build_sections
 
     return build_sections(folder, labels, walls, seeds)
-
-
-def load_summaries(
-    folder: Path, labels: Sequence[str], seed: int | None = None
-) -> dict[str, Summary]:
-    """Read ``runs/<label>/summary.json`` (``runs/<label>-s<seed>/`` with a seed) per label."""
-    return {label: read_summary(folder / "runs" / seed_label(label, seed)) for label in labels}
 
 
 __all__ += ["TARGET_HEADERS", "Table", "load_summaries", "targets_rows"]

@@ -12,6 +12,7 @@ from swarmpc.control.rules import CONDITIONS
 from swarmpc.io.read import RunData
 from swarmpc.io.summary import Summary
 from swarmpc.report.document import ReportSection, Table
+from swarmpc.report.run_folders import load_summaries, seed_label
 from swarmpc.report.targets import TARGET_HEADERS, combine_over_seeds, targets_rows
 from swarmpc.viz import compare as pc
 from swarmpc.viz.common import save_figure
@@ -97,8 +98,6 @@ def build_sections(
     With ``seeds`` K > 1 the runs are ``runs/<label>-s<k>``: claims become "k / K seeds",
     per-run figures show seed 0 and the centre-error figures the spread over seeds.
     """
-    from swarmpc.report.reproduce import load_summaries, seed_label
-
     seed0 = None if seeds == 1 else 0
     runs = {label: RunData.load(folder / "runs" / seed_label(label, seed0)) for label in labels}
     summaries = load_summaries(folder, labels, seed0)

@@ -13,7 +13,6 @@ import json
 import logging
 import multiprocessing
 import os
-import secrets
 import shutil
 import signal
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -25,6 +24,7 @@ from typing import Any, Protocol
 from swarmpc import __version__
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.folders import marker_kind, write_marker
+from swarmpc.report.document import write_text_atomic
 from swarmpc.report.sweep import (
     MARKER,
     RUN_FILES,
@@ -56,13 +56,17 @@ def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutco
     from swarmpc.config.load import load_scenario
     from swarmpc.io.write import run_files, write_run
     from swarmpc.sim.loop import simulate
+    from swarmpc.viz.figures import write_run_figures
 
     try:
         scenario = load_scenario(task.scenario, task.overrides)
         result = simulate(scenario)
         if runs_dir is None:
             return RunOutcome(task.key, True, files=run_files(result))
-        write_run(result, Path(runs_dir) / task.key, figures=figures, force=True)
+        write_run(
+            result, Path(runs_dir) / task.key, figures=figures, force=True,
+            figure_writer=write_run_figures,
+        )
     except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
         text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
         log.warning("run %s failed: %s", task.key, text)
@@ -138,16 +142,6 @@ def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
     # Temporary folders of runs killed without clean-up (SIGKILL, power loss) are garbage.
     for stale in runs.glob(".*.tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def pending(tasks: Iterable[RunTask], runs_dir: Path) -> list[RunTask]:

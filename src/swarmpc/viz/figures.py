@@ -70,6 +70,7 @@ __all__ = [
     "run_figure_names",
     "save_figure",
     "save_run_figures",
+    "write_run_figures",
 ]
 
 _log = logging.getLogger(__name__)
@@ -103,6 +104,11 @@ def run_figure_names(run: RunData) -> list[str]:
     ``triggers`` if triggering is enabled, ``phase_solves`` if phases are defined.
     """
     return list(_figure_makers(run))
+
+
+def write_run_figures(folder: Path) -> list[Path]:
+    """Draw the figures of the run folder ``folder`` from its files (a ``figure_writer``)."""
+    return save_run_figures(RunData.load(folder), folder)
 
 
 def save_run_figures(run: RunData, folder: str | Path | None = None, dpi: int = 120) -> list[Path]:
