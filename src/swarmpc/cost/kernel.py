@@ -152,6 +152,9 @@ def _row_source(
     x, nbp, mask, dd, phic, phis = d.x, d.nbp, d.mask, d.dd, d.phic, d.phis
     target, others, others_mask = d.target, d.others, d.others_mask
     horizon = target.shape[1]
+    # The parameters of the step as locals, read once.
+    dt, v_min, v_max = p.dt, p.v_min, p.v_max
+    w_distance, w_angle, w_tracking = p.w_distance, p.w_angle, p.w_tracking
     n_blocks = x.shape[2] // 2
     n_nb = nbp.shape[1]
     n_other = others.shape[1]
@@ -170,79 +173,77 @@ def _row_source(
     prev_w = d.prev[a, 1]
     g3 = p.inv_sp2 * d.size[a]
     inv_n = d.inv_n[a]
-    blk = 0  # decision k // block, counted (no division per step)
-    left = d.block
-    for k in range(horizon):
+    block = d.block
+    # One loop over the decisions and one over the steps each drives, both indices from
+    # ranges: the decision index counted inside the step loop made the row about 25 % slower
+    # than the pre-move-blocking kernel on Example 1 (measured in one process, same bits).
+    for blk in range(n_blocks):
         acc = x[a, b, blk]
         om = x[a, b, n_blocks + blk]
-        left -= 1
-        if left == 0:
-            blk += 1
-            left = d.block
-        px, py, th, v, cth, sth = _advance(
-            px, py, th, v, cth, sth, acc, om, p.dt, p.v_min, p.v_max
-        )
-        if p.w_distance != 0.0 or p.w_angle != 0.0:
-            f1 = 0.0
-            f2 = 0.0
-            for j in range(n_nb):
-                if mask[a, j] == 0.0:
-                    continue
-                dx = nbp[a, j, k, 0] - px
-                dy = nbp[a, j, k, 1] - py
-                e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
-                if p.band_d != 0.0:
-                    e = max(abs(e) - p.band_d, 0.0)
-                f1 += mask[a, j] * e * e
-                c = phic[a, j, k]
-                s = phis[a, j, k]
-                g = math.atan2(dy * c - dx * s, dx * c + dy * s)
-                if p.band_b != 0.0:
-                    g = max(abs(g) - p.band_b, 0.0)
-                f2 += mask[a, j] * g * g
-            total += p.w_distance * f1 * p.inv_sd2 + p.w_angle * f2 * p.inv_sb2
-        ex = px * inv_n - target[a, k, 0]
-        ey = py * inv_n - target[a, k, 1]
-        f3 = ex * ex + ey * ey
-        total += p.w_tracking * (f3 * g3)
-        if p.w_slot != 0.0:
-            sx = px * d.slot_gain[a] - d.slot_target[a, k, 0]
-            sy = py * d.slot_gain[a] - d.slot_target[a, k, 1]
-            total += p.w_slot * ((sx * sx + sy * sy) * p.inv_so2)
-        if p.w_separation != 0.0:
-            sep = 0.0
-            for m in range(n_other):
-                if others_mask[a, m] == 0.0:
-                    continue
-                ox = others[a, m, k, 0] - px
-                oy = others[a, m, k, 1] - py
-                gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
-                if gap > 0.0:
-                    sep += gap * gap * others_mask[a, m]
-            total += p.w_separation * sep
-        if p.w_no_fly != 0.0:
-            for z in range(n_zones):
-                zx = d.zc[z, 0] - px
-                zy = d.zc[z, 1] - py
-                dz = math.sqrt(zx * zx + zy * zy)
-                radius = d.zr[z]
-                if dz <= radius:
-                    total += p.w_no_fly * (p.big * (1.0 + p.depth_gain * (radius - dz) / radius))
-                elif dz < d.zs[z]:
-                    cos_sigma = (zx * cth + zy * sth) / dz
-                    if cos_sigma > 0.0:
-                        gap = max(dz - radius, 1e-9 * radius)
-                        total += p.w_no_fly * min(cos_sigma * (d.zs[z] - dz) / gap, p.big)
-        if p.w_effort != 0.0:
-            ua = acc / p.accel_max
-            uw = om / p.yaw_max
-            total += p.w_effort * (ua * ua + uw * uw)
-        if p.w_rate != 0.0:
-            da = (acc - prev_a) / p.accel_range
-            dw = (om - prev_w) / p.yaw_range
-            total += p.w_rate * (da * da + dw * dw)
-        prev_a = acc
-        prev_w = om
+        for k in range(blk * block, min(blk * block + block, horizon)):
+            px, py, th, v, cth, sth = _advance(px, py, th, v, cth, sth, acc, om, dt, v_min, v_max)
+            if w_distance != 0.0 or w_angle != 0.0:
+                f1 = 0.0
+                f2 = 0.0
+                for j in range(n_nb):
+                    if mask[a, j] == 0.0:
+                        continue
+                    dx = nbp[a, j, k, 0] - px
+                    dy = nbp[a, j, k, 1] - py
+                    e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
+                    if p.band_d != 0.0:
+                        e = max(abs(e) - p.band_d, 0.0)
+                    f1 += mask[a, j] * e * e
+                    c = phic[a, j, k]
+                    s = phis[a, j, k]
+                    g = math.atan2(dy * c - dx * s, dx * c + dy * s)
+                    if p.band_b != 0.0:
+                        g = max(abs(g) - p.band_b, 0.0)
+                    f2 += mask[a, j] * g * g
+                total += w_distance * f1 * p.inv_sd2 + w_angle * f2 * p.inv_sb2
+            ex = px * inv_n - target[a, k, 0]
+            ey = py * inv_n - target[a, k, 1]
+            f3 = ex * ex + ey * ey
+            total += w_tracking * (f3 * g3)
+            if p.w_slot != 0.0:
+                sx = px * d.slot_gain[a] - d.slot_target[a, k, 0]
+                sy = py * d.slot_gain[a] - d.slot_target[a, k, 1]
+                total += p.w_slot * ((sx * sx + sy * sy) * p.inv_so2)
+            if p.w_separation != 0.0:
+                sep = 0.0
+                for m in range(n_other):
+                    if others_mask[a, m] == 0.0:
+                        continue
+                    ox = others[a, m, k, 0] - px
+                    oy = others[a, m, k, 1] - py
+                    gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
+                    if gap > 0.0:
+                        sep += gap * gap * others_mask[a, m]
+                total += p.w_separation * sep
+            if p.w_no_fly != 0.0:
+                for z in range(n_zones):
+                    zx = d.zc[z, 0] - px
+                    zy = d.zc[z, 1] - py
+                    dz = math.sqrt(zx * zx + zy * zy)
+                    radius = d.zr[z]
+                    if dz <= radius:
+                        depth = p.depth_gain * (radius - dz) / radius
+                        total += p.w_no_fly * (p.big * (1.0 + depth))
+                    elif dz < d.zs[z]:
+                        cos_sigma = (zx * cth + zy * sth) / dz
+                        if cos_sigma > 0.0:
+                            gap = max(dz - radius, 1e-9 * radius)
+                            total += p.w_no_fly * min(cos_sigma * (d.zs[z] - dz) / gap, p.big)
+            if p.w_effort != 0.0:
+                ua = acc / p.accel_max
+                uw = om / p.yaw_max
+                total += p.w_effort * (ua * ua + uw * uw)
+            if p.w_rate != 0.0:
+                da = (acc - prev_a) / p.accel_range
+                dw = (om - prev_w) / p.yaw_range
+                total += p.w_rate * (da * da + dw * dw)
+            prev_a = acc
+            prev_w = om
     total += p.w_terminal * (f3 * (p.inv_st2 * d.size[a]))
     return total if math.isfinite(total) else math.inf
 
