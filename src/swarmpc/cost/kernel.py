@@ -175,8 +175,8 @@ def _row_source(
     inv_n = d.inv_n[a]
     block = d.block
     # One loop over the decisions and one over the steps each drives, both indices from
-    # ranges: the decision index counted inside the step loop made the row about 25 % slower
-    # than the pre-move-blocking kernel on Example 1 (measured in one process, same bits).
+    # ranges (no counter carried through the step loop, whose sign numba cannot know); same
+    # bits as the counted form. Measured in benchmarks/RESULTS.md section 10.
     for blk in range(n_blocks):
         acc = x[a, b, blk]
         om = x[a, b, n_blocks + blk]
