@@ -90,6 +90,26 @@ def _table11(s: Summary, s0: Summary | None) -> Table:
     )
 
 
+# A finding about the paper (issue 17), measured by benchmarks/bench_cgwo_readings.py; the numbers
+# are in docs/results.md and benchmarks/RESULTS.md section 8, not recomputed by a reproduce run.
+CGWO_FINDING = (
+    "The paper's central claim is that CGWO solves the local problems better than the PSO-based "
+    "approach. We do not reproduce it. The paper's CGWO equations were lost; we implemented "
+    "seven readings of its chaotic search consistent with its text (`[solver.cgwo]` options, "
+    "docs/method.md) and measured them over 20 seeds. At its default budget (5460 evaluations) "
+    "CGWO is further from the optimum than PSO and GWO on both benchmark snapshots "
+    "(J/J_ref 1.0067 and 1.0205 against PSO's 1.0009 and 1.0002); the one reading that beats "
+    "PSO anywhere (sinusoidal map, search around the best wolf, 1110 evaluations: 1.0124 "
+    "against 1.0274 next to a zone) loses on Example 1's snapshot and converges later than PSO "
+    "in all 10 closed-loop seeds. No reading's median best-cost curve at step 0 stays below "
+    "PSO's beyond the first 2-15 % of its budget. In Example 1's closed loop (seeds 0-9) the "
+    "default converges faster than PSO in 5 of 10 seeds, the best reading in 6 of 10, and that "
+    "reading breaks Example 2's targets. The default stays our first reading (SPEC section 5). "
+    "Evidence: docs/results.md, benchmarks/RESULTS.md section 8; `swarmpc reproduce --seeds K` "
+    "states the closed-loop claim over seeds."
+)
+
+
 def build_sections(
     folder: Path, labels: Sequence[str], walls: Mapping[str, float], seeds: int = 1
 ) -> tuple[list[ReportSection], str]:
@@ -124,6 +144,8 @@ def build_sections(
             tables=(Table("Targets", TARGET_HEADERS, tuple(map(tuple, targets))),),
         )
     )
+    title = "CGWO against PSO: the paper's claim is not reproduced"
+    sections.append(ReportSection(title, CGWO_FINDING))
 
     def centre(pair: Mapping[str, RunData]) -> Figure:
         if seeds == 1:
