@@ -198,7 +198,9 @@ def test_a_signal_during_the_simulation_leaves_no_folder(
     sig: signal.Signals, word: str, exit_code: int, tmp_path: Path
 ) -> None:
     process = start(tmp_path, "run", SEED_NAME, "--out", "out")
-    seen = read_until(process, b"/400 [", timeout=WAIT_S)  # the progress bar has started
+    # Progress has started: without a terminal the CLI writes a plain line at each quarter.
+    seen = read_until(process, b"/400 steps", timeout=WAIT_S)
+    assert b"/400 steps" in seen, seen
     assert process.poll() is None, seen
     time.sleep(0.3)
     process.send_signal(sig)
