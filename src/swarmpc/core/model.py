@@ -43,20 +43,21 @@ def euler_advance(
     dt: float,
     speed_min: float,
     speed_max: float,
-) -> tuple[float, float, float, float, float, float]:
+) -> tuple[float, float, float, float]:
     """One forward-Euler step of one UAV on scalars: the model's single scalar definition.
 
-    ``cos_theta``, ``sin_theta`` are cos θ and sin θ of the current heading (carried from the
-    previous step, so that a caller using them for the heading's own cost computes them once).
-    Returns ``(x, y, θ, v, cos θ, sin θ)`` after the step. Plain Python on floats: the compiled
-    cost kernel compiles it with numba; :func:`euler_positions_loop` runs it in Python.
+    ``cos_theta``, ``sin_theta`` are cos θ and sin θ of the current heading, computed by the
+    caller (once per step, shared with the heading's own cost terms; the compiled cost kernel
+    computes them with :func:`swarmpc.cost.vector_math.sincos`, which vectorises). Returns
+    ``(x, y, θ, v)`` after the step. Plain Python on floats: the compiled cost kernel compiles
+    it with numba; :func:`euler_positions_loop` runs it in Python.
     """
     step = dt * speed
     px += step * cos_theta
     py += step * sin_theta
     theta += dt * yaw_rate
     speed = min(max(speed + dt * accel, speed_min), speed_max)
-    return px, py, theta, speed, math.cos(theta), math.sin(theta)
+    return px, py, theta, speed
 
 
 def euler_positions_loop(
@@ -68,9 +69,10 @@ def euler_positions_loop(
     c, s = math.cos(th), math.sin(th)
     out = np.empty((len(accel), 4))
     for k, (a, w) in enumerate(zip(accel, yaw_rate, strict=True)):
-        px, py, th, v, c, s = euler_advance(
+        px, py, th, v = euler_advance(
             px, py, th, v, c, s, float(a), float(w), model.dt, model.speed_min, model.speed_max
         )
+        c, s = math.cos(th), math.sin(th)
         out[k] = (px, py, th, v)
     return out
 

@@ -1,8 +1,11 @@
-"""Compiled cost kernel: the Euler rollout and every registered term of J_i fused in one loop.
+"""Compiled cost kernel: the Euler rollout and every registered term of J_i fused in one pass.
 
 The numpy terms (:mod:`swarmpc.cost.terms`) are the reference; this kernel computes the same
-cost to 1e-12 (``tests/cost/test_terms_generic.py`` checks every registered term) about twice
-as fast on the batched problems of a closed-loop step, because it makes no temporary arrays.
+cost to 1e-12 (``tests/cost/test_terms_generic.py`` checks every registered term) several
+times as fast on the batched problems of a closed-loop step: it makes no temporary arrays and
+its loops over the candidates are SIMD code (:mod:`swarmpc.cost.kernel_loops`). This module
+sets the kernel up (its named records, from a :class:`CostFunction`) and runs it (serial, or
+on numba's threads when that pays).
 It is used when ``mpc.kernel`` is ``"numba"``, or ``"auto"`` with numba installed and the
 Euler integrator. A cost holding a term kind the kernel does not implement is refused at
 set-up (:class:`KernelUnsupported`), never run on numpy behind the user's back.
@@ -18,13 +21,15 @@ import math
 import os
 import sys
 import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from swarmpc.core.model import UAVModel, euler_advance
+from swarmpc.core.model import UAVModel
+from swarmpc.cost import kernel_loops
 from swarmpc.cost.base import CostFunction, LocalData
 from swarmpc.cost.formation_terms import AngleTerm, DistanceTerm, SlotTerm, slot_targets
 from swarmpc.cost.inputs import EffortTerm, RateTerm
@@ -86,7 +91,7 @@ class KernelData(NamedTuple):
     """The stacked problems of one call (A agents, B candidates, J neighbours, M others)."""
 
     z0: np.ndarray  # (A, 4) measured states
-    x: np.ndarray  # (A, B, 2 ceil(H/block)) decision vectors
+    x: np.ndarray  # (A, D, B) decision vectors, D = 2 ceil(H/block), candidates last
     block: int  # move blocking: decision k // block drives step k
     nbp: np.ndarray  # (A, J, H, 2) estimated neighbour positions
     mask: np.ndarray  # (A, J) neighbour mask
@@ -144,137 +149,10 @@ def resolve_kernel(requested: str, integrator: str) -> str:
     return "numba" if numba_available() and integrator == "euler" else "numpy"
 
 
-def _row_source(
-    a: int, b: int, d: KernelData, p: KernelParams
-) -> float:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    """J of candidate b of agent a (one row): the Euler rollout and every term, fused."""
-    # The records' arrays as locals: the loops below index them directly.
-    x, nbp, mask, dd, phic, phis = d.x, d.nbp, d.mask, d.dd, d.phic, d.phis
-    target, others, others_mask = d.target, d.others, d.others_mask
-    horizon = target.shape[1]
-    # The parameters of the step as locals, read once.
-    dt, v_min, v_max = p.dt, p.v_min, p.v_max
-    w_distance, w_angle, w_tracking = p.w_distance, p.w_angle, p.w_tracking
-    n_blocks = x.shape[2] // 2
-    n_nb = nbp.shape[1]
-    n_other = others.shape[1]
-    n_zones = d.zr.shape[0]
-    px = d.z0[a, 0]
-    py = d.z0[a, 1]
-    th = d.z0[a, 2]
-    v = d.z0[a, 3]
-    # cos and sin of the heading, carried from step to step: the no-fly term of step k and the
-    # position update of step k + 1 use the same heading.
-    cth = math.cos(th)
-    sth = math.sin(th)
-    total = 0.0
-    f3 = 0.0
-    prev_a = d.prev[a, 0]
-    prev_w = d.prev[a, 1]
-    g3 = p.inv_sp2 * d.size[a]
-    inv_n = d.inv_n[a]
-    block = d.block
-    # One loop over the decisions and one over the steps each drives, both indices from
-    # ranges (no counter carried through the step loop, whose sign numba cannot know); same
-    # bits as the counted form. Measured in benchmarks/RESULTS.md section 10.
-    for blk in range(n_blocks):
-        acc = x[a, b, blk]
-        om = x[a, b, n_blocks + blk]
-        for k in range(blk * block, min(blk * block + block, horizon)):
-            px, py, th, v, cth, sth = _advance(px, py, th, v, cth, sth, acc, om, dt, v_min, v_max)
-            if w_distance != 0.0 or w_angle != 0.0:
-                f1 = 0.0
-                f2 = 0.0
-                for j in range(n_nb):
-                    if mask[a, j] == 0.0:
-                        continue
-                    dx = nbp[a, j, k, 0] - px
-                    dy = nbp[a, j, k, 1] - py
-                    e = math.sqrt(dx * dx + dy * dy) - dd[a, j]
-                    if p.band_d != 0.0:
-                        e = max(abs(e) - p.band_d, 0.0)
-                    f1 += mask[a, j] * e * e
-                    c = phic[a, j, k]
-                    s = phis[a, j, k]
-                    g = math.atan2(dy * c - dx * s, dx * c + dy * s)
-                    if p.band_b != 0.0:
-                        g = max(abs(g) - p.band_b, 0.0)
-                    f2 += mask[a, j] * g * g
-                total += w_distance * f1 * p.inv_sd2 + w_angle * f2 * p.inv_sb2
-            ex = px * inv_n - target[a, k, 0]
-            ey = py * inv_n - target[a, k, 1]
-            f3 = ex * ex + ey * ey
-            total += w_tracking * (f3 * g3)
-            if p.w_slot != 0.0:
-                sx = px * d.slot_gain[a] - d.slot_target[a, k, 0]
-                sy = py * d.slot_gain[a] - d.slot_target[a, k, 1]
-                total += p.w_slot * ((sx * sx + sy * sy) * p.inv_so2)
-            if p.w_separation != 0.0:
-                sep = 0.0
-                for m in range(n_other):
-                    if others_mask[a, m] == 0.0:
-                        continue
-                    ox = others[a, m, k, 0] - px
-                    oy = others[a, m, k, 1] - py
-                    gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
-                    if gap > 0.0:
-                        sep += gap * gap * others_mask[a, m]
-                total += p.w_separation * sep
-            if p.w_no_fly != 0.0:
-                for z in range(n_zones):
-                    zx = d.zc[z, 0] - px
-                    zy = d.zc[z, 1] - py
-                    dz = math.sqrt(zx * zx + zy * zy)
-                    radius = d.zr[z]
-                    if dz <= radius:
-                        depth = p.depth_gain * (radius - dz) / radius
-                        total += p.w_no_fly * (p.big * (1.0 + depth))
-                    elif dz < d.zs[z]:
-                        cos_sigma = (zx * cth + zy * sth) / dz
-                        if cos_sigma > 0.0:
-                            gap = max(dz - radius, 1e-9 * radius)
-                            total += p.w_no_fly * min(cos_sigma * (d.zs[z] - dz) / gap, p.big)
-            if p.w_effort != 0.0:
-                ua = acc / p.accel_max
-                uw = om / p.yaw_max
-                total += p.w_effort * (ua * ua + uw * uw)
-            if p.w_rate != 0.0:
-                da = (acc - prev_a) / p.accel_range
-                dw = (om - prev_w) / p.yaw_range
-                total += p.w_rate * (da * da + dw * dw)
-            prev_a = acc
-            prev_w = om
-    total += p.w_terminal * (f3 * (p.inv_st2 * d.size[a]))
-    return total if math.isfinite(total) else math.inf
-
-
-def _kernel_source(
-    d: KernelData, p: KernelParams, out: np.ndarray
-) -> None:  # pragma: no cover - compiled by numba; checked against the numpy path in tests
-    """``out[a, b]`` = J of every row (``d.x`` is X (A, B, D)), one after the other."""
-    n_cand = d.x.shape[1]
-    for r in range(out.size):
-        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, d, p)
-
-
-def _parallel_source(
-    d: KernelData, p: KernelParams, out: np.ndarray
-) -> None:  # pragma: no cover - compiled by numba; checked against the serial kernel in tests
-    """:func:`_kernel_source` with the rows shared among numba's threads (same bits: each row
-    is computed by the same code, alone)."""
-    n_cand = d.x.shape[1]
-    for r in _prange(out.size):
-        out[r // n_cand, r % n_cand] = _row(r // n_cand, r % n_cand, d, p)
-
-
 # Rows per call from which the parallel kernel is used (below it, starting the threads costs
 # more than they save).
 PARALLEL_MIN_ROWS = 64
 
-_prange: Any = range  # numba.prange once numba is loaded (the parallel kernel's loop)
-_row: Any = None  # the compiled _row_source, called by both kernels
-_advance: Any = euler_advance  # core.model.euler_advance, compiled once numba is loaded
-_compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
 # One parallel kernel at a time: a call that finds the lock taken (another Python thread is in
 # the parallel kernel) runs the serial one rather than oversubscribe the cores.
 _parallel_lock = threading.Lock()
@@ -296,22 +174,6 @@ def _own_threads() -> bool:
             return False
         _threads_pid = pid
     return _threads_pid == pid
-
-
-def _kernels() -> tuple[Callable[..., None], Callable[..., None]]:
-    """The serial and the parallel kernel, compiled on first use (and cached on disk)."""
-    global _compiled, _row, _prange, _advance  # a cache of compiled code, not changing results
-    if _compiled is None:
-        import numba
-
-        _prange = numba.prange
-        _advance = numba.njit(cache=True, nogil=True, inline="always")(euler_advance)
-        _row = numba.njit(cache=True, nogil=True, inline="always")(_row_source)
-        _compiled = (
-            numba.njit(cache=True, nogil=True)(_kernel_source),
-            numba.njit(cache=True, nogil=True, parallel=True)(_parallel_source),
-        )
-    return _compiled
 
 
 def kernel_threads() -> int:
@@ -355,6 +217,31 @@ def set_kernel_threads(threads: int | None) -> int:
     return kernel_threads()
 
 
+def _layout(value: Any) -> Any:
+    """What numba's type of ``value`` depends on: an array's dtype, dimensions and layout, a
+    record's class and its fields' layouts, else the value's class."""
+    if isinstance(value, np.ndarray):
+        return (value.dtype.str, value.ndim, value.flags.c_contiguous, value.flags.writeable)
+    if isinstance(value, tuple):
+        return (type(value), tuple(_layout(v) for v in value))
+    return type(value)
+
+
+_signatures: dict[Any, tuple[Any, ...]] = {}
+
+
+def _signature(args: Sequence[Any]) -> tuple[Any, ...]:
+    """numba's types of ``args``, computed once per layout: ``numba.typeof`` of the records
+    costs milliseconds in Python, paid at every step otherwise."""
+    key = _layout(tuple(args))
+    sig = _signatures.get(key)
+    if sig is None:
+        import numba
+
+        sig = _signatures[key] = tuple(numba.typeof(a) for a in args)
+    return sig
+
+
 def _entry(dispatcher: Any, sig: tuple[Any, ...]) -> Callable[..., None]:
     """The compiled entry point of ``dispatcher`` for the argument types ``sig``.
 
@@ -370,29 +257,75 @@ def _entry(dispatcher: Any, sig: tuple[Any, ...]) -> Callable[..., None]:
     return entry
 
 
-def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int], None]:
-    """``run(args, rows)`` for arguments typed like ``args``: the parallel kernel if it pays
-    and no other thread is in it, else the serial one."""
-    import numba
+class _Pace:
+    """Which kernel is faster now: measured time per row of the serial and the parallel
+    kernel (moving averages), and when to try the slower one again.
 
-    serial, parallel = _kernels()
-    sig = tuple(numba.typeof(a) for a in args)
+    The parallel kernel pays only while both cores are free: on a busy machine its threads
+    wait for each other (measured 6-10 times slower than the serial kernel with one other busy
+    process on the 2-core development machine). So every call runs the kernel measured faster,
+    and now and then one call runs the other, to notice when the load changes; a try that
+    loses doubles the wait before the next (from :data:`PROBE_FIRST` up to :data:`PROBE_LAST`
+    calls), so a slow kernel costs at most about one call in a thousand. Results never depend
+    on the choice (both kernels give the same bits)."""
+
+    def __init__(self) -> None:
+        self.ns = {False: math.nan, True: math.nan}  # parallel? -> ns per row
+        self.calls = 0
+        self.wait = PROBE_FIRST
+        self.next_try = 0
+
+    def choose(self) -> tuple[bool, bool]:
+        """``(parallel, trying)``: the kernel to run, and whether it is a try of the slower."""
+        self.calls += 1
+        for parallel in (False, True):  # each measured once before any choice
+            if math.isnan(self.ns[parallel]):
+                return parallel, False
+        faster = self.ns[True] < self.ns[False]
+        if self.calls >= self.next_try:
+            return not faster, True
+        return faster, False
+
+    def record(self, parallel: bool, trying: bool, seconds: float, rows: int) -> None:
+        """Fold one call's time into the averages."""
+        ns = seconds * 1e9 / max(rows, 1)
+        old = self.ns[parallel]
+        self.ns[parallel] = ns if math.isnan(old) else old + 0.25 * (ns - old)
+        if trying:
+            won = self.ns[parallel] < self.ns[not parallel]
+            self.wait = PROBE_FIRST if won else min(2 * self.wait, PROBE_LAST)
+            self.next_try = self.calls + self.wait
+
+
+PROBE_FIRST = 16
+PROBE_LAST = 1024
+_pace = _Pace()  # one per process: the load it measures is the machine's
+
+
+def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int], None]:
+    """``run(args, rows)`` for arguments typed like ``args``: the kernel measured faster now
+    (:class:`_Pace`), serial when the batch is small or another thread is in the parallel
+    one."""
+    serial, parallel = kernel_loops.compiled()
+    sig = _signature(args)
     serial_entry = _entry(serial, sig)
     parallel_entry = _entry(parallel, sig) if threads > 1 else serial_entry
 
     def run(call_args: Sequence[Any], rows: int) -> None:
-        if (
-            threads > 1
-            and rows >= PARALLEL_MIN_ROWS
-            and _own_threads()
-            and _parallel_lock.acquire(blocking=False)
-        ):
-            try:
-                parallel_entry(*call_args)
-            finally:
-                _parallel_lock.release()
-        else:
+        if threads <= 1 or rows < PARALLEL_MIN_ROWS or not _own_threads():
             serial_entry(*call_args)
+            return
+        use_parallel, trying = _pace.choose()
+        if use_parallel and not _parallel_lock.acquire(blocking=False):
+            serial_entry(*call_args)  # another Python thread is in it: do not oversubscribe
+            return
+        start = time.perf_counter()
+        try:
+            (parallel_entry if use_parallel else serial_entry)(*call_args)
+        finally:
+            if use_parallel:
+                _parallel_lock.release()
+        _pace.record(use_parallel, trying, time.perf_counter() - start, rows)
 
     return run
 
@@ -506,9 +439,10 @@ class KernelCost:
 
         def objective(x: np.ndarray) -> np.ndarray:
             nonlocal run
-            x = np.ascontiguousarray(x, dtype=float)
             out = np.empty(x.shape[:2])
-            args = (base._replace(x=x), params, out)
+            # Candidates last: the kernel's inner loops run over them (kernel_loops).
+            xt = np.ascontiguousarray(np.asarray(x, dtype=float).transpose(0, 2, 1))
+            args = (base._replace(x=xt), params, out)
             if run is None:  # typed on the first call: every later call has the same types
                 run = _runner(args, threads)
             run(args, out.size)

@@ -1,0 +1,221 @@
+"""The compiled cost kernel's loops: the Euler rollout and every term of J_i, candidates inner.
+
+Plain Python over the records of :mod:`swarmpc.cost.kernel` (:class:`KernelData`,
+:class:`KernelParams`); :func:`compiled` compiles them with numba on first use. The loops run
+over the steps of the horizon outside and over a run of candidates of one agent inside, on
+arrays of the candidates' states (structure of arrays): every inner loop does the same
+arithmetic for each candidate with no call into the C library (sin, cos and atan2 come from
+:mod:`swarmpc.cost.vector_math`), so LLVM turns it into SIMD code. Each candidate's cost is
+computed by the same operations in the same order whatever the run it falls in, so the
+serial and the parallel kernel give the same bits.
+
+Measured in ``benchmarks/RESULTS.md`` section 10; checked against the numpy terms (the
+reference) by ``tests/cost/test_terms_generic.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from swarmpc.core.model import euler_advance
+from swarmpc.cost import vector_math
+
+__all__ = ["CHUNK", "compiled"]
+
+CHUNK = 32
+"""Candidates per task of the parallel kernel (a multiple of the SIMD width)."""
+
+
+def _rows_source(
+    a: int, b0: int, b1: int, d: Any, p: Any, out: np.ndarray
+) -> None:  # pragma: no cover - compiled by numba; checked against the numpy terms in tests
+    """``out[a, b0:b1]`` = J of candidates ``b0 … b1 − 1`` of agent ``a`` (``d.x`` is
+    (A, D, B): decisions first, candidates last)."""
+    x, nbp, mask, dd, phic, phis = d.x, d.nbp, d.mask, d.dd, d.phic, d.phis
+    target, others, others_mask = d.target, d.others, d.others_mask
+    horizon = target.shape[1]
+    dt, v_min, v_max = p.dt, p.v_min, p.v_max
+    w_distance, w_angle, w_tracking = p.w_distance, p.w_angle, p.w_tracking
+    w_slot, w_separation, w_no_fly = p.w_slot, p.w_separation, p.w_no_fly
+    w_effort, w_rate = p.w_effort, p.w_rate
+    band_d, band_b = p.band_d, p.band_b
+    n_blocks = x.shape[1] // 2
+    n_nb = nbp.shape[1]
+    n_other = others.shape[1]
+    n_zones = d.zr.shape[0]
+    n = b1 - b0
+    # The candidates' states and running sums, one array each (structure of arrays).
+    px = np.full(n, d.z0[a, 0])
+    py = np.full(n, d.z0[a, 1])
+    th = np.full(n, d.z0[a, 2])
+    v = np.full(n, d.z0[a, 3])
+    s0, c0 = _sincos(d.z0[a, 2])
+    cth = np.full(n, c0)
+    sth = np.full(n, s0)
+    total = np.zeros(n)
+    f1 = np.empty(n)
+    f2 = np.empty(n)
+    f3 = np.zeros(n)
+    sep = np.empty(n)
+    prev_a = np.full(n, d.prev[a, 0])
+    prev_w = np.full(n, d.prev[a, 1])
+    g3 = p.inv_sp2 * d.size[a]
+    inv_n = d.inv_n[a]
+    slot_gain = d.slot_gain[a]
+    block = d.block
+    for blk in range(n_blocks):
+        # This block's inputs of the candidates, as 1-d views (the inner loops index only i).
+        accs = x[a, blk, b0:b1]
+        oms = x[a, n_blocks + blk, b0:b1]
+        for k in range(blk * block, min(blk * block + block, horizon)):
+            for i in range(n):  # one Euler step; cos, sin of the new heading for the next
+                px[i], py[i], th[i], v[i] = _advance(
+                    px[i], py[i], th[i], v[i], cth[i], sth[i], accs[i], oms[i], dt, v_min, v_max
+                )
+                s, c = _sincos(th[i])
+                cth[i] = c
+                sth[i] = s
+            if w_distance != 0.0 or w_angle != 0.0:
+                f1[:] = 0.0
+                f2[:] = 0.0
+                for j in range(n_nb):
+                    m = mask[a, j]
+                    if m == 0.0:
+                        continue
+                    nx = nbp[a, j, k, 0]
+                    ny = nbp[a, j, k, 1]
+                    want = dd[a, j]
+                    c = phic[a, j, k]
+                    s = phis[a, j, k]
+                    for i in range(n):
+                        dx = nx - px[i]
+                        dy = ny - py[i]
+                        e = math.sqrt(dx * dx + dy * dy) - want
+                        e = max(abs(e) - band_d, 0.0) if band_d != 0.0 else e
+                        f1[i] += m * e * e
+                        g = _atan2(dy * c - dx * s, dx * c + dy * s)
+                        g = max(abs(g) - band_b, 0.0) if band_b != 0.0 else g
+                        f2[i] += m * g * g
+                for i in range(n):
+                    total[i] += w_distance * f1[i] * p.inv_sd2 + w_angle * f2[i] * p.inv_sb2
+            tx = target[a, k, 0]
+            ty = target[a, k, 1]
+            for i in range(n):
+                ex = px[i] * inv_n - tx
+                ey = py[i] * inv_n - ty
+                f3[i] = ex * ex + ey * ey
+                total[i] += w_tracking * (f3[i] * g3)
+            if w_slot != 0.0:
+                qx = d.slot_target[a, k, 0]
+                qy = d.slot_target[a, k, 1]
+                for i in range(n):
+                    sx = px[i] * slot_gain - qx
+                    sy = py[i] * slot_gain - qy
+                    total[i] += w_slot * ((sx * sx + sy * sy) * p.inv_so2)
+            if w_separation != 0.0:
+                sep[:] = 0.0
+                for o in range(n_other):
+                    m = others_mask[a, o]
+                    if m == 0.0:
+                        continue
+                    qx = others[a, o, k, 0]
+                    qy = others[a, o, k, 1]
+                    for i in range(n):
+                        ox = qx - px[i]
+                        oy = qy - py[i]
+                        gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
+                        sep[i] += gap * gap * m if gap > 0.0 else 0.0
+                for i in range(n):
+                    total[i] += w_separation * sep[i]
+            if w_no_fly != 0.0:
+                for z in range(n_zones):
+                    zcx = d.zc[z, 0]
+                    zcy = d.zc[z, 1]
+                    radius = d.zr[z]
+                    safe = d.zs[z]
+                    for i in range(n):
+                        zx = zcx - px[i]
+                        zy = zcy - py[i]
+                        dz = math.sqrt(zx * zx + zy * zy)
+                        depth = p.depth_gain * (radius - dz) / radius
+                        inside = w_no_fly * (p.big * (1.0 + depth))
+                        cos_sigma = (zx * cth[i] + zy * sth[i]) / dz
+                        gap = max(dz - radius, 1e-9 * radius)
+                        near = w_no_fly * min(cos_sigma * (safe - dz) / gap, p.big)
+                        add = near if (dz < safe and cos_sigma > 0.0) else 0.0
+                        total[i] += inside if dz <= radius else add
+            if w_effort != 0.0:
+                for i in range(n):
+                    ua = accs[i] / p.accel_max
+                    uw = oms[i] / p.yaw_max
+                    total[i] += w_effort * (ua * ua + uw * uw)
+            if w_rate != 0.0 and k == blk * block:
+                # Δu is zero after a block's first step (the input is held): those steps add
+                # exactly nothing, so the term is added once per block.
+                for i in range(n):
+                    da = (accs[i] - prev_a[i]) / p.accel_range
+                    dw = (oms[i] - prev_w[i]) / p.yaw_range
+                    total[i] += w_rate * (da * da + dw * dw)
+                    prev_a[i] = accs[i]
+                    prev_w[i] = oms[i]
+    g_end = p.inv_st2 * d.size[a]
+    for i in range(n):
+        t = total[i] + p.w_terminal * (f3[i] * g_end)
+        out[a, b0 + i] = t if math.isfinite(t) else math.inf
+
+
+def _serial_source(
+    d: Any, p: Any, out: np.ndarray
+) -> None:  # pragma: no cover - compiled by numba; checked against the numpy terms in tests
+    """``out[a, b]`` = J of every candidate (``d.x`` is (A, D, B)), agent after agent."""
+    n_cand = d.x.shape[2]
+    for a in range(out.shape[0]):
+        _rows(a, 0, n_cand, d, p, out)
+
+
+def _parallel_source(
+    d: Any, p: Any, out: np.ndarray
+) -> None:  # pragma: no cover - compiled by numba; checked against the serial kernel in tests
+    """:func:`_serial_source` with runs of :data:`CHUNK` candidates shared among numba's
+    threads (same bits: a candidate's cost does not depend on the run it is in)."""
+    n_cand = d.x.shape[2]
+    per_agent = (n_cand + CHUNK - 1) // CHUNK
+    for task in _prange(out.shape[0] * per_agent):
+        a = task // per_agent
+        b0 = (task % per_agent) * CHUNK
+        _rows(a, b0, min(b0 + CHUNK, n_cand), d, p, out)
+
+
+_prange: Any = range  # numba.prange once compiled
+_rows: Any = _rows_source
+_advance: Any = euler_advance
+_sincos: Any = vector_math.sincos
+_atan2: Any = vector_math.atan2
+_compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
+
+
+def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
+    """The serial and the parallel kernel (numba dispatchers), compiled on first use and
+    cached on disk."""
+    global _compiled, _rows, _prange, _advance, _sincos, _atan2  # a cache of compiled code
+    if _compiled is None:
+        import numba
+
+        # error_model "numpy": IEEE division (x/0 is inf or nan, no Python exception), so the
+        # loops have no branch out and vectorise.
+        errors: Any = "numpy"
+
+        def jit(function: Callable[..., Any], **options: Any) -> Any:
+            return numba.njit(cache=True, nogil=True, error_model=errors, **options)(function)
+
+        _prange = numba.prange
+        _advance = jit(euler_advance, inline="always")
+        _sincos = jit(vector_math.sincos, inline="always")
+        _atan2 = jit(vector_math.atan2, inline="always")
+        _rows = jit(_rows_source)
+        _compiled = (jit(_serial_source), jit(_parallel_source, parallel=True))
+    return _compiled
