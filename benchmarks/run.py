@@ -46,6 +46,10 @@ from bench_loop import (
     profile_closed_loop,
     scaling_benchmark,
 )
+from bench_yardstick import YardResults
+from bench_yardstick import fit_slope as fit_slope_grid
+from bench_yardstick import measure as yardstick_measure
+from bench_yardstick import section as yardstick_section
 from swarmpc.config.catalog import shipped_scenarios
 from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 
@@ -66,6 +70,9 @@ class Config:
     scaling_sizes: tuple[int, ...]
     scaling_steps: int
     profile_steps: int
+    yard_rounds: int
+    yard_grid_steps: int
+    yard_sides: tuple[int, ...]
 
 
 FULL = Config(
@@ -76,6 +83,9 @@ FULL = Config(
     scaling_sizes=(3, 10, 30, 100),
     scaling_steps=10,
     profile_steps=400,
+    yard_rounds=5,
+    yard_grid_steps=20,
+    yard_sides=(4, 6, 8, 10),
 )
 QUICK = Config(
     "quick",
@@ -85,6 +95,9 @@ QUICK = Config(
     scaling_sizes=(3, 10, 30),
     scaling_steps=3,
     profile_steps=20,
+    yard_rounds=1,
+    yard_grid_steps=3,
+    yard_sides=(4, 6),
 )
 
 
@@ -99,6 +112,7 @@ class Results:
     loop: list[LoopRow]
     scaling: list[ScalingRow]
     profile: tuple[str, str, str]
+    yard: YardResults | None
     seconds: float
 
 
@@ -139,6 +153,8 @@ def run(config: Config) -> Results:
     )
     _log(f"scaling: N = {config.scaling_sizes}")
     scaling = scaling_benchmark(config.scaling_sizes, config.scaling_steps)
+    _log("fixed yardstick: Example 1 and a 100-UAV grid, paired rounds")
+    yard = yardstick_measure(config.yard_rounds, config.yard_grid_steps, config.yard_sides)
     _log("profile")
     profile = _profile(config.profile_steps)
     return Results(
@@ -151,6 +167,7 @@ def run(config: Config) -> Results:
         loop,
         scaling,
         profile,
+        yard,
         time.perf_counter() - t0,
     )
 
@@ -199,6 +216,7 @@ def render(res: Results) -> str:
     lines += _fhocp_section(res)
     lines += _options_section(res)
     lines += _loop_section(res, yard_ms)
+    lines += yardstick_section(res.yard)
     lines += _scaling_section(res)
     lines += _profile_section(res)
     return "\n".join(lines) + "\n"
@@ -206,11 +224,30 @@ def render(res: Results) -> str:
 
 def _headline(res: Results, yard_ms: float) -> list[str]:
     out = ["## Headline", ""]
+    if res.yard is not None:
+        parts = [
+            f"{r.label.split(' (')[0].split(',')[0]}, "
+            f"{'default threads' if r.threads is None else f'--threads {r.threads}'}: "
+            f"**{r.ratio.fmt(2)}** ({r.ms_per_solve.fmt(3)} ms per UAV-solve, CPU "
+            f"{r.cpu_s.median:.1f} s for {r.wall_s.median:.1f} s wall)"
+            for r in res.yard.rows
+        ]
+        out.append(
+            "- **Against the fixed yardstick** (`../shared/yardstick`, section 2b; issue 14's "
+            "targets ≤ 0.10): " + "; ".join(parts) + "."
+        )
+        if len(res.yard.scaling) >= 2:
+            out.append(
+                f"- **Grid scaling** (defaults, grid links): time per step ∝ "
+                f"N^{fit_slope_grid(res.yard.scaling):.2f} for N = "
+                f"{', '.join(str(g.n) for g in res.yard.scaling)}."
+            )
     ex1 = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads is None), None)
     one = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads == 1), None)
     if ex1 is not None:
         out.append(
-            f"- **Closed loop vs yardstick** (`swarmpc run {EXAMPLE1} --no-figures`, whole "
+            f"- **Closed loop vs the suite's own yardstick** (`swarmpc run {EXAMPLE1} "
+            "--no-figures`, whole "
             f"process, compiled kernel on {_threads(ex1)}): {ex1.s_per_solve.fmt(3, 1e3)} ms per "
             f"UAV-solve; {_ratio_text(ex1, yard_ms)} (target ≤ 0.2, aim 0.15). The process used "
             f"{ex1.cpu_s.median:.2f} s of CPU for {ex1.wall_s.median:.2f} s of wall time."
@@ -507,7 +544,7 @@ def _kept_sections(path: Path) -> str:
         return ""
     text = path.read_text(encoding="utf-8")
     match = re.search(r"^## (?:[5-9]|\d{2,})\. ", text, flags=re.M)
-    return "" if match is None else "\n" + text[match.start():]
+    return "" if match is None else "\n" + text[match.start() :]
 
 
 if __name__ == "__main__":

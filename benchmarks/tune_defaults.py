@@ -160,12 +160,11 @@ def scenario_data(case: Case, steps: int, spacing: float) -> dict[str, Any]:
         "name": f"tune-{case.n}-{case.shape}-{case.topology}-{case.reference}",
         "simulation": {"dt_s": 0.5, "steps": steps, "seed": case.seed},
         "uav": uavs,
-        "communication": {
-            "links": [[names[i], names[j]] for i, j in links(case.topology, slots)]
-        },
+        "communication": {"links": [[names[i], names[j]] for i, j in links(case.topology, slots)]},
         "reference": reference,
-        "formation": {"offsets_m": {n: [float(o[0]), float(o[1])] for n, o in zip(
-            names, slots, strict=True)}},
+        "formation": {
+            "offsets_m": {n: [float(o[0]), float(o[1])] for n, o in zip(names, slots, strict=True)}
+        },
         "trigger": {},
     }
     if case.zone:
@@ -174,8 +173,10 @@ def scenario_data(case: Case, steps: int, spacing: float) -> dict[str, Any]:
             centre = [SPEED * 60.0, 0.0]
         else:
             angle = -math.pi / 2 + SPEED * 60.0 / CIRCLE_RADIUS
-            centre = [CIRCLE_RADIUS * math.cos(angle), CIRCLE_RADIUS + CIRCLE_RADIUS * math.sin(
-                angle)]
+            centre = [
+                CIRCLE_RADIUS * math.cos(angle),
+                CIRCLE_RADIUS + CIRCLE_RADIUS * math.sin(angle),
+            ]
         data["no_fly_zone"] = [{"center_m": centre, "radius_m": 600.0, "safe_factor": 1.5}]
     return data
 

@@ -99,6 +99,7 @@ def two_threads(monkeypatch):
         pytest.skip("numba may use only one thread here")
     before = kernels.kernel_threads()
     monkeypatch.setattr(kernels, "PARALLEL_MIN_ROWS", 1)
+    monkeypatch.setattr(kernels._pace, "choose", lambda: (True, False))  # never the measured pick
     if kernels.set_kernel_threads(2) != 2:
         pytest.skip("the parallel kernel does not run here (workqueue layer, or a forked process)")
     yield kernels
@@ -164,3 +165,29 @@ def test_fork_after_the_parallel_kernel_ran(two_threads):
         pool.terminate()
         pool.join()
     assert got == [expected] * 4
+
+
+def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
+    from swarmpc.cost.kernel import PROBE_FIRST, PROBE_LAST, _Pace
+
+    pace = _Pace()
+    assert pace.choose() == (False, False)  # each kernel measured once first
+    pace.record(False, False, 1e-3, 100)
+    assert pace.choose() == (True, False)
+    pace.record(True, False, 1e-2, 100)  # the parallel kernel is 10x slower (a busy machine)
+    picks, tries = [], []
+    for call in range(5000):
+        parallel, trying = pace.choose()
+        picks.append(parallel)
+        if trying:
+            tries.append(call)
+        pace.record(parallel, trying, 1e-2 if parallel else 1e-3, 100)
+    assert sum(picks) == len(tries)  # the slow kernel runs only when tried
+    gaps = np.diff(tries)
+    assert gaps[0] == PROBE_FIRST * 2 and gaps.max() == PROBE_LAST  # waits double, up to a cap
+    assert len(tries) < 20
+    # The load goes away: the parallel kernel becomes faster and is picked from the next try on.
+    for _ in range(2 * PROBE_LAST):
+        parallel, trying = pace.choose()
+        pace.record(parallel, trying, 1e-4 if parallel else 1e-3, 100)
+    assert pace.choose()[0] is True

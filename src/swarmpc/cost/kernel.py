@@ -290,7 +290,9 @@ class _Pace:
         """Fold one call's time into the averages."""
         ns = seconds * 1e9 / max(rows, 1)
         old = self.ns[parallel]
-        self.ns[parallel] = ns if math.isnan(old) else old + 0.25 * (ns - old)
+        # A try is a fresh look at a kernel not run for a while: its old average is stale.
+        fresh = trying or math.isnan(old)
+        self.ns[parallel] = ns if fresh else old + 0.25 * (ns - old)
         if trying:
             won = self.ns[parallel] < self.ns[not parallel]
             self.wait = PROBE_FIRST if won else min(2 * self.wait, PROBE_LAST)

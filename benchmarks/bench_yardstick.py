@@ -1,0 +1,230 @@
+"""Speed against the fixed yardstick of SPEC section 13 (issue 14's targets).
+
+``../shared/yardstick/yardstick.py`` (beside the repository) is a plain numpy GWO on a fixed
+problem: it measures the machine, not swarmpc. Each round runs it as a subprocess, then, right
+after, every variant below as a whole ``swarmpc run … --no-figures`` process; a variant's ratio
+is (its wall time / its UAV-solves) ÷ that round's yardstick ms per solve, so both sides of the
+ratio see the same machine load. Median [min–max] over the rounds.
+
+Variants: Example 1 CGWO with the default ``--threads`` and with one thread (what a sweep worker
+gets), and a 10 × 10 grid of 100 UAVs at 300 m with grid links and the default cost and solver,
+every UAV solving every step (``trigger.enabled = false``). Then the time per step of such
+grids against N in one process (``swarmpc.sim.loop.simulate``), fitted log-log.
+
+    python benchmarks/bench_yardstick.py             # prints the Markdown section
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import tomli_w
+
+from bench_common import Spread, spread
+from bench_generality import Case, case_data
+from bench_loop import run_example
+from swarmpc.config.load import parse_scenario
+from swarmpc.sim.loop import simulate
+
+__all__ = ["YARDSTICK_DIR", "GridScaling", "YardRow", "fixed_yardstick_ms", "yardstick_benchmark"]
+
+HERE = Path(__file__).resolve().parent
+# ../shared/yardstick from the repository's root; SWARMPC_YARDSTICK_DIR points elsewhere (a
+# worktree that is not beside shared/).
+YARDSTICK_DIR = Path(
+    os.environ.get("SWARMPC_YARDSTICK_DIR", HERE.parent.parent / "shared" / "yardstick")
+)
+EXAMPLE1 = "example1-circle-cgwo-v1"
+
+
+def fixed_yardstick_ms(folder: Path = YARDSTICK_DIR) -> float:
+    """The yardstick's median ms per solve (the last line it prints)."""
+    done = subprocess.run(
+        [sys.executable, str(folder / "yardstick.py")], capture_output=True, text=True, check=True
+    )
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+@dataclass(frozen=True)
+class YardRow:
+    """One variant over the rounds."""
+
+    label: str
+    threads: int | None  # ``--threads`` (None: the default)
+    steps: int
+    uav_solves: int
+    kernel_threads: int
+    wall_s: Spread
+    cpu_s: Spread
+    ms_per_solve: Spread
+    ratio: Spread  # paired with the round's yardstick
+
+
+@dataclass(frozen=True)
+class GridScaling:
+    """Time per step of an N-UAV grid (grid links, defaults, every UAV solving)."""
+
+    n: int
+    links: int
+    s_per_step: Spread
+
+
+def grid_data(n_side: int, steps: int) -> dict[str, object]:
+    """The scenario of an n_side × n_side grid at 300 m, grid links, defaults, no trigger."""
+    case = Case(n=n_side * n_side, shape="grid", topology="grid", reference="line", seed=0)
+    data = case_data(case, steps)
+    data["name"] = f"grid{n_side * n_side}-bench"
+    data["trigger"] = {"enabled": False}
+    return data
+
+
+def yardstick_benchmark(
+    rounds: int = 5, grid_steps: int = 20, folder: Path = YARDSTICK_DIR
+) -> tuple[list[YardRow], list[float]]:
+    """The variants' rows and the yardstick's ms per round."""
+    with tempfile.TemporaryDirectory(prefix="swarmpc-yard-") as tmp:
+        grid_file = Path(tmp) / "grid100.toml"
+        grid_file.write_text(tomli_w.dumps(grid_data(10, grid_steps)), encoding="utf-8")
+        grid = f"100 UAVs, 10 × 10 grid, grid links, defaults, {grid_steps} steps"
+        example = f"Example 1 CGWO ({EXAMPLE1})"
+        variants: list[tuple[str, str, int | None]] = [
+            (example, EXAMPLE1, None),
+            (example, EXAMPLE1, 1),
+            (grid, str(grid_file), None),
+            (grid, str(grid_file), 1),
+        ]
+        runs: dict[int, list] = {i: [] for i in range(len(variants))}
+        yard: list[float] = []
+        for _ in range(rounds):
+            yard.append(fixed_yardstick_ms(folder))
+            for i, (_, name, threads) in enumerate(variants):
+                runs[i].append(run_example(name, (), threads))
+    rows = []
+    for i, (label, name, threads) in enumerate(variants):
+        done = runs[i]
+        steps = grid_steps if name.endswith(".toml") else 400
+        rows.append(
+            YardRow(
+                label=label,
+                threads=threads,
+                steps=steps,
+                uav_solves=done[0].solves,
+                kernel_threads=done[0].kernel_threads,
+                wall_s=spread([r.wall_s for r in done]),
+                cpu_s=spread([r.cpu_s for r in done]),
+                ms_per_solve=spread([1e3 * r.wall_s / r.solves for r in done]),
+                ratio=spread(
+                    [1e3 * r.wall_s / r.solves / y for r, y in zip(done, yard, strict=True)]
+                ),
+            )
+        )
+    return rows, yard
+
+
+def grid_scaling(sides: Sequence[int] = (4, 6, 8, 10), steps: int = 6) -> list[GridScaling]:
+    """Time per step (after the first, which includes set-up) of grids with grid links."""
+    out = []
+    for side in sides:
+        scenario = parse_scenario(grid_data(side, steps))
+        stamps: list[float] = []
+
+        def tick(done: int, total: int, stamps: list[float] = stamps) -> None:
+            stamps.append(time.perf_counter())
+
+        simulate(scenario, progress=tick)
+        per_step = np.diff(stamps)
+        out.append(GridScaling(side * side, len(scenario.communication.links), spread(per_step)))
+    return out
+
+
+def fit_slope(rows: Sequence[GridScaling]) -> float:
+    """Log-log slope of the median time per step against N."""
+    n = np.log([r.n for r in rows])
+    t = np.log([r.s_per_step.median for r in rows])
+    return float(np.polyfit(n, t, 1)[0])
+
+
+def markdown(
+    rows: Sequence[YardRow], yard: Sequence[float], scaling: Sequence[GridScaling]
+) -> list[str]:
+    """The section's lines."""
+    out = [
+        "## 2b. Against the fixed yardstick (`../shared/yardstick`, issue 14)",
+        "",
+        "Each round: `../shared/yardstick/yardstick.py` (a plain numpy GWO on a fixed problem, "
+        f"median ms per 5460-evaluation solve: {spread(yard).fmt(3)} over {len(yard)} rounds), "
+        "then "
+        "each row as a whole `swarmpc --quiet run … --no-figures` process; ratio = (wall / "
+        "UAV-solves) ÷ that round's yardstick ms. Targets (issue 14): ≤ 0.10 for Example 1 with "
+        "the default threads (stretch 0.07) and for the 100-UAV grid. CPU is user + system time "
+        "of the process.",
+        "",
+        "| run | --threads | kernel threads used | steps | UAV-solves | wall s | CPU s "
+        "| ms per UAV-solve | ratio to the yardstick |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        out.append(
+            f"| {r.label} | {'default' if r.threads is None else r.threads} | {r.kernel_threads} "
+            f"| {r.steps} | {r.uav_solves} | {r.wall_s.fmt(3)} | {r.cpu_s.fmt(3)} "
+            f"| {r.ms_per_solve.fmt(3)} | **{r.ratio.fmt(2)}** |"
+        )
+    if scaling:
+        out += [
+            "",
+            "Time per step of square grids (300 m, grid links: at most 4 neighbours; defaults; "
+            "every UAV solving every step; in one process, the steps after the first; median "
+            "[min–max]):",
+            "",
+            "| N | links | s per step | ms per UAV per step |",
+            "| --- | --- | --- | --- |",
+        ]
+        for g in scaling:
+            per_uav = spread([1e3 * g.s_per_step.median / g.n])
+            out.append(f"| {g.n} | {g.links} | {g.s_per_step.fmt(3)} | {per_uav.fmt(3)} |")
+        slope = fit_slope(scaling)  # 1: linear
+        out += ["", f"Fitted log-log slope of time per step against N: **{slope:.2f}**."]
+    return [*out, ""]
+
+
+@dataclass(frozen=True)
+class YardResults:
+    """The section's measurements (None: the yardstick folder is absent)."""
+
+    rows: list[YardRow]
+    yard_ms: list[float]
+    scaling: list[GridScaling]
+
+
+def measure(
+    rounds: int = 5, grid_steps: int = 20, sides: Sequence[int] = (4, 6, 8, 10)
+) -> YardResults | None:
+    """Every measurement of the section, or None without the yardstick."""
+    if not (YARDSTICK_DIR / "yardstick.py").is_file():
+        return None
+    rows, yard = yardstick_benchmark(rounds, grid_steps)
+    return YardResults(rows, yard, grid_scaling(sides, steps=max(3, grid_steps // 3)))
+
+
+def section(res: YardResults | None) -> list[str]:
+    """The section, or a note when the yardstick folder is absent."""
+    if res is None:
+        return [
+            "## 2b. Against the fixed yardstick (`../shared/yardstick`, issue 14)",
+            "",
+            f"Skipped: {YARDSTICK_DIR} is absent on this machine.",
+            "",
+        ]
+    return markdown(res.rows, res.yard_ms, res.scaling)
+
+
+if __name__ == "__main__":
+    print("\n".join(section(measure())))
