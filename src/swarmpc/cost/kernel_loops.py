@@ -43,6 +43,8 @@ def _rows_source(
     w_slot, w_separation, w_no_fly = p.w_slot, p.w_separation, p.w_no_fly
     w_effort, w_rate = p.w_effort, p.w_rate
     band_d, band_b = p.band_d, p.band_b
+    min_sep = 1.0 / p.inv_min_sep
+    lo_x = hi_x = lo_y = hi_y = 0.0
     n_blocks = x.shape[1] // 2
     n_nb = nbp.shape[1]
     n_other = others.shape[1]
@@ -116,6 +118,10 @@ def _rows_source(
                     sx = px[i] * slot_gain - qx
                     sy = py[i] * slot_gain - qy
                     total[i] += w_slot * ((sx * sx + sy * sy) * p.inv_so2)
+            if w_separation != 0.0 or w_no_fly != 0.0:
+                # The candidates' bounding box at this step: an other UAV or a zone farther
+                # from it than its reach adds exactly 0 to every candidate, so it is skipped.
+                lo_x, hi_x, lo_y, hi_y = _box(px, py)
             if w_separation != 0.0:
                 sep[:] = 0.0
                 for o in range(n_other):
@@ -124,6 +130,8 @@ def _rows_source(
                         continue
                     qx = others[a, o, k, 0]
                     qy = others[a, o, k, 1]
+                    if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, min_sep):
+                        continue
                     for i in range(n):
                         ox = qx - px[i]
                         oy = qy - py[i]
@@ -137,6 +145,8 @@ def _rows_source(
                     zcy = d.zc[z, 1]
                     radius = d.zr[z]
                     safe = d.zs[z]
+                    if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, safe):
+                        continue
                     for i in range(n):
                         zx = zcx - px[i]
                         zy = zcy - py[i]
@@ -168,6 +178,30 @@ def _rows_source(
         out[a, b0 + i] = t if math.isfinite(t) else math.inf
 
 
+def _box_source(px: np.ndarray, py: np.ndarray) -> tuple[float, float, float, float]:
+    """``(min x, max x, min y, max y)`` of the candidates' positions."""
+    lo_x = hi_x = px[0]
+    lo_y = hi_y = py[0]
+    for i in range(1, px.shape[0]):
+        lo_x = min(lo_x, px[i])
+        hi_x = max(hi_x, px[i])
+        lo_y = min(lo_y, py[i])
+        hi_y = max(hi_y, py[i])
+    return lo_x, hi_x, lo_y, hi_y
+
+
+def _beyond_source(
+    qx: float, qy: float, lo_x: float, hi_x: float, lo_y: float, hi_y: float, reach: float
+) -> bool:
+    """Whether ``(qx, qy)`` is farther than ``reach`` from every point of the box (with a
+    relative margin of 1e-9, far above rounding: a term skipped here is 0 for every candidate,
+    so skipping it changes no bit)."""
+    gx = max(lo_x - qx, 0.0, qx - hi_x)
+    gy = max(lo_y - qy, 0.0, qy - hi_y)
+    limit = reach * (1.0 + 1e-9)
+    return gx * gx + gy * gy > limit * limit
+
+
 def _serial_source(
     d: Any, p: Any, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled by numba; checked against the numpy terms in tests
@@ -193,6 +227,8 @@ def _parallel_source(
 _prange: Any = range  # numba.prange once compiled
 _rows: Any = _rows_source
 _advance: Any = euler_advance
+_box: Any = _box_source
+_beyond: Any = _beyond_source
 _sincos: Any = vector_math.sincos
 _atan2: Any = vector_math.atan2
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
@@ -201,7 +237,8 @@ _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
 def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
     """The serial and the parallel kernel (numba dispatchers), compiled on first use and
     cached on disk."""
-    global _compiled, _rows, _prange, _advance, _sincos, _atan2  # a cache of compiled code
+    # A cache of compiled code, set once.
+    global _compiled, _rows, _prange, _advance, _sincos, _atan2, _box, _beyond
     if _compiled is None:
         import numba
 
@@ -216,6 +253,8 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
         _advance = jit(euler_advance, inline="always")
         _sincos = jit(vector_math.sincos, inline="always")
         _atan2 = jit(vector_math.atan2, inline="always")
+        _box = jit(_box_source, inline="always")
+        _beyond = jit(_beyond_source, inline="always")
         _rows = jit(_rows_source)
         _compiled = (jit(_serial_source), jit(_parallel_source, parallel=True))
     return _compiled
