@@ -16,9 +16,8 @@ from typing import Any
 import numpy as np
 
 from bench_fhocp import Snapshot, SolverRow, fhocp_benchmark
-from swarmpc.optimizers.cgwo import CGWO
-from swarmpc.optimizers.cgwo_state import CGWOParams
-from swarmpc.optimizers.chaos import CHAOTIC_MAPS
+from swarmpc.optimizers.cgwo import CGWO, CGWOParams
+from swarmpc.optimizers.chaos_maps import CHAOTIC_MAPS
 from swarmpc.optimizers.gwo import GWO
 
 __all__ = ["OptionRow", "cgwo_variants", "options_benchmark"]

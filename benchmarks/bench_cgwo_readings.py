@@ -33,8 +33,7 @@ from swarmpc.config.load import load_scenario
 from swarmpc.cost.kernel import set_kernel_threads
 from swarmpc.io.metrics import compute_series, settling_time
 from swarmpc.optimizers.base import Optimizer, minimize
-from swarmpc.optimizers.cgwo import CGWO
-from swarmpc.optimizers.cgwo_state import CGWOParams
+from swarmpc.optimizers.cgwo import CGWO, CGWOParams
 from swarmpc.optimizers.gwo import GWO
 from swarmpc.optimizers.pso import PSO
 from swarmpc.sim.loop import simulate

@@ -282,7 +282,7 @@ _PARTS: dict[str, tuple[str | None, str]] = {
     "cost set-up per step": ("objective", "build.py"),
     "optimizer ask (Python)": ("ask_many", "cgwo.py"),
     "optimizer tell (Python)": ("tell_many", "cgwo.py"),
-    "compiled optimizer loops": (None, "compiled_loops.py"),
+    "compiled optimizer loops": (None, "optimizers/compiled.py"),
     "local problems from messages": ("problem", "agent.py"),
     "message exchange": ("exchange", "sim.py"),
     "trigger decisions": ("decide", "agent.py"),

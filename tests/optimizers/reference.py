@@ -1,7 +1,7 @@
 """Slow references: the optimizers' helpers as they were written before the speed-up of issue 5.
 
-The fast versions (lookup tables, lazy guards, batched arrays, compiled loops) must give exactly
-these values; the tests compare bit for bit.
+The fast versions (lookup tables, lazy guards, batched arrays) must give these values: exactly
+where no sum is formed (the nudge table), to rounding otherwise (the leader weights).
 """
 
 from __future__ import annotations

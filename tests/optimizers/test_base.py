@@ -9,7 +9,7 @@ import pytest
 
 from swarmpc.errors import StateError
 from swarmpc.optimizers import Bounds, make, minimize, minimize_many
-from swarmpc.optimizers.base import sanitize_costs
+from swarmpc.optimizers.population import sanitize
 
 from .objectives import small_box, sphere
 
@@ -55,11 +55,13 @@ def test_bad_bounds(lower, upper):
         Bounds(np.array(lower, dtype=float), np.array(upper, dtype=float))
 
 
-def test_sanitize_costs():
-    f = sanitize_costs([1.0, np.nan, -np.inf, np.inf, -2.0], 5)
-    np.testing.assert_array_equal(f, [1.0, np.inf, np.inf, np.inf, -2.0])
+def test_sanitize():
+    raw = np.array([[1.0, np.nan, -np.inf, np.inf, -2.0]])
+    f = sanitize(raw, (1, 5))
+    np.testing.assert_array_equal(f, [[1.0, np.inf, np.inf, np.inf, -2.0]])
+    assert np.isnan(raw[0, 1])  # a new array: the caller's is left alone
     with pytest.raises(StateError):
-        sanitize_costs(np.zeros((5, 1)), 5)
+        sanitize(np.zeros((5, 1)), (1, 5))
 
 
 def test_result_is_frozen_and_consistent():
@@ -101,7 +103,7 @@ def test_tell_with_a_modified_batch_clips_it():
     state, x = opt.ask(state)
     outside = np.array(x) + 100.0
     state = opt.tell(state, outside, sphere(bounds.clip(outside)))
-    assert bounds.contains(state.positions).all()
+    assert bounds.contains(state.positions[0]).all()
 
 
 def test_the_callers_cost_array_is_neither_kept_nor_changed():
@@ -113,82 +115,31 @@ def test_the_callers_cost_array_is_neither_kept_nor_changed():
         costs = sphere(x)
         state = opt.tell(state, x, costs)
         assert costs.flags.writeable
-        best = opt.best(state)[1]
+        best = opt.result(state).cost
         costs[:] = -1.0
-        assert opt.best(state)[1] == best
+        assert opt.result(state).cost == best
         stored = getattr(state, "costs", None)
         if stored is not None:
             assert (stored >= 0).all()
 
 
-class RaggedSearch:
-    """Random search whose batch size and number of rounds depend on its rng: exercises the
-    padding path of minimize_many (problems of different batch sizes that finish at different
-    rounds)."""
-
-    name = "ragged"
-    population_size = 4
-    iterations = 3
-
-    def init(self, bounds, rng, warm_start=None):
-        rounds = int(rng.integers(1, 4))
-        sizes = tuple(int(n) for n in rng.integers(1, 6, size=rounds))
-        return {
-            "bounds": bounds,
-            "rng": rng,
-            "sizes": sizes,
-            "round": 0,
-            "best": (None, np.inf),
-            "evaluations": 0,
-            "trace": (),
-        }
-
-    def ask(self, state):
-        size = state["sizes"][state["round"]]
-        return state, state["bounds"].from_unit(state["rng"].random((size, state["bounds"].dim)))
-
-    def tell(self, state, candidates, costs):
-        costs = sanitize_costs(costs, candidates.shape[0])
-        best_x, best_f = state["best"]
-        i = int(np.argmin(costs))
-        if best_x is None or costs[i] < best_f:
-            best_x, best_f = candidates[i], float(costs[i])
-        return {
-            **state,
-            "round": state["round"] + 1,
-            "best": (best_x, best_f),
-            "evaluations": state["evaluations"] + candidates.shape[0],
-            "trace": (*state["trace"], best_f),
-        }
-
-    def done(self, state):
-        return state["round"] == len(state["sizes"])
-
-    def best(self, state):
-        return state["best"]
-
-    def evaluations(self, state):
-        return state["evaluations"]
-
-    def trace(self, state):
-        return np.array(state["trace"])
+def test_minimize_is_minimize_many_of_one():
+    """A single problem is a batch of one over the same code: the same draws, the same result."""
+    for name in ("cgwo", "gwo", "pso"):
+        opt = make(name, population_size=5, iterations=3)
+        alone = minimize(opt, sphere, small_box(), np.random.default_rng(4), small_box().center)
+        (many,) = minimize_many(
+            opt, sphere, small_box(), [np.random.default_rng(4)], [small_box().center]
+        )
+        assert alone.x.tobytes() == many.x.tobytes()
+        assert alone.trace.tobytes() == many.trace.tobytes()
+        assert alone.evaluations == many.evaluations
 
 
-def test_minimize_many_pads_ragged_batches_and_early_finishers():
-    opt = RaggedSearch()
-    bounds = small_box()
-    seeds = range(6)
-    rounds = []
+def test_optimizers_are_batched():
+    """Every registered class is an Optimizer: ask_many/tell_many over (A, B, D)."""
+    from swarmpc.optimizers import Optimizer, registry
 
-    def many(x):
-        rounds.append(x.shape)
-        return sphere(x)
-
-    together = minimize_many(opt, many, bounds, [np.random.default_rng(s) for s in seeds])
-    for s, result in zip(seeds, together, strict=True):
-        alone = minimize(opt, sphere, bounds, np.random.default_rng(s))
-        np.testing.assert_array_equal(result.x, alone.x)
-        np.testing.assert_array_equal(result.trace, alone.trace)
-        assert result.evaluations == alone.evaluations
-    assert len(rounds) == max(r.trace.shape[0] for r in together)
-    assert all(shape[0] == 6 for shape in rounds)
+    assert all(issubclass(registry._lookup(n), Optimizer) for n in registry.available())
+    with pytest.raises(TypeError):
+        Optimizer()  # type: ignore[abstract]

@@ -1,4 +1,4 @@
-"""Batched solves (ask_many/tell_many): the same results as solo solves, and the bookkeeping."""
+"""Batched solves (ask_many/tell_many): each problem's result is its own, and the bookkeeping."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import pytest
 from swarmpc.errors import StateError
 from swarmpc.optimizers import (
     Bounds,
+    Boxes,
     CGWOParams,
     available,
     compiled,
@@ -16,17 +17,14 @@ from swarmpc.optimizers import (
     minimize_many,
     registry,
 )
-from swarmpc.optimizers.base import BatchOptimizer
-from swarmpc.optimizers.batch import BatchProgress, WarmStarts, Workspace, draw
-from swarmpc.optimizers.box import Boxes
 from swarmpc.optimizers.cgwo_steps import leader_weights
 from swarmpc.optimizers.gwo import select_leaders
-from swarmpc.optimizers.population import gather
+from swarmpc.optimizers.population import Progress, WarmStarts, Workspace, draw, gather
 
 from .objectives import rastrigin, small_box, sphere
 from .reference import leader_weights_reference
 
-NAMES = tuple(n for n in available() if not getattr(registry._REGISTRY[n], "requires_problem", 0))
+NAMES = tuple(n for n in available() if not registry._lookup(n).requires_problem)
 VARIANTS = [
     ("cgwo", {}),
     ("cgwo", {"chaotic_search": "local", "chaotic_map": "tent"}),
@@ -51,8 +49,8 @@ def boxes_of(count: int) -> list[Bounds]:
 @pytest.mark.parametrize("count", [1, 4])
 @pytest.mark.parametrize("kernel", ["compiled", "numpy"])
 def test_minimize_many_equals_solo_solves(name, params, count, kernel):
-    """Every agent draws its own numbers: agent a's result is its solo result, bit for bit,
-    with its own box, with or without a warm start, whatever the others do."""
+    """Every agent draws its own numbers: agent a's result is what it gets alone (a batch of
+    one), bit for bit, with its own box, with or without a warm start, whatever the others do."""
     opt = build(name, params)
     boxes = boxes_of(count)
     warm = [None if k % 2 else b.lower + 0.3 * b.width for k, b in enumerate(boxes)]
@@ -80,11 +78,6 @@ def test_minimize_many_equals_solo_solves(name, params, count, kernel):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_population_optimizers_solve_batches(name):
-    assert isinstance(make(name, 5, 2), BatchOptimizer)
-
-
-@pytest.mark.parametrize("name", NAMES)
 def test_ask_many_tell_many_protocol(name):
     opt = make(name, 6, 3)
     boxes = Boxes.of(boxes_of(3))
@@ -92,7 +85,7 @@ def test_ask_many_tell_many_protocol(name):
     with pytest.raises(RuntimeError):
         opt.tell_many(state, np.zeros((3, 6, 5)), np.zeros((3, 6)))
     rounds = 0
-    while not opt.done_many(state):
+    while not opt.done(state):
         state, x = opt.ask_many(state)
         assert x.ndim == 3 and x.shape[0] == 3 and x.shape[2] == 5
         assert not x.flags.writeable
@@ -108,7 +101,7 @@ def test_ask_many_tell_many_protocol(name):
     assert rounds == opt.iterations + 1
     with pytest.raises(RuntimeError):
         opt.ask_many(state)
-    results = opt.results_many(state)
+    results = opt.results(state)
     assert [r.trace.shape for r in results] == [(rounds,)] * 3
 
 
@@ -135,7 +128,7 @@ def test_earlier_states_never_change(name, params):
     opt = build(name, params)
     state = opt.init_many(Boxes.of(boxes_of(3)), [np.random.default_rng(k) for k in range(3)])
     snapshots = []
-    while not opt.done_many(state):
+    while not opt.done(state):
         state, x = opt.ask_many(state)
         state = opt.tell_many(state, x, rastrigin(x))
         arrays = {k: v for k, v in vars(state).items() if isinstance(v, np.ndarray)}
@@ -208,21 +201,32 @@ def test_warm_starts_are_validated_and_clipped_per_problem():
         WarmStarts.of([None, np.full(5, np.nan), None], boxes)
 
 
-def test_batch_progress_matches_solo_progress():
+def test_progress_keeps_the_best_of_each_problem():
     boxes = Boxes.of(boxes_of(2))
     warm = WarmStarts.of([boxes.bounds[0].center, None], boxes)
-    progress = BatchProgress.start(warm)
+    progress = Progress.start(warm)
     rng = np.random.default_rng(0)
+    seen_x, seen_f = [], []
     for _ in range(3):
         x = rng.random((2, 4, 5))
         f = rng.random((2, 4))
         f[1, :2] = np.inf
         progress = progress.record(x, f)
-    solo = progress.agent(1)
-    assert solo.iteration == 2 and solo.evaluations == 12
-    assert solo.best_cost == progress.best_cost[1]
-    np.testing.assert_array_equal(progress.traces()[1], solo.trace)
-    assert np.all(np.diff(progress.traces(), axis=1) <= 0)
+        seen_x.append(x)
+        seen_f.append(f)
+    assert progress.iteration == 2 and progress.evaluations == 12
+    all_x, all_f = np.concatenate(seen_x, axis=1), np.concatenate(seen_f, axis=1)
+    best = all_f.argmin(axis=1)
+    np.testing.assert_array_equal(progress.best_cost, all_f[[0, 1], best])
+    np.testing.assert_array_equal(progress.best_x, all_x[[0, 1], best])
+    results = progress.results(boxes)
+    for a, result in enumerate(results):
+        assert result.cost == progress.best_cost[a] and result.evaluations == 12
+        assert result.trace.shape == (3,) and np.all(np.diff(result.trace) <= 0)
+    # Nothing told and no warm start: the centre of the box, at cost inf.
+    empty = Progress.start(WarmStarts.of(None, boxes)).results(boxes)
+    np.testing.assert_array_equal(empty[1].x, boxes.bounds[1].center)
+    assert empty[1].cost == np.inf and empty[1].trace.shape == (0,)
 
 
 def test_batched_leader_weights_equal_the_scalar_reference():
@@ -232,7 +236,7 @@ def test_batched_leader_weights_equal_the_scalar_reference():
     for mode in ("fitness", "equal"):
         batched = leader_weights(costs, mode)
         for row, got in zip(costs, batched, strict=True):
-            assert got.tobytes() == leader_weights_reference(row, mode).tobytes()
+            np.testing.assert_allclose(got, leader_weights_reference(row, mode), rtol=1e-15)
             assert leader_weights(row, mode).tobytes() == got.tobytes()
 
 

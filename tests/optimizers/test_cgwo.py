@@ -8,14 +8,15 @@ import numpy as np
 import pytest
 
 from swarmpc.optimizers import CGWO, CGWOParams, minimize
-from swarmpc.optimizers.cgwo import (
+from swarmpc.optimizers.cgwo_steps import (
     cgwo_move,
     chaotic_candidates,
     leader_weights,
     local_radius,
     odd_ranks,
 )
-from swarmpc.optimizers.chaos import CHAOTIC_MAPS, chaotic_sequence, nudge
+from swarmpc.optimizers.chaos import nudge
+from swarmpc.optimizers.chaos_maps import CHAOTIC_MAPS, chaotic_sequence
 
 from .objectives import box, rastrigin, small_box, sphere
 
@@ -90,7 +91,7 @@ def test_initial_batch_is_2p_chaotic_points_with_the_warm_start_last():
     opt = CGWO(population_size=7, iterations=3, params=first())
     warm = bounds.center
     state = opt.init(bounds, np.random.default_rng(0), warm)
-    clone = copy.deepcopy(state.rng)
+    clone = copy.deepcopy(state.rngs[0])
     state, x = opt.ask(state)
     assert x.shape == (14, bounds.dim)
     np.testing.assert_array_equal(x[-1], warm)
@@ -107,10 +108,10 @@ def test_initial_pack_is_the_odd_ranked_half_and_keeps_the_best():
     state, x = run_to_first_iteration(opt, bounds)
     f = rastrigin(x)
     order = np.argsort(f, kind="stable")
-    np.testing.assert_array_equal(state.positions, x[order[::2]])
+    np.testing.assert_array_equal(state.positions[0], x[order[::2]])
     np.testing.assert_array_equal(state.personal_best, state.positions)
-    np.testing.assert_array_equal(state.leaders, x[order[[0, 2, 4]]])
-    assert opt.best(state)[1] == f.min()
+    np.testing.assert_array_equal(state.leaders[0], x[order[[0, 2, 4]]])
+    assert opt.result(state).cost == f.min()
 
 
 def test_vectorised_move_equals_the_loop_reference():
@@ -151,23 +152,23 @@ def test_one_iteration_equals_the_loop_reference(chaotic_a, weights, search):
     opt = CGWO(population_size=6, iterations=4, params=params)
     state, _ = run_to_first_iteration(opt, bounds, seed=5)
     for t in range(2):
-        clone = copy.deepcopy(state.rng)
-        theta = float(CHAOTIC_MAPS["logistic"](np.array(state.theta)))
+        clone = copy.deepcopy(state.rngs[0])
+        theta = float(CHAOTIC_MAPS["logistic"](np.array(state.theta[0])))
         a = 2.0 * theta * ((1.0 - t / 4) if chaotic_a == "decaying" else 1.0)
         r1, r2 = clone.random((2, 4, 6, bounds.dim))
         if weights == "fitness":
-            w = (1.0 / state.leader_costs) / (1.0 / state.leader_costs).sum()
+            w = (1.0 / state.leader_costs[0]) / (1.0 / state.leader_costs[0]).sum()
         else:
             w = np.full(3, 1.0 / 3.0)
         moved = loop_cgwo_move(
-            state.positions, state.leaders, state.personal_best, w, 0.2, a, r1, r2, bounds
+            state.positions[0], state.leaders[0], state.personal_best[0], w, 0.2, a, r1, r2, bounds
         )
         chaos = loop_chaotic_candidates(moved, bounds, "logistic", 5, search, local_radius(t, 4))
         state, x = opt.ask(state)
         assert x.shape == (6 * 6, bounds.dim)
         np.testing.assert_allclose(x[:6], moved, atol=1e-12, rtol=0)
         np.testing.assert_allclose(x[6:], chaos.reshape(30, bounds.dim), atol=1e-12, rtol=0)
-        assert state.theta == theta
+        assert state.theta[0] == theta
         state = opt.tell(state, x, rastrigin(x))
 
 
@@ -187,16 +188,17 @@ def test_greedy_selection_follows_the_threshold(threshold):
     chaos_f[0, 3] = 1.0  # better than wolf 0's move
     chaos_f[1, 2] = 7.0  # worse than wolf 1's move: never taken
     after = tell_with(opt, state, x, moved_f, chaos_f)
+    pack, pack_f = after.positions[0], after.costs[0]
     if threshold == 1.0:
-        np.testing.assert_array_equal(after.positions[0], x[4 + 0 * 5 + 3])
-        assert after.costs[0] == 1.0
+        np.testing.assert_array_equal(pack[0], x[4 + 0 * 5 + 3])
+        assert pack_f[0] == 1.0
     else:
-        np.testing.assert_array_equal(after.positions[0], x[0])
-        assert after.costs[0] == 5.0
-    np.testing.assert_array_equal(after.positions[1:], x[1:4])
+        np.testing.assert_array_equal(pack[0], x[0])
+        assert pack_f[0] == 5.0
+    np.testing.assert_array_equal(pack[1:], x[1:4])
     # The best point is the best of everything evaluated, whatever the greedy draw said.
-    assert opt.best(after)[1] == 1.0
-    np.testing.assert_array_equal(opt.best(after)[0], x[4 + 3])
+    assert opt.result(after).cost == 1.0
+    np.testing.assert_array_equal(opt.result(after).x, x[4 + 3])
 
 
 def test_personal_bests_only_improve():

@@ -10,17 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from swarmpc.optimizers import chaos
-from swarmpc.optimizers.chaos import (
+from swarmpc.optimizers import chaos, chaos_maps
+from swarmpc.optimizers.chaos import chaotic_seed, nudge, special_points
+from swarmpc.optimizers.chaos_maps import (
     CHAOTIC_MAPS,
     LOWER,
     UPPER,
     chaotic_iterates,
-    chaotic_seed,
     chaotic_sequence,
     fast_map,
-    nudge,
-    special_points,
 )
 
 from .reference import adversarial_unit_values, nudge_reference
@@ -32,6 +30,8 @@ unit = st.floats(min_value=0.0, max_value=1.0, allow_nan=False)
 def test_registry_holds_the_ten_maps_and_the_alias():
     assert len({id(f) for f in CHAOTIC_MAPS.values()}) == 10
     assert CHAOTIC_MAPS["mouse"] is CHAOTIC_MAPS["gauss"]
+    for name, fn in CHAOTIC_MAPS.items():
+        assert fn.__name__ == ("gauss" if name == "mouse" else name) and fn.__doc__
 
 
 @pytest.mark.parametrize(
@@ -110,7 +110,7 @@ def test_logistic_special_points_include_the_textbook_ones():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_numerical_fixed_points_are_fixed_or_jumps(name):
-    raw = chaos.RAW_MAPS[CHAOTIC_MAPS[name]]
+    raw = chaos_maps.RAW_MAPS[CHAOTIC_MAPS[name]]
     for p in chaos._fixed_points(raw):
         h = 1e-9
         fixed = abs(float(raw(np.array(p))) - p) < 1e-6

@@ -1,12 +1,15 @@
-"""The compiled CGWO steps give the bits of the numpy steps, on random and adversarial inputs."""
+"""The compiled CGWO steps compute what the numpy steps compute, on random and adversarial inputs.
+
+Values agree to rounding (the loops may sum in another order), selections exactly; whole solves
+of the two paths agree in distribution (``test_readings.py``), not bit for bit.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from swarmpc.optimizers import CGWO, Bounds, CGWOParams, compiled, minimize, minimize_many
-from swarmpc.optimizers.batch import BatchProgress, WarmStarts
+from swarmpc.optimizers import CGWO, Bounds, CGWOParams, compiled, minimize
 from swarmpc.optimizers.box import Boxes, clip_into
 from swarmpc.optimizers.cgwo_steps import (
     chaotic_candidates,
@@ -14,11 +17,12 @@ from swarmpc.optimizers.cgwo_steps import (
     leader_weights,
     mix_coefficients,
 )
-from swarmpc.optimizers.chaos import avoid_table, fast_map
+from swarmpc.optimizers.chaos import avoid_table
+from swarmpc.optimizers.chaos_maps import fast_map
 from swarmpc.optimizers.gwo import encircle, select_leaders
-from swarmpc.optimizers.population import personal_bests, sanitize_batch
+from swarmpc.optimizers.population import Progress, WarmStarts, personal_bests, sanitize
 
-from .objectives import box, rastrigin, small_box
+from .objectives import box, rastrigin
 
 pytestmark = pytest.mark.skipif(not compiled.available(), reason="numba not installed")
 
@@ -30,8 +34,8 @@ def leader_cost_rows() -> np.ndarray:
     zeros, negatives, tiny values, infinities, and ratios whose exact sum is a rounding tie."""
     rng = np.random.default_rng(3)
     special = [
-        [1.0, 2.0**53, 2.0**106],  # fsum(1, 2^-53, 2^-106) rounds up, a plain sum does not
-        [1.0, 2.0**53, np.inf],  # an exact tie: to even
+        [1.0, 2.0**53, 2.0**106],  # ratios 1, 2^-53, 2^-106: the sum's rounding matters
+        [1.0, 2.0**53, np.inf],
         [0.0, 1.0, 2.0],
         [0.0, 0.0, 0.0],
         [-5.0, -1.0, 3.0],
@@ -70,9 +74,9 @@ def test_encircle_moves_equal_the_numpy_steps(fitness, decay):
         (np.repeat(leaders[:, :, None, :], P, axis=2), personal_best[:, None]), 1
     )
     want = encircle(targets, positions[:, None], a[:, None, None, None], r[:, 0], r[:, 1])
-    assert stepped.tobytes() == want_theta.tobytes()
-    assert coefficients.tobytes() == mix_coefficients(weights, lam).tobytes()
-    assert moves.tobytes() == want.reshape(A, 4, P * D).tobytes()
+    np.testing.assert_allclose(stepped, want_theta, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(coefficients, mix_coefficients(weights, lam), rtol=1e-15, atol=0)
+    np.testing.assert_allclose(moves, want.reshape(A, 4, P * D), rtol=1e-14, atol=1e-14)
 
 
 def unit_starts() -> np.ndarray:
@@ -105,8 +109,8 @@ def test_clip_and_chaotic_search_equal_the_numpy_steps(mode, steps):
     rows = boxes.rows(P)
     moved = clip_into(mixed.reshape(A, P, D), rows)
     want = chaotic_candidates(moved, rows, LOGISTIC, steps, mode, radius)
-    assert batch[:, :P].tobytes() == moved.tobytes()
-    assert np.ascontiguousarray(batch[:, P:]).tobytes() == want.reshape(A, P * steps, D).tobytes()
+    np.testing.assert_array_equal(batch[:, :P], moved)  # a clip: no rounding at all
+    np.testing.assert_allclose(batch[:, P:], want.reshape(A, P * steps, D), rtol=1e-14, atol=1e-14)
 
 
 def test_compiled_tell_equals_the_numpy_steps():
@@ -143,15 +147,15 @@ def test_compiled_tell_equals_the_numpy_steps():
         best_cost,
     )
     assert np.array_equal(costs, raw, equal_nan=True)  # the caller's costs are left alone
-    f = sanitize_batch(costs, (A, B))
+    f = sanitize(costs, (A, B))
     warm = WarmStarts(best_x, np.ones(A, dtype=bool))
-    progress = BatchProgress(best_x, best_cost, warm.given).record(x, f)
+    progress = Progress(best_x, best_cost, warm.given).record(x, f)
     pack, pack_f = greedy_pick(x, f, steps, draws, 0.5)
     best, best_f = personal_bests(personal_best, personal_best_costs, pack, pack_f)
     new_leaders, new_costs = select_leaders(leaders, leader_costs, pack, pack_f)
     want = (pack, pack_f, best, best_f, new_leaders, new_costs, progress.best_x, progress.best_cost)
-    for g, w in zip(got, want, strict=True):
-        assert g.tobytes() == np.ascontiguousarray(w).tobytes()
+    for g, w in zip(got, want, strict=True):  # selections and copies: exactly the same
+        np.testing.assert_array_equal(g, w)
 
 
 CONFIGS = [
@@ -173,20 +177,22 @@ FIRST = {
 
 
 @pytest.mark.parametrize("params", CONFIGS, ids=lambda c: ",".join(c) or "defaults")
-def test_solves_are_the_same_with_and_without_the_compiled_steps(params):
+def test_compiled_solves_keep_the_invariants_and_their_seed(params):
+    """The compiled path on its own: inside the box, best never worse, deterministic per seed."""
     opt = CGWO(population_size=9, iterations=7, params=CGWOParams(**{**FIRST, **params}))
-    boxes = [small_box(), Bounds(small_box().lower - 1.0, small_box().upper + 3.0)]
+    bounds = box(5)
+    seen: list[np.ndarray] = []
 
-    def solve(on: bool):
-        with compiled.use_compiled(on):
-            rngs = [np.random.default_rng([7, k]) for k in range(2)]
-            many = minimize_many(opt, rastrigin, boxes, rngs, [None, boxes[1].center])
-            alone = minimize(opt, rastrigin, boxes[0], np.random.default_rng(3))
-        return [*many, alone]
+    def f(x: np.ndarray) -> np.ndarray:
+        seen.append(np.array(x))
+        return rastrigin(x)
 
-    for a, b in zip(solve(True), solve(False), strict=True):
-        assert a.x.tobytes() == b.x.tobytes()
-        assert a.trace.tobytes() == b.trace.tobytes()
+    with compiled.use_compiled(True):
+        a = minimize(opt, f, bounds, np.random.default_rng(3))
+        b = minimize(opt, rastrigin, bounds, np.random.default_rng(3))
+    assert bounds.contains(np.concatenate(seen)).all()
+    assert np.all(np.diff(a.trace) <= 0) and a.cost == pytest.approx(float(rastrigin(a.x)))
+    assert a.x.tobytes() == b.x.tobytes() and a.trace.tobytes() == b.trace.tobytes()
 
 
 def test_the_switch_restores_the_previous_setting():
@@ -197,16 +203,3 @@ def test_the_switch_restores_the_previous_setting():
             assert compiled.enabled()
         assert not compiled.enabled()
     assert compiled.enabled() == before
-
-
-def test_default_budget_in_the_paper_box():
-    """The shape the closed loop runs: P = 30, 30 iterations, D = 20, three agents."""
-    opt = CGWO(params=CGWOParams(**FIRST))
-    bounds = box(20, -5.0, 5.0)
-    results = {}
-    for on in (True, False):
-        with compiled.use_compiled(on):
-            rngs = [np.random.default_rng([0, k, 1]) for k in range(3)]
-            results[on] = minimize_many(opt, rastrigin, bounds, rngs, np.zeros((3, 20)))
-    for a, b in zip(results[True], results[False], strict=True):
-        assert (a.cost, a.x.tobytes()) == (b.cost, b.x.tobytes())

@@ -58,9 +58,10 @@ def test_each_iteration_moves_with_the_scheduled_a():
     state, x = opt.ask(state)
     state = opt.tell(state, x, sphere(x))
     for t in range(opt.iterations):
-        clone = copy.deepcopy(state.rng)
+        clone = copy.deepcopy(state.rngs[0])
         r1, r2 = clone.random((2, 3, 6, bounds.dim))
-        expected = loop_gwo_move(state.positions, state.leaders, linear_a(t, 5), r1, r2, bounds)
+        a = linear_a(t, 5)
+        expected = loop_gwo_move(state.positions[0], state.leaders[0], a, r1, r2, bounds)
         state, x = opt.ask(state)
         np.testing.assert_allclose(x, expected, atol=1e-12)
         state = opt.tell(state, x, sphere(x))
@@ -78,8 +79,8 @@ def test_leaders_are_the_three_best_so_far():
         seen_f.append(f)
         state = opt.tell(state, x, f)
         all_f = np.concatenate(seen_f)
-        np.testing.assert_array_equal(state.leader_costs, np.sort(all_f)[:3])
-        assert state.leader_costs[0] == opt.best(state)[1]
+        np.testing.assert_array_equal(state.leader_costs[0], np.sort(all_f)[:3])
+        assert state.leader_costs[0, 0] == opt.result(state).cost
 
 
 def test_select_leaders_prefers_older_points_on_ties():

@@ -57,13 +57,13 @@ def test_solve_follows_the_reference_and_clamps_velocity():
     state = opt.tell(state, x, rastrigin(x))
     np.testing.assert_array_equal(state.velocities, 0.0)
     while not opt.done(state):
-        clone = copy.deepcopy(state.rng)
+        clone = copy.deepcopy(state.rngs[0])
         r1, r2 = clone.random((2, 6, bounds.dim))
         want_x, want_v = loop_pso_move(
-            state.positions,
-            state.velocities,
-            state.personal_best,
-            opt.best(state)[0],
+            state.positions[0],
+            state.velocities[0],
+            state.personal_best[0],
+            state.progress.best_x[0],
             r1,
             r2,
             opt.params,
@@ -73,6 +73,6 @@ def test_solve_follows_the_reference_and_clamps_velocity():
         state, x = opt.ask(state)
         np.testing.assert_allclose(x, want_x, atol=1e-12)
         state = opt.tell(state, x, rastrigin(x))
-        np.testing.assert_allclose(state.velocities, want_v, atol=1e-12)
+        np.testing.assert_allclose(state.velocities[0], want_v, atol=1e-12)
         assert (np.abs(state.velocities) <= 0.1 * bounds.width + 1e-15).all()
         assert (state.personal_best_costs <= previous_best).all()

@@ -99,8 +99,8 @@ def test_every_move_never_lets_a_wolf_get_worse():
         state, x = opt.ask(state)
         state = opt.tell(state, x, rastrigin(x))
         if previous is not None:
-            assert np.all(state.costs <= previous)
-        previous = state.costs
+            assert np.all(state.costs[0] <= previous)
+        previous = state.costs[0]
 
 
 def test_threshold_rule_takes_the_chaotic_best_whatever_its_cost():
@@ -121,7 +121,7 @@ def test_threshold_rule_takes_the_chaotic_best_whatever_its_cost():
     f = rastrigin(x)
     state = opt.tell(state, x, f)
     chaos_f = f[4:].reshape(4, 2)
-    assert np.array_equal(state.costs, chaos_f.min(axis=1))
+    assert np.array_equal(state.costs[0], chaos_f.min(axis=1))
 
 
 @pytest.mark.parametrize(

@@ -3,9 +3,10 @@
 :class:`ProblemSolver` is what the closed loop calls (``solve(problems, rngs)``); it hides
 whether the optimizer works on cost values alone (the population optimizers, driven by
 :func:`~swarmpc.optimizers.base.minimize_many` on the batched objective) or needs each problem in
-symbolic form (IPOPT, :class:`IpoptSolver`, which builds the CasADi cost of each
-:class:`~swarmpc.control.mpc.LocalProblem` and drives :class:`~swarmpc.optimizers.ipopt.IPOPT`'s
-ask/tell). :func:`problem_solver` picks the one that fits an optimizer.
+symbolic form as well (IPOPT, :class:`IpoptSolver`, which builds the CasADi cost of each
+:class:`~swarmpc.control.mpc.LocalProblem`). Both end in the same batched ask/tell driver,
+:func:`~swarmpc.optimizers.base.run`. :func:`problem_solver` picks the one that fits an
+optimizer.
 """
 
 from __future__ import annotations
@@ -22,11 +23,12 @@ from swarmpc.cost.terms import CostFunction
 from swarmpc.errors import StateError
 from swarmpc.optimizers.base import (
     Bounds,
+    Boxes,
     Optimizer,
     OptimizeResult,
     minimize_many,
     readonly,
-    result_of,
+    run,
 )
 from swarmpc.optimizers.ipopt import IPOPT, SymbolicProblem, symbolic_module
 
@@ -68,10 +70,9 @@ class PopulationSolver:
 class IpoptSolver:
     """IPOPT on each problem's symbolic cost; the numpy objective scores every batch.
 
-    One numpy objective call per round for all problems (as :func:`minimize_many` makes);
-    batches of unequal sizes (a screened step-0 problem beside warm ones) are padded with their
-    last row and the padding's costs dropped. After step 0 a problem with a warm start gets
-    one IPOPT run from it (``[solver.ipopt] later_starts = "warm"``).
+    One numpy objective call per round for all problems, as for the population optimizers.
+    After step 0 a problem with a warm start gets one IPOPT run from it (``[solver.ipopt]
+    later_starts = "warm"``).
     """
 
     optimizer: IPOPT
@@ -93,37 +94,18 @@ class IpoptSolver:
     ) -> list[OptimizeResult]:
         if len(problems) != len(rngs):
             raise StateError(f"expected one rng per problem, got {len(rngs)} for {len(problems)}")
-        opt, objective = self.optimizer, self.objective_of(problems)
-        later = opt.params.later_starts
-        states = [
-            opt.init(
-                self.bounds,
-                rng,
-                p.warm_start,
-                problem=self.symbolic(p),
-                screen=later == "screened" or p.step == 0,
-            )
-            for p, rng in zip(problems, rngs, strict=True)
-        ]
-        while states and not all(opt.done(s) for s in states):
-            batches = []
-            for i, s in enumerate(states):
-                states[i], batch = opt.ask(s)
-                batches.append(batch)
-            size = max(b.shape[0] for b in batches)
-            stacked = np.stack(
-                [np.concatenate((b, np.repeat(b[-1:], size - b.shape[0], 0))) for b in batches]
-            )
-            costs = np.asarray(objective(stacked), dtype=float)
-            if costs.shape != stacked.shape[:2]:
-                raise StateError(
-                    f"objective must return shape {stacked.shape[:2]}, got {costs.shape}"
-                )
-            states = [
-                opt.tell(s, b, c[: b.shape[0]])
-                for s, b, c in zip(states, batches, costs, strict=True)
-            ]
-        return [result_of(opt, s) for s in states]
+        if not problems:
+            return []
+        opt = self.optimizer
+        screened = opt.params.later_starts == "screened"
+        state = opt.init_many(
+            Boxes.of([self.bounds] * len(problems)),
+            rngs,
+            [p.warm_start for p in problems],
+            problems=[self.symbolic(p) for p in problems],
+            screen=[screened or p.step == 0 for p in problems],
+        )
+        return run(opt, state, self.objective_of(problems))
 
 
 def problem_solver(

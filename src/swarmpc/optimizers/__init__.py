@@ -1,20 +1,24 @@
-"""Box-constrained, batched, ask/tell optimizers: CGWO (the paper's), GWO and PSO.
+"""Box-constrained, batched, ask/tell optimizers: CGWO (the paper's), GWO, PSO and IPOPT.
 
-See :mod:`swarmpc.optimizers.base` for the interface and :func:`minimize` /
-:func:`minimize_many` for the drivers, and :mod:`swarmpc.optimizers.registry` for lookup by name.
+See :mod:`swarmpc.optimizers.base` for the interface and the drivers :func:`minimize` (one
+problem) and :func:`minimize_many` (A problems in lockstep), and
+:mod:`swarmpc.optimizers.registry` for lookup by name.
 """
 
 from swarmpc.optimizers.base import (
     Bounds,
+    Boxes,
     Optimizer,
     OptimizeResult,
-    PopulationOptimizer,
     minimize,
     minimize_many,
+    run,
 )
 from swarmpc.optimizers.cgwo import CGWO, CGWOParams, CGWOState
-from swarmpc.optimizers.chaos import CHAOTIC_MAPS, chaotic_seed, chaotic_sequence
+from swarmpc.optimizers.chaos import chaotic_seed
+from swarmpc.optimizers.chaos_maps import CHAOTIC_MAPS, chaotic_sequence
 from swarmpc.optimizers.gwo import GWO, GWOParams, GWOState
+from swarmpc.optimizers.population import PopulationOptimizer
 from swarmpc.optimizers.pso import PSO, PSOParams, PSOState
 from swarmpc.optimizers.registry import available, make, make_params, params_type, register
 
@@ -24,6 +28,7 @@ __all__ = [
     "GWO",
     "PSO",
     "Bounds",
+    "Boxes",
     "CGWOParams",
     "CGWOState",
     "GWOParams",
@@ -42,4 +47,5 @@ __all__ = [
     "minimize_many",
     "params_type",
     "register",
+    "run",
 ]

@@ -1,81 +1,83 @@
-"""The optimizer interface: box bounds, ask/tell protocol, results and the two drivers.
+"""The optimizer interface: the result record, the batched ask/tell protocol and the drivers.
 
 The ask/tell split with explicit, immutable state follows evosax (Lange, "evosax: JAX-based
-evolution strategies", GECCO 2023 Companion, doi:10.1145/3583133.3590733); the single
-``minimize`` driver written once for all optimizers follows pycma (Hansen et al., "CMA-ES/pycma",
+evolution strategies", GECCO 2023 Companion, doi:10.1145/3583133.3590733); the single driver
+written once for all optimizers follows pycma (Hansen et al., "CMA-ES/pycma",
 doi:10.5281/zenodo.2559634).
 
-An optimizer never owns the objective. It hands out a batch of candidates ``(B, D)`` with
-``ask``, receives their costs ``(B,)`` with ``tell``, and says when it is ``done``. Invariants of
-every optimizer here: candidates lie inside the box; the best-so-far never gets worse; NaN and
-infinite costs count as ``+inf`` and so never become the best; a warm start is evaluated in the
-first batch, so a solve never returns anything worse than it.
-
-An optimizer may also solve A problems in lockstep from one batched state
-(:class:`BatchOptimizer`: ``init_many``, ``ask_many``, ``tell_many`` over arrays with a leading
-agent axis); :func:`minimize_many` then uses it, which gives the same results as A solo solves
-with a fraction of the per-call overhead (the population optimizers do this, see
-:mod:`~swarmpc.optimizers.batch`).
-
-The box lives in :mod:`~swarmpc.optimizers.box`, the result record in
-:mod:`~swarmpc.optimizers.result` and the shared machinery of the population optimizers in
-:mod:`~swarmpc.optimizers.population`; all are re-exported here.
+An optimizer never owns the objective, and it always solves a batch of A problems in lockstep:
+it hands out candidates ``(A, B, D)`` with ``ask_many``, receives their costs ``(A, B)`` with
+``tell_many``, says when it is ``done`` and gives one :class:`OptimizeResult` per problem. A
+single problem is a batch of one over the same code (``init``, ``ask`` and ``tell`` below, and
+:func:`minimize`). Invariants of every optimizer here: candidates lie inside the box; the
+best-so-far never gets worse; NaN and infinite costs count as ``+inf`` and so never become the
+best; a warm start is evaluated in the first batch, so a solve never returns anything worse.
+Every problem draws from its own generator, so problem a of a batch gets what it would get
+alone.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol, TypeVar, runtime_checkable
+from dataclasses import dataclass
+from typing import ClassVar, Generic, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import StateError
 from swarmpc.optimizers.box import Bounds, Boxes, readonly
-from swarmpc.optimizers.population import (
-    PopulationOptimizer,
-    Progress,
-    check_choice,
-    check_count,
-    check_real,
-    check_warm_start,
-    sanitize_costs,
-    uniform_population,
-)
-from swarmpc.optimizers.result import OptimizeResult
 
 __all__ = [
-    "BatchOptimizer",
     "Bounds",
     "Boxes",
     "OptimizeResult",
     "Optimizer",
-    "PopulationOptimizer",
-    "Progress",
-    "check_choice",
-    "check_count",
-    "check_real",
-    "check_warm_start",
     "minimize",
     "minimize_many",
     "readonly",
-    "result_of",
-    "sanitize_costs",
-    "uniform_population",
+    "run",
 ]
 
 StateT = TypeVar("StateT")
-BatchT = TypeVar("BatchT")
 
 
-@runtime_checkable
-class Optimizer(Protocol[StateT]):
-    """Ask/tell optimizer over a box, with an explicit immutable state of type ``StateT``.
+@dataclass(frozen=True, eq=False)
+class OptimizeResult:
+    """Outcome of one solve.
 
-    The first ``ask`` after ``init`` returns the initial batch (with the warm start in it), then
-    one ``ask`` per iteration; each ``ask`` must be followed by a ``tell`` with the costs of the
-    same candidates before the next. An optimizer may also define ``stop_reason(state) -> str``;
-    :func:`minimize` reports ``"iterations"`` otherwise.
+    Attributes
+    ----------
+    x
+        Best point found, shape (D,), inside the box.
+    cost
+        Its cost; ``inf`` if no evaluated cost was finite.
+    evaluations
+        Number of objective evaluations (rows) used.
+    trace
+        Best cost after the initial batch and after each iteration, shape (iterations + 1,);
+        non-increasing.
+    iterations
+        Iterations performed after the initial batch.
+    stop_reason
+        Why the solve stopped, e.g. ``"iterations"`` (budget used up).
+    """
+
+    x: np.ndarray
+    cost: float
+    evaluations: int
+    trace: np.ndarray
+    iterations: int
+    stop_reason: str
+
+
+class Optimizer(ABC, Generic[StateT]):
+    """Batched ask/tell optimizer over boxes, with an explicit immutable state ``StateT``.
+
+    The first ``ask_many`` after ``init_many`` returns the initial batch (with the warm starts
+    in it), then one ``ask_many`` per iteration; each must be followed by a ``tell_many`` with
+    the costs of the same candidates before the next.
 
     Attributes
     ----------
@@ -85,104 +87,92 @@ class Optimizer(Protocol[StateT]):
         P, the population size.
     iterations
         Iterations after the initial batch.
+    requires_problem
+        See below.
     """
 
-    name: str
+    name: str = ""
     population_size: int
     iterations: int
+    requires_problem: ClassVar[bool] = False
+    """Whether ``init_many`` needs each problem in symbolic form (``problems=``, IPOPT) besides
+    the values of the objective; the MPC layer's ``ProblemSolver`` seam provides them."""
 
-    def init(
-        self,
-        bounds: Bounds,
-        rng: np.random.Generator,
-        warm_start: np.ndarray | None = None,
-    ) -> StateT:
-        """Start a solve; ``warm_start`` has shape (D,) (clipped into the box)."""
-        ...
-
-    def ask(self, state: StateT) -> tuple[StateT, np.ndarray]:
-        """Next batch of candidates, shape (B, D), inside the box (read-only)."""
-        ...
-
-    def tell(self, state: StateT, candidates: np.ndarray, costs: ArrayLike) -> StateT:
-        """Costs ``(B,)`` of the batch ``(B, D)`` just asked for."""
-        ...
-
-    def done(self, state: StateT) -> bool:
-        """Whether the solve is finished."""
-        ...
-
-    def best(self, state: StateT) -> tuple[np.ndarray, float]:
-        """Best point so far, shape (D,), and its cost."""
-        ...
-
-    def evaluations(self, state: StateT) -> int:
-        """Objective evaluations told so far."""
-        ...
-
-    def trace(self, state: StateT) -> np.ndarray:
-        """Best cost after the initial batch and after each iteration so far, shape (k + 1,)."""
-        ...
-
-
-@runtime_checkable
-class BatchOptimizer(Protocol[BatchT]):
-    """An optimizer that can also solve A problems in lockstep from one batched state.
-
-    Problem a of the batch must give exactly what a solo solve (``init``, ``ask``, ``tell``) with
-    ``boxes.bounds[a]``, ``rngs[a]`` and ``warm_starts[a]`` gives; the problems finish together.
-    Batches are (A, B, D), costs (A, B).
-    """
-
+    @abstractmethod
     def init_many(
         self,
         boxes: Boxes,
         rngs: Sequence[np.random.Generator],
         warm_starts: Sequence[np.ndarray | None] | None = None,
-    ) -> BatchT:
+    ) -> StateT:
         """Start A solves; ``warm_starts`` holds one entry (D,) or ``None`` per problem."""
-        ...
 
-    def ask_many(self, state: BatchT) -> tuple[BatchT, np.ndarray]:
+    @abstractmethod
+    def ask_many(self, state: StateT) -> tuple[StateT, np.ndarray]:
         """Next batches of all problems, shape (A, B, D), inside their boxes (read-only)."""
-        ...
 
-    def tell_many(self, state: BatchT, candidates: np.ndarray, costs: ArrayLike) -> BatchT:
+    @abstractmethod
+    def tell_many(self, state: StateT, candidates: np.ndarray, costs: ArrayLike) -> StateT:
         """Costs (A, B) of the batches (A, B, D) just asked for."""
-        ...
 
-    def done_many(self, state: BatchT) -> bool:
-        """Whether the solves are finished."""
-        ...
+    @abstractmethod
+    def done(self, state: StateT) -> bool:
+        """Whether the solves are finished (they finish together)."""
 
-    def results_many(self, state: BatchT) -> list[OptimizeResult]:
-        """One result per problem, in order."""
-        ...
+    @abstractmethod
+    def results(self, state: StateT) -> list[OptimizeResult]:
+        """One result per problem, in order (also of a solve stopped early)."""
+
+    # One problem: a batch of one, over the same code.
+    def init(
+        self, bounds: Bounds, rng: np.random.Generator, warm_start: ArrayLike | None = None
+    ) -> StateT:
+        """Start one solve; ``warm_start`` has shape (D,) (clipped into the box)."""
+        start = None if warm_start is None else np.asarray(warm_start)
+        return self.init_many(bounds.stacked, (rng,), (start,))
+
+    def ask(self, state: StateT) -> tuple[StateT, np.ndarray]:
+        """The next batch of a single solve, shape (B, D)."""
+        state, batch = self.ask_many(state)
+        return state, batch[0]
+
+    def tell(self, state: StateT, candidates: np.ndarray, costs: ArrayLike) -> StateT:
+        """Costs (B,) of a single solve's batch (B, D)."""
+        x = np.asarray(candidates, dtype=float)
+        return self.tell_many(state, x[None], np.asarray(costs, dtype=float)[None])
+
+    def result(self, state: StateT) -> OptimizeResult:
+        """The result of a single solve."""
+        return self.results(state)[0]
 
 
-def result_of(optimizer: Optimizer[Any], state: Any) -> OptimizeResult:
-    """Freeze the outcome of a finished (or stopped) solve into an :class:`OptimizeResult`."""
-    x, cost = optimizer.best(state)
-    trace = optimizer.trace(state)
-    reason_of: Callable[[Any], str] | None = getattr(optimizer, "stop_reason", None)
-    return OptimizeResult(
-        x=x,
-        cost=float(cost),
-        evaluations=optimizer.evaluations(state),
-        trace=readonly(trace),
-        iterations=max(int(trace.shape[0]) - 1, 0),
-        stop_reason=reason_of(state) if reason_of is not None else "iterations",
-    )
+def _checked_costs(objective: Callable[[np.ndarray], ArrayLike], x: np.ndarray) -> np.ndarray:
+    costs = np.asarray(objective(x), dtype=float)
+    if costs.shape != x.shape[:2]:
+        raise StateError(f"objective must return shape {x.shape[:2]}, got {costs.shape}")
+    return costs
+
+
+def run(
+    optimizer: Optimizer[StateT],
+    state: StateT,
+    objective: Callable[[np.ndarray], ArrayLike],
+) -> list[OptimizeResult]:
+    """Drive a started solve to its end: ask, evaluate ``objective`` (A, B, D) -> (A, B), tell."""
+    while not optimizer.done(state):
+        state, candidates = optimizer.ask_many(state)
+        state = optimizer.tell_many(state, candidates, _checked_costs(objective, candidates))
+    return optimizer.results(state)
 
 
 def minimize(
-    optimizer: Optimizer[Any],
+    optimizer: Optimizer[StateT],
     objective: Callable[[np.ndarray], ArrayLike],
     bounds: Bounds,
     rng: np.random.Generator,
     warm_start: np.ndarray | None = None,
 ) -> OptimizeResult:
-    """Minimize ``objective`` over ``bounds`` with ``optimizer``.
+    """Minimize ``objective`` over ``bounds`` with ``optimizer``: :func:`minimize_many` of one.
 
     Parameters
     ----------
@@ -201,11 +191,11 @@ def minimize(
     -------
     OptimizeResult
     """
-    state = optimizer.init(bounds, rng, warm_start)
-    while not optimizer.done(state):
-        state, candidates = optimizer.ask(state)
-        state = optimizer.tell(state, candidates, objective(candidates))
-    return result_of(optimizer, state)
+
+    def one(x: np.ndarray) -> np.ndarray:
+        return np.asarray(objective(x[0]), dtype=float)[None]
+
+    return minimize_many(optimizer, one, bounds, [rng], [warm_start])[0]
 
 
 def _per_problem(
@@ -222,7 +212,7 @@ def _per_problem(
 
 
 def minimize_many(
-    optimizer: Optimizer[Any],
+    optimizer: Optimizer[StateT],
     objective: Callable[[np.ndarray], ArrayLike],
     bounds: Bounds | Sequence[Bounds],
     rngs: Sequence[np.random.Generator],
@@ -230,7 +220,7 @@ def minimize_many(
 ) -> list[OptimizeResult]:
     """Solve A independent problems in lockstep, with one objective call per round.
 
-    The result of problem a is identical to ``minimize(optimizer, f_a, bounds[a], rngs[a],
+    The result of problem a is that of ``minimize(optimizer, f_a, bounds[a], rngs[a],
     warm_starts[a])``, provided the objective treats rows independently.
 
     Parameters
@@ -255,84 +245,11 @@ def minimize_many(
     count = len(rngs)
     if count == 0:
         return []
-    boxes = [bounds] * count if isinstance(bounds, Bounds) else list(bounds)
-    if len(boxes) != count:
-        raise StateError(f"bounds: expected 1 or {count} boxes, got {len(boxes)}")
-    if len({b.dim for b in boxes}) != 1:
-        raise StateError("bounds: all problems must have the same dimension")
-    starts = _per_problem(warm_starts, count)
-    if isinstance(optimizer, BatchOptimizer):
-        return _minimize_batched(optimizer, objective, Boxes.of(boxes), rngs, starts)
-    return _minimize_lockstep(optimizer, objective, boxes, rngs, starts)
-
-
-def _checked_costs(objective: Callable[[np.ndarray], ArrayLike], x: np.ndarray) -> np.ndarray:
-    costs = np.asarray(objective(x), dtype=float)
-    if costs.shape != x.shape[:2]:
-        raise StateError(f"objective must return shape {x.shape[:2]}, got {costs.shape}")
-    return costs
-
-
-def _minimize_batched(
-    optimizer: BatchOptimizer[Any],
-    objective: Callable[[np.ndarray], ArrayLike],
-    boxes: Boxes,
-    rngs: Sequence[np.random.Generator],
-    starts: list[np.ndarray | None],
-) -> list[OptimizeResult]:
-    state = optimizer.init_many(boxes, rngs, starts)
-    while not optimizer.done_many(state):
-        state, candidates = optimizer.ask_many(state)
-        state = optimizer.tell_many(state, candidates, _checked_costs(objective, candidates))
-    return optimizer.results_many(state)
-
-
-def _minimize_lockstep(
-    optimizer: Optimizer[Any],
-    objective: Callable[[np.ndarray], ArrayLike],
-    boxes: list[Bounds],
-    rngs: Sequence[np.random.Generator],
-    starts: list[np.ndarray | None],
-) -> list[OptimizeResult]:
-    """A solo ask/tell per problem and round, their batches stacked for one objective call."""
-    count = len(rngs)
-    states = [optimizer.init(b, r, w) for b, r, w in zip(boxes, rngs, starts, strict=True)]
-    while True:
-        active = [i for i, s in enumerate(states) if not optimizer.done(s)]
-        if not active:
-            break
-        batches: dict[int, np.ndarray] = {}
-        for i in active:
-            states[i], batches[i] = optimizer.ask(states[i])
-        sizes = {x.shape[0] for x in batches.values()}
-        if len(active) == count and len(sizes) == 1:
-            stacked = np.stack([batches[i] for i in range(count)])
-        else:
-            stacked = _padded(batches, states, optimizer, count, max(sizes))
-        costs = _checked_costs(objective, stacked)
-        for i in active:
-            size = batches[i].shape[0]
-            states[i] = optimizer.tell(states[i], batches[i], costs[i, :size])
-    return [result_of(optimizer, s) for s in states]
-
-
-def _padded(
-    batches: dict[int, np.ndarray],
-    states: list[Any],
-    optimizer: Optimizer[Any],
-    count: int,
-    size: int,
-) -> np.ndarray:
-    """Stack batches of unequal sizes (or with finished problems) into (A, size, D).
-
-    Missing rows repeat a point of the same problem that is inside its box; their costs are
-    thrown away.
-    """
-    rows = []
-    for i in range(count):
-        batch = batches.get(i)
-        if batch is None:
-            batch = optimizer.best(states[i])[0][None, :]
-        fill = np.repeat(batch[-1:], size - batch.shape[0], axis=0)
-        rows.append(np.concatenate((batch, fill)))
-    return np.stack(rows)
+    if isinstance(bounds, Bounds):
+        boxes = bounds.stacked if count == 1 else Boxes.of([bounds] * count)
+    else:
+        if len(bounds) != count:
+            raise StateError(f"bounds: expected 1 or {count} boxes, got {len(bounds)}")
+        boxes = Boxes.of(bounds)
+    state = optimizer.init_many(boxes, rngs, _per_problem(warm_starts, count))
+    return run(optimizer, state, objective)

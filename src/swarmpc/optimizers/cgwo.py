@@ -28,29 +28,26 @@ C_max chaotic candidates, wolf 1's, and so on. Evaluations per solve:
 after greedy selection; the reported best is the best of every point evaluated, including
 chaotic candidates that the greedy draw rejected.
 
-The steps are pure functions in :mod:`~swarmpc.optimizers.cgwo_steps` (re-exported here) that take
-any leading axes; :class:`CGWO` composes them for one pack (``ask``/``tell``) and for the packs
-of A problems solved together (``ask_many``/``tell_many``, used by
-:func:`~swarmpc.optimizers.base.minimize_many`), with the same draws and the same results. With
-numba installed, the moves and chaotic search (logistic map) and the batched tell run as
-compiled loops (:mod:`~swarmpc.optimizers.compiled`) that give the same bits as these steps.
+The steps are pure functions in :mod:`~swarmpc.optimizers.cgwo_steps` that take any leading
+axes; :class:`CGWO` composes them for the packs of A problems solved together. With numba
+installed, the moves, the chaotic search (logistic map) and the tell of the first reading run
+as compiled loops (:mod:`~swarmpc.optimizers.compiled`): the same algorithm and the same draws,
+but not the same bits (the loops sum in their own order); each path is deterministic for its
+seed and the two agree in distribution (``tests/optimizers/test_readings.py``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled
-from swarmpc.optimizers.batch import BatchProgress, WarmStarts, Workspace, draw, scratch
-from swarmpc.optimizers.box import Bounds, Boxes, clip_into, readonly
-from swarmpc.optimizers.cgwo_state import CGWOBatch, CGWOParams, CGWOState
+from swarmpc.optimizers.box import Boxes, clip_into, readonly
 from swarmpc.optimizers.cgwo_steps import (
-    LOCAL_RADIUS_END,
-    LOCAL_RADIUS_START,
-    WEIGHT_FLOOR,
     cgwo_move,
     chaotic_candidates,
     greedy_pick,
@@ -60,39 +57,172 @@ from swarmpc.optimizers.cgwo_steps import (
     odd_ranks,
     select_pack,
 )
-from swarmpc.optimizers.chaos import (
-    avoid_table,
+from swarmpc.optimizers.chaos import avoid_table, nudge
+from swarmpc.optimizers.chaos_maps import (
+    CHAOTIC_MAPS,
     chaotic_iterates,
     fast_map,
     logistic,
-    nudge,
     resolve_map,
 )
 from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
-    check_warm_start,
+    WarmStarts,
+    Workspace,
+    check_choice,
+    check_count,
+    check_real,
+    draw,
     evolve,
     gather,
     personal_bests,
+    scratch,
 )
 
 __all__ = [
     "CGWO",
-    "LOCAL_RADIUS_END",
-    "LOCAL_RADIUS_START",
-    "WEIGHT_FLOOR",
-    "CGWOBatch",
+    "CHAOTIC_SEARCH_CENTRES",
+    "GREEDY_RULES",
+    "GREEDY_SELECTIONS",
+    "MAX_CHAOTIC_STEPS",
     "CGWOParams",
     "CGWOState",
-    "cgwo_move",
-    "chaotic_candidates",
-    "greedy_pick",
-    "leader_weights",
-    "local_radius",
-    "odd_ranks",
 ]
+
+MAX_CHAOTIC_STEPS = 1000
+"""Upper bound of ``chaotic_search_steps``: beyond it one solve takes practically for ever."""
+
+CHAOTIC_SEARCH_CENTRES = ("wolves", "leaders", "best")
+GREEDY_SELECTIONS = ("chaotic", "every_move")
+GREEDY_RULES = ("if_better", "threshold")
+
+
+@dataclass(frozen=True)
+class CGWOParams:
+    """Parameters of CGWO (scenario table ``[solver.cgwo]``).
+
+    The defaults are SPEC section 5's reading (R0 of docs/method.md, "Readings of the chaotic
+    search"): no other reading measured showed the paper's reported advantage without losing
+    the Example 1 closed-loop target (benchmarks/RESULTS.md section 8).
+
+    Attributes
+    ----------
+    chaotic_map
+        Name in :data:`~swarmpc.optimizers.chaos.CHAOTIC_MAPS`.
+    chaotic_a
+        ``"decaying"`` (a = 2ϑ(1 - t/t_max)) or ``"pure"`` (a = 2ϑ).
+    leader_weights
+        ``"fitness"`` (w_L ∝ 1/f) or ``"equal"``.
+    personal_best_weight
+        λ_p in [0, 1].
+    chaotic_search
+        ``"carrier"`` (whole box) or ``"local"`` (shrinking box around the wolf).
+    chaotic_search_steps
+        C_max >= 0 chaotic candidates per wolf and iteration (0 switches the search off), at
+        most ``MAX_CHAOTIC_STEPS`` (1000).
+    greedy_threshold
+        ξ_G in [0, 1], probability that a better chaotic candidate is taken.
+    chaotic_search_around
+        Where the chaotic search starts (docs/method.md, "Readings of the chaotic search"):
+        ``"wolves"`` (every moved wolf, C_max candidates each), ``"leaders"`` (α, β, δ) or
+        ``"best"`` (α only). Fewer centres spend fewer evaluations: 2P + t_max·(P + K·C_max)
+        with K = P, 3 or 1.
+    greedy_selection
+        ``"chaotic"``: a wolf always takes its move and the DE greedy selection only judges
+        the chaotic candidate; ``"every_move"``: DE's greedy selection also judges every
+        move (a wolf keeps its previous position unless the move improves it).
+    greedy_rule
+        ``"if_better"``: the chaotic best is taken when r3 < ξ_G and it is better than what
+        it replaces; ``"threshold"``: ξ_G alone chooses between the chaotic best and the
+        pack move (r3 < ξ_G takes the chaotic best).
+    """
+
+    chaotic_map: str = "logistic"
+    chaotic_a: str = "decaying"
+    leader_weights: str = "fitness"
+    personal_best_weight: float = 0.2
+    chaotic_search: str = "carrier"
+    chaotic_search_steps: int = 5
+    greedy_threshold: float = 0.5
+    chaotic_search_around: str = "wolves"
+    greedy_selection: str = "chaotic"
+    greedy_rule: str = "if_better"
+
+    def __post_init__(self) -> None:
+        check_choice(
+            self.chaotic_search_around,
+            "solver.cgwo.chaotic_search_around",
+            CHAOTIC_SEARCH_CENTRES,
+        )
+        check_choice(self.greedy_selection, "solver.cgwo.greedy_selection", GREEDY_SELECTIONS)
+        check_choice(self.greedy_rule, "solver.cgwo.greedy_rule", GREEDY_RULES)
+        check_choice(self.chaotic_map, "solver.cgwo.chaotic_map", tuple(CHAOTIC_MAPS))
+        check_choice(self.chaotic_a, "solver.cgwo.chaotic_a", ("decaying", "pure"))
+        check_choice(self.leader_weights, "solver.cgwo.leader_weights", ("fitness", "equal"))
+        check_choice(self.chaotic_search, "solver.cgwo.chaotic_search", ("carrier", "local"))
+        for name in ("personal_best_weight", "greedy_threshold"):
+            value = check_real(getattr(self, name), f"solver.cgwo.{name}", 0.0, 1.0)
+            object.__setattr__(self, name, value)
+        steps = check_count(
+            self.chaotic_search_steps, "solver.cgwo.chaotic_search_steps", 0, MAX_CHAOTIC_STEPS
+        )
+        object.__setattr__(self, "chaotic_search_steps", steps)
+
+    def centres(self, population_size: int) -> int:
+        """K, the number of points the chaotic search starts from in each iteration."""
+        return {"wolves": population_size, "leaders": 3, "best": 1}[self.chaotic_search_around]
+
+    def legacy(self) -> bool:
+        """Whether this is the first reading (every wolf, chaotic-only, if better): the one
+        the compiled tell implements."""
+        return (self.chaotic_search_around, self.greedy_selection, self.greedy_rule) == (
+            "wolves",
+            "chaotic",
+            "if_better",
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CGWOState:
+    """State of A CGWO solves in lockstep.
+
+    Attributes
+    ----------
+    boxes, rngs
+        The A boxes and random sources.
+    progress
+        Iteration, evaluations, best-so-far and traces of all problems.
+    warm
+        Warm starts.
+    theta
+        Chaotic variable ϑ of the parameter a of each problem, shape (A,).
+    positions, costs
+        Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.
+    personal_best, personal_best_costs
+        Each wolf's best position and cost, shapes (A, P, D) and (A, P).
+    leaders, leader_costs
+        α, β, δ of each problem, shapes (A, 3, D) and (A, 3).
+    pending
+        Batches asked for and not yet told, shape (A, 2P, D) first, then (A, P + K·C_max, D).
+    work
+        Scratch arrays of the solve (:class:`~swarmpc.optimizers.population.Workspace`).
+    """
+
+    boxes: Boxes
+    rngs: tuple[np.random.Generator, ...]
+    progress: Progress
+    warm: WarmStarts
+    theta: np.ndarray | None = None
+    positions: np.ndarray | None = None
+    costs: np.ndarray | None = None
+    personal_best: np.ndarray | None = None
+    personal_best_costs: np.ndarray | None = None
+    leaders: np.ndarray | None = None
+    leader_costs: np.ndarray | None = None
+    pending: np.ndarray | None = None
+    work: Workspace = dataclasses.field(default_factory=Workspace, repr=False)
 
 
 _PACK_FIELDS = (
@@ -105,7 +235,7 @@ _PACK_FIELDS = (
 )
 
 
-class CGWO(PopulationOptimizer[CGWOParams]):
+class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     """Chaotic grey wolf optimization.
 
     Evaluations per solve: 2P + iterations · P · (1 + C_max) (5460 at the defaults).
@@ -122,6 +252,7 @@ class CGWO(PopulationOptimizer[CGWOParams]):
 
     name = "cgwo"
     params_type = CGWOParams
+    state_type = CGWOState
 
     def __init__(
         self,
@@ -135,125 +266,38 @@ class CGWO(PopulationOptimizer[CGWOParams]):
         self._compiled = resolve_map(self._map) is logistic
         self._avoid = avoid_table(self._map)
 
-    def init(
-        self,
-        bounds: Bounds,
-        rng: np.random.Generator,
-        warm_start: ArrayLike | None = None,
-    ) -> CGWOState:
-        """Start a solve; ``warm_start`` (D,) replaces the last of the 2P chaotic points."""
-        start = check_warm_start(warm_start, bounds)
-        return CGWOState(bounds, rng, Progress(best_x=start), warm_start=start)
-
-    def ask(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
-        """The 2P chaotic initial points, then per iteration P moved wolves and P·C_max
-        chaotic candidates; shape (B, D)."""
+    def ask_many(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
+        """The 2P chaotic initial points (the warm start last), then per iteration P moved
+        wolves and K·C_max chaotic candidates; shape (A, B, D)."""
         self._begin_ask(state)
-        rngs, boxes = (state.rng,), state.bounds.stacked
         if state.positions is None:
-            theta, batch = self._initial(rngs, boxes)
-            if state.warm_start is not None:
-                batch[0, -1] = state.warm_start
+            theta, batch = self._initial(state.rngs, state.boxes)
+            state.warm.insert(batch)
         else:
-            assert state.personal_best is not None and state.leaders is not None
-            assert state.leader_costs is not None
-            theta, batch = self._move(
-                rngs,
-                boxes,
-                state.progress.iteration,
-                np.array([state.theta]),
-                state.positions[None],
-                state.personal_best[None],
-                state.leaders[None],
-                state.leader_costs[None],
-            )
-        batch = readonly(batch[0])
-        return evolve(state, theta=float(theta[0]), pending=batch), batch
+            theta, batch = self._move(state)
+        batch = readonly(batch)
+        return evolve(state, theta=readonly(theta), pending=batch), batch
 
-    def tell(self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike) -> CGWOState:
-        """Costs of the batch: odd-rank selection first, then greedy selection per wolf,
-        personal bests and leaders."""
+    def tell_many(self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike) -> CGWOState:
+        """Costs (A, B) of the batches (A, B, D): odd-rank selection first, then greedy
+        selection per wolf, personal bests and leaders."""
+        steps = self.params.chaotic_search_steps
+        legacy = self.params.legacy()
+        if state.positions is not None and steps > 0 and legacy and compiled.enabled():
+            return self._tell_compiled(state, candidates, costs)
         x, f = self._begin_tell(state, candidates, costs)
         progress = state.progress.record(x, f)
         if state.positions is None:
             fields = self._first_pack(x, f)
         else:
-            draws = self._greedy_draws((state.rng,))
-            fields = self._next_pack(
-                x,
-                f,
-                None if draws is None else draws[0],
-                state.positions,
-                state.costs,
-                state.personal_best,
-                state.personal_best_costs,
-                state.leaders,
-                state.leader_costs,
-            )
-        return evolve(state, progress=progress, pending=None, **fields)
-
-    def init_many(
-        self,
-        boxes: Boxes,
-        rngs: Sequence[np.random.Generator],
-        warm_starts: Sequence[np.ndarray | None] | None = None,
-    ) -> CGWOBatch:
-        """Start A solves in lockstep; problem a is :meth:`init` (``boxes.bounds[a]``, ...)."""
-        warm = WarmStarts.of(warm_starts, boxes)
-        return CGWOBatch(boxes, tuple(rngs), BatchProgress.start(warm), warm)
-
-    def ask_many(self, state: CGWOBatch) -> tuple[CGWOBatch, np.ndarray]:
-        """:meth:`ask` of every problem; shape (A, B, D)."""
-        self._begin_ask(state)
-        if state.positions is None:
-            theta, batch = self._initial(state.rngs, state.boxes)
-            state.warm.insert_last(batch)
-        else:
-            assert state.theta is not None and state.personal_best is not None
-            assert state.leaders is not None and state.leader_costs is not None
-            theta, batch = self._move(
-                state.rngs,
-                state.boxes,
-                state.progress.iteration,
-                state.theta,
-                state.positions,
-                state.personal_best,
-                state.leaders,
-                state.leader_costs,
-                state.work,
-            )
-        batch = readonly(batch)
-        return evolve(state, theta=readonly(theta), pending=batch), batch
-
-    def tell_many(self, state: CGWOBatch, candidates: np.ndarray, costs: ArrayLike) -> CGWOBatch:
-        """:meth:`tell` of every problem: costs (A, B) of the batches (A, B, D)."""
-        steps = self.params.chaotic_search_steps
-        legacy = self.params.legacy()
-        if state.positions is not None and steps > 0 and legacy and compiled.enabled():
-            return self._tell_compiled(state, candidates, costs)
-        x, f = self._begin_tell_many(state, candidates, costs)
-        progress = state.progress.record(x, f)
-        if state.positions is None:
-            fields = self._first_pack(x, f)
-        else:
-            fields = self._next_pack(
-                x,
-                f,
-                self._greedy_draws(state.rngs),
-                state.positions,
-                state.costs,
-                state.personal_best,
-                state.personal_best_costs,
-                state.leaders,
-                state.leader_costs,
-            )
+            fields = self._next_pack(x, f, self._greedy_draws(state.rngs), state)
         return evolve(state, progress=progress, pending=None, **fields)
 
     def _tell_compiled(
-        self, state: CGWOBatch, candidates: np.ndarray, costs: ArrayLike
-    ) -> CGWOBatch:
-        """:meth:`tell_many` after the initial batch, in one compiled pass (same values)."""
-        x, raw = self._begin_tell_many(state, candidates, costs, sanitize=False)
+        self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike
+    ) -> CGWOState:
+        """:meth:`tell_many` after the initial batch, in one compiled pass."""
+        x, raw = self._begin_tell(state, candidates, costs, clean=False)
         draws = self._greedy_draws(state.rngs)
         assert draws is not None and state.personal_best is not None
         assert state.personal_best_costs is not None
@@ -280,7 +324,7 @@ class CGWO(PopulationOptimizer[CGWOParams]):
     ) -> tuple[np.ndarray, np.ndarray]:
         """ϑ (A,) and the 2P chaotic points (A, 2P, D) of each problem (no warm start yet).
 
-        Each problem draws c0 (D,) then ϑ0 from its generator, as a solo solve does.
+        Each problem draws c0 (D,) then ϑ0 from its own generator.
         """
         D = boxes.dim
         seeds = np.empty((len(rngs), D + 1))
@@ -291,26 +335,20 @@ class CGWO(PopulationOptimizer[CGWOParams]):
         iterates = chaotic_iterates(self._map, seeds[:, :D], 2 * self.population_size)
         return seeds[:, D], boxes.rows(2 * self.population_size).from_unit(iterates.swapaxes(0, 1))
 
-    def _move(
-        self,
-        rngs: Sequence[np.random.Generator],
-        boxes: Boxes,
-        iteration: int,
-        theta: np.ndarray,
-        positions: np.ndarray,
-        personal_best: np.ndarray,
-        leaders: np.ndarray,
-        leader_costs: np.ndarray,
-        work: Workspace | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """ϑ (A,) and the batch (A, P·(1 + C_max), D) of iteration ``iteration``."""
+    def _move(self, state: CGWOState) -> tuple[np.ndarray, np.ndarray]:
+        """ϑ (A,) and the batches (A, P + K·C_max, D) of the state's next iteration."""
+        theta, positions, personal_best = state.theta, state.positions, state.personal_best
+        leaders, leader_costs = state.leaders, state.leader_costs
+        assert theta is not None and positions is not None and personal_best is not None
+        assert leaders is not None and leader_costs is not None
+        boxes, work, iteration = state.boxes, state.work, state.progress.iteration
         params, P, D = self.params, self.population_size, boxes.dim
-        A, steps = len(rngs), params.chaotic_search_steps
+        A, steps = boxes.count, params.chaotic_search_steps
         decay = None
         if params.chaotic_a == "decaying":
             decay = 0.5 * float(linear_a(iteration, self.iterations))
         shape = (2, LEADERS + 1, P, D)
-        r = draw(rngs, shape, out=scratch(work, "draws", (A, *shape)))
+        r = draw(state.rngs, shape, out=scratch(work, "draws", (A, *shape)))
         K = params.centres(P)
         batch = np.empty((A, P + K * steps, D))
         # Splitting the row axis of these rows never needs a copy: a view.
@@ -368,28 +406,14 @@ class CGWO(PopulationOptimizer[CGWOParams]):
         keep = odd_ranks(f)
         pack, pack_f = readonly(gather(x, keep)), readonly(gather(f, keep))
         leaders, leader_costs = select_leaders(None, None, pack, pack_f)
-        return {
-            "positions": pack,
-            "costs": pack_f,
-            "personal_best": pack,
-            "personal_best_costs": pack_f,
-            "leaders": leaders,
-            "leader_costs": leader_costs,
-        }
+        values = (pack, pack_f, pack, pack_f, leaders, leader_costs)
+        return dict(zip(_PACK_FIELDS, values, strict=True))
 
     def _next_pack(
-        self,
-        x: np.ndarray,
-        f: np.ndarray,
-        draws: np.ndarray | None,
-        positions: np.ndarray | None,
-        costs: np.ndarray | None,
-        personal_best: np.ndarray | None,
-        personal_best_costs: np.ndarray | None,
-        leaders: np.ndarray | None,
-        leader_costs: np.ndarray | None,
+        self, x: np.ndarray, f: np.ndarray, draws: np.ndarray | None, state: CGWOState
     ) -> dict[str, np.ndarray]:
-        """Pack after greedy selection, personal bests and leaders, from an iteration's batch."""
+        """Packs after greedy selection, personal bests and leaders, from an iteration's
+        batches ``x`` (A, B, D) with sanitized costs ``f`` (A, B)."""
         P, params = self.population_size, self.params
         steps, threshold = params.chaotic_search_steps, params.greedy_threshold
         if params.legacy():
@@ -409,8 +433,8 @@ class CGWO(PopulationOptimizer[CGWOParams]):
                 threshold,
                 around=params.chaotic_search_around,
                 rule=params.greedy_rule,
-                previous=positions if every else None,
-                previous_costs=costs if every else None,
+                previous=state.positions if every else None,
+                previous_costs=state.costs if every else None,
             )
             pool, pool_f = pack, pack_f
             if params.chaotic_search_around != "wolves":
@@ -418,13 +442,7 @@ class CGWO(PopulationOptimizer[CGWOParams]):
                 pool = np.concatenate((pack, picks), axis=-2)
                 pool_f = np.concatenate((pack_f, picks_f), axis=-1)
         pack, pack_f = readonly(pack), readonly(pack_f)
-        best, best_f = personal_bests(personal_best, personal_best_costs, pack, pack_f)
-        leaders, leader_costs = select_leaders(leaders, leader_costs, pool, pool_f)
-        return {
-            "positions": pack,
-            "costs": pack_f,
-            "personal_best": best,
-            "personal_best_costs": best_f,
-            "leaders": leaders,
-            "leader_costs": leader_costs,
-        }
+        best, best_f = personal_bests(state.personal_best, state.personal_best_costs, pack, pack_f)
+        leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, pool, pool_f)
+        values = (pack, pack_f, best, best_f, leaders, leader_costs)
+        return dict(zip(_PACK_FIELDS, values, strict=True))

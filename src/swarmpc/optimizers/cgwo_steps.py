@@ -1,9 +1,9 @@
 """The steps of CGWO as pure functions of arrays, with any leading axes.
 
 Each function works on one pack, e.g. positions (P, D), or on the packs of A problems solved
-together, (A, P, D); :mod:`~swarmpc.optimizers.cgwo` composes them into the solo ask/tell and
-the batched ``ask_many``/``tell_many``. The algorithm and its references are described there
-(SPEC.md section 5; Wang et al. 2020).
+together, (A, P, D); :mod:`~swarmpc.optimizers.cgwo` composes them into ``ask_many`` and
+``tell_many``. The algorithm and its references are described there (SPEC.md section 5; Wang et
+al. 2020).
 
 Every step is written so that a batch of A packs gives, element for element, the same floating
 point operations in the same order as A separate packs: elementwise operations, sorts along the
@@ -12,15 +12,15 @@ last axis, and one matrix product per pack.
 
 from __future__ import annotations
 
-import math
 import sys
 
 import numpy as np
 
-from swarmpc.optimizers.batch import Workspace, scratch
 from swarmpc.optimizers.box import Box, clip_into
-from swarmpc.optimizers.chaos import ChaoticMap, chaotic_iterates, nudge
+from swarmpc.optimizers.chaos import nudge
+from swarmpc.optimizers.chaos_maps import ChaoticMap, chaotic_iterates
 from swarmpc.optimizers.gwo import LEADERS, encircle
+from swarmpc.optimizers.population import Workspace, scratch
 
 __all__ = [
     "LOCAL_RADIUS_END",
@@ -59,7 +59,7 @@ def leader_weights(costs: np.ndarray, mode: str) -> np.ndarray:
     ``g = f`` whenever ``f_min >= 1e-12·max|f|`` (the paper's formula, exactly), and as
     f_min -> 0 the weights tend continuously to all on α, the limit of 1/f. Weights are formed as
     ``(s/g_L) / Σ s/g`` so nothing overflows; an infinite cost gets weight 0, and if no cost is
-    finite the weights are equal. The sum is exactly rounded (``math.fsum``).
+    finite the weights are equal.
 
     Parameters
     ----------
@@ -98,9 +98,8 @@ def _leader_weights_guarded(costs: np.ndarray) -> np.ndarray:
 
 
 def _normalised(ratio: np.ndarray) -> np.ndarray:
-    """``ratio / Σ ratio`` over the last axis, each sum exactly rounded (``math.fsum``)."""
-    total = np.array(list(map(math.fsum, ratio.reshape(-1, ratio.shape[-1]).tolist())))
-    return ratio / total.reshape((*ratio.shape[:-1], 1))
+    """``ratio / Σ ratio`` over the last axis."""
+    return ratio / ratio.sum(axis=-1, keepdims=True)
 
 
 def local_radius(iteration: int, iterations: int) -> float:

@@ -20,7 +20,9 @@ Seeds come from :func:`chaotic_seed`, which also nudges them away from each map'
 and the points that map exactly onto the interval ends (:func:`special_points`).
 
 The maps themselves, their guards and the fast iteration used by CGWO
-(:func:`chaotic_iterates`) live in :mod:`~swarmpc.optimizers.chaos_maps` and are re-exported here.
+(:func:`~swarmpc.optimizers.chaos_maps.chaotic_iterates`) live in
+:mod:`~swarmpc.optimizers.chaos_maps`; this module holds the seeds, the special points and
+:func:`nudge` (whose lookup table the compiled CGWO steps read too: ``CELL`` and the codes).
 """
 
 from __future__ import annotations
@@ -33,52 +35,30 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers.chaos_maps import (
-    CHAOTIC_MAPS,
-    LOWER,
     PIECEWISE_P,
     RAW_MAPS,
     TENT_PEAK,
-    UPPER,
     ChaoticMap,
-    chaotic_iterates,
-    chaotic_sequence,
     chebyshev,
-    circle,
-    fast_map,
     gauss,
-    iterative,
     logistic,
     piecewise,
     resolve_map,
     sine,
-    singer,
-    sinusoidal,
     tent,
 )
 
 __all__ = [
-    "CHAOTIC_MAPS",
-    "LOWER",
-    "UPPER",
-    "ChaoticMap",
+    "CELL",
+    "CELL_HIGH",
+    "CELL_LOW",
+    "CELL_SHIFT",
+    "KEEP",
+    "MIXED",
     "avoid_table",
-    "chaotic_iterates",
     "chaotic_seed",
-    "chaotic_sequence",
-    "chebyshev",
-    "circle",
-    "fast_map",
-    "gauss",
-    "iterative",
-    "logistic",
     "nudge",
-    "piecewise",
-    "resolve_map",
-    "sine",
-    "singer",
-    "sinusoidal",
     "special_points",
-    "tent",
 ]
 
 # Half-width of the window around each special point that seeds are moved out of.
@@ -143,11 +123,11 @@ def _forbidden(special: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 # cell j holds the c with floor(c·1e5 + 200.5) = j. A cell is classified once: its values stay,
 # or all move to the same window end, or (a cell across a window edge or a window's middle,
 # about one value in 3000) they take the exact test.
-_CELL = 1e-5
-_CELL_LOW, _CELL_HIGH = -2e-3, 1.0 + 2e-3
-_CELL_SHIFT = 200.5
+CELL = 1e-5
+CELL_LOW, CELL_HIGH = -2e-3, 1.0 + 2e-3
+CELL_SHIFT = 200.5
 _CELLS = 100401
-_KEEP, _MIXED = 0, 1  # cell codes; code 2 + 2i is window i's start, 3 + 2i its end
+KEEP, MIXED = 0, 1  # cell codes; code 2 + 2i is window i's start, 3 + 2i its end
 # Cells are widened by this much before they are classified, far more than any rounding error of
 # the index computation, so a value is never judged by the wrong cell.
 _CELL_MARGIN = 1e-9
@@ -156,18 +136,18 @@ _CELL_MARGIN = 1e-9
 def _cell_codes(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
     """Per cell, what :func:`nudge` does to the values in it; shape (_CELLS,), uint8 codes.
 
-    ``_KEEP``: the cell meets no window. ``2 + 2i`` / ``3 + 2i``: the cell lies inside window i,
+    ``KEEP``: the cell meets no window. ``2 + 2i`` / ``3 + 2i``: the cell lies inside window i,
     on one side of the point where the nearer end changes, so every value moves to its start /
-    end. ``_MIXED``: anything else.
+    end. ``MIXED``: anything else.
     """
     j = np.arange(_CELLS)
-    lo = (j - _CELL_SHIFT) * _CELL - _CELL_MARGIN
-    hi = (j + 1 - _CELL_SHIFT) * _CELL + _CELL_MARGIN
-    codes = np.full(_CELLS, _MIXED, dtype=np.uint8)
+    lo = (j - CELL_SHIFT) * CELL - _CELL_MARGIN
+    hi = (j + 1 - CELL_SHIFT) * CELL + _CELL_MARGIN
+    codes = np.full(_CELLS, MIXED, dtype=np.uint8)
     touching = np.zeros(_CELLS, dtype=np.intp)
     for s, e in zip(starts, ends, strict=True):
         touching += (s < hi) & (e > lo)
-    codes[touching == 0] = _KEEP
+    codes[touching == 0] = KEEP
     for i, (s, e) in enumerate(zip(starts, ends, strict=True)):
         alone = (touching == 1) & (s < lo) & (hi < e)
         middle = 0.5 * (s + e)
@@ -234,19 +214,19 @@ def nudge(c: ArrayLike, chaotic_map: str | ChaoticMap | None = None) -> np.ndarr
     """
     c = np.asarray(c, dtype=float)
     avoid = avoid_table(chaotic_map)
-    return _nudge(c, np.minimum(np.maximum(c, _CELL_LOW), _CELL_HIGH), avoid)
+    return _nudge(c, np.minimum(np.maximum(c, CELL_LOW), CELL_HIGH), avoid)
 
 
 def _nudge(c: np.ndarray, clipped: np.ndarray, avoid: _Avoid) -> np.ndarray:
-    """:func:`nudge` of ``c``, given ``c`` clipped into [_CELL_LOW, _CELL_HIGH]."""
-    cell = clipped * (1.0 / _CELL)
-    cell += _CELL_SHIFT
+    """:func:`nudge` of ``c``, given ``c`` clipped into [CELL_LOW, CELL_HIGH]."""
+    cell = clipped * (1.0 / CELL)
+    cell += CELL_SHIFT
     code = avoid.codes[cell.astype(np.intp)]
-    keep = code == _KEEP
+    keep = code == KEEP
     if keep.all():
         return c
     out = np.where(keep, c, avoid.targets[code])
-    mixed = code == _MIXED
+    mixed = code == MIXED
     if mixed.any():
         hit = np.flatnonzero(mixed)
         out.reshape(-1)[hit] = _out_of_windows(c.reshape(-1)[hit], avoid)

@@ -141,83 +141,70 @@ def _sinusoidal(x: np.ndarray) -> np.ndarray:
     return _SINUSOIDAL_A * x * x * np.sin(np.pi * x)
 
 
-def logistic(x: ArrayLike) -> np.ndarray:
-    """Logistic map ``x+ = 4 x (1 - x)``; input and output shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _logistic(x))
+def _guarded(raw: Callable[[np.ndarray], np.ndarray], name: str, doc: str) -> ChaoticMap:
+    """The public map of ``raw``: input clipped into [LOWER, UPPER], output guarded."""
+
+    def step(x: ArrayLike) -> np.ndarray:
+        x = _inside(x)
+        return _keep(x, raw(x))
+
+    step.__name__ = step.__qualname__ = name
+    step.__doc__ = doc
+    return step
 
 
-def tent(x: ArrayLike) -> np.ndarray:
-    """Tent map ``x+ = x/0.7`` for ``x < 0.7``, else ``(10/3)(1 - x)``; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _tent(x))
-
-
-def sine(x: ArrayLike) -> np.ndarray:
-    """Sine map ``x+ = sin(π x)``; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _sine(x))
-
-
-def chebyshev(x: ArrayLike) -> np.ndarray:
+logistic = _guarded(_logistic, "logistic", "Logistic map ``x+ = 4 x (1 - x)``; shape (...,).")
+tent = _guarded(
+    _tent, "tent", "Tent map ``x+ = x/0.7`` for ``x < 0.7``, else ``(10/3)(1 - x)``; (...,)."
+)
+sine = _guarded(_sine, "sine", "Sine map ``x+ = sin(π x)``; shape (...,).")
+chebyshev = _guarded(
+    _chebyshev,
+    "chebyshev",
     """Chebyshev map of order k = 4 on (0, 1); shape (...,).
 
     With ``x' = 2x - 1`` in [-1, 1], ``x+ = (cos(4 arccos x') + 1) / 2``: the classical map
-    ``x'+ = cos(k arccos x')`` carried over to the unit interval.
-    """
-    x = _inside(x)
-    return _keep(x, _chebyshev(x))
-
-
-def circle(x: ArrayLike) -> np.ndarray:
-    """Circle map ``x+ = mod(x + 0.2 - (0.5/2π) sin 2πx, 1)``; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _circle(x))
-
-
-def gauss(x: ArrayLike) -> np.ndarray:
+    ``x'+ = cos(k arccos x')`` carried over to the unit interval.""",
+)
+circle = _guarded(
+    _circle, "circle", "Circle map ``x+ = mod(x + 0.2 - (0.5/2π) sin 2πx, 1)``; shape (...,)."
+)
+gauss = _guarded(
+    _gauss,
+    "gauss",
     """Gauss (mouse) map ``x+ = mod(1/x, 1)``; shape (...,).
 
-    The paper's rule ``0 -> 0`` never applies: inputs are clipped to at least ``LOWER`` first.
-    """
-    x = _inside(x)
-    return _keep(x, _gauss(x))
-
-
-def iterative(x: ArrayLike) -> np.ndarray:
+    The paper's rule ``0 -> 0`` never applies: inputs are clipped to at least ``LOWER`` first.""",
+)
+iterative = _guarded(
+    _iterative,
+    "iterative",
     """Iterative map ``x+ = (sin(0.7π / x) + 1) / 2``; shape (...,).
 
-    The classical map ``sin(aπ/x)`` with a = 0.7, its range [-1, 1] rescaled onto (0, 1).
-    """
-    x = _inside(x)
-    return _keep(x, _iterative(x))
-
-
-def piecewise(x: ArrayLike) -> np.ndarray:
+    The classical map ``sin(aπ/x)`` with a = 0.7, its range [-1, 1] rescaled onto (0, 1).""",
+)
+piecewise = _guarded(
+    _piecewise,
+    "piecewise",
     """Piecewise linear chaotic map with P = 0.4; shape (...,).
 
     ``x/P`` on [0, P), ``(x - P)/(0.5 - P)`` on [P, 0.5), ``(1 - P - x)/(0.5 - P)`` on
-    [0.5, 1 - P), ``(1 - x)/P`` on [1 - P, 1).
-    """
-    x = _inside(x)
-    return _keep(x, _piecewise(x))
-
-
-def singer(x: ArrayLike) -> np.ndarray:
-    """Singer map ``x+ = μ(7.86x - 23.31x² + 28.75x³ - 13.302875x⁴)``, μ = 1.07; shape (...,)."""
-    x = _inside(x)
-    return _keep(x, _singer(x))
-
-
-def sinusoidal(x: ArrayLike) -> np.ndarray:
+    [0.5, 1 - P), ``(1 - x)/P`` on [1 - P, 1).""",
+)
+singer = _guarded(
+    _singer,
+    "singer",
+    "Singer map ``x+ = μ(7.86x - 23.31x² + 28.75x³ - 13.302875x⁴)``, μ = 1.07; shape (...,).",
+)
+sinusoidal = _guarded(
+    _sinusoidal,
+    "sinusoidal",
     """Sinusoidal map ``x+ = 2.3 x² sin(π x)``; shape (...,).
 
     Inputs outside the basin (0.44209, 0.92841) of the chaotic attractor would decay onto the
     superstable fixed point 0; they are first folded into it by ``x -> 0.45 + 0.47 x``. Outputs
-    therefore lie in [0.487, 0.920]: this map explores only that part of the unit interval.
-    """
-    x = _inside(x)
-    return _keep(x, _sinusoidal(x))
+    therefore lie in [0.487, 0.920]: this map explores only that part of the unit interval.""",
+)
 
 
 CHAOTIC_MAPS: Mapping[str, ChaoticMap] = MappingProxyType(

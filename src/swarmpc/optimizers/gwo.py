@@ -12,33 +12,29 @@ falls linearly from 2 to 0 (:func:`linear_a`); as in the authors' reference code
 Leaders are the three best of the previous leaders and the current pack, so the best point is
 never lost (the reference code keeps α the same way, but does not demote an overtaken α to β).
 
-The move functions take any leading axes, so the same code moves one pack (P, D) or the packs of
-A problems solved together (A, P, D) (:meth:`GWO.ask_many`, used by
-:func:`~swarmpc.optimizers.base.minimize_many`).
+The move functions take any leading axes: one pack (P, D), or the packs of A problems solved
+together (A, P, D), as the optimizer does.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.batch import BatchProgress, WarmStarts, draw
-from swarmpc.optimizers.box import Bounds, Box, Boxes, clip_into, readonly
+from swarmpc.optimizers.box import Box, Boxes, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
-    check_warm_start,
+    WarmStarts,
+    draw,
     evolve,
     gather,
-    uniform_population,
 )
 
 __all__ = [
     "GWO",
-    "GWOBatch",
     "GWOParams",
     "GWOState",
     "encircle",
@@ -185,38 +181,7 @@ def select_leaders(
 
 @dataclass(frozen=True, eq=False)
 class GWOState:
-    """State of a GWO solve.
-
-    Attributes
-    ----------
-    bounds, rng
-        Box and random source of the solve.
-    progress
-        Iteration, evaluations, best-so-far and trace.
-    warm_start
-        Clipped warm start, shape (D,), or ``None``.
-    positions, costs
-        Pack, shapes (P, D) and (P,); ``None`` before the initial batch is told.
-    leaders, leader_costs
-        α, β, δ, shapes (3, D) and (3,).
-    pending
-        Batch asked for and not yet told, shape (P, D), or ``None``.
-    """
-
-    bounds: Bounds
-    rng: np.random.Generator
-    progress: Progress
-    warm_start: np.ndarray | None = None
-    positions: np.ndarray | None = None
-    costs: np.ndarray | None = None
-    leaders: np.ndarray | None = None
-    leader_costs: np.ndarray | None = None
-    pending: np.ndarray | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class GWOBatch:
-    """State of A GWO solves in lockstep: the fields of :class:`GWOState` with a leading axis A.
+    """State of A GWO solves in lockstep.
 
     Attributes
     ----------
@@ -226,13 +191,17 @@ class GWOBatch:
         Iteration, evaluations, best-so-far and traces of all problems.
     warm
         Warm starts.
-    positions, costs, leaders, leader_costs, pending
-        Shapes (A, P, D), (A, P), (A, 3, D), (A, 3), (A, P, D).
+    positions, costs
+        Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.
+    leaders, leader_costs
+        α, β, δ of each problem, shapes (A, 3, D) and (A, 3).
+    pending
+        Batches asked for and not yet told, shape (A, P, D), or ``None``.
     """
 
     boxes: Boxes
     rngs: tuple[np.random.Generator, ...]
-    progress: BatchProgress
+    progress: Progress
     warm: WarmStarts
     positions: np.ndarray | None = None
     costs: np.ndarray | None = None
@@ -241,7 +210,7 @@ class GWOBatch:
     pending: np.ndarray | None = None
 
 
-class GWO(PopulationOptimizer[GWOParams]):
+class GWO(PopulationOptimizer[GWOState, GWOParams]):
     """Grey wolf optimizer.
 
     Evaluations per solve: P (initial batch) + iterations · P.
@@ -258,34 +227,25 @@ class GWO(PopulationOptimizer[GWOParams]):
 
     name = "gwo"
     params_type = GWOParams
+    state_type = GWOState
 
-    def init(
-        self,
-        bounds: Bounds,
-        rng: np.random.Generator,
-        warm_start: ArrayLike | None = None,
-    ) -> GWOState:
-        """Start a solve; ``warm_start`` (D,) replaces the last random point of the first batch."""
-        start = check_warm_start(warm_start, bounds)
-        return GWOState(bounds, rng, Progress(best_x=start), warm_start=start)
-
-    def ask(self, state: GWOState) -> tuple[GWOState, np.ndarray]:
-        """Initial batch (P uniform points) or the moved pack; shape (P, D)."""
+    def ask_many(self, state: GWOState) -> tuple[GWOState, np.ndarray]:
+        """Initial batches (P uniform points, the warm start last) or the moved packs;
+        shape (A, P, D). Each problem draws its r1, r2 (3, P, D) in turn."""
         self._begin_ask(state)
-        if state.positions is None:
-            batch = uniform_population(state.rng, state.bounds, self.population_size)
-            if state.warm_start is not None:
-                batch[-1] = state.warm_start
+        if state.positions is None or state.leaders is None:
+            batch = self._uniform(state)
         else:
-            assert state.leaders is not None
-            rngs, boxes = (state.rng,), state.bounds.stacked
-            t = state.progress.iteration
-            batch = self._move(rngs, boxes, t, state.positions[None], state.leaders[None])[0]
+            P, D = self.population_size, state.boxes.dim
+            a = float(linear_a(state.progress.iteration, self.iterations))
+            r = draw(state.rngs, (2, LEADERS, P, D))
+            rows = state.boxes.rows(P)
+            batch = gwo_move(state.positions, state.leaders, a, r[:, 0], r[:, 1], rows)
         batch = readonly(batch)
         return evolve(state, pending=batch), batch
 
-    def tell(self, state: GWOState, candidates: np.ndarray, costs: ArrayLike) -> GWOState:
-        """Costs (P,) of the batch (P, D): the batch becomes the pack."""
+    def tell_many(self, state: GWOState, candidates: np.ndarray, costs: ArrayLike) -> GWOState:
+        """Costs (A, P) of the batches (A, P, D): the batches become the packs."""
         x, f = self._begin_tell(state, candidates, costs)
         f = readonly(f)
         leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, x, f)
@@ -298,56 +258,3 @@ class GWO(PopulationOptimizer[GWOParams]):
             leader_costs=leader_costs,
             pending=None,
         )
-
-    def init_many(
-        self,
-        boxes: Boxes,
-        rngs: Sequence[np.random.Generator],
-        warm_starts: Sequence[np.ndarray | None] | None = None,
-    ) -> GWOBatch:
-        """Start A solves in lockstep; problem a is :meth:`init` (``boxes.bounds[a]``, ...)."""
-        warm = WarmStarts.of(warm_starts, boxes)
-        return GWOBatch(boxes, tuple(rngs), BatchProgress.start(warm), warm)
-
-    def ask_many(self, state: GWOBatch) -> tuple[GWOBatch, np.ndarray]:
-        """:meth:`ask` of every problem; shape (A, P, D)."""
-        self._begin_ask(state)
-        if state.positions is None:
-            unit = draw(state.rngs, (self.population_size, state.boxes.dim))
-            batch = state.boxes.from_unit(unit)
-            state.warm.insert_last(batch)
-        else:
-            assert state.leaders is not None
-            t = state.progress.iteration
-            batch = self._move(state.rngs, state.boxes, t, state.positions, state.leaders)
-        batch = readonly(batch)
-        return evolve(state, pending=batch), batch
-
-    def tell_many(self, state: GWOBatch, candidates: np.ndarray, costs: ArrayLike) -> GWOBatch:
-        """:meth:`tell` of every problem: costs (A, P) of the batches (A, P, D)."""
-        x, f = self._begin_tell_many(state, candidates, costs)
-        f = readonly(f)
-        leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, x, f)
-        return evolve(
-            state,
-            progress=state.progress.record(x, f),
-            positions=x,
-            costs=f,
-            leaders=leaders,
-            leader_costs=leader_costs,
-            pending=None,
-        )
-
-    def _move(
-        self,
-        rngs: Sequence[np.random.Generator],
-        boxes: Boxes,
-        iteration: int,
-        positions: np.ndarray,
-        leaders: np.ndarray,
-    ) -> np.ndarray:
-        """Moved packs (A, P, D) of A problems, each drawing its r1, r2 (3, P, D) in turn."""
-        P, D = self.population_size, boxes.dim
-        a = float(linear_a(iteration, self.iterations))
-        r = draw(rngs, (2, LEADERS, P, D))
-        return gwo_move(positions, leaders, a, r[:, 0], r[:, 1], boxes.rows(P))

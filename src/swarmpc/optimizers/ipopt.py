@@ -7,23 +7,26 @@ framework for nonlinear optimization and optimal control", Mathematical Programm
 11, 2019, doi:10.1007/s12532-018-0139-4) with exact derivatives of the cost of
 :mod:`swarmpc.cost.symbolic`.
 
-A solve is a multi-start ask/tell in two rounds, so it keeps every invariant of the optimizer
-interface (box, warm start, best never worse, NaN never wins):
+A solve is a multi-start ask/tell in two rounds over A problems at once, so it keeps every
+invariant of the optimizer interface (box, warm start, best never worse, NaN never wins):
 
-1. *screening*: P candidates (the warm start and P − 1 uniform draws) are evaluated by the numpy
-   objective; the ``multi_starts`` best become IPOPT's starting points;
-2. *polish*: IPOPT runs from each start on the symbolic cost (box constraints only); the
-   solutions are evaluated by the numpy objective, and the best point of both rounds is the
-   result. ``solver.iterations`` is not used (IPOPT stops at ``max_iter`` or ``tol``).
+1. *screening*: per problem P candidates (the warm start and P − 1 uniform draws) are evaluated by
+   the numpy objective; the ``multi_starts`` best become IPOPT's starting points;
+2. *polish*: IPOPT runs from each start on the problem's symbolic cost (box constraints only);
+   the solutions are evaluated by the numpy objective, and the best point of both rounds is the
+   result. IPOPT stops at ``max_iter`` or ``tol``; ``solver.iterations`` does not apply (the
+   ``iterations`` of this optimizer is its one polish round).
 
-IPOPT needs the cost itself, not just its values, so a solve needs the problem in symbolic form
-(a :class:`SymbolicProblem`, plain arrays and a compiled solver): :meth:`IPOPT.init` takes it as
-``problem=``. The MPC layer builds it from a local problem and drives the solve
-(:class:`swarmpc.control.solver.IpoptSolver`, behind the same ``ProblemSolver`` seam as the
-population optimizers); there, after step 0 a problem with a warm start skips the screening and
-gets one IPOPT run from the warm start, the shifted previous plan (``later_starts = "warm"``, the
-default; ``"screened"`` screens at every step). Calling
-:func:`~swarmpc.optimizers.base.minimize` on a plain numpy objective raises
+IPOPT needs the cost itself, not just its values, so a solve needs each problem in symbolic form
+(a :class:`SymbolicProblem`: a compiled solver and its parameter vector): :meth:`IPOPT.init_many`
+takes them as ``problems=``. The MPC layer builds them from its local problems and drives the
+solve with :func:`~swarmpc.optimizers.base.run` (:class:`swarmpc.control.solver.IpoptSolver`,
+behind the same ``ProblemSolver`` seam as the population optimizers); there, after step 0 a
+problem with a warm start skips the screening and gets one IPOPT run from the warm start, the
+shifted previous plan (``later_starts = "warm"``, the default; ``"screened"`` screens at every
+step). Problems whose batches differ in size (one screened beside one warm) are padded with
+their last row; the padding's costs are dropped. Without ``problems``
+(e.g. :func:`~swarmpc.optimizers.base.minimize` on a plain numpy objective) ``init_many`` raises
 :class:`~swarmpc.errors.StateError`.
 
 CasADi is imported on first use; without it, building an :class:`IPOPT` raises
@@ -32,25 +35,25 @@ CasADi is imported on first use; without it, building an :class:`IPOPT` raises
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import ScenarioError, StateError
-from swarmpc.optimizers.base import (
-    Bounds,
-    PopulationOptimizer,
+from swarmpc.optimizers.base import Optimizer, OptimizeResult
+from swarmpc.optimizers.box import Bounds, Boxes, readonly
+from swarmpc.optimizers.population import (
     Progress,
+    WarmStarts,
     check_choice,
     check_count,
     check_real,
-    check_warm_start,
-    readonly,
+    evolve,
+    sanitize,
 )
 
 __all__ = [
@@ -141,43 +144,56 @@ class SymbolicProblem:
 
 @dataclass(frozen=True, eq=False)
 class IpoptState:
-    """State of an IPOPT solve.
+    """State of A IPOPT solves in lockstep.
 
     Attributes
     ----------
-    bounds, rng
-        Box and random source (the screening draws).
+    boxes, rngs
+        The A boxes and random sources (the screening draws).
     progress
-        Iteration (-1, 0 after screening, 1 after polish), evaluations told, best and trace.
-    problem
-        The symbolic problem.
-    warm_start
-        Clipped warm start (D,) or ``None``.
+        Iteration (-1, 0 after screening, 1 after polish), best points and traces.
+    warm
+        Warm starts.
+    problems
+        The A symbolic problems.
+    screen
+        Which problems are screened, shape (A,); the others (a warm start and
+        ``screen=False``) get the warm start alone as first batch and one IPOPT run from it.
+    rows
+        Real rows of each problem in the pending batch, shape (A,).
+    told
+        Rows told so far per problem, shape (A,).
     starts
-        IPOPT starting points, shape (K, D), chosen at screening.
+        IPOPT starting points of each problem, shape (K_a, D), chosen at screening.
     pending
-        Batch asked for and not yet told: (P, D) screening, then (K, D) IPOPT solutions.
+        Batches asked for and not yet told, (A, B, D): screening, then IPOPT solutions.
     ipopt_evaluations
-        Cost evaluations made inside IPOPT (``n_call_nlp_f`` summed over the runs).
+        Cost evaluations made inside IPOPT (``n_call_nlp_f`` summed over the runs), per problem.
     statuses
-        IPOPT return status of each run.
-    single
-        No screening: the first batch is the warm start alone, IPOPT runs once from it.
+        IPOPT return status of each run, per problem.
     """
 
-    bounds: Bounds
-    rng: np.random.Generator
+    boxes: Boxes
+    rngs: tuple[np.random.Generator, ...]
     progress: Progress
-    problem: SymbolicProblem
-    warm_start: np.ndarray | None = None
-    starts: np.ndarray | None = None
+    warm: WarmStarts
+    problems: tuple[SymbolicProblem, ...]
+    screen: np.ndarray
+    rows: np.ndarray
+    told: np.ndarray
+    starts: tuple[np.ndarray, ...] | None = None
     pending: np.ndarray | None = None
-    ipopt_evaluations: int = 0
-    statuses: tuple[str, ...] = ()
-    single: bool = False
+    ipopt_evaluations: np.ndarray | None = None
+    statuses: tuple[tuple[str, ...], ...] = ()
 
 
-class IPOPT(PopulationOptimizer[IpoptParams]):
+def _padded(batches: Sequence[np.ndarray]) -> np.ndarray:
+    """Batches (B_a, D) stacked into (A, max B_a, D), each padded with its last row."""
+    size = max(b.shape[0] for b in batches)
+    return np.stack([np.concatenate((b, np.repeat(b[-1:], size - b.shape[0], 0))) for b in batches])
+
+
+class IPOPT(Optimizer[IpoptState]):
     """Multi-start IPOPT with exact derivatives of the symbolic local cost.
 
     Evaluations per solve: P + K numpy rows plus IPOPT's own cost evaluations, K =
@@ -188,8 +204,9 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
     population_size
         P >= 4 screening candidates (field ``solver.population``).
     iterations
-        Validated like the other algorithms (``solver.iterations``) and otherwise unused: a solve
-        is one screening and one polish round, IPOPT's own limit is ``max_iter``.
+        Validated like the other algorithms (``solver.iterations``); a solve is always one
+        screening and one polish round (``self.iterations == 1``), IPOPT's own limit is
+        ``max_iter``.
     params
         :class:`IpoptParams`.
 
@@ -201,8 +218,8 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
 
     name = "ipopt"
     params_type = IpoptParams
-    requires_problem: ClassVar[bool] = True
-    """Marks optimizers that cannot run on a numpy objective alone (see control/solver.py)."""
+    requires_problem = True
+    iterations = 1
 
     def __init__(
         self,
@@ -212,16 +229,23 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
     ) -> None:
         if not casadi_available():
             raise ScenarioError("solver.algorithm", "ipopt", MISSING_CASADI)
-        super().__init__(population_size, iterations, params)
-        self.iterations = 1
+        self.population_size = check_count(population_size, "solver.population", 4)
+        check_count(iterations, "solver.iterations", 1)
+        if params is not None and not isinstance(params, IpoptParams):
+            raise TypeError(f"params must be IpoptParams, got {type(params).__name__}")
+        self.params = params if params is not None else IpoptParams()
         self.multi_starts = min(self.params.multi_starts, self.population_size)
         # Memo of compiled solvers by problem structure; it never changes a result.
         self._compiled: dict[tuple[Any, ...], _CompiledNLP] = {}
 
+    def __repr__(self) -> str:
+        return f"IPOPT(population_size={self.population_size}, params={self.params!r})"
+
     # -- symbolic problems --------------------------------------------------------------------
     def nlp_for(self, key: tuple[Any, ...], build: Callable[[], Any]) -> _CompiledNLP:
         """The compiled solver of the problem structure ``key``; ``build()`` gives its symbolic
-        cost (:func:`swarmpc.cost.symbolic.symbolic_cost`) the first time ``key`` is seen."""
+        cost the first time ``key`` is seen: an object with CasADi ``x``, ``p``, ``expression``
+        and ``function`` (``J(x, p)``), e.g. :func:`swarmpc.cost.symbolic.symbolic_cost`."""
         nlp = self._compiled.get(key)
         if nlp is None:
             nlp = self._compiled[key] = self._compile(build())
@@ -241,71 +265,92 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         return _CompiledNLP(ca.nlpsol("ipopt", "ipopt", nlp, options), symbolic_cost)
 
     # -- ask / tell -----------------------------------------------------------------------------
-    def init(
+    def init_many(
         self,
-        bounds: Bounds,
-        rng: np.random.Generator,
-        warm_start: ArrayLike | None = None,
-        problem: SymbolicProblem | None = None,
-        screen: bool = True,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+        problems: Sequence[SymbolicProblem] | None = None,
+        screen: Sequence[bool] | None = None,
     ) -> IpoptState:
-        """Start a solve of ``problem`` (from :meth:`symbolic`); ``warm_start`` (D,) is screened.
+        """Start A solves of ``problems`` (one :class:`SymbolicProblem` each).
 
-        With ``screen=False`` and a warm start, the first batch is the warm start alone (1, D)
-        and IPOPT runs once, from it.
+        ``screen[a] = False`` with a warm start: the first batch of problem a is the warm start
+        alone and IPOPT runs once, from it (default: every problem is screened).
 
         Raises
         ------
         StateError
-            If ``problem`` is missing: IPOPT cannot work from cost values alone.
+            If ``problems`` is missing or of the wrong length: IPOPT cannot work from cost
+            values alone.
         """
-        if problem is None:
+        if problems is None or len(problems) != boxes.count or len(rngs) != boxes.count:
             raise StateError(
-                "ipopt needs the problem in symbolic form: solve through "
-                "swarmpc.control.solver.IpoptSolver (or IPOPT.init(..., problem=...)), not "
-                "minimize with a numpy objective"
+                "ipopt needs one problem in symbolic form per problem solved: solve through "
+                "swarmpc.control.solver.IpoptSolver (or IPOPT.init_many(..., problems=...)), "
+                "not minimize with a numpy objective"
             )
-        start = check_warm_start(warm_start, bounds)
-        state = IpoptState(bounds, rng, Progress(best_x=start), problem, warm_start=start)
-        if not screen and start is not None:
-            state = dataclasses.replace(state, single=True)
-        return state
+        warm = WarmStarts.of(warm_starts, boxes)
+        wanted = np.ones(boxes.count, bool) if screen is None else np.array(screen, bool)
+        count = np.zeros(boxes.count, dtype=int)
+        return IpoptState(
+            boxes,
+            tuple(rngs),
+            Progress.start(warm),
+            warm,
+            tuple(problems),
+            readonly(wanted | ~warm.given),
+            count,
+            count,
+        )
 
-    def ask(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
-        """Screening candidates (P, D) first, then the IPOPT solutions (K, D)."""
-        self._begin_ask(state)
-        if state.starts is None and state.single:
-            assert state.warm_start is not None
-            batch = readonly(np.array(state.warm_start[None, :]))
-            return dataclasses.replace(state, pending=batch), batch
+    def ask_many(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
+        """Screening candidates (P, D) (or the warm start alone) per problem first, then the
+        IPOPT solutions (K_a, D); padded to (A, B, D)."""
+        if state.pending is not None:
+            raise RuntimeError("ask: the previous batch has not been told yet")
+        if self.done(state):
+            raise RuntimeError("ask: the solve is done")
         if state.starts is None:
-            draws = state.rng.random((self.population_size, state.bounds.dim))
-            batch = state.bounds.from_unit(draws)
-            if state.warm_start is not None:
-                batch[0] = state.warm_start
-            batch = readonly(batch)
-            return dataclasses.replace(state, pending=batch), batch
-        solutions, evaluations, statuses = self._polish(state)
-        batch = readonly(solutions)
-        new = dataclasses.replace(
+            batches = []
+            for a, (rng, box) in enumerate(zip(state.rngs, state.boxes.bounds, strict=True)):
+                if not state.screen[a]:
+                    batches.append(state.warm.points[a : a + 1])
+                    continue
+                batch = box.from_unit(rng.random((self.population_size, box.dim)))
+                if state.warm.given[a]:
+                    batch[0] = state.warm.points[a]
+                batches.append(batch)
+            batch = readonly(_padded(batches))
+            rows = np.array([b.shape[0] for b in batches])
+            return evolve(state, pending=batch, rows=rows), batch
+        runs = [
+            self._polish(problem, starts, box)
+            for problem, starts, box in zip(
+                state.problems, state.starts, state.boxes.bounds, strict=True
+            )
+        ]
+        batch = readonly(_padded([r[0] for r in runs]))
+        new = evolve(
             state,
             pending=batch,
-            ipopt_evaluations=state.ipopt_evaluations + evaluations,
-            statuses=statuses,
+            rows=np.array([r[0].shape[0] for r in runs]),
+            ipopt_evaluations=np.array([r[1] for r in runs]),
+            statuses=tuple(r[2] for r in runs),
         )
         return new, batch
 
-    def _polish(self, state: IpoptState) -> tuple[np.ndarray, int, tuple[str, ...]]:
+    def _polish(
+        self, problem: SymbolicProblem, starts: np.ndarray, bounds: Bounds
+    ) -> tuple[np.ndarray, int, tuple[str, ...]]:
         """Run IPOPT from every start; a failed run returns its start."""
-        assert state.starts is not None
-        solver = state.problem.nlp.solver
-        lower, upper = state.bounds.lower, state.bounds.upper
-        out = np.array(state.starts, dtype=float)
+        solver = problem.nlp.solver
+        out = np.array(starts, dtype=float)
         evaluations = 0
         statuses = []
-        for k, x0 in enumerate(state.starts):
+        for k, x0 in enumerate(starts):
             try:
-                sol = solver(x0=x0, p=state.problem.parameters, lbx=lower, ubx=upper)
+                sol = solver(x0=x0, p=problem.parameters, lbx=bounds.lower, ubx=bounds.upper)
                 x = np.asarray(sol["x"], dtype=float).reshape(-1)
                 stats = solver.stats()
                 status = str(stats.get("return_status", "unknown"))
@@ -313,28 +358,49 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
             except RuntimeError as error:  # IPOPT gave up (e.g. a non-finite derivative)
                 x, status = x0, f"error: {str(error).splitlines()[0]}"
             if np.all(np.isfinite(x)):
-                out[k] = state.bounds.clip(x)
+                out[k] = bounds.clip(x)
             statuses.append(status)
         return out, evaluations, tuple(statuses)
 
-    def tell(self, state: IpoptState, candidates: np.ndarray, costs: ArrayLike) -> IpoptState:
-        """Costs of the batch; after screening, the ``multi_starts`` best become the starts."""
-        x, f = self._begin_tell(state, candidates, costs)
-        progress = state.progress.record(x, f)
-        if state.starts is None:
-            count = 1 if state.single else self.multi_starts
-            starts = readonly(np.array(x[np.argsort(f, kind="stable")[:count]]))
-            return dataclasses.replace(state, progress=progress, starts=starts, pending=None)
-        return dataclasses.replace(state, progress=progress, pending=None)
+    def tell_many(self, state: IpoptState, candidates: np.ndarray, costs: ArrayLike) -> IpoptState:
+        """Costs (A, B) of the batches; after screening, the ``multi_starts`` best of each
+        problem become its starts. Costs of padding rows are dropped."""
+        pending = state.pending
+        if pending is None:
+            raise RuntimeError("tell: nothing was asked for")
+        if candidates is not pending:
+            candidates = np.asarray(candidates, dtype=float)
+            if candidates.shape != pending.shape:
+                raise StateError(
+                    f"candidates must have shape {pending.shape}, got {candidates.shape}"
+                )
+            candidates = readonly(state.boxes.clip(candidates))
+        f = sanitize(costs, pending.shape[:2])
+        f[np.arange(f.shape[1])[None, :] >= state.rows[:, None]] = np.inf
+        progress = state.progress.record(candidates, f)
+        told = state.told + state.rows
+        if state.starts is not None:
+            return evolve(state, progress=progress, told=told, pending=None)
+        starts = tuple(
+            readonly(np.array(x[np.argsort(c[:n], kind="stable")[: self.multi_starts]]))
+            for x, c, n in zip(candidates, f, state.rows, strict=True)
+        )
+        return evolve(state, progress=progress, told=told, starts=starts, pending=None)
 
-    def evaluations(self, state: IpoptState) -> int:
-        """Numpy rows told plus IPOPT's own cost evaluations."""
-        return int(state.progress.evaluations) + int(state.ipopt_evaluations)
+    def done(self, state: IpoptState) -> bool:
+        """Whether the screening and the polish have been told."""
+        return bool(state.progress.iteration >= self.iterations)
 
-    def stop_reason(self, state: IpoptState) -> str:
-        """``"ipopt: <status>"`` of the most frequent IPOPT status, or ``"screening"``."""
-        if not state.statuses:
-            return "screening"
-        values, counts = np.unique(np.array(state.statuses), return_counts=True)
-        return f"ipopt: {values[int(np.argmax(counts))]}"
+    def results(self, state: IpoptState) -> list[OptimizeResult]:
+        """One result per problem; evaluations count the numpy rows told plus IPOPT's own
+        cost evaluations, the stop reason is ``"ipopt: <status>"`` of the most frequent IPOPT
+        status of the problem's runs (``"screening"`` before the polish)."""
+        inside = state.ipopt_evaluations
+        evaluations = state.told + (0 if inside is None else inside)
+        reasons = [_stop_reason(s) for s in state.statuses] or ["screening"] * state.boxes.count
+        return state.progress.results(state.boxes, [int(e) for e in evaluations], reasons)
 
+
+def _stop_reason(statuses: tuple[str, ...]) -> str:
+    values, counts = np.unique(np.array(statuses), return_counts=True)
+    return f"ipopt: {values[int(np.argmax(counts))]}"

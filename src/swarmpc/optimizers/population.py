@@ -1,12 +1,10 @@
-"""Machinery shared by the population optimizers: validation, cost sanitizing, bookkeeping.
+"""Machinery shared by the population optimizers: validation, draws, bookkeeping, the base class.
 
-:class:`PopulationOptimizer` holds the budget and implements the read-outs (``done``, ``best``,
-``evaluations``, ``trace``) of the :class:`~swarmpc.optimizers.base.Optimizer` protocol over a
-:class:`Progress` record; an algorithm adds ``init``, ``ask`` and ``tell``. For solving many
-problems in lockstep it also implements ``done_many`` and ``results_many`` of
-:class:`~swarmpc.optimizers.base.BatchOptimizer` over a
-:class:`~swarmpc.optimizers.batch.BatchProgress`; an algorithm adds ``init_many``, ``ask_many``
-and ``tell_many``.
+:class:`PopulationOptimizer` holds the budget, starts a solve (:meth:`~PopulationOptimizer.
+init_many`), checks every ask and tell against the state, and gives the results from a
+:class:`Progress` record; an algorithm adds ``ask_many`` and ``tell_many`` over arrays with a
+leading problem axis A. Every problem keeps its own random generator and draws, in the same
+order, what it would draw alone (:func:`draw`).
 """
 
 from __future__ import annotations
@@ -20,8 +18,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import ScenarioError, StateError
-from swarmpc.optimizers.box import Bounds, readonly
-from swarmpc.optimizers.result import OptimizeResult
+from swarmpc.optimizers.base import Optimizer, OptimizeResult
+from swarmpc.optimizers.box import Bounds, Boxes, readonly
 
 StateT = TypeVar("StateT")
 ParamsT = TypeVar("ParamsT")
@@ -29,16 +27,18 @@ ParamsT = TypeVar("ParamsT")
 __all__ = [
     "PopulationOptimizer",
     "Progress",
+    "WarmStarts",
+    "Workspace",
     "check_choice",
     "check_count",
     "check_real",
     "check_warm_start",
+    "draw",
     "evolve",
     "gather",
     "personal_bests",
-    "sanitize_batch",
-    "sanitize_costs",
-    "uniform_population",
+    "sanitize",
+    "scratch",
 ]
 
 
@@ -55,25 +55,11 @@ def evolve(state: StateT, **changes: Any) -> StateT:
     return new
 
 
-def sanitize_costs(costs: ArrayLike, batch: int) -> np.ndarray:
-    """Costs as a new float array of shape (batch,), with NaN and ±inf replaced by +inf.
+def sanitize(costs: ArrayLike, shape: tuple[int, ...]) -> np.ndarray:
+    """Costs as a new float array of ``shape``, with NaN and ±inf replaced by +inf.
 
     ``-inf`` is treated like NaN: a cost of minus infinity is a broken objective, not a
     perfect candidate. The result is a copy, so the caller's array is never kept or changed.
-    """
-    f = np.array(costs, dtype=float)
-    if f.shape != (batch,):
-        raise StateError(f"costs must have shape ({batch},), got {f.shape}")
-    finite = np.isfinite(f)
-    if not finite.all():
-        f[~finite] = np.inf
-    return f
-
-
-def sanitize_batch(costs: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
-    """Costs as a new float array of shape (A, B), NaN and ±inf replaced by +inf.
-
-    The batched :func:`~swarmpc.optimizers.population.sanitize_costs`.
     """
     f = np.array(costs, dtype=float)
     if f.shape != shape:
@@ -129,50 +115,6 @@ def check_warm_start(warm_start: ArrayLike | None, bounds: Bounds) -> np.ndarray
     return readonly(bounds.clip(w))
 
 
-def uniform_population(rng: np.random.Generator, bounds: Bounds, size: int) -> np.ndarray:
-    """``size`` points drawn uniformly in the box, shape (size, D)."""
-    return bounds.from_unit(rng.random((size, bounds.dim)))
-
-
-@dataclass(frozen=True, eq=False)
-class Progress:
-    """Bookkeeping shared by all population optimizers.
-
-    Attributes
-    ----------
-    iteration
-        Iterations told so far; -1 until the initial batch has been told.
-    evaluations
-        Rows told so far.
-    best_x
-        Best point so far, shape (D,) (the warm start before anything was told, or ``None``).
-    best_cost
-        Its cost (``inf`` while nothing finite was seen).
-    trace
-        Best cost after the initial batch and after each iteration.
-    """
-
-    iteration: int = -1
-    evaluations: int = 0
-    best_x: np.ndarray | None = None
-    best_cost: float = np.inf
-    trace: tuple[float, ...] = ()
-
-    def record(self, candidates: np.ndarray, costs: np.ndarray) -> Progress:
-        """Progress after telling sanitized ``costs`` (B,) of ``candidates`` (B, D)."""
-        best_x, best_cost = self.best_x, self.best_cost
-        i = int(np.argmin(costs))
-        if costs[i] < best_cost or best_x is None:
-            best_x, best_cost = readonly(np.array(candidates[i])), float(costs[i])
-        return Progress(
-            iteration=self.iteration + 1,
-            evaluations=self.evaluations + int(costs.shape[0]),
-            best_x=best_x,
-            best_cost=best_cost,
-            trace=(*self.trace, best_cost),
-        )
-
-
 def check_count(value: Any, field_name: str, minimum: int, maximum: int | None = None) -> int:
     """An integer ``>= minimum`` (and ``<= maximum`` if given; bools refused), else
     :class:`ScenarioError` naming the field."""
@@ -217,11 +159,182 @@ def check_choice(value: Any, field_name: str, choices: Sequence[str]) -> str:
     return value
 
 
-class PopulationOptimizer(Generic[ParamsT]):
-    """Shared parts of the population optimizers: budget and params validation, the read-outs.
+class Workspace:
+    """Scratch arrays reused from round to round of one solve.
 
-    Subclasses hold their state in a frozen dataclass with fields ``bounds``, ``rng``,
-    ``progress`` (:class:`Progress`) and ``pending`` (the batch asked for and not yet told).
+    They hold temporaries only (draws, intermediate moves, chaotic iterates), never anything a
+    state or a result keeps, so reusing them changes no value. Fresh arrays of hundreds of
+    kilobytes (A = 30 and up) cost page faults on every round; reused ones stay in the cache.
+    A state and the states derived from it share one workspace, so they must not be asked from
+    several threads at once.
+    """
+
+    def __init__(self) -> None:
+        self._arrays: dict[str, np.ndarray] = {}
+
+    def array(self, name: str, shape: tuple[int, ...], dtype: type = float) -> np.ndarray:
+        """The scratch array ``name`` with this shape and dtype (contents undefined)."""
+        a = self._arrays.get(name)
+        if a is None or a.shape != shape or a.dtype != dtype:
+            a = self._arrays[name] = np.empty(shape, dtype)
+        return a
+
+
+def scratch(
+    work: Workspace | None, name: str, shape: tuple[int, ...], dtype: type = float
+) -> np.ndarray:
+    """``work.array(name, shape, dtype)``, or a new array without a workspace."""
+    return np.empty(shape, dtype) if work is None else work.array(name, shape, dtype)
+
+
+def draw(
+    rngs: Sequence[np.random.Generator], shape: tuple[int, ...], out: np.ndarray | None = None
+) -> np.ndarray:
+    """U(0, 1) draws, shape (A, *shape): row a is ``rngs[a].random(shape)``, the same numbers.
+
+    Written to ``out`` (C-contiguous, that shape) if given.
+    """
+    if out is None:
+        out = np.empty((len(rngs), *shape))
+    for rng, row in zip(rngs, out, strict=True):
+        rng.random(out=row)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class WarmStarts:
+    """Validated warm starts of A problems.
+
+    Attributes
+    ----------
+    points
+        Clipped warm starts, shape (A, D); rows without one hold the centre of their box.
+    given
+        Which problems have one, shape (A,), bool.
+    """
+
+    points: np.ndarray
+    given: np.ndarray
+
+    @classmethod
+    def of(
+        cls, warm_starts: Sequence[np.ndarray | None] | np.ndarray | None, boxes: Boxes
+    ) -> WarmStarts:
+        """Validate ``None`` or one entry (D,) or ``None`` per problem."""
+        rows: list[np.ndarray | None] = (
+            [None] * boxes.count if warm_starts is None else list(warm_starts)
+        )
+        if len(rows) != boxes.count:
+            raise StateError(f"warm_starts: expected {boxes.count} rows, got {len(rows)}")
+        checked = [check_warm_start(w, b) for w, b in zip(rows, boxes.bounds, strict=True)]
+        points = np.stack(
+            [b.center if w is None else w for w, b in zip(checked, boxes.bounds, strict=True)]
+        )
+        given = np.array([w is not None for w in checked])
+        return cls(readonly(points), readonly(given))
+
+    def insert(self, batch: np.ndarray, row: int = -1) -> None:
+        """Put each given warm start in row ``row`` of its problem's batch (A, B, D)."""
+        if self.given.all():
+            batch[:, row] = self.points
+        elif self.given.any():
+            batch[self.given, row] = self.points[self.given]
+
+
+@dataclass(frozen=True, eq=False)
+class Progress:
+    """Iteration, evaluations, best-so-far and trace of A problems solved in lockstep.
+
+    Attributes
+    ----------
+    best_x
+        Best point so far of each problem, shape (A, D); where ``found`` is false, nothing was
+        told nor given as warm start and the row is the centre of the box.
+    best_cost
+        Their costs, shape (A,) (``inf`` while nothing finite was seen).
+    found
+        Whether ``best_x`` holds a told point or a warm start, shape (A,).
+    iteration
+        Iterations told so far; -1 until the initial batch has been told.
+    evaluations
+        Rows told so far, per problem.
+    trace
+        Best costs (A,) after the initial batch and after each iteration.
+    """
+
+    best_x: np.ndarray
+    best_cost: np.ndarray
+    found: np.ndarray
+    iteration: int = -1
+    evaluations: int = 0
+    trace: tuple[np.ndarray, ...] = ()
+
+    @classmethod
+    def start(cls, warm: WarmStarts) -> Progress:
+        """Nothing told yet; the warm starts (if any) are the best points."""
+        count = warm.given.shape[0]
+        return cls(warm.points, readonly(np.full(count, np.inf)), warm.given)
+
+    def record(self, candidates: np.ndarray, costs: np.ndarray) -> Progress:
+        """Progress after telling sanitized ``costs`` (A, B) of ``candidates`` (A, B, D)."""
+        rows = np.arange(costs.shape[0])
+        i = np.argmin(costs, axis=1)
+        f = costs[rows, i]
+        better = (f < self.best_cost) | ~self.found
+        if better.all():
+            best_x, best_cost = candidates[rows, i], f
+        elif better.any():
+            best_x = np.where(better[:, None], candidates[rows, i], self.best_x)
+            best_cost = np.where(better, f, self.best_cost)
+        else:
+            best_x, best_cost = self.best_x, self.best_cost
+        return self.advanced(best_x, best_cost, int(costs.shape[1]))
+
+    def advanced(self, best_x: np.ndarray, best_cost: np.ndarray, rows: int) -> Progress:
+        """Progress after a round of ``rows`` per problem whose bests ``best_x`` (A, D) and
+        ``best_cost`` (A,) are known (found by :meth:`record` or by a compiled tell)."""
+        best_cost = readonly(best_cost)
+        return Progress(
+            best_x=readonly(best_x),
+            best_cost=best_cost,
+            found=self.found if self.iteration >= 0 else readonly(np.ones_like(self.found)),
+            iteration=self.iteration + 1,
+            evaluations=self.evaluations + rows,
+            trace=(*self.trace, best_cost),
+        )
+
+    def results(
+        self,
+        boxes: Boxes,
+        evaluations: Sequence[int] | None = None,
+        stop_reasons: Sequence[str] | None = None,
+    ) -> list[OptimizeResult]:
+        """One result per problem; ``evaluations`` and ``stop_reasons`` (one per problem)
+        replace the rows told and ``"iterations"``."""
+        count = self.best_cost.shape[0]
+        traces = np.stack(self.trace, axis=1) if self.trace else np.zeros((count, 0))
+        results = []
+        for a, box in enumerate(boxes.bounds):
+            results.append(
+                OptimizeResult(
+                    x=self.best_x[a] if self.found[a] else box.center,
+                    cost=float(self.best_cost[a]),
+                    evaluations=self.evaluations if evaluations is None else evaluations[a],
+                    trace=readonly(traces[a].copy()),
+                    iterations=max(traces.shape[1] - 1, 0),
+                    stop_reason="iterations" if stop_reasons is None else stop_reasons[a],
+                )
+            )
+        return results
+
+
+class PopulationOptimizer(Optimizer[StateT], Generic[StateT, ParamsT]):
+    """Shared parts of the population optimizers: budget and params validation, the start of a
+    solve, the checks of ask and tell, and the results.
+
+    Subclasses hold their state in a frozen dataclass (``state_type``) whose first fields are
+    ``boxes``, ``rngs``, ``progress`` (:class:`Progress`) and ``warm`` (:class:`WarmStarts`),
+    with a field ``pending`` (the batch asked for and not yet told).
 
     Parameters
     ----------
@@ -233,8 +346,8 @@ class PopulationOptimizer(Generic[ParamsT]):
         An instance of the class's ``params_type`` (its defaults if None).
     """
 
-    name: str = ""
     params_type: ClassVar[type[Any]]  # the algorithm's Params dataclass, set by each subclass
+    state_type: ClassVar[type[Any]]  # the algorithm's State dataclass, set by each subclass
 
     def __init__(
         self, population_size: int = 30, iterations: int = 30, params: ParamsT | None = None
@@ -247,12 +360,23 @@ class PopulationOptimizer(Generic[ParamsT]):
         self.params: ParamsT = params if params is not None else cls()
 
     def __repr__(self) -> str:
-        params = getattr(self, "params", None)
-        extra = "" if params is None else f", params={params!r}"
         return (
             f"{type(self).__name__}(population_size={self.population_size}, "
-            f"iterations={self.iterations}{extra})"
+            f"iterations={self.iterations}, params={self.params!r})"
         )
+
+    def init_many(
+        self,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+    ) -> StateT:
+        """Start A solves; ``warm_starts`` holds one entry (D,) or ``None`` per problem."""
+        if len(rngs) != boxes.count:
+            raise StateError(f"expected {boxes.count} generators, got {len(rngs)}")
+        warm = WarmStarts.of(warm_starts, boxes)
+        state: StateT = self.state_type(boxes, tuple(rngs), Progress.start(warm), warm)
+        return state
 
     def _begin_ask(self, state: Any) -> None:
         if state.pending is not None:
@@ -260,29 +384,20 @@ class PopulationOptimizer(Generic[ParamsT]):
         if state.progress.iteration >= self.iterations:
             raise RuntimeError("ask: the solve is done")
 
+    def _uniform(self, state: Any) -> np.ndarray:
+        """P uniform points per problem, the warm start (if any) in the last row; (A, P, D)."""
+        batch = state.boxes.from_unit(draw(state.rngs, (self.population_size, state.boxes.dim)))
+        state.warm.insert(batch)
+        return batch
+
     @staticmethod
     def _begin_tell(
-        state: Any, candidates: np.ndarray, costs: ArrayLike
+        state: Any, candidates: np.ndarray, costs: ArrayLike, clean: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Check a tell against the pending batch; (B, D) candidates and (B,) sanitized costs."""
-        pending = state.pending
-        if pending is None:
-            raise RuntimeError("tell: nothing was asked for")
-        if candidates is not pending:
-            candidates = np.asarray(candidates, dtype=float)
-            if candidates.shape != pending.shape:
-                raise StateError(
-                    f"candidates must have shape {pending.shape}, got {candidates.shape}"
-                )
-            candidates = readonly(state.bounds.clip(candidates))
-        return candidates, sanitize_costs(costs, pending.shape[0])
+        """Check a tell against the pending batch: (A, B, D) candidates (clipped into the boxes
+        unless they are the batch asked for) and (A, B) costs, sanitized into a new array.
 
-    def _begin_tell_many(
-        self, state: Any, candidates: np.ndarray, costs: ArrayLike, sanitize: bool = True
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The batched :meth:`_begin_tell`: (A, B, D) candidates and (A, B) sanitized costs.
-
-        With ``sanitize=False`` the costs are only checked for their shape, as a float array
+        With ``clean=False`` the costs are only checked for their shape, as a float array
         that may be the caller's own (for a consumer that treats NaN and ±inf itself).
         """
         pending = state.pending
@@ -295,36 +410,18 @@ class PopulationOptimizer(Generic[ParamsT]):
                     f"candidates must have shape {pending.shape}, got {candidates.shape}"
                 )
             candidates = readonly(state.boxes.clip(candidates))
-        if sanitize:
-            return candidates, sanitize_batch(costs, pending.shape[:2])
+        if clean:
+            return candidates, sanitize(costs, pending.shape[:2])
         f = np.asarray(costs, dtype=float)
         if f.shape != pending.shape[:2]:
             raise StateError(f"costs must have shape {pending.shape[:2]}, got {f.shape}")
         return candidates, f
 
-    def done_many(self, state: Any) -> bool:
-        """Whether the problems solved together are finished (they finish together)."""
-        return bool(state.progress.iteration >= self.iterations)
-
-    def results_many(self, state: Any) -> list[OptimizeResult]:
-        """One :class:`~swarmpc.optimizers.result.OptimizeResult` per problem, in order."""
-        results: list[OptimizeResult] = state.progress.results(state.boxes)
-        return results
-
     def done(self, state: Any) -> bool:
         """Whether the initial batch and all iterations have been told."""
         return bool(state.progress.iteration >= self.iterations)
 
-    def best(self, state: Any) -> tuple[np.ndarray, float]:
-        """Best point so far, shape (D,), and its cost."""
-        progress: Progress = state.progress
-        x = progress.best_x if progress.best_x is not None else state.bounds.center
-        return x, progress.best_cost
-
-    def evaluations(self, state: Any) -> int:
-        """Objective evaluations told so far."""
-        return int(state.progress.evaluations)
-
-    def trace(self, state: Any) -> np.ndarray:
-        """Best cost after the initial batch and after each iteration so far, shape (k + 1,)."""
-        return np.array(state.progress.trace, dtype=float)
+    def results(self, state: Any) -> list[OptimizeResult]:
+        """One :class:`~swarmpc.optimizers.base.OptimizeResult` per problem, in order."""
+        results: list[OptimizeResult] = state.progress.results(state.boxes)
+        return results

@@ -13,32 +13,29 @@ found so far. Velocities start at zero (Engelbrecht, "Particle swarm optimizatio
 initialization", IEEE CEC 2012, doi:10.1109/CEC.2012.6256112) and are kept when a position is
 clipped.
 
-:func:`pso_move` takes any leading axes, so the same code moves one swarm (P, D) or the swarms of
-A problems solved together (A, P, D) (:meth:`PSO.ask_many`, used by
-:func:`~swarmpc.optimizers.base.minimize_many`).
+:func:`pso_move` takes any leading axes: one swarm (P, D), or the swarms of A problems solved
+together (A, P, D), as the optimizer does.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.batch import BatchProgress, WarmStarts, draw
-from swarmpc.optimizers.box import Bounds, Box, Boxes, clip_into, readonly
+from swarmpc.optimizers.box import Box, Boxes, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     Progress,
+    WarmStarts,
     check_real,
-    check_warm_start,
+    draw,
     evolve,
     personal_bests,
-    uniform_population,
 )
 
-__all__ = ["PSO", "PSOBatch", "PSOParams", "PSOState", "pso_move"]
+__all__ = ["PSO", "PSOParams", "PSOState", "pso_move"]
 
 
 @dataclass(frozen=True)
@@ -119,55 +116,27 @@ def pso_move(
 
 @dataclass(frozen=True, eq=False)
 class PSOState:
-    """State of a PSO solve.
-
-    Attributes
-    ----------
-    bounds, rng
-        Box and random source of the solve.
-    progress
-        Iteration, evaluations, best-so-far (the swarm's best g) and trace.
-    warm_start
-        Clipped warm start, shape (D,), or ``None``.
-    positions, velocities
-        Shape (P, D); ``None`` before the initial batch is told.
-    personal_best, personal_best_costs
-        Each particle's best point and cost, shapes (P, D) and (P,).
-    pending, pending_velocities
-        Batch asked for and not yet told (P, D), and the velocities that produced it.
-    """
-
-    bounds: Bounds
-    rng: np.random.Generator
-    progress: Progress
-    warm_start: np.ndarray | None = None
-    positions: np.ndarray | None = None
-    velocities: np.ndarray | None = None
-    personal_best: np.ndarray | None = None
-    personal_best_costs: np.ndarray | None = None
-    pending: np.ndarray | None = None
-    pending_velocities: np.ndarray | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class PSOBatch:
-    """State of A PSO solves in lockstep: the fields of :class:`PSOState` with a leading axis A.
+    """State of A PSO solves in lockstep.
 
     Attributes
     ----------
     boxes, rngs
         The A boxes and random sources.
     progress
-        Iteration, evaluations, best-so-far (each swarm's g) and traces of all problems.
+        Iteration, evaluations, best-so-far (each swarm's best g) and traces of all problems.
     warm
         Warm starts.
-    positions, velocities, personal_best, personal_best_costs, pending, pending_velocities
-        Shapes (A, P, D), except the costs (A, P).
+    positions, velocities
+        Shape (A, P, D); ``None`` before the initial batch is told.
+    personal_best, personal_best_costs
+        Each particle's best point and cost, shapes (A, P, D) and (A, P).
+    pending, pending_velocities
+        Batches asked for and not yet told (A, P, D), and the velocities that produced them.
     """
 
     boxes: Boxes
     rngs: tuple[np.random.Generator, ...]
-    progress: BatchProgress
+    progress: Progress
     warm: WarmStarts
     positions: np.ndarray | None = None
     velocities: np.ndarray | None = None
@@ -177,7 +146,7 @@ class PSOBatch:
     pending_velocities: np.ndarray | None = None
 
 
-class PSO(PopulationOptimizer[PSOParams]):
+class PSO(PopulationOptimizer[PSOState, PSOParams]):
     """Global-best particle swarm optimization.
 
     Evaluations per solve: P (initial batch) + iterations · P.
@@ -194,45 +163,33 @@ class PSO(PopulationOptimizer[PSOParams]):
 
     name = "pso"
     params_type = PSOParams
+    state_type = PSOState
 
-    def init(
-        self,
-        bounds: Bounds,
-        rng: np.random.Generator,
-        warm_start: ArrayLike | None = None,
-    ) -> PSOState:
-        """Start a solve; ``warm_start`` (D,) replaces the last random point of the first batch."""
-        start = check_warm_start(warm_start, bounds)
-        return PSOState(bounds, rng, Progress(best_x=start), warm_start=start)
-
-    def ask(self, state: PSOState) -> tuple[PSOState, np.ndarray]:
-        """Initial batch (P uniform points) or the moved swarm; shape (P, D)."""
+    def ask_many(self, state: PSOState) -> tuple[PSOState, np.ndarray]:
+        """Initial batches (P uniform points, the warm start last, zero velocities) or the
+        moved swarms; shape (A, P, D). Each problem draws its r1, r2 (P, D) in turn."""
         self._begin_ask(state)
-        P, D = self.population_size, state.bounds.dim
-        if state.positions is None:
-            batch = uniform_population(state.rng, state.bounds, P)
-            if state.warm_start is not None:
-                batch[-1] = state.warm_start
-            velocities = np.zeros((P, D))
+        if state.positions is None or state.velocities is None or state.personal_best is None:
+            batch = self._uniform(state)
+            velocities = np.zeros(batch.shape)
         else:
-            assert state.velocities is not None and state.personal_best is not None
-            best_x = state.progress.best_x
-            assert best_x is not None
-            moved, moved_v = self._move(
-                (state.rng,),
-                state.bounds.stacked,
-                state.positions[None],
-                state.velocities[None],
-                state.personal_best[None],
-                best_x[None],
+            r = draw(state.rngs, (2, self.population_size, state.boxes.dim))
+            batch, velocities = pso_move(
+                state.positions,
+                state.velocities,
+                state.personal_best,
+                state.progress.best_x,
+                r[:, 0],
+                r[:, 1],
+                self.params,
+                state.boxes.rows(self.population_size),
             )
-            batch, velocities = moved[0], moved_v[0]
         batch = readonly(batch)
         new = evolve(state, pending=batch, pending_velocities=readonly(velocities))
         return new, batch
 
-    def tell(self, state: PSOState, candidates: np.ndarray, costs: ArrayLike) -> PSOState:
-        """Costs (P,) of the batch (P, D); updates personal bests and the swarm's best."""
+    def tell_many(self, state: PSOState, candidates: np.ndarray, costs: ArrayLike) -> PSOState:
+        """Costs (A, P) of the batches (A, P, D); updates personal bests and each swarm's best."""
         x, f = self._begin_tell(state, candidates, costs)
         best, best_f = personal_bests(state.personal_best, state.personal_best_costs, x, f)
         return evolve(
@@ -244,67 +201,4 @@ class PSO(PopulationOptimizer[PSOParams]):
             personal_best_costs=best_f,
             pending=None,
             pending_velocities=None,
-        )
-
-    def init_many(
-        self,
-        boxes: Boxes,
-        rngs: Sequence[np.random.Generator],
-        warm_starts: Sequence[np.ndarray | None] | None = None,
-    ) -> PSOBatch:
-        """Start A solves in lockstep; problem a is :meth:`init` (``boxes.bounds[a]``, ...)."""
-        warm = WarmStarts.of(warm_starts, boxes)
-        return PSOBatch(boxes, tuple(rngs), BatchProgress.start(warm), warm)
-
-    def ask_many(self, state: PSOBatch) -> tuple[PSOBatch, np.ndarray]:
-        """:meth:`ask` of every problem; shape (A, P, D)."""
-        self._begin_ask(state)
-        shape = (self.population_size, state.boxes.dim)
-        if state.positions is None:
-            batch = state.boxes.from_unit(draw(state.rngs, shape))
-            state.warm.insert_last(batch)
-            velocities = np.zeros((state.boxes.count, *shape))
-        else:
-            assert state.velocities is not None and state.personal_best is not None
-            batch, velocities = self._move(
-                state.rngs,
-                state.boxes,
-                state.positions,
-                state.velocities,
-                state.personal_best,
-                state.progress.best_x,
-            )
-        batch = readonly(batch)
-        new = evolve(state, pending=batch, pending_velocities=readonly(velocities))
-        return new, batch
-
-    def tell_many(self, state: PSOBatch, candidates: np.ndarray, costs: ArrayLike) -> PSOBatch:
-        """:meth:`tell` of every problem: costs (A, P) of the batches (A, P, D)."""
-        x, f = self._begin_tell_many(state, candidates, costs)
-        best, best_f = personal_bests(state.personal_best, state.personal_best_costs, x, f)
-        return evolve(
-            state,
-            progress=state.progress.record(x, f),
-            positions=x,
-            velocities=state.pending_velocities,
-            personal_best=best,
-            personal_best_costs=best_f,
-            pending=None,
-            pending_velocities=None,
-        )
-
-    def _move(
-        self,
-        rngs: Sequence[np.random.Generator],
-        boxes: Boxes,
-        positions: np.ndarray,
-        velocities: np.ndarray,
-        personal_best: np.ndarray,
-        global_best: np.ndarray,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Moved swarms and velocities (A, P, D), each problem drawing r1, r2 (P, D) in turn."""
-        r = draw(rngs, (2, self.population_size, boxes.dim))
-        rows = boxes.rows(self.population_size)
-        return pso_move(
-            positions, velocities, personal_best, global_best, r[:, 0], r[:, 1], self.params, rows
         )

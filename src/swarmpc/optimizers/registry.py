@@ -1,24 +1,24 @@
 """Optimizers by name, as in nevergrad's registry (Rapin and Teytaud, "Nevergrad - A
 gradient-free optimization platform", 2018, https://GitHub.com/FacebookResearch/Nevergrad).
 
-``cgwo``, ``gwo`` and ``pso`` are registered on import. Another optimizer (e.g. a gradient solver
-such as ``ipopt``) joins with :func:`register`; it needs a constructor
+``cgwo``, ``gwo``, ``pso`` and ``ipopt`` (casadi loads on use) are registered on import. Another
+optimizer joins with :func:`register`; it needs a constructor
 ``cls(population_size=..., iterations=..., params=...)``, a class attribute ``params_type`` (its
-frozen parameter dataclass) and the :class:`~swarmpc.optimizers.base.Optimizer` methods.
+frozen parameter dataclass) and to be an :class:`~swarmpc.optimizers.base.Optimizer`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from swarmpc.errors import ScenarioError
 from swarmpc.optimizers.base import Optimizer
-from swarmpc.optimizers.cgwo import CGWO, CGWOState
-from swarmpc.optimizers.gwo import GWO, GWOState
+from swarmpc.optimizers.cgwo import CGWO
+from swarmpc.optimizers.gwo import GWO
 from swarmpc.optimizers.ipopt import IPOPT
-from swarmpc.optimizers.pso import PSO, PSOState
+from swarmpc.optimizers.pso import PSO
 
 __all__ = ["available", "make", "make_params", "params_type", "register"]
 
@@ -31,10 +31,13 @@ def register(name: str, cls: type) -> None:
     Raises
     ------
     ValueError
-        If ``name`` is taken by another class, or ``cls`` has no ``params_type`` dataclass.
+        If ``name`` is taken by another class, ``cls`` is not an
+        :class:`~swarmpc.optimizers.base.Optimizer` or has no ``params_type`` dataclass.
     """
     if not isinstance(name, str) or not name:
         raise ValueError("optimizer name must be a non-empty string")
+    if not (isinstance(cls, type) and issubclass(cls, Optimizer)):
+        raise ValueError(f"{cls!r} is not an Optimizer")
     params_cls = getattr(cls, "params_type", None)
     if not (isinstance(params_cls, type) and dataclasses.is_dataclass(params_cls)):
         raise ValueError(f"{cls!r} needs a class attribute params_type (a dataclass)")
@@ -107,13 +110,4 @@ def make(
 register(CGWO.name, CGWO)
 register(GWO.name, GWO)
 register(PSO.name, PSO)
-register(IPOPT.name, IPOPT)  # casadi loads on use
-
-
-if TYPE_CHECKING:
-
-    def _conforms(
-        cgwo: CGWO, gwo: GWO, pso: PSO
-    ) -> tuple[Optimizer[CGWOState], Optimizer[GWOState], Optimizer[PSOState]]:
-        """Lets mypy check that the registered classes satisfy the protocol."""
-        return cgwo, gwo, pso
+register(IPOPT.name, IPOPT)
