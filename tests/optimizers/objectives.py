@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 
 from swarmpc.optimizers import Bounds
@@ -24,3 +26,25 @@ def box(dim: int, low: float = -5.12, high: float = 5.12) -> Bounds:
 def small_box() -> Bounds:
     """An asymmetric box, so that symmetric mistakes do not cancel out; D = 5."""
     return Bounds(np.array([-1.0, 0.0, 2.0, -3.0, 10.0]), np.array([1.0, 0.5, 4.0, 3.0, 11.0]))
+
+
+def symbolic_problem(optimizer, kind: str, shift: np.ndarray):
+    """A :class:`~swarmpc.optimizers.ipopt.SymbolicProblem` of ``sphere`` or ``rastrigin`` of
+    ``x - shift`` (D,), for optimizers that need the problem in symbolic form (IPOPT)."""
+    import casadi as ca
+
+    from swarmpc.optimizers.ipopt import SymbolicProblem
+
+    dim = int(shift.shape[0])
+
+    def build():
+        x, p = ca.SX.sym("x", dim), ca.SX.sym("p", dim)
+        z = x - p
+        if kind == "sphere":
+            f = ca.sumsqr(z)
+        else:
+            f = 10.0 * dim + ca.sum1(z * z - 10.0 * ca.cos(2.0 * np.pi * z))
+        return types.SimpleNamespace(x=x, p=p, expression=f, function=ca.Function("J", [x, p], [f]))
+
+    nlp = optimizer.nlp_for(("test", kind, dim), build)
+    return SymbolicProblem(nlp, np.array(shift, dtype=float))

@@ -1,6 +1,15 @@
-"""Conformance suite: every registered optimizer must pass all of these."""
+"""Conformance suite: every registered optimizer must pass all of these.
+
+An optimizer that needs each problem in symbolic form besides the objective's values
+(``requires_problem``: IPOPT) is given a symbolic surrogate of the test function (a sphere or
+Rastrigin function, as the MPC layer's ``ProblemSolver`` gives it the symbolic local cost); the
+numpy objective of the test still scores every candidate, so every invariant below is about it.
+Without casadi such an optimizer cannot be built and its cases are skipped with the reason.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -8,30 +17,73 @@ import pytest
 from swarmpc.errors import ScenarioError, StateError
 from swarmpc.optimizers import (
     Bounds,
+    Boxes,
     Optimizer,
+    OptimizeResult,
     available,
     make,
     minimize,
     minimize_many,
-    registry,
+    run,
 )
 
-from .objectives import box, rastrigin, small_box, sphere
+from .objectives import box, rastrigin, small_box, sphere, symbolic_problem
 
 SMALL = {"population_size": 8, "iterations": 6}
+NAMES = available()
 
 
-def _runs_on_values(name: str) -> bool:
-    """Optimizers that need the problem in symbolic form (``requires_problem``, e.g. ipopt)
-    cannot be driven by a plain numpy objective; their own tests cover them."""
-    return not getattr(registry._REGISTRY[name], "requires_problem", False)
+def build(name: str, **kwargs) -> Optimizer:
+    """``make(name, ...)``, or skip the case when an optional dependency is missing."""
+    try:
+        return make(name, **kwargs)
+    except ScenarioError as error:
+        pytest.skip(f"{name} cannot be built here: {error}")
 
 
-NAMES = tuple(name for name in available() if _runs_on_values(name))
+Surrogate = tuple[str, np.ndarray]
+
+
+def start_many(
+    opt: Optimizer,
+    boxes: Boxes,
+    rngs: list[np.random.Generator],
+    warm: list | None = None,
+    surrogates: list[Surrogate] | None = None,
+):
+    """``init_many``, with the symbolic surrogates (kind, shift) if the optimizer needs them
+    (default: a sphere about each box's centre)."""
+    if not opt.requires_problem:
+        return opt.init_many(boxes, rngs, warm)
+    if surrogates is None:
+        surrogates = [("sphere", b.center) for b in boxes.bounds]
+    problems = [symbolic_problem(opt, kind, shift) for kind, shift in surrogates]
+    return opt.init_many(boxes, rngs, warm, problems=problems)
+
+
+def start(opt: Optimizer, bounds: Bounds, rng, warm=None, surrogate: Surrogate | None = None):
+    """One problem's state (a batch of one), as :func:`start_many`."""
+    surrogates = None if surrogate is None else [surrogate]
+    return start_many(opt, bounds.stacked, [rng], [warm], surrogates)
+
+
+def solve(
+    opt: Optimizer,
+    objective: Callable[[np.ndarray], np.ndarray],
+    bounds: Bounds,
+    rng,
+    warm=None,
+    surrogate: Surrogate | None = None,
+) -> OptimizeResult:
+    """``minimize(opt, objective, bounds, rng, warm)``, through :func:`start`."""
+    if not opt.requires_problem:
+        return minimize(opt, objective, bounds, rng, warm)
+    state = start(opt, bounds, rng, warm, surrogate)
+    return run(opt, state, lambda x: np.asarray(objective(x[0]))[None])[0]
 
 
 def expected_evaluations(name: str, population: int, iterations: int) -> int | None:
-    """The documented budget of the built-in optimizers at default parameters."""
+    """The documented budget of the population optimizers at default parameters."""
     if name == "cgwo":
         return 2 * population + iterations * population * (1 + 5)
     if name in ("gwo", "pso"):
@@ -59,33 +111,23 @@ class Recorder:
 
 
 def test_registry_has_the_paper_optimizers():
-    assert {"cgwo", "gwo", "pso"} <= set(NAMES)
-
-
-@pytest.mark.parametrize("name", available())
-def test_every_registered_optimizer_follows_the_protocol(name):
-    try:
-        opt = make(name, population_size=8, iterations=6)
-    except ScenarioError as error:  # an optional dependency is missing
-        pytest.skip(str(error))
-    assert isinstance(opt, Optimizer)
-    assert opt.name == name
-    assert opt.population_size == 8
+    assert {"cgwo", "gwo", "pso", "ipopt"} <= set(NAMES)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_follows_protocol(name):
-    opt = make(name, **SMALL)
+    opt = build(name, **SMALL)
     assert isinstance(opt, Optimizer)
     assert opt.name == name
-    assert (opt.population_size, opt.iterations) == (8, 6)
+    assert opt.population_size == 8
+    assert isinstance(opt.iterations, int) and opt.iterations >= 1
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_ask_tell_shapes_and_bookkeeping(name):
-    opt = make(name, **SMALL)
+    opt = build(name, **SMALL)
     bounds = small_box()
-    state = opt.init(bounds, np.random.default_rng(0))
+    state = start(opt, bounds, np.random.default_rng(0))
     told = 0
     rounds = 0
     while not opt.done(state):
@@ -96,18 +138,20 @@ def test_ask_tell_shapes_and_bookkeeping(name):
         state = opt.tell(state, x, sphere(x))
         told += x.shape[0]
         rounds += 1
-        assert opt.evaluations(state) == told
-        assert opt.trace(state).shape == (rounds,)
+        result = opt.result(state)
+        # Rows told, plus (IPOPT) the evaluations made inside the optimizer.
+        assert result.evaluations >= told
+        assert result.evaluations == told or opt.requires_problem
+        assert result.trace.shape == (rounds,) and result.iterations == rounds - 1
     assert rounds == opt.iterations + 1
-    best_x, best_cost = opt.best(state)
-    assert best_x.shape == (bounds.dim,)
-    assert isinstance(best_cost, float)
+    assert result.x.shape == (bounds.dim,)
+    assert isinstance(result.cost, float)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_protocol_misuse_is_refused(name):
-    opt = make(name, **SMALL)
-    state = opt.init(small_box(), np.random.default_rng(0))
+    opt = build(name, **SMALL)
+    state = start(opt, small_box(), np.random.default_rng(0))
     with pytest.raises(RuntimeError):
         opt.tell(state, np.zeros((3, 5)), np.zeros(3))
     asked, x = opt.ask(state)
@@ -115,6 +159,8 @@ def test_protocol_misuse_is_refused(name):
         opt.ask(asked)
     with pytest.raises(StateError):
         opt.tell(asked, x, np.zeros(x.shape[0] + 1))
+    with pytest.raises(StateError):
+        opt.tell(asked, x[:-1], np.zeros(x.shape[0] - 1))
     result_state = asked
     while True:
         result_state = opt.tell(result_state, x, sphere(x))
@@ -127,11 +173,11 @@ def test_protocol_misuse_is_refused(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_bad_warm_start_is_refused(name):
-    opt = make(name, **SMALL)
-    with pytest.raises(StateError):
-        opt.init(small_box(), np.random.default_rng(0), np.zeros(4))
-    with pytest.raises(StateError):
-        opt.init(small_box(), np.random.default_rng(0), np.full(5, np.nan))
+    opt = build(name, **SMALL)
+    with pytest.raises(StateError, match="warm start"):
+        start(opt, small_box(), np.random.default_rng(0), np.zeros(4))
+    with pytest.raises(StateError, match="warm start"):
+        start(opt, small_box(), np.random.default_rng(0), np.full(5, np.nan))
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -141,19 +187,22 @@ def test_candidates_always_inside_the_box(name):
     target = bounds.upper + 5.0 * bounds.width
     recorder = Recorder(lambda x: sphere(x - target), bounds)
     warm = bounds.lower - 3.0
-    result = minimize(make(name, **SMALL), recorder, bounds, np.random.default_rng(1), warm)
-    assert recorder.rows == result.evaluations
+    opt = build(name, **SMALL)
+    result = solve(opt, recorder, bounds, np.random.default_rng(1), warm, ("sphere", target))
+    assert recorder.rows == result.evaluations or opt.requires_problem
     assert bounds.contains(result.x)
-    np.testing.assert_array_equal(recorder.batches[0][-1], bounds.clip(warm))
+    clipped = bounds.clip(warm)
+    assert (recorder.batches[0] == clipped).all(axis=1).any()
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_same_seed_same_result_and_different_seed_different(name):
-    opt = make(name, **SMALL)
+    opt = build(name, **SMALL)
     bounds = small_box()
-    a = minimize(opt, rastrigin, bounds, np.random.default_rng(7))
-    b = minimize(opt, rastrigin, bounds, np.random.default_rng(7))
-    c = minimize(opt, rastrigin, bounds, np.random.default_rng(8))
+    surrogate = ("rastrigin", np.zeros(bounds.dim))
+    a = solve(opt, rastrigin, bounds, np.random.default_rng(7), surrogate=surrogate)
+    b = solve(opt, rastrigin, bounds, np.random.default_rng(7), surrogate=surrogate)
+    c = solve(opt, rastrigin, bounds, np.random.default_rng(8), surrogate=surrogate)
     np.testing.assert_array_equal(a.x, b.x)
     np.testing.assert_array_equal(a.trace, b.trace)
     assert (a.cost, a.evaluations) == (b.cost, b.evaluations)
@@ -162,11 +211,13 @@ def test_same_seed_same_result_and_different_seed_different(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_trace_is_non_increasing_and_ends_at_the_result(name):
-    opt = make(name, **SMALL)
-    result = minimize(opt, rastrigin, box(6), np.random.default_rng(3))
+    opt = build(name, **SMALL)
+    surrogate = ("rastrigin", np.zeros(6))
+    result = solve(opt, rastrigin, box(6), np.random.default_rng(3), surrogate=surrogate)
     assert result.trace.shape == (opt.iterations + 1,)
     assert result.iterations == opt.iterations
-    assert result.stop_reason == "iterations"
+    assert result.stop_reason == "iterations" or opt.requires_problem
+    assert result.stop_reason
     assert np.all(np.diff(result.trace) <= 0.0)
     assert result.trace[-1] == result.cost
     assert result.cost == pytest.approx(float(rastrigin(result.x)), abs=0.0)
@@ -186,7 +237,10 @@ def test_nan_and_inf_costs_never_win(name):
         f[bad & (x[:, 2] < centre[2])] = np.inf
         return f
 
-    result = minimize(make(name, **SMALL), broken, bounds, np.random.default_rng(2))
+    # The surrogate's minimum lies in the broken half: IPOPT's polish lands there.
+    surrogate = ("sphere", bounds.lower + 0.25 * bounds.width)
+    opt = build(name, **SMALL)
+    result = solve(opt, broken, bounds, np.random.default_rng(2), surrogate=surrogate)
     assert np.isfinite(result.cost)
     assert result.x[0] >= centre[0]
     assert np.isfinite(result.trace).all()
@@ -200,11 +254,11 @@ def test_all_non_finite_still_returns_a_point_in_the_box(name):
     def nan(x: np.ndarray) -> np.ndarray:
         return np.full(x.shape[0], np.nan)
 
-    opt = make(name, **SMALL)
-    result = minimize(opt, nan, bounds, np.random.default_rng(0), warm)
+    opt = build(name, **SMALL)
+    result = solve(opt, nan, bounds, np.random.default_rng(0), warm)
     assert result.cost == np.inf
     np.testing.assert_array_equal(result.x, warm)
-    cold = minimize(opt, nan, bounds, np.random.default_rng(0))
+    cold = solve(opt, nan, bounds, np.random.default_rng(0))
     assert cold.cost == np.inf
     assert bounds.contains(cold.x)
 
@@ -219,7 +273,9 @@ def test_warm_start_is_never_lost(name):
         f = 1.0 + sphere(x - bounds.lower)
         return np.where((x == warm).all(axis=1), 0.0, f)
 
-    result = minimize(make(name, **SMALL), needle, bounds, np.random.default_rng(4), warm)
+    opt = build(name, **SMALL)
+    surrogate = ("sphere", bounds.lower)
+    result = solve(opt, needle, bounds, np.random.default_rng(4), warm, surrogate)
     assert result.cost == 0.0
     np.testing.assert_array_equal(result.x, warm)
 
@@ -233,12 +289,13 @@ def test_warm_start_is_never_lost(name):
 def test_clearly_better_than_random_sampling(name, objective, dim, ratio):
     """Default budget, 7 seeds; ``ratio`` bounds the median best cost relative to the median of
     random search with the same number of evaluations (observed: at most 0.06 on the sphere and
-    0.53 on Rastrigin)."""
-    opt = make(name)
+    0.53 on Rastrigin for the population optimizers)."""
+    opt = build(name)
     bounds = box(dim)
+    surrogate = (objective.__name__, np.zeros(dim))
     ours, random = [], []
     for seed in range(7):
-        result = minimize(opt, objective, bounds, np.random.default_rng(seed))
+        result = solve(opt, objective, bounds, np.random.default_rng(seed), surrogate=surrogate)
         samples = bounds.from_unit(
             np.random.default_rng(100 + seed).random((result.evaluations, dim))
         )
@@ -249,14 +306,16 @@ def test_clearly_better_than_random_sampling(name, objective, dim, ratio):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_evaluations_match_the_budget_formula(name):
-    opt = make(name, population_size=6, iterations=4)
+    opt = build(name, population_size=6, iterations=4)
     recorder = Recorder(sphere)
-    result = minimize(opt, recorder, small_box(), np.random.default_rng(0))
-    assert result.evaluations == recorder.rows
+    result = solve(opt, recorder, small_box(), np.random.default_rng(0))
     assert len(recorder.batches) == opt.iterations + 1
     expected = expected_evaluations(name, 6, 4)
-    if expected is not None:
-        assert result.evaluations == expected
+    if opt.requires_problem:
+        # P screened rows, K polished ones, and IPOPT's own cost evaluations on top.
+        assert recorder.rows == 6 + opt.params.multi_starts < result.evaluations
+    else:
+        assert result.evaluations == recorder.rows == expected
 
 
 def test_default_cgwo_budget_is_5460():
@@ -266,12 +325,13 @@ def test_default_cgwo_budget_is_5460():
 @pytest.mark.parametrize("name", NAMES)
 @pytest.mark.parametrize("shared_bounds", [True, False], ids=["shared-box", "own-boxes"])
 def test_minimize_many_equals_separate_minimize(name, shared_bounds):
-    opt = make(name, **SMALL)
+    opt = build(name, **SMALL)
     count, dim = 3, 5
     base = small_box()
     boxes = [Bounds(base.lower + k, base.upper + 2 * k) for k in range(count)]
     shifts = np.array([b.center + 0.2 * b.width for b in boxes])
     warm = np.array([b.lower + 0.25 * b.width for b in boxes])
+    surrogates = [("rastrigin", s) for s in shifts]
 
     def one(k: int):
         return lambda x: rastrigin(x - shifts[k])
@@ -283,14 +343,21 @@ def test_minimize_many_equals_separate_minimize(name, shared_bounds):
         calls.append(x.shape)
         return rastrigin(x - shifts[:, None, :])
 
-    bounds = base if shared_bounds else boxes
-    together = minimize_many(
-        opt, many, bounds, [np.random.default_rng([5, k]) for k in range(count)], warm
-    )
+    rngs = [np.random.default_rng([5, k]) for k in range(count)]
+    if opt.requires_problem:
+        stacked = Boxes.of([base] * count if shared_bounds else boxes)
+        together = run(opt, start_many(opt, stacked, rngs, list(warm), surrogates), many)
+    else:
+        together = minimize_many(opt, many, base if shared_bounds else boxes, rngs, warm)
     assert len(calls) == opt.iterations + 1
     for k, result in enumerate(together):
-        alone = minimize(
-            opt, one(k), base if shared_bounds else boxes[k], np.random.default_rng([5, k]), warm[k]
+        alone = solve(
+            opt,
+            one(k),
+            base if shared_bounds else boxes[k],
+            np.random.default_rng([5, k]),
+            warm[k],
+            surrogates[k],
         )
         np.testing.assert_array_equal(result.x, alone.x)
         np.testing.assert_array_equal(result.trace, alone.trace)
@@ -299,11 +366,18 @@ def test_minimize_many_equals_separate_minimize(name, shared_bounds):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_minimize_many_accepts_missing_warm_starts(name):
-    opt = make(name, **SMALL)
+    opt = build(name, **SMALL)
     bounds = small_box()
     warm = bounds.center
     rngs = [np.random.default_rng(k) for k in range(2)]
-    results = minimize_many(opt, sphere, bounds, rngs, [None, warm])
-    alone = minimize(opt, sphere, bounds, np.random.default_rng(0))
+    boxes = Boxes.of([bounds, bounds])
+    results = run(opt, start_many(opt, boxes, rngs, [None, warm]), sphere)
+    alone = solve(opt, sphere, bounds, np.random.default_rng(0))
     np.testing.assert_array_equal(results[0].x, alone.x)
     assert results[1].cost <= float(sphere(warm[None])[0])
+
+
+def test_ipopt_needs_its_problems_in_symbolic_form():
+    opt = build("ipopt", **SMALL)
+    with pytest.raises(StateError, match="symbolic form"):
+        minimize(opt, sphere, small_box(), np.random.default_rng(0))
