@@ -63,7 +63,15 @@ def test_encircle_moves_equal_the_numpy_steps(fitness, decay):
     theta[:4] = [0.5, 0.75, 1e-9, 1.0 - 1e-9]  # the guard fires on these
     lam = 0.2
     stepped, coefficients, moves = compiled.encircle_moves(
-        r, leaders, costs, personal_best, positions, theta, decay, fitness, lam
+        r,
+        leaders,
+        costs,
+        personal_best,
+        positions,
+        theta,
+        -1.0 if decay is None else decay,
+        fitness,
+        lam,
     )
     want_theta = LOGISTIC(theta)
     a = 2.0 * want_theta

@@ -34,6 +34,8 @@ __all__ = [
     "Boxes",
     "OptimizeResult",
     "Optimizer",
+    "Rngs",
+    "WarmRows",
     "minimize",
     "minimize_many",
     "readonly",
@@ -41,6 +43,10 @@ __all__ = [
 ]
 
 StateT = TypeVar("StateT")
+Rngs = Sequence[np.random.Generator]
+"""One generator per problem."""
+WarmRows = Sequence[np.ndarray | None] | None
+"""``None``, or one warm start (D,) or ``None`` per problem."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,13 +105,8 @@ class Optimizer(ABC, Generic[StateT]):
     the values of the objective; the MPC layer's ``ProblemSolver`` seam provides them."""
 
     @abstractmethod
-    def init_many(
-        self,
-        boxes: Boxes,
-        rngs: Sequence[np.random.Generator],
-        warm_starts: Sequence[np.ndarray | None] | None = None,
-    ) -> StateT:
-        """Start A solves; ``warm_starts`` holds one entry (D,) or ``None`` per problem."""
+    def init_many(self, boxes: Boxes, rngs: Rngs, warm_starts: WarmRows = None) -> StateT:
+        """Start A solves, one generator and warm start (or ``None``) per problem."""
 
     @abstractmethod
     def ask_many(self, state: StateT) -> tuple[StateT, np.ndarray]:

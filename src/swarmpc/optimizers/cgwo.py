@@ -41,6 +41,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -60,6 +62,7 @@ from swarmpc.optimizers.cgwo_steps import (
 from swarmpc.optimizers.chaos import avoid_table, nudge
 from swarmpc.optimizers.chaos_maps import (
     CHAOTIC_MAPS,
+    ChaoticMap,
     chaotic_iterates,
     fast_map,
     logistic,
@@ -68,9 +71,10 @@ from swarmpc.optimizers.chaos_maps import (
 from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
-    Progress,
-    WarmStarts,
+    PopulationState,
     Workspace,
+    begin_ask,
+    begin_tell,
     check_choice,
     check_count,
     check_real,
@@ -185,17 +189,12 @@ class CGWOParams:
 
 
 @dataclass(frozen=True, eq=False)
-class CGWOState:
-    """State of A CGWO solves in lockstep.
+class CGWOState(PopulationState):
+    """State of A CGWO solves in lockstep: :class:`PopulationState` (its pending batches are
+    (A, 2P, D) first, then (A, P + K·C_max, D)) and
 
     Attributes
     ----------
-    boxes, rngs
-        The A boxes and random sources.
-    progress
-        Iteration, evaluations, best-so-far and traces of all problems.
-    warm
-        Warm starts.
     theta
         Chaotic variable ϑ of the parameter a of each problem, shape (A,).
     positions, costs
@@ -204,16 +203,10 @@ class CGWOState:
         Each wolf's best position and cost, shapes (A, P, D) and (A, P).
     leaders, leader_costs
         α, β, δ of each problem, shapes (A, 3, D) and (A, 3).
-    pending
-        Batches asked for and not yet told, shape (A, 2P, D) first, then (A, P + K·C_max, D).
     work
         Scratch arrays of the solve (:class:`~swarmpc.optimizers.population.Workspace`).
     """
 
-    boxes: Boxes
-    rngs: tuple[np.random.Generator, ...]
-    progress: Progress
-    warm: WarmStarts
     theta: np.ndarray | None = None
     positions: np.ndarray | None = None
     costs: np.ndarray | None = None
@@ -221,7 +214,6 @@ class CGWOState:
     personal_best_costs: np.ndarray | None = None
     leaders: np.ndarray | None = None
     leader_costs: np.ndarray | None = None
-    pending: np.ndarray | None = None
     work: Workspace = dataclasses.field(default_factory=Workspace, repr=False)
 
 
@@ -236,40 +228,33 @@ _PACK_FIELDS = (
 
 
 class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
-    """Chaotic grey wolf optimization.
+    """Chaotic grey wolf optimization; budget (iterations = t_max) and parameters as
+    :class:`PopulationOptimizer`, with :class:`CGWOParams`.
 
     Evaluations per solve: 2P + iterations · P · (1 + C_max) (5460 at the defaults).
-
-    Parameters
-    ----------
-    population_size
-        P >= 4.
-    iterations
-        t_max >= 1 iterations after the initial batch.
-    params
-        :class:`CGWOParams`.
     """
 
     name = "cgwo"
     params_type = CGWOParams
     state_type = CGWOState
 
-    def __init__(
-        self,
-        population_size: int = 30,
-        iterations: int = 30,
-        params: CGWOParams | None = None,
-    ) -> None:
-        super().__init__(population_size, iterations, params)
-        self._map = fast_map(self.params.chaotic_map)
-        # The compiled steps know the logistic map only (see compiled.py).
-        self._compiled = resolve_map(self._map) is logistic
-        self._avoid = avoid_table(self._map)
+    @cached_property
+    def _map(self) -> ChaoticMap:
+        return fast_map(self.params.chaotic_map)
+
+    @cached_property
+    def _compiled(self) -> bool:
+        """Whether the compiled steps apply: they know the logistic map only."""
+        return resolve_map(self._map) is logistic
+
+    @cached_property
+    def _avoid(self) -> Any:
+        return avoid_table(self._map)
 
     def ask_many(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
         """The 2P chaotic initial points (the warm start last), then per iteration P moved
         wolves and K·C_max chaotic candidates; shape (A, B, D)."""
-        self._begin_ask(state)
+        begin_ask(state, self.iterations)
         if state.positions is None:
             theta, batch = self._initial(state.rngs, state.boxes)
             state.warm.insert(batch)
@@ -285,7 +270,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         legacy = self.params.legacy()
         if state.positions is not None and steps > 0 and legacy and compiled.enabled():
             return self._tell_compiled(state, candidates, costs)
-        x, f = self._begin_tell(state, candidates, costs)
+        x, f = begin_tell(state, candidates, costs)
         progress = state.progress.record(x, f)
         if state.positions is None:
             fields = self._first_pack(x, f)
@@ -297,7 +282,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike
     ) -> CGWOState:
         """:meth:`tell_many` after the initial batch, in one compiled pass."""
-        x, raw = self._begin_tell(state, candidates, costs, clean=False)
+        x, raw = begin_tell(state, candidates, costs, clean=False)
         draws = self._greedy_draws(state.rngs)
         assert draws is not None and state.personal_best is not None
         assert state.personal_best_costs is not None
@@ -359,8 +344,9 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         rows = boxes.rows(P)
         if self._compiled and steps > 0 and compiled.enabled():
             fitness = params.leader_weights == "fitness"
+            decay_in = -1.0 if decay is None else decay  # -1.0: no decay, for the loop
             theta, coefficients, moves = compiled.encircle_moves(
-                r, leaders, leader_costs, personal_best, positions, theta, decay, fitness, lam
+                r, leaders, leader_costs, personal_best, positions, theta, decay_in, fitness, lam
             )
             mixed = leader_mix(moves, coefficients, work)
             if around == "wolves":

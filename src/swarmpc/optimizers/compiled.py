@@ -90,45 +90,19 @@ def _kernel(name: str) -> Callable[..., Any]:
     return kernel
 
 
-def encircle_moves(
-    r: np.ndarray,
-    leaders: np.ndarray,
-    leader_costs: np.ndarray,
-    personal_best: np.ndarray,
-    positions: np.ndarray,
-    theta: np.ndarray,
-    decay: float | None,
-    fitness: bool,
-    personal_best_weight: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def encircle_moves(*arrays: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Step ϑ, weigh the leaders and compute CGWO's four encircling moves of every wolf.
 
-    ϑ (A,) is stepped by the guarded logistic map, giving ``a = 2ϑ`` (times ``decay``,
-    (1 - t/t_max), unless ``None``). ``r`` (A, 2, 4, P, D) holds r1, r2; targets are α, β, δ
-    (``leaders`` (A, 3, D), costs (A, 3)) and the wolf's ``personal_best`` (A, P, D);
-    ``positions`` (A, P, D). Returns the new ϑ (A,), the mixing coefficients (A, 1, 4) of
-    :func:`~swarmpc.optimizers.cgwo_steps.mix_coefficients` (``fitness``: inverse-fitness
-    weights, else equal) and the moves (A, 4, P·D): the values of the numpy steps.
+    Arguments, in order: ``r`` (A, 2, 4, P, D) holding r1, r2; ``leaders`` (A, 3, D) and their
+    costs (A, 3); ``personal_best`` (A, P, D); ``positions`` (A, P, D); ``theta`` (A,);
+    ``decay`` (1 - t/t_max, or -1.0 for none); ``fitness`` (inverse-fitness weights, else
+    equal); ``personal_best_weight`` λ_p. ϑ is stepped by the guarded logistic map, giving
+    ``a = 2ϑ`` (times ``decay``); the targets are α, β, δ and the wolf's personal best.
+    Returns the new ϑ (A,), the mixing coefficients (A, 1, 4) of
+    :func:`~swarmpc.optimizers.cgwo_steps.mix_coefficients` and the moves (A, 4, P·D).
     """
-    A, P, D = positions.shape
-    theta_out = np.empty(A)
-    coefficients = np.empty((A, 1, 4))
-    moves = np.empty((A, 4, P * D))
-    _kernel("encircle")(
-        r,
-        leaders,
-        leader_costs,
-        personal_best,
-        positions,
-        theta,
-        -1.0 if decay is None else decay,
-        fitness,
-        personal_best_weight,
-        theta_out,
-        coefficients,
-        moves,
-    )
-    return theta_out, coefficients, moves
+    result: tuple[np.ndarray, np.ndarray, np.ndarray] = _kernel("encircle")(*arrays)
+    return result
 
 
 def search_from_mix(
@@ -195,11 +169,11 @@ def encircle_source(
     decay: float,
     fitness: bool,
     personal_best_weight: float,
-    theta_out: np.ndarray,
-    coefficients: np.ndarray,
-    moves: np.ndarray,
-) -> None:  # pragma: no cover - compiled by numba
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba
     A, P, D = positions.shape
+    theta_out = np.empty(A)
+    coefficients = np.empty((A, 1, 4))
+    moves = np.empty((A, 4, P * D))
     ratio = np.empty(3)
     for i in range(A):
         # The chaotic parameter: ϑ stepped by the guarded logistic map, a = 2ϑ(·decay).
@@ -238,6 +212,7 @@ def encircle_source(
                     step = (r[i, 0, target, p, d] * 2.0 - 1.0) * a
                     distance = abs(r[i, 1, target, p, d] * 2.0 * t - positions[i, p, d])
                     moves[i, target, p * D + d] = t - step * distance
+    return theta_out, coefficients, moves
 
 
 def search_source(

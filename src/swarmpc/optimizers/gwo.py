@@ -23,11 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.box import Box, Boxes, clip_into, readonly
+from swarmpc.optimizers.box import Box, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
-    Progress,
-    WarmStarts,
+    PopulationState,
+    begin_ask,
+    begin_tell,
     draw,
     evolve,
     gather,
@@ -180,49 +181,28 @@ def select_leaders(
 
 
 @dataclass(frozen=True, eq=False)
-class GWOState:
-    """State of A GWO solves in lockstep.
+class GWOState(PopulationState):
+    """State of A GWO solves in lockstep: :class:`PopulationState` and
 
     Attributes
     ----------
-    boxes, rngs
-        The A boxes and random sources.
-    progress
-        Iteration, evaluations, best-so-far and traces of all problems.
-    warm
-        Warm starts.
     positions, costs
         Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.
     leaders, leader_costs
         α, β, δ of each problem, shapes (A, 3, D) and (A, 3).
-    pending
-        Batches asked for and not yet told, shape (A, P, D), or ``None``.
     """
 
-    boxes: Boxes
-    rngs: tuple[np.random.Generator, ...]
-    progress: Progress
-    warm: WarmStarts
     positions: np.ndarray | None = None
     costs: np.ndarray | None = None
     leaders: np.ndarray | None = None
     leader_costs: np.ndarray | None = None
-    pending: np.ndarray | None = None
 
 
 class GWO(PopulationOptimizer[GWOState, GWOParams]):
-    """Grey wolf optimizer.
+    """Grey wolf optimizer; budget and parameters as :class:`PopulationOptimizer`, with
+    :class:`GWOParams` (no fields).
 
     Evaluations per solve: P (initial batch) + iterations · P.
-
-    Parameters
-    ----------
-    population_size
-        P >= 4.
-    iterations
-        Iterations >= 1 after the initial batch.
-    params
-        :class:`GWOParams` (no fields).
     """
 
     name = "gwo"
@@ -232,7 +212,7 @@ class GWO(PopulationOptimizer[GWOState, GWOParams]):
     def ask_many(self, state: GWOState) -> tuple[GWOState, np.ndarray]:
         """Initial batches (P uniform points, the warm start last) or the moved packs;
         shape (A, P, D). Each problem draws its r1, r2 (3, P, D) in turn."""
-        self._begin_ask(state)
+        begin_ask(state, self.iterations)
         if state.positions is None or state.leaders is None:
             batch = self._uniform(state)
         else:
@@ -246,7 +226,7 @@ class GWO(PopulationOptimizer[GWOState, GWOParams]):
 
     def tell_many(self, state: GWOState, candidates: np.ndarray, costs: ArrayLike) -> GWOState:
         """Costs (A, P) of the batches (A, P, D): the batches become the packs."""
-        x, f = self._begin_tell(state, candidates, costs)
+        x, f = begin_tell(state, candidates, costs)
         f = readonly(f)
         leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, x, f)
         return evolve(

@@ -44,16 +44,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import ScenarioError, StateError
-from swarmpc.optimizers.base import Optimizer, OptimizeResult
+from swarmpc.optimizers.base import Optimizer, OptimizeResult, Rngs, WarmRows
 from swarmpc.optimizers.box import Bounds, Boxes, readonly
 from swarmpc.optimizers.population import (
+    PopulationState,
     Progress,
     WarmStarts,
+    begin_ask,
+    begin_tell,
     check_choice,
     check_count,
     check_real,
     evolve,
-    sanitize,
 )
 
 __all__ = [
@@ -143,17 +145,12 @@ class SymbolicProblem:
 
 
 @dataclass(frozen=True, eq=False)
-class IpoptState:
-    """State of A IPOPT solves in lockstep.
+class IpoptState(PopulationState):
+    """State of A IPOPT solves in lockstep: :class:`PopulationState` (the generators draw the
+    screening; iteration 0 is the screening, 1 the polish; pending batches are padded) and
 
     Attributes
     ----------
-    boxes, rngs
-        The A boxes and random sources (the screening draws).
-    progress
-        Iteration (-1, 0 after screening, 1 after polish), best points and traces.
-    warm
-        Warm starts.
     problems
         The A symbolic problems.
     screen
@@ -165,24 +162,17 @@ class IpoptState:
         Rows told so far per problem, shape (A,).
     starts
         IPOPT starting points of each problem, shape (K_a, D), chosen at screening.
-    pending
-        Batches asked for and not yet told, (A, B, D): screening, then IPOPT solutions.
     ipopt_evaluations
         Cost evaluations made inside IPOPT (``n_call_nlp_f`` summed over the runs), per problem.
     statuses
         IPOPT return status of each run, per problem.
     """
 
-    boxes: Boxes
-    rngs: tuple[np.random.Generator, ...]
-    progress: Progress
-    warm: WarmStarts
-    problems: tuple[SymbolicProblem, ...]
-    screen: np.ndarray
-    rows: np.ndarray
-    told: np.ndarray
+    problems: tuple[SymbolicProblem, ...] = ()
+    screen: np.ndarray | None = None
+    rows: np.ndarray | None = None
+    told: np.ndarray | None = None
     starts: tuple[np.ndarray, ...] | None = None
-    pending: np.ndarray | None = None
     ipopt_evaluations: np.ndarray | None = None
     statuses: tuple[tuple[str, ...], ...] = ()
 
@@ -268,8 +258,8 @@ class IPOPT(Optimizer[IpoptState]):
     def init_many(
         self,
         boxes: Boxes,
-        rngs: Sequence[np.random.Generator],
-        warm_starts: Sequence[np.ndarray | None] | None = None,
+        rngs: Rngs,
+        warm_starts: WarmRows = None,
         problems: Sequence[SymbolicProblem] | None = None,
         screen: Sequence[bool] | None = None,
     ) -> IpoptState:
@@ -298,19 +288,17 @@ class IPOPT(Optimizer[IpoptState]):
             tuple(rngs),
             Progress.start(warm),
             warm,
-            tuple(problems),
-            readonly(wanted | ~warm.given),
-            count,
-            count,
+            problems=tuple(problems),
+            screen=readonly(wanted | ~warm.given),
+            rows=count,
+            told=count,
         )
 
     def ask_many(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
         """Screening candidates (P, D) (or the warm start alone) per problem first, then the
         IPOPT solutions (K_a, D); padded to (A, B, D)."""
-        if state.pending is not None:
-            raise RuntimeError("ask: the previous batch has not been told yet")
-        if self.done(state):
-            raise RuntimeError("ask: the solve is done")
+        begin_ask(state, self.iterations)
+        assert state.screen is not None
         if state.starts is None:
             batches = []
             for a, (rng, box) in enumerate(zip(state.rngs, state.boxes.bounds, strict=True)):
@@ -365,17 +353,8 @@ class IPOPT(Optimizer[IpoptState]):
     def tell_many(self, state: IpoptState, candidates: np.ndarray, costs: ArrayLike) -> IpoptState:
         """Costs (A, B) of the batches; after screening, the ``multi_starts`` best of each
         problem become its starts. Costs of padding rows are dropped."""
-        pending = state.pending
-        if pending is None:
-            raise RuntimeError("tell: nothing was asked for")
-        if candidates is not pending:
-            candidates = np.asarray(candidates, dtype=float)
-            if candidates.shape != pending.shape:
-                raise StateError(
-                    f"candidates must have shape {pending.shape}, got {candidates.shape}"
-                )
-            candidates = readonly(state.boxes.clip(candidates))
-        f = sanitize(costs, pending.shape[:2])
+        candidates, f = begin_tell(state, candidates, costs)
+        assert state.rows is not None and state.told is not None
         f[np.arange(f.shape[1])[None, :] >= state.rows[:, None]] = np.inf
         progress = state.progress.record(candidates, f)
         told = state.told + state.rows
@@ -396,6 +375,7 @@ class IPOPT(Optimizer[IpoptState]):
         cost evaluations, the stop reason is ``"ipopt: <status>"`` of the most frequent IPOPT
         status of the problem's runs (``"screening"`` before the polish)."""
         inside = state.ipopt_evaluations
+        assert state.told is not None
         evaluations = state.told + (0 if inside is None else inside)
         reasons = [_stop_reason(s) for s in state.statuses] or ["screening"] * state.boxes.count
         return state.progress.results(state.boxes, [int(e) for e in evaluations], reasons)

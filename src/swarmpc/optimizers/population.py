@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.errors import ScenarioError, StateError
-from swarmpc.optimizers.base import Optimizer, OptimizeResult
+from swarmpc.optimizers.base import Optimizer, OptimizeResult, Rngs, WarmRows
 from swarmpc.optimizers.box import Bounds, Boxes, readonly
 
 StateT = TypeVar("StateT")
@@ -26,9 +26,12 @@ ParamsT = TypeVar("ParamsT")
 
 __all__ = [
     "PopulationOptimizer",
+    "PopulationState",
     "Progress",
     "WarmStarts",
     "Workspace",
+    "begin_ask",
+    "begin_tell",
     "check_choice",
     "check_count",
     "check_real",
@@ -328,13 +331,69 @@ class Progress:
         return results
 
 
+def begin_tell(
+    state: Any, candidates: np.ndarray, costs: ArrayLike, clean: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """Check a tell against the state's pending batch: (A, B, D) candidates (clipped into the
+    boxes unless they are the batch asked for) and (A, B) costs, sanitized into a new array.
+
+    With ``clean=False`` the costs are only checked for their shape, as a float array that may
+    be the caller's own (for a consumer that treats NaN and ±inf itself).
+    """
+    pending = state.pending
+    if pending is None:
+        raise RuntimeError("tell: nothing was asked for")
+    if candidates is not pending:
+        candidates = np.asarray(candidates, dtype=float)
+        if candidates.shape != pending.shape:
+            raise StateError(f"candidates must have shape {pending.shape}, got {candidates.shape}")
+        candidates = readonly(state.boxes.clip(candidates))
+    if clean:
+        return candidates, sanitize(costs, pending.shape[:2])
+    f = np.asarray(costs, dtype=float)
+    if f.shape != pending.shape[:2]:
+        raise StateError(f"costs must have shape {pending.shape[:2]}, got {f.shape}")
+    return candidates, f
+
+
+def begin_ask(state: Any, iterations: int) -> None:
+    """Refuse an ask while a batch is pending or after the last iteration."""
+    if state.pending is not None:
+        raise RuntimeError("ask: the previous batch has not been told yet")
+    if state.progress.iteration >= iterations:
+        raise RuntimeError("ask: the solve is done")
+
+
+@dataclass(frozen=True, eq=False)
+class PopulationState:
+    """The fields every optimizer state starts with; an algorithm's state adds its own.
+
+    Attributes
+    ----------
+    boxes, rngs
+        The A boxes and random sources.
+    progress
+        Iteration, evaluations, best-so-far and traces of all problems.
+    warm
+        Warm starts.
+    pending
+        Batches asked for and not yet told, (A, B, D), or ``None``.
+    """
+
+    boxes: Boxes
+    rngs: tuple[np.random.Generator, ...]
+    progress: Progress
+    warm: WarmStarts
+    pending: np.ndarray | None = None
+
+
 class PopulationOptimizer(Optimizer[StateT], Generic[StateT, ParamsT]):
     """Shared parts of the population optimizers: budget and params validation, the start of a
     solve, the checks of ask and tell, and the results.
 
-    Subclasses hold their state in a frozen dataclass (``state_type``) whose first fields are
-    ``boxes``, ``rngs``, ``progress`` (:class:`Progress`) and ``warm`` (:class:`WarmStarts`),
-    with a field ``pending`` (the batch asked for and not yet told).
+    Subclasses hold their state in a frozen dataclass (``state_type``) derived from
+    :class:`PopulationState`. Their ``ask_many`` starts with :func:`begin_ask`, their
+    ``tell_many`` with :func:`begin_tell`.
 
     Parameters
     ----------
@@ -365,57 +424,19 @@ class PopulationOptimizer(Optimizer[StateT], Generic[StateT, ParamsT]):
             f"iterations={self.iterations}, params={self.params!r})"
         )
 
-    def init_many(
-        self,
-        boxes: Boxes,
-        rngs: Sequence[np.random.Generator],
-        warm_starts: Sequence[np.ndarray | None] | None = None,
-    ) -> StateT:
-        """Start A solves; ``warm_starts`` holds one entry (D,) or ``None`` per problem."""
+    def init_many(self, boxes: Boxes, rngs: Rngs, warm_starts: WarmRows = None) -> StateT:
+        """A new state of ``state_type``: nothing told, the warm starts validated."""
         if len(rngs) != boxes.count:
             raise StateError(f"expected {boxes.count} generators, got {len(rngs)}")
         warm = WarmStarts.of(warm_starts, boxes)
         state: StateT = self.state_type(boxes, tuple(rngs), Progress.start(warm), warm)
         return state
 
-    def _begin_ask(self, state: Any) -> None:
-        if state.pending is not None:
-            raise RuntimeError("ask: the previous batch has not been told yet")
-        if state.progress.iteration >= self.iterations:
-            raise RuntimeError("ask: the solve is done")
-
     def _uniform(self, state: Any) -> np.ndarray:
         """P uniform points per problem, the warm start (if any) in the last row; (A, P, D)."""
         batch = state.boxes.from_unit(draw(state.rngs, (self.population_size, state.boxes.dim)))
         state.warm.insert(batch)
         return batch
-
-    @staticmethod
-    def _begin_tell(
-        state: Any, candidates: np.ndarray, costs: ArrayLike, clean: bool = True
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Check a tell against the pending batch: (A, B, D) candidates (clipped into the boxes
-        unless they are the batch asked for) and (A, B) costs, sanitized into a new array.
-
-        With ``clean=False`` the costs are only checked for their shape, as a float array
-        that may be the caller's own (for a consumer that treats NaN and ±inf itself).
-        """
-        pending = state.pending
-        if pending is None:
-            raise RuntimeError("tell: nothing was asked for")
-        if candidates is not pending:
-            candidates = np.asarray(candidates, dtype=float)
-            if candidates.shape != pending.shape:
-                raise StateError(
-                    f"candidates must have shape {pending.shape}, got {candidates.shape}"
-                )
-            candidates = readonly(state.boxes.clip(candidates))
-        if clean:
-            return candidates, sanitize(costs, pending.shape[:2])
-        f = np.asarray(costs, dtype=float)
-        if f.shape != pending.shape[:2]:
-            raise StateError(f"costs must have shape {pending.shape[:2]}, got {f.shape}")
-        return candidates, f
 
     def done(self, state: Any) -> bool:
         """Whether the initial batch and all iterations have been told."""

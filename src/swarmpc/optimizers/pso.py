@@ -24,11 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from swarmpc.optimizers.box import Box, Boxes, clip_into, readonly
+from swarmpc.optimizers.box import Box, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
-    Progress,
-    WarmStarts,
+    PopulationState,
+    begin_ask,
+    begin_tell,
     check_real,
     draw,
     evolve,
@@ -115,50 +116,32 @@ def pso_move(
 
 
 @dataclass(frozen=True, eq=False)
-class PSOState:
-    """State of A PSO solves in lockstep.
+class PSOState(PopulationState):
+    """State of A PSO solves in lockstep: :class:`PopulationState` (whose best-so-far is each
+    swarm's best g) and
 
     Attributes
     ----------
-    boxes, rngs
-        The A boxes and random sources.
-    progress
-        Iteration, evaluations, best-so-far (each swarm's best g) and traces of all problems.
-    warm
-        Warm starts.
     positions, velocities
         Shape (A, P, D); ``None`` before the initial batch is told.
     personal_best, personal_best_costs
         Each particle's best point and cost, shapes (A, P, D) and (A, P).
-    pending, pending_velocities
-        Batches asked for and not yet told (A, P, D), and the velocities that produced them.
+    pending_velocities
+        The velocities (A, P, D) that produced the pending batches.
     """
 
-    boxes: Boxes
-    rngs: tuple[np.random.Generator, ...]
-    progress: Progress
-    warm: WarmStarts
     positions: np.ndarray | None = None
     velocities: np.ndarray | None = None
     personal_best: np.ndarray | None = None
     personal_best_costs: np.ndarray | None = None
-    pending: np.ndarray | None = None
     pending_velocities: np.ndarray | None = None
 
 
 class PSO(PopulationOptimizer[PSOState, PSOParams]):
-    """Global-best particle swarm optimization.
+    """Global-best particle swarm optimization; budget and parameters as
+    :class:`PopulationOptimizer`, with :class:`PSOParams`.
 
     Evaluations per solve: P (initial batch) + iterations · P.
-
-    Parameters
-    ----------
-    population_size
-        P >= 4.
-    iterations
-        Iterations >= 1 after the initial batch.
-    params
-        :class:`PSOParams`.
     """
 
     name = "pso"
@@ -168,7 +151,7 @@ class PSO(PopulationOptimizer[PSOState, PSOParams]):
     def ask_many(self, state: PSOState) -> tuple[PSOState, np.ndarray]:
         """Initial batches (P uniform points, the warm start last, zero velocities) or the
         moved swarms; shape (A, P, D). Each problem draws its r1, r2 (P, D) in turn."""
-        self._begin_ask(state)
+        begin_ask(state, self.iterations)
         if state.positions is None or state.velocities is None or state.personal_best is None:
             batch = self._uniform(state)
             velocities = np.zeros(batch.shape)
@@ -190,7 +173,7 @@ class PSO(PopulationOptimizer[PSOState, PSOParams]):
 
     def tell_many(self, state: PSOState, candidates: np.ndarray, costs: ArrayLike) -> PSOState:
         """Costs (A, P) of the batches (A, P, D); updates personal bests and each swarm's best."""
-        x, f = self._begin_tell(state, candidates, costs)
+        x, f = begin_tell(state, candidates, costs)
         best, best_f = personal_bests(state.personal_best, state.personal_best_costs, x, f)
         return evolve(
             state,
