@@ -381,3 +381,29 @@ def test_ipopt_needs_its_problems_in_symbolic_form():
     opt = build("ipopt", **SMALL)
     with pytest.raises(StateError, match="symbolic form"):
         minimize(opt, sphere, small_box(), np.random.default_rng(0))
+
+
+def test_ipopt_pads_ragged_batches_and_drops_the_padding():
+    """A screened problem beside one that runs once from its warm start: one batch (A, P, D),
+    the short one padded with its last row, whose costs are never used."""
+    opt = build("ipopt", population_size=6, iterations=1)
+    bounds = small_box()
+    warm = [bounds.center, bounds.lower + 0.3 * bounds.width]
+    surrogates = [("sphere", np.zeros(5)), ("sphere", bounds.upper)]
+    problems = [symbolic_problem(opt, kind, shift) for kind, shift in surrogates]
+    rngs = [np.random.default_rng(k) for k in range(2)]
+    boxes = Boxes.of([bounds, bounds])
+    state = opt.init_many(boxes, rngs, warm, problems=problems, screen=[True, False])
+    state, x = opt.ask_many(state)
+    assert x.shape == (2, 6, 5)
+    np.testing.assert_array_equal(x[1], np.repeat(warm[1][None], 6, axis=0))
+    costs = sphere(x)
+    costs[1, 1:] = -1e9  # padding: a "better" cost that must be dropped
+    state = opt.tell_many(state, x, costs)
+    assert [s.shape[0] for s in state.starts] == [opt.multi_starts, 1]
+    state, x = opt.ask_many(state)
+    assert x.shape == (2, opt.multi_starts, 5)
+    results = opt.results(opt.tell_many(state, x, sphere(x)))
+    assert results[1].cost >= 0.0 and results[1].trace[0] == sphere(warm[1][None])[0]
+    assert results[1].evaluations > 2 and results[0].evaluations > 6 + opt.multi_starts
+    assert all(r.stop_reason.startswith("ipopt: ") for r in results)
