@@ -99,12 +99,17 @@ class IpoptParams:
         ``"warm"``: after step 0, a problem with a warm start (the shifted previous plan) gets
         one IPOPT run from it and no screening; ``"screened"``: every solve screens P points and
         runs ``multi_starts`` times, as at step 0.
+    derivatives
+        ``"interpreted"``: CasADi evaluates the cost and its derivatives in its virtual machine;
+        ``"compiled"``: as C compiled once per structure and cached on disk
+        (:mod:`swarmpc.cost.symbolic_jit`; interpreted, with a warning, without a C compiler).
     """
 
     multi_starts: int = 4
     max_iter: int = 200
     tol: float = 1e-8
     later_starts: str = "warm"
+    derivatives: str = "interpreted"
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -114,6 +119,7 @@ class IpoptParams:
         tol = check_real(self.tol, "solver.ipopt.tol", 0.0, open_low=True)
         object.__setattr__(self, "tol", tol)
         check_choice(self.later_starts, "solver.ipopt.later_starts", ("warm", "screened"))
+        check_choice(self.derivatives, "solver.ipopt.derivatives", ("interpreted", "compiled"))
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,8 +234,6 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
         return nlp
 
     def _compile(self, symbolic_cost: Any) -> _CompiledNLP:
-        import casadi as ca
-
         options: dict[str, Any] = {
             "print_time": False,
             "ipopt.print_level": 0,
@@ -237,8 +241,9 @@ class IPOPT(PopulationOptimizer[IpoptParams]):
             "ipopt.max_iter": self.params.max_iter,
             "ipopt.tol": self.params.tol,
         }
-        nlp = {"x": symbolic_cost.x, "p": symbolic_cost.p, "f": symbolic_cost.expression}
-        return _CompiledNLP(ca.nlpsol("ipopt", "ipopt", nlp, options), symbolic_cost)
+        jit = importlib.import_module("swarmpc.cost.symbolic_jit")
+        solver = jit.nlp_solver(symbolic_cost, options, self.params.derivatives)
+        return _CompiledNLP(solver, symbolic_cost)
 
     # -- ask / tell -----------------------------------------------------------------------------
     def init(
