@@ -53,7 +53,7 @@ DERIVATIVES = ("interpreted", "compiled")
 # -O1, not -O2: on Example 3 it compiles in about half the time and its functions run about
 # 25 % slower than at -O2 (benchmarks/RESULTS.md section 9); every new structure compiles anew.
 COMPILE_FLAGS = ("-O1", "-fPIC", "-shared")
-# Longest compile allowed before falling back (Example 3 takes about 30 s at -O1, loaded).
+# Longest compile allowed before falling back (Example 3: 30-50 s at -O1 on a loaded machine).
 COMPILE_TIMEOUT_S = 900.0
 
 
