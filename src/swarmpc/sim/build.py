@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -150,14 +150,9 @@ def build_setup(scenario: Scenario) -> Setup:
     formation = build_formation(scenario)
     horizon = scenario.mpc.horizon
     tr = scenario.trigger
+    # [trigger] names every threshold as TriggerThresholds does.
     thresholds = TriggerThresholds(
-        tracking_m=tr.tracking_m,
-        neighbour_state_m=tr.neighbour_state_m,
-        distance_m=tr.distance_m,
-        angle_rad=tr.angle_rad,
-        cost_change=tr.cost_change,
-        max_interval_steps=tr.max_interval_steps,
-        predict_steps=tr.predict_steps,
+        **{f.name: getattr(tr, f.name) for f in fields(TriggerThresholds)}
     )
     policy = TriggerPolicy.build(tr.enabled, tr.rule, thresholds)
     kernel = resolve_kernel(scenario.mpc.kernel, scenario.mpc.integrator)
