@@ -40,9 +40,10 @@ class AgentSpec:
     """Everything fixed about UAV i's controller.
 
     ``neighbours`` are the names of N_i (sorted); ``desired_distance`` and ``desired_bearing``
-    ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offset``
-    ``(2,)`` is o_i (m, [along, left]); other UAVs closer than ``separation_reach_m`` (m, 0:
-    none) enter the separation term; ``block_steps`` is the move blocking of the decisions.
+    ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offsets``
+    holds every UAV's slot o (m, [along, left], re-centred), empty when not given; other UAVs
+    closer than ``separation_reach_m`` (m, 0: none) enter the separation term; ``block_steps``
+    is the move blocking of the decisions.
     """
 
     name: str
@@ -61,9 +62,14 @@ class AgentSpec:
     kernel: KernelCost | None = None
     stale_steps: int | None = None  # messages older than this leave the estimates (None: keep)
     slot_offsets: tuple[tuple[str, tuple[float, float]], ...] = ()  # every UAV's [along, left]
-    slot_offset: np.ndarray | None = None
     separation_reach_m: float = 0.0
     block_steps: int = 1
+
+    @property
+    def slot_offset(self) -> np.ndarray | None:
+        """This UAV's o_i ``(2,)`` from :attr:`slot_offsets` (None when it is not there)."""
+        own = dict(self.slot_offsets).get(self.name)
+        return None if own is None else np.asarray(own, dtype=float)
 
 
 @dataclass

@@ -186,8 +186,7 @@ def build_setup(scenario: Scenario) -> Setup:
             stale_steps=(
                 horizon if scenario.network.stale_steps is None else scenario.network.stale_steps
             ),
-            slot_offsets=scenario.formation.offsets_m,
-            slot_offset=formation.offset(name),
+            slot_offsets=tuple(formation.offsets.items()),
             separation_reach_m=reach,
             block_steps=block,
         )
