@@ -13,18 +13,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmpc.config.load import (
-    REFERENCE_KINDS,
-    CircleReferenceConfig,
-    LineReferenceConfig,
-    SimulationConfig,
-    TriggerConfig,
-    UAVConfig,
     apply_overrides,
     dump_scenario,
     load_scenario,
     parse_scenario,
     scenario_to_dict,
     with_seed,
+)
+from swarmpc.config.schema import (
+    REFERENCE_KINDS,
+    CircleReferenceConfig,
+    LineReferenceConfig,
+    SimulationConfig,
+    TriggerConfig,
+    UAVConfig,
 )
 from swarmpc.control.rules import RuleError
 from swarmpc.errors import ScenarioError

@@ -4,8 +4,8 @@ A :class:`Scenario` describes one whole run. :func:`load_scenario` reads a TOML 
 optional ``--set KEY=VALUE`` overrides), :func:`parse_scenario` validates already-read data,
 and :func:`dump_scenario` writes the fully resolved scenario (every default filled in) so that
 ``parse_scenario(tomllib.loads(dump_scenario(s))) == s``. The config classes live in
-:mod:`swarmpc.config.schema`, writing in :mod:`swarmpc.config.dump` and the overrides in
-:mod:`swarmpc.config.overrides`; all are re-exported here.
+:mod:`swarmpc.config.schema` (import them from there), writing in :mod:`swarmpc.config.dump`
+and the overrides in :mod:`swarmpc.config.overrides` (both re-exported here).
 
 Units are in the field names: metres, seconds, m/s, and degrees where a name ends in ``_deg``.
 Errors are :class:`~swarmpc.errors.ScenarioError` naming the dotted field (``uav[1].speed_mps``;
@@ -29,16 +29,13 @@ from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
 from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.overrides import apply_overrides
 from swarmpc.config.schema import (
-    INTEGRATORS,
     MISSING,
     REFERENCE_KINDS,
-    CircleReferenceConfig,
     CommunicationConfig,
     CostConfig,
     CrashConfig,
     FormationConfig,
     LimitsConfig,
-    LineReferenceConfig,
     MetricsConfig,
     MPCConfig,
     NetworkConfig,
@@ -62,26 +59,7 @@ from swarmpc.config.schema import (
 from swarmpc.errors import ScenarioError, SwarmpcError
 
 __all__ = [
-    "INTEGRATORS",
-    "REFERENCE_KINDS",
-    "CircleReferenceConfig",
-    "CommunicationConfig",
-    "CostConfig",
-    "FormationConfig",
-    "LimitsConfig",
-    "LineReferenceConfig",
-    "MPCConfig",
-    "MetricsConfig",
-    "NetworkConfig",
-    "NoFlyZoneConfig",
-    "PhaseConfig",
-    "ReferenceConfig",
-    "SafetyConfig",
     "Scenario",
-    "SimulationConfig",
-    "SolverConfig",
-    "TriggerConfig",
-    "UAVConfig",
     "apply_overrides",
     "dump_scenario",
     "load_scenario",
