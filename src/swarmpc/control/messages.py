@@ -68,15 +68,6 @@ class PlanMessage:
             self._cache[key] = hit
         return hit
 
-    def to_dict(self) -> dict[str, object]:
-        """Plain representation for a transport (JSON-friendly)."""
-        return {
-            "sender": self.sender,
-            "step": self.step,
-            "state": self.state.tolist(),
-            "controls": self.controls.tolist(),
-        }
-
 
 @dataclass
 class RelayBuffer:

@@ -185,11 +185,6 @@ class RunData:
         return float(tracking.get("threshold_m", default))
 
     @property
-    def distance_threshold_m(self) -> float:
-        """Link distance threshold ε_d, m."""
-        return float(self.scenario.get("trigger", {}).get("distance_m", 10.0))
-
-    @property
     def angle_threshold_rad(self) -> float:
         """Link angle threshold ε_β, rad."""
         return float(self.scenario.get("trigger", {}).get("angle_rad", 0.02))

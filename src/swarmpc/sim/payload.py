@@ -45,7 +45,6 @@ __all__ = [
     "decode",
     "encode",
     "message_size",
-    "plan_messages",
     "plan_payload",
     "plan_payload_size",
 ]
@@ -249,8 +248,3 @@ def message_size(m: PlanMessage) -> int:
 def plan_payload_size(run: str, sender: str, step: int, sizes: list[int]) -> int:
     """``len(plan_payload(run, sender, step, msgs))`` from the messages' :func:`message_size`."""
     return len(plan_payload(run, sender, step, [])) + sum(sizes) + max(len(sizes) - 1, 0)
-
-
-def plan_messages(obj: Mapping[str, Any]) -> list[PlanMessage]:
-    """The decoded plan messages of a ``plan`` payload."""
-    return list(obj["messages"])
