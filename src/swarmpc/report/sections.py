@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
 
 from matplotlib.figure import Figure
 
@@ -24,8 +23,14 @@ __all__ = ["build_sections"]
 LABELS = [label for label, _ in CONDITIONS]
 
 
-def _figure(folder: Path, name: str, make: Callable[[], Figure]) -> Path:
-    return save_figure(make(), folder / "figures" / f"{name}.png")
+def _figures(
+    folder: Path, prefix: str, makers: Mapping[str, Callable[[], Figure]]
+) -> tuple[Path, ...]:
+    """Draw each figure and save it as ``figures/<prefix>_<name>.png``, in the given order."""
+    return tuple(
+        save_figure(make(), folder / "figures" / f"{prefix}_{name}.png")
+        for name, make in makers.items()
+    )
 
 
 def _solves_table(
@@ -161,35 +166,39 @@ def build_sections(
 
     if "example1-cgwo" in runs:
         pair = pick("example1-cgwo", "example1-pso")
-        figs = [
-            _figure(
-                folder, "example1_ground_tracks", lambda: pc.plot_ground_tracks_comparison(pair)
-            ),
-            _figure(folder, "example1_centre_error", lambda: centre(pair)),
-            _figure(folder, "example1_distances", lambda: pc.plot_distances_comparison(pair)),
-            _figure(folder, "example1_angles", lambda: pc.plot_angles_comparison(pair)),
-            _figure(folder, "example1_states", lambda: pc.plot_states_comparison(pair)),
-            _figure(folder, "example1_cost", lambda: pc.plot_cost_comparison(pair)),
-            _figure(folder, "example1_convergence", lambda: pc.plot_convergence(pair)),
-        ]
+        figs = _figures(
+            folder,
+            "example1",
+            {
+                "ground_tracks": lambda: pc.plot_ground_tracks_comparison(pair),
+                "centre_error": lambda: centre(pair),
+                "distances": lambda: pc.plot_distances_comparison(pair),
+                "angles": lambda: pc.plot_angles_comparison(pair),
+                "states": lambda: pc.plot_states_comparison(pair),
+                "cost": lambda: pc.plot_cost_comparison(pair),
+                "convergence": lambda: pc.plot_convergence(pair),
+            },
+        )
         sections.append(
             ReportSection(
                 "Example 1 — circle, solve every step, CGWO and PSO (paper Figs. 14–19)",
                 "Three UAVs in a chain fly a line-abreast formation around a 6000 m circle "
                 "at 135 m/s.",
-                figures=tuple(figs),
+                figures=figs,
             )
         )
     ab = pick("example2-case-a", "example2-case-b")
     if ab:
-        figs = [
-            _figure(
-                folder, "example2_ab_ground_tracks", lambda: pc.plot_ground_tracks_comparison(ab)
-            ),
-            _figure(folder, "example2_ab_centre_error", lambda: centre(ab)),
-            _figure(folder, "example2_ab_distances", lambda: pc.plot_distances_comparison(ab)),
-            _figure(folder, "example2_ab_triggers", lambda: plot_triggers_comparison(ab)),
-        ]
+        figs = _figures(
+            folder,
+            "example2_ab",
+            {
+                "ground_tracks": lambda: pc.plot_ground_tracks_comparison(ab),
+                "centre_error": lambda: centre(ab),
+                "distances": lambda: pc.plot_distances_comparison(ab),
+                "triggers": lambda: plot_triggers_comparison(ab),
+            },
+        )
         table5 = _solves_table(
             "Table 5 — solves per UAV (Cases A and B)",
             summaries,
@@ -205,15 +214,16 @@ def build_sections(
                 "Rule `E2 | E3 | E4 | E7`. Case A: line abreast; "
                 "Case B: a V with wings 45° behind.",
                 tables=(table5,),
-                figures=tuple(figs),
+                figures=figs,
             )
         )
     cd = pick("example2-case-c", "example2-case-d")
     if cd:
-        figs = [
-            _figure(folder, "example2_cd_centre_error", lambda: centre(cd)),
-            _figure(folder, "example2_cd_triggers", lambda: plot_triggers_comparison(cd)),
-        ]
+        figs = _figures(
+            folder,
+            "example2_cd",
+            {"centre_error": lambda: centre(cd), "triggers": lambda: plot_triggers_comparison(cd)},
+        )
         table7 = _solves_table(
             "Table 7 — solves per UAV (Cases C and D)",
             summaries,
@@ -229,27 +239,29 @@ def build_sections(
                 "Without triggering both are the "
                 "same run as Case A untriggered, which is used as their 'without' column.",
                 tables=(table7,),
-                figures=tuple(figs),
+                figures=figs,
             )
         )
     if "example3" in runs:
         r3 = runs["example3"]
-        figs = [
-            _figure(
-                folder, "example3_ground_tracks", lambda: figure_of_axes(plot_ground_tracks(r3))
-            ),
-            _figure(folder, "example3_distances", lambda: figure_of_axes(plot_distances(r3))),
-            _figure(folder, "example3_states", lambda: plot_states(r3)),
-            _figure(folder, "example3_triggers", lambda: plot_triggers(r3)),
-            _figure(folder, "example3_phase_solves", lambda: plot_phase_solves(r3)),
-        ]
+        figs = _figures(
+            folder,
+            "example3",
+            {
+                "ground_tracks": lambda: plot_ground_tracks(r3),
+                "distances": lambda: plot_distances(r3),
+                "states": lambda: plot_states(r3),
+                "triggers": lambda: plot_triggers(r3),
+                "phase_solves": lambda: plot_phase_solves(r3),
+            },
+        )
         sections.append(
             ReportSection(
                 "Example 3 — no-fly zones, five phases (Figs. 35–38, Table 11)",
                 "Straight line at 30° and 135 m/s past two zones (R = 1500 m); rule "
                 "`E1 | (E6 & (E2 | E4 | E5)) | E7`.",
                 tables=(_table11(summaries["example3"], summaries.get("example3-untriggered")),),
-                figures=tuple(figs),
+                figures=figs,
             )
         )
     timing_rows = []
@@ -275,11 +287,6 @@ def build_sections(
         ReportSection("Runs and timing", "Measured on this machine in this run.", tables=(timing,))
     )
     return sections, _terminal(targets)
-
-
-def figure_of_axes(obj: Any) -> Figure:
-    """Plot functions taking ``ax`` return the Figure already; pass it through."""
-    return obj if isinstance(obj, Figure) else obj.figure
 
 
 def _terminal(rows: list[list[str]]) -> str:
