@@ -13,7 +13,7 @@ import numpy as np
 
 from swarmpc.core.model import UAVModel
 
-__all__ = ["PlanMessage", "RelayBuffer", "pad_controls"]
+__all__ = ["MessageCounts", "PlanMessage", "RelayBuffer", "pad_controls"]
 
 
 def pad_controls(controls: np.ndarray, length: int) -> np.ndarray:
@@ -67,6 +67,29 @@ class PlanMessage:
             hit.setflags(write=False)
             self._cache[key] = hit
         return hit
+
+
+@dataclass
+class MessageCounts:
+    """Plan messages of one UAV (or all of them): sent and received, with their bytes.
+
+    ``new_plans`` counts the broadcasts that carried a new plan (1 + solves); ``lost`` the
+    messages the fault model dropped; ``dropped`` the malformed, oversized or foreign payloads
+    refused; ``late_controls`` the steps whose control missed the deadline. The transports
+    count into it during a run; ``summary.json`` (``network``) holds it per UAV and in total.
+    """
+
+    sent: int = 0
+    sent_bytes: int = 0
+    received: int = 0
+    received_bytes: int = 0
+    new_plans: int = 0
+    lost: int = 0
+    dropped: int = 0
+    late_controls: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(vars(self))
 
 
 @dataclass

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from swarmpc.control.messages import MessageCounts
 from swarmpc.errors import SwarmpcError
 
 __all__ = [
@@ -193,25 +194,6 @@ class Chatter:
 
     accel: InputChatter
     yaw_rate: InputChatter
-
-
-@dataclass(frozen=True)
-class MessageCounts:
-    """Plan messages of one UAV (or all of them): sent and received, with their bytes.
-
-    ``new_plans`` counts the broadcasts that carried a new plan (1 + solves); ``lost`` the
-    messages the fault model dropped; ``dropped`` the malformed, oversized or foreign payloads
-    refused; ``late_controls`` the steps whose control missed the deadline.
-    """
-
-    sent: int = 0
-    sent_bytes: int = 0
-    received: int = 0
-    received_bytes: int = 0
-    new_plans: int = 0
-    lost: int = 0
-    dropped: int = 0
-    late_controls: int = 0
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
-from swarmpc.control.messages import PlanMessage
+from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 from swarmpc.errors import SwarmpcError
 from swarmpc.sim.build import Setup, build_setup
@@ -39,7 +39,7 @@ from swarmpc.sim.payload import (
     encode,
     plan_payload,
 )
-from swarmpc.sim.transport import UAVCounters, bits_of_labels, solve_batch
+from swarmpc.sim.transport import bits_of_labels, solve_batch
 from swarmpc.sim.zenoh_transport import Bus, key
 
 __all__ = ["AgentNode", "run_agent"]
@@ -77,7 +77,7 @@ class AgentNode:
         self.faults = FaultModel(scenario)
         self.deadline_s = scenario.network.deadline_ms / 1000.0
         self.ctx = WireContext(run, self.setup.names, self.setup.horizon, scenario.simulation.steps)
-        self.counters = UAVCounters()
+        self.counters = MessageCounts()
         self.dropped = DropCounter()
         self.ready_timeout_s = ready_timeout_s
         self.idle_s = idle_s if idle_s is not None else max(30.0, 20 * self.deadline_s)

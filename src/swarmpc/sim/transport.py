@@ -26,7 +26,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
-from swarmpc.control.messages import PlanMessage
+from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.errors import ScenarioError
 from swarmpc.sim.build import Setup
@@ -37,7 +37,6 @@ __all__ = [
     "InProcessTransport",
     "StepResult",
     "Transport",
-    "UAVCounters",
     "bits_of_labels",
     "exchange",
     "solve_batch",
@@ -85,22 +84,6 @@ class StepResult:
         )
 
 
-@dataclass
-class UAVCounters:
-    """Messages of one UAV: plan packets sent and received (and bytes), new plans broadcast."""
-
-    sent: int = 0
-    sent_bytes: int = 0
-    received: int = 0
-    received_bytes: int = 0
-    new_plans: int = 0
-    lost: int = 0
-    dropped: int = 0
-
-    def as_dict(self) -> dict[str, int]:
-        return dict(vars(self))
-
-
 class Transport(abc.ABC):
     """Carries one step of the agents; see the module docstring."""
 
@@ -122,7 +105,7 @@ def exchange(
     agents: Sequence[Agent],
     neighbours: dict[str, tuple[str, ...]],
     step: int,
-    counters: dict[str, UAVCounters] | None = None,
+    counters: dict[str, MessageCounts] | None = None,
     faults: FaultModel | None = None,
     sizes: dict[tuple[str, int], int] | None = None,
 ) -> None:
@@ -204,7 +187,7 @@ class InProcessTransport(Transport):
             n: Agent(setup.specs[n], setup.initial_states[k]) for k, n in enumerate(self.names)
         }
         self.neighbours = {n: setup.specs[n].neighbours for n in self.names}
-        self.counters = {n: UAVCounters() for n in self.names}
+        self.counters = {n: MessageCounts() for n in self.names}
         self.faults = FaultModel(scenario) if net.faulty else None
         self.sizes: dict[tuple[str, int], int] = {}
         self.keep = 16 + 2 * scenario.mpc.horizon * (1 + scenario.communication.relay_delay_steps)
@@ -250,7 +233,7 @@ class InProcessTransport(Transport):
 
 def network_summary(
     transport: str,
-    counters: dict[str, UAVCounters],
+    counters: dict[str, MessageCounts],
     late: dict[str, int],
     extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:

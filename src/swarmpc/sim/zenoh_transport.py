@@ -25,10 +25,11 @@ from typing import Any
 import numpy as np
 
 from swarmpc.config.load import Scenario
+from swarmpc.control.messages import MessageCounts
 from swarmpc.errors import SwarmpcError
 from swarmpc.sim.build import Setup
 from swarmpc.sim.payload import DropCounter, PayloadError, WireContext, decode, encode
-from swarmpc.sim.transport import StepResult, Transport, UAVCounters, network_summary
+from swarmpc.sim.transport import StepResult, Transport, network_summary
 
 __all__ = ["Bus", "ZenohTransport", "key", "zenoh_config"]
 
@@ -259,7 +260,7 @@ class ZenohTransport(Transport):
             got[name] = msg
 
     def accounting(self) -> dict[str, Any]:
-        counters = {n: UAVCounters() for n in self.names}
+        counters = {n: MessageCounts() for n in self.names}
         for (name, _), values in self.agent_counters.items():
             c = counters[name]
             for field_name in vars(c):
