@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
@@ -52,47 +52,52 @@ def _centre_errors_sym(cand: Any, sym: Any) -> list[Any]:
     return out
 
 
-@register
 @dataclass(frozen=True)
-class TrackingTerm(StepTerm):
-    """Σ_k (N/3)² F_i3(k): squared error of the estimated centre to the reference over s_p²."""
+class _CentreTerm:
+    """What the tracking and the terminal term share: the scale s_p and the (N/3)²/s_p² gain."""
 
     scale: float
-    name: str = "tracking"
 
     @classmethod
-    def example(cls, rng: np.random.Generator) -> TrackingTerm:
+    def example(cls, rng: np.random.Generator) -> Self:
         """A random instance (for the generic tests)."""
         return cls(float(rng.uniform(50.0, 150.0)))
 
+    def gain(self, n_uavs: int) -> float:
+        """(N/3)² / s_p², the weight of a squared centre error."""
+        return (1.0 / (self.scale * self.scale)) * size_factor(n_uavs)
+
+    def scaled_symbolic(self, error: Any, sym: Any) -> Any:
+        """``error`` (a squared centre error, symbolic) times the same gain."""
+        return error * size_factor(1.0 / sym.inverse_n) / (self.scale * self.scale)
+
+
+@register
+@dataclass(frozen=True)
+class TrackingTerm(_CentreTerm, StepTerm):
+    """Σ_k (N/3)² F_i3(k): squared error of the estimated centre to the reference over s_p²."""
+
+    name: str = "tracking"
+
     def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        gain = (1.0 / (self.scale * self.scale)) * size_factor(data.n_uavs)
-        return centre_error_squared(cand, data) * gain
+        return centre_error_squared(cand, data) * self.gain(data.n_uavs)
 
     def symbolic(self, cand: Any, sym: Any) -> Any:
         total = 0.0
         for error in _centre_errors_sym(cand, sym):
             total = total + error
-        return total * size_factor(1.0 / sym.inverse_n) / (self.scale * self.scale)
+        return self.scaled_symbolic(total, sym)
 
 
 @register
 @dataclass(frozen=True)
-class TerminalTerm:
+class TerminalTerm(_CentreTerm):
     """(N/3)² F_i3(H): the centre-tracking error at the end of the horizon (terminal penalty)."""
 
-    scale: float
     name: str = "terminal"
 
-    @classmethod
-    def example(cls, rng: np.random.Generator) -> TerminalTerm:
-        """A random instance (for the generic tests)."""
-        return cls(float(rng.uniform(50.0, 150.0)))
-
     def __call__(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        gain = (1.0 / (self.scale * self.scale)) * size_factor(data.n_uavs)
-        return centre_error_squared(cand, data)[..., -1] * gain
+        return centre_error_squared(cand, data)[..., -1] * self.gain(data.n_uavs)
 
     def symbolic(self, cand: Any, sym: Any) -> Any:
-        error = _centre_errors_sym(cand, sym)[-1]
-        return error * size_factor(1.0 / sym.inverse_n) / (self.scale * self.scale)
+        return self.scaled_symbolic(_centre_errors_sym(cand, sym)[-1], sym)
