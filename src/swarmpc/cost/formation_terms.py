@@ -49,13 +49,51 @@ def _banded_square_sym(error: Any, width: float) -> Any:
     return r * r
 
 
-@register
+LinkErrors = Callable[[int], np.ndarray]
+"""Error of link j (to the j-th neighbour) per candidate and step, ``(..., B, H)``."""
+
+
 @dataclass(frozen=True)
-class DistanceTerm(StepTerm):
-    """Σ_k F_i1(k): squared banded link-distance errors over s_d² (formation distances)."""
+class _LinkTerm(StepTerm):
+    """Σ_j mask_j Σ_k ρ(e_j(k); δ)² / s²: a banded squared error per link (F_i1, F_i2).
+
+    A subclass gives the error of a link: :meth:`link_errors` (numpy, for all candidates) and
+    :meth:`link_error_sym` (one step, symbolic).
+    """
 
     scale: float
     band: float = 0.0
+
+    def link_errors(self, cand: Candidates, data: LocalData) -> LinkErrors:
+        """The error of each link for these candidates, ``error(j) -> (..., B, H)``."""
+        raise NotImplementedError
+
+    def link_error_sym(self, sym: Any, j: int, k: int, dx: Any, dy: Any) -> Any:
+        """Error of link j at horizon step k from the link vector ``(dx, dy)``, symbolically."""
+        raise NotImplementedError
+
+    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        inv = 1.0 / (self.scale * self.scale)
+        error = self.link_errors(cand, data)
+        return _neighbour_sum(data, lambda j: squared(error(j), self.band), cand.x.shape) * inv
+
+    def symbolic(self, cand: Any, sym: Any) -> Any:
+        total = 0.0
+        for j, track in enumerate(sym.neighbour_positions):
+            link = 0.0
+            for k, ((px, py), (nx, ny)) in enumerate(zip(cand.positions, track, strict=True)):
+                link += _banded_square_sym(
+                    self.link_error_sym(sym, j, k, nx - px, ny - py), self.band
+                )
+            total += link * sym.neighbour_mask[j]
+        return total / (self.scale * self.scale)
+
+
+@register
+@dataclass(frozen=True)
+class DistanceTerm(_LinkTerm):
+    """Σ_k F_i1(k): squared banded link-distance errors over s_d² (formation distances)."""
+
     name: str = "distance"
 
     @classmethod
@@ -63,38 +101,26 @@ class DistanceTerm(StepTerm):
         """A random instance (for the generic tests)."""
         return cls(float(rng.uniform(50.0, 150.0)), float(rng.choice([0.0, 3.0])))
 
-    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        inv = 1.0 / (self.scale * self.scale)
-
-        def link(j: int) -> np.ndarray:
+    def link_errors(self, cand: Candidates, data: LocalData) -> LinkErrors:
+        def error(j: int) -> np.ndarray:
             dx, dy = _link_vectors(cand, data, j)
             dist = np.sqrt(dx * dx + dy * dy)
             dist -= data.desired_distance[..., j, None, None]
-            return squared(dist, self.band)
+            return dist
 
-        return _neighbour_sum(data, link, cand.x.shape) * inv
+        return error
 
-    def symbolic(self, cand: Any, sym: Any) -> Any:
+    def link_error_sym(self, sym: Any, j: int, k: int, dx: Any, dy: Any) -> Any:
         import casadi as ca
 
-        total = 0.0
-        for j, track in enumerate(sym.neighbour_positions):
-            link = 0.0
-            for (px, py), (nx, ny) in zip(cand.positions, track, strict=True):
-                dx, dy = nx - px, ny - py
-                e = ca.sqrt(dx * dx + dy * dy) - sym.desired_distance[j]
-                link += _banded_square_sym(e, self.band)
-            total += link * sym.neighbour_mask[j]
-        return total / (self.scale * self.scale)
+        return ca.sqrt(dx * dx + dy * dy) - sym.desired_distance[j]
 
 
 @register
 @dataclass(frozen=True)
-class AngleTerm(StepTerm):
+class AngleTerm(_LinkTerm):
     """Σ_k F_i2(k): squared banded bearing errors (relative to θ_ref) over s_β²."""
 
-    scale: float
-    band: float = 0.0
     name: str = "angle"
 
     @classmethod
@@ -102,36 +128,26 @@ class AngleTerm(StepTerm):
         """A random instance (for the generic tests)."""
         return cls(float(rng.uniform(0.05, 0.2)), float(rng.choice([0.0, 0.01])))
 
-    def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        inv = 1.0 / (self.scale * self.scale)
+    def link_errors(self, cand: Candidates, data: LocalData) -> LinkErrors:
         # wrap(β_ij − φ) with φ = θ_ref + β_des is the angle of the link vector rotated by −φ;
         # one arctan2 of the rotated vector gives it in (−π, π] without a separate wrap.
         phi = data.reference_heading[..., None, :] + data.desired_bearing[..., :, None]
         cos_phi, sin_phi = np.cos(phi), np.sin(phi)  # (..., J, H)
 
-        def link(j: int) -> np.ndarray:
+        def error(j: int) -> np.ndarray:
             dx, dy = _link_vectors(cand, data, j)
             c = cos_phi[..., j, None, :]
             s = sin_phi[..., j, None, :]
-            err = np.arctan2(dy * c - dx * s, dx * c + dy * s)
-            return squared(err, self.band)
+            return np.arctan2(dy * c - dx * s, dx * c + dy * s)
 
-        return _neighbour_sum(data, link, cand.x.shape) * inv
+        return error
 
-    def symbolic(self, cand: Any, sym: Any) -> Any:
+    def link_error_sym(self, sym: Any, j: int, k: int, dx: Any, dy: Any) -> Any:
         import casadi as ca
 
-        total = 0.0
-        for j, track in enumerate(sym.neighbour_positions):
-            link = 0.0
-            for k, ((px, py), (nx, ny)) in enumerate(zip(cand.positions, track, strict=True)):
-                phi = sym.reference_heading[k] + sym.desired_bearing[j]
-                c, s = ca.cos(phi), ca.sin(phi)
-                dx, dy = nx - px, ny - py
-                err = ca.atan2(dy * c - dx * s, dx * c + dy * s)
-                link += _banded_square_sym(err, self.band)
-            total += link * sym.neighbour_mask[j]
-        return total / (self.scale * self.scale)
+        phi = sym.reference_heading[k] + sym.desired_bearing[j]
+        c, s = ca.cos(phi), ca.sin(phi)
+        return ca.atan2(dy * c - dx * s, dx * c + dy * s)
 
 
 def slot_targets(data: LocalData) -> tuple[np.ndarray, float]:
