@@ -10,6 +10,7 @@ import pytest
 
 from swarmpc.config import generators as gen
 from swarmpc.config.load import dump_scenario, parse_scenario
+from swarmpc.core.topology import components
 from swarmpc.errors import ScenarioError
 
 SIZES = (1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13, 20, 30, 50, 100)
@@ -114,7 +115,7 @@ def test_topologies_are_simple_connected_graphs_with_their_degrees(n, topology):
     links = gen.topology_links(topology, slots, neighbours=2)
     assert all(0 <= i < j < n for i, j in links)
     assert len(set(links)) == len(links)
-    assert len(gen.components(n, links)) == 1
+    assert len(components(range(n), links)) == 1
     deg = _degrees(n, links)
     expected_max = {"chain": 2, "ring": 2, "star": n - 1, "complete": n - 1}
     if topology in expected_max:
@@ -148,7 +149,7 @@ def test_range_links_are_exactly_the_pairs_within_range():
 def test_nearest_can_split_into_groups():
     slots = [(0.0, 0.0), (0.0, 10.0), (0.0, 20.0), (0.0, 1000.0), (0.0, 1010.0), (0.0, 1020.0)]
     links = gen.topology_links("nearest", slots, neighbours=2)
-    assert gen.components(6, links) == [[0, 1, 2], [3, 4, 5]]
+    assert components(range(6), links) == [[0, 1, 2], [3, 4, 5]]
 
 
 # --- in scenario files -------------------------------------------------------------------------

@@ -34,13 +34,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 
+from swarmpc.core.topology import components
 from swarmpc.errors import ScenarioError
 
 __all__ = [
     "SHAPES",
     "TOPOLOGIES",
     "closest_pair",
-    "components",
     "shape_offsets",
     "topology_links",
 ]
@@ -243,24 +243,6 @@ def topology_links(
     raise ValueError(f"unknown topology {topology!r}; expected one of {', '.join(TOPOLOGIES)}")
 
 
-def components(n: int, links: Sequence[tuple[int, int]]) -> list[list[int]]:
-    """Connected components of the graph on ``0..n-1``, each sorted, by first member."""
-    parent = list(range(n))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for i, j in links:
-        parent[root(i)] = root(j)
-    groups: dict[int, list[int]] = {}
-    for i in range(n):
-        groups.setdefault(root(i), []).append(i)
-    return sorted(groups.values())
-
-
 def closest_pair(slots: Sequence[tuple[float, float]]) -> tuple[float, int, int] | None:
     """The smallest distance between two slots (m) and the pair's indices; None for < 2 slots."""
     best: tuple[float, int, int] | None = None
@@ -274,7 +256,7 @@ def closest_pair(slots: Sequence[tuple[float, float]]) -> tuple[float, int, int]
 
 def check_connected(names: Sequence[str], links: Sequence[tuple[int, int]], how: str) -> None:
     """Raise :class:`ScenarioError` naming ``how`` if ``links`` leave the UAVs in several groups."""
-    groups = components(len(names), links)
+    groups = components(range(len(names)), links)
     if len(groups) > 1:
         shown = " | ".join("{" + ", ".join(names[i] for i in g) + "}" for g in groups[:4])
         raise ScenarioError(

@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from swarmpc.config import checks as _checks
@@ -45,6 +45,7 @@ from swarmpc.config.tables import (
     TriggerConfig,
     UAVConfig,
 )
+from swarmpc.core.topology import components
 from swarmpc.errors import ScenarioError
 
 # The field checks and the table records are re-exported (``from swarmpc.config.schema import X``
@@ -233,28 +234,6 @@ _PARTS: dict[str, type | tuple[type]] = {
 # --- checks across tables ----------------------------------------------------------------------
 
 
-def _components(names: Sequence[str], links: Iterable[tuple[str, str]]) -> list[list[str]]:
-    """Connected components of the link graph, each in ``names`` order."""
-    neighbours: dict[str, set[str]] = {name: set() for name in names}
-    for a, b in links:
-        neighbours[a].add(b)
-        neighbours[b].add(a)
-    seen: set[str] = set()
-    groups: list[list[str]] = []
-    for start in names:
-        if start in seen:
-            continue
-        group, stack = set(), [start]
-        while stack:
-            node = stack.pop()
-            if node not in group:
-                group.add(node)
-                stack.extend(neighbours[node] - group)
-        seen |= group
-        groups.append([name for name in names if name in group])
-    return groups
-
-
 def _check_across(s: Scenario) -> None:
     """Check what no single table can: names that must match, limits, zones, horizon, phases."""
     names = [u.name for u in s.uavs]
@@ -290,7 +269,7 @@ def _check_across(s: Scenario) -> None:
                 raise ScenarioError(
                     f"communication.links[{k}]", list(link), f"names of [[uav]] entries ({known})"
                 )
-    groups = _components(names, s.communication.links)
+    groups = components(names, s.communication.links)
     if len(groups) > 1:
         shown = " | ".join("{" + ", ".join(group) + "}" for group in groups)
         raise ScenarioError(

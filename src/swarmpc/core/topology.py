@@ -1,16 +1,43 @@
 """Communication graph of the formation (SPEC section 2).
 
 Undirected, connected, no self-links. Neighbours N_i talk directly; the others Ñ_i are reached
-through relays, and :meth:`Topology.hops` gives how many.
+through relays. :func:`components` is the one connectivity check (the scenario checks use it too).
 """
 
 from __future__ import annotations
 
-from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
-__all__ = ["Topology"]
+__all__ = ["Topology", "components"]
+
+N = TypeVar("N", bound=Hashable)
+
+
+def components(names: Sequence[N], links: Iterable[tuple[N, N]]) -> list[list[N]]:
+    """Connected components of the undirected graph on ``names``.
+
+    Each group lists its members in ``names`` order; the groups come in the order of their first
+    member. Every end of a link must be in ``names``.
+    """
+    neighbours: dict[N, set[N]] = {name: set() for name in names}
+    for a, b in links:
+        neighbours[a].add(b)
+        neighbours[b].add(a)
+    seen: set[N] = set()
+    groups: list[list[N]] = []
+    for start in names:
+        if start in seen:
+            continue
+        group, stack = {start}, [start]
+        while stack:
+            for nxt in neighbours[stack.pop()] - group:
+                group.add(nxt)
+                stack.append(nxt)
+        seen |= group
+        groups.append([name for name in names if name in group])
+    return groups
 
 
 @dataclass(frozen=True)
@@ -48,9 +75,9 @@ class Topology:
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "links", tuple(canonical))
         object.__setattr__(self, "_adjacency", {n: tuple(sorted(adjacency[n])) for n in names})
-        components = self.components()
-        if len(components) > 1:
-            shown = " | ".join(", ".join(c) for c in components)
+        groups = self.components()
+        if len(groups) > 1:
+            shown = " | ".join(", ".join(c) for c in groups)
             raise ValueError(f"communication graph is not connected: components {shown}")
 
     @classmethod
@@ -64,27 +91,4 @@ class Topology:
 
     def components(self) -> list[tuple[str, ...]]:
         """Connected components, each sorted, in order of their first member's name."""
-        seen: set[str] = set()
-        out: list[tuple[str, ...]] = []
-        for start in sorted(self.names):
-            if start in seen:
-                continue
-            comp = set(self._bfs(start))
-            seen |= comp
-            out.append(tuple(sorted(comp)))
-        return out
-
-    def hops(self, source: str) -> dict[str, int]:
-        """Hop count from ``source`` to every UAV (0 for itself)."""
-        return self._bfs(source)
-
-    def _bfs(self, source: str) -> dict[str, int]:
-        dist = {source: 0}
-        queue = deque([source])
-        while queue:
-            node = queue.popleft()
-            for nxt in self._adjacency[node]:
-                if nxt not in dist:
-                    dist[nxt] = dist[node] + 1
-                    queue.append(nxt)
-        return dist
+        return [tuple(group) for group in components(sorted(self.names), self.links)]
