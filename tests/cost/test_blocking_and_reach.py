@@ -10,7 +10,6 @@ from snapshots import first_problems_of
 from swarmpc.config.load import parse_scenario
 from swarmpc.control.mpc import candidates_from, control_bounds, decode, encode
 from swarmpc.core.model import UAVModel
-from swarmpc.cost.separation import reach_m
 
 
 @pytest.mark.parametrize(("horizon", "block"), [(10, 1), (10, 3), (40, 4), (7, 7)])
@@ -49,11 +48,12 @@ def test_blocked_rollout_equals_the_expanded_one():
     np.testing.assert_array_equal(blocked.accel, expanded.accel)
 
 
-def _three_in_a_row(far_m, min_sep=100.0):
+def _three_in_a_row(far_m, min_sep=100.0, c_ahead_m=0.0, c_heading_deg=0.0):
     uavs = [
-        {"name": n, "position_m": [0.0, y], "heading_deg": 0.0, "speed_mps": 130.0}
-        for n, y in (("a", 0.0), ("b", 300.0), ("c", 300.0 + far_m))
-    ]
+        {"name": n, "position_m": [x, y], "heading_deg": h, "speed_mps": 130.0}
+        for n, x, y, h in (("a", 0.0, 0.0, 0.0), ("b", 0.0, 300.0, 0.0),
+                           ("c", c_ahead_m, 300.0 + far_m, c_heading_deg))
+    ]  # fmt: skip
     return parse_scenario({
         "name": "reach",
         "simulation": {"dt_s": 0.5, "steps": 5, "seed": 0},
@@ -67,15 +67,23 @@ def _three_in_a_row(far_m, min_sep=100.0):
     })  # fmt: skip
 
 
+def others_in_terms(scenario):
+    return {p.name: p.data.others()[0].shape[0] for p in first_problems_of(scenario)[1]}
+
+
 def test_only_uavs_within_reach_enter_the_separation_term():
-    scenario = _three_in_a_row(far_m=1.0e5)
-    reach = reach_m(100.0, scenario.limits.speed_mps[1], scenario.mpc.horizon, 0.5)
-    assert 300.0 < reach < 1.0e5
-    _, problems = first_problems_of(scenario)
-    others = {p.name: p.data.others()[0].shape[0] for p in problems}
-    assert others == {"a": 1, "b": 1, "c": 0}  # c is far from both; a and b see each other
-    near = first_problems_of(_three_in_a_row(far_m=300.0))[1]
-    assert {p.name: p.data.others()[0].shape[0] for p in near} == {"a": 2, "b": 2, "c": 2}
+    # At step 0 every plan holds speed and heading: three parallel tracks.
+    setup, _ = first_problems_of(_three_in_a_row(far_m=1.0e5))
+    assert setup.specs["a"].separation.lookahead == 13  # the defaults (H = 40)
+    assert others_in_terms(_three_in_a_row(far_m=1.0e5)) == {"a": 1, "b": 1, "c": 0}
+    # 2 km abreast, on a parallel track: out (the old test, 8.1 km of reach, took it in).
+    assert others_in_terms(_three_in_a_row(far_m=2000.0)) == {"a": 1, "b": 1, "c": 0}
+    # 300 m: in every term; 600 m from a (a candidate cannot get there within 13 steps): out.
+    assert others_in_terms(_three_in_a_row(far_m=300.0)) == {"a": 1, "b": 2, "c": 1}
+    # 3 km ahead of b and head on: the estimated paths meet within the horizon, so c is in
+    # b's term (and b in c's) though it is far now; a's path passes 300 m aside of c's: in.
+    head_on = _three_in_a_row(far_m=0.0, c_ahead_m=3000.0, c_heading_deg=180.0)
+    assert others_in_terms(head_on) == {"a": 2, "b": 2, "c": 2}
 
 
 def test_min_separation_zero_turns_the_term_off():

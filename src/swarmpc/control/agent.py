@@ -24,6 +24,7 @@ from swarmpc.core.formation import wrap_angle
 from swarmpc.core.model import THETA, UAVModel
 from swarmpc.core.reference import Reference
 from swarmpc.cost.kernel import KernelCost
+from swarmpc.cost.separation import SeparationReach
 from swarmpc.cost.terms import CostFunction, LocalData, NoFlyZones
 from swarmpc.optimizers.base import OptimizeResult
 
@@ -41,8 +42,8 @@ class AgentSpec:
 
     ``neighbours`` are the names of N_i (sorted); ``desired_distance`` and ``desired_bearing``
     ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offset``
-    ``(2,)`` is o_i (m, [along, left]); other UAVs closer than ``separation_reach_m`` (m, 0:
-    none) enter the separation term; ``block_steps`` is the move blocking of the decisions.
+    ``(2,)`` is o_i (m, [along, left]); ``separation`` picks the other UAVs that enter the
+    separation term (None: none); ``block_steps`` is the move blocking of the decisions.
     """
 
     name: str
@@ -62,7 +63,7 @@ class AgentSpec:
     stale_steps: int | None = None  # messages older than this leave the estimates (None: keep)
     slot_offsets: tuple[tuple[str, tuple[float, float]], ...] = ()  # every UAV's [along, left]
     slot_offset: np.ndarray | None = None
-    separation_reach_m: float = 0.0
+    separation: SeparationReach | None = None
     block_steps: int = 1
 
 
@@ -143,14 +144,13 @@ class Agent:
         if stale and spec.slot_offsets:  # a UAV went silent (lost messages, crashed agent)
             others_sum = others_sum + self._slots_of(stale, estimates, times)
             n_known += len(stale)
-        # Separation: only the UAVs that can come within reach over the horizon (both flying
-        # straight at each other at top speed) enter the term.
-        near = [
-            e[1:, :2]
-            for e in estimates.values()
-            if spec.separation_reach_m > 0.0
-            and float(np.hypot(*(e[0, :2] - self.state[:2]))) < spec.separation_reach_m
-        ]
+        # Separation: only the UAVs whose estimated paths come within reach of this UAV's own
+        # (its plan shifted, what the others hold of it) enter the term (SeparationReach).
+        near = np.zeros((0, h, 2))
+        if spec.separation is not None and estimates:
+            plan = self.assumed_controls(step)
+            own = model.rollout(self.state, plan)[1:, :2]
+            near = stacked[spec.separation.near(own, stacked[:, 1:], plan), 1:]
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
             neighbour_positions=np.array([estimates[n][1:, :2] for n in known_nb]).reshape(
@@ -165,7 +165,7 @@ class Agent:
             reference_heading=spec.reference.heading(times),
             previous_control=self.previous_control.copy(),
             slot_offset=spec.slot_offset,
-            others_positions=np.stack(near) if near else np.zeros((0, h, 2)),
+            others_positions=near,
             others_mask=np.ones(len(near)),
             block_steps=spec.block_steps,
         )

@@ -3,6 +3,7 @@ quadratic inside it, over every other UAV whose estimate is held and can come wi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -10,13 +11,125 @@ import numpy as np
 
 from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
 
-__all__ = ["SeparationTerm", "reach_m"]
+__all__ = ["SeparationReach", "avoid_steps", "departure_bound"]
 
 
-def reach_m(min_separation: float, speed_max: float, horizon: int, dt: float) -> float:
-    """Distance beyond which two UAVs cannot come within ``min_separation`` over the horizon:
-    ``min_sep + 2 v_max H dt`` (both flying straight at each other at top speed)."""
-    return min_separation + 2.0 * speed_max * horizon * dt
+def departure_bound(
+    controls: np.ndarray,
+    accel: tuple[float, float],
+    yaw_rate: tuple[float, float],
+    speed: tuple[float, float],
+    dt: float,
+    rk4: bool = False,
+) -> np.ndarray:
+    """How far any plan inside the input box can depart from the plan ``controls``, per step.
+
+    Both plans start from the same state. Returns ``R (H,)`` (m): at step k = 1..H the position
+    of any plan with inputs in ``accel`` × ``yaw_rate`` lies within ``R[k − 1]`` of the position
+    of ``controls (H, 2)`` ([a, ω] per step; the plan itself may lie anywhere).
+
+    Why it holds (forward Euler, p_{k+1} = p_k + dt v_k e(θ_k), e(θ) = (cos θ, sin θ)): the
+    inputs differ by at most δa_j = max(a_hi − â_j, â_j − a_lo) and δω_j likewise, so the
+    headings by Δθ_k ≤ dt Σ_{j<k} δω_j and the speeds by Δv_k ≤ min(dt Σ_{j<k} δa_j,
+    v_max − v_min) (clipping to the speed box never widens a gap). Then
+    |v e(θ) − v' e(θ')| ≤ |v − v'| + v' |e(θ) − e(θ')| ≤ Δv_k + v_max min(Δθ_k, 2), at most
+    2 v_max, and the position gaps add up step by step. For ``rk4`` the stages inside step k
+    run at θ_k + c dt ω_k and v_k + c dt a_k (c ≤ 1, the speed unclipped), so the step's own
+    input gap is added and v_max grows by dt max|a|.
+    """
+    controls = np.asarray(controls, dtype=float)
+    da = np.maximum(accel[1] - controls[:, 0], controls[:, 0] - accel[0])
+    dw = np.maximum(yaw_rate[1] - controls[:, 1], controls[:, 1] - yaw_rate[0])
+    # Gaps of speed and heading before step k's input acts: k = 0 has none (same state).
+    dv = np.minimum(dt * np.concatenate(([0.0], np.cumsum(da)[:-1])), speed[1] - speed[0])
+    dth = dt * np.concatenate(([0.0], np.cumsum(dw)[:-1]))
+    v_top = speed[1]
+    if rk4:
+        dv = dv + dt * da
+        dth = dth + dt * dw
+        v_top += dt * max(abs(accel[0]), abs(accel[1]))
+    per_step = dt * np.minimum(dv + v_top * np.minimum(dth, 2.0), 2.0 * v_top)
+    return np.cumsum(per_step)
+
+
+def avoid_steps(min_separation: float, speed_min: float, yaw_rate_max: float, dt: float) -> int:
+    """Steps a UAV needs to move ``min_separation`` aside of its straight path, plus two.
+
+    At the slowest speed v and the largest turn rate ω the sideways offset after t seconds is
+    (v/ω)(1 − cos ωt); the two extra steps are the one before an input moves the position
+    (forward Euler) and the one before a new plan reaches the other UAVs (it is sent at the
+    next step). A UAV that cannot move that far aside by turning needs half a circle.
+    """
+    if min_separation <= 0.0:
+        return 0
+    if yaw_rate_max <= 0.0:
+        raise ValueError(f"yaw_rate_max must be > 0 to turn aside, got {yaw_rate_max}")
+    ratio = 1.0 - min_separation * yaw_rate_max / max(speed_min, 1e-9)
+    seconds = (math.acos(ratio) if ratio > -1.0 else math.pi) / yaw_rate_max
+    return math.ceil(seconds / dt - 1e-9) + 2
+
+
+@dataclass(frozen=True)
+class SeparationReach:
+    """Which other UAVs enter UAV i's separation term (keeps the term cheap at N = 100).
+
+    Other UAV m enters when its estimated path o_m(k) comes within ``min_distance`` plus a
+    margin of UAV i's own estimated path p̂_i(k) (its previous plan shifted: what the others
+    hold of it) at some step k = 1..H:
+
+        |p̂_i(k) − o_m(k)| < d_min + R(min(k, L)),
+
+    with R the :func:`departure_bound` of i's plan (how far any candidate can be from p̂_i)
+    and L = ``lookahead`` steps. For k ≤ L this is exact: a UAV left out costs nothing to any
+    candidate there. Beyond L the margin stops growing (over the whole 20 s default horizon R
+    reaches ~5 km, which would put every UAV of a compact formation in every term): a
+    candidate left free to head for an excluded UAV later than L steps ahead becomes, once
+    adopted, i's estimated path, which then comes within d_min of o_m at ≥ L − 1 steps ahead,
+    so from the next step m is in i's term and i in m's (the test is symmetric in the two
+    estimated paths) with at least :func:`avoid_steps` left to move aside. With H ≤ L the
+    pruning is exact over the whole horizon.
+
+    Units: m, s, m/s, m/s², rad/s; boxes are (low, high).
+    """
+
+    min_distance: float
+    accel: tuple[float, float]
+    yaw_rate: tuple[float, float]
+    speed: tuple[float, float]
+    dt: float
+    lookahead: int
+    rk4: bool = False
+
+    @classmethod
+    def from_limits(
+        cls,
+        min_distance: float,
+        accel: tuple[float, float],
+        yaw_rate: tuple[float, float],
+        speed: tuple[float, float],
+        dt: float,
+        horizon: int,
+        integrator: str = "euler",
+    ) -> SeparationReach:
+        """The reach test of a scenario's limits; L = :func:`avoid_steps` (at most H)."""
+        turn = max(abs(yaw_rate[0]), abs(yaw_rate[1]))
+        lookahead = min(avoid_steps(min_distance, speed[0], turn, dt), horizon)
+        return cls(min_distance, accel, yaw_rate, speed, dt, lookahead, integrator == "rk4")
+
+    def margins(self, controls: np.ndarray) -> np.ndarray:
+        """R(min(k, L)) for k = 1..H, ``(H,)`` m, of own plan ``controls (H, 2)``."""
+        bound = departure_bound(controls, self.accel, self.yaw_rate, self.speed, self.dt,
+                                self.rk4)  # fmt: skip
+        if self.lookahead < bound.shape[0]:
+            bound[self.lookahead :] = bound[self.lookahead - 1] if self.lookahead else 0.0
+        return bound
+
+    def near(self, own: np.ndarray, others: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """Which others enter the term: ``own (H, 2)`` p̂_i(1..H), ``others (M, H, 2)``
+        o_m(1..H), ``controls (H, 2)`` i's plan; returns ``(M,)`` bool."""
+        gap = others - own
+        dist = np.hypot(gap[..., 0], gap[..., 1])
+        return np.any(dist < self.min_distance + self.margins(controls), axis=-1)
 
 
 @register

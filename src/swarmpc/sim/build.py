@@ -18,7 +18,7 @@ from swarmpc.core.model import UAVModel
 from swarmpc.core.reference import Reference, make_reference
 from swarmpc.core.topology import Topology
 from swarmpc.cost.kernel import KernelCost, KernelUnsupported, resolve_kernel
-from swarmpc.cost.separation import reach_m
+from swarmpc.cost.separation import SeparationReach
 from swarmpc.cost.terms import (
     AngleTerm,
     CostFunction,
@@ -169,7 +169,12 @@ def build_setup(scenario: Scenario) -> Setup:
             raise ScenarioError("mpc.kernel", scenario.mpc.kernel, str(error)) from None
     block = scenario.mpc.block_steps
     min_sep = scenario.safety.min_separation_m
-    reach = reach_m(min_sep, lim.speed_mps[1], horizon, model.dt) if separation_on(cost) else 0.0
+    reach = (
+        SeparationReach.from_limits(min_sep, lim.accel_mps2, lim.yaw_rate_radps, lim.speed_mps,
+                                    model.dt, horizon, model.integrator)
+        if separation_on(cost)
+        else None
+    )  # fmt: skip
     specs = {}
     for name in names:
         nbs = topology.neighbours(name)
@@ -193,7 +198,7 @@ def build_setup(scenario: Scenario) -> Setup:
             ),
             slot_offsets=scenario.formation.offsets_m,
             slot_offset=formation.offset(name),
-            separation_reach_m=reach,
+            separation=reach,
             block_steps=block,
         )
     sv = scenario.solver
