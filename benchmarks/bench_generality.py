@@ -17,12 +17,30 @@ folder, and is measured **from the files the run writes** (``summary.json`` and 
 
 A case **passes** when it meets every must-show threshold of issue 11: converged by 150 s (by
 the end, for a shorter run), slot and link errors ≤ 20 m (slots ≤ 30 m at N = 100), minimum
-separation ≥ 80 m, chatter ≤ 0.05, no zone entered. Not a timed test; ``tests/test_bench_
-generality.py`` runs a few short cases to check the evaluation.
+separation ≥ 80 m, chatter ≤ 0.05, no zone entered.
 
-    python benchmarks/bench_generality.py                      # the full grid (hours)
-    python benchmarks/bench_generality.py --sizes 4 6 --shapes line vee --topologies chain \\
-        --seeds 1 --steps 120 --out /tmp/generality.md         # a reduced one
+**The design.** The full factorial (8 sizes × 6 shapes × 5 topologies × 3 references × 5
+seeds = 3600 runs; a 400-step run of 8 UAVs takes minutes) cannot be run, so the default
+``--design latin`` runs, at every size, max(#shapes, #topologies) = 6 cases: case j at the
+i-th size takes shape j, topology (j + i) mod 5 and reference (j + 2i) mod 3. So every shape and
+every topology appears at every size, every reference at every size (twice), and over the sizes
+every shape meets every topology and every reference. 8 × 6 cases × 5 seeds = 240 runs.
+``--design full`` is the factorial, ``--design zip`` pairs the k-th entry of each list.
+
+**Running it.** ``--workers K`` runs K cases at once in a process pool (one compiled-kernel
+thread per worker, as ``swarmpc sweep`` does). Each finished run is appended to the CSV
+(``--csv``, flushed at once), so an interrupted benchmark loses nothing: ``--resume`` reads
+the CSV and starts only the runs missing from it. ``--max-minutes M`` starts no new run after
+M minutes, waits for the ones running and writes the table of what is done. The markdown
+table (``--out``, ``--results``) is written from the CSV; ``--table-only`` writes it without
+running anything. Not a timed test; ``tests/test_bench_generality.py`` runs a few short cases.
+
+    python benchmarks/bench_generality.py --workers 2 --csv /tmp/generality.csv \\
+        --results benchmarks/RESULTS.md                        # the design (hours)
+    python benchmarks/bench_generality.py --workers 2 --csv /tmp/generality.csv --resume \\
+        --max-minutes 60 --results benchmarks/RESULTS.md       # continue, one hour at most
+    python benchmarks/bench_generality.py --sizes 4 6 --seeds 1 --steps 120 \\
+        --csv /tmp/small.csv --out /tmp/generality.md          # a reduced one
 """
 
 from __future__ import annotations
@@ -31,16 +49,31 @@ import argparse
 import csv
 import itertools
 import math
+import multiprocessing
+import signal
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from generality_results import (
+    SECTION,
+    Case,
+    Metrics,
+    ResultsFileError,
+    Thresholds,
+    Verdict,
+    append_result,
+    evaluate,
+    markdown,
+    read_results,
+    splice_section,
+)
 from swarmpc.config import generators
 from swarmpc.config.load import parse_scenario
 from swarmpc.io.metrics import settling_time
@@ -48,91 +81,18 @@ from swarmpc.io.summary import read_summary
 from swarmpc.io.write import write_run
 from swarmpc.sim.loop import simulate
 
+__all__ = [
+    "SECTION", "Case", "Metrics", "Thresholds", "Verdict", "case_data", "design", "evaluate",
+    "main", "markdown", "measure", "run_case", "run_cases", "splice_section",
+]  # fmt: skip
+
 SIZES = (4, 6, 8, 10, 20, 30, 50, 100)
 SHAPES = generators.SHAPES
 TOPOLOGIES = ("chain", "ring", "star", "grid", "nearest")
 REFERENCES = ("line", "line+zone", "circle")
+DESIGNS = ("latin", "full", "zip")
 SPEED_MPS = 135.0
 ZONE_RADIUS_M = 500.0
-
-
-@dataclass(frozen=True)
-class Thresholds:
-    """The must-show thresholds of issue 11."""
-
-    converge_within_m: float = 20.0
-    converge_by_s: float = 150.0
-    slot_m: float = 20.0
-    slot_m_at_100: float = 30.0
-    link_m: float = 20.0
-    min_separation_m: float = 80.0
-    chatter: float = 0.05
-
-    def slot_limit(self, n: int) -> float:
-        """The slot error limit for N UAVs (30 m at N = 100, 20 m below)."""
-        return self.slot_m_at_100 if n >= 100 else self.slot_m
-
-
-@dataclass(frozen=True)
-class Case:
-    """One benchmark case."""
-
-    n: int
-    shape: str
-    topology: str
-    reference: str  # one of REFERENCES
-    seed: int
-    spacing_m: float = 300.0
-
-    @property
-    def label(self) -> str:
-        return f"N={self.n} {self.shape}/{self.topology} {self.reference} seed {self.seed}"
-
-
-@dataclass(frozen=True)
-class Metrics:
-    """What one run measured (from its files); None where it does not apply or never happened."""
-
-    n: int
-    duration_s: float
-    convergence_s: float | None
-    slot_error_m: float
-    link_error_m: float
-    min_separation_m: float | None
-    zone_clearance_m: float | None
-    zone_violations: int
-    chatter: float
-    wall_s: float = 0.0
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """Each check's outcome and the names of the failed ones."""
-
-    checks: dict[str, bool]
-
-    @property
-    def passed(self) -> bool:
-        return all(self.checks.values())
-
-    @property
-    def failed(self) -> tuple[str, ...]:
-        return tuple(name for name, ok in self.checks.items() if not ok)
-
-
-def evaluate(m: Metrics, t: Thresholds = Thresholds()) -> Verdict:
-    """Hold one run's metrics against the thresholds (a shorter run must converge by its end)."""
-    by = min(t.converge_by_s, m.duration_s)
-    return Verdict(
-        {
-            "converged": m.convergence_s is not None and m.convergence_s <= by,
-            "slots": m.slot_error_m <= t.slot_limit(m.n),
-            "links": m.link_error_m <= t.link_m,
-            "separation": m.min_separation_m is None or m.min_separation_m >= t.min_separation_m,
-            "chatter": m.chatter <= t.chatter,
-            "zones": m.zone_violations == 0,
-        }
-    )
 
 
 # --- building a case ---------------------------------------------------------------------------
@@ -191,8 +151,9 @@ def case_data(case: Case, steps: int, dt_s: float = 0.5) -> dict[str, Any]:
     return data
 
 
-def measure(folder: Path, t: Thresholds = Thresholds(), wall_s: float = 0.0) -> Metrics:
+def measure(folder: Path, t: Thresholds | None = None, wall_s: float = 0.0) -> Metrics:
     """The metrics of the run folder ``folder``, from ``summary.json`` and ``centre.csv``."""
+    t = t or Thresholds()
     s = read_summary(folder)
     with (folder / "centre.csv").open(encoding="utf-8") as handle:
         error = np.array([float(row["error_m"]) for row in csv.DictReader(handle)])
@@ -240,86 +201,33 @@ def run_case(
     return measure(folder, wall_s=wall)
 
 
-# --- the table ---------------------------------------------------------------------------------
+# --- the design --------------------------------------------------------------------------------
 
 
-def _cell(values: Sequence[float | None], fmt: str, none: str = "never") -> str:
-    """Median [min–max] of ``values``; None counts as ``none`` (e.g. never converged)."""
-    known = [v for v in values if v is not None]
-    if not known:
-        return none
-    never = f", {len(values) - len(known)} {none}" if len(known) < len(values) else ""
-    lo, med, hi = min(known), float(np.median(known)), max(known)
-    body = format(med, fmt) if lo == hi else f"{med:{fmt}} [{lo:{fmt}}–{hi:{fmt}}]"
-    return body + never
-
-
-def markdown(
-    results: Sequence[tuple[Case, Metrics]], steps: int, t: Thresholds = Thresholds()
-) -> str:
-    """The section for benchmarks/RESULTS.md: one row per case over its seeds."""
-    groups: dict[tuple[int, str, str, str], list[Metrics]] = {}
-    for case, m in results:
-        groups.setdefault((case.n, case.shape, case.topology, case.reference), []).append(m)
-    lines = [
-        SECTION + ": any swarm with the defaults",
-        "",
-        f"`benchmarks/bench_generality.py`: files with no `[cost]` and no `[solver]` table, "
-        f"{steps} steps of 0.5 s, slots {results[0][0].spacing_m:g} m apart, UAVs started near "
-        "their slots. Median [min–max] over the seeds. Pass: converged within "
-        f"{t.converge_within_m:g} m by {t.converge_by_s:g} s (by the end of a shorter run), "
-        f"slot and link errors in the last quarter ≤ {t.slot_m:g} m ({t.slot_m_at_100:g} m "
-        f"slots at N = 100), minimum separation ≥ {t.min_separation_m:g} m, chatter ≤ "
-        f"{t.chatter:g}, no zone entered.",
-        "",
-        "| N | shape | topology | reference | converged s | slot err m | link err m | "
-        "min sep m | zone clearance m | chatter | pass | failed checks |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
-    ]
-    passed_total = 0
-    for (n, shape, topology, reference), ms in groups.items():
-        verdicts = [evaluate(m, t) for m in ms]
-        passed = sum(v.passed for v in verdicts)
-        passed_total += passed
-        failed = sorted({name for v in verdicts for name in v.failed})
-        lines.append(
-            f"| {n} | {shape} | {topology} | {reference} | "
-            f"{_cell([m.convergence_s for m in ms], '.1f')} | "
-            f"{_cell([m.slot_error_m for m in ms], '.1f')} | "
-            f"{_cell([m.link_error_m for m in ms], '.1f')} | "
-            f"{_cell([m.min_separation_m for m in ms], '.0f')} | "
-            f"{_cell([m.zone_clearance_m for m in ms], '.0f', none='—')} | "
-            f"{_cell([m.chatter for m in ms], '.3f')} | {passed}/{len(ms)} | "
-            f"{', '.join(failed) or '—'} |"
-        )
-    lines += ["", f"**{passed_total} of {len(results)} runs pass.**", ""]
-    return "\n".join(lines)
-
-
-SECTION = "## 7. Generality"
-
-
-def splice_section(document: str, section: str) -> str:
-    """``document`` with its generality section replaced by ``section`` (appended if absent)."""
-    start = document.find(SECTION)
-    if start < 0:
-        return document.rstrip("\n") + "\n\n" + section
-    end = document.find("\n## ", start + len(SECTION))
-    rest = "" if end < 0 else document[end + 1 :]
-    return document[:start] + section.rstrip("\n") + "\n\n" + rest
-
-
-def cases(
+def design(
     sizes: Sequence[int],
     shapes: Sequence[str],
     topologies: Sequence[str],
     references: Sequence[str],
     seeds: int,
-    zipped: bool = False,
+    kind: str = "latin",
 ) -> list[Case]:
-    """The product of the options, in that order; ``zipped``: the k-th case takes the k-th
-    entry of each list (shorter lists cycle), for a reduced run over chosen combinations."""
-    if zipped:
+    """The cases to run, each with seeds 0 .. ``seeds`` − 1 (see the module docstring).
+
+    ``latin``: at the i-th size (counted over :data:`SIZES` and ``sizes`` together), case
+    j = 0 .. max(#shapes, #topologies) − 1 takes shape j, topology (j + i) and reference
+    (j + 2i), each index modulo its list's length. ``full``: the
+    product of the lists, in that order. ``zip``: the k-th case takes the k-th entry of each
+    list (shorter lists cycle), for a reduced run over chosen combinations.
+    """
+    if kind == "full":
+        return [
+            Case(n, shape, topology, reference, seed)
+            for n, shape, topology, reference, seed in itertools.product(
+                sizes, shapes, topologies, references, range(seeds)
+            )
+        ]
+    if kind == "zip":
         count = max(len(sizes), len(shapes), len(topologies), len(references))
         return [
             Case(sizes[k % len(sizes)], shapes[k % len(shapes)],
@@ -327,15 +235,106 @@ def cases(
             for k in range(count)
             for seed in range(seeds)
         ]  # fmt: skip
+    if kind != "latin":
+        raise ValueError(f"design {kind!r}; expected one of {', '.join(DESIGNS)}")
+    per_size = max(len(shapes), len(topologies))
+    # i counts the sizes of the full design, so that a size keeps its cases in a reduced run.
+    index = {n: i for i, n in enumerate(sorted(set(SIZES) | set(sizes)))}
     return [
-        Case(n, shape, topology, reference, seed)
-        for n, shape, topology, reference, seed in itertools.product(
-            sizes, shapes, topologies, references, range(seeds)
-        )
-    ]
+        Case(n, shapes[j % len(shapes)], topologies[(j + i) % len(topologies)],
+             references[(j + 2 * i) % len(references)], seed)
+        for n in sizes
+        for i in [index[n]]
+        for j in range(per_size)
+        for seed in range(seeds)
+    ]  # fmt: skip
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+# --- running cases -----------------------------------------------------------------------------
+
+
+def run_isolated(case: Case, steps: int, overrides: dict[str, Any] | None = None) -> Metrics:
+    """:func:`run_case` in a temporary folder of its own (removed after measuring)."""
+    with tempfile.TemporaryDirectory(prefix="swarmpc-generality-") as work:
+        return run_case(case, steps, Path(work), overrides)
+
+
+def _worker_init() -> None:
+    # Ctrl-C is the parent's business (it stops the pool); one kernel thread per worker, as
+    # swarmpc sweep's process backend does, so K workers use K cores.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from swarmpc.cost.kernel import set_kernel_threads
+
+    set_kernel_threads(1)
+
+
+def run_cases(
+    todo: Sequence[Case],
+    steps: int,
+    workers: int = 1,
+    deadline: float | None = None,
+    overrides: dict[str, Any] | None = None,
+) -> Iterator[tuple[Case, Metrics]]:
+    """Run ``todo`` and yield each ``(case, metrics)`` as it finishes.
+
+    ``workers`` > 1: a pool of that many spawned processes (a clean interpreter per worker,
+    whose kernel threads can still be set, started with this process's ``sys.path`` so that it
+    finds this module and its records by the same names). ``deadline``
+    (``time.monotonic()`` value): no run starts after it; the ones running finish.
+    """
+
+    def open_for(now: float) -> bool:
+        return deadline is None or now < deadline
+
+    if workers <= 1:
+        for case in todo:
+            if not open_for(time.monotonic()):
+                return
+            yield case, run_isolated(case, steps, overrides)
+        return
+    context = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+    pending = list(todo)[::-1]
+    running: dict[Future[Metrics], Case] = {}
+    try:
+        while pending or running:
+            while pending and len(running) < workers and open_for(time.monotonic()):
+                case = pending.pop()
+                running[pool.submit(run_isolated, case, steps, overrides)] = case
+            if not running:
+                break
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield running.pop(future), future.result()
+    finally:
+        pool.shutdown(wait=not running, cancel_futures=True)
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            if process.is_alive():  # interrupted: the runs in flight are abandoned
+                process.terminate()
+
+
+def _key(case: Case) -> tuple[int, str, str, str, int, float]:
+    return (case.n, case.shape, case.topology, case.reference, case.seed, case.spacing_m)
+
+
+def write_table(
+    results: Sequence[tuple[Case, Metrics]], steps: int, args: argparse.Namespace, note: str
+) -> str:
+    """The markdown section with ``note`` under it, written to ``--out`` / ``--results``."""
+    text = markdown(results, steps) + note
+    if args.out is not None:
+        tmp = args.out.with_name(args.out.name + ".tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(args.out)
+    if args.results is not None:
+        old = args.results.read_text(encoding="utf-8") if args.results.exists() else ""
+        tmp = args.results.with_name(args.results.name + ".tmp")
+        tmp.write_text(splice_section(old, text), encoding="utf-8")
+        tmp.replace(args.results)
+    return text
+
+
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     p.add_argument("--sizes", type=int, nargs="+", default=list(SIZES))
     p.add_argument("--shapes", nargs="+", default=list(SHAPES), choices=SHAPES)
@@ -344,51 +343,94 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--references", nargs="+", default=list(REFERENCES), choices=REFERENCES)
     p.add_argument("--seeds", type=int, default=5, help="seeds per case (default 5)")
     p.add_argument("--steps", type=int, default=400, help="steps of 0.5 s (default 400: 200 s)")
+    p.add_argument("--design", choices=DESIGNS, default="latin",
+                   help="which combinations (default latin; see the module docstring)")  # fmt: skip
+    p.add_argument("--zip", action="store_true", help="the same as --design zip")
+    p.add_argument("--csv", type=Path, default=Path("generality.csv"),
+                   help="finished runs are appended here (default generality.csv)")  # fmt: skip
+    p.add_argument("--resume", action="store_true",
+                   help="keep the runs in --csv, start only the missing ones")  # fmt: skip
+    p.add_argument("--table-only", action="store_true",
+                   help="write the table from --csv without running anything")  # fmt: skip
+    p.add_argument("--workers", type=int, default=1, help="runs at once (default 1)")
+    p.add_argument("--max-minutes", type=float, default=None,
+                   help="start no run after this many minutes; write what is done")  # fmt: skip
     p.add_argument("--out", type=Path, default=None, help="write the markdown section here")
-    p.add_argument(
-        "--results",
-        type=Path,
-        default=None,
-        help="replace (or add) the section in this file, e.g. benchmarks/RESULTS.md",
-    )
-    p.add_argument(
-        "--zip",
-        action="store_true",
-        help="pair the k-th size, shape, topology and reference instead of the full product",
-    )
-    p.add_argument(
-        "--threads",
-        type=int,
-        default=1,
-        help="threads of the compiled cost kernel (default 1; results do not depend on it)",
-    )
-    args = p.parse_args(argv)
-    from swarmpc.cost.kernel import set_kernel_threads
+    p.add_argument("--results", type=Path, default=None,
+                   help="replace (or add) the section in this file")  # fmt: skip
+    p.add_argument("--threads", type=int, default=1,
+                   help="kernel threads with --workers 1 (default 1; results do not depend "
+                        "on it); every pool worker uses one")  # fmt: skip
+    return p
 
-    set_kernel_threads(args.threads)
-    todo = cases(args.sizes, args.shapes, args.topologies, args.references, args.seeds, args.zip)
-    results: list[tuple[Case, Metrics]] = []
-    t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="swarmpc-generality-") as work:
-        for k, case in enumerate(todo, 1):
-            m = run_case(case, args.steps, Path(work))
-            results.append((case, m))
-            verdict = evaluate(m)
-            print(
-                f"[{k}/{len(todo)}] {case.label}: {'pass' if verdict.passed else 'FAIL'} "
-                f"{', '.join(verdict.failed)} ({m.wall_s:.1f} s)",
-                file=sys.stderr,
-            )
-    text = markdown(results, args.steps)
-    text += f"Total wall time {time.perf_counter() - t0:.0f} s for {len(todo)} runs.\n"
-    if args.out is not None:
-        args.out.write_text(text, encoding="utf-8")
-    if args.results is not None:
-        old = args.results.read_text(encoding="utf-8") if args.results.exists() else ""
-        tmp = args.results.with_suffix(args.results.suffix + ".tmp")
-        tmp.write_text(splice_section(old, text), encoding="utf-8")
-        tmp.replace(args.results)
-    print(text)
+
+def _check(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    for name, low in (("seeds", 1), ("steps", 4), ("workers", 1), ("threads", 1)):
+        value = getattr(args, name)
+        if value < low:
+            p.error(f"--{name.replace('_', '-')}: {value}, expected an integer >= {low}")
+    if args.max_minutes is not None and not args.max_minutes > 0:
+        p.error(f"--max-minutes: {args.max_minutes}, expected a number > 0")
+    if args.workers > 1 and args.threads > 1:
+        p.error(f"--threads {args.threads} with --workers {args.workers}: pool workers use one")
+    if any(n < 1 for n in args.sizes):
+        p.error(f"--sizes: {args.sizes}, expected integers >= 1")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    p = _parser()
+    args = p.parse_args(argv)
+    _check(p, args)
+    kind = "zip" if args.zip else args.design
+    todo = design(args.sizes, args.shapes, args.topologies, args.references, args.seeds, kind)
+    try:
+        held = read_results(args.csv)
+    except (ResultsFileError, OSError) as error:
+        print(f"error: --csv: {error}", file=sys.stderr)
+        return 2
+    if held and not (args.resume or args.table_only):
+        print(f"error: --csv {args.csv}: holds {len(held)} runs already; pass --resume to "
+              "continue them, or choose another file", file=sys.stderr)  # fmt: skip
+        return 2
+    wanted = {_key(c) for c in todo}
+    done = {_key(c): (c, m) for c, steps, m in held if steps == args.steps and _key(c) in wanted}
+    other = len(held) - len(done)
+    if other:
+        print(f"--csv: {other} runs of other cases or --steps are left out of the table",
+              file=sys.stderr)  # fmt: skip
+    start = time.monotonic()
+    missing = [c for c in todo if _key(c) not in done]
+    if not args.table_only:
+        from swarmpc.cost.kernel import set_kernel_threads
+
+        set_kernel_threads(args.threads if args.workers == 1 else 1)
+        deadline = None if args.max_minutes is None else start + 60.0 * args.max_minutes
+        print(f"{len(todo)} runs in the design, {len(done)} in {args.csv}, {len(missing)} "
+              f"to run on {args.workers} worker(s)", file=sys.stderr)  # fmt: skip
+        try:
+            for k, (case, m) in enumerate(
+                run_cases(missing, args.steps, args.workers, deadline), 1
+            ):
+                append_result(args.csv, case, args.steps, m)
+                done[_key(case)] = (case, m)
+                verdict = evaluate(m)
+                print(
+                    f"[{k}/{len(missing)}] {case.label}: {'pass' if verdict.passed else 'FAIL'} "
+                    f"{', '.join(verdict.failed)} ({m.wall_s:.1f} s)",
+                    file=sys.stderr,
+                )
+        except KeyboardInterrupt:
+            print(f"interrupted: {len(done)} runs in {args.csv}; --resume continues",
+                  file=sys.stderr)  # fmt: skip
+            return 130
+    results = [done[_key(c)] for c in todo if _key(c) in done]
+    left = len(todo) - len(results)
+    wall = sum(m.wall_s for _, m in results)
+    note = (f"{len(results)} of {len(todo)} runs of the {kind} design done"
+            + (f" ({left} not run: time budget or --table-only)" if left else "")
+            + f"; {wall:.0f} s of simulation in all, {wall / max(len(results), 1):.0f} s per "
+            "run.\n")  # fmt: skip
+    print(write_table(results, args.steps, args, note))
     return 0
 
 

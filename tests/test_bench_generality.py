@@ -2,13 +2,15 @@
 
 ``benchmarks/bench_generality.py`` holds each run against the must-show thresholds of issue 11;
 these tests check that the evaluation says pass exactly when every threshold is met, that the
-cases are the files the issue asks for, and that the metrics come from the run's files.
+cases are the files the issue asks for, that the design covers every shape, topology and
+reference at every size, that the metrics come from the run's files, and that the CSV of
+finished runs resumes an interrupted benchmark without losing or repeating a run.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -18,18 +20,20 @@ import pytest
 from swarmpc.config.load import parse_scenario
 from swarmpc.io.summary import read_summary
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_generality.py"
+BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("swarmpc_bench_generality", BENCH)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while it loads
-    spec.loader.exec_module(module)
-    yield module
-    sys.modules.pop(spec.name, None)
+    # Imported by name with benchmarks/ on the path, as when run as a script: pool workers
+    # (spawned with the parent's sys.path) find the module and its records by the same names.
+    sys.path.insert(0, str(BENCH))
+    try:
+        yield importlib.import_module("bench_generality")
+    finally:
+        sys.path.remove(str(BENCH))
+        for name in ("bench_generality", "generality_results"):
+            sys.modules.pop(name, None)
 
 
 def good(bench, **changes):
@@ -92,12 +96,36 @@ def test_cases_are_files_without_cost_or_solver_that_validate(bench, reference):
     assert data != bench.case_data(dataclasses.replace(case, seed=3), steps=100)
 
 
-def test_zipped_cases_pair_the_lists(bench):
-    picked = bench.cases([4, 6], ["line", "vee", "box"], ["chain"], ["line"], seeds=2, zipped=True)
+def test_zipped_and_full_designs(bench):
+    picked = bench.design([4, 6], ["line", "vee", "box"], ["chain"], ["line"], 2, kind="zip")
     assert [(c.n, c.shape, c.seed) for c in picked] == [
         (4, "line", 0), (4, "line", 1), (6, "vee", 0), (6, "vee", 1), (4, "box", 0), (4, "box", 1),
     ]  # fmt: skip
-    assert len(bench.cases([4, 6], ["line", "vee"], ["chain", "ring"], ["line"], 1)) == 8
+    assert len(bench.design([4, 6], ["line", "vee"], ["chain", "ring"], ["line"], 1, "full")) == 8
+    with pytest.raises(ValueError, match="design 'square'"):
+        bench.design([4], ["line"], ["chain"], ["line"], 1, kind="square")
+
+
+def test_the_latin_design_covers_every_shape_topology_and_reference_at_every_size(bench):
+    todo = bench.design(bench.SIZES, bench.SHAPES, bench.TOPOLOGIES, bench.REFERENCES, 5)
+    per_size = max(len(bench.SHAPES), len(bench.TOPOLOGIES))
+    assert len(todo) == len(bench.SIZES) * per_size * 5 == 240  # not the 3600 of the factorial
+    assert len(set(todo)) == len(todo)
+    for n in bench.SIZES:
+        at = [c for c in todo if c.n == n]
+        assert {c.shape for c in at} == set(bench.SHAPES)
+        assert {c.topology for c in at} == set(bench.TOPOLOGIES)
+        assert {c.reference for c in at} == set(bench.REFERENCES)
+        for combination in {(c.shape, c.topology, c.reference) for c in at}:
+            assert sorted(c.seed for c in at if (c.shape, c.topology, c.reference) == combination) \
+                == [0, 1, 2, 3, 4]  # fmt: skip
+    # Over the sizes every shape meets every topology and every reference.
+    assert {(c.shape, c.topology) for c in todo} == {
+        (s, t) for s in bench.SHAPES for t in bench.TOPOLOGIES
+    }
+    assert {(c.shape, c.reference) for c in todo} == {
+        (s, r) for s in bench.SHAPES for r in bench.REFERENCES
+    }
 
 
 @pytest.mark.parametrize(
@@ -136,3 +164,64 @@ def test_the_section_replaces_its_old_self_and_keeps_the_rest(bench):
     assert first == "# R\n\n## 4. Profile\nx\n\n## 7. Generality: a\nrows\n"
     again = bench.splice_section(first + "## 8. Later\ny\n", "## 7. Generality: b\n")
     assert again == "# R\n\n## 4. Profile\nx\n\n## 7. Generality: b\n\n## 8. Later\ny\n"
+
+
+CHEAP = {"solver": {"population": 6, "iterations": 2}, "mpc": {"horizon": 3, "kernel": "numpy"}}
+
+
+def test_the_csv_round_trips_and_a_cut_last_line_is_dropped(bench, tmp_path):
+    import generality_results as results
+
+    path = tmp_path / "runs.csv"
+    assert results.read_results(path) == []
+    case = bench.Case(6, "vee", "ring", "line+zone", seed=3)
+    metrics = [good(bench), good(bench, convergence_s=None, zone_clearance_m=None, chatter=0.3)]
+    for m in metrics:
+        results.append_result(path, case, 400, m)
+    assert results.read_results(path) == [(case, 400, m) for m in metrics]
+    with path.open("a", encoding="utf-8") as handle:
+        handle.write("6,vee,ring,line")  # killed while writing the third row
+    assert results.read_results(path) == [(case, 400, m) for m in metrics]
+    assert path.read_text(encoding="utf-8").endswith("\n")  # appending continues cleanly
+    path.write_text("n,shape\n4,line\n", encoding="utf-8")
+    with pytest.raises(results.ResultsFileError, match="expected"):
+        results.read_results(path)
+
+
+def test_a_resumed_run_starts_only_the_missing_cases_and_the_table_reads_the_csv(
+    bench, tmp_path, monkeypatch, capsys
+):
+    ran = []
+
+    def fake_run(case, steps, overrides=None):  # the evaluation is tested above, on real runs
+        ran.append(case)
+        return good(bench, n=case.n, duration_s=steps * 0.5, convergence_s=1.0,
+                    slot_error_m=float(case.seed))  # fmt: skip
+
+    monkeypatch.setattr(bench, "run_isolated", fake_run)
+    csv_path, out = tmp_path / "runs.csv", tmp_path / "table.md"
+    args = ["--sizes", "4", "6", "--seeds", "2", "--steps", "8", "--csv", str(csv_path),
+            "--out", str(out)]  # fmt: skip
+    assert bench.main([*args, "--max-minutes", "1e-9"]) == 0  # the budget is gone at once
+    assert ran == [] and "0 of 24 runs" in out.read_text(encoding="utf-8")
+    bench.main([*args[:-4], "--csv", str(csv_path), "--sizes", "4"])  # a first, partial run
+    assert len(ran) == 12
+    assert bench.main(args) == 2  # the CSV holds runs: resuming must be asked for
+    assert "pass --resume" in capsys.readouterr().err
+    assert bench.main([*args, "--resume"]) == 0
+    assert len(ran) == 24 and len(set(ran)) == 24  # the 12 of N = 6 only, none twice
+    table = out.read_text(encoding="utf-8")
+    assert "**24 of 24 runs pass** (N = 4: 12/12, N = 6: 12/12)." in table
+    assert "| 4 | box |" in table and "| 0.5 [0.0–1.0] |" in table  # slot error over 2 seeds
+    ran.clear()
+    assert bench.main([*args, "--table-only"]) == 0 and ran == []
+    assert out.read_text(encoding="utf-8").startswith(table.split("24 of 24 runs of")[0])
+
+
+def test_a_pool_of_two_workers_runs_two_cases(bench):
+    todo = [bench.Case(4, "box", "star", "line", 0), bench.Case(3, "line", "chain", "line", 1)]
+    got = dict(bench.run_cases(todo, steps=4, workers=2, overrides=CHEAP))
+    assert set(got) == set(todo)
+    assert {m.n for m in got.values()} == {3, 4}
+    one = bench.run_isolated(todo[1], steps=4, overrides=CHEAP)
+    assert dataclasses.replace(one, wall_s=0.0) == dataclasses.replace(got[todo[1]], wall_s=0.0)
