@@ -15,28 +15,16 @@ linear, 2: quadratic).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import sys
 import time
 from collections.abc import Sequence
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+import bench_generality as bench
 from bench_common import step_zero_problems
 from swarmpc.config.load import parse_scenario
-
-
-def _generality() -> Any:
-    path = Path(__file__).with_name("bench_generality.py")
-    spec = importlib.util.spec_from_file_location("swarmpc_bench_generality", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up while it loads
-    spec.loader.exec_module(module)
-    return module
 
 
 def time_per_step(n: int, steps: int) -> tuple[float, float, float]:
@@ -44,7 +32,6 @@ def time_per_step(n: int, steps: int) -> tuple[float, float, float]:
     for N = ``n``."""
     from swarmpc.sim.loop import simulate
 
-    bench = _generality()
     case = bench.Case(n, "grid", "grid", "line", seed=0)
     scenario = parse_scenario(bench.case_data(case, steps), source=case.label)
     _, problems = step_zero_problems(scenario)
