@@ -274,8 +274,9 @@ def run_cases(
     workers: int = 1,
     deadline: float | None = None,
     overrides: dict[str, Any] | None = None,
-) -> Iterator[tuple[Case, Metrics]]:
-    """Run ``todo`` and yield each ``(case, metrics)`` as it finishes.
+) -> Iterator[tuple[Case, Metrics | str]]:
+    """Run ``todo`` and yield each ``(case, metrics)`` as it finishes; a run that raised
+    yields its error message instead (it is not recorded, so ``--resume`` tries it again).
 
     ``workers`` > 1: a pool of that many spawned processes (a clean interpreter per worker,
     whose kernel threads can still be set, started with this process's ``sys.path`` so that it
@@ -290,7 +291,10 @@ def run_cases(
         for case in todo:
             if not open_for(time.monotonic()):
                 return
-            yield case, run_isolated(case, steps, overrides)
+            try:
+                yield case, run_isolated(case, steps, overrides)
+            except Exception as error:  # one broken case must not stop a run of hours
+                yield case, f"{type(error).__name__}: {error}"
         return
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
@@ -305,11 +309,18 @@ def run_cases(
                 break
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for future in done:
-                yield running.pop(future), future.result()
+                case = running.pop(future)
+                try:
+                    yield case, future.result()
+                except Exception as error:  # the run raised, or its worker died
+                    yield case, f"{type(error).__name__}: {error}"
     finally:
+        # Taken before shutdown, which forgets them; interrupted, the runs in flight are
+        # abandoned (the CSV holds every finished one).
+        processes = list((getattr(pool, "_processes", None) or {}).values())
         pool.shutdown(wait=not running, cancel_futures=True)
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
-            if process.is_alive():  # interrupted: the runs in flight are abandoned
+        for process in processes:
+            if process.is_alive():
                 process.terminate()
 
 
@@ -400,6 +411,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               file=sys.stderr)  # fmt: skip
     start = time.monotonic()
     missing = [c for c in todo if _key(c) not in done]
+    failures = 0
     if not args.table_only:
         from swarmpc.cost.kernel import set_kernel_threads
 
@@ -411,6 +423,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             for k, (case, m) in enumerate(
                 run_cases(missing, args.steps, args.workers, deadline), 1
             ):
+                if isinstance(m, str):
+                    failures += 1
+                    print(f"[{k}/{len(missing)}] {case.label}: ERROR {m}", file=sys.stderr)
+                    continue
                 append_result(args.csv, case, args.steps, m)
                 done[_key(case)] = (case, m)
                 verdict = evaluate(m)
@@ -427,7 +443,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     left = len(todo) - len(results)
     wall = sum(m.wall_s for _, m in results)
     note = (f"{len(results)} of {len(todo)} runs of the {kind} design done"
-            + (f" ({left} not run: time budget or --table-only)" if left else "")
+            + (f" ({left} not done, {failures} of them failed)" if left else "")
             + f"; {wall:.0f} s of simulation in all, {wall / max(len(results), 1):.0f} s per "
             "run.\n")  # fmt: skip
     print(write_table(results, args.steps, args, note))

@@ -225,3 +225,21 @@ def test_a_pool_of_two_workers_runs_two_cases(bench):
     assert {m.n for m in got.values()} == {3, 4}
     one = bench.run_isolated(todo[1], steps=4, overrides=CHEAP)
     assert dataclasses.replace(one, wall_s=0.0) == dataclasses.replace(got[todo[1]], wall_s=0.0)
+
+
+def test_a_run_that_raises_is_reported_not_recorded(bench, tmp_path, monkeypatch, capsys):
+    def flaky(case, steps, overrides=None):
+        if case.shape == "vee":
+            raise RuntimeError("solver blew up")
+        return good(bench, n=case.n, duration_s=steps * 0.5, convergence_s=1.0)
+
+    monkeypatch.setattr(bench, "run_isolated", flaky)
+    csv_path, out = tmp_path / "runs.csv", tmp_path / "table.md"
+    argv = ["--sizes", "4", "--seeds", "1", "--steps", "8", "--csv", str(csv_path),
+            "--out", str(out)]  # fmt: skip
+    assert bench.main(argv) == 0
+    assert "N=4 vee/" in capsys.readouterr().err.split("ERROR RuntimeError: solver blew up")[0]
+    import generality_results as results
+
+    assert {c.shape for c, _, _ in results.read_results(csv_path)} == set(bench.SHAPES) - {"vee"}
+    assert "5 of 6 runs of the latin design done (1 not done, 1 of them failed)" in out.read_text()
