@@ -107,11 +107,9 @@ def _columns_on_the_wrong_sides(steps: int) -> dict:
         "reference": {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0,
                       "speed_mps": 135.0},
         "formation": {"offsets_m": offsets},
-        # A cheaper solver than the default keeps the test to seconds. The separation weight is
-        # raised: with the default 1000 the pair closes to ~25 m here, with the old reach test
-        # (everyone within 8.1 km) as with this one.
+        # A cheaper solver than the default keeps the test to seconds; the separation weight is
+        # the default (1e5; with the former default 1000 the pair closed to ~25 m here).
         "solver": {"population": 12, "iterations": 10},
-        "cost": {"separation": 1.0e5},
     }  # fmt: skip
 
 

@@ -286,7 +286,7 @@ class CostConfig(_Table):
     rate: float = 10.0
     terminal: float = 5.0
     slot: float = 1.0
-    separation: float = 1000.0
+    separation: float = 1.0e5
     no_fly_depth: float = 1.0
     distance_scale_m: float = 100.0
     angle_scale_rad: float = 0.1
