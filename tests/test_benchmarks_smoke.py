@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 import sys
@@ -80,6 +81,13 @@ def test_report_renders(bench):
         LoopRow("example1-circle-cgwo-v1", "cgwo", 1, 5, 15, s, s, s, s, kernel_threads=1),
     ]
     scaling = [ScalingRow(3, 2, 2, s, s), ScalingRow(10, 9, 2, spread([3.0, 4.0]), s)]
+    from bench_yardstick import GridScaling, YardResults, YardRow
+
+    yard = YardResults(
+        [YardRow("Example 1 CGWO", None, 400, 1200, 2, s, s, s, spread([0.08, 0.09]))],
+        [40.0, 41.0],
+        [GridScaling(16, 24, spread([1.0])), GridScaling(36, 60, spread([2.4]))],
+    )
     results = bench.Results(
         bench.QUICK,
         {"cpu": "x", "load": "0 0 0"},
@@ -90,9 +98,15 @@ def test_report_renders(bench):
         loop,
         scaling,
         ("tree", "flat", "1.0"),
+        yard,
         1.0,
     )
     text = bench.render(results)
+    assert "## 2b. Against the fixed yardstick" in text and "**0.085 [0.080–0.090]**" in text
+    assert "Against the fixed yardstick" in text.split("## 1.")[0]  # in the headline
+    assert "Fitted log-log slope of time per step against N: **1.08**" in text
+    skipped = bench.render(dataclasses.replace(results, yard=None))
+    assert "Skipped:" in skipped and "is absent on this machine" in skipped
     assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text
     assert "### 1b. CGWO's options" in text and "chaotic_search = local" in text
     assert "Best CGWO variant on Synthetic zone ahead" in text
