@@ -50,7 +50,7 @@ def _base(n, links, kind="line", steps=30, **solver):
             }
         },
         "solver": {"algorithm": "cgwo", "population": 12, "iterations": 8, **solver},
-        # The paper's weights: the tracking term itself scales by (N/3)^2, keeping the balance
+        # The paper's weights: the tracking term itself scales by N/3, keeping the balance
         # of the 3-UAV paper examples (see docs/method.md). A small control-rate penalty smooths
         # the small-budget plans (as in the Example 2 and 3 files); without it convergence with
         # this tiny budget depends on the seed. No slot term, no separation (paper terms only).

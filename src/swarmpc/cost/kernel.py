@@ -100,7 +100,7 @@ class KernelData(NamedTuple):
     phis: np.ndarray  # (A, J, H) sin(θ_ref + β_des)
     target: np.ndarray  # (A, H, 2) r_p − Σ others / N
     inv_n: np.ndarray  # (A,) 1/N
-    size: np.ndarray  # (A,) (N/3)², the tracking pull's size factor
+    size: np.ndarray  # (A,) N/3, the tracking pull's size factor
     slot_target: np.ndarray  # (A, H, 2) Σ others / N + R(θ_ref) o_i
     slot_gain: np.ndarray  # (A,) 1 − 1/N
     others: np.ndarray  # (A, M, H, 2) other UAVs within reach

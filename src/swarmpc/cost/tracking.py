@@ -1,5 +1,5 @@
-"""Centre tracking F_i3 and its terminal penalty γ F_i3(H) (paper), with the pull scaled by
-(N/3)² so that it does not fade as 1/N² in larger formations (equal to the paper at N = 3)."""
+"""Centre tracking F_i3 and its terminal penalty γ F_i3(H) (paper), scaled by N/3 so that the
+pull on each UAV does not fade as 1/N in larger formations (equal to the paper at N = 3)."""
 
 from __future__ import annotations
 
@@ -13,13 +13,18 @@ from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
 __all__ = ["PAPER_N", "TerminalTerm", "TrackingTerm", "centre_error_squared", "size_factor"]
 
 PAPER_N = 3
-"""Formation size of the paper's examples: the tracking pull is scaled by (N/PAPER_N)²."""
+"""Formation size of the paper's examples: the tracking terms are scaled by N/PAPER_N."""
 
 
 def size_factor(n_uavs: Any) -> Any:
-    """(N/3)²: the centre's error moves by 1/N of a UAV's move, so its square fades as 1/N²."""
-    r = n_uavs / PAPER_N
-    return r * r
+    """N/3: the gradient of ‖p̂_c − r‖² with respect to one UAV's position is 2(p̂_c − r)/N.
+
+    Times N/3 it is the same for every UAV at every N (the paper's at N = 3). All N UAVs
+    answer the same centre error at once, so a pull that grows with N overshoots: with (N/3)²
+    (each UAV pulled N/3 times harder than at N = 3) the formations of 20 and 30 UAVs
+    oscillated and never converged (docs/method.md, "Scaling of the tracking weight with N").
+    """
+    return n_uavs / PAPER_N
 
 
 def centre_error_squared(cand: Candidates, data: LocalData) -> np.ndarray:
@@ -54,7 +59,7 @@ def _centre_errors_sym(cand: Any, sym: Any) -> list[Any]:
 
 @dataclass(frozen=True)
 class _CentreTerm:
-    """What the tracking and the terminal term share: the scale s_p and the (N/3)²/s_p² gain."""
+    """What the tracking and the terminal term share: the scale s_p and the (N/3)/s_p² gain."""
 
     scale: float
 
@@ -64,7 +69,7 @@ class _CentreTerm:
         return cls(float(rng.uniform(50.0, 150.0)))
 
     def gain(self, n_uavs: int) -> float:
-        """(N/3)² / s_p², the weight of a squared centre error."""
+        """(N/3) / s_p², the weight of a squared centre error."""
         return (1.0 / (self.scale * self.scale)) * size_factor(n_uavs)
 
     def scaled_symbolic(self, error: Any, sym: Any) -> Any:
@@ -75,7 +80,7 @@ class _CentreTerm:
 @register
 @dataclass(frozen=True)
 class TrackingTerm(_CentreTerm, StepTerm):
-    """Σ_k (N/3)² F_i3(k): squared error of the estimated centre to the reference over s_p²."""
+    """Σ_k (N/3) F_i3(k): squared error of the estimated centre to the reference over s_p²."""
 
     name: str = "tracking"
 
@@ -92,7 +97,7 @@ class TrackingTerm(_CentreTerm, StepTerm):
 @register
 @dataclass(frozen=True)
 class TerminalTerm(_CentreTerm):
-    """(N/3)² F_i3(H): the centre-tracking error at the end of the horizon (terminal penalty)."""
+    """(N/3) F_i3(H): the centre-tracking error at the end of the horizon (terminal penalty)."""
 
     name: str = "terminal"
 
