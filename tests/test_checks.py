@@ -109,6 +109,13 @@ def test_spacing_below_the_minimum_separation_warns():
     assert kinds(moved) == ["start_separation"]
 
 
+def test_spacing_inside_the_separation_margin_warns():
+    # Slots 300 m apart: the term acts within 290 + 25 m (margin resolved from the limits).
+    assert kinds(two_uavs(safety={"min_separation_m": 290})) == ["spacing_margin"]
+    assert kinds(two_uavs(safety={"min_separation_m": 290, "margin_m": 5})) == []
+    assert kinds(two_uavs(safety={"min_separation_m": 270})) == []
+
+
 def test_zone_look_ahead_warns_when_the_ring_and_horizon_are_shorter_than_the_turn():
     # H = 10 at 0.5 s and 135 m/s looks 675 m ahead; the turn radius is 1350 m.
     zone = {"center_m": [30000, 0], "radius_m": 600, "safe_factor": 1.1}

@@ -44,6 +44,7 @@ TABLES: dict[str, Any] = {
 NONE_DEFAULTS = {
     ("network", "stale_steps"): "`mpc.horizon`",
     ("network.crash", "restart_s"): "none (no restart)",
+    ("safety", "margin_m"): "2 R(2) of the limits",
 }
 # Fields documented as a table of their own (``[[network.crash]]``), not as a row.
 SUBTABLES = {("network", "crash")}

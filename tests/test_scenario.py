@@ -682,7 +682,8 @@ def test_dump_is_fully_resolved():
     data = tomllib.loads(dump_scenario(parse_scenario(minimal())))
     assert data["simulation"] == {"dt_s": 0.5, "steps": 40, "seed": 0}
     assert data["trigger"]["max_interval_steps"] == 40  # = the default mpc.horizon
-    assert data["safety"] == {"min_separation_m": 100.0}
+    # The margin is resolved from the limits: 2 R(2) = 2 dt (dt Δa + v_max dt Δω) = 25 m.
+    assert data["safety"] == {"min_separation_m": 100.0, "margin_m": 25.0}
     assert data["mpc"]["block_steps"] == 4
     assert data["solver"]["algorithm"] == "cgwo"
     assert set(data["solver"]["cgwo"]) == {

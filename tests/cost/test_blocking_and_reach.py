@@ -48,7 +48,7 @@ def test_blocked_rollout_equals_the_expanded_one():
     np.testing.assert_array_equal(blocked.accel, expanded.accel)
 
 
-def _three_in_a_row(far_m, min_sep=100.0, c_ahead_m=0.0, c_heading_deg=0.0):
+def _three_in_a_row(far_m, min_sep=100.0, c_ahead_m=0.0, c_heading_deg=0.0, margin=0.0):
     uavs = [
         {"name": n, "position_m": [x, y], "heading_deg": h, "speed_mps": 130.0}
         for n, x, y, h in (("a", 0.0, 0.0, 0.0), ("b", 0.0, 300.0, 0.0),
@@ -62,7 +62,8 @@ def _three_in_a_row(far_m, min_sep=100.0, c_ahead_m=0.0, c_heading_deg=0.0):
         "reference": {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0,
                       "speed_mps": 130.0},
         "formation": {"offsets_m": {"a": [0.0, -300.0], "b": [0.0, 0.0], "c": [0.0, 300.0]}},
-        "safety": {"min_separation_m": min_sep},
+        # margin 0: the reach geometry below is worked out for the term acting at min_sep.
+        "safety": {"min_separation_m": min_sep} | ({} if margin is None else {"margin_m": margin}),
         "trigger": {},
     })  # fmt: skip
 
@@ -75,6 +76,11 @@ def test_only_uavs_within_reach_enter_the_separation_term():
     # At step 0 every plan holds speed and heading: three parallel tracks.
     setup, _ = first_problems_of(_three_in_a_row(far_m=1.0e5))
     assert setup.specs["a"].separation.lookahead == 13  # the defaults (H = 40)
+    # With the default margin (25 m with the default limits) the term and its reach act
+    # within 125 m, and the look-ahead grows to the steps needed to move 125 m aside.
+    with_margin, _ = first_problems_of(_three_in_a_row(far_m=1.0e5, margin=None))
+    assert with_margin.specs["a"].separation.min_distance == 125.0
+    assert with_margin.specs["a"].separation.lookahead == 14
     assert others_in_terms(_three_in_a_row(far_m=1.0e5)) == {"a": 1, "b": 1, "c": 0}
     # 2 km abreast, on a parallel track: out (the old test, 8.1 km of reach, took it in).
     assert others_in_terms(_three_in_a_row(far_m=2000.0)) == {"a": 1, "b": 1, "c": 0}

@@ -113,8 +113,14 @@ def _columns_on_the_wrong_sides(steps: int) -> dict:
     }  # fmt: skip
 
 
-def test_two_columns_on_the_wrong_sides_swap_without_closing_below_the_minimum():
-    log = simulate(parse_scenario(_columns_on_the_wrong_sides(90)))
+@pytest.mark.parametrize("seed", [0, 1])
+def test_two_columns_on_the_wrong_sides_swap_without_closing_below_the_minimum(seed):
+    # Without safety.margin_m (the default, 25 m here) the pair closed to 92-99 m (6 seeds).
+    # Side by side at the same speed the two must first break the tie (one ahead, one behind);
+    # that took up to 41 s (seed 1), so the run is 75 s.
+    data = _columns_on_the_wrong_sides(150)
+    data["simulation"]["seed"] = seed
+    log = simulate(parse_scenario(data))
     xy = log.states[:, :, :2]
     gap = np.hypot(*(xy[:, 0] - xy[:, 1]).T)
     assert gap.min() >= 100.0

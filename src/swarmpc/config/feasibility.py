@@ -6,6 +6,8 @@ them can still fail, one that fails them will.
 
 - **spacing**: the two closest formation slots are nearer than ``safety.min_separation_m``, so
   holding the formation means breaking the separation.
+- **spacing margin**: the two closest slots are at least ``min_separation_m`` but less than
+  ``min_separation_m + margin_m`` apart, so the separation term pushes against the formation.
 - **start separation**: two UAVs start nearer than ``safety.min_separation_m``.
 - **zone look-ahead**: a UAV flying straight at a zone must turn before it. Flying at the cruise
   speed v (the fastest of the reference speed and the UAVs' start speeds) its tightest turn
@@ -73,6 +75,17 @@ def _spacing(s: Scenario) -> list[SetupWarning]:
                 f"spacing: the slots of {a} and {b} are {d:.1f} m apart, below "
                 f"safety.min_separation_m = {minimum:g} m: the formation cannot be held "
                 "without breaking the separation",
+            )
+        )
+    elif closest is not None and closest[0] < s.safety.term_distance_m:
+        d, i, j = closest
+        a, b = s.formation.offsets_m[i][0], s.formation.offsets_m[j][0]
+        out.append(
+            SetupWarning(
+                "spacing_margin",
+                f"spacing: the slots of {a} and {b} are {d:.1f} m apart, inside the separation "
+                f"term's reach safety.min_separation_m + safety.margin_m = "
+                f"{s.safety.term_distance_m:g} m: the term pushes them off their slots",
             )
         )
     starts = closest_pair([u.position_m for u in s.uavs])

@@ -46,6 +46,7 @@ from swarmpc.config.tables import (
     UAVConfig,
 )
 from swarmpc.core.topology import components
+from swarmpc.cost.separation import replan_margin
 from swarmpc.errors import ScenarioError
 
 # The field checks and the table records are re-exported (``from swarmpc.config.schema import X``
@@ -189,6 +190,11 @@ class Scenario(_Table):
                         where, item, "a string" if kind is str else f"a {kind.__name__}"
                     )
         _check_across(self)
+        if self.safety.margin_m is None:  # resolved here, so a run's scenario.toml states it
+            lim = self.limits
+            margin = replan_margin(lim.accel_mps2, lim.yaw_rate_radps, lim.speed_mps,
+                                   self.simulation.dt_s, self.mpc.integrator == "rk4")  # fmt: skip
+            _set(self, "safety", dataclasses.replace(self.safety, margin_m=margin))
         dx, dy = self.formation.mean_offset()
         if max(abs(dx), abs(dy)) > _CENTRE_TOLERANCE_M:
             centred = tuple((n, (o[0] - dx, o[1] - dy)) for n, o in self.formation.offsets_m)

@@ -296,11 +296,31 @@ class CostConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SafetyConfig(_Table):
-    """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns the separation term off)."""
+    """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns the separation term off) and
+    ``margin_m`` (m, ≥ 0): the separation term acts within ``min_separation_m + margin_m``.
+
+    ``margin_m = None`` (not given) is resolved by the reader to
+    :func:`swarmpc.cost.separation.replan_margin` of the scenario's limits (25 m with the
+    default limits), and written out as that number.
+    """
 
     _where = "safety"
     _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
     min_separation_m: float = 100.0
+    margin_m: float | None = None
+
+    def _validate(self) -> None:
+        if self.margin_m is not None:
+            _set(self, "margin_m", check_float("safety.margin_m", self.margin_m, ge=0,
+                                               le=MAX_COORDINATE_M))  # fmt: skip
+
+    @property
+    def term_distance_m(self) -> float:
+        """Distance (m) within which the separation term acts: ``min_separation_m + margin_m``
+        (0: off). A scenario always holds a resolved margin; a bare table's ``None`` adds 0."""
+        if self.min_separation_m <= 0.0:
+            return 0.0
+        return self.min_separation_m + (self.margin_m or 0.0)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -85,6 +85,8 @@ vee_angle_deg = 45.0                  # sweep of each wing behind line abreast
 
 [safety]
 min_separation_m = 100.0              # no two UAVs closer than this (m)
+# margin_m = 25.0                     # the separation term acts within min + margin (m);
+                                      # default: 2 R(2) of [limits] (25 m with the defaults)
 
 # A no-fly zone: a circle the UAVs must not enter; they start avoiding it inside
 # safe_factor x radius_m.

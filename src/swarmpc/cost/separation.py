@@ -11,7 +11,7 @@ import numpy as np
 
 from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
 
-__all__ = ["SeparationReach", "avoid_steps", "departure_bound"]
+__all__ = ["SeparationReach", "avoid_steps", "departure_bound", "replan_margin"]
 
 
 def departure_bound(
@@ -50,6 +50,27 @@ def departure_bound(
         v_top += dt * max(abs(accel[0]), abs(accel[1]))
     per_step = dt * np.minimum(dv + v_top * np.minimum(dth, 2.0), 2.0 * v_top)
     return np.cumsum(per_step)
+
+
+def replan_margin(
+    accel: tuple[float, float],
+    yaw_rate: tuple[float, float],
+    speed: tuple[float, float],
+    dt: float,
+    rk4: bool = False,
+) -> float:
+    """Default ``safety.margin_m`` (m): twice the most a new plan can depart from the previous
+    one by the first step its input moves the position: 2 R(2) of a plan at a corner of the
+    input box (:func:`departure_bound`) for forward Euler, 2 R(1) for RK4 (whose first step
+    already feels the input).
+
+    Two UAVs re-plan in the same step, each against the other's previous plan (the estimate),
+    so where both dodge the same way the flown gap falls short of the planned one. Measured
+    without a margin, two UAVs swapping sides closed to 92–99 m with a 100 m minimum (6 seeds);
+    2 R(2) is 25 m with the default limits (±5 m/s², ±0.1 rad/s, 200 m/s, dt 0.5 s).
+    """
+    corner = np.tile([accel[0], yaw_rate[0]], (2, 1))
+    return 2.0 * float(departure_bound(corner, accel, yaw_rate, speed, dt, rk4)[0 if rk4 else 1])
 
 
 def avoid_steps(min_separation: float, speed_min: float, yaw_rate_max: float, dt: float) -> int:

@@ -83,7 +83,7 @@ def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
         ),
         TerminalTerm(c.tracking_scale_m),
         SlotTerm(c.slot_scale_m),
-        SeparationTerm(scenario.safety.min_separation_m),
+        SeparationTerm(scenario.safety.term_distance_m),
     )
     weights = {
         "distance": c.distance,
@@ -163,10 +163,10 @@ def build_setup(scenario: Scenario) -> Setup:
         except KernelUnsupported as error:
             raise ScenarioError("mpc.kernel", scenario.mpc.kernel, str(error)) from None
     block = scenario.mpc.block_steps
-    min_sep = scenario.safety.min_separation_m
     reach = (
-        SeparationReach.from_limits(min_sep, lim.accel_mps2, lim.yaw_rate_radps, lim.speed_mps,
-                                    model.dt, horizon, model.integrator)
+        SeparationReach.from_limits(scenario.safety.term_distance_m, lim.accel_mps2,
+                                    lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon,
+                                    model.integrator)
         if separation_on(cost)
         else None
     )  # fmt: skip
