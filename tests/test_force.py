@@ -338,7 +338,7 @@ def test_reproduce_marks_its_folder_and_force_replaces_only_a_marked_one(
 
     # Only the folder handling is under test: no simulation, no figures.
     monkeypatch.setattr(reproduce, "_run_one", no_run)
-    monkeypatch.setattr(reproduce, "_build_report", lambda *args: ([], "table"))
+    monkeypatch.setattr("swarmpc.report.sections.build_sections", lambda *args: ([], "table"))
     monkeypatch.setattr(reproduce, "write_report", report)
     out = tmp_path / "results"
     reproduce.reproduce(out, only=["example1"], jobs=1)

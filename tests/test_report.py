@@ -194,7 +194,8 @@ def test_solves_table_reports_new_plan_messages_when_counted():
         )
 
     s = {"trig": summary(12, 13), "untrig": summary(40, 40)}
-    table = _solves_table("t", s, [("A", "trig", "untrig")])
+    table = _solves_table(5, s, "A", {"A": ("trig", "untrig")})
+    assert table.title == "Table 5 — solves per UAV (Cases A)"
     assert table.rows[0][5:] == (13, 40, "32%")
     old = {"trig": summary(12, 13, network=False)}
-    assert _solves_table("t", old, [("A", "trig", "none")]).rows[0][5:] == ("—", 40, "—")
+    assert _solves_table(5, old, "A", {"A": ("trig", "none")}).rows[0][5:] == ("—", 40, "—")

@@ -12,13 +12,13 @@ import logging
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from swarmpc.config.catalog import resolve_scenario_path
 from swarmpc.io.write import atomic_folder
-from swarmpc.report.document import ReportSection, Table, write_report
+from swarmpc.report.document import Table, write_report
 from swarmpc.report.run_folders import load_summaries, seed_label
 from swarmpc.report.targets import TARGET_HEADERS, targets_rows
 
@@ -192,7 +192,10 @@ def reproduce(
                     pool.join()
         finally:
             bar.close()
-        sections, table = _build_report(tmp, [s.label for s in specs], walls, seeds)
+        # Imported here: the figures (matplotlib) load only once the runs are done.
+        from swarmpc.report.sections import build_sections
+
+        sections, table = build_sections(tmp, [s.label for s in specs], walls, seeds)
         md, html = write_report(
             tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
         )
@@ -206,14 +209,6 @@ _INTRO = (
     "values are quoted from its text (its tables were lost, see SPEC.md). Each run's folder "
     "under `runs/` holds its resolved scenario, CSV logs, `summary.json` and figures."
 )
-
-
-def _build_report(
-    folder: Path, labels: list[str], walls: Mapping[str, float], seeds: int = 1
-) -> tuple[list[ReportSection], str]:
-    from swarmpc.report.sections import build_sections
-
-    return build_sections(folder, labels, walls, seeds)
 
 
 __all__ += ["TARGET_HEADERS", "Table", "load_summaries", "targets_rows"]

@@ -33,14 +33,27 @@ def _figures(
     )
 
 
-def _solves_table(
-    title: str, s: Mapping[str, Summary], cases: Sequence[tuple[str, str, str]]
-) -> Table:
-    """Solves per UAV with and without triggering, and the new-plan messages they cost.
+# Example 2's cases: the run with triggering and the same run without it. Cases C and D differ
+# from A only in thresholds, which are unused without triggering: A untriggered is their run.
+CASES = {
+    "A": ("example2-case-a", "example2-case-a-untriggered"),
+    "B": ("example2-case-b", "example2-case-b-untriggered"),
+    "C": ("example2-case-c", "example2-case-a-untriggered"),
+    "D": ("example2-case-d", "example2-case-a-untriggered"),
+}
 
-    ``cases``: (case name, triggered run label, untriggered run label). New-plan messages are
-    the broadcasts that carry a plan not sent before (``summary.json`` → ``network``, see
-    docs/networking.md); "—" for a summary written before message accounting.
+
+def _solves_table(
+    number: int,
+    s: Mapping[str, Summary],
+    cases: str,
+    runs: Mapping[str, tuple[str, str]] = CASES,
+) -> Table:
+    """Table ``number``: solves per UAV of the ``cases`` (e.g. ``"AB"``) with and without
+    triggering (``runs``: case → its two run labels), and the new-plan messages they cost.
+
+    New-plan messages are the broadcasts that carry a plan not sent before (``summary.json`` →
+    ``network``, see docs/networking.md); "—" for a summary written before message accounting.
     """
 
     def new_plans(summary: Summary | None, u: str) -> int | None:
@@ -48,7 +61,8 @@ def _solves_table(
         return None if net is None else net.per_uav[u].new_plans
 
     rows = []
-    for name, trig, untrig in cases:
+    for name in cases:
+        trig, untrig = runs[name]
         if trig not in s:
             continue
         st = s[trig]
@@ -63,7 +77,7 @@ def _solves_table(
             row = [name, u, n, n0, f"{n / n0:.0%}", "—" if m is None else m, m0 or "—", saved]
             rows.append(row)
     return Table(
-        title,
+        f"Table {number} — solves per UAV (Cases {' and '.join(cases)})",
         (
             "case",
             "UAV",
@@ -199,14 +213,7 @@ def build_sections(
                 "triggers": lambda: plot_triggers_comparison(ab),
             },
         )
-        table5 = _solves_table(
-            "Table 5 — solves per UAV (Cases A and B)",
-            summaries,
-            [
-                ("A", "example2-case-a", "example2-case-a-untriggered"),
-                ("B", "example2-case-b", "example2-case-b-untriggered"),
-            ],
-        )
+        table5 = _solves_table(5, summaries, "AB")
         sections.append(
             ReportSection(
                 "Example 2, Cases A and B — event-triggered, different angle constraints "
@@ -224,14 +231,7 @@ def build_sections(
             "example2_cd",
             {"centre_error": lambda: centre(cd), "triggers": lambda: plot_triggers_comparison(cd)},
         )
-        table7 = _solves_table(
-            "Table 7 — solves per UAV (Cases C and D)",
-            summaries,
-            [
-                ("C", "example2-case-c", "example2-case-a-untriggered"),
-                ("D", "example2-case-d", "example2-case-a-untriggered"),
-            ],
-        )
+        table7 = _solves_table(7, summaries, "CD")
         sections.append(
             ReportSection(
                 "Example 2, Cases C and D — event-triggered, different thresholds (Figs. 28–33)",
