@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -12,19 +12,27 @@ from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
 __all__ = ["EffortTerm", "RateTerm"]
 
 
+class _InputScales:
+    """What the input terms share: an acceleration scale (m/s²) then a yaw-rate scale (rad/s),
+    each drawn by :meth:`example` from its range in ``_example_ranges``."""
+
+    _example_ranges: ClassVar[tuple[tuple[float, float], tuple[float, float]]]
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> Self:
+        """A random instance (for the generic tests)."""
+        return cls(*(float(rng.uniform(low, high)) for low, high in cls._example_ranges))
+
+
 @register
 @dataclass(frozen=True)
-class EffortTerm(StepTerm):
+class EffortTerm(_InputScales, StepTerm):
     """Σ_k (a/a_max)² + (ω/ω_max)², with a_max, ω_max the largest magnitudes of the input box."""
 
     accel_max: float
     yaw_rate_max: float
     name: str = "effort"
-
-    @classmethod
-    def example(cls, rng: np.random.Generator) -> EffortTerm:
-        """A random instance (for the generic tests)."""
-        return cls(float(rng.uniform(3.0, 6.0)), float(rng.uniform(0.05, 0.2)))
+    _example_ranges = ((3.0, 6.0), (0.05, 0.2))
 
     def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
         a = cand.accel / self.accel_max
@@ -41,7 +49,7 @@ class EffortTerm(StepTerm):
 
 @register
 @dataclass(frozen=True)
-class RateTerm(StepTerm):
+class RateTerm(_InputScales, StepTerm):
     """Σ_k (Δa_k/(a_max − a_min))² + (Δω_k/(ω_max − ω_min))²; Δ_0 against the previous control.
 
     With move blocking Δ is taken on the expanded sequence: zero inside a block.
@@ -50,11 +58,7 @@ class RateTerm(StepTerm):
     accel_range: float
     yaw_rate_range: float
     name: str = "rate"
-
-    @classmethod
-    def example(cls, rng: np.random.Generator) -> RateTerm:
-        """A random instance (for the generic tests)."""
-        return cls(float(rng.uniform(6.0, 12.0)), float(rng.uniform(0.1, 0.4)))
+    _example_ranges = ((6.0, 12.0), (0.1, 0.4))
 
     def per_step(self, cand: Candidates, data: LocalData) -> np.ndarray:
         prev = data.previous_control[..., None, None, :]  # (..., 1, 1, 2)
