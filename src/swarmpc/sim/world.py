@@ -206,9 +206,7 @@ def run_networked(
 
     Parameters
     ----------
-    scenario
-        A validated scenario.
-    progress
+    scenario, progress
         As for :func:`~swarmpc.sim.loop.simulate`.
     listen
         The world's endpoint (default ``tcp/127.0.0.1:<free port>``).

@@ -1,6 +1,7 @@
 """Figures of a single run (paper Figs. 14–19, 22–26, 35–37 for one case).
 
-Each function draws into the given axes (or figure) or a new one and returns the figure; the
+Each ``plot_*`` function takes the run (:class:`~swarmpc.io.read.RunData`), draws into the
+given axes ``ax`` (or figure ``fig``) or, if omitted, a new figure, and returns the figure; the
 caller owns it. Nothing here touches ``pyplot``.
 """
 
@@ -172,16 +173,8 @@ def plot_centre_error(run: RunData, ax: Axes | None = None, log: bool = True) ->
     """Distance of the formation centre from the reference, with the convergence tolerance.
 
     The tolerance is ``[metrics] convergence_m`` (summary ``tracking.threshold_m``); the
-    convergence time is when the error stays within it from then on.
-
-    Parameters
-    ----------
-    run
-        The run.
-    ax
-        Axes to draw into; a new figure if omitted.
-    log
-        Logarithmic y axis (errors span metres to kilometres).
+    convergence time is when the error stays within it from then on. ``log``: logarithmic
+    y axis (errors span metres to kilometres).
 
     Returns
     -------
@@ -254,16 +247,8 @@ def plot_angles(run: RunData, ax: Axes | None = None, zoom: bool = False) -> Fig
     """Bearing error of each link relative to the reference heading, in degrees.
 
     The band ±ε_β of trigger condition E5 is shaded only when triggering is on. With more than
-    ten links: median, envelope and the three worst links.
-
-    Parameters
-    ----------
-    run
-        The run.
-    ax
-        Axes to draw into; a new figure if omitted.
-    zoom
-        Limit the y axis to ten times the threshold, to show the settled part.
+    ten links: median, envelope and the three worst links. ``zoom``: limit the y axis to ten
+    times the threshold, to show the settled part.
 
     Returns
     -------
