@@ -16,7 +16,7 @@ import pytest
 import tomli_w
 
 from swarmpc.config import schema
-from swarmpc.config.expand import COMMUNICATION_GENERATOR_KEYS, FORMATION_GENERATOR_KEYS
+from swarmpc.config.expand import GENERATOR_KEYS
 from swarmpc.config.load import _SOLVER_KEYS
 from swarmpc.optimizers import registry
 
@@ -47,7 +47,6 @@ NONE_DEFAULTS = {
 }
 # Fields documented as a table of their own (``[[network.crash]]``), not as a row.
 SUBTABLES = {("network", "crash")}
-GENERATED = {"communication": COMMUNICATION_GENERATOR_KEYS, "formation": FORMATION_GENERATOR_KEYS}
 # Defaults the loader fills in from another field, not the dataclass.
 LOADER_DEFAULTS = {("trigger", "max_interval_steps"): "= mpc.horizon"}
 
@@ -81,7 +80,7 @@ def expected_fields() -> dict[tuple[str, str], str]:
     add("", schema.Scenario, ("name", "description", "notes"))
     for table, cls in TABLES.items():
         add(table, cls)
-    for table, keys in GENERATED.items():
+    for table, keys in GENERATOR_KEYS.items():
         for key, (_, default, _) in keys.items():
             out[table, key] = "`" + default + "`" if default[0].isdigit() else default.split()[0]
     out["reference", "kind"] = "required"

@@ -24,37 +24,35 @@ from swarmpc.config.schema import (
 )
 from swarmpc.errors import ScenarioError
 
-__all__ = [
-    "COMMUNICATION_GENERATOR_KEYS",
-    "FORMATION_GENERATOR_KEYS",
-    "expand_communication",
-    "expand_formation",
-]
+__all__ = ["GENERATOR_KEYS", "expand_communication", "expand_formation"]
 
-FORMATION_GENERATOR_KEYS: dict[str, tuple[str, str, str]] = {
-    "shape": ("str", "—", "formation shape: " + " | ".join(generators.SHAPES)),
-    "spacing_m": ("float > 0, m", "required with shape", "distance between neighbouring slots"),
-    "vee_angle_deg": (
-        "float in [0, 90), deg",
-        "45",
-        "sweep of each wing of a vee behind line abreast (0: a line; towards 90: two trails)",
-    ),
+GENERATOR_KEYS: dict[str, dict[str, tuple[str, str, str]]] = {
+    "formation": {
+        "shape": ("str", "—", "formation shape: " + " | ".join(generators.SHAPES)),
+        "spacing_m": ("float > 0, m", "required with shape", "distance between neighbouring slots"),
+        "vee_angle_deg": (
+            "float in [0, 90), deg",
+            "45",
+            "sweep of each wing of a vee behind line abreast (0: a line; towards 90: two trails)",
+        ),
+    },
+    "communication": {
+        "topology": ("str", "—", "generated links: " + " | ".join(generators.TOPOLOGIES)),
+        "neighbours": ("int ≥ 1", "2", 'k of topology = "nearest": links to the k nearest slots'),
+        "range_m": (
+            "float > 0, m",
+            "—",
+            "instead of topology: link every pair of UAVs whose slots are at most this far apart",
+        ),
+    },
 }
-"""Input-only keys of ``[formation]``: name → (type, default, meaning), for the docs."""
-
-COMMUNICATION_GENERATOR_KEYS: dict[str, tuple[str, str, str]] = {
-    "topology": ("str", "—", "generated links: " + " | ".join(generators.TOPOLOGIES)),
-    "neighbours": ("int ≥ 1", "2", 'k of topology = "nearest": links to the k nearest slots'),
-    "range_m": (
-        "float > 0, m",
-        "—",
-        "instead of topology: link every pair of UAVs whose slots are at most this far apart",
-    ),
-}
-"""Input-only keys of ``[communication]``: name → (type, default, meaning), for the docs."""
+"""Input-only keys of ``[formation]`` and ``[communication]``: table → key → (type, default,
+meaning), for the docs."""
 
 
-def _both(table: str, explicit: str, generated: Sequence[str], raw: Mapping[str, Any]) -> None:
+def _both(table: str, explicit: str, raw: Mapping[str, Any]) -> None:
+    """Refuse ``explicit`` (e.g. ``offsets_m``) together with a generator key of ``table``."""
+    generated = tuple(GENERATOR_KEYS[table])
     given = [key for key in generated if key in raw]
     if explicit in raw and given:
         raise ScenarioError(
@@ -75,7 +73,7 @@ def expand_formation(raw: Any, names: Sequence[str]) -> tuple[dict[str, Any], st
         UAV names in ``[[uav]]`` order (slot k belongs to ``names[k]``).
     """
     table = dict(check_table(raw, "formation"))
-    _both("formation", "offsets_m", tuple(FORMATION_GENERATOR_KEYS), table)
+    _both("formation", "offsets_m", table)
     if "shape" not in table:
         for key in ("spacing_m", "vee_angle_deg"):
             if key in table:
@@ -112,7 +110,7 @@ def expand_communication(
         For both forms at once, an unknown topology, or a generated graph that is not connected.
     """
     table = dict(check_table(raw, "communication"))
-    _both("communication", "links", tuple(COMMUNICATION_GENERATOR_KEYS), table)
+    _both("communication", "links", table)
     if "topology" in table and "range_m" in table:
         raise ScenarioError(
             "communication.range_m", table["range_m"], "either topology or range_m, not both"
