@@ -23,7 +23,7 @@ True
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from swarmpc.errors import ScenarioError, SwarmpcError
@@ -275,29 +275,30 @@ class _Parser:
         return node
 
     def parse_or(self, depth: int) -> _Node:
-        operands = [self.parse_and(depth)]
-        while self.peek()[0] == "|":
+        return self.parse_chain(depth, "|", self.parse_and, _Or)
+
+    def parse_and(self, depth: int) -> _Node:
+        return self.parse_chain(depth, "&", self.parse_not, _And)
+
+    def parse_chain(
+        self,
+        depth: int,
+        operator: str,
+        operand: Callable[[int], _Node],
+        kind: type[_And] | type[_Or],
+    ) -> _Node:
+        """``operand (operator operand)*``: a lone operand as it is, several as one ``kind``."""
+        operands = [operand(depth)]
+        while self.peek()[0] == operator:
             self.take()
-            operands.append(self.parse_and(depth))
+            operands.append(operand(depth))
         if len(operands) == 1:
             return operands[0]
         # Flatten (a | b) | c so that the canonical text parses back to the same tree.
         flat: list[_Node] = []
         for node in operands:
-            flat.extend(node.operands if isinstance(node, _Or) else (node,))
-        return _Or(tuple(flat))
-
-    def parse_and(self, depth: int) -> _Node:
-        operands = [self.parse_not(depth)]
-        while self.peek()[0] == "&":
-            self.take()
-            operands.append(self.parse_not(depth))
-        if len(operands) == 1:
-            return operands[0]
-        flat: list[_Node] = []
-        for node in operands:
-            flat.extend(node.operands if isinstance(node, _And) else (node,))
-        return _And(tuple(flat))
+            flat.extend(node.operands if isinstance(node, kind) else (node,))
+        return kind(tuple(flat))
 
     def parse_not(self, depth: int) -> _Node:
         negations = 0
