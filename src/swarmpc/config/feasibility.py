@@ -66,27 +66,22 @@ def _spacing(s: Scenario) -> list[SetupWarning]:
     out = []
     slots = [o for _, o in s.formation.offsets_m]
     closest = closest_pair(slots)
-    if closest is not None and closest[0] < minimum:
+    reach = s.safety.term_distance_m
+    if closest is not None and closest[0] < max(minimum, reach):
         d, i, j = closest
         a, b = s.formation.offsets_m[i][0], s.formation.offsets_m[j][0]
-        out.append(
-            SetupWarning(
-                "spacing",
-                f"spacing: the slots of {a} and {b} are {d:.1f} m apart, below "
-                f"safety.min_separation_m = {minimum:g} m: the formation cannot be held "
-                "without breaking the separation",
+        if d < minimum:
+            kind, why = "spacing", (
+                f"below safety.min_separation_m = {minimum:g} m: the formation cannot be held "
+                "without breaking the separation"
             )
-        )
-    elif closest is not None and closest[0] < s.safety.term_distance_m:
-        d, i, j = closest
-        a, b = s.formation.offsets_m[i][0], s.formation.offsets_m[j][0]
-        out.append(
-            SetupWarning(
-                "spacing_margin",
-                f"spacing: the slots of {a} and {b} are {d:.1f} m apart, inside the separation "
-                f"term's reach safety.min_separation_m + safety.margin_m = "
-                f"{s.safety.term_distance_m:g} m: the term pushes them off their slots",
+        else:
+            kind, why = "spacing_margin", (
+                "inside the separation term's reach safety.min_separation_m + "
+                f"safety.margin_m = {reach:g} m: the term pushes them off their slots"
             )
+        out.append(
+            SetupWarning(kind, f"spacing: the slots of {a} and {b} are {d:.1f} m apart, {why}")
         )
     starts = closest_pair([u.position_m for u in s.uavs])
     if starts is not None and starts[0] < minimum:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -63,6 +63,14 @@ class _LinkTerm(StepTerm):
 
     scale: float
     band: float = 0.0
+    # What :meth:`example` draws from: the scale's range and the bands to choose among.
+    _example_scale: ClassVar[tuple[float, float]]
+    _example_bands: ClassVar[tuple[float, float]]
+
+    @classmethod
+    def example(cls, rng: np.random.Generator) -> Self:
+        """A random instance (for the generic tests)."""
+        return cls(float(rng.uniform(*cls._example_scale)), float(rng.choice(cls._example_bands)))
 
     def link_errors(self, cand: Candidates, data: LocalData) -> LinkErrors:
         """The error of each link for these candidates, ``error(j) -> (..., B, H)``."""
@@ -95,11 +103,8 @@ class DistanceTerm(_LinkTerm):
     """Σ_k F_i1(k): squared banded link-distance errors over s_d² (formation distances)."""
 
     name: str = "distance"
-
-    @classmethod
-    def example(cls, rng: np.random.Generator) -> DistanceTerm:
-        """A random instance (for the generic tests)."""
-        return cls(float(rng.uniform(50.0, 150.0)), float(rng.choice([0.0, 3.0])))
+    _example_scale = (50.0, 150.0)
+    _example_bands = (0.0, 3.0)
 
     def link_errors(self, cand: Candidates, data: LocalData) -> LinkErrors:
         def error(j: int) -> np.ndarray:
@@ -122,11 +127,8 @@ class AngleTerm(_LinkTerm):
     """Σ_k F_i2(k): squared banded bearing errors (relative to θ_ref) over s_β²."""
 
     name: str = "angle"
-
-    @classmethod
-    def example(cls, rng: np.random.Generator) -> AngleTerm:
-        """A random instance (for the generic tests)."""
-        return cls(float(rng.uniform(0.05, 0.2)), float(rng.choice([0.0, 0.01])))
+    _example_scale = (0.05, 0.2)
+    _example_bands = (0.0, 0.01)
 
     def link_errors(self, cand: Candidates, data: LocalData) -> LinkErrors:
         # wrap(β_ij − φ) with φ = θ_ref + β_des is the angle of the link vector rotated by −φ;
