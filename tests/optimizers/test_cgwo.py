@@ -7,7 +7,7 @@ import copy
 import numpy as np
 import pytest
 
-from swarmpc.optimizers import CGWO, CGWOParams, minimize
+from swarmpc.optimizers import CGWO, CGWOParams, OptimizeResult, minimize
 from swarmpc.optimizers.cgwo_steps import (
     cgwo_move,
     chaotic_candidates,
@@ -17,6 +17,7 @@ from swarmpc.optimizers.cgwo_steps import (
 )
 from swarmpc.optimizers.chaos import nudge
 from swarmpc.optimizers.chaos_maps import CHAOTIC_MAPS, chaotic_sequence
+from swarmpc.optimizers.keyed import uniforms
 
 from .objectives import box, rastrigin, small_box, sphere
 
@@ -146,16 +147,17 @@ def test_chaotic_candidates_equal_the_loop_reference(mode, name):
 @pytest.mark.parametrize("weights", ["fitness", "equal"])
 @pytest.mark.parametrize("search", ["carrier", "local"])
 def test_one_iteration_equals_the_loop_reference(chaotic_a, weights, search):
-    """A whole ask, rebuilt from the same draws with the per-wolf references."""
+    """A whole ask, rebuilt from the same draws with the per-wolf references: iteration t
+    takes draws t·(8·P·D + P) … of the solve's key, r1 and r2 (2, 4, P, D) first."""
     bounds = small_box()
     params = first(chaotic_a=chaotic_a, leader_weights=weights, chaotic_search=search)
     opt = CGWO(population_size=6, iterations=4, params=params)
     state, _ = run_to_first_iteration(opt, bounds, seed=5)
+    per_iteration = 8 * 6 * bounds.dim + 6
     for t in range(2):
-        clone = copy.deepcopy(state.rngs[0])
         theta = float(CHAOTIC_MAPS["logistic"](np.array(state.theta[0])))
         a = 2.0 * theta * ((1.0 - t / 4) if chaotic_a == "decaying" else 1.0)
-        r1, r2 = clone.random((2, 4, 6, bounds.dim))
+        r1, r2 = uniforms(state.keys, t * per_iteration, (2, 4, 6, bounds.dim))[0]
         if weights == "fitness":
             w = (1.0 / state.leader_costs[0]) / (1.0 / state.leader_costs[0]).sum()
         else:
@@ -275,15 +277,26 @@ def test_no_chaotic_search_asks_only_the_moved_wolves():
     ],
     ids=lambda c: "-".join(f"{k}={v}" for k, v in c.items()),
 )
-def test_every_option_runs_and_changes_the_result(change):
+def test_every_option_runs_and_changes_the_search(change):
+    """Each option changes the points asked for (the best alone may coincide: on this small
+    problem the best is often found in the first iterations, before the options diverge)."""
     bounds = box(6)
-    opt = CGWO(population_size=10, iterations=8, params=first())
-    variant = CGWO(population_size=10, iterations=8, params=first(**change))
-    base = minimize(opt, rastrigin, bounds, np.random.default_rng(11))
-    other = minimize(variant, rastrigin, bounds, np.random.default_rng(11))
+
+    def search(params: CGWOParams) -> tuple[OptimizeResult, np.ndarray]:
+        asked: list[np.ndarray] = []
+
+        def f(x: np.ndarray) -> np.ndarray:
+            asked.append(np.array(x))
+            return rastrigin(x)
+
+        opt = CGWO(population_size=10, iterations=8, params=params)
+        return minimize(opt, f, bounds, np.random.default_rng(11)), np.concatenate(asked)
+
+    _, base = search(first())
+    other, asked = search(first(**change))
     assert np.isfinite(other.cost)
     assert np.all(np.diff(other.trace) <= 0)
-    assert not np.array_equal(base.x, other.x)
+    assert base.shape != asked.shape or not np.array_equal(base, asked)
 
 
 @pytest.mark.parametrize("name", sorted(CHAOTIC_MAPS))

@@ -12,14 +12,15 @@ import pytest
 from swarmpc.optimizers import CGWO, Bounds, CGWOParams, compiled, minimize
 from swarmpc.optimizers.box import Boxes, clip_into
 from swarmpc.optimizers.cgwo_steps import (
+    cgwo_move,
     chaotic_candidates,
     greedy_pick,
     leader_weights,
-    mix_coefficients,
 )
 from swarmpc.optimizers.chaos import avoid_table
 from swarmpc.optimizers.chaos_maps import fast_map
-from swarmpc.optimizers.gwo import encircle, select_leaders
+from swarmpc.optimizers.gwo import select_leaders
+from swarmpc.optimizers.keyed import uniforms
 from swarmpc.optimizers.population import Progress, WarmStarts, personal_bests, sanitize
 
 from .objectives import box, rastrigin
@@ -50,41 +51,75 @@ def leader_cost_rows() -> np.ndarray:
     return np.concatenate((np.array(special), random))
 
 
-@pytest.mark.parametrize("fitness", [True, False])
-@pytest.mark.parametrize("decay", [0.37, None])
-def test_encircle_moves_equal_the_numpy_steps(fitness, decay):
-    costs = leader_cost_rows()
-    A, P, D = costs.shape[0], 7, 5
-    rng = np.random.default_rng(1)
-    r = rng.random((A, 2, 4, P, D))
-    leaders = rng.normal(size=(A, 3, D)) * 3.0
-    personal_best, positions = rng.normal(size=(2, A, P, D)) * 3.0
+def ask_inputs(A: int, P: int, D: int, seed: int) -> dict[str, np.ndarray]:
+    """Random packs, leaders and ϑ (the guard fires on the first four ϑ, A >= 4)."""
+    rng = np.random.default_rng(seed)
     theta = rng.random(A)
-    theta[:4] = [0.5, 0.75, 1e-9, 1.0 - 1e-9]  # the guard fires on these
-    lam = 0.2
-    stepped, coefficients, moves = compiled.encircle_moves(
-        r,
-        leaders,
-        costs,
-        personal_best,
-        positions,
-        theta,
-        -1.0 if decay is None else decay,
+    theta[:4] = [0.5, 0.75, 1e-9, 1.0 - 1e-9][:A]
+    return {
+        "keys": rng.integers(0, 2**64, A, dtype=np.uint64),
+        "leaders": rng.normal(size=(A, 3, D)) * 3.0,
+        "personal_best": rng.normal(size=(A, P, D)) * 3.0,
+        "positions": rng.normal(size=(A, P, D)) * 3.0,
+        "theta": theta,
+    }
+
+
+def compiled_ask(inputs, leader_costs, boxes, decay, fitness, lam, mode, steps, first=0):
+    A, P, D = inputs["positions"].shape
+    batch = np.full((A, P * (1 + steps), D), np.nan)
+    theta = compiled.ask(
+        inputs["keys"],
+        first,
+        inputs["leaders"],
+        leader_costs,
+        inputs["personal_best"],
+        inputs["positions"],
+        inputs["theta"],
+        decay,
         fitness,
         lam,
+        boxes,
+        avoid_table("logistic"),
+        mode == "local",
+        0.13,
+        batch,
+        steps,
     )
-    want_theta = LOGISTIC(theta)
+    return theta, batch
+
+
+@pytest.mark.parametrize("fitness", [True, False])
+@pytest.mark.parametrize("decay", [0.37, None])
+def test_compiled_moves_equal_the_numpy_steps(fitness, decay):
+    """ϑ, the weights, the four moves with the keyed draws, the mix and the clip."""
+    costs = leader_cost_rows()
+    A, P, D = costs.shape[0], 7, 5
+    inputs = ask_inputs(A, P, D, seed=1)
+    boxes = Boxes.of([Bounds(np.full(D, -4.0), np.full(D, 3.0 + k % 3)) for k in range(A)])
+    first, lam = 12345, 0.2
+    theta, batch = compiled_ask(
+        inputs, costs, boxes, -1.0 if decay is None else decay, fitness, lam, "carrier", 0, first
+    )
+    want_theta = LOGISTIC(inputs["theta"])
     a = 2.0 * want_theta
     if decay is not None:
         a *= decay
     weights = leader_weights(costs, "fitness" if fitness else "equal")
-    targets = np.concatenate(
-        (np.repeat(leaders[:, :, None, :], P, axis=2), personal_best[:, None]), 1
+    r = uniforms(inputs["keys"], first, (2, 4, P, D))
+    want = cgwo_move(
+        inputs["positions"],
+        inputs["leaders"],
+        inputs["personal_best"],
+        weights,
+        lam,
+        a,
+        r[:, 0],
+        r[:, 1],
+        boxes.rows(P),
     )
-    want = encircle(targets, positions[:, None], a[:, None, None, None], r[:, 0], r[:, 1])
-    np.testing.assert_allclose(stepped, want_theta, rtol=1e-15, atol=0)
-    np.testing.assert_allclose(coefficients, mix_coefficients(weights, lam), rtol=1e-15, atol=0)
-    np.testing.assert_allclose(moves, want.reshape(A, 4, P * D), rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(theta, want_theta, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(batch, want, rtol=1e-14, atol=1e-14)
 
 
 def unit_starts() -> np.ndarray:
@@ -101,23 +136,22 @@ def unit_starts() -> np.ndarray:
 @pytest.mark.parametrize("mode", ["carrier", "local"])
 @pytest.mark.parametrize("steps", [1, 5])
 def test_clip_and_chaotic_search_equal_the_numpy_steps(mode, steps):
+    """With λ_p = 1 and a = 0 every wolf moves exactly onto its personal best, so the search
+    starts from chosen points: the nudge table's special values, and a third outside the box."""
     A, P, D = 3, 40, 6
-    bounds = [Bounds(np.full(D, -5.0 + k), np.full(D, 5.0 + 2 * k)) for k in range(A)]
-    boxes = Boxes.of(bounds)
+    boxes = Boxes.of([Bounds(np.full(D, -5.0 + k), np.full(D, 5.0 + 2 * k)) for k in range(A)])
     rng = np.random.default_rng(2)
     unit = rng.uniform(-0.3, 1.3, (A, P, D))  # a third outside the box: clipped
     special = unit_starts()
     unit.reshape(-1)[: special.size] = special[: unit.size]
-    mixed = (boxes.lower + unit.reshape(A, P, D) * boxes.width).reshape(A, 1, P * D)
-    batch = np.empty((A, P * (1 + steps), D))
-    radius = 0.13
-    compiled.search_from_mix(
-        mixed, boxes, avoid_table("logistic"), mode == "local", radius, batch, steps
-    )
+    inputs = ask_inputs(A, P, D, seed=3)
+    inputs["personal_best"] = boxes.lower + unit * boxes.width
+    costs = np.sort(rng.random((A, 3)), axis=1)
+    _, batch = compiled_ask(inputs, costs, boxes, 0.0, True, 1.0, mode, steps)
     rows = boxes.rows(P)
-    moved = clip_into(mixed.reshape(A, P, D), rows)
-    want = chaotic_candidates(moved, rows, LOGISTIC, steps, mode, radius)
-    np.testing.assert_array_equal(batch[:, :P], moved)  # a clip: no rounding at all
+    moved = clip_into(inputs["personal_best"], rows)
+    want = chaotic_candidates(moved, rows, LOGISTIC, steps, mode, 0.13)
+    np.testing.assert_array_equal(batch[:, :P], moved)  # a move by 0 and a clip: exact
     np.testing.assert_allclose(batch[:, P:], want.reshape(A, P * steps, D), rtol=1e-14, atol=1e-14)
 
 
@@ -132,7 +166,8 @@ def test_compiled_tell_equals_the_numpy_steps():
     costs[rng.random((A, B)) < 0.05] = np.inf
     costs[rng.random((A, B)) < 0.05] = -np.inf
     costs[3] = np.nan  # a problem where nothing is finite this round
-    draws = rng.random((A, P))
+    keys, first = rng.integers(0, 2**64, A, dtype=np.uint64), 777
+    draws = uniforms(keys, first, (P,))
     personal_best = rng.normal(size=(A, P, D))
     personal_best_costs = rng.integers(0, 6, (A, P)).astype(float)
     personal_best_costs[0, :3] = np.inf
@@ -144,7 +179,8 @@ def test_compiled_tell_equals_the_numpy_steps():
     got = compiled.tell(
         x,
         costs,
-        draws,
+        keys,
+        first,
         0.5,
         steps,
         personal_best,

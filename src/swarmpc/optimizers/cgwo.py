@@ -48,12 +48,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled
-from swarmpc.optimizers.box import Boxes, clip_into, readonly
+from swarmpc.optimizers.box import Boxes, readonly
 from swarmpc.optimizers.cgwo_steps import (
     cgwo_move,
     chaotic_candidates,
     greedy_pick,
-    leader_mix,
     leader_weights,
     local_radius,
     odd_ranks,
@@ -69,6 +68,7 @@ from swarmpc.optimizers.chaos_maps import (
     resolve_map,
 )
 from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
+from swarmpc.optimizers.keyed import draw_keys, uniforms
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
@@ -78,11 +78,9 @@ from swarmpc.optimizers.population import (
     check_choice,
     check_count,
     check_real,
-    draw,
     evolve,
     gather,
     personal_bests,
-    scratch,
 )
 
 __all__ = [
@@ -197,6 +195,9 @@ class CGWOState(PopulationState):
     ----------
     theta
         Chaotic variable ϑ of the parameter a of each problem, shape (A,).
+    keys
+        Key of each problem's coefficient draws (:mod:`~swarmpc.optimizers.keyed`), shape
+        (A,), uint64, drawn from its generator after c0 and ϑ0.
     positions, costs
         Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.
     personal_best, personal_best_costs
@@ -208,6 +209,7 @@ class CGWOState(PopulationState):
     """
 
     theta: np.ndarray | None = None
+    keys: np.ndarray | None = None
     positions: np.ndarray | None = None
     costs: np.ndarray | None = None
     personal_best: np.ndarray | None = None
@@ -258,8 +260,10 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         if state.positions is None:
             theta, batch = self._initial(state.rngs, state.boxes)
             state.warm.insert(batch)
-        else:
-            theta, batch = self._move(state)
+            keys = readonly(draw_keys(state.rngs))
+            batch = readonly(batch)
+            return evolve(state, theta=readonly(theta), keys=keys, pending=batch), batch
+        theta, batch = self._move(state)
         batch = readonly(batch)
         return evolve(state, theta=readonly(theta), pending=batch), batch
 
@@ -275,7 +279,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         if state.positions is None:
             fields = self._first_pack(x, f)
         else:
-            fields = self._next_pack(x, f, self._greedy_draws(state.rngs), state)
+            fields = self._next_pack(x, f, self._greedy_draws(state), state)
         return evolve(state, progress=progress, pending=None, **fields)
 
     def _tell_compiled(
@@ -283,14 +287,13 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     ) -> CGWOState:
         """:meth:`tell_many` after the initial batch, in one compiled pass."""
         x, raw = begin_tell(state, candidates, costs, clean=False)
-        draws = self._greedy_draws(state.rngs)
-        assert draws is not None and state.personal_best is not None
-        assert state.personal_best_costs is not None
+        assert state.personal_best is not None and state.personal_best_costs is not None
         assert state.leaders is not None and state.leader_costs is not None
         *arrays, best_x, best_cost = compiled.tell(
             x,
             raw,
-            draws,
+            state.keys,
+            self._first_draw(state) + self._move_draws(state.boxes.dim),
             self.params.greedy_threshold,
             self.params.chaotic_search_steps,
             state.personal_best,
@@ -324,16 +327,16 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         """ϑ (A,) and the batches (A, P + K·C_max, D) of the state's next iteration."""
         theta, positions, personal_best = state.theta, state.positions, state.personal_best
         leaders, leader_costs = state.leaders, state.leader_costs
+        keys = state.keys
         assert theta is not None and positions is not None and personal_best is not None
-        assert leaders is not None and leader_costs is not None
+        assert leaders is not None and leader_costs is not None and keys is not None
         boxes, work, iteration = state.boxes, state.work, state.progress.iteration
         params, P, D = self.params, self.population_size, boxes.dim
         A, steps = boxes.count, params.chaotic_search_steps
         decay = None
         if params.chaotic_a == "decaying":
             decay = 0.5 * float(linear_a(iteration, self.iterations))
-        shape = (2, LEADERS + 1, P, D)
-        r = draw(state.rngs, shape, out=scratch(work, "draws", (A, *shape)))
+        first = self._first_draw(state)
         K = params.centres(P)
         batch = np.empty((A, P + K * steps, D))
         # Splitting the row axis of these rows never needs a copy: a view.
@@ -345,16 +348,31 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         if self._compiled and steps > 0 and compiled.enabled():
             fitness = params.leader_weights == "fitness"
             decay_in = -1.0 if decay is None else decay  # -1.0: no decay, for the loop
-            theta, coefficients, moves = compiled.encircle_moves(
-                r, leaders, leader_costs, personal_best, positions, theta, decay_in, fitness, lam
+            local = params.chaotic_search == "local"
+            wolves = around == "wolves"  # else the search starts from the leaders, below
+            theta = compiled.ask(
+                keys,
+                first,
+                leaders,
+                leader_costs,
+                personal_best,
+                positions,
+                theta,
+                decay_in,
+                fitness,
+                lam,
+                boxes,
+                self._avoid,
+                local,
+                radius,
+                batch,
+                steps if wolves else 0,
             )
-            mixed = leader_mix(moves, coefficients, work)
-            if around == "wolves":
-                local = params.chaotic_search == "local"
-                compiled.search_from_mix(mixed, boxes, self._avoid, local, radius, batch, steps)
+            if wolves:
                 return theta, batch
-            moved = clip_into(mixed.reshape(A, P, D), rows, out=batch[:, :P])
+            moved = batch[:, :P]
         else:
+            r = uniforms(keys, first, (2, LEADERS + 1, P, D))
             weights = leader_weights(leader_costs, params.leader_weights)
             theta = self._map(theta)
             a = 2.0 * theta
@@ -380,11 +398,25 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             chaotic_candidates(centres, box, self._map, steps, mode, radius, out=chaos, work=work)
         return theta, batch
 
-    def _greedy_draws(self, rngs: Sequence[np.random.Generator]) -> np.ndarray | None:
-        """r3 (A, P) of the greedy selection, or ``None`` without chaotic search."""
+    def _move_draws(self, dim: int) -> int:
+        """Draws of an iteration's moves: r1 and r2, (2, 4, P, D)."""
+        return 2 * (LEADERS + 1) * self.population_size * dim
+
+    def _first_draw(self, state: CGWOState) -> int:
+        """Number of the first draw of the state's iteration t: each iteration takes the next
+        ``8·P·D + K`` draws of each problem's key, the moves' r1, r2 then the greedy r3."""
+        per_iteration = self._move_draws(state.boxes.dim) + self.params.centres(
+            self.population_size
+        )
+        return int(state.progress.iteration) * per_iteration
+
+    def _greedy_draws(self, state: CGWOState) -> np.ndarray | None:
+        """r3 (A, K) of the greedy selection, or ``None`` without chaotic search."""
         if self.params.chaotic_search_steps == 0:
             return None
-        return draw(rngs, (self.params.centres(self.population_size),))
+        assert state.keys is not None
+        first = self._first_draw(state) + self._move_draws(state.boxes.dim)
+        return uniforms(state.keys, first, (self.params.centres(self.population_size),))
 
     @staticmethod
     def _first_pack(x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:

@@ -1,6 +1,7 @@
-"""Compiled CGWO steps (numba): the encircling moves, the clip plus chaotic search, the tell.
+"""Compiled CGWO steps (numba): one pass for an ask (moves, clip, chaotic search), one for a tell.
 
 The numpy steps (:func:`~swarmpc.optimizers.gwo.encircle`,
+:func:`~swarmpc.optimizers.cgwo_steps.leader_mix`,
 :func:`~swarmpc.optimizers.cgwo_steps.chaotic_candidates` with the guards of
 :mod:`~swarmpc.optimizers.chaos_maps` and :func:`~swarmpc.optimizers.chaos.nudge`,
 :func:`~swarmpc.optimizers.cgwo_steps.greedy_pick` and the bookkeeping) are the reference: the
@@ -11,10 +12,14 @@ round is about a hundred small array operations over (A, P, D) = (3, 30, 20): nu
 cost and the temporaries dominate, and the loops replace most of them. Only the logistic map
 (the default, and the paper's) is compiled; the other maps use numpy.
 
+The random coefficients are keyed counter-based draws (:mod:`~swarmpc.optimizers.keyed`): the
+loops form each one where they use it, from the problem's key and the draw's number, so no
+array of draws is filled or read.
+
 Used when numba is installed, unless switched off with ``SWARMPC_OPTIMIZER_KERNEL=numpy`` (or by
-tests through :func:`use_compiled`). The leader mix (a BLAS product) and all random draws stay
-in numpy. The loop sources (``*_source``) are plain Python (they also run uncompiled, slowly,
-which helps when debugging); numba compiles them on first use and caches the machine code.
+tests through :func:`use_compiled`). The loop sources (``*_source``) are plain Python (they also
+run uncompiled, slowly, which helps when debugging); numba compiles them on first use and caches
+the machine code.
 """
 
 from __future__ import annotations
@@ -32,14 +37,13 @@ import numpy as np
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
 from swarmpc.optimizers.chaos import CELL, CELL_HIGH, CELL_LOW, CELL_SHIFT, KEEP, MIXED
 from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
+from swarmpc.optimizers.keyed import GAMMA, MIX1, MIX2
 
 __all__ = [
+    "ask",
+    "ask_source",
     "available",
     "enabled",
-    "encircle_moves",
-    "encircle_source",
-    "search_from_mix",
-    "search_source",
     "tell",
     "tell_source",
     "use_compiled",
@@ -81,52 +85,70 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 
 def _kernel(name: str) -> Callable[..., Any]:
+    global _uniform, _search  # the helpers the loops call: compiled (inlined) before them
     kernel = _compiled.get(name)
     if kernel is None:
         import numba
 
+        # error_model "numpy": IEEE division (no branch out to a Python exception), so the
+        # loops vectorise.
+        def jit(function: Callable[..., Any], **options: Any) -> Any:
+            return numba.njit(cache=True, nogil=True, error_model="numpy", **options)(function)
+
+        if "helpers" not in _compiled:
+            _uniform = _compiled["helpers"] = jit(_uniform_source, inline="always")
+            _search = jit(_search_source, inline="always")
         source: Callable[..., Any] = globals()[f"{name}_source"]
-        kernel = _compiled[name] = numba.njit(cache=True, nogil=True)(source)
+        kernel = _compiled[name] = jit(source)
     return kernel
 
 
-def encircle_moves(*arrays: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Step ϑ, weigh the leaders and compute CGWO's four encircling moves of every wolf.
-
-    Arguments, in order: ``r`` (A, 2, 4, P, D) holding r1, r2; ``leaders`` (A, 3, D) and their
-    costs (A, 3); ``personal_best`` (A, P, D); ``positions`` (A, P, D); ``theta`` (A,);
-    ``decay`` (1 - t/t_max, or -1.0 for none); ``fitness`` (inverse-fitness weights, else
-    equal); ``personal_best_weight`` λ_p. ϑ is stepped by the guarded logistic map, giving
-    ``a = 2ϑ`` (times ``decay``); the targets are α, β, δ and the wolf's personal best.
-    Returns the new ϑ (A,), the mixing coefficients (A, 1, 4) of
-    :func:`~swarmpc.optimizers.cgwo_steps.mix_coefficients` and the moves (A, 4, P·D).
-    """
-    result: tuple[np.ndarray, np.ndarray, np.ndarray] = _kernel("encircle")(*arrays)
-    return result
-
-
-def search_from_mix(
-    mixed: np.ndarray,
-    box: Any,
+def ask(
+    keys: np.ndarray,
+    first: int,
+    leaders: np.ndarray,
+    leader_costs: np.ndarray,
+    personal_best: np.ndarray,
+    positions: np.ndarray,
+    theta: np.ndarray,
+    decay: float,
+    fitness: bool,
+    personal_best_weight: float,
+    boxes: Any,
     avoid: Any,
     local: bool,
     radius: float,
     batch: np.ndarray,
     steps: int,
-) -> None:
-    """Clip the mixed moves and run the logistic chaotic search from the clipped wolves.
+) -> np.ndarray:
+    """One CGWO ask after the initial batch, in one compiled pass; returns the new ϑ (A,).
 
-    ``mixed`` (A, 1, P·D) are the leader mixes; the clipped wolves go to rows 0 .. P-1 of
-    ``batch`` (A, P·(1 + C_max), D), C-contiguous, and wolf p's C_max = ``steps`` candidates to
-    rows P + p·C_max + k, as :func:`~swarmpc.optimizers.box.clip_into` then
-    :func:`~swarmpc.optimizers.cgwo_steps.chaotic_candidates` would give. ``box`` has arrays
-    (A, 1, D); ``avoid`` is the nudge table of the logistic map.
+    Steps ϑ by the guarded logistic map (``a = 2ϑ``, times ``decay`` = 1 - t/t_max unless it
+    is -1.0), weighs the leaders (inverse fitness if ``fitness``, else equal), moves every
+    wolf towards α, β, δ and its personal best with ``r1, r2`` = draws ``first …`` of each
+    problem's key (:func:`~swarmpc.optimizers.keyed.uniforms` of shape (2, 4, P, D)), mixes
+    the four moves with λ_p = ``personal_best_weight``, clips the mix into the box and writes
+    it to rows 0 … P-1 of ``batch`` (A, P + P·C_max, D), C-contiguous; with ``steps`` =
+    C_max > 0, wolf p's chaotic candidates (logistic map, ``"carrier"`` or ``local``) go to
+    rows P + p·C_max + k. This is what :func:`~swarmpc.optimizers.cgwo_steps.cgwo_move` then
+    :func:`~swarmpc.optimizers.cgwo_steps.chaotic_candidates` give. ``leaders`` (A, 3, D),
+    ``leader_costs`` (A, 3), ``personal_best`` and ``positions`` (A, P, D), ``theta`` (A,);
+    ``boxes`` has arrays (A, 1, D); ``avoid`` is the nudge table of the logistic map.
     """
-    _kernel("search")(
-        mixed,
-        np.ascontiguousarray(box.lower[:, 0, :]),
-        np.ascontiguousarray(box.upper[:, 0, :]),
-        np.ascontiguousarray(box.width[:, 0, :]),
+    theta_out: np.ndarray = _kernel("ask")(
+        keys,
+        first,
+        leaders,
+        leader_costs,
+        personal_best,
+        positions,
+        theta,
+        decay,
+        fitness,
+        personal_best_weight,
+        boxes.lower,
+        boxes.upper,
+        boxes.width,
         avoid.codes,
         avoid.targets,
         avoid.starts,
@@ -136,6 +158,7 @@ def search_from_mix(
         batch,
         steps,
     )
+    return theta_out
 
 
 def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
@@ -143,12 +166,14 @@ def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
 
     Arguments, in order: ``x`` (A, P·(1 + C_max), D) and ``costs`` (A, P·(1 + C_max)), the
     batch and its raw costs (NaN and ±inf count as +inf, the caller's array is left alone),
-    ``draws`` r3 (A, P), ``threshold`` ξ_G, ``steps`` C_max >= 1, ``personal_best`` (A, P, D)
-    and costs (A, P), ``leaders`` (A, 3, D) and costs (A, 3), ``best_x`` (A, D) and
-    ``best_cost`` (A,) the best so far. Returns new arrays: pack (A, P, D) and costs (A, P),
-    personal bests (A, P, D) and costs (A, P), leaders (A, 3, D) and costs (A, 3), best points
-    (A, D) and costs (A,), as the numpy path gives them (``sanitize``, ``Progress.record``,
-    ``greedy_pick``, ``personal_bests``, ``select_leaders``).
+    ``keys`` (A,) and ``first_draw``: r3 of wolf p is draw ``first_draw + p`` of the problem's key
+    (:func:`~swarmpc.optimizers.keyed.uniforms` of shape (P,)), ``threshold`` ξ_G, ``steps``
+    C_max >= 1, ``personal_best`` (A, P, D) and costs (A, P), ``leaders`` (A, 3, D) and costs
+    (A, 3), ``best_x`` (A, D) and ``best_cost`` (A,) the best so far. Returns new arrays:
+    pack (A, P, D) and costs (A, P), personal bests (A, P, D) and costs (A, P), leaders
+    (A, 3, D) and costs (A, 3), best points (A, D) and costs (A,), as the numpy path gives
+    them (``sanitize``, ``Progress.record``, ``greedy_pick``, ``personal_bests``,
+    ``select_leaders``).
     """
     result: tuple[np.ndarray, ...] = _kernel("tell")(*arrays)
     return result
@@ -157,10 +182,28 @@ def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
 # -- loop sources, compiled by _kernel -------------------------------------------------------
 _CELL_SCALE = 1.0 / CELL
 _FLOAT_MIN = sys.float_info.min
+# Shifts of keyed.uniforms (module globals: numba freezes them into the code as uint64).
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+_ONE = np.uint64(1)
+_UNIT = 2.0**-53
 
 
-def encircle_source(
-    r: np.ndarray,
+def _uniform_source(key: Any, n: int) -> float:  # pragma: no cover - compiled by numba
+    # keyed.uniforms for one draw, SplitMix64's output n from seed key (uint64 throughout:
+    # numba would turn a mix of uint64 and int64 into float64).
+    z = key + (np.uint64(n) + _ONE) * GAMMA
+    z = (z ^ (z >> _S30)) * MIX1
+    z = (z ^ (z >> _S27)) * MIX2
+    z = z ^ (z >> _S31)
+    return float(z >> _S11) * _UNIT
+
+
+_uniform: Any = _uniform_source  # _kernel puts the compiled helpers here
+
+
+def ask_source(
+    keys: np.ndarray,
+    first: int,
     leaders: np.ndarray,
     leader_costs: np.ndarray,
     personal_best: np.ndarray,
@@ -169,13 +212,28 @@ def encircle_source(
     decay: float,
     fitness: bool,
     personal_best_weight: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba
+    lower: np.ndarray,
+    upper: np.ndarray,
+    width: np.ndarray,
+    codes: np.ndarray,
+    targets: np.ndarray,
+    starts: np.ndarray,
+    ends: np.ndarray,
+    local: bool,
+    radius: float,
+    batch: np.ndarray,
+    steps: int,
+) -> np.ndarray:  # pragma: no cover - compiled by numba
     A, P, D = positions.shape
     theta_out = np.empty(A)
-    coefficients = np.empty((A, 1, 4))
-    moves = np.empty((A, 4, P * D))
+    coefficients = np.empty(4)
     ratio = np.empty(3)
+    mixed = np.empty(D)
+    start = np.empty(D)
+    chain = np.empty(D)
+    second = 4 * P * D  # r2 follows all of r1: draws (2, 4, P, D) in C order
     for i in range(A):
+        key = keys[i]
         # The chaotic parameter: ϑ stepped by the guarded logistic map, a = 2ϑ(·decay).
         x = theta[i]
         y = 4.0 * x * (1.0 - x)
@@ -195,7 +253,7 @@ def encircle_source(
                 largest = max(largest, abs(c))
         if not fitness or finite == 0:
             for j in range(3):
-                coefficients[i, 0, j] = (1.0 - personal_best_weight) * (1.0 / 3.0)
+                coefficients[j] = (1.0 - personal_best_weight) * (1.0 / 3.0)
         else:
             shift = max(max(f_min, largest * WEIGHT_FLOOR), _FLOAT_MIN)
             for j in range(3):
@@ -203,20 +261,35 @@ def encircle_source(
                 ratio[j] = shift / (c if f_min >= shift else c - f_min + shift)
             total = ratio[0] + ratio[1] + ratio[2]
             for j in range(3):
-                coefficients[i, 0, j] = (1.0 - personal_best_weight) * (ratio[j] / total)
-        coefficients[i, 0, 3] = personal_best_weight
-        for target in range(4):
-            for p in range(P):
+                coefficients[j] = (1.0 - personal_best_weight) * (ratio[j] / total)
+        coefficients[3] = personal_best_weight
+        for p in range(P):
+            # The four encircling moves (gwo.encircle), mixed in the order of leader_mix.
+            for d in range(D):
+                mixed[d] = 0.0
+            for target in range(4):
+                weight = coefficients[target]
+                n = first + (target * P + p) * D
                 for d in range(D):
                     t = leaders[i, target, d] if target < 3 else personal_best[i, p, d]
-                    step = (r[i, 0, target, p, d] * 2.0 - 1.0) * a
-                    distance = abs(r[i, 1, target, p, d] * 2.0 * t - positions[i, p, d])
-                    moves[i, target, p * D + d] = t - step * distance
-    return theta_out, coefficients, moves
+                    step = (_uniform(key, n + d) * 2.0 - 1.0) * a
+                    distance = abs(_uniform(key, second + n + d) * 2.0 * t - positions[i, p, d])
+                    mixed[d] += weight * (t - step * distance)
+            for d in range(D):
+                lo, hi = lower[i, 0, d], upper[i, 0, d]
+                x = mixed[d]
+                x = x if x >= lo else lo  # np.maximum, then np.minimum
+                batch[i, p, d] = x if x <= hi else hi
+            if steps > 0:
+                _search(i, p, P, lower, upper, width, codes, targets, starts, ends, local, radius,
+                        batch, steps, start, chain)  # fmt: skip
+    return theta_out
 
 
-def search_source(
-    mixed: np.ndarray,
+def _search_source(
+    i: int,
+    p: int,
+    P: int,
     lower: np.ndarray,
     upper: np.ndarray,
     width: np.ndarray,
@@ -228,74 +301,74 @@ def search_source(
     radius: float,
     batch: np.ndarray,
     steps: int,
+    start: np.ndarray,
+    chain: np.ndarray,
 ) -> None:  # pragma: no cover - compiled by numba
-    # batch (A, P·(1 + steps), D), C-contiguous: row p the moved wolf, row P + p·steps + k
-    # its k-th candidate.
-    A, rows, D = batch.shape
-    P = rows // (1 + steps)
-    start = np.empty(D)
-    for i in range(A):
-        for p in range(P):
-            for d in range(D):
-                lo, hi, w = lower[i, d], upper[i, d], width[i, d]
-                x = mixed[i, 0, p * D + d]
-                x = x if x >= lo else lo  # np.maximum, then np.minimum
-                x = x if x <= hi else hi
-                batch[i, p, d] = x
-                c = (x - lo) / w
-                clipped = min(max(c, CELL_LOW), CELL_HIGH)
-                code = codes[int(clipped * _CELL_SCALE + CELL_SHIFT)]
-                if code == MIXED:  # chaos._out_of_windows for one value
-                    lo_i, hi_i = 0, starts.shape[0]
-                    while lo_i < hi_i:  # the last window with start <= c
-                        mid = (lo_i + hi_i) // 2
-                        if starts[mid] <= c:
-                            lo_i = mid + 1
-                        else:
-                            hi_i = mid
-                    first, last = starts[max(lo_i - 1, 0)], ends[max(lo_i - 1, 0)]
-                    if c > first and c < last:
-                        to_first = ((c - first < last - c) and first >= 0.0) or last > 1.0
-                        c = first if to_first else last
-                elif code != KEEP:
-                    c = targets[code]
-                start[d] = c
-            # As chaotic_iterates: the raw map over the wolf's D values (a loop the compiler
-            # vectorises), the guard checked afterwards; where it would have fired, the wolf's
-            # sequences are stepped again with it (the same values where it does not fire).
-            row = P + p * steps
-            clean = True
+    # Wolf p's chaotic candidates, rows P + p·steps + k of batch, from the clipped wolf in row p
+    # (chaotic_candidates; start and chain are scratch of length D).
+    D = batch.shape[2]
+    for d in range(D):
+        lo, w = lower[i, 0, d], width[i, 0, d]
+        c = (batch[i, p, d] - lo) / w
+        clipped = min(max(c, CELL_LOW), CELL_HIGH)
+        code = codes[int(clipped * _CELL_SCALE + CELL_SHIFT)]
+        if code == MIXED:  # chaos._out_of_windows for one value
+            lo_i, hi_i = 0, starts.shape[0]
+            while lo_i < hi_i:  # the last window with start <= c
+                mid = (lo_i + hi_i) // 2
+                if starts[mid] <= c:
+                    lo_i = mid + 1
+                else:
+                    hi_i = mid
+            first, last = starts[max(lo_i - 1, 0)], ends[max(lo_i - 1, 0)]
+            if c > first and c < last:
+                to_first = ((c - first < last - c) and first >= 0.0) or last > 1.0
+                c = first if to_first else last
+        elif code != KEEP:
+            c = targets[code]
+        start[d] = c
+        chain[d] = c
+    # As chaotic_iterates: the raw map over the wolf's D values (a loop the compiler
+    # vectorises), the guard checked afterwards; where it would have fired, the wolf's
+    # sequences are stepped again with it (the same values where it does not fire).
+    row = P + p * steps
+    clean = True
+    for k in range(steps):
+        for d in range(D):
+            x = chain[d]
+            y = 4.0 * x * (1.0 - x)
+            clean &= (y > LOWER) & (y < UPPER) & (y != x)
+            chain[d] = y
+            batch[i, row + k, d] = y
+    if not clean:
+        for d in range(D):
+            x = start[d]
             for k in range(steps):
-                for d in range(D):
-                    x = start[d] if k == 0 else batch[i, row + k - 1, d]
-                    y = 4.0 * x * (1.0 - x)
-                    clean &= (y > LOWER) & (y < UPPER) & (y != x)
-                    batch[i, row + k, d] = y
-            if not clean:
-                for d in range(D):
-                    x = start[d]
-                    for k in range(steps):
-                        y = 4.0 * x * (1.0 - x)
-                        if not (y > LOWER and y < UPPER and y != x):
-                            y = min(max(np.mod(x + REINJECT_SHIFT, 1.0), LOWER), UPPER)
-                        batch[i, row + k, d] = y
-                        x = y
-            for k in range(steps):
-                for d in range(D):
-                    y = batch[i, row + k, d]
-                    if local:
-                        lo, hi = lower[i, d], upper[i, d]
-                        v = (y * 2.0 - 1.0) * (radius * width[i, d]) + batch[i, p, d]
-                        v = v if v >= lo else lo
-                        batch[i, row + k, d] = v if v <= hi else hi
-                    else:
-                        batch[i, row + k, d] = y * width[i, d] + lower[i, d]
+                y = 4.0 * x * (1.0 - x)
+                if not (y > LOWER and y < UPPER and y != x):
+                    y = min(max(np.mod(x + REINJECT_SHIFT, 1.0), LOWER), UPPER)
+                batch[i, row + k, d] = y
+                x = y
+    for k in range(steps):
+        for d in range(D):
+            y = batch[i, row + k, d]
+            if local:
+                lo, hi = lower[i, 0, d], upper[i, 0, d]
+                v = (y * 2.0 - 1.0) * (radius * width[i, 0, d]) + batch[i, p, d]
+                v = v if v >= lo else lo
+                batch[i, row + k, d] = v if v <= hi else hi
+            else:
+                batch[i, row + k, d] = y * width[i, 0, d] + lower[i, 0, d]
+
+
+_search: Any = _search_source
 
 
 def tell_source(
     x: np.ndarray,
     costs: np.ndarray,
-    draws: np.ndarray,
+    keys: np.ndarray,
+    first_draw: int,
     threshold: float,
     steps: int,
     personal_best: np.ndarray,
@@ -340,7 +413,7 @@ def tell_source(
                 if f[row + k] < pick_f:
                     pick, pick_f = row + k, f[row + k]
             source, cost = p, f[p]
-            if draws[i, p] < threshold and pick_f < cost:
+            if _uniform(keys[i], first_draw + p) < threshold and pick_f < cost:
                 source, cost = pick, pick_f
             pack[i, p] = x[i, source]
             pack_f[i, p] = cost
