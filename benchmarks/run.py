@@ -498,7 +498,7 @@ def _profile_section(res: Results) -> list[str]:
         f"{res.config.profile_steps} steps, the compiled kernel on one thread, after a 2-step "
         f"warm-up ({summary}). pyinstrument cannot see the Python caller of compiled numba "
         "code, so the compiled kernels appear at the root of the tree under their Python "
-        "function's name (`_kernel_source`: the cost kernel; `search_source`, `encircle_source`: "
+        "function's name (`_kernel_source`: the cost kernel; `ask_source`, `tell_source`: "
         "CGWO's compiled loops). Top of the call tree:",
         "",
         "```text",
