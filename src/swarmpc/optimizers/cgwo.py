@@ -253,6 +253,23 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     def _avoid(self) -> Any:
         return avoid_table(self._map)
 
+    @cached_property
+    def _decays(self) -> tuple[float, ...]:
+        """``1 - t/t_max`` of each iteration t (``a = 2ϑ`` times it), -1.0 for ``"pure"``."""
+        if self.params.chaotic_a != "decaying":
+            return (-1.0,) * self.iterations
+        return tuple(0.5 * float(linear_a(t, self.iterations)) for t in range(self.iterations))
+
+    @cached_property
+    def _radii(self) -> tuple[float, ...]:
+        """ρ of the local chaotic search in each iteration."""
+        return tuple(local_radius(t, self.iterations) for t in range(self.iterations))
+
+    @cached_property
+    def _centres(self) -> int:
+        """K, the number of centres of the chaotic search."""
+        return self.params.centres(self.population_size)
+
     def ask_many(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
         """The 2P chaotic initial points (the warm start last), then per iteration P moved
         wolves and K·C_max chaotic candidates; shape (A, B, D)."""
@@ -287,13 +304,14 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     ) -> CGWOState:
         """:meth:`tell_many` after the initial batch, in one compiled pass."""
         x, raw = begin_tell(state, candidates, costs, clean=False)
+        D = x.shape[2]
         assert state.personal_best is not None and state.personal_best_costs is not None
         assert state.leaders is not None and state.leader_costs is not None
         *arrays, best_x, best_cost = compiled.tell(
             x,
             raw,
             state.keys,
-            self._first_draw(state) + self._move_draws(state.boxes.dim),
+            self._first_draw(state.progress.iteration, D) + self._move_draws(D),
             self.params.greedy_threshold,
             self.params.chaotic_search_steps,
             state.personal_best,
@@ -331,23 +349,16 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         assert theta is not None and positions is not None and personal_best is not None
         assert leaders is not None and leader_costs is not None and keys is not None
         boxes, work, iteration = state.boxes, state.work, state.progress.iteration
-        params, P, D = self.params, self.population_size, boxes.dim
-        A, steps = boxes.count, params.chaotic_search_steps
-        decay = None
-        if params.chaotic_a == "decaying":
-            decay = 0.5 * float(linear_a(iteration, self.iterations))
-        first = self._first_draw(state)
-        K = params.centres(P)
+        A, P, D = positions.shape
+        params, steps, K = self.params, self.params.chaotic_search_steps, self._centres
+        decay = self._decays[iteration]  # -1.0: no decay
+        first = self._first_draw(iteration, D)
         batch = np.empty((A, P + K * steps, D))
-        # Splitting the row axis of these rows never needs a copy: a view.
-        chaos = batch[:, P:].reshape(A, K, steps, D)
-        radius = local_radius(iteration, self.iterations)
+        radius = self._radii[iteration]
         lam = params.personal_best_weight
         around = params.chaotic_search_around
-        rows = boxes.rows(P)
         if self._compiled and steps > 0 and compiled.enabled():
             fitness = params.leader_weights == "fitness"
-            decay_in = -1.0 if decay is None else decay  # -1.0: no decay, for the loop
             local = params.chaotic_search == "local"
             wolves = around == "wolves"  # else the search starts from the leaders, below
             theta = compiled.ask(
@@ -358,7 +369,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
                 personal_best,
                 positions,
                 theta,
-                decay_in,
+                decay,
                 fitness,
                 lam,
                 boxes,
@@ -376,7 +387,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             weights = leader_weights(leader_costs, params.leader_weights)
             theta = self._map(theta)
             a = 2.0 * theta
-            if decay is not None:
+            if decay >= 0.0:
                 a *= decay
             moved = cgwo_move(
                 positions,
@@ -387,13 +398,16 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
                 a,
                 r[:, 0],
                 r[:, 1],
-                rows,
+                boxes.rows(P),
                 out=batch[:, :P],
                 work=work,
             )
         if steps > 0:
+            # Splitting the row axis of these rows never needs a copy: a view.
+            chaos = batch[:, P:].reshape(A, K, steps, D)
             # The search starts from the moved wolves, or from the leaders before the move.
-            centres, box = (moved, rows) if around == "wolves" else (leaders[:, :K], boxes.rows(K))
+            wolves = around == "wolves"
+            centres, box = (moved, boxes.rows(P)) if wolves else (leaders[:, :K], boxes.rows(K))
             mode = params.chaotic_search
             chaotic_candidates(centres, box, self._map, steps, mode, radius, out=chaos, work=work)
         return theta, batch
@@ -402,21 +416,19 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         """Draws of an iteration's moves: r1 and r2, (2, 4, P, D)."""
         return 2 * (LEADERS + 1) * self.population_size * dim
 
-    def _first_draw(self, state: CGWOState) -> int:
-        """Number of the first draw of the state's iteration t: each iteration takes the next
+    def _first_draw(self, iteration: int, dim: int) -> int:
+        """Number of the first draw of iteration t: each iteration takes the next
         ``8·P·D + K`` draws of each problem's key, the moves' r1, r2 then the greedy r3."""
-        per_iteration = self._move_draws(state.boxes.dim) + self.params.centres(
-            self.population_size
-        )
-        return int(state.progress.iteration) * per_iteration
+        return iteration * (self._move_draws(dim) + self._centres)
 
     def _greedy_draws(self, state: CGWOState) -> np.ndarray | None:
         """r3 (A, K) of the greedy selection, or ``None`` without chaotic search."""
         if self.params.chaotic_search_steps == 0:
             return None
         assert state.keys is not None
-        first = self._first_draw(state) + self._move_draws(state.boxes.dim)
-        return uniforms(state.keys, first, (self.params.centres(self.population_size),))
+        D = state.boxes.dim
+        first = self._first_draw(state.progress.iteration, D) + self._move_draws(D)
+        return uniforms(state.keys, first, (self._centres,))
 
     @staticmethod
     def _first_pack(x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:

@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
-from swarmpc.optimizers.chaos import CELL, CELL_HIGH, CELL_LOW, CELL_SHIFT, KEEP, MIXED
 from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
 from swarmpc.optimizers.keyed import GAMMA, MIX1, MIX2
 
@@ -149,8 +148,6 @@ def ask(
         boxes.lower,
         boxes.upper,
         boxes.width,
-        avoid.codes,
-        avoid.targets,
         avoid.starts,
         avoid.ends,
         local,
@@ -180,7 +177,6 @@ def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
 
 
 # -- loop sources, compiled by _kernel -------------------------------------------------------
-_CELL_SCALE = 1.0 / CELL
 _FLOAT_MIN = sys.float_info.min
 # Shifts of keyed.uniforms (module globals: numba freezes them into the code as uint64).
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
@@ -215,8 +211,6 @@ def ask_source(
     lower: np.ndarray,
     upper: np.ndarray,
     width: np.ndarray,
-    codes: np.ndarray,
-    targets: np.ndarray,
     starts: np.ndarray,
     ends: np.ndarray,
     local: bool,
@@ -281,8 +275,8 @@ def ask_source(
                 x = x if x >= lo else lo  # np.maximum, then np.minimum
                 batch[i, p, d] = x if x <= hi else hi
             if steps > 0:
-                _search(i, p, P, lower, upper, width, codes, targets, starts, ends, local, radius,
-                        batch, steps, start, chain)  # fmt: skip
+                _search(i, p, P, lower, upper, width, starts, ends, local, radius, batch, steps,
+                        start, chain)  # fmt: skip
     return theta_out
 
 
@@ -293,8 +287,6 @@ def _search_source(
     lower: np.ndarray,
     upper: np.ndarray,
     width: np.ndarray,
-    codes: np.ndarray,
-    targets: np.ndarray,
     starts: np.ndarray,
     ends: np.ndarray,
     local: bool,
@@ -307,27 +299,25 @@ def _search_source(
     # Wolf p's chaotic candidates, rows P + p·steps + k of batch, from the clipped wolf in row p
     # (chaotic_candidates; start and chain are scratch of length D).
     D = batch.shape[2]
+    # nudge: values inside a window (p - 1e-3, p + 1e-3) around a special point move to its
+    # nearer end (chaos._out_of_windows; the windows are few, sorted and disjoint, so testing
+    # each is cheaper than the lookup table of the numpy path, and vectorises).
+    inside = False
     for d in range(D):
-        lo, w = lower[i, 0, d], width[i, 0, d]
-        c = (batch[i, p, d] - lo) / w
-        clipped = min(max(c, CELL_LOW), CELL_HIGH)
-        code = codes[int(clipped * _CELL_SCALE + CELL_SHIFT)]
-        if code == MIXED:  # chaos._out_of_windows for one value
-            lo_i, hi_i = 0, starts.shape[0]
-            while lo_i < hi_i:  # the last window with start <= c
-                mid = (lo_i + hi_i) // 2
-                if starts[mid] <= c:
-                    lo_i = mid + 1
-                else:
-                    hi_i = mid
-            first, last = starts[max(lo_i - 1, 0)], ends[max(lo_i - 1, 0)]
-            if c > first and c < last:
-                to_first = ((c - first < last - c) and first >= 0.0) or last > 1.0
-                c = first if to_first else last
-        elif code != KEEP:
-            c = targets[code]
+        c = (batch[i, p, d] - lower[i, 0, d]) / width[i, 0, d]
         start[d] = c
-        chain[d] = c
+        for w in range(starts.shape[0]):
+            inside |= (c > starts[w]) & (c < ends[w])
+    if inside:
+        for d in range(D):
+            c = start[d]
+            for w in range(starts.shape[0]):
+                first, last = starts[w], ends[w]
+                if c > first and c < last:
+                    to_first = ((c - first < last - c) and first >= 0.0) or last > 1.0
+                    start[d] = first if to_first else last
+    for d in range(D):
+        chain[d] = start[d]
     # As chaotic_iterates: the raw map over the wolf's D values (a loop the compiler
     # vectorises), the guard checked afterwards; where it would have fired, the wolf's
     # sequences are stepped again with it (the same values where it does not fire).
