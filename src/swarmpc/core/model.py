@@ -240,10 +240,19 @@ class UAVModel:
         np.cumsum(theta, axis=-1, out=theta)
         speed = out[..., V]
         dv = dt * controls[..., ACCEL]
-        for k in range(horizon):
-            np.clip(
-                speed[..., k] + dv[..., k], self.speed_min, self.speed_max, out=speed[..., k + 1]
-            )
+        lo, hi = self.speed_min, self.speed_max
+        if not lead:
+            # One trajectory (the estimates and plans of the control layer): the clip in Python
+            # floats, the same IEEE operations as np.clip without its per-call cost.
+            v, rows = float(speed[0]), []
+            for step in dv.tolist():
+                v = min(max(v + step, lo), hi)
+                rows.append(v)
+            speed[1:] = rows
+        else:
+            for k in range(horizon):
+                nxt = np.add(speed[..., k], dv[..., k], out=speed[..., k + 1])
+                np.minimum(np.maximum(nxt, lo, out=nxt), hi, out=nxt)
         step_len = dt * speed[..., :-1]
         out[..., 1:, X] = step_len * np.cos(theta[..., :-1])
         out[..., 1:, Y] = step_len * np.sin(theta[..., :-1])
