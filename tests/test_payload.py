@@ -130,8 +130,8 @@ def test_encode_refuses_an_oversized_payload():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.tuples(finite, finite), min_size=0, max_size=3))
-def test_payload_size_from_message_sizes_is_exact(values):
+@given(st.lists(st.tuples(finite, finite), min_size=0, max_size=3), st.integers(0, 10**7))
+def test_payload_size_from_message_sizes_is_exact(values, step):
     from swarmpc.sim.payload import message_size, plan_payload_size
 
     msgs = [
@@ -139,4 +139,5 @@ def test_payload_size_from_message_sizes_is_exact(values):
         for n, (a, b) in zip(("uav1", "uav2", "uav3"), values, strict=False)
     ]
     sizes = [message_size(m) for m in msgs]
-    assert plan_payload_size("r1", "uav2", 5, sizes) == len(plan_payload("r1", "uav2", 5, msgs))
+    want = len(plan_payload("r1", "uav2", step, msgs))
+    assert plan_payload_size("r1", "uav2", step, sizes) == want

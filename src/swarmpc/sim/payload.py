@@ -24,6 +24,7 @@ Floats are written with ``repr`` precision, so a state or plan crosses the wire 
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from collections import Counter
@@ -247,4 +248,12 @@ def message_size(m: PlanMessage) -> int:
 
 def plan_payload_size(run: str, sender: str, step: int, sizes: list[int]) -> int:
     """``len(plan_payload(run, sender, step, msgs))`` from the messages' :func:`message_size`."""
-    return len(plan_payload(run, sender, step, [])) + sum(sizes) + max(len(sizes) - 1, 0)
+    # JSON writes the step as str(step): the rest of an empty payload is the same at every step.
+    header = _empty_plan_size(run, sender) + len(str(step))
+    return header + sum(sizes) + max(len(sizes) - 1, 0)
+
+
+@functools.lru_cache(maxsize=4096)
+def _empty_plan_size(run: str, sender: str) -> int:
+    """Bytes of an empty ``plan`` payload of ``sender``, less the digits of its step."""
+    return len(plan_payload(run, sender, 0, [])) - 1
