@@ -48,12 +48,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled
-from swarmpc.optimizers.box import Boxes, clip_into, readonly
+from swarmpc.optimizers.box import Boxes, readonly
 from swarmpc.optimizers.cgwo_steps import (
     cgwo_move,
     chaotic_candidates,
     greedy_pick,
-    leader_mix,
     leader_weights,
     local_radius,
     odd_ranks,
@@ -69,6 +68,7 @@ from swarmpc.optimizers.chaos_maps import (
     resolve_map,
 )
 from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
+from swarmpc.optimizers.keyed import draw_keys, uniforms
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
@@ -78,11 +78,9 @@ from swarmpc.optimizers.population import (
     check_choice,
     check_count,
     check_real,
-    draw,
     evolve,
     gather,
     personal_bests,
-    scratch,
 )
 
 __all__ = [
@@ -197,6 +195,9 @@ class CGWOState(PopulationState):
     ----------
     theta
         Chaotic variable ϑ of the parameter a of each problem, shape (A,).
+    keys
+        Key of each problem's coefficient draws (:mod:`~swarmpc.optimizers.keyed`), shape
+        (A,), uint64, drawn from its generator after c0 and ϑ0.
     positions, costs
         Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.
     personal_best, personal_best_costs
@@ -208,6 +209,7 @@ class CGWOState(PopulationState):
     """
 
     theta: np.ndarray | None = None
+    keys: np.ndarray | None = None
     positions: np.ndarray | None = None
     costs: np.ndarray | None = None
     personal_best: np.ndarray | None = None
@@ -251,6 +253,23 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     def _avoid(self) -> Any:
         return avoid_table(self._map)
 
+    @cached_property
+    def _decays(self) -> tuple[float, ...]:
+        """``1 - t/t_max`` of each iteration t (``a = 2ϑ`` times it), -1.0 for ``"pure"``."""
+        if self.params.chaotic_a != "decaying":
+            return (-1.0,) * self.iterations
+        return tuple(0.5 * float(linear_a(t, self.iterations)) for t in range(self.iterations))
+
+    @cached_property
+    def _radii(self) -> tuple[float, ...]:
+        """ρ of the local chaotic search in each iteration."""
+        return tuple(local_radius(t, self.iterations) for t in range(self.iterations))
+
+    @cached_property
+    def _centres(self) -> int:
+        """K, the number of centres of the chaotic search."""
+        return self.params.centres(self.population_size)
+
     def ask_many(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
         """The 2P chaotic initial points (the warm start last), then per iteration P moved
         wolves and K·C_max chaotic candidates; shape (A, B, D)."""
@@ -258,8 +277,10 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         if state.positions is None:
             theta, batch = self._initial(state.rngs, state.boxes)
             state.warm.insert(batch)
-        else:
-            theta, batch = self._move(state)
+            keys = readonly(draw_keys(state.rngs))
+            batch = readonly(batch)
+            return evolve(state, theta=readonly(theta), keys=keys, pending=batch), batch
+        theta, batch = self._move(state)
         batch = readonly(batch)
         return evolve(state, theta=readonly(theta), pending=batch), batch
 
@@ -275,7 +296,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         if state.positions is None:
             fields = self._first_pack(x, f)
         else:
-            fields = self._next_pack(x, f, self._greedy_draws(state.rngs), state)
+            fields = self._next_pack(x, f, self._greedy_draws(state), state)
         return evolve(state, progress=progress, pending=None, **fields)
 
     def _tell_compiled(
@@ -283,14 +304,14 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     ) -> CGWOState:
         """:meth:`tell_many` after the initial batch, in one compiled pass."""
         x, raw = begin_tell(state, candidates, costs, clean=False)
-        draws = self._greedy_draws(state.rngs)
-        assert draws is not None and state.personal_best is not None
-        assert state.personal_best_costs is not None
+        D = x.shape[2]
+        assert state.personal_best is not None and state.personal_best_costs is not None
         assert state.leaders is not None and state.leader_costs is not None
         *arrays, best_x, best_cost = compiled.tell(
             x,
             raw,
-            draws,
+            state.keys,
+            self._first_draw(state.progress.iteration, D) + self._move_draws(D),
             self.params.greedy_threshold,
             self.params.chaotic_search_steps,
             state.personal_best,
@@ -324,41 +345,49 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         """ϑ (A,) and the batches (A, P + K·C_max, D) of the state's next iteration."""
         theta, positions, personal_best = state.theta, state.positions, state.personal_best
         leaders, leader_costs = state.leaders, state.leader_costs
+        keys = state.keys
         assert theta is not None and positions is not None and personal_best is not None
-        assert leaders is not None and leader_costs is not None
+        assert leaders is not None and leader_costs is not None and keys is not None
         boxes, work, iteration = state.boxes, state.work, state.progress.iteration
-        params, P, D = self.params, self.population_size, boxes.dim
-        A, steps = boxes.count, params.chaotic_search_steps
-        decay = None
-        if params.chaotic_a == "decaying":
-            decay = 0.5 * float(linear_a(iteration, self.iterations))
-        shape = (2, LEADERS + 1, P, D)
-        r = draw(state.rngs, shape, out=scratch(work, "draws", (A, *shape)))
-        K = params.centres(P)
+        A, P, D = positions.shape
+        params, steps, K = self.params, self.params.chaotic_search_steps, self._centres
+        decay = self._decays[iteration]  # -1.0: no decay
+        first = self._first_draw(iteration, D)
         batch = np.empty((A, P + K * steps, D))
-        # Splitting the row axis of these rows never needs a copy: a view.
-        chaos = batch[:, P:].reshape(A, K, steps, D)
-        radius = local_radius(iteration, self.iterations)
+        radius = self._radii[iteration]
         lam = params.personal_best_weight
         around = params.chaotic_search_around
-        rows = boxes.rows(P)
         if self._compiled and steps > 0 and compiled.enabled():
             fitness = params.leader_weights == "fitness"
-            decay_in = -1.0 if decay is None else decay  # -1.0: no decay, for the loop
-            theta, coefficients, moves = compiled.encircle_moves(
-                r, leaders, leader_costs, personal_best, positions, theta, decay_in, fitness, lam
+            local = params.chaotic_search == "local"
+            wolves = around == "wolves"  # else the search starts from the leaders, below
+            theta = compiled.ask(
+                keys,
+                first,
+                leaders,
+                leader_costs,
+                personal_best,
+                positions,
+                theta,
+                decay,
+                fitness,
+                lam,
+                boxes,
+                self._avoid,
+                local,
+                radius,
+                batch,
+                steps if wolves else 0,
             )
-            mixed = leader_mix(moves, coefficients, work)
-            if around == "wolves":
-                local = params.chaotic_search == "local"
-                compiled.search_from_mix(mixed, boxes, self._avoid, local, radius, batch, steps)
+            if wolves:
                 return theta, batch
-            moved = clip_into(mixed.reshape(A, P, D), rows, out=batch[:, :P])
+            moved = batch[:, :P]
         else:
+            r = uniforms(keys, first, (2, LEADERS + 1, P, D))
             weights = leader_weights(leader_costs, params.leader_weights)
             theta = self._map(theta)
             a = 2.0 * theta
-            if decay is not None:
+            if decay >= 0.0:
                 a *= decay
             moved = cgwo_move(
                 positions,
@@ -369,22 +398,37 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
                 a,
                 r[:, 0],
                 r[:, 1],
-                rows,
+                boxes.rows(P),
                 out=batch[:, :P],
                 work=work,
             )
         if steps > 0:
+            # Splitting the row axis of these rows never needs a copy: a view.
+            chaos = batch[:, P:].reshape(A, K, steps, D)
             # The search starts from the moved wolves, or from the leaders before the move.
-            centres, box = (moved, rows) if around == "wolves" else (leaders[:, :K], boxes.rows(K))
+            wolves = around == "wolves"
+            centres, box = (moved, boxes.rows(P)) if wolves else (leaders[:, :K], boxes.rows(K))
             mode = params.chaotic_search
             chaotic_candidates(centres, box, self._map, steps, mode, radius, out=chaos, work=work)
         return theta, batch
 
-    def _greedy_draws(self, rngs: Sequence[np.random.Generator]) -> np.ndarray | None:
-        """r3 (A, P) of the greedy selection, or ``None`` without chaotic search."""
+    def _move_draws(self, dim: int) -> int:
+        """Draws of an iteration's moves: r1 and r2, (2, 4, P, D)."""
+        return 2 * (LEADERS + 1) * self.population_size * dim
+
+    def _first_draw(self, iteration: int, dim: int) -> int:
+        """Number of the first draw of iteration t: each iteration takes the next
+        ``8·P·D + K`` draws of each problem's key, the moves' r1, r2 then the greedy r3."""
+        return iteration * (self._move_draws(dim) + self._centres)
+
+    def _greedy_draws(self, state: CGWOState) -> np.ndarray | None:
+        """r3 (A, K) of the greedy selection, or ``None`` without chaotic search."""
         if self.params.chaotic_search_steps == 0:
             return None
-        return draw(rngs, (self.params.centres(self.population_size),))
+        assert state.keys is not None
+        D = state.boxes.dim
+        first = self._first_draw(state.progress.iteration, D) + self._move_draws(D)
+        return uniforms(state.keys, first, (self._centres,))
 
     @staticmethod
     def _first_pack(x: np.ndarray, f: np.ndarray) -> dict[str, np.ndarray]:
