@@ -123,10 +123,7 @@ def test_two_columns_on_the_wrong_sides_swap_without_closing_below_the_minimum(s
     log = simulate(parse_scenario(data))
     xy = log.states[:, :, :2]
     gap = np.hypot(*(xy[:, 0] - xy[:, 1]).T)
-    # The separation term is a penalty, not a constraint: with this small budget the closest
-    # approach dips a few metres below the 100 m minimum on most seeds (seeds 0-5 measured at
-    # 91.6-102.5 m; 93.9-118.0 m before the keyed CGWO draws), never far below it.
-    assert gap.min() >= 90.0
+    assert gap.min() >= 100.0
     # Started 600 m apart at the same x, parallel: at step 0 neither is in the other's term.
     # They end on their own sides, within 20 m of their slots' lateral offsets.
     left = {n: k for k, n in enumerate(log.names)}
