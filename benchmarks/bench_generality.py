@@ -145,8 +145,10 @@ def case_data(case: Case, steps: int, dt_s: float = 0.5) -> dict[str, Any]:
         "formation": {"shape": case.shape, "spacing_m": case.spacing_m},
     }
     if case.reference == "line+zone":
-        # Centred on the path, reached after about 40 % of the run (at least 3 km ahead).
-        ahead = max(3000.0, 0.4 * SPEED_MPS * duration)
+        # Centred on the path, reached after about 40 % of the run, and at least 3 km ahead of
+        # the formation's front slot (a 100-UAV column reaches 15 km ahead of its centre).
+        front = max(along for along, _ in slots)
+        ahead = max(0.4 * SPEED_MPS * duration, front + 3000.0)
         data["no_fly_zone"] = [{"center_m": [ahead, 0.0], "radius_m": ZONE_RADIUS_M}]
     return data
 
