@@ -118,12 +118,20 @@ def case_data(case: Case, steps: int, dt_s: float = 0.5) -> dict[str, Any]:
         reference = {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0,
                      "speed_mps": SPEED_MPS}  # fmt: skip
     # Both references start at the origin heading +x, so slot (along, left) is at (along, left).
+    apart = 1.5 * 100.0  # no two UAVs start closer than this (m)
     for _ in range(100):
         jitter = rng.normal(0.0, 0.2 * case.spacing_m, size=(case.n, 2))
         starts = np.array(slots) + jitter
         closest = generators.closest_pair([tuple(p) for p in starts])
-        if closest is None or closest[0] >= 1.5 * 100.0:
+        if closest is None or closest[0] >= apart:
             break
+    else:
+        # Large formations rarely get a whole draw with every pair apart (a 100-UAV grid once
+        # started a pair 12.6 m apart): shrink the last draw until they are (slots are further).
+        for scale in np.linspace(0.9, 0.0, 10):
+            starts = np.array(slots) + scale * jitter
+            if generators.closest_pair([tuple(p) for p in starts])[0] >= apart:
+                break
     uavs = [
         {
             "name": f"uav{k + 1}",
