@@ -29,6 +29,9 @@ __all__ = ["CHUNK", "compiled"]
 CHUNK = 32
 """Candidates per task of the parallel kernel (a multiple of the SIMD width)."""
 
+LANES = 8
+"""Candidates per run of the separation term's skip test (a multiple of the SIMD width)."""
+
 
 def _rows_source(
     a: int, b0: int, b1: int, d: Any, p: Any, out: np.ndarray
@@ -44,6 +47,7 @@ def _rows_source(
     w_effort, w_rate = p.w_effort, p.w_rate
     band_d, band_b = p.band_d, p.band_b
     min_sep = 1.0 / p.inv_min_sep
+    reach2 = (min_sep * (1.0 + 1e-9)) ** 2
     lo_x = hi_x = lo_y = hi_y = 0.0
     n_blocks = x.shape[1] // 2
     n_nb = nbp.shape[1]
@@ -69,18 +73,38 @@ def _rows_source(
     inv_n = d.inv_n[a]
     slot_gain = d.slot_gain[a]
     block = d.block
+    turn_c = np.empty(n)
+    turn_s = np.empty(n)
     for blk in range(n_blocks):
         # This block's inputs of the candidates, as 1-d views (the inner loops index only i).
         accs = x[a, blk, b0:b1]
         oms = x[a, n_blocks + blk, b0:b1]
-        for k in range(blk * block, min(blk * block + block, horizon)):
+        k0 = blk * block
+        if block > 1:
+            # The yaw rate is held over the block, so each step turns the heading by the
+            # same angle dt·ω: cos and sin of the new heading follow by that rotation, one
+            # sincos per block instead of one per step.
+            for i in range(n):
+                s, c = _sincos(dt * oms[i])
+                turn_c[i] = c
+                turn_s[i] = s
+        for k in range(k0, min(k0 + block, horizon)):
             for i in range(n):  # one Euler step; cos, sin of the new heading for the next
                 px[i], py[i], th[i], v[i] = _advance(
                     px[i], py[i], th[i], v[i], cth[i], sth[i], accs[i], oms[i], dt, v_min, v_max
                 )
-                s, c = _sincos(th[i])
-                cth[i] = c
-                sth[i] = s
+            if block > 1 and k > k0:
+                # Within the block: rotate by dt·ω. Its first step starts from the exact
+                # sincos of the heading, so rounding does not build up beyond one block.
+                for i in range(n):
+                    c = cth[i] * turn_c[i] - sth[i] * turn_s[i]
+                    sth[i] = sth[i] * turn_c[i] + cth[i] * turn_s[i]
+                    cth[i] = c
+            else:
+                for i in range(n):
+                    s, c = _sincos(th[i])
+                    cth[i] = c
+                    sth[i] = s
             if w_distance != 0.0 or w_angle != 0.0:
                 f1[:] = 0.0
                 f2[:] = 0.0
@@ -132,11 +156,22 @@ def _rows_source(
                     qy = others[a, o, k, 1]
                     if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, min_sep):
                         continue
-                    for i in range(n):
-                        ox = qx - px[i]
-                        oy = qy - py[i]
-                        gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
-                        sep[i] += gap * gap * m if gap > 0.0 else 0.0
+                    for i0 in range(0, n, LANES):
+                        # The square root bounds this loop: a run of candidates all farther
+                        # than the reach (with the margin of _beyond) adds exactly 0, skip it.
+                        i1 = min(i0 + LANES, n)
+                        near = 0
+                        for i in range(i0, i1):
+                            ox = qx - px[i]
+                            oy = qy - py[i]
+                            near += 1 if ox * ox + oy * oy <= reach2 else 0
+                        if near == 0:
+                            continue
+                        for i in range(i0, i1):
+                            ox = qx - px[i]
+                            oy = qy - py[i]
+                            gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
+                            sep[i] += gap * gap * m if gap > 0.0 else 0.0
                 for i in range(n):
                     total[i] += w_separation * sep[i]
             if w_no_fly != 0.0:

@@ -84,10 +84,14 @@ def atan2(y: float, x: float) -> float:
     ax = abs(x)
     ay = abs(y)
     hi = max(ax, ay)
-    t = min(ax, ay) / hi if hi > 0.0 else 0.0  # t in [0, 1]
-    big = t > 0.66
-    # Cephes: above 0.66, atan t = π/4 + atan((t − 1)/(t + 1)).
-    u = (t - 1.0) / (t + 1.0) if big else t
+    lo = min(ax, ay)
+    # t = lo/hi in [0, 1]. Cephes: above 0.66, atan t = π/4 + atan((t − 1)/(t + 1)), and
+    # (t − 1)/(t + 1) = (lo − hi)/(lo + hi): one division either way (divisions bound the
+    # vectorised loops).
+    big = lo > 0.66 * hi
+    num = lo - hi if big else lo
+    den = lo + hi if big else hi
+    u = num / den if hi > 0.0 else 0.0
     z = u * u
     p = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
     q = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
