@@ -27,6 +27,7 @@ The maps themselves, their guards and the fast iteration used by CGWO
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -94,6 +95,7 @@ def _fixed_points(raw: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
     return 0.5 * (a + b)
 
 
+@functools.cache
 def _special_table() -> dict[ChaoticMap, np.ndarray]:
     table = {}
     for fn, raw in RAW_MAPS.items():
@@ -102,8 +104,6 @@ def _special_table() -> dict[ChaoticMap, np.ndarray]:
     return table
 
 
-_SPECIAL = _special_table()
-_SPECIAL_ALL = np.unique(np.concatenate(list(_SPECIAL.values())))
 
 
 def _forbidden(special: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,14 +183,20 @@ class _Avoid:
         return cls(points, starts, ends, _cell_codes(starts, ends), targets)
 
 
-_AVOID = {fn: _Avoid.of(points) for fn, points in _SPECIAL.items()}
-_AVOID_ALL = _Avoid.of(_SPECIAL_ALL)
-_AVOID_ENDS = _Avoid.of(np.array([0.0, 1.0]))
+@functools.cache
+def _avoid(chaotic_map: ChaoticMap | None) -> _Avoid:
+    """:func:`avoid_table` of a resolved map, built on first use (the tables of all maps take
+    about 0.3 s, which every process would pay at import otherwise)."""
+    if chaotic_map is None:
+        special = _special_table()
+        return _Avoid.of(np.unique(np.concatenate(list(special.values()))))
+    points = _special_table().get(chaotic_map)
+    return _Avoid.of(np.array([0.0, 1.0]) if points is None else points)
 
 
 def avoid_table(chaotic_map: str | ChaoticMap | None) -> _Avoid:
     """The windows and the lookup table that :func:`nudge` uses for ``chaotic_map``."""
-    return _AVOID_ALL if chaotic_map is None else _AVOID.get(resolve_map(chaotic_map), _AVOID_ENDS)
+    return _avoid(None if chaotic_map is None else resolve_map(chaotic_map))
 
 
 def special_points(chaotic_map: str | ChaoticMap | None = None) -> np.ndarray:
@@ -199,9 +205,7 @@ def special_points(chaotic_map: str | ChaoticMap | None = None) -> np.ndarray:
     They are 0, 1, the fixed points in [0.02, 0.98] (found numerically), and points that map
     exactly onto 0 or 1. ``None`` gives the union over all maps.
     """
-    if chaotic_map is None:
-        return _SPECIAL_ALL
-    return _AVOID.get(resolve_map(chaotic_map), _AVOID_ENDS).points
+    return avoid_table(chaotic_map).points
 
 
 def nudge(c: ArrayLike, chaotic_map: str | ChaoticMap | None = None) -> np.ndarray:
