@@ -68,6 +68,7 @@ def ask_inputs(A: int, P: int, D: int, seed: int) -> dict[str, np.ndarray]:
 def compiled_ask(inputs, leader_costs, boxes, decay, fitness, lam, mode, steps, first=0):
     A, P, D = inputs["positions"].shape
     batch = np.full((A, P * (1 + steps), D), np.nan)
+    avoid = avoid_table("logistic")
     theta = compiled.ask(
         inputs["keys"],
         first,
@@ -79,8 +80,11 @@ def compiled_ask(inputs, leader_costs, boxes, decay, fitness, lam, mode, steps, 
         decay,
         fitness,
         lam,
-        boxes,
-        avoid_table("logistic"),
+        boxes.lower,
+        boxes.upper,
+        boxes.width,
+        avoid.starts,
+        avoid.ends,
         mode == "local",
         0.13,
         batch,

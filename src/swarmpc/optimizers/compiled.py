@@ -102,25 +102,15 @@ def _kernel(name: str) -> Callable[..., Any]:
     return kernel
 
 
-def ask(
-    keys: np.ndarray,
-    first: int,
-    leaders: np.ndarray,
-    leader_costs: np.ndarray,
-    personal_best: np.ndarray,
-    positions: np.ndarray,
-    theta: np.ndarray,
-    decay: float,
-    fitness: bool,
-    personal_best_weight: float,
-    boxes: Any,
-    avoid: Any,
-    local: bool,
-    radius: float,
-    batch: np.ndarray,
-    steps: int,
-) -> np.ndarray:
+def ask(*arrays: Any) -> np.ndarray:
     """One CGWO ask after the initial batch, in one compiled pass; returns the new ϑ (A,).
+
+    Arguments, in the order of :func:`ask_source`'s parameters: ``keys`` (A,), ``first`` the
+    number of the first draw, ``leaders`` (A, 3, D) and ``leader_costs`` (A, 3),
+    ``personal_best`` and ``positions`` (A, P, D), ``theta`` (A,), ``decay``, ``fitness``,
+    ``personal_best_weight``, the boxes' ``lower``, ``upper`` and ``width`` (A, 1, D), the
+    nudge table's ``starts`` and ``ends`` (of the logistic map), ``local``, ``radius``,
+    ``batch`` and ``steps``.
 
     Steps ϑ by the guarded logistic map (``a = 2ϑ``, times ``decay`` = 1 - t/t_max unless it
     is -1.0), weighs the leaders (inverse fitness if ``fitness``, else equal), moves every
@@ -130,31 +120,9 @@ def ask(
     it to rows 0 … P-1 of ``batch`` (A, P + P·C_max, D), C-contiguous; with ``steps`` =
     C_max > 0, wolf p's chaotic candidates (logistic map, ``"carrier"`` or ``local``) go to
     rows P + p·C_max + k. This is what :func:`~swarmpc.optimizers.cgwo_steps.cgwo_move` then
-    :func:`~swarmpc.optimizers.cgwo_steps.chaotic_candidates` give. ``leaders`` (A, 3, D),
-    ``leader_costs`` (A, 3), ``personal_best`` and ``positions`` (A, P, D), ``theta`` (A,);
-    ``boxes`` has arrays (A, 1, D); ``avoid`` is the nudge table of the logistic map.
+    :func:`~swarmpc.optimizers.cgwo_steps.chaotic_candidates` give.
     """
-    theta_out: np.ndarray = _kernel("ask")(
-        keys,
-        first,
-        leaders,
-        leader_costs,
-        personal_best,
-        positions,
-        theta,
-        decay,
-        fitness,
-        personal_best_weight,
-        boxes.lower,
-        boxes.upper,
-        boxes.width,
-        avoid.starts,
-        avoid.ends,
-        local,
-        radius,
-        batch,
-        steps,
-    )
+    theta_out: np.ndarray = _kernel("ask")(*arrays)
     return theta_out
 
 
