@@ -207,7 +207,7 @@ def run_case(
     log_ = simulate(scenario)
     wall = time.perf_counter() - t0
     folder = workdir / f"{case.n}-{case.shape}-{case.topology}-{case.reference}-{case.seed}"
-    write_run(log_, folder, figures=False, force=True)
+    write_run(log_, folder, force=True)
     return measure(folder, wall_s=wall)
 
 

@@ -196,7 +196,7 @@ def soak(
     )
     if write_to is not None:
         t1 = time.perf_counter()
-        write_run(log_, write_to, figures=False, force=True)
+        write_run(log_, write_to, force=True)
         report.write_s = time.perf_counter() - t1
         report.rss_peak_mib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return report

@@ -150,7 +150,7 @@ def make(
     log = simulate(load_scenario(toml_path))
     simulated = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as scratch:
-        folder = write_run(log, Path(scratch) / "run", figures=False)
+        folder = write_run(log, Path(scratch) / "run")
         run = RunData.load(folder)
         t0, cpu0 = time.perf_counter(), time.process_time()
         written = save_run_figures(run, folder, dpi=dpi)

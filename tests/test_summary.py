@@ -69,7 +69,7 @@ def summary_of(s, run: RunArrays) -> Summary:
 
 def test_a_real_run_round_trips_through_summary_json_and_keeps_the_old_keys(tmp_path):
     log_ = simulate(scenario(n=3, steps=6))
-    folder = write_run(log_, tmp_path / "run", figures=False)
+    folder = write_run(log_, tmp_path / "run")
     data = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
     assert LEGACY_KEYS <= set(data)
     assert {"separation", "slots", "chatter"} <= set(data)

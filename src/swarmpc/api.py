@@ -33,4 +33,4 @@ def write_run(
         from swarmpc.viz.figures import write_run_figures
 
         figure_writer = write_run_figures
-    return write.write_run(log_, out, figures=figures, force=force, figure_writer=figure_writer)
+    return write.write_run(log_, out, force=force, figure_writer=figure_writer if figures else None)

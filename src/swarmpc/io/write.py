@@ -341,29 +341,25 @@ def _commit(tmp: Path, target: Path, force: bool = False) -> None:
 def write_run(
     log_: SimulationLog,
     out: Path,
-    figures: bool = True,
     force: bool = False,
     figure_writer: Callable[[Path], object] | None = None,
 ) -> Path:
     """Write the run folder ``out`` atomically and return its path.
 
-    ``figure_writer(folder)`` draws the figures into ``folder/figures`` when ``figures`` is true
-    (it is required then: this layer draws nothing itself; :func:`swarmpc.write_run` passes
-    :func:`swarmpc.viz.figures.write_run_figures`). Between files
-    :func:`swarmpc.interrupts.check` is called, so a recorded signal stops the writing there.
+    ``figure_writer(folder)``, if given, draws the figures into ``folder/figures`` (this layer
+    draws nothing itself; :func:`swarmpc.write_run` passes
+    :func:`swarmpc.viz.figures.write_run_figures`); without it the folder has no figures.
+    Between files :func:`swarmpc.interrupts.check` is called, so a recorded signal stops the
+    writing there.
 
     Raises
     ------
-    TypeError
-        If ``figures`` is true and no ``figure_writer`` is given.
     SwarmpcError
         If the folder cannot be written (it must not exist unless ``force``, see
         :func:`check_target`). The finished simulation is not lost: it is saved to a rescue
         folder beside ``out`` (or in the system's temporary folder) and the message says
         where. Any other exception gets the same rescue and a note naming the folder.
     """
-    if figures and figure_writer is None:
-        raise TypeError("write_run: figures=True needs a figure_writer (swarmpc.write_run has one)")
     out = Path(out)
     files: dict[str, str] | None = None
     try:
@@ -373,7 +369,7 @@ def write_run(
                 interrupts.check()
                 (tmp / name).write_text(text, encoding="utf-8")
             interrupts.check()
-            if figures and figure_writer is not None:
+            if figure_writer is not None:
                 figure_writer(tmp)
             interrupts.check()
     except Exception as error:

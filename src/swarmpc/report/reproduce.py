@@ -81,7 +81,7 @@ def _run_one(
     name = seed_label(spec.label, seed)
     # Over several seeds the report draws the per-run figures of seed 0 only; the other
     # folders skip them (`swarmpc plot FOLDER` draws them from the folder alone).
-    write_run(result, folder / name, figures=not seed, figure_writer=write_run_figures)
+    write_run(result, folder / name, figure_writer=None if seed else write_run_figures)
     return name, result.wall_time_s
 
 

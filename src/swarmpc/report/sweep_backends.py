@@ -63,10 +63,8 @@ def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutco
         result = simulate(scenario)
         if runs_dir is None:
             return RunOutcome(task.key, True, files=run_files(result))
-        write_run(
-            result, Path(runs_dir) / task.key, figures=figures, force=True,
-            figure_writer=write_run_figures,
-        )
+        writer = write_run_figures if figures else None
+        write_run(result, Path(runs_dir) / task.key, force=True, figure_writer=writer)
     except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
         text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
         log.warning("run %s failed: %s", task.key, text)
