@@ -43,6 +43,7 @@ from swarmpc.config.checks import (
     check_uav_name,
 )
 from swarmpc.control.rules import Rule, parse_rule
+from swarmpc.control.triggers import TriggerThresholds
 from swarmpc.errors import ScenarioError
 
 __all__ = [
@@ -447,15 +448,16 @@ class TriggerConfig(_Table):
         max_interval_steps=_int(ge=1),
         predict_steps=_int(ge=0),
     )
+    # The thresholds' defaults are TriggerThresholds' (one definition).
     enabled: bool = False
     rule: str = ""
-    tracking_m: float = 6.0
-    neighbour_state_m: float = 5.0
-    distance_m: float = 10.0
-    angle_rad: float = 0.02
-    cost_change: float = 0.05
+    tracking_m: float = TriggerThresholds.tracking_m
+    neighbour_state_m: float = TriggerThresholds.neighbour_state_m
+    distance_m: float = TriggerThresholds.distance_m
+    angle_rad: float = TriggerThresholds.angle_rad
+    cost_change: float = TriggerThresholds.cost_change
     max_interval_steps: int
-    predict_steps: int = 0
+    predict_steps: int = TriggerThresholds.predict_steps
 
     def _validate(self) -> None:
         # A disabled trigger may keep a rule, but it must parse all the same.
