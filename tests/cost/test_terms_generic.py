@@ -112,6 +112,23 @@ def test_kernel_equals_numpy(kind, block_steps):
         np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-12)
 
 
+@needs_numba
+@pytest.mark.parametrize("block_steps", [4, 40])
+def test_kernel_equals_numpy_over_the_defaults_horizon(block_steps):
+    # H = 40 as the defaults: blocks of 4 (the defaults) and one block over the whole horizon,
+    # the longest run of heading rotations; 203 candidates, so runs of the separation term's
+    # skip test end mid-run; others both within and far beyond reach.
+    rng = np.random.default_rng([17, block_steps])
+    cost = full_cost(rng)
+    kernel = KernelCost.from_cost(MODEL, cost)
+    for seed in range(3):
+        problems = random_problems(np.random.default_rng([seed, 40]), 3, 40, block_steps)
+        x = random_x(rng, problems, 203)
+        reference = batched_objective(MODEL, cost, problems, 40)(x)
+        compiled = batched_objective(MODEL, cost, problems, 40, kernel)(x)
+        np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-12)
+
+
 @needs_casadi
 @pytest.mark.parametrize("block_steps", [1, 2])
 @pytest.mark.parametrize("kind", [*KINDS, "all"])
