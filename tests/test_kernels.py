@@ -98,7 +98,7 @@ def two_threads(monkeypatch):
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("numba may use only one thread here")
     before = kernels.kernel_threads()
-    monkeypatch.setattr(kernels, "PARALLEL_MIN_ROWS", 1)
+    monkeypatch.setattr(kernels, "PARALLEL_MIN_WORK", 1)
     monkeypatch.setattr(kernels._pace, "choose", lambda: (True, False))  # never the measured pick
     if kernels.set_kernel_threads(2) != 2:
         pytest.skip("the parallel kernel does not run here (workqueue layer, or a forked process)")

@@ -40,7 +40,7 @@ from swarmpc.errors import SwarmpcError
 
 __all__ = [
     "KERNEL_TERMS",
-    "PARALLEL_MIN_ROWS",
+    "PARALLEL_MIN_WORK",
     "KernelCost",
     "KernelData",
     "KernelParams",
@@ -149,9 +149,12 @@ def resolve_kernel(requested: str, integrator: str) -> str:
     return "numba" if numba_available() and integrator == "euler" else "numpy"
 
 
-# Rows per call from which the parallel kernel is used (below it, starting the threads costs
-# more than they save).
-PARALLEL_MIN_ROWS = 64
+# Work per call (candidates × horizon steps) from which the parallel kernel is used. Below it
+# the threads save too little to pay for their risk: on the 2-core machines of the benchmarks,
+# Example 1 (540 candidates × 10 steps a call, about 0.3 ms) ran as fast on one thread as on two
+# when idle, and 10-25 % slower on two with another run or a busy process alongside
+# (CHANGELOG, issue 14), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two.
+PARALLEL_MIN_WORK = 50_000
 
 # One parallel kernel at a time: a call that finds the lock taken (another Python thread is in
 # the parallel kernel) runs the serial one rather than oversubscribe the cores.
@@ -311,12 +314,16 @@ def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int],
     serial, parallel = kernel_loops.compiled()
     sig = _signature(args)
     serial_entry = _entry(serial, sig)
-    parallel_entry = _entry(parallel, sig) if threads > 1 else serial_entry
+    parallel_entry: Callable[..., None] | None = None  # loaded on first use
+    steps = int(args[0].target.shape[1])  # the horizon: the work of a row
 
     def run(call_args: Sequence[Any], rows: int) -> None:
-        if threads <= 1 or rows < PARALLEL_MIN_ROWS or not _own_threads():
+        nonlocal parallel_entry
+        if threads <= 1 or rows * steps < PARALLEL_MIN_WORK or not _own_threads():
             serial_entry(*call_args)
             return
+        if parallel_entry is None:
+            parallel_entry = _entry(parallel, sig)
         use_parallel, trying = _pace.choose()
         if use_parallel and not _parallel_lock.acquire(blocking=False):
             serial_entry(*call_args)  # another Python thread is in it: do not oversubscribe
