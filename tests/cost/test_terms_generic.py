@@ -103,12 +103,20 @@ def test_numpy_term_is_finite_non_negative_and_active(kind, block_steps):
 def test_kernel_equals_numpy(kind, block_steps):
     rng = np.random.default_rng([5, len(kind), block_steps])
     cost = full_cost(rng) if kind == "all" else single_term_cost(kind, rng)
+    assert_kernel_matches_numpy(cost, rng, 7, agents=4, horizon=9, block_steps=block_steps,
+                                candidates=97)  # fmt: skip
+
+
+def assert_kernel_matches_numpy(cost, rng, key, agents, horizon, block_steps, candidates):
+    """The compiled kernel's costs equal the numpy terms' (1e-12) on 3 sets of random problems."""
     kernel = KernelCost.from_cost(MODEL, cost)
     for seed in range(3):
-        problems = random_problems(np.random.default_rng([seed, 7]), 4, 9, block_steps)
-        x = random_x(rng, problems, 97)
-        reference = batched_objective(MODEL, cost, problems, 9)(x)
-        compiled = batched_objective(MODEL, cost, problems, 9, kernel)(x)
+        problems = random_problems(
+            np.random.default_rng([seed, key]), agents, horizon, block_steps
+        )
+        x = random_x(rng, problems, candidates)
+        reference = batched_objective(MODEL, cost, problems, horizon)(x)
+        compiled = batched_objective(MODEL, cost, problems, horizon, kernel)(x)
         np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-12)
 
 
@@ -119,14 +127,8 @@ def test_kernel_equals_numpy_over_the_defaults_horizon(block_steps):
     # the longest run of heading rotations; 203 candidates, so runs of the separation term's
     # skip test end mid-run; others both within and far beyond reach.
     rng = np.random.default_rng([17, block_steps])
-    cost = full_cost(rng)
-    kernel = KernelCost.from_cost(MODEL, cost)
-    for seed in range(3):
-        problems = random_problems(np.random.default_rng([seed, 40]), 3, 40, block_steps)
-        x = random_x(rng, problems, 203)
-        reference = batched_objective(MODEL, cost, problems, 40)(x)
-        compiled = batched_objective(MODEL, cost, problems, 40, kernel)(x)
-        np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-12)
+    assert_kernel_matches_numpy(full_cost(rng), rng, 40, agents=3, horizon=40,
+                                block_steps=block_steps, candidates=203)  # fmt: skip
 
 
 @needs_casadi
