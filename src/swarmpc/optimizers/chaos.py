@@ -104,8 +104,6 @@ def _special_table() -> dict[ChaoticMap, np.ndarray]:
     return table
 
 
-
-
 def _forbidden(special: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The union of the windows (p - 1e-3, p + 1e-3) as sorted disjoint intervals (starts, ends)."""
     starts, ends = [special[0] - _NUDGE], [special[0] + _NUDGE]
