@@ -154,6 +154,34 @@ def test_a_circle_whose_outer_slot_would_exceed_the_speed_limit_warns():
     assert "uav2" in inner.message and "33.8 m/s" in inner.message
 
 
+def test_a_slot_speed_near_an_end_of_the_speed_limits_warns():
+    # The limits [80, 200] leave a 6 m/s margin (5 % of their width) at each end.
+    circle = {"kind": "circle", "center_m": [0, 0], "radius_m": 2000, "speed_mps": 155,
+              "clockwise": True, "start_angle_deg": 90}  # fmt: skip
+    data = two_uavs(reference=circle, formation={"shape": "line", "spacing_m": 1000})
+    data["uav"][0]["position_m"], data["uav"][1]["position_m"] = [0, 2500], [0, 1500]
+    assert kinds(data) == []  # slots at 193.75 and 116.25 m/s
+    circle["speed_mps"] = 156  # 195.0 m/s: 5 m/s from 200
+    (warning,) = check_setup(parse_scenario(data))
+    assert warning.kind == "speed_margin"
+    assert "slot of uav1 is 2500 m from the circle's centre and must fly 195.0 m/s" in (
+        warning.message
+    )
+    assert "within 5.0 m/s of 200 m/s" in warning.message
+    circle["speed_mps"], data["formation"]["spacing_m"] = 100, 680  # inner slot 83 m/s
+    data["uav"][0]["position_m"], data["uav"][1]["position_m"] = [0, 2340], [0, 1660]
+    (warning,) = check_setup(parse_scenario(data))
+    assert "slot of uav2 is 1660 m" in warning.message
+    assert "83.0 m/s, within 3.0 m/s of 80 m/s" in warning.message
+    line = two_uavs()
+    line["reference"]["speed_mps"] = 195
+    line["uav"][0]["speed_mps"] = line["uav"][1]["speed_mps"] = 195
+    (warning,) = check_setup(parse_scenario(line))
+    assert warning.message.startswith("speed margin: every slot flies the reference speed 195.0")
+    line["reference"]["speed_mps"] = 193.9
+    assert kinds(line) == []
+
+
 def test_validate_prints_setup_warnings_and_still_exits_0(tmp_path, capsys):
     path = write(tmp_path, two_uavs(safety={"min_separation_m": 350}))
     assert main(["validate", str(path)]) == 0

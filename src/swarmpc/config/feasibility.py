@@ -21,6 +21,12 @@ them can still fail, one that fails them will.
   or slower (inside) than the reference: slot speed ``v · ρ / R_c`` with ρ the slot's distance
   from the circle's centre; a slot whose speed is outside ``limits.speed_mps``, or a circle
   needing a yaw rate ``v / R_c`` beyond ``limits.yaw_rate_radps``, cannot be held.
+- **speed margin**: a slot (on a line, every slot flies the reference speed) whose speed is
+  inside ``limits.speed_mps`` but within :data:`SPEED_MARGIN` of the range of an end of it: a
+  UAV behind (or ahead of) such a slot has almost no speed left to catch up, so the formation
+  may never converge. Not a necessary condition: a warning that the set-up has no room. (A
+  15-UAV V whose outer slot had to fly 198.6 m/s with a 200 m/s limit never converged; with a
+  230 m/s limit the same file converged by 54 s.)
 """
 
 from __future__ import annotations
@@ -29,15 +35,22 @@ import math
 from dataclasses import dataclass
 
 from swarmpc.config.generators import closest_pair
-from swarmpc.config.schema import CircleReferenceConfig, Scenario
+from swarmpc.config.schema import CircleReferenceConfig, LineReferenceConfig, Scenario
 
-__all__ = ["SetupWarning", "check_setup", "cruise_speed", "look_ahead_m", "zone_turn_distance_m"]
+__all__ = [
+    "SPEED_MARGIN", "SetupWarning", "check_setup", "cruise_speed", "look_ahead_m",
+    "zone_turn_distance_m",
+]  # fmt: skip
+
+#: Fraction of the width of ``limits.speed_mps`` a slot's speed must keep from either end of it.
+SPEED_MARGIN = 0.05
 
 
 @dataclass(frozen=True)
 class SetupWarning:
-    """A set-up problem: ``kind`` (``spacing``, ``start_separation``, ``zone_look_ahead``,
-    ``circle_speed``) and a one-line ``message`` naming the fields and numbers."""
+    """A set-up problem: ``kind`` (``spacing``, ``spacing_margin``, ``start_separation``,
+    ``zone_look_ahead``, ``circle_speed``, ``speed_margin``) and a one-line ``message`` naming
+    the fields and numbers."""
 
     kind: str
     message: str
@@ -120,6 +133,31 @@ def _zones(s: Scenario) -> list[SetupWarning]:
     return out
 
 
+def _speed_margin(s: Scenario, subject: str, speed: float) -> list[SetupWarning]:
+    """A ``speed_margin`` warning when ``speed`` is inside the limits but near an end of them;
+    ``subject`` opens the message (what must fly ``speed``)."""
+    low, high = s.limits.speed_mps
+    room = SPEED_MARGIN * (high - low)
+    if not low <= speed <= high or low + room <= speed <= high - room:
+        return []
+    end, gap = (high, high - speed) if high - speed < speed - low else (low, speed - low)
+    return [
+        SetupWarning(
+            "speed_margin",
+            f"speed margin: {subject} {speed:.1f} m/s, within {gap:.1f} m/s of {end:g} m/s, an "
+            f"end of limits.speed_mps [{low:g}, {high:g}] (less than {SPEED_MARGIN:.0%} of its "
+            "width): a UAV off its slot has almost no speed left to catch up, and the formation "
+            "may never converge; widen limits.speed_mps or change reference.speed_mps",
+        )
+    ]
+
+
+def _line(s: Scenario) -> list[SetupWarning]:
+    if not isinstance(s.reference, LineReferenceConfig):
+        return []
+    return _speed_margin(s, "every slot flies the reference speed", s.reference.speed_mps)
+
+
 def _circle(s: Scenario) -> list[SetupWarning]:
     ref = s.reference
     if not isinstance(ref, CircleReferenceConfig):
@@ -149,9 +187,11 @@ def _circle(s: Scenario) -> list[SetupWarning]:
                     f"must fly {speed:.1f} m/s, outside limits.speed_mps [{low:g}, {high:g}]",
                 )
             )
+        subject = f"the slot of {name} is {rho:.0f} m from the circle's centre and must fly"
+        out += _speed_margin(s, subject, speed)
     return out
 
 
 def check_setup(s: Scenario) -> tuple[SetupWarning, ...]:
     """Every set-up warning of scenario ``s`` (empty when none applies)."""
-    return (*_spacing(s), *_zones(s), *_circle(s))
+    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s))
