@@ -184,9 +184,9 @@ def test_cost_is_finite_on_zone_boundaries_and_centres(
         assert d in (zone["radius_m"], 1.5 * zone["radius_m"], 0.0)
         zones = setup.specs["uav1"].zones
         penalty = no_fly_penalty(p1, np.array(0.0), zones)[0]
-        # d <= R costs M (1 + g (R − d)/R): M on the boundary (and tangent), M (1 + g) at the
-        # centre; d = d_safe is outside the ring: 0.
-        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (1.0 - d / zone["radius_m"]))
+        # d <= R costs M (1 + g (1 + (R − d)/R)): M (1 + g) on the boundary (and tangent),
+        # M (1 + 2 g) at the centre; d = d_safe is outside the ring: 0.
+        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (2.0 - d / zone["radius_m"]))
         assert penalty == pytest.approx(0.0 if d == 1.5 * zone["radius_m"] else inside)
         assert zones.depth_gain > 0.0  # the default: a UAV inside is pushed out
 
@@ -209,6 +209,32 @@ def test_no_fly_penalty_is_finite_and_bounded_near_any_zone(
     assert penalty.shape == (1,)
     assert np.isfinite(penalty).all()
     assert 0.0 <= penalty[0] <= NO_FLY_INSIDE_PENALTY
+
+
+@FAST
+@given(
+    inside=st.floats(0.0, 0.999),
+    outside=st.floats(1.0, 3.0, exclude_min=True),
+    angle=st.floats(-math.pi, math.pi),
+    heading=st.floats(-math.pi, math.pi),
+    gain=st.floats(0.01, 10.0),
+)
+def test_entering_a_zone_costs_more_than_any_position_outside_it(
+    inside: float, outside: float, angle: float, heading: float, gain: float
+) -> None:
+    """With a depth gain g > 0 the penalty steps up by g M at the edge and grows inwards: a UAV
+    skimming the edge heading in (the ring term's cap M) pays less than one just inside, so
+    the optimiser never trades a shallow entry for a tighter turn."""
+    radius = 600.0
+    zones = NoFlyZones(np.array([[0.0, 0.0]]), np.array([radius]), np.array([1.5 * radius]), gain)
+    unit = np.array([math.cos(angle), math.sin(angle)])
+    p_in, p_out = inside * radius * unit, outside * radius * unit
+    cost_in = no_fly_penalty(p_in, np.array(heading), zones)[0]
+    cost_out = no_fly_penalty(p_out, np.array(heading), zones)[0]
+    assert cost_in == pytest.approx(NO_FLY_INSIDE_PENALTY * (1.0 + gain * (2.0 - inside)))
+    assert cost_out <= NO_FLY_INSIDE_PENALTY < (1.0 + gain) * NO_FLY_INSIDE_PENALTY <= cost_in
+    deeper = no_fly_penalty(0.5 * p_in, np.array(heading), zones)[0]
+    assert deeper >= cost_in  # and deeper costs more
 
 
 def test_cost_is_finite_with_every_position_at_a_zone_centre() -> None:
@@ -240,8 +266,8 @@ def test_cost_is_finite_with_every_position_at_a_zone_centre() -> None:
     assert np.isfinite(total).all()
     parts = setup.cost.breakdown(cand, data)
     assert all(np.isfinite(v).all() and (v >= 0).all() for v in parts.values())
-    gain = setup.specs["uav1"].zones.depth_gain  # at the centre: depth R, M (1 + g) per step
-    assert np.allclose(parts["no_fly"], h * NO_FLY_INSIDE_PENALTY * (1.0 + gain))
+    gain = setup.specs["uav1"].zones.depth_gain  # at the centre: depth R, M (1 + 2 g) per step
+    assert np.allclose(parts["no_fly"], h * NO_FLY_INSIDE_PENALTY * (1.0 + 2.0 * gain))
 
 
 @pytest.mark.parametrize(

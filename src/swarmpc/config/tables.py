@@ -259,8 +259,8 @@ class FormationConfig(_Table):
 @dataclass(frozen=True, slots=True, kw_only=True)
 class CostConfig(_Table):
     """``[cost]``: weights w_1..w_4, w_u, w_r, γ, the slot and separation weights (≥ 0), the
-    growth of the zone penalty with depth (``no_fly_depth``, 0: the paper's flat penalty) and
-    scales s_d (m), s_β (rad), s_p (m), s_o (``slot_scale_m``)."""
+    zone penalty's step and growth inside a zone (``no_fly_depth`` g: M (1 + g (1 + depth/R));
+    0: the paper's flat penalty) and scales s_d (m), s_β (rad), s_p (m), s_o (``slot_scale_m``)."""
 
     _where = "cost"
     _checks = _checked(

@@ -186,7 +186,8 @@ def _rows_source(
                         zx = zcx - px[i]
                         zy = zcy - py[i]
                         dz = math.sqrt(zx * zx + zy * zy)
-                        depth = p.depth_gain * (radius - dz) / radius
+                        # a step of g at the edge, then growing with the depth
+                        depth = p.depth_gain * (2.0 - dz / radius)
                         inside = w_no_fly * (p.big * (1.0 + depth))
                         cos_sigma = (zx * cth[i] + zy * sth[i]) / dz
                         gap = max(dz - radius, 1e-9 * radius)

@@ -19,8 +19,10 @@ NO_FLY_INSIDE_PENALTY = 1.0e4
 class NoFlyZones:
     """Circular no-fly zones: ``centers (Z, 2)`` m, ``radii (Z,)`` m, ``safe_radii (Z,)`` m.
 
-    ``depth_gain`` g: inside a zone the penalty is ``M (1 + g (R − d)/R)`` (0: the paper's flat
-    ``M``, which leaves a UAV that is inside on a plateau; > 0 drives it out).
+    ``depth_gain`` g: inside a zone the penalty is ``M (1 + g (1 + (R − d)/R))``: a step of
+    g M at the edge, then growing with depth (0: the paper's flat ``M``, which leaves a UAV that
+    is inside on a plateau and costs no more than skimming the edge heading in; > 0 makes
+    entering dearer than any position outside and drives a UAV that is inside out).
     """
 
     centers: np.ndarray
@@ -51,7 +53,8 @@ def no_fly_penalty(position: np.ndarray, heading: np.ndarray, zones: NoFlyZones)
     Returns
     -------
     numpy.ndarray
-        Shape ``(..., Z)``: ``M (1 + g (R − d)/R)`` inside a zone; ``cos σ (d_safe − d)/(d − R)``
+        Shape ``(..., Z)``: ``M (1 + g (1 + (R − d)/R))`` inside a zone (``M`` for g = 0);
+        ``cos σ (d_safe − d)/(d − R)``
         (capped at M) inside the safe ring while heading inwards; 0 otherwise.
     """
     dx = zones.centers[:, 0] - position[..., None, 0]
@@ -71,7 +74,7 @@ def no_fly_penalty(position: np.ndarray, heading: np.ndarray, zones: NoFlyZones)
     if zones.depth_gain == 0.0:
         inside: Any = NO_FLY_INSIDE_PENALTY
     else:
-        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (radius - d) / radius)
+        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (2.0 - d / radius))
     return np.where(d <= radius, inside, out)
 
 
@@ -93,7 +96,7 @@ def no_fly_penalty_symbolic(position: tuple[Any, Any], heading: Any, zones: NoFl
         gap = ca.fmax(safe_d - radius, 1e-9 * radius)
         ring = ca.fmin(cos_sigma * (safe - safe_d) / gap, NO_FLY_INSIDE_PENALTY)
         out = ca.if_else(ca.logic_and(in_ring, cos_sigma > 0.0), ring, 0.0)
-        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (radius - d) / radius)
+        inside = NO_FLY_INSIDE_PENALTY * (1.0 + zones.depth_gain * (2.0 - d / radius))
         total += ca.if_else(d <= radius, inside, out)
     return total
 
