@@ -54,7 +54,7 @@ import signal
 import sys
 import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
@@ -279,20 +279,25 @@ def _worker_init() -> None:
 
 
 def run_cases(
-    todo: Sequence[Case],
+    todo: Sequence[Any],
     steps: int,
     workers: int = 1,
     deadline: float | None = None,
     overrides: dict[str, Any] | None = None,
-) -> Iterator[tuple[Case, Metrics | str]]:
+    runner: Callable[[Any, int, dict[str, Any] | None], Any] | None = None,
+) -> Iterator[tuple[Any, Any]]:
     """Run ``todo`` and yield each ``(case, metrics)`` as it finishes; a run that raised
     yields its error message instead (it is not recorded, so ``--resume`` tries it again).
+
+    ``runner(case, steps, overrides)`` runs one case (None: :func:`run_isolated`, a
+    :class:`Case` to its :class:`Metrics`); with workers it must be a module-level function.
 
     ``workers`` > 1: a pool of that many spawned processes (a clean interpreter per worker,
     whose kernel threads can still be set, started with this process's ``sys.path`` so that it
     finds this module and its records by the same names). ``deadline``
     (``time.monotonic()`` value): no run starts after it; the ones running finish.
     """
+    run = runner or run_isolated
 
     def open_for(now: float) -> bool:
         return deadline is None or now < deadline
@@ -302,19 +307,19 @@ def run_cases(
             if not open_for(time.monotonic()):
                 return
             try:
-                yield case, run_isolated(case, steps, overrides)
+                yield case, run(case, steps, overrides)
             except Exception as error:  # one broken case must not stop a run of hours
                 yield case, f"{type(error).__name__}: {error}"
         return
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
     pending = list(todo)[::-1]
-    running: dict[Future[Metrics], Case] = {}
+    running: dict[Future[Any], Any] = {}
     try:
         while pending or running:
             while pending and len(running) < workers and open_for(time.monotonic()):
                 case = pending.pop()
-                running[pool.submit(run_isolated, case, steps, overrides)] = case
+                running[pool.submit(run, case, steps, overrides)] = case
             if not running:
                 break
             done, _ = wait(running, return_when=FIRST_COMPLETED)
