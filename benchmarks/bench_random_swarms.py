@@ -372,6 +372,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{len(seeds)} draws, {len(seeds) - len(todo)} in {args.csv}, {len(todo)} to run on "
           f"{args.workers} worker(s)", file=sys.stderr)  # fmt: skip
     deadline = None if args.max_minutes is None else time.monotonic() + 60.0 * args.max_minutes
+    from swarmpc.cost.kernel import set_kernel_threads
+
+    set_kernel_threads(1)  # one core per run, as the pool's workers (results do not depend on it)
     for k, (seed, outcome) in enumerate(
         run_cases(todo, args.steps, args.workers, deadline, runner=run_draw), 1
     ):
