@@ -22,11 +22,11 @@ them can still fail, one that fails them will.
   from the circle's centre; a slot whose speed is outside ``limits.speed_mps``, or a circle
   needing a yaw rate ``v / R_c`` beyond ``limits.yaw_rate_radps``, cannot be held.
 - **speed margin**: a slot (on a line, every slot flies the reference speed) whose speed is
-  inside ``limits.speed_mps`` but within :data:`SPEED_MARGIN` of the range of an end of it: a
-  UAV behind (or ahead of) such a slot has almost no speed left to catch up, so the formation
-  may never converge. Not a necessary condition: a warning that the set-up has no room. (A
-  15-UAV V whose outer slot had to fly 198.6 m/s with a 200 m/s limit never converged; with a
-  230 m/s limit the same file converged by 54 s.)
+  inside ``limits.speed_mps`` but less than :data:`SPEED_MARGIN` of its width from an end of
+  it: a UAV behind (or ahead of) such a slot has almost no speed left to catch up, so the
+  formation may never converge. Not a necessary condition: a warning that the set-up has no
+  room. (A 15-UAV V on a circle whose outer slot had to fly 198.2 m/s under a 200 m/s limit
+  never converged; with a 230 m/s limit the same file converged by 54 s.)
 """
 
 from __future__ import annotations
