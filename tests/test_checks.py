@@ -76,6 +76,25 @@ def test_a_zone_violating_run_warns_and_exits_3_with_strict(tmp_path, capsys):
     assert read_summary(out).no_fly_zones[0].violations > 0
 
 
+def test_a_run_whose_formation_does_not_hold_warns_and_exits_3_with_strict(tmp_path, capsys):
+    # Slots 300 m apart, the UAVs started 500 m apart: 4 steps cannot close the gap, while
+    # the centre (between them) tracks the reference from the start.
+    data = two_uavs(trigger={"tracking_m": 500}, metrics={"slot_m": 50})
+    data["uav"][0]["position_m"], data["uav"][1]["position_m"] = [0, 250], [0, -250]
+    code, warnings, out = run(capsys, tmp_path, data, "--strict")
+    assert code == 3
+    (line,) = warnings
+    summary = read_summary(out)
+    worst = max(e.max_last_quarter_m for e in summary.slots.values())
+    assert worst > 50 and summary.slot_tolerance_m == 50
+    assert line.startswith("WARNING: formation: uav")
+    assert f"was up to {worst:.1f} m from its slot in the last quarter (t >= 1.5 s)" in line
+    assert "beyond metrics.slot_m = 50 m; 2 of 2 UAVs beyond it" in line
+    data["metrics"]["slot_m"] = worst + 1.0  # the same run within a wider tolerance
+    code, warnings, _ = run(capsys, tmp_path, data, "--strict", "--force")
+    assert (code, warnings) == (0, [])
+
+
 def test_a_run_within_its_tolerances_has_no_warnings(tmp_path, capsys):
     # Start on the slots, tolerance wide: converged from the start, far apart, no zone.
     data = two_uavs(trigger={"tracking_m": 500})

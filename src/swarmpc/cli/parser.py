@@ -83,7 +83,7 @@ def _parser() -> argparse.ArgumentParser:
         "--strict",
         action="store_true",
         help="exit 3 if the run ends outside its tolerances (not converged, separation or "
-        "zone violated)",
+        "zone violated, formation not held)",
     )
     run.add_argument(
         "--transport",

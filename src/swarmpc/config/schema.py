@@ -62,12 +62,15 @@ class MetricsConfig(_Table):
 
     ``convergence_m``: the centre error (m) below which the formation counts as converged;
     the convergence time is the time after which the error stays at or below it. Independent
-    of the trigger thresholds; the default 6 m is the paper's ε_p.
+    of the trigger thresholds; the default 6 m is the paper's ε_p. ``slot_m``: how far (m) a
+    UAV may be from its slot over the last quarter of the run before the run counts as not
+    holding its formation (default 20 m).
     """
 
     _where = "metrics"
-    _checks = _checked(convergence_m=_float(gt=0))
+    _checks = _checked(convergence_m=_float(gt=0), slot_m=_float(gt=0))
     convergence_m: float = 6.0
+    slot_m: float = 20.0
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -5,7 +5,10 @@ A run ends outside its tolerances when
 - **convergence**: the formation centre never settled below ``metrics.convergence_m`` (the
   threshold the convergence time of ``summary.json`` is measured against);
 - **separation**: two UAVs came closer than ``safety.min_separation_m``;
-- **zone**: a UAV entered a no-fly zone (d ≤ R).
+- **zone**: a UAV entered a no-fly zone (d ≤ R);
+- **formation**: over the last quarter of the run a UAV was further from its slot than
+  ``metrics.slot_m`` (summary ``slot_tolerance_m``): the centre may track while the formation
+  does not hold.
 
 :func:`check_tolerances` returns one :class:`ToleranceWarning` per failed check, each naming
 what and when; the CLI prints them as ``WARNING:`` lines and ``swarmpc run --strict`` exits 3.
@@ -27,7 +30,7 @@ class ToleranceWarning:
     Attributes
     ----------
     kind
-        ``"convergence"``, ``"separation"`` or ``"zone"``.
+        ``"convergence"``, ``"separation"``, ``"zone"`` or ``"formation"``.
     message
         One line naming what and when, e.g. ``"separation: uav3-uav4 came within 41.2 m
         (minimum 100 m) at t = 37.5 s ..."``.
@@ -93,6 +96,28 @@ def _zones(s: Summary) -> list[ToleranceWarning]:
     return out
 
 
+def _formation(s: Summary) -> list[ToleranceWarning]:
+    limit = s.slot_tolerance_m
+    if limit is None or not s.slots:
+        return []
+    beyond = {n: e.max_last_quarter_m for n, e in s.slots.items() if e.max_last_quarter_m > limit}
+    if not beyond:
+        return []
+    worst = max(beyond, key=lambda n: beyond[n])
+    start = (s.steps - max(1, s.steps // 4)) * s.dt_s  # the last quarter, as summarised
+    return [
+        ToleranceWarning(
+            "formation",
+            f"formation: {worst} was up to {beyond[worst]:.1f} m from its slot in the last "
+            f"quarter (t >= {start:g} s), beyond metrics.slot_m = {limit:g} m; "
+            f"{len(beyond)} of {len(s.slots)} UAVs beyond it",
+            start,
+        )
+    ]
+
+
 def check_tolerances(summary: Summary) -> tuple[ToleranceWarning, ...]:
     """Every tolerance the run of ``summary`` did not hold (empty when it held them all)."""
-    return (*_convergence(summary), *_separation(summary), *_zones(summary))
+    return (
+        *_convergence(summary), *_separation(summary), *_zones(summary), *_formation(summary)
+    )

@@ -174,6 +174,7 @@ def summarise(scenario: Scenario, run: RunArrays, series: Series, version: str) 
         separation=separation(scenario, run),
         slots=slot_errors(scenario, run, series),
         chatter=chatter(scenario, run, conv),
+        slot_tolerance_m=scenario.metrics.slot_m,
     )
 
 

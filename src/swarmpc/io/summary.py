@@ -245,6 +245,7 @@ class Summary:
     slots: dict[str, SlotError] = field(default_factory=dict)
     chatter: Chatter | None = None
     network: Network | None = None
+    slot_tolerance_m: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object of ``summary.json`` (tuples as lists)."""
