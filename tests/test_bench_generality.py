@@ -10,30 +10,19 @@ finished runs resumes an interrupted benchmark without losing or repeating a run
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import json
-import sys
-from pathlib import Path
 
 import pytest
 
+from benchmark_modules import benchmark_module
 from swarmpc.config.load import parse_scenario
 from swarmpc.io.summary import read_summary
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
 @pytest.fixture(scope="module")
 def bench():
-    # Imported by name with benchmarks/ on the path, as when run as a script: pool workers
-    # (spawned with the parent's sys.path) find the module and its records by the same names.
-    sys.path.insert(0, str(BENCH))
-    try:
-        yield importlib.import_module("bench_generality")
-    finally:
-        sys.path.remove(str(BENCH))
-        for name in ("bench_generality", "generality_results"):
-            sys.modules.pop(name, None)
+    with benchmark_module("bench_generality", "generality_results") as module:
+        yield module
 
 
 def good(bench, **changes):

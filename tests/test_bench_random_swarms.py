@@ -10,28 +10,20 @@ and that outcomes survive the CSV and are counted right in the table.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import math
-import sys
-from pathlib import Path
 
 import pytest
 
+from benchmark_modules import benchmark_module
 from swarmpc.config.load import parse_scenario
 
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks"
 SEEDS = range(60)
 
 
 @pytest.fixture(scope="module")
 def bench():
-    sys.path.insert(0, str(BENCH))
-    try:
-        yield importlib.import_module("bench_random_swarms")
-    finally:
-        sys.path.remove(str(BENCH))
-        for name in ("bench_random_swarms", "bench_generality", "generality_results"):
-            sys.modules.pop(name, None)
+    with benchmark_module("bench_random_swarms", "bench_generality", "generality_results") as m:
+        yield m
 
 
 @pytest.fixture(scope="module")
