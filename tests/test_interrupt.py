@@ -25,6 +25,7 @@ from pathlib import Path
 
 import pytest
 
+from signals import default_sigint, python_sigint
 from swarmpc.cli import main
 from swarmpc.io import write as results
 from swarmpc.io.write import atomic_folder, write_marker
@@ -127,21 +128,16 @@ def test_a_signal_during_the_commit_is_deferred_until_the_folder_is_complete(
         real_commit(tmp, dst, force)
 
     monkeypatch.setattr(results, "_commit", commit_with_ctrl_c)
-    with pytest.raises(KeyboardInterrupt) as info, atomic_folder(target, force=True) as tmp:
-        (tmp / "new.txt").write_text("new run")
+    with python_sigint():
+        with pytest.raises(KeyboardInterrupt) as info, atomic_folder(target, force=True) as tmp:
+            (tmp / "new.txt").write_text("new run")
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     assert [p.name for p in target.iterdir()] == ["new.txt"]
     assert info.value.swarmpc_kept == target  # type: ignore[attr-defined]
     assert leftovers(tmp_path, "out") == []
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
 # --- real signals to a real process ------------------------------------------------------------
-
-
-def _default_sigint() -> None:
-    # A child of a shell that ignores SIGINT (a background job) would inherit SIG_IGN, and
-    # Python then never raises KeyboardInterrupt; the CLI's behaviour is what is tested here.
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def start(tmp_path: Path, *args: str) -> subprocess.Popen[bytes]:
@@ -150,7 +146,7 @@ def start(tmp_path: Path, *args: str) -> subprocess.Popen[bytes]:
         cwd=tmp_path,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
-        preexec_fn=_default_sigint,
+        preexec_fn=default_sigint,
     )
 
 
@@ -284,7 +280,7 @@ def test_sigterm_stops_a_parallel_reproduce_promptly(tmp_path: Path) -> None:
         [sys.executable, "-m", "swarmpc", "-q", "reproduce", "--out", "out", "--only",
          "example1", "--set", "simulation.steps=400", "--jobs", "2"],
         cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        preexec_fn=_default_sigint, start_new_session=True,
+        preexec_fn=default_sigint, start_new_session=True,
     )  # fmt: skip
     time.sleep(3.0)  # both workers are simulating
     process.send_signal(signal.SIGTERM)

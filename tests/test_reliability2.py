@@ -29,6 +29,7 @@ import pytest
 import tomli_w
 
 from conftest_runs import make_fake_run
+from signals import default_sigint
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
 from swarmpc.config.load import parse_scenario
@@ -312,7 +313,7 @@ def test_real_signals_at_random_moments_give_130_or_143_and_a_complete_folder_or
             [sys.executable, "-m", "swarmpc", "run", SEED_NAME, "--out", "out",
              "--set", "simulation.steps=3"],
             cwd=folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+            preexec_fn=default_sigint,
         )  # fmt: skip
         assert process.stdout is not None and process.stderr is not None
         err_fd, out_fd = process.stderr.fileno(), process.stdout.fileno()

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from signals import default_sigint
 from swarmpc.cli import main
 from swarmpc.report.sweep import MARKER, TIMING_COLUMNS, flatten_summary, load_sweep, plan_tasks
 
@@ -263,7 +264,7 @@ def test_ctrl_c_keeps_finished_runs_and_stops_the_workers(tmp_path: Path) -> Non
     process = subprocess.Popen(
         [sys.executable, "-m", "swarmpc", "-q", "sweep", str(path), "--out", str(out),
          "--workers", "1"],
-        stderr=subprocess.PIPE, text=True, env=env,
+        stderr=subprocess.PIPE, text=True, env=env, preexec_fn=default_sigint,
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 120
