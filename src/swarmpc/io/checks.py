@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from swarmpc.io.summary import Summary
+from swarmpc.io.summary import Summary, last_quarter_start
 
 __all__ = ["ToleranceWarning", "check_tolerances"]
 
@@ -104,7 +104,7 @@ def _formation(s: Summary) -> list[ToleranceWarning]:
     if not beyond:
         return []
     worst = max(beyond, key=lambda n: beyond[n])
-    start = (s.steps - max(1, s.steps // 4)) * s.dt_s  # the last quarter, as summarised
+    start = last_quarter_start(s.steps) * s.dt_s
     return [
         ToleranceWarning(
             "formation",

@@ -31,6 +31,7 @@ from swarmpc.io.summary import (
     Timing,
     Tracking,
     ZoneMetrics,
+    last_quarter_start,
 )
 from swarmpc.sim.build import build_formation
 
@@ -100,7 +101,7 @@ def first_time_within(values: np.ndarray, limit: float, dt: float) -> float | No
 
 
 def _quarter(t: int) -> slice:
-    return slice(t - max(1, t // 4), t)
+    return slice(last_quarter_start(t), t)
 
 
 def _phase_bounds(scenario: Scenario, steps: int) -> list[tuple[str, int, int]]:

@@ -39,9 +39,16 @@ __all__ = [
     "Timing",
     "Tracking",
     "ZoneMetrics",
+    "last_quarter_start",
     "network_from_dict",
     "read_summary",
 ]
+
+
+def last_quarter_start(steps: int) -> int:
+    """First step of the last quarter of a ``steps``-step run (at least its last step), over
+    which the summary's ``last_quarter`` figures are measured."""
+    return steps - max(1, steps // 4)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from swarmpc.io.summary import Summary
+from swarmpc.io.summary import Summary, last_quarter_start
 
 __all__ = ["LIST_AT_MOST", "format_summary"]
 
@@ -29,7 +29,6 @@ def _spread(values: Sequence[float], fmt: str) -> str:
 
 def _tracking_lines(s: Summary) -> list[str]:
     tr = s.tracking
-    quarter = max(1, s.steps // 4)
     lines = ["centre error (distance of the formation centre from the reference):"]
     if tr.convergence_time_s is None:
         lines.append(
@@ -43,7 +42,7 @@ def _tracking_lines(s: Summary) -> list[str]:
         )
     lines.append(
         f"  final RMS {tr.final_rms_m:.3g} m (root mean square over the last quarter, "
-        f"t >= {(s.steps - quarter) * s.dt_s:g} s)"
+        f"t >= {last_quarter_start(s.steps) * s.dt_s:g} s)"
     )
     return lines
 
