@@ -29,7 +29,7 @@ import pytest
 import tomli_w
 
 from conftest_runs import make_fake_run
-from signals import default_sigint
+from signals import default_sigint, python_sigint
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
 from swarmpc.config.load import parse_scenario
@@ -262,6 +262,32 @@ def test_a_signal_inside_a_c_callback_is_not_swallowed(
     assert code == exit_code, err
     assert "Exception ignored" not in err
     assert err.strip().splitlines() == [f"{word}; no partial results were kept"]
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("sig", "exit_code", "word"),
+    [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")],
+    ids=["SIGINT", "SIGTERM"],
+)
+def test_a_signal_inside_a_c_callback_during_reproduce_is_not_swallowed(
+    sig: int, exit_code: int, word: str, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    # `reproduce --jobs 1` simulates in this process, where numba compiles on a cold cache.
+    real_simulate = sim.simulate
+
+    def simulate(*args: Any, **kwargs: Any) -> Any:
+        _signal_inside_a_c_callback(sig)
+        return real_simulate(*args, **kwargs)
+
+    monkeypatch.setattr(sim, "simulate", simulate)
+    with python_sigint():
+        code, err = run_cli(capsys, "-q", "reproduce", "--out", tmp_path / "out", "--only",
+                            "example1", "--jobs", "1", "--set", "simulation.steps=2")  # fmt: skip
+    assert code == exit_code, err
+    assert "Exception ignored" not in err
+    assert err.strip().splitlines()[-1] == f"{word}; no partial results were kept"
     assert list(tmp_path.iterdir()) == []
 
 

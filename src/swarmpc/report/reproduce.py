@@ -8,6 +8,7 @@ and renamed into place at the end.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -16,6 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from swarmpc import interrupts
 from swarmpc.config.catalog import resolve_scenario_path
 from swarmpc.io.write import atomic_folder
 from swarmpc.report.document import Table, write_report
@@ -64,10 +66,14 @@ class ReproduceReport:
 
 
 def _run_one(
-    spec: RunSpec, folder: Path, overrides: Sequence[str], seed: int | None = None
+    spec: RunSpec,
+    folder: Path,
+    overrides: Sequence[str],
+    seed: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> tuple[str, float]:
     # Top-level function: executed in worker processes. With a seed (reproduce --seeds K > 1)
-    # the run folder is <label>-s<seed>.
+    # the run folder is <label>-s<seed>; ``progress`` goes to the simulation loop.
     from swarmpc.config.load import load_scenario
     from swarmpc.io.write import write_run
     from swarmpc.sim.loop import simulate
@@ -77,12 +83,16 @@ def _run_one(
     scenario = load_scenario(
         resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides, *extra]
     )
-    result = simulate(scenario)
+    result = simulate(scenario, progress)
     name = seed_label(spec.label, seed)
     # Over several seeds the report draws the per-run figures of seed 0 only; the other
     # folders skip them (`swarmpc plot FOLDER` draws them from the folder alone).
     write_run(result, folder / name, figure_writer=None if seed else write_run_figures)
     return name, result.wall_time_s
+
+
+def _safe_point(step: int, steps: int) -> None:
+    interrupts.check()
 
 
 def _worker_init(threads: int) -> None:
@@ -154,7 +164,12 @@ def reproduce(
     jobs = max(1, min(jobs or cores, len(items)))
     per_worker = max(1, threads or cores // jobs)
     out = Path(out)
-    with atomic_folder(out, force=force, kind="reproduce") as tmp:
+    # In this process, a signal is only recorded and acted on at safe points (every step,
+    # between runs, before the commit): raised at once it could land in a callback of numba's
+    # compiler and be printed and lost. A pool's parent keeps the exceptions, which stop it.
+    in_process = jobs == 1
+    guard = interrupts.flag_signals() if in_process else contextlib.nullcontext()
+    with atomic_folder(out, force=force, kind="reproduce") as tmp, guard:
         runs_dir = tmp / "runs"
         runs_dir.mkdir()
         from tqdm import tqdm
@@ -168,9 +183,10 @@ def reproduce(
 
                     set_kernel_threads(threads)
                 for spec, seed in items:
-                    label, wall = _run_one(spec, runs_dir, overrides, seed)
+                    label, wall = _run_one(spec, runs_dir, overrides, seed, _safe_point)
                     walls[label] = wall
                     bar.update(1)
+                    interrupts.check()
             else:
                 pool = multiprocessing.get_context().Pool(
                     jobs, initializer=_worker_init, initargs=(per_worker,)
@@ -199,6 +215,7 @@ def reproduce(
         md, html = write_report(
             tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
         )
+        interrupts.check()  # the last safe point before the folder is committed
     return ReproduceReport(out, out / md.name, out / html.name, table)
 
 
