@@ -326,7 +326,7 @@ def test_reproduce_marks_its_folder_and_force_replaces_only_a_marked_one(
     reproduce = pytest.importorskip("swarmpc.report.reproduce")
 
     def no_run(
-        spec: Any, runs_dir: Path, overrides: object, seed: object = None
+        spec: Any, runs_dir: Path, overrides: object, seed: object = None, progress: object = None
     ) -> tuple[str, float]:
         return spec.label, 0.0
 
