@@ -41,8 +41,10 @@ from swarmpc.errors import SwarmpcError
 __all__ = [
     "KERNEL_TERMS",
     "PARALLEL_MIN_WORK",
+    "FusedKernel",
     "KernelCost",
     "KernelData",
+    "KernelObjective",
     "KernelParams",
     "KernelUnsupported",
     "kernel_threads",
@@ -305,6 +307,7 @@ class _Pace:
 PROBE_FIRST = 16
 PROBE_LAST = 1024
 _pace = _Pace()  # one per process: the load it measures is the machine's
+_fused_pace = _Pace()  # the same for compiled loops that call the kernel (FusedKernel)
 
 
 def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int], None]:
@@ -413,7 +416,7 @@ class KernelCost:
             np.ascontiguousarray(safe, dtype=float),
         )
 
-    def objective(self, states: np.ndarray, data: LocalData) -> Callable[[np.ndarray], np.ndarray]:
+    def objective(self, states: np.ndarray, data: LocalData) -> KernelObjective:
         """``f(X (A, B, D)) -> (A, B)`` for stacked agents ``states (A, 4)``, ``data`` (A, ...)."""
         threads = kernel_threads()
         n_agents = states.shape[0]
@@ -443,18 +446,71 @@ class KernelCost:
             zr=self.zone_radii,
             zs=self.zone_safe,
         )
-        params = self.params
-        run: Callable[[Sequence[Any], int], None] | None = None
+        return KernelObjective(base, self.params, threads)
 
-        def objective(x: np.ndarray) -> np.ndarray:
-            nonlocal run
-            out = np.empty(x.shape[:2])
-            # Candidates last: the kernel's inner loops run over them (kernel_loops).
-            xt = np.ascontiguousarray(np.asarray(x, dtype=float).transpose(0, 2, 1))
-            args = (base._replace(x=xt), params, out)
-            if run is None:  # typed on the first call: every later call has the same types
-                run = _runner(args, threads)
-            run(args, out.size)
-            return out
 
-        return objective
+@dataclass(eq=False)
+class KernelObjective:
+    """``f(X (A, B, D)) -> (A, B)`` on the compiled kernel, for the stacked problems in
+    ``base`` (its ``x`` unused) with the cost's ``params``, on up to ``threads`` threads.
+
+    Besides being called, it hands its records to a compiled optimizer loop that calls the
+    serial kernel itself (:meth:`fused`), when the serial kernel is what a call would run.
+    """
+
+    base: KernelData
+    params: KernelParams
+    threads: int
+    _run: Callable[[Sequence[Any], int], None] | None = None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        out = np.empty(x.shape[:2])
+        # Candidates last: the kernel's inner loops run over them (kernel_loops).
+        xt = np.ascontiguousarray(np.asarray(x, dtype=float).transpose(0, 2, 1))
+        args = (self.base._replace(x=xt), self.params, out)
+        if self._run is None:  # typed on the first call: every later call has the same types
+            self._run = _runner(args, self.threads)
+        self._run(args, out.size)
+        return out
+
+    def fused(self, candidates: int, dim: int) -> FusedKernel:
+        """The records for a compiled loop that evaluates batches (A, ``candidates``, ``dim``)
+        itself with the kernel's rows (``data.x`` a scratch array (A, dim, candidates))."""
+        n_agents = self.base.z0.shape[0]
+        rows = n_agents * candidates
+        steps = int(self.base.target.shape[1])
+        parallel = self.threads > 1 and rows * steps >= PARALLEL_MIN_WORK and _own_threads()
+        x = np.empty((n_agents, dim, candidates))
+        return FusedKernel(self.base._replace(x=x), self.params, rows, parallel)
+
+
+@dataclass(frozen=True, eq=False)
+class FusedKernel:
+    """The kernel's records for a compiled loop that calls the kernel itself
+    (:meth:`KernelObjective.fused`): ``rows`` candidates per round (A × B), and whether the
+    loop may run on numba's threads (a round as large as :data:`PARALLEL_MIN_WORK`
+    candidate-steps, more than one thread, threads of this process's own)."""
+
+    data: KernelData
+    params: KernelParams
+    rows: int
+    parallel: bool
+
+    def run(self, loop: Callable[[bool], Any]) -> Any:
+        """``loop(parallel)``: the serial or the parallel form, the one measured faster now
+        (its own :class:`_Pace`, the loops' times per row); serial unless :attr:`parallel`
+        or while another Python thread runs a parallel one. The result must not depend on
+        the choice."""
+        if not self.parallel:
+            return loop(False)
+        use_parallel, trying = _fused_pace.choose()
+        if use_parallel and not _parallel_lock.acquire(blocking=False):
+            return loop(False)
+        start = time.perf_counter()
+        try:
+            result = loop(use_parallel)
+        finally:
+            if use_parallel:
+                _parallel_lock.release()
+        _fused_pace.record(use_parallel, trying, time.perf_counter() - start, self.rows)
+        return result

@@ -21,10 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from swarmpc.core.jit import njit
 from swarmpc.core.model import euler_advance
 from swarmpc.cost import vector_math
 
-__all__ = ["CHUNK", "compiled"]
+__all__ = ["CHUNK", "compiled", "compiled_rows", "rows_source"]
 
 CHUNK = 32
 """Candidates per task of the parallel kernel (a multiple of the SIMD width)."""
@@ -33,7 +34,7 @@ LANES = 8
 """Candidates per run of the separation term's skip test (a multiple of the SIMD width)."""
 
 
-def _rows_source(
+def rows_source(
     a: int, b0: int, b1: int, d: Any, p: Any, out: np.ndarray
 ) -> None:  # pragma: no cover - compiled by numba; checked against the numpy terms in tests
     """``out[a, b0:b1]`` = J of candidates ``b0 … b1 − 1`` of agent ``a`` (``d.x`` is
@@ -261,7 +262,7 @@ def _parallel_source(
 
 
 _prange: Any = range  # numba.prange once compiled
-_rows: Any = _rows_source
+_rows: Any = rows_source
 _advance: Any = euler_advance
 _box: Any = _box_source
 _beyond: Any = _beyond_source
@@ -278,12 +279,11 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
     if _compiled is None:
         import numba
 
-        # error_model "numpy": IEEE division (x/0 is inf or nan, no Python exception), so the
-        # loops have no branch out and vectorise.
-        errors: Any = "numpy"
+        from swarmpc.core import model
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
-            return numba.njit(cache=True, nogil=True, error_model=errors, **options)(function)
+            # The kernel inlines euler_advance and vector_math: their sources key its cache.
+            return njit(function, depends_on=(model, vector_math), **options)
 
         _prange = numba.prange
         _advance = jit(euler_advance, inline="always")
@@ -291,6 +291,13 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
         _atan2 = jit(vector_math.atan2, inline="always")
         _box = jit(_box_source, inline="always")
         _beyond = jit(_beyond_source, inline="always")
-        _rows = jit(_rows_source)
+        _rows = jit(rows_source)
         _compiled = (jit(_serial_source), jit(_parallel_source, parallel=True))
     return _compiled
+
+
+def compiled_rows() -> Callable[..., None]:
+    """:func:`rows_source` compiled (one agent's run of candidates), for compiled callers."""
+    compiled()
+    rows: Callable[..., None] = _rows
+    return rows

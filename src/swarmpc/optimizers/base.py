@@ -124,6 +124,12 @@ class Optimizer(ABC, Generic[StateT]):
     def results(self, state: StateT) -> list[OptimizeResult]:
         """One result per problem, in order (also of a solve stopped early)."""
 
+    def finish(self, state: StateT, objective: Callable[[np.ndarray], ArrayLike]) -> StateT | None:
+        """The state at the end of the solve, reached without returning to Python between
+        iterations, if this optimizer and ``objective`` allow it (a compiled loop that gives
+        what the ask/tell loop of :func:`run` gives); ``None`` otherwise (the default)."""
+        return None
+
     # One problem: a batch of one, over the same code.
     def init(
         self, bounds: Bounds, rng: np.random.Generator, warm_start: ArrayLike | None = None
@@ -159,8 +165,13 @@ def run(
     state: StateT,
     objective: Callable[[np.ndarray], ArrayLike],
 ) -> list[OptimizeResult]:
-    """Drive a started solve to its end: ask, evaluate ``objective`` (A, B, D) -> (A, B), tell."""
+    """Drive a started solve to its end: ask, evaluate ``objective`` (A, B, D) -> (A, B), tell;
+    or, when the optimizer can (:meth:`Optimizer.finish`), the rest in one compiled call."""
     while not optimizer.done(state):
+        finished = optimizer.finish(state, objective)
+        if finished is not None:
+            state = finished
+            break
         state, candidates = optimizer.ask_many(state)
         state = optimizer.tell_many(state, candidates, _checked_costs(objective, candidates))
     return optimizer.results(state)

@@ -39,7 +39,7 @@ seed and the two agree in distribution (``tests/optimizers/test_readings.py``).
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -298,6 +298,59 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         else:
             fields = self._next_pack(x, f, self._greedy_draws(state), state)
         return evolve(state, progress=progress, pending=None, **fields)
+
+    def finish(
+        self, state: CGWOState, objective: Callable[[np.ndarray], ArrayLike]
+    ) -> CGWOState | None:
+        """After the initial batch, the remaining iterations in one compiled call
+        (:func:`~swarmpc.optimizers.compiled.solve`, on numba's threads when that is measured
+        faster) when the objective is the compiled cost kernel and the steps are the compiled
+        ones: the same bits as the ask/tell loop."""
+        from swarmpc.cost.kernel import KernelObjective
+
+        params, steps = self.params, self.params.chaotic_search_steps
+        if not (
+            isinstance(objective, KernelObjective)
+            and state.positions is not None
+            and state.pending is None
+            and steps > 0
+            and self._compiled
+            and params.legacy()
+            and compiled.enabled()
+        ):
+            return None
+        A, P, D = state.positions.shape
+        fused = objective.fused(P * (1 + steps), D)
+        start = state.progress.iteration
+        iterations = range(start, self.iterations)
+        settings = (
+            state.keys,
+            np.array([self._first_draw(t, D) for t in iterations], dtype=np.int64),
+            self._move_draws(D),
+            np.array(self._decays[start:]),
+            np.array(self._radii[start:]),
+            params.leader_weights == "fitness",
+            params.personal_best_weight,
+            state.boxes.lower,
+            state.boxes.upper,
+            state.boxes.width,
+            self._avoid.starts,
+            self._avoid.ends,
+            params.chaotic_search == "local",
+            params.greedy_threshold,
+            steps,
+        )
+        pack = tuple(getattr(state, name) for name in _PACK_FIELDS)
+        arrays = (state.theta, *pack, state.progress.best_x, state.progress.best_cost)
+        trace = np.empty((len(iterations), A))
+        theta, *fields_out, best_x, best_cost = fused.run(
+            lambda parallel: compiled.solve(
+                settings, arrays, fused.data, fused.params, trace, parallel
+            )
+        )
+        progress = state.progress.finished(best_x, best_cost, trace, P * (1 + steps))
+        fields = dict(zip(_PACK_FIELDS, map(readonly, fields_out), strict=True))
+        return evolve(state, theta=readonly(theta), progress=progress, pending=None, **fields)
 
     def _tell_compiled(
         self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike
