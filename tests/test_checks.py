@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import tomli_w
 
@@ -126,6 +127,56 @@ def test_spacing_below_the_minimum_separation_warns():
     moved = two_uavs(safety={"min_separation_m": 50})
     moved["uav"][1]["position_m"] = [0, 120]
     assert kinds(moved) == ["start_separation"]
+
+
+def crossing(angle_deg: float, gap_m: float = 150.0) -> dict[str, Any]:
+    """Two UAVs ``gap_m`` apart across the track, each turned ``angle_deg`` towards the other
+    (negative: away), at 150 m/s, for 20 s."""
+    data = two_uavs(simulation={"steps": 40})
+    data["uav"][0].update(position_m=[0, gap_m / 2], heading_deg=-angle_deg, speed_mps=150)
+    data["uav"][1].update(position_m=[0, -gap_m / 2], heading_deg=angle_deg, speed_mps=150)
+    return data
+
+
+def test_starts_on_converging_paths_warn_when_no_input_can_keep_them_apart():
+    # 150 m apart, converging by 27 degrees in all: they meet in 1.1 s, the inputs can move
+    # each at most about 9 m from its straight path by then (the earlier exploration's case).
+    assert kinds(crossing(13.5)) == ["converging_starts"]
+    (warning,) = check_setup(parse_scenario(crossing(13.5)))
+    assert "uav1 and uav2 start 150.0 m apart" in warning.message
+    assert "safety.min_separation_m = 100 m" in warning.message
+    # Parallel, diverging, or converging slowly enough for the turn: no warning.
+    assert kinds(crossing(0.0)) == kinds(crossing(-10.0)) == kinds(crossing(1.0)) == []
+    # Starting nearer than the minimum is the start-separation warning alone.
+    assert kinds(crossing(13.5, gap_m=90.0)) == ["start_separation"]
+
+
+def test_the_converging_bound_holds_for_any_inputs():
+    """b(t) bounds the displacement from the straight start path of the model's own rollout,
+    for random inputs within the limits (bang-bang and uniform), so the warning is certain."""
+    from swarmpc.core.model import UAVModel
+
+    rng = np.random.default_rng(0)
+    model = UAVModel(0.5, 80.0, 200.0)
+    a, w = 5.0, 0.1
+    steps = 80
+    t = np.arange(1, steps + 1) * 0.5
+    for v0 in (80.0, 140.0, 200.0):
+        z0 = np.array([0.0, 0.0, 0.3, v0])
+        controls = np.concatenate(
+            (
+                rng.choice([-1.0, 1.0], (300, steps, 2)) * [a, w],
+                rng.uniform(-1.0, 1.0, (300, steps, 2)) * [a, w],
+                np.tile([a, w], (1, steps, 1)),
+                np.tile([-a, -w], (1, steps, 1)),
+            )
+        )
+        path = model.rollout(np.broadcast_to(z0, (controls.shape[0], 4)), controls)
+        straight = z0[:2] + v0 * t[:, None] * [np.cos(0.3), np.sin(0.3)]
+        moved = np.hypot(*(path[:, 1:, :2] - straight).transpose(2, 0, 1))
+        bound = (a + v0 * w) * t**2 / 2 + a * w * t**3 / 3
+        assert np.all(moved <= bound + 1e-9), (v0, float((moved - bound).max()))
+        assert moved.max() > 0.5 * bound[5]  # and it is not loose by orders of magnitude
 
 
 def test_spacing_inside_the_separation_margin_warns():

@@ -9,6 +9,13 @@ them can still fail, one that fails them will.
 - **spacing margin**: the two closest slots are at least ``min_separation_m`` but less than
   ``min_separation_m + margin_m`` apart, so the separation term pushes against the formation.
 - **start separation**: two UAVs start nearer than ``safety.min_separation_m``.
+- **converging starts**: two UAVs start apart but on paths that bring them nearer than
+  ``min_separation_m`` whatever they do. A UAV's displacement from its straight start path at
+  its start speed v₀ is at most ``b(t) = (a + v₀ ω) t²/2 + a ω t³/3`` after t seconds, with
+  a and ω the largest magnitudes of ``limits.accel_mps2`` and ``limits.yaw_rate_radps``
+  (|Δ(v e(θ))| ≤ |Δv| + v |Δθ|, integrated). If for some t in the run (at most
+  :data:`CONVERGE_HORIZON_S`) the straight paths' distance plus both bounds is below the
+  minimum, the pair is certain to come nearer than it.
 - **zone look-ahead**: a UAV flying straight at a zone must turn before it. Flying at the cruise
   speed v (the fastest of the reference speed and the UAVs' start speeds) its tightest turn
   has radius r = v / ω_max. Turning away at once from heading straight at the centre of a zone
@@ -34,23 +41,29 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from swarmpc.config.generators import closest_pair
 from swarmpc.config.schema import CircleReferenceConfig, LineReferenceConfig, Scenario
 
 __all__ = [
-    "SPEED_MARGIN", "SetupWarning", "check_setup", "cruise_speed", "look_ahead_m",
-    "zone_turn_distance_m",
+    "CONVERGE_HORIZON_S", "SPEED_MARGIN", "SetupWarning", "check_setup", "cruise_speed",
+    "look_ahead_m", "zone_turn_distance_m",
 ]  # fmt: skip
 
 #: Fraction of the width of ``limits.speed_mps`` a slot's speed must keep from either end of it.
 SPEED_MARGIN = 0.05
 
+#: How far ahead (s) the converging-starts check looks: its bound grows as t², so a pair it
+#: could flag later than this is far apart at the start.
+CONVERGE_HORIZON_S = 60.0
+
 
 @dataclass(frozen=True)
 class SetupWarning:
     """A set-up problem: ``kind`` (``spacing``, ``spacing_margin``, ``start_separation``,
-    ``zone_look_ahead``, ``circle_speed``, ``speed_margin``) and a one-line ``message`` naming
-    the fields and numbers."""
+    ``converging_starts``, ``zone_look_ahead``, ``circle_speed``, ``speed_margin``) and a
+    one-line ``message`` naming the fields and numbers."""
 
     kind: str
     message: str
@@ -104,6 +117,58 @@ def _spacing(s: Scenario) -> list[SetupWarning]:
                 "start_separation",
                 f"start separation: {s.uavs[i].name} and {s.uavs[j].name} start {d:.1f} m "
                 f"apart, below safety.min_separation_m = {minimum:g} m",
+            )
+        )
+    return out + _converging(s)
+
+
+def _converging(s: Scenario) -> list[SetupWarning]:
+    """The ``converging_starts`` warnings (module docstring); one per UAV pair, at most 5 (and a
+    count of the others)."""
+    minimum = s.safety.min_separation_m
+    if minimum <= 0.0 or len(s.uavs) < 2:
+        return []
+    dt = s.simulation.dt_s
+    t = np.arange(1, int(min(CONVERGE_HORIZON_S, s.simulation.steps * dt) / dt) + 1) * dt
+    accel = max(abs(a) for a in s.limits.accel_mps2)
+    omega = max(abs(w) for w in s.limits.yaw_rate_radps)
+    p = np.array([u.position_m for u in s.uavs], dtype=float)
+    speed = np.array([u.speed_mps for u in s.uavs], dtype=float)
+    heading = np.radians([u.heading_deg for u in s.uavs])
+    v = speed[:, None] * np.stack((np.cos(heading), np.sin(heading)), axis=1)
+    i, j = np.triu_indices(len(s.uavs), 1)
+    r0, u = p[j] - p[i], v[j] - v[i]
+    start = np.hypot(r0[:, 0], r0[:, 1])
+    keep = start >= minimum  # nearer at the start: the start-separation warning
+    i, j, r0, u = i[keep], j[keep], r0[keep], u[keep]
+
+    def bound(v0: np.ndarray) -> np.ndarray:  # (pairs, T): b(t) of the module docstring
+        return (accel + v0[:, None] * omega) * t**2 / 2 + accel * omega * t**3 / 3
+
+    rel = r0[:, None, :] + u[:, None, :] * t[None, :, None]
+    upper = np.hypot(rel[..., 0], rel[..., 1]) + bound(speed[i]) + bound(speed[j])
+    worst = upper.argmin(axis=1)
+    nearest = upper[np.arange(len(i)), worst]
+    flagged = np.flatnonzero(nearest < minimum)
+    flagged = flagged[np.argsort(nearest[flagged], kind="stable")]
+    out = []
+    for k in flagged[:5]:
+        a, b = s.uavs[i[k]], s.uavs[j[k]]
+        d0 = float(np.hypot(*r0[k]))
+        out.append(
+            SetupWarning(
+                "converging_starts",
+                f"converging starts: {a.name} and {b.name} start {d0:.1f} m apart on paths "
+                f"that bring them within {nearest[k]:.1f} m of each other by t = "
+                f"{t[worst[k]]:.1f} s whatever they do (limits.accel_mps2, "
+                f"limits.yaw_rate_radps), below safety.min_separation_m = {minimum:g} m",
+            )
+        )
+    if len(flagged) > 5:
+        out.append(
+            SetupWarning(
+                "converging_starts",
+                f"converging starts: {len(flagged) - 5} more pairs of UAVs like these",
             )
         )
     return out
