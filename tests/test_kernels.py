@@ -168,9 +168,9 @@ def test_fork_after_the_parallel_kernel_ran(two_threads):
 
 
 def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
-    from swarmpc.cost.kernel import PROBE_FIRST, PROBE_LAST, _Pace
+    from swarmpc.cost.pace import PROBE_FIRST, PROBE_LAST, Pace
 
-    pace = _Pace()
+    pace = Pace()
     assert pace.choose() == (False, False)  # each kernel measured once first
     pace.record(False, False, 1e-3, 100)
     assert pace.choose() == (True, False)

@@ -12,7 +12,8 @@ import pytest
 
 from swarmpc.control.mpc import batched_objective, control_bounds
 from swarmpc.cost.kernel import KernelCost, KernelObjective, numba_available
-from swarmpc.optimizers import CGWO, CGWOParams, compiled
+from swarmpc.cost.pace import Pace
+from swarmpc.optimizers import CGWO, CGWOParams, fused
 from swarmpc.optimizers.base import minimize_many
 
 from .test_terms_generic import MODEL, full_cost, random_problems
@@ -20,29 +21,29 @@ from .test_terms_generic import MODEL, full_cost, random_problems
 pytestmark = pytest.mark.skipif(not numba_available(), reason="numba not installed")
 
 
-def solve(optimizer, problems, horizon, cost, fused, warm=None, seed=0):
+def solve(optimizer, problems, horizon, cost, at_once, warm=None, seed=0):
     kernel = KernelCost.from_cost(MODEL, cost)
     data = problems[0].data
     bounds = control_bounds((-5.0, 5.0), (-0.1, 0.1), horizon, data.block_steps)
     rngs = [np.random.default_rng([seed, a]) for a in range(len(problems))]
     objective = batched_objective(MODEL, cost, problems, horizon, kernel)
     assert isinstance(objective, KernelObjective)
-    if not fused:
+    if not at_once:
         original = optimizer.finish
         optimizer.finish = lambda state, objective: None  # the ask/tell loop
     calls = []
     try:
-        wrapped = compiled.solve
+        wrapped = fused.solve
 
         def spy(*args):
             calls.append(1)
             return wrapped(*args)
 
-        compiled.solve = spy
+        fused.solve = spy
         results = minimize_many(optimizer, objective, bounds, rngs, warm)
     finally:
-        compiled.solve = wrapped
-        if not fused:
+        fused.solve = wrapped
+        if not at_once:
             optimizer.finish = original
     return results, len(calls)
 
@@ -58,10 +59,10 @@ def test_fused_solve_equals_the_ask_tell_loop_bit_for_bit(block_steps, params):
     D = 2 * -(-horizon // block_steps)
     warm = [rng.uniform(-0.05, 0.05, D), None, rng.uniform(-0.05, 0.05, D), None]
     optimizer = CGWO(population_size=8, iterations=6, params=params)
-    fused, n_fused = solve(optimizer, problems, horizon, cost, True, warm)
+    once, n_fused = solve(optimizer, problems, horizon, cost, True, warm)
     loop, n_loop = solve(optimizer, problems, horizon, cost, False, warm)
     assert (n_fused, n_loop) == (1, 0)
-    for f, r in zip(fused, loop, strict=True):
+    for f, r in zip(once, loop, strict=True):
         np.testing.assert_array_equal(f.x, r.x)
         assert f.cost == r.cost
         np.testing.assert_array_equal(f.trace, r.trace)
@@ -70,7 +71,7 @@ def test_fused_solve_equals_the_ask_tell_loop_bit_for_bit(block_steps, params):
             r.iterations,
             r.stop_reason,
         )
-    assert fused[0].iterations == 6 and fused[0].evaluations == 2 * 8 + 6 * 8 * (1 + 5)
+    assert once[0].iterations == 6 and once[0].evaluations == 2 * 8 + 6 * 8 * (1 + 5)
 
 
 def test_the_fused_solve_is_not_used_where_it_does_not_apply():
@@ -107,14 +108,14 @@ def test_the_parallel_fused_solve_gives_the_same_bits(monkeypatch, parallel):
     monkeypatch.setattr(kernel_module, "PARALLEL_MIN_WORK", 1)
     monkeypatch.setattr(kernel_module, "kernel_threads", lambda: 2)
     monkeypatch.setattr(kernel_module, "_own_threads", lambda: True)
-    pace = kernel_module._Pace()
+    pace = Pace()
     pace.ns[not parallel] = 1.0  # measured: the other form is the slow one
     pace.ns[parallel] = 0.5
     pace.next_try = 10**9
     monkeypatch.setattr(kernel_module, "_fused_pace", pace)
-    fused, calls = solve(optimizer, problems, 6, cost, True)
+    once, calls = solve(optimizer, problems, 6, cost, True)
     assert calls == 1 and pace.calls == 1
-    for f, r in zip(fused, loop, strict=True):
+    for f, r in zip(once, loop, strict=True):
         np.testing.assert_array_equal(f.x, r.x)
         np.testing.assert_array_equal(f.trace, r.trace)
 

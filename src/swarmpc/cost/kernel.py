@@ -17,7 +17,6 @@ scales, fixed for a run) and :class:`KernelData` (the stacked problems of one ca
 from __future__ import annotations
 
 import importlib.util
-import math
 import os
 import sys
 import threading
@@ -34,6 +33,7 @@ from swarmpc.cost.base import CostFunction, LocalData
 from swarmpc.cost.formation_terms import AngleTerm, DistanceTerm, SlotTerm, slot_targets
 from swarmpc.cost.inputs import EffortTerm, RateTerm
 from swarmpc.cost.no_fly import NO_FLY_INSIDE_PENALTY, NoFlyTerm
+from swarmpc.cost.pace import Pace
 from swarmpc.cost.separation import SeparationTerm
 from swarmpc.cost.tracking import TerminalTerm, TrackingTerm, size_factor
 from swarmpc.errors import SwarmpcError
@@ -262,58 +262,14 @@ def _entry(dispatcher: Any, sig: tuple[Any, ...]) -> Callable[..., None]:
     return entry
 
 
-class _Pace:
-    """Which kernel is faster now: measured time per row of the serial and the parallel
-    kernel (moving averages), and when to try the slower one again.
-
-    The parallel kernel pays only while both cores are free: on a busy machine its threads
-    wait for each other (measured 6-10 times slower than the serial kernel with one other busy
-    process on the 2-core development machine). So every call runs the kernel measured faster,
-    and now and then one call runs the other, to notice when the load changes; a try that
-    loses doubles the wait before the next (from :data:`PROBE_FIRST` up to :data:`PROBE_LAST`
-    calls), so a slow kernel costs at most about one call in a thousand. Results never depend
-    on the choice (both kernels give the same bits)."""
-
-    def __init__(self) -> None:
-        self.ns = {False: math.nan, True: math.nan}  # parallel? -> ns per row
-        self.calls = 0
-        self.wait = PROBE_FIRST
-        self.next_try = 0
-
-    def choose(self) -> tuple[bool, bool]:
-        """``(parallel, trying)``: the kernel to run, and whether it is a try of the slower."""
-        self.calls += 1
-        for parallel in (False, True):  # each measured once before any choice
-            if math.isnan(self.ns[parallel]):
-                return parallel, False
-        faster = self.ns[True] < self.ns[False]
-        if self.calls >= self.next_try:
-            return not faster, True
-        return faster, False
-
-    def record(self, parallel: bool, trying: bool, seconds: float, rows: int) -> None:
-        """Fold one call's time into the averages."""
-        ns = seconds * 1e9 / max(rows, 1)
-        old = self.ns[parallel]
-        # A try is a fresh look at a kernel not run for a while: its old average is stale.
-        fresh = trying or math.isnan(old)
-        self.ns[parallel] = ns if fresh else old + 0.25 * (ns - old)
-        if trying:
-            won = self.ns[parallel] < self.ns[not parallel]
-            self.wait = PROBE_FIRST if won else min(2 * self.wait, PROBE_LAST)
-            self.next_try = self.calls + self.wait
-
-
-PROBE_FIRST = 16
-PROBE_LAST = 1024
-_pace = _Pace()  # one per process: the load it measures is the machine's
-_fused_pace = _Pace()  # the same for compiled loops that call the kernel (FusedKernel)
+_pace = Pace()  # one per process: the load it measures is the machine's
+_fused_pace = Pace()  # the same for compiled loops that call the kernel (FusedKernel)
 
 
 def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int], None]:
     """``run(args, rows)`` for arguments typed like ``args``: the kernel measured faster now
-    (:class:`_Pace`), serial when the batch is small or another thread is in the parallel
-    one."""
+    (:class:`~swarmpc.cost.pace.Pace`), serial when the batch is small or another thread is
+    in the parallel one."""
     serial, parallel = kernel_loops.compiled()
     sig = _signature(args)
     serial_entry = _entry(serial, sig)
@@ -498,9 +454,9 @@ class FusedKernel:
 
     def run(self, loop: Callable[[bool], Any]) -> Any:
         """``loop(parallel)``: the serial or the parallel form, the one measured faster now
-        (its own :class:`_Pace`, the loops' times per row); serial unless :attr:`parallel`
-        or while another Python thread runs a parallel one. The result must not depend on
-        the choice."""
+        (its own :class:`~swarmpc.cost.pace.Pace`, the loops' times per row); serial unless
+        :attr:`parallel` or while another Python thread runs a parallel one. The result must
+        not depend on the choice."""
         if not self.parallel:
             return loop(False)
         use_parallel, trying = _fused_pace.choose()

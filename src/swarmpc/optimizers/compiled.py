@@ -1,6 +1,5 @@
-"""Compiled CGWO steps (numba): one pass for an ask (moves, clip, chaotic search), one for a
-tell, and a fused solve that runs every iteration after the initial batch in one call, the cost
-kernel's rows (:mod:`swarmpc.cost.kernel_loops`) between the steps (:func:`solve`).
+"""Compiled CGWO steps (numba): one pass for an ask (moves, clip, chaotic search), one for a tell
+(:mod:`~swarmpc.optimizers.fused` runs them with the cost kernel in one call per solve).
 
 The numpy steps (:func:`~swarmpc.optimizers.gwo.encircle`,
 :func:`~swarmpc.optimizers.cgwo_steps.leader_mix`,
@@ -32,13 +31,11 @@ import os
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from types import ModuleType
 from typing import Any
 
 import numpy as np
 
 from swarmpc.core.jit import njit
-from swarmpc.cost import kernel_loops
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
 from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
 from swarmpc.optimizers.keyed import GAMMA, MIX1, MIX2
@@ -47,9 +44,8 @@ __all__ = [
     "ask",
     "ask_source",
     "available",
+    "dispatcher",
     "enabled",
-    "solve",
-    "solve_source",
     "tell",
     "tell_source",
     "use_compiled",
@@ -91,38 +87,27 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 
 def _kernel(name: str) -> Callable[..., Any]:
-    # The helpers and steps the loops call, compiled before them.
-    global _uniform, _search, _ask, _tell, _rows, _begin, _one, _prange
+    global _uniform, _search  # the helpers the loops call: compiled (inlined) before them
     kernel = _compiled.get(name)
     if kernel is None:
-        from swarmpc.core import model
-        from swarmpc.cost import vector_math
         from swarmpc.optimizers import cgwo_steps, chaos_maps, keyed
 
-        # The loops freeze constants of these modules; the fused solve calls the cost kernel.
-        depends: tuple[ModuleType, ...] = (cgwo_steps, chaos_maps, keyed)
-        if name.startswith("solve"):
-            depends += (kernel_loops, vector_math, model)
-
         def jit(function: Callable[..., Any], **options: Any) -> Any:
-            return njit(function, depends_on=depends, **options)
+            # The loops freeze constants of these modules: their sources key the cache too.
+            return njit(function, depends_on=(cgwo_steps, chaos_maps, keyed), **options)
 
         if "helpers" not in _compiled:
             _uniform = _compiled["helpers"] = jit(_uniform_source, inline="always")
             _search = jit(_search_source, inline="always")
-        if name.startswith("solve") and "one" not in _compiled:
-            _ask, _tell = _kernel("ask"), _kernel("tell")
-            _rows = kernel_loops.compiled_rows()
-            _begin = jit(_begin_source, inline="always")
-            _one = _compiled["one"] = jit(_one_source)
-        options: dict[str, Any] = {}
-        if name == "solve_parallel":
-            import numba
-
-            _prange, options = numba.prange, {"parallel": True}
         source: Callable[..., Any] = globals()[f"{name}_source"]
-        kernel = _compiled[name] = jit(source, **options)
+        kernel = _compiled[name] = jit(source)
     return kernel
+
+
+def dispatcher(name: str) -> Callable[..., Any]:
+    """The compiled ``"ask"`` or ``"tell"`` (numba dispatchers), for compiled callers
+    (:mod:`~swarmpc.optimizers.fused`)."""
+    return _kernel(name)
 
 
 def ask(*arrays: Any) -> np.ndarray:
@@ -147,37 +132,6 @@ def ask(*arrays: Any) -> np.ndarray:
     """
     theta_out: np.ndarray = _kernel("ask")(*arrays)
     return theta_out
-
-
-def solve(
-    settings: tuple[Any, ...],
-    state: tuple[np.ndarray, ...],
-    data: Any,
-    params: Any,
-    trace: np.ndarray,
-    parallel: bool = False,
-) -> tuple[np.ndarray, ...]:
-    """The iterations of A CGWO solves after the initial batch, with the cost kernel, in one
-    compiled call: per problem and iteration :func:`ask`, the kernel's rows of the problem
-    (:mod:`swarmpc.cost.kernel_loops`) on its batch, :func:`tell`. The same steps on the same
-    values as the ask/tell loop, so the same bits, without a return to Python in between.
-    Each problem's solve is independent of the others', so with ``parallel`` they are shared
-    among numba's threads (again the same bits).
-
-    ``settings``: ``keys`` (A,), ``firsts`` (T,) the first draw of each iteration's moves,
-    ``tell_offset`` (the greedy draws' offset from it), ``decays`` and ``radii`` (T,),
-    ``fitness``, ``personal_best_weight``, the boxes' ``lower``, ``upper`` and ``width``
-    (A, 1, D), the nudge table's ``starts`` and ``ends``, ``local``, ``threshold`` ξ_G and
-    ``steps`` C_max >= 1, as for :func:`ask` and :func:`tell`. ``state``: ϑ (A,), the pack
-    (A, P, D) and its costs (A, P), personal bests and costs, leaders (A, 3, D) and costs
-    (A, 3), best points (A, D) and costs (A,) (not modified). ``data`` and ``params``: the
-    kernel's records, ``data.x`` a scratch array (A, D, P·(1 + C_max)). ``trace`` (T, A) is
-    filled with the best costs after each iteration. Returns the nine arrays of ``state``
-    after the last iteration.
-    """
-    kernel = _kernel("solve_parallel" if parallel else "solve")
-    result: tuple[np.ndarray, ...] = kernel(settings, state, data, params, trace)
-    return result
 
 
 def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
@@ -454,87 +408,3 @@ def tell_source(
             new_leaders[i, s] = leaders[i, j] if j < 3 else pack[i, j - 3]
             new_costs[i, s] = top_f[s]
     return pack, pack_f, best, best_f, new_leaders, new_costs, new_x, new_cost
-
-
-_ask: Any = ask_source  # _kernel puts the compiled steps and the cost kernel's rows here
-_tell: Any = tell_source
-_rows: Any = kernel_loops.rows_source
-_prange: Any = range  # numba.prange in the parallel solve
-
-
-def solve_source(
-    settings: Any, state: Any, data: Any, params: Any, trace: np.ndarray
-) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
-    # Each problem's solve is independent of the others': one after the other here, shared
-    # among numba's threads in solve_parallel_source (the same bits).
-    result, out = _begin(state, settings[-1])
-    for i in range(result[0].shape[0]):
-        _one(i, settings, data, params, out, trace, result)
-    return result
-
-
-def solve_parallel_source(
-    settings: Any, state: Any, data: Any, params: Any, trace: np.ndarray
-) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
-    result, out = _begin(state, settings[-1])
-    for i in _prange(result[0].shape[0]):
-        _one(i, settings, data, params, out, trace, result)
-    return result
-
-
-def _begin_source(state: Any, steps: int) -> tuple[Any, np.ndarray]:  # pragma: no cover
-    """Copies of the state's arrays (each problem's rows are updated in place) and the
-    costs' scratch (A, P·(1 + C_max))."""
-    theta, positions, costs, best, best_costs, leaders, leader_costs, best_x, best_cost = state
-    result = (theta.copy(), positions.copy(), costs.copy(), best.copy(), best_costs.copy(),
-              leaders.copy(), leader_costs.copy(), best_x.copy(), best_cost.copy())  # fmt: skip
-    A, P = costs.shape
-    return result, np.empty((A, P * (1 + steps)))
-
-
-def _one_source(
-    i: int,
-    settings: Any,
-    data: Any,
-    params: Any,
-    out: np.ndarray,
-    trace: np.ndarray,
-    result: Any,
-) -> None:  # pragma: no cover - compiled by numba
-    """Problem i's iterations, on its rows of ``result``, ``data.x``, ``out`` and ``trace``;
-    the steps see it as a batch of one."""
-    keys, firsts, tell_offset, decays, radii, fitness, personal_best_weight = settings[:7]
-    lower, upper, width, starts, ends, local, threshold, steps = settings[7:]
-    j = i + 1
-    theta_all, positions_all, costs_all, best_all, best_costs_all = result[:5]
-    leaders_all, leader_costs_all, best_x_all, best_cost_all = result[5:]
-    key, low, high, span = keys[i:j], lower[i:j], upper[i:j], width[i:j]
-    theta, positions, costs, personal_best = (theta_all[i:j], positions_all[i:j],
-                                              costs_all[i:j], best_all[i:j])  # fmt: skip
-    personal_best_costs, leaders = best_costs_all[i:j], leaders_all[i:j]
-    leader_costs, best_x, best_cost = leader_costs_all[i:j], best_x_all[i:j], best_cost_all[i:j]
-    P, D = positions.shape[1], positions.shape[2]
-    B = P * (1 + steps)
-    batch = np.empty((1, B, D))
-    xt = data.x  # (A, D, B): the kernel's layout, candidates last
-    for t in range(firsts.shape[0]):
-        theta = _ask(key, firsts[t], leaders, leader_costs, personal_best, positions, theta,
-                     decays[t], fitness, personal_best_weight, low, high, span, starts, ends,
-                     local, radii[t], batch, steps)  # fmt: skip
-        for b in range(B):
-            for d in range(D):
-                xt[i, d, b] = batch[0, b, d]
-        _rows(i, 0, B, data, params, out)
-        positions, costs, personal_best, personal_best_costs, leaders, leader_costs, best_x, \
-            best_cost = _tell(batch, out[i:j], key, firsts[t] + tell_offset, threshold, steps,
-                              personal_best, personal_best_costs, leaders, leader_costs,
-                              best_x, best_cost)  # fmt: skip
-        trace[t, i] = best_cost[0]
-    theta_all[i] = theta[0]
-    positions_all[i], costs_all[i], best_all[i] = positions[0], costs[0], personal_best[0]
-    best_costs_all[i], leaders_all[i] = personal_best_costs[0], leaders[0]
-    leader_costs_all[i], best_x_all[i], best_cost_all[i] = leader_costs[0], best_x[0], best_cost[0]
-
-
-_begin: Any = _begin_source
-_one: Any = _one_source

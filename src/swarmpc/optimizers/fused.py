@@ -1,0 +1,172 @@
+"""CGWO's fused solve: every iteration after the initial batch in one compiled call.
+
+Per problem and iteration: the compiled ask (:mod:`~swarmpc.optimizers.compiled`), the cost
+kernel's rows of that problem (:mod:`swarmpc.cost.kernel_loops`) on its batch, the compiled
+tell; the same steps on the same values as the ask/tell loop of
+:func:`swarmpc.optimizers.base.run`, so the same bits, without a return to Python between
+iterations (``tests/cost/test_fused_solve.py``). Each problem's solve is independent of the
+others', so the parallel form shares the problems among numba's threads (again the same bits).
+:meth:`swarmpc.optimizers.cgwo.CGWO.finish` uses it when the objective is the compiled kernel.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from swarmpc.core.jit import njit
+from swarmpc.cost import kernel_loops
+from swarmpc.optimizers import compiled
+
+__all__ = ["solve", "solve_parallel_source", "solve_source"]
+
+_compiled: dict[str, Callable[..., Any]] = {}
+
+
+def _solver(parallel: bool) -> Callable[..., Any]:
+    # The steps and helpers the loops call, compiled before them.
+    global _ask, _tell, _rows, _begin, _one, _prange
+    name = "parallel" if parallel else "serial"
+    kernel = _compiled.get(name)
+    if kernel is None:
+        import numba
+
+        from swarmpc.core import model
+        from swarmpc.cost import vector_math
+        from swarmpc.optimizers import cgwo_steps, chaos_maps, keyed
+
+        # Every module whose code or constants the compiled solve holds keys its cache.
+        depends = (compiled, cgwo_steps, chaos_maps, keyed, kernel_loops, vector_math, model)
+
+        def jit(function: Callable[..., Any], **options: Any) -> Any:
+            return njit(function, depends_on=depends, **options)
+
+        if "one" not in _compiled:
+            _ask, _tell = compiled.dispatcher("ask"), compiled.dispatcher("tell")
+            _rows = kernel_loops.compiled_rows()
+            _begin = jit(_begin_source, inline="always")
+            _one = _compiled["one"] = jit(_one_source)
+        if parallel:
+            _prange = numba.prange
+            kernel = _compiled[name] = jit(solve_parallel_source, parallel=True)
+        else:
+            kernel = _compiled[name] = jit(solve_source)
+    return kernel
+
+
+def solve(
+    settings: tuple[Any, ...],
+    state: tuple[np.ndarray, ...],
+    data: Any,
+    params: Any,
+    trace: np.ndarray,
+    parallel: bool = False,
+) -> tuple[np.ndarray, ...]:
+    """The iterations of A CGWO solves after the initial batch, with the cost kernel, in one
+    compiled call: per problem and iteration :func:`ask`, the kernel's rows of the problem
+    (:mod:`swarmpc.cost.kernel_loops`) on its batch, :func:`tell`. The same steps on the same
+    values as the ask/tell loop, so the same bits, without a return to Python in between.
+    Each problem's solve is independent of the others', so with ``parallel`` they are shared
+    among numba's threads (again the same bits).
+
+    ``settings``: ``keys`` (A,), ``firsts`` (T,) the first draw of each iteration's moves,
+    ``tell_offset`` (the greedy draws' offset from it), ``decays`` and ``radii`` (T,),
+    ``fitness``, ``personal_best_weight``, the boxes' ``lower``, ``upper`` and ``width``
+    (A, 1, D), the nudge table's ``starts`` and ``ends``, ``local``, ``threshold`` ξ_G and
+    ``steps`` C_max >= 1, as for :func:`ask` and :func:`tell`. ``state``: ϑ (A,), the pack
+    (A, P, D) and its costs (A, P), personal bests and costs, leaders (A, 3, D) and costs
+    (A, 3), best points (A, D) and costs (A,) (not modified). ``data`` and ``params``: the
+    kernel's records, ``data.x`` a scratch array (A, D, P·(1 + C_max)). ``trace`` (T, A) is
+    filled with the best costs after each iteration. Returns the nine arrays of ``state``
+    after the last iteration.
+    """
+    kernel = _solver(parallel)
+    result: tuple[np.ndarray, ...] = kernel(settings, state, data, params, trace)
+    return result
+
+
+
+_ask: Any = compiled.ask_source  # _solver puts the compiled steps and the cost kernel's rows here
+_tell: Any = compiled.tell_source
+_rows: Any = kernel_loops.rows_source
+_prange: Any = range  # numba.prange in the parallel solve
+
+
+def solve_source(
+    settings: Any, state: Any, data: Any, params: Any, trace: np.ndarray
+) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
+    # Each problem's solve is independent of the others': one after the other here, shared
+    # among numba's threads in solve_parallel_source (the same bits).
+    result, out = _begin(state, settings[-1])
+    for i in range(result[0].shape[0]):
+        _one(i, settings, data, params, out, trace, result)
+    return result
+
+
+def solve_parallel_source(
+    settings: Any, state: Any, data: Any, params: Any, trace: np.ndarray
+) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
+    result, out = _begin(state, settings[-1])
+    for i in _prange(result[0].shape[0]):
+        _one(i, settings, data, params, out, trace, result)
+    return result
+
+
+def _begin_source(state: Any, steps: int) -> tuple[Any, np.ndarray]:  # pragma: no cover
+    """Copies of the state's arrays (each problem's rows are updated in place) and the
+    costs' scratch (A, P·(1 + C_max))."""
+    theta, positions, costs, best, best_costs, leaders, leader_costs, best_x, best_cost = state
+    result = (theta.copy(), positions.copy(), costs.copy(), best.copy(), best_costs.copy(),
+              leaders.copy(), leader_costs.copy(), best_x.copy(), best_cost.copy())  # fmt: skip
+    A, P = costs.shape
+    return result, np.empty((A, P * (1 + steps)))
+
+
+def _one_source(
+    i: int,
+    settings: Any,
+    data: Any,
+    params: Any,
+    out: np.ndarray,
+    trace: np.ndarray,
+    result: Any,
+) -> None:  # pragma: no cover - compiled by numba
+    """Problem i's iterations, on its rows of ``result``, ``data.x``, ``out`` and ``trace``;
+    the steps see it as a batch of one."""
+    keys, firsts, tell_offset, decays, radii, fitness, personal_best_weight = settings[:7]
+    lower, upper, width, starts, ends, local, threshold, steps = settings[7:]
+    j = i + 1
+    theta_all, positions_all, costs_all, best_all, best_costs_all = result[:5]
+    leaders_all, leader_costs_all, best_x_all, best_cost_all = result[5:]
+    key, low, high, span = keys[i:j], lower[i:j], upper[i:j], width[i:j]
+    theta, positions, costs, personal_best = (theta_all[i:j], positions_all[i:j],
+                                              costs_all[i:j], best_all[i:j])  # fmt: skip
+    personal_best_costs, leaders = best_costs_all[i:j], leaders_all[i:j]
+    leader_costs, best_x, best_cost = leader_costs_all[i:j], best_x_all[i:j], best_cost_all[i:j]
+    P, D = positions.shape[1], positions.shape[2]
+    B = P * (1 + steps)
+    batch = np.empty((1, B, D))
+    xt = data.x  # (A, D, B): the kernel's layout, candidates last
+    for t in range(firsts.shape[0]):
+        theta = _ask(key, firsts[t], leaders, leader_costs, personal_best, positions, theta,
+                     decays[t], fitness, personal_best_weight, low, high, span, starts, ends,
+                     local, radii[t], batch, steps)  # fmt: skip
+        for b in range(B):
+            for d in range(D):
+                xt[i, d, b] = batch[0, b, d]
+        _rows(i, 0, B, data, params, out)
+        positions, costs, personal_best, personal_best_costs, leaders, leader_costs, best_x, \
+            best_cost = _tell(batch, out[i:j], key, firsts[t] + tell_offset, threshold, steps,
+                              personal_best, personal_best_costs, leaders, leader_costs,
+                              best_x, best_cost)  # fmt: skip
+        trace[t, i] = best_cost[0]
+    theta_all[i] = theta[0]
+    positions_all[i], costs_all[i], best_all[i] = positions[0], costs[0], personal_best[0]
+    best_costs_all[i], leaders_all[i] = personal_best_costs[0], leaders[0]
+    leader_costs_all[i], best_x_all[i], best_cost_all[i] = leader_costs[0], best_x[0], best_cost[0]
+
+
+_begin: Any = _begin_source
+_one: Any = _one_source
