@@ -136,3 +136,18 @@ def test_the_checker_sees_imports() -> None:
 def test_known_exceptions_still_exist(edge: tuple[str, str]) -> None:
     module, target = edge
     assert target in imports_of(MODULES[module]), f"{edge} is fixed: remove it from the list"
+
+
+def test_the_package_keeps_the_shape_of_issue_10() -> None:
+    """At most 10 top-level modules, at least 5 subpackages, no source file over 500 lines:
+    a module that outgrows that has more than one responsibility (docs/architecture.md)."""
+    top = [p for p in PACKAGE.glob("*.py")]
+    packages = [p for p in PACKAGE.iterdir() if (p / "__init__.py").is_file()]
+    assert len(top) <= 10, sorted(p.name for p in top)
+    assert len(packages) >= 5, sorted(p.name for p in packages)
+    long = {
+        str(p.relative_to(PACKAGE)): n
+        for p in PACKAGE.rglob("*.py")
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > 500
+    }
+    assert not long, f"modules over 500 lines: {long}"
