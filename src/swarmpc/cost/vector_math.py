@@ -3,8 +3,9 @@
 numba compiles ``math.sin``, ``math.cos`` and ``math.atan2`` to calls of the C library, one
 value at a time, and a loop holding such a call is not vectorised (numba's vector library,
 SVML, needs a patched LLVM that the PyPI builds do not have). These functions use only
-``+ − × ÷``, ``floor``, ``abs``, ``min``/``max`` and selects, so a loop over candidates that
-calls them compiles to SIMD code (measured in ``benchmarks/RESULTS.md`` section 10).
+``+ − × ÷``, ``floor``, ``abs``, ``min``/``max`` and selects, all on floats, so a loop over
+candidates that calls them compiles to SIMD code (measured in ``benchmarks/RESULTS.md``
+section 10).
 
 Accuracy: within a few units in the last place of the C library's results, for every finite
 argument the kernel meets (headings below 1e5 rad in magnitude; any finite ``y``, ``x``).
@@ -20,6 +21,8 @@ run them in Python too.
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 __all__ = ["atan2", "sincos"]
 
@@ -62,19 +65,23 @@ _PI = 3.14159265358979323846e00
 
 
 def sincos(x: float) -> tuple[float, float]:
-    """``(sin x, cos x)``, branch-free (the quadrant is chosen by selects)."""
-    n = math.floor(x * _INV_PIO2 + 0.5)
+    """``(sin x, cos x)``, branch-free (the quadrant is chosen by selects).
+
+    The quadrant number stays a float (``np.floor``; numba's ``math.floor`` gives an integer):
+    AVX2 has no packed conversion between doubles and 64-bit integers, so one conversion made
+    the whole loop scalar (14 ns against 7 per value on the AMD 2-core machine, same bits)."""
+    n = np.floor(x * _INV_PIO2 + 0.5)
     r = ((x - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3  # |r| ≤ π/4
     z = r * r
     s = r + r * z * (((((_S0 * z + _S1) * z + _S2) * z + _S3) * z + _S4) * z + _S5)
     c = 1.0 - 0.5 * z + z * z * (((((_C0 * z + _C1) * z + _C2) * z + _C3) * z + _C4) * z + _C5)
-    q = int(n - 4.0 * math.floor(n * 0.25))  # n mod 4, also for negative n
-    odd = q == 1 or q == 3
+    q = n - 4.0 * np.floor(n * 0.25)  # n mod 4 (0, 1, 2 or 3), also for negative n
+    odd = (q == 1.0) | (q == 3.0)
     sin_x = c if odd else s
     cos_x = s if odd else c
-    if q == 1 or q == 2:
+    if (q == 1.0) | (q == 2.0):
         cos_x = -cos_x
-    if q >= 2:
+    if q >= 2.0:
         sin_x = -sin_x
     return sin_x, cos_x
 

@@ -125,9 +125,10 @@ class Optimizer(ABC, Generic[StateT]):
         """One result per problem, in order (also of a solve stopped early)."""
 
     def finish(self, state: StateT, objective: Callable[[np.ndarray], ArrayLike]) -> StateT | None:
-        """The state at the end of the solve, reached without returning to Python between
-        iterations, if this optimizer and ``objective`` allow it (a compiled loop that gives
-        what the ask/tell loop of :func:`run` gives); ``None`` otherwise (the default)."""
+        """From a state whose batch was just asked for (not told), the state at the end of the
+        solve, reached without returning to Python between rounds, if this optimizer and
+        ``objective`` allow it (a compiled loop that gives what the ask/tell loop of
+        :func:`run` gives); ``None`` otherwise (the default)."""
         return None
 
     # One problem: a batch of one, over the same code.
@@ -168,11 +169,11 @@ def run(
     """Drive a started solve to its end: ask, evaluate ``objective`` (A, B, D) -> (A, B), tell;
     or, when the optimizer can (:meth:`Optimizer.finish`), the rest in one compiled call."""
     while not optimizer.done(state):
+        state, candidates = optimizer.ask_many(state)
         finished = optimizer.finish(state, objective)
         if finished is not None:
             state = finished
             break
-        state, candidates = optimizer.ask_many(state)
         state = optimizer.tell_many(state, candidates, _checked_costs(objective, candidates))
     return optimizer.results(state)
 

@@ -212,33 +212,34 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     def finish(
         self, state: CGWOState, objective: Callable[[np.ndarray], ArrayLike]
     ) -> CGWOState | None:
-        """After the initial batch, the remaining iterations in one compiled call
+        """From the initial batch (asked, not told), the whole solve in one compiled call
         (:func:`~swarmpc.optimizers.fused.solve`, on numba's threads when that is measured
         faster) when the objective is the compiled cost kernel and the steps are the compiled
         ones: the same bits as the ask/tell loop."""
         from swarmpc.cost.kernel import KernelObjective
 
         params, steps = self.params, self.params.chaotic_search_steps
+        initial = state.pending
         if not (
             isinstance(objective, KernelObjective)
-            and state.positions is not None
-            and state.pending is None
+            and initial is not None
+            and state.positions is None
             and steps > 0
             and self._compiled
             and params.legacy()
             and compiled.enabled()
         ):
             return None
-        A, P, D = state.positions.shape
-        kernel = objective.fused(P * (1 + steps), D)
-        start = state.progress.iteration
-        iterations = range(start, self.iterations)
+        A, _, D = initial.shape
+        P, B = self.population_size, self.population_size * (1 + steps)
+        kernel = objective.fused(B, D)
+        iterations = range(self.iterations)
         settings = (
             state.keys,
             np.array([self._first_draw(t, D) for t in iterations], dtype=np.int64),
             self._move_draws(D),
-            np.array(self._decays[start:]),
-            np.array(self._radii[start:]),
+            np.array(self._decays),
+            np.array(self._radii),
             params.leader_weights == "fitness",
             params.personal_best_weight,
             state.boxes.lower,
@@ -249,16 +250,23 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             params.chaotic_search == "local",
             params.greedy_threshold,
             steps,
+            initial,
+            state.progress.found,
         )
-        pack = tuple(getattr(state, name) for name in _PACK_FIELDS)
+        # The pack, personal bests and leaders come from the initial batch's tell.
+        pack = (np.empty((A, P, D)), np.empty((A, P))) * 2 + (
+            np.empty((A, 3, D)),
+            np.empty((A, 3)),
+        )
         arrays = (state.theta, *pack, state.progress.best_x, state.progress.best_cost)
-        trace = np.empty((len(iterations), A))
+        trace = np.empty((self.iterations + 1, A))
         theta, *fields_out, best_x, best_cost = kernel.run(
             lambda parallel: fused.solve(
                 settings, arrays, kernel.data, kernel.params, trace, parallel
             )
         )
-        progress = state.progress.finished(best_x, best_cost, trace, P * (1 + steps))
+        told = 2 * P + self.iterations * B
+        progress = state.progress.finished(best_x, best_cost, trace, told)
         fields = dict(zip(_PACK_FIELDS, map(readonly, fields_out), strict=True))
         return evolve(state, theta=readonly(theta), progress=progress, pending=None, **fields)
 

@@ -1,6 +1,7 @@
-"""CGWO's fused solve: every iteration after the initial batch in one compiled call.
+"""CGWO's fused solve: a whole solve, from its initial batch, in one compiled call.
 
-Per problem and iteration: the compiled ask (:mod:`~swarmpc.optimizers.compiled`), the cost
+Per problem: the cost kernel's rows on the initial batch and its tell, then per iteration the
+compiled ask (:mod:`~swarmpc.optimizers.compiled`), the cost
 kernel's rows of that problem (:mod:`swarmpc.cost.kernel_loops`) on its batch, the compiled
 tell; the same steps on the same values as the ask/tell loop of
 :func:`swarmpc.optimizers.base.run`, so the same bits, without a return to Python between
@@ -11,6 +12,7 @@ others', so the parallel form shares the problems among numba's threads (again t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -27,7 +29,7 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 def _solver(parallel: bool) -> Callable[..., Any]:
     # The steps and helpers the loops call, compiled before them.
-    global _ask, _tell, _rows, _begin, _one, _prange
+    global _ask, _tell, _rows, _begin, _first, _one, _prange
     name = "parallel" if parallel else "serial"
     kernel = _compiled.get(name)
     if kernel is None:
@@ -47,6 +49,7 @@ def _solver(parallel: bool) -> Callable[..., Any]:
             _ask, _tell = compiled.dispatcher("ask"), compiled.dispatcher("tell")
             _rows = kernel_loops.compiled_rows()
             _begin = jit(_begin_source, inline="always")
+            _first = jit(_first_source)
             _one = _compiled["one"] = jit(_one_source)
         if parallel:
             _prange = numba.prange
@@ -64,8 +67,8 @@ def solve(
     trace: np.ndarray,
     parallel: bool = False,
 ) -> tuple[np.ndarray, ...]:
-    """The iterations of A CGWO solves after the initial batch, with the cost kernel, in one
-    compiled call: per problem and iteration :func:`ask`, the kernel's rows of the problem
+    """A CGWO solves with the cost kernel in one compiled call, from the initial batch (asked,
+    not told): per problem the initial batch's costs and tell, then per iteration :func:`ask`, the kernel's rows of the problem
     (:mod:`swarmpc.cost.kernel_loops`) on its batch, :func:`tell`. The same steps on the same
     values as the ask/tell loop, so the same bits, without a return to Python in between.
     Each problem's solve is independent of the others', so with ``parallel`` they are shared
@@ -75,12 +78,14 @@ def solve(
     ``tell_offset`` (the greedy draws' offset from it), ``decays`` and ``radii`` (T,),
     ``fitness``, ``personal_best_weight``, the boxes' ``lower``, ``upper`` and ``width``
     (A, 1, D), the nudge table's ``starts`` and ``ends``, ``local``, ``threshold`` ξ_G and
-    ``steps`` C_max >= 1, as for :func:`ask` and :func:`tell`. ``state``: ϑ (A,), the pack
-    (A, P, D) and its costs (A, P), personal bests and costs, leaders (A, 3, D) and costs
-    (A, 3), best points (A, D) and costs (A,) (not modified). ``data`` and ``params``: the
-    kernel's records, ``data.x`` a scratch array (A, D, P·(1 + C_max)). ``trace`` (T, A) is
-    filled with the best costs after each iteration. Returns the nine arrays of ``state``
-    after the last iteration.
+    ``steps`` C_max >= 1, as for :func:`ask` and :func:`tell`; then the ``initial`` batch
+    (A, 2P, D) and ``found`` (A,) bool, whether each best point below is one (a warm start).
+    ``state``: ϑ (A,), scratch arrays for the pack (A, P, D) and its costs (A, P), personal
+    bests and costs, leaders (A, 3, D) and costs (A, 3) (the initial tell fills them), best
+    points (A, D) and costs (A,) before the initial tell (Progress's start). ``data`` and
+    ``params``: the kernel's records, ``data.x`` a scratch array (A, D, P·(1 + C_max)).
+    ``trace`` (T + 1, A) is filled with the best costs after each round. Returns the nine
+    arrays of ``state`` at the end (new arrays).
     """
     kernel = _solver(parallel)
     result: tuple[np.ndarray, ...] = kernel(settings, state, data, params, trace)
@@ -99,7 +104,7 @@ def solve_source(
 ) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
     # Each problem's solve is independent of the others': one after the other here, shared
     # among numba's threads in solve_parallel_source (the same bits).
-    result, out = _begin(state, settings[-1])
+    result, out = _begin(state, settings[14])
     for i in range(result[0].shape[0]):
         _one(i, settings, data, params, out, trace, result)
     return result
@@ -108,7 +113,7 @@ def solve_source(
 def solve_parallel_source(
     settings: Any, state: Any, data: Any, params: Any, trace: np.ndarray
 ) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
-    result, out = _begin(state, settings[-1])
+    result, out = _begin(state, settings[14])
     for i in _prange(result[0].shape[0]):
         _one(i, settings, data, params, out, trace, result)
     return result
@@ -136,7 +141,7 @@ def _one_source(
     """Problem i's iterations, on its rows of ``result``, ``data.x``, ``out`` and ``trace``;
     the steps see it as a batch of one."""
     keys, firsts, tell_offset, decays, radii, fitness, personal_best_weight = settings[:7]
-    lower, upper, width, starts, ends, local, threshold, steps = settings[7:]
+    lower, upper, width, starts, ends, local, threshold, steps = settings[7:15]
     j = i + 1
     theta_all, positions_all, costs_all, best_all, best_costs_all = result[:5]
     leaders_all, leader_costs_all, best_x_all, best_cost_all = result[5:]
@@ -149,6 +154,13 @@ def _one_source(
     B = P * (1 + steps)
     batch = np.empty((1, B, D))
     xt = data.x  # (A, D, B): the kernel's layout, candidates last
+    initial, found = settings[15], settings[16]
+    for b in range(initial.shape[1]):  # the 2P rows of the initial batch
+        for d in range(D):
+            xt[i, d, b] = initial[i, b, d]
+    _rows(i, 0, initial.shape[1], data, params, out)
+    _first(i, initial, found[i], out, result)
+    trace[0, i] = best_cost_all[i]
     for t in range(firsts.shape[0]):
         theta = _ask(key, firsts[t], leaders, leader_costs, personal_best, positions, theta,
                      decays[t], fitness, personal_best_weight, low, high, span, starts, ends,
@@ -161,12 +173,44 @@ def _one_source(
             best_cost = _tell(batch, out[i:j], key, firsts[t] + tell_offset, threshold, steps,
                               personal_best, personal_best_costs, leaders, leader_costs,
                               best_x, best_cost)  # fmt: skip
-        trace[t, i] = best_cost[0]
+        trace[1 + t, i] = best_cost[0]
     theta_all[i] = theta[0]
     positions_all[i], costs_all[i], best_all[i] = positions[0], costs[0], personal_best[0]
     best_costs_all[i], leaders_all[i] = personal_best_costs[0], leaders[0]
     leader_costs_all[i], best_x_all[i], best_cost_all[i] = leader_costs[0], best_x[0], best_cost[0]
 
 
+def _first_source(
+    i: int, x: np.ndarray, found: bool, out: np.ndarray, result: Any
+) -> None:  # pragma: no cover - compiled by numba
+    """Problem i's tell of the initial batch ``x[i]`` (2P, D) with costs ``out[i, :2P]``, into
+    its rows of ``result`` (whose best point and cost are those before it, :class:`Progress`'s
+    start): as ``sanitize``, ``Progress.record``, then the pack of the odd-ranked points
+    (a stable sort), its own personal bests, and the leaders, its first three."""
+    _, positions, costs, best, best_costs, leaders, leader_costs, best_x, best_cost = result
+    n = x.shape[1]
+    f = np.empty(n)
+    first = 0
+    for j in range(n):
+        c = out[i, j]
+        f[j] = c if math.isfinite(c) else math.inf
+        if f[j] < f[first]:
+            first = j
+    if f[first] < best_cost[i] or not found:
+        best_x[i] = x[i, first]
+        best_cost[i] = f[first]
+    order = np.argsort(f, kind="mergesort")  # stable, as odd_ranks
+    for p in range(positions.shape[1]):
+        r = order[2 * p]
+        positions[i, p] = x[i, r]
+        costs[i, p] = f[r]
+        best[i, p] = x[i, r]
+        best_costs[i, p] = f[r]
+    for s in range(3):  # select_leaders: the pack is sorted, so its first three
+        leaders[i, s] = positions[i, s]
+        leader_costs[i, s] = costs[i, s]
+
+
 _begin: Any = _begin_source
+_first: Any = _first_source
 _one: Any = _one_source

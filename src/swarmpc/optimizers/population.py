@@ -309,20 +309,19 @@ class Progress:
     def finished(
         self, best_x: np.ndarray, best_cost: np.ndarray, trace: np.ndarray, rows: int
     ) -> Progress:
-        """Progress after ``trace.shape[0]`` more rounds of ``rows`` per problem (told by a
-        compiled loop), ``trace`` (T, A) their best costs, ``best_x`` (A, D) and
-        ``best_cost`` (A,) the bests after the last: what :meth:`advanced` T times gives."""
+        """Progress after ``trace.shape[0]`` more rounds told by a compiled loop, ``rows``
+        per problem in all: ``trace`` (T, A) their best costs, ``best_x`` (A, D) and
+        ``best_cost`` (A,) the bests after the last; what :meth:`advanced` T times gives."""
         rounds = int(trace.shape[0])
         if rounds == 0:
             return self
-        found = self.found if self.iteration >= 0 else readonly(np.ones_like(self.found))
         trace = readonly(trace)
         return Progress(
             best_x=readonly(best_x),
             best_cost=readonly(best_cost),
-            found=found,
+            found=readonly(np.ones_like(self.found)),  # every round told points
             iteration=self.iteration + rounds,
-            evaluations=self.evaluations + rounds * rows,
+            evaluations=self.evaluations + rows,
             trace=(*self.trace, *trace),
         )
 
