@@ -219,10 +219,11 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         from swarmpc.cost.kernel import KernelObjective
 
         params, steps = self.params, self.params.chaotic_search_steps
-        initial = state.pending
+        initial, theta = state.pending, state.theta
         if not (
             isinstance(objective, KernelObjective)
             and initial is not None
+            and theta is not None
             and state.positions is None
             and steps > 0
             and self._compiled
@@ -258,7 +259,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             np.empty((A, 3, D)),
             np.empty((A, 3)),
         )
-        arrays = (state.theta, *pack, state.progress.best_x, state.progress.best_cost)
+        arrays = (theta, *pack, state.progress.best_x, state.progress.best_cost)
         trace = np.empty((self.iterations + 1, A))
         theta, *fields_out, best_x, best_cost = kernel.run(
             lambda parallel: fused.solve(

@@ -87,7 +87,7 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 
 def _kernel(name: str) -> Callable[..., Any]:
-    global _uniform, _search  # the helpers the loops call: compiled (inlined) before them
+    global _uniform, _search, _sanitized  # the helpers the loops call: compiled before them
     kernel = _compiled.get(name)
     if kernel is None:
         from swarmpc.optimizers import cgwo_steps, chaos_maps, keyed
@@ -99,14 +99,18 @@ def _kernel(name: str) -> Callable[..., Any]:
         if "helpers" not in _compiled:
             _uniform = _compiled["helpers"] = jit(_uniform_source, inline="always")
             _search = jit(_search_source, inline="always")
+            _sanitized = _compiled["sanitized"] = jit(_sanitized_source, inline="always")
         source: Callable[..., Any] = globals()[f"{name}_source"]
         kernel = _compiled[name] = jit(source)
     return kernel
 
 
 def dispatcher(name: str) -> Callable[..., Any]:
-    """The compiled ``"ask"`` or ``"tell"`` (numba dispatchers), for compiled callers
-    (:mod:`~swarmpc.optimizers.fused`)."""
+    """The compiled ``"ask"`` or ``"tell"``, or the ``"sanitized"`` helper (numba dispatchers),
+    for compiled callers (:mod:`~swarmpc.optimizers.fused`)."""
+    if name == "sanitized":
+        _kernel("tell")
+        return _compiled["sanitized"]
     return _kernel(name)
 
 
@@ -330,6 +334,21 @@ def _search_source(
 _search: Any = _search_source
 
 
+def _sanitized_source(costs: np.ndarray, f: np.ndarray) -> int:  # pragma: no cover - numba
+    """``f`` = ``costs`` (B,) with NaN and ±inf as +inf (``sanitize``); returns the index of
+    its first least value (``np.argmin``)."""
+    first = 0
+    for j in range(costs.shape[0]):
+        c = costs[j]
+        f[j] = c if math.isfinite(c) else math.inf
+        if f[j] < f[first]:
+            first = j
+    return first
+
+
+_sanitized: Any = _sanitized_source
+
+
 def tell_source(
     x: np.ndarray,
     costs: np.ndarray,
@@ -359,12 +378,7 @@ def tell_source(
     top_f = np.empty(3)
     for i in range(A):
         # sanitize, then Progress.record: the first least cost, if better.
-        first = 0
-        for j in range(B):
-            c = costs[i, j]
-            f[j] = c if math.isfinite(c) else math.inf
-            if f[j] < f[first]:
-                first = j
+        first = _sanitized(costs[i], f)
         if f[first] < best_cost[i]:
             new_x[i] = x[i, first]
             new_cost[i] = f[first]

@@ -12,7 +12,6 @@ others', so the parallel form shares the problems among numba's threads (again t
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
@@ -29,7 +28,7 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 def _solver(parallel: bool) -> Callable[..., Any]:
     # The steps and helpers the loops call, compiled before them.
-    global _ask, _tell, _rows, _begin, _first, _one, _prange
+    global _ask, _tell, _sanitized, _rows, _begin, _first, _one, _prange
     name = "parallel" if parallel else "serial"
     kernel = _compiled.get(name)
     if kernel is None:
@@ -47,6 +46,7 @@ def _solver(parallel: bool) -> Callable[..., Any]:
 
         if "one" not in _compiled:
             _ask, _tell = compiled.dispatcher("ask"), compiled.dispatcher("tell")
+            _sanitized = compiled.dispatcher("sanitized")
             _rows = kernel_loops.compiled_rows()
             _begin = jit(_begin_source, inline="always")
             _first = jit(_first_source)
@@ -68,11 +68,11 @@ def solve(
     parallel: bool = False,
 ) -> tuple[np.ndarray, ...]:
     """A CGWO solves with the cost kernel in one compiled call, from the initial batch (asked,
-    not told): per problem the initial batch's costs and tell, then per iteration :func:`ask`, the kernel's rows of the problem
-    (:mod:`swarmpc.cost.kernel_loops`) on its batch, :func:`tell`. The same steps on the same
-    values as the ask/tell loop, so the same bits, without a return to Python in between.
-    Each problem's solve is independent of the others', so with ``parallel`` they are shared
-    among numba's threads (again the same bits).
+    not told): per problem the initial batch's costs and tell, then per iteration :func:`ask`,
+    the kernel's rows of the problem (:mod:`swarmpc.cost.kernel_loops`) on its batch,
+    :func:`tell`. The same steps on the same values as the ask/tell loop, so the same bits,
+    without a return to Python in between. Each problem's solve is independent of the
+    others', so with ``parallel`` they are shared among numba's threads (again the same bits).
 
     ``settings``: ``keys`` (A,), ``firsts`` (T,) the first draw of each iteration's moves,
     ``tell_offset`` (the greedy draws' offset from it), ``decays`` and ``radii`` (T,),
@@ -95,6 +95,7 @@ def solve(
 
 _ask: Any = compiled.ask_source  # _solver puts the compiled steps and the cost kernel's rows here
 _tell: Any = compiled.tell_source
+_sanitized: Any = compiled._sanitized_source
 _rows: Any = kernel_loops.rows_source
 _prange: Any = range  # numba.prange in the parallel solve
 
@@ -190,12 +191,7 @@ def _first_source(
     _, positions, costs, best, best_costs, leaders, leader_costs, best_x, best_cost = result
     n = x.shape[1]
     f = np.empty(n)
-    first = 0
-    for j in range(n):
-        c = out[i, j]
-        f[j] = c if math.isfinite(c) else math.inf
-        if f[j] < f[first]:
-            first = j
+    first = _sanitized(out[i, :n], f)
     if f[first] < best_cost[i] or not found:
         best_x[i] = x[i, first]
         best_cost[i] = f[first]
