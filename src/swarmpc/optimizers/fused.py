@@ -92,7 +92,6 @@ def solve(
     return result
 
 
-
 _ask: Any = compiled.ask_source  # _solver puts the compiled steps and the cost kernel's rows here
 _tell: Any = compiled.tell_source
 _sanitized: Any = compiled._sanitized_source
