@@ -28,7 +28,7 @@ _compiled: dict[str, Callable[..., Any]] = {}
 
 def _solver(parallel: bool) -> Callable[..., Any]:
     # The steps and helpers the loops call, compiled before them.
-    global _ask, _tell, _sanitized, _rows, _begin, _first, _one, _prange
+    global _ask, _tell, _sanitized, _rows, _begin, _first, _one, _one_inline, _prange
     name = "parallel" if parallel else "serial"
     kernel = _compiled.get(name)
     if kernel is None:
@@ -49,7 +49,11 @@ def _solver(parallel: bool) -> Callable[..., Any]:
             _sanitized = compiled.dispatcher("sanitized")
             _rows = kernel_loops.compiled_rows()
             _begin = jit(_begin_source, inline="always")
-            _first = jit(_first_source)
+            _first = jit(_first_source, inline="always")
+            # Inlined into the serial solve (one function to compile, not two); a function of
+            # its own in the parallel one, whose loop body must not be inlined: numba would
+            # hoist its scratch allocations out of the loop and share them among threads.
+            _one_inline = jit(_one_source, inline="always")
             _one = _compiled["one"] = jit(_one_source)
         if parallel:
             _prange = numba.prange
@@ -106,7 +110,7 @@ def solve_source(
     # among numba's threads in solve_parallel_source (the same bits).
     result, out = _begin(state, settings[14])
     for i in range(result[0].shape[0]):
-        _one(i, settings, data, params, out, trace, result)
+        _one_inline(i, settings, data, params, out, trace, result)
     return result
 
 
@@ -209,3 +213,4 @@ def _first_source(
 _begin: Any = _begin_source
 _first: Any = _first_source
 _one: Any = _one_source
+_one_inline: Any = _one_source
