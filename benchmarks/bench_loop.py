@@ -278,14 +278,15 @@ def _self_times(session: Any, lines: int) -> str:
 # frame of a file. pyinstrument cannot see the Python caller of compiled numba code, so the
 # kernels appear at the root of its tree under the name of the compiled Python function.
 _PARTS: dict[str, tuple[str | None, str]] = {
-    "compiled cost kernel": ("_kernel_source", "kernels.py"),
-    "cost set-up per step": ("objective", "build.py"),
-    "optimizer ask (Python)": ("ask_many", "cgwo.py"),
-    "optimizer tell (Python)": ("tell_many", "cgwo.py"),
-    "compiled optimizer loops": (None, "optimizers/compiled.py"),
-    "local problems from messages": ("problem", "agent.py"),
-    "message exchange": ("exchange", "sim.py"),
-    "trigger decisions": ("decide", "agent.py"),
+    "fused CGWO solve with the cost kernel (compiled)": ("solve", "optimizers/fused.py"),
+    "cost kernel called alone (compiled)": ("__call__", "cost/kernel.py"),
+    "cost set-up per step": ("objective", "sim/build.py"),
+    "optimizer ask (Python)": ("ask_many", "optimizers/cgwo.py"),
+    "optimizer tell (Python)": ("tell_many", "optimizers/cgwo.py"),
+    "compiled optimizer steps called alone": (None, "optimizers/compiled.py"),
+    "local problems from messages": ("problem", "control/agent.py"),
+    "message exchange": ("exchange", "sim/transport.py"),
+    "trigger decisions": ("decide", "control/agent.py"),
 }
 
 

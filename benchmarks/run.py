@@ -497,9 +497,10 @@ def _profile_section(res: Results) -> list[str]:
         f"`{EXAMPLE1}` for "
         f"{res.config.profile_steps} steps, the compiled kernel on one thread, after a 2-step "
         f"warm-up ({summary}). pyinstrument cannot see the Python caller of compiled numba "
-        "code, so the compiled kernels appear at the root of the tree under their Python "
-        "function's name (`_kernel_source`: the cost kernel; `ask_source`, `tell_source`: "
-        "CGWO's compiled loops). Top of the call tree:",
+        "code, so the time in compiled code is the self time of the Python function that "
+        "calls it (`solve` in `optimizers/fused.py`: a whole CGWO solve with the cost kernel, "
+        "fused; `KernelObjective.__call__` in `cost/kernel.py`: the kernel called alone, as "
+        "for the other optimizers). Top of the call tree:",
         "",
         "```text",
         tree,

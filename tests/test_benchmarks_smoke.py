@@ -135,4 +135,4 @@ def test_closed_loop_rows_and_profile(bench):
         assert r.yardstick_ms.median == 2.0
         assert r.paired_ratio.median == pytest.approx(1e3 * r.s_per_solve.median / 2.0)
     tree, flat, summary = profile_closed_loop("example1-circle-pso-v1", 3, lines=10)
-    assert "simulate" in tree and "%" in flat and "compiled cost kernel" in summary
+    assert "simulate" in tree and "%" in flat and "cost kernel called alone" in summary
