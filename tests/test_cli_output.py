@@ -18,7 +18,7 @@ from PIL import Image
 from conftest_runs import make_fake_run
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
-from swarmpc.io.progress_text import PlainProgress
+from swarmpc.io.progress_text import PlainProgress, SilentProgress, progress_reporter
 from swarmpc.io.summary_text import format_summary
 
 SEED_NAME = "example1-circle-cgwo-v1"
@@ -114,6 +114,17 @@ def test_plain_progress_writes_one_line_per_quarter() -> None:
     assert [line.split(" (")[0] for line in stream.getvalue().splitlines()] == [
         "x: 28%", "x: 57%", "x: 85%", "x: 100%"
     ]  # fmt: skip
+
+
+def test_a_disabled_progress_reporter_writes_nothing(capsys) -> None:
+    bar = progress_reporter(False, 7, "x")
+    assert isinstance(bar, SilentProgress)
+    for _ in range(7):
+        bar.update(1)
+    bar.set_postfix_str("2 failed")
+    bar.close()
+    assert bar.n == 7
+    assert capsys.readouterr() == ("", "")
 
 
 def _records(value: Any, keyed: bool = False) -> Any:

@@ -191,3 +191,26 @@ def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
         parallel, trying = pace.choose()
         pace.record(parallel, trying, 1e-4 if parallel else 1e-3, 100)
     assert pace.choose()[0] is True
+
+
+@pytest.mark.skipif(not numba_available(), reason="numba is not installed")
+@pytest.mark.parametrize("given", [None, "ACTIVE"])
+def test_numbas_threads_sleep_when_idle_unless_the_user_says_otherwise(given):
+    # OpenMP's threads spin between two parallel calls by default, burning a core; swarmpc
+    # asks for the passive policy before numba starts them, and keeps a policy set by the user.
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if given is not None:
+        env["OMP_WAIT_POLICY"] = given
+    code = (
+        "import os; from swarmpc.cost.kernel import kernel_threads; kernel_threads(); "
+        "print(os.environ.get('OMP_WAIT_POLICY'))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-1] == (given or "PASSIVE")

@@ -14,13 +14,11 @@ They are imported on first use (module ``__getattr__``), so ``import swarmpc`` s
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 from typing import TYPE_CHECKING, Any
 
-try:
-    __version__ = version("swarmpc")
-except PackageNotFoundError:  # running from a source tree that was not installed
-    __version__ = "0.0.0+unknown"
+# The one place of the version: pyproject.toml reads it from here (setuptools' dynamic
+# version), so that every run does not import importlib.metadata (45 ms) to look it up.
+__version__ = "0.1.0"
 
 if TYPE_CHECKING:
     from swarmpc.api import write_run

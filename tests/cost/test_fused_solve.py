@@ -120,7 +120,7 @@ def test_the_parallel_fused_solve_gives_the_same_bits(monkeypatch, parallel):
         np.testing.assert_array_equal(f.trace, r.trace)
 
 
-def test_the_fused_solve_may_use_threads_only_for_large_rounds(monkeypatch):
+def test_the_fused_solve_may_use_threads_only_for_large_solves(monkeypatch):
     from swarmpc.cost import kernel as kernel_module
 
     cost = full_cost(np.random.default_rng(2))
@@ -128,12 +128,21 @@ def test_the_fused_solve_may_use_threads_only_for_large_rounds(monkeypatch):
     objective = batched_objective(MODEL, cost, problems, 6, KernelCost.from_cost(MODEL, cost))
     monkeypatch.setattr(kernel_module, "_own_threads", lambda: True)
     objective.threads = 2
-    small = objective.fused(10, 12)
+    small = objective.fused(10, 12, 1)
     assert small.data.x.shape == (2, 12, 10) and small.rows == 20 and not small.parallel
-    large = kernel_module.PARALLEL_MIN_WORK  # candidates; × 2 agents × 6 steps of work
-    assert objective.fused(large, 12).parallel
+    # The work of a solve: 2 agents × candidates × 6 steps × rounds.
+    large = -(-kernel_module.PARALLEL_MIN_WORK // 12)  # the fewest candidates that reach it
+    assert not objective.fused(large - 1, 12, 1).parallel
+    assert objective.fused(large, 12, 1).parallel
+    assert not objective.fused(large // 31, 12, 1).parallel
+    assert objective.fused(large // 31 + 1, 12, 31).parallel  # many rounds of one call
     objective.threads = 1
-    assert not objective.fused(large, 12).parallel
+    assert not objective.fused(large, 12, 1).parallel
     monkeypatch.setattr(kernel_module, "_own_threads", lambda: False)
     objective.threads = 2
-    assert not objective.fused(large, 12).parallel
+    assert not objective.fused(large, 12, 1).parallel
+    monkeypatch.setattr(kernel_module, "_own_threads", lambda: True)
+    one = problems[:1]
+    single = batched_objective(MODEL, cost, one, 6, KernelCost.from_cost(MODEL, cost))
+    single.threads = 2
+    assert not single.fused(10 * large, 12, 31).parallel  # one problem: nothing to share

@@ -155,7 +155,10 @@ def resolve_kernel(requested: str, integrator: str) -> str:
 # the threads save too little to pay for their risk: on the 2-core machines of the benchmarks,
 # Example 1 (540 candidates × 10 steps a call, about 0.3 ms) ran as fast on one thread as on two
 # when idle, and 10-25 % slower on two with another run or a busy process alongside
-# (CHANGELOG, issue 14), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two.
+# (CHANGELOG, issue 14), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two. The fused
+# solve (one call for a whole solve, 31 rounds) counts the work of all its rounds: Example 1's
+# three problems, 167 000 candidate-steps and about 4 ms a step, run 1.5 times as fast on two
+# threads (two problems on one, one on the other).
 PARALLEL_MIN_WORK = 50_000
 
 # One parallel kernel at a time: a call that finds the lock taken (another Python thread is in
@@ -177,6 +180,12 @@ def _own_threads() -> bool:
         layer = sys.modules.get("numba.np.ufunc.parallel")
         if getattr(layer, "_is_initialized", False):
             return False
+        # GNU OpenMP's threads spin at a barrier by default (about 0.3 ms) before sleeping:
+        # between two solves of a closed-loop step that burnt a second core for nothing
+        # (Example 1: 5.1 s of CPU for 3.2 s of wall time, 3.9 s with the passive policy and
+        # the same wall time). A policy set by the user is kept; it is read once, when numba
+        # starts its threads, which comes after this.
+        os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
         _threads_pid = pid
     return _threads_pid == pid
 
@@ -429,13 +438,21 @@ class KernelObjective:
         self._run(args, out.size)
         return out
 
-    def fused(self, candidates: int, dim: int) -> FusedKernel:
-        """The records for a compiled loop that evaluates batches (A, ``candidates``, ``dim``)
-        itself with the kernel's rows (``data.x`` a scratch array (A, dim, candidates))."""
+    def fused(self, candidates: int, dim: int, rounds: int) -> FusedKernel:
+        """The records for a compiled loop that evaluates ``rounds`` batches (A,
+        ``candidates``, ``dim``) itself with the kernel's rows (``data.x`` a scratch array
+        (A, dim, candidates)). The loop may share the problems among threads when there is
+        more than one and the whole loop's work (rows × horizon × ``rounds``) reaches
+        :data:`PARALLEL_MIN_WORK`: it synchronises its threads once, not once per round."""
         n_agents = self.base.z0.shape[0]
         rows = n_agents * candidates
         steps = int(self.base.target.shape[1])
-        parallel = self.threads > 1 and rows * steps >= PARALLEL_MIN_WORK and _own_threads()
+        parallel = (
+            self.threads > 1
+            and n_agents > 1
+            and rows * steps * rounds >= PARALLEL_MIN_WORK
+            and _own_threads()
+        )
         x = np.empty((n_agents, dim, candidates))
         return FusedKernel(self.base._replace(x=x), self.params, rows, parallel)
 
@@ -444,8 +461,9 @@ class KernelObjective:
 class FusedKernel:
     """The kernel's records for a compiled loop that calls the kernel itself
     (:meth:`KernelObjective.fused`): ``rows`` candidates per round (A × B), and whether the
-    loop may run on numba's threads (a round as large as :data:`PARALLEL_MIN_WORK`
-    candidate-steps, more than one thread, threads of this process's own)."""
+    loop may run on numba's threads (more than one problem, a loop of at least
+    :data:`PARALLEL_MIN_WORK` candidate-steps, more than one thread, threads of this
+    process's own)."""
 
     data: KernelData
     params: KernelParams

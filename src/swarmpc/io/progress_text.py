@@ -11,7 +11,7 @@ import sys
 import time
 from typing import Any, TextIO
 
-__all__ = ["PlainProgress", "progress_reporter"]
+__all__ = ["PlainProgress", "SilentProgress", "progress_reporter"]
 
 
 class PlainProgress:
@@ -60,8 +60,29 @@ class PlainProgress:
         """Nothing to clean up (the lines stay)."""
 
 
+class SilentProgress:
+    """The methods of a tqdm bar that the CLI uses, writing nothing (``--quiet``); without
+    importing tqdm, which costs a quiet run 60 ms."""
+
+    def __init__(self, unit: str = "step") -> None:
+        self.n = 0
+        self.unit = unit
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+
+    def set_postfix_str(self, text: str) -> None:
+        """Nothing to show."""
+
+    def close(self) -> None:
+        """Nothing to clean up."""
+
+
 def progress_reporter(enabled: bool, total: int, desc: str, unit: str = "step") -> Any:
-    """A tqdm bar on a terminal stderr, :class:`PlainProgress` otherwise (disabled: silent)."""
+    """A tqdm bar on a terminal stderr, :class:`PlainProgress` otherwise (disabled:
+    :class:`SilentProgress`)."""
+    if not enabled:
+        return SilentProgress(unit)
     stream = sys.stderr
     isatty = getattr(stream, "isatty", None)
     if enabled and not (isatty is not None and isatty()):
@@ -72,7 +93,6 @@ def progress_reporter(enabled: bool, total: int, desc: str, unit: str = "step") 
         total=total,
         desc=desc,
         unit=unit,
-        disable=not enabled,
         file=stream,
         leave=False,
         dynamic_ncols=True,

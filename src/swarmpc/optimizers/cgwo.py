@@ -233,7 +233,8 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             return None
         A, _, D = initial.shape
         P, B = self.population_size, self.population_size * (1 + steps)
-        kernel = objective.fused(B, D)
+        # The initial batch (2P) and the iterations' (B each), counted in batches of B.
+        kernel = objective.fused(B, D, self.iterations + -(-2 * P // B))
         iterations = range(self.iterations)
         settings = (
             state.keys,
