@@ -10,6 +10,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import subprocess
+import sys
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
@@ -478,3 +480,21 @@ def test_an_output_folder_that_cannot_be_created_is_an_input_error(
     assert code == 2
     assert_short_error(err, "cannot create output folder")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+
+
+def test_the_console_entry_point_leaves_its_objects_out_of_the_last_collections() -> None:
+    # At exit the interpreter's last garbage collections would walk numba's 100 000 objects
+    # (0.2-0.3 s after every run); the entry point freezes them once the command is done, and
+    # exit handlers still run.
+    code = (
+        "import atexit, gc, sys\n"
+        "atexit.register(lambda: print('frozen', gc.get_freeze_count() > 0))\n"
+        "sys.argv = ['swarmpc', '--version']\n"
+        "from swarmpc.cli import entry_point\n"
+        "entry_point()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split()[-2:] == ["frozen", "True"]

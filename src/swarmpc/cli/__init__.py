@@ -11,6 +11,7 @@ folder complete or absent (see :func:`swarmpc.io.write.atomic_folder`).
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
 import os
 import signal
@@ -167,4 +168,9 @@ def entry_point() -> None:
                 stream.flush()
         logging.shutdown()
         os._exit(code)
+    # The command is done and its output written. Shutting down, the interpreter would walk
+    # every object (numba's compiler state is 100 000 of them) in its last garbage
+    # collections: 0.2-0.3 s after every run. Frozen objects are left out of those passes;
+    # exit handlers still run and the memory goes back to the system all the same.
+    gc.freeze()
     sys.exit(code)
