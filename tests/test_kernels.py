@@ -193,6 +193,26 @@ def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
     assert pace.choose()[0] is True
 
 
+def test_pace_gives_a_tie_to_the_serial_kernel():
+    # Threads that save less than 1 - PARALLEL_GAIN of the time are not worth the cores they
+    # take from other work.
+    from swarmpc.cost.pace import PARALLEL_GAIN, Pace
+
+    for ratio, expected in ((1.0, False), (PARALLEL_GAIN * 1.01, False), (0.5, True)):
+        pace = Pace()
+        pace.choose()
+        pace.record(False, False, 1e-3, 100)
+        pace.choose()
+        pace.record(True, False, ratio * 1e-3, 100)
+        picks = []
+        for _ in range(100):
+            parallel, trying = pace.choose()
+            if not trying:
+                picks.append(parallel)
+            pace.record(parallel, trying, (ratio if parallel else 1.0) * 1e-3, 100)
+        assert set(picks) == {expected}, ratio
+
+
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed")
 @pytest.mark.parametrize("given", [None, "ACTIVE"])
 def test_numbas_threads_sleep_when_idle_unless_the_user_says_otherwise(given):
