@@ -83,7 +83,7 @@ FULL = Config(
     scaling_sizes=(3, 10, 30, 100),
     scaling_steps=10,
     profile_steps=400,
-    yard_rounds=3,
+    yard_rounds=5,  # the machine's speed drifts within minutes: more rounds, a steadier median
     yard_grid_steps=10,
     yard_sides=(4, 6, 8, 10),
 )

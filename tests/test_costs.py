@@ -204,6 +204,26 @@ def test_no_fly_penalty_cases():
     assert outside[0] == 0.0
 
 
+def test_the_zone_weight_grows_with_the_links_beyond_four():
+    # Each link term pulls a UAV going round a zone back to its slot: beyond ZONE_LINKS_HELD
+    # links the zone's weight grows in proportion, so a hub of many links is still kept out.
+    from swarmpc.cost.no_fly import ZONE_LINKS_HELD, link_factor
+
+    assert ZONE_LINKS_HELD == 4.0
+    assert list(link_factor(np.array([0.0, 2.0, 4.0, 6.0, 99.0]))) == [1, 1, 1, 1.5, 24.75]
+    cand, data = _problem(0)
+    term = NoFlyTerm(NoFlyZones(np.array([[230.0, 150.0]]), np.array([100.0]), np.array([150.0])))
+    base = term.per_step(cand, data)
+    assert base is not None and base.max() > 0.0  # the UAV starts inside the zone
+    for links, factor in ((4, 1.0), (8, 2.0), (99, 24.75)):
+        many = LocalData(**{**data.__dict__, "neighbour_mask": np.ones(links),
+                            "neighbour_positions": np.zeros((links, H, 2)),
+                            "desired_distance": np.full(links, 500.0),
+                            "desired_bearing": np.zeros(links)})  # fmt: skip
+        got = term.per_step(cand, many)
+        np.testing.assert_array_equal(got, base * factor)
+
+
 def test_nonfinite_totals_become_inf():
     cand, data = _problem(0)
     data = LocalData(**{**data.__dict__, "reference_position": np.full((H, 2), np.nan)})

@@ -28,11 +28,12 @@ needs_casadi = pytest.mark.skipif(not HAS_CASADI, reason="casadi not installed (
 
 def random_problems(rng, agents=3, horizon=7, block_steps=1):
     """``agents`` random local problems: UAVs within a few hundred metres of the origin, up to
-    3 neighbours and 3 others within reach (some padded), so every term is active somewhere."""
+    7 neighbours (beyond the 4 links that a zone's weight holds as given) and 3 others within
+    reach (some padded), so every term and factor is active somewhere."""
     problems = []
     n_uavs = int(rng.integers(3, 12))
     for a in range(agents):
-        j = int(rng.integers(0, 4))
+        j = int(rng.integers(0, 8))
         m = int(rng.integers(0, 4))
         state = np.array(
             [*rng.uniform(-200.0, 200.0, 2), rng.uniform(-np.pi, np.pi), rng.uniform(90, 190)]

@@ -23,7 +23,7 @@ import numpy as np
 
 from swarmpc.core.jit import njit
 from swarmpc.core.model import euler_advance
-from swarmpc.cost import vector_math
+from swarmpc.cost import no_fly, vector_math
 
 __all__ = ["CHUNK", "compiled", "compiled_rows", "rows_source"]
 
@@ -46,6 +46,11 @@ def rows_source(
     w_distance, w_angle, w_tracking = p.w_distance, p.w_angle, p.w_tracking
     w_slot, w_separation, w_no_fly = p.w_slot, p.w_separation, p.w_no_fly
     w_effort, w_rate = p.w_effort, p.w_rate
+    # The zone's weight grows with the UAV's links beyond ZONE_LINKS_HELD (cost/no_fly.py).
+    links = 0.0
+    for j in range(nbp.shape[1]):
+        links += mask[a, j]
+    w_no_fly = w_no_fly * max(1.0, links / _zone_links_held)
     band_d, band_b = p.band_d, p.band_b
     min_sep = 1.0 / p.inv_min_sep
     reach2 = (min_sep * (1.0 + 1e-9)) ** 2
@@ -268,6 +273,7 @@ _box: Any = _box_source
 _beyond: Any = _beyond_source
 _sincos: Any = vector_math.sincos
 _atan2: Any = vector_math.atan2
+_zone_links_held = no_fly.ZONE_LINKS_HELD  # frozen into the compiled kernel (cached on no_fly)
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
 
 
@@ -282,8 +288,9 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
         from swarmpc.core import model
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
-            # The kernel inlines euler_advance and vector_math: their sources key its cache.
-            return njit(function, depends_on=(model, vector_math), **options)
+            # The kernel inlines euler_advance and vector_math and freezes no_fly's constant:
+            # their sources key its cache.
+            return njit(function, depends_on=(model, vector_math, no_fly), **options)
 
         _prange = numba.prange
         _advance = jit(euler_advance, inline="always")

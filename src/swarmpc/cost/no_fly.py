@@ -9,10 +9,30 @@ import numpy as np
 
 from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
 
-__all__ = ["NO_FLY_INSIDE_PENALTY", "NoFlyTerm", "NoFlyZones", "no_fly_penalty"]
+__all__ = [
+    "NO_FLY_INSIDE_PENALTY",
+    "ZONE_LINKS_HELD",
+    "NoFlyTerm",
+    "NoFlyZones",
+    "link_factor",
+    "no_fly_penalty",
+]
 
 NO_FLY_INSIDE_PENALTY = 1.0e4
 """Penalty M for a position inside a zone (at its edge); also the cap of the ring penalty."""
+
+ZONE_LINKS_HELD = 4.0
+"""Links (the sum of a UAV's neighbour mask) up to which the zone's weight is as given; beyond,
+it grows in proportion (:func:`link_factor`). Each link term pulls a UAV that goes round a zone
+back towards its slot, so their pull grows with the links: with the flat weight the hub of a
+100-UAV star (99 links) flew 411 m deep into a zone straight ahead, while UAVs of up to 4 links
+(a grid's) kept out in every case of the generality benchmark (docs/method.md)."""
+
+
+def link_factor(mask_sum: Any) -> Any:
+    """The zone weight's factor ``max(1, Σ_j mask_j / ZONE_LINKS_HELD)`` (exactly 1 up to
+    :data:`ZONE_LINKS_HELD` links); numpy arrays or floats."""
+    return np.maximum(1.0, np.asarray(mask_sum, dtype=float) / ZONE_LINKS_HELD)
 
 
 @dataclass(frozen=True)
@@ -104,7 +124,8 @@ def no_fly_penalty_symbolic(position: tuple[Any, Any], heading: Any, zones: NoFl
 @register
 @dataclass(frozen=True)
 class NoFlyTerm(StepTerm):
-    """Σ_k F_i4(k): no-fly penalties summed over zones and horizon steps."""
+    """Σ_k F_i4(k): no-fly penalties summed over zones and horizon steps, times
+    :func:`link_factor` of the UAV's links (1 up to :data:`ZONE_LINKS_HELD`)."""
 
     zones: NoFlyZones
     name: str = "no_fly"
@@ -125,12 +146,19 @@ class NoFlyTerm(StepTerm):
         if len(self.zones) == 0:
             return None  # nothing to add
         pos = np.stack((cand.x, cand.y), axis=-1)
-        return no_fly_penalty(pos, cand.headings, self.zones).sum(axis=-1)
+        penalty = no_fly_penalty(pos, cand.headings, self.zones).sum(axis=-1)
+        factor = link_factor(data.neighbour_mask.sum(axis=-1))
+        if np.all(factor == 1.0):
+            return penalty
+        return penalty * factor[..., None, None]
 
     def symbolic(self, cand: Any, sym: Any) -> Any:
+        import casadi as ca
+
         total = 0.0
         if len(self.zones) == 0:
             return total
         for position, heading in zip(cand.positions, cand.headings, strict=True):
             total = total + no_fly_penalty_symbolic(position, heading, self.zones)
-        return total
+        links = sum(sym.neighbour_mask, 0.0)
+        return total * ca.fmax(1.0, links / ZONE_LINKS_HELD)
