@@ -216,6 +216,23 @@ def test_lazily_guarded_iterates_equal_the_stepped_map(name, steps):
     assert got2.tobytes() == want2.tobytes()
 
 
+@pytest.mark.parametrize("steps", [1, 5, 60])
+def test_the_compiled_logistic_fill_gives_the_numpy_loops_bits(steps):
+    from swarmpc.optimizers import compiled
+
+    if not compiled.available():
+        pytest.skip("numba is not installed")
+    starts = guarded_starts("logistic")
+    want = chaotic_iterates("logistic", starts, steps)
+    got = chaotic_iterates("logistic", starts, steps, fill=compiled.logistic_fill)
+    assert got.tobytes() == want.tobytes()  # the guard's repairs included
+    # A strided start (as CGWO's seeds[:, :D]) and leading axes.
+    seeds = np.random.default_rng(3).uniform(0.05, 0.95, (3, 21))
+    want2 = chaotic_iterates("logistic", seeds[:, :20], steps)
+    got2 = chaotic_iterates("logistic", seeds[:, :20], steps, fill=compiled.logistic_fill)
+    assert got2.shape == (steps, 3, 20) and got2.tobytes() == want2.tobytes()
+
+
 def test_iterates_of_an_unregistered_map_step_it_as_it_is():
     def halve(x: np.ndarray) -> np.ndarray:
         return 0.5 * x

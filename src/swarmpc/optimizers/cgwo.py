@@ -311,7 +311,8 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             row[:D] = rng.uniform(0.05, 0.95, size=(D,))
             row[D] = rng.uniform(0.05, 0.95, size=())
         seeds = nudge(seeds, self._map)
-        iterates = chaotic_iterates(self._map, seeds[:, :D], 2 * self.population_size)
+        fill = compiled.logistic_fill if self._compiled and compiled.enabled() else None
+        iterates = chaotic_iterates(self._map, seeds[:, :D], 2 * self.population_size, fill=fill)
         return seeds[:, D], boxes.rows(2 * self.population_size).from_unit(iterates.swapaxes(0, 1))
 
     def _move(self, state: CGWOState) -> tuple[np.ndarray, np.ndarray]:

@@ -294,7 +294,11 @@ _RAW_INTO: dict[Callable[[np.ndarray], np.ndarray], Callable[[np.ndarray, np.nda
 
 
 def chaotic_iterates(
-    chaotic_map: str | ChaoticMap, start: np.ndarray, steps: int, out: np.ndarray | None = None
+    chaotic_map: str | ChaoticMap,
+    start: np.ndarray,
+    steps: int,
+    out: np.ndarray | None = None,
+    fill: Callable[[np.ndarray, np.ndarray], None] | None = None,
 ) -> np.ndarray:
     """Iterate a guarded map ``steps`` times from ``start``; shape (steps, *start.shape).
 
@@ -303,7 +307,10 @@ def chaotic_iterates(
     or seeds from :func:`~swarmpc.optimizers.chaos.nudge` of values in [0, 1], as in CGWO). The
     raw map is iterated without the guard, then every iterate is checked at once; the few
     sequences in which the guard would have fired are recomputed with it. Written to ``out``
-    (C-contiguous, that shape, not overlapping ``start``) if given.
+    (C-contiguous, that shape, not overlapping ``start``) if given. ``fill(start, out)``, if
+    given, writes the raw map's iterates in one pass instead of the numpy loop (the compiled
+    logistic loop, :func:`~swarmpc.optimizers.compiled.logistic_fill`): it must give the same
+    bits as the raw map of ``chaotic_map``.
     """
     fn = resolve_map(chaotic_map)
     start = np.asarray(start, dtype=float)
@@ -317,7 +324,9 @@ def chaotic_iterates(
         return out
     into = _RAW_INTO.get(raw)
     x = start
-    if into is not None:
+    if fill is not None and steps > 0:
+        fill(start, out)
+    elif into is not None:
         for k in range(steps):
             into(x, out[k])
             x = out[k]

@@ -105,6 +105,26 @@ def _kernel(name: str) -> Callable[..., Any]:
     return kernel
 
 
+def logistic_fill_source(x0: np.ndarray, out: np.ndarray) -> None:  # pragma: no cover - numba
+    """``out[k, i]``: the (k+1)-th iterate of the raw logistic map from ``x0[i]`` ((n,) and
+    (steps, n)), by the operations of ``chaos_maps._logistic_into`` (4x, then times 1 - x)."""
+    steps, n = out.shape
+    for i in range(n):
+        x = x0[i]
+        for k in range(steps):
+            x = (x * 4.0) * (1.0 - x)
+            out[k, i] = x
+
+
+def logistic_fill(start: np.ndarray, out: np.ndarray) -> None:
+    """The raw logistic iterates of ``start`` (...,) written into ``out`` (steps, ...)
+    (C-contiguous), in one compiled pass: for
+    :func:`~swarmpc.optimizers.chaos_maps.chaotic_iterates` (``fill``), the same bits as its
+    numpy loop (one numpy call per step and operation: 0.8 ms of each Example 1 step)."""
+    x0 = np.ascontiguousarray(start, dtype=float).reshape(-1)
+    _kernel("logistic_fill")(x0, out.reshape(out.shape[0], -1))
+
+
 def dispatcher(name: str) -> Callable[..., Any]:
     """The compiled ``"ask"`` or ``"tell"``, or the ``"sanitized"`` helper (numba dispatchers),
     for compiled callers (:mod:`~swarmpc.optimizers.fused`)."""
