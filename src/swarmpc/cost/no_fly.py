@@ -147,10 +147,8 @@ class NoFlyTerm(StepTerm):
             return None  # nothing to add
         pos = np.stack((cand.x, cand.y), axis=-1)
         penalty = no_fly_penalty(pos, cand.headings, self.zones).sum(axis=-1)
-        factor = link_factor(data.neighbour_mask.sum(axis=-1))
-        if np.all(factor == 1.0):
-            return penalty
-        return penalty * factor[..., None, None]
+        # Times exactly 1.0 up to ZONE_LINKS_HELD links: the same bits as without the factor.
+        return penalty * link_factor(data.neighbour_mask.sum(axis=-1))[..., None, None]
 
     def symbolic(self, cand: Any, sym: Any) -> Any:
         import casadi as ca

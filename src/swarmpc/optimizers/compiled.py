@@ -121,6 +121,8 @@ def logistic_fill(start: np.ndarray, out: np.ndarray) -> None:
     (C-contiguous), in one compiled pass: for
     :func:`~swarmpc.optimizers.chaos_maps.chaotic_iterates` (``fill``), the same bits as its
     numpy loop (one numpy call per step and operation: 0.8 ms of each Example 1 step)."""
+    if not out.flags.c_contiguous:  # a reshaped copy would be filled instead of ``out``
+        raise ValueError("logistic_fill: out must be C-contiguous")
     x0 = np.ascontiguousarray(start, dtype=float).reshape(-1)
     _kernel("logistic_fill")(x0, out.reshape(out.shape[0], -1))
 
