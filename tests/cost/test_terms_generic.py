@@ -125,8 +125,9 @@ def assert_kernel_matches_numpy(cost, rng, key, agents, horizon, block_steps, ca
 @pytest.mark.parametrize("block_steps", [4, 40])
 def test_kernel_equals_numpy_over_the_defaults_horizon(block_steps):
     # H = 40 as the defaults: blocks of 4 (the defaults) and one block over the whole horizon,
-    # the longest run of heading rotations; 203 candidates, so runs of the separation term's
-    # skip test end mid-run; others both within and far beyond reach.
+    # the longest run of heading rotations; 203 candidates (not a multiple of the SIMD width);
+    # others both within and far beyond reach, so the separation term's skip test both skips
+    # and passes.
     rng = np.random.default_rng([17, block_steps])
     assert_kernel_matches_numpy(full_cost(rng), rng, 40, agents=3, horizon=40,
                                 block_steps=block_steps, candidates=203)  # fmt: skip

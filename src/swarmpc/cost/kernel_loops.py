@@ -30,9 +30,6 @@ __all__ = ["CHUNK", "compiled", "compiled_rows", "rows_source"]
 CHUNK = 32
 """Candidates per task of the parallel kernel (a multiple of the SIMD width)."""
 
-LANES = 8
-"""Candidates per run of the separation term's skip test (a multiple of the SIMD width)."""
-
 
 def rows_source(
     a: int, b0: int, b1: int, d: Any, p: Any, out: np.ndarray
@@ -73,6 +70,7 @@ def rows_source(
     f2 = np.empty(n)
     f3 = np.zeros(n)
     sep = np.empty(n)
+    d2 = np.empty(n)
     prev_a = np.full(n, d.prev[a, 0])
     prev_w = np.full(n, d.prev[a, 1])
     g3 = p.inv_sp2 * d.size[a]
@@ -162,22 +160,21 @@ def rows_source(
                     qy = others[a, o, k, 1]
                     if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, min_sep):
                         continue
-                    for i0 in range(0, n, LANES):
-                        # The square root bounds this loop: a run of candidates all farther
-                        # than the reach (with the margin of _beyond) adds exactly 0, skip it.
-                        i1 = min(i0 + LANES, n)
-                        near = 0
-                        for i in range(i0, i1):
-                            ox = qx - px[i]
-                            oy = qy - py[i]
-                            near += 1 if ox * ox + oy * oy <= reach2 else 0
-                        if near == 0:
-                            continue
-                        for i in range(i0, i1):
-                            ox = qx - px[i]
-                            oy = qy - py[i]
-                            gap = 1.0 - math.sqrt(ox * ox + oy * oy) * p.inv_min_sep
-                            sep[i] += gap * gap * m if gap > 0.0 else 0.0
+                    # The squared distances, and whether any candidate is within the reach
+                    # (one vectorised pass): most other UAVs are farther than that from every
+                    # candidate, and add exactly 0.
+                    near = False
+                    for i in range(n):
+                        ox = qx - px[i]
+                        oy = qy - py[i]
+                        q2 = ox * ox + oy * oy
+                        d2[i] = q2
+                        near |= q2 <= reach2
+                    if not near:
+                        continue
+                    for i in range(n):  # a candidate beyond the reach adds exactly 0 here
+                        gap = 1.0 - math.sqrt(d2[i]) * p.inv_min_sep
+                        sep[i] += gap * gap * m if gap > 0.0 else 0.0
                 for i in range(n):
                     total[i] += w_separation * sep[i]
             if w_no_fly != 0.0:
