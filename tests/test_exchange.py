@@ -124,3 +124,28 @@ def test_estimates_come_only_from_messages():
     )
     np.testing.assert_allclose(data.others_position_sum, expected)
     assert data.neighbour_positions.shape == (1, H, 2)
+
+
+def test_own_prediction_reuses_the_sent_message_only_while_state_and_plan_are_the_same():
+    from swarmpc.control.mpc import Plan
+
+    agents, nbs = _agents(["u1", "u2"], [("u1", "u2")], 0)
+    _run_exchange(agents, nbs, 1)
+    a = agents[0]
+    controls = a.assumed_controls(0)
+    sent = a._sent[1]
+    own = a._own_states(0, controls)
+    # The message's estimate (computed once, shared with the receivers) is the plain rollout.
+    assert own is sent.estimate(MODEL, 0, H)
+    np.testing.assert_array_equal(own, MODEL.rollout(a.state, controls))
+    # A new plan (adopted after the message went out) or a new state: rolled out afresh.
+    a.plan = Plan(np.full((H, 2), [1.0, 0.05]), 0, 0.0, {})
+    moved = a._own_states(0, a.assumed_controls(0))
+    assert moved is not own
+    np.testing.assert_array_equal(moved, MODEL.rollout(a.state, a.assumed_controls(0)))
+    a.plan = sent_plan = a._sent[0]
+    a.state = a.state + np.array([1.0, 0.0, 0.0, 0.0])
+    assert a.plan is sent_plan
+    np.testing.assert_array_equal(
+        a._own_states(0, controls), MODEL.rollout(a.state, controls)
+    )

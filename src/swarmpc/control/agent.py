@@ -92,6 +92,7 @@ class Agent:
         self.previous_control = np.zeros(2)
         self.buffer = RelayBuffer(spec.name, spec.relay_delay_steps)
         self._knowledge: tuple[int, _Knowledge] | None = None
+        self._sent: tuple[Plan, PlanMessage] | None = None  # own last message, and its plan
 
     @property
     def name(self) -> str:
@@ -117,8 +118,24 @@ class Agent:
         out = self.buffer.to_forward(step)
         if first_round:
             own = PlanMessage(self.name, step, self.state.copy(), self.assumed_controls(step))
+            self._sent = (self.plan, own)
             out.insert(0, own)
         return out
+
+    def _own_states(self, step: int, controls: np.ndarray) -> np.ndarray:
+        """Own predicted states ``(H+1, 4)`` from the measured state under ``controls`` (the
+        shifted plan, ``(H, 2)``): the estimate of the message this UAV sent at ``step``, when
+        it holds the same state and plan (the same rollout, computed once and shared with its
+        receivers), else the rollout."""
+        sent = self._sent
+        if (
+            sent is not None
+            and sent[0] is self.plan
+            and sent[1].step == step
+            and np.array_equal(sent[1].state, self.state)
+        ):
+            return sent[1].estimate(self.spec.model, step, self.spec.horizon)
+        return self.spec.model.rollout(self.state, controls)
 
     def receive(self, messages: list[PlanMessage], step: int) -> int:
         """Store the newer messages; returns how many were new."""
@@ -136,7 +153,8 @@ class Agent:
         known_nb = [n for n in spec.neighbours if n in estimates]
         idx = [spec.neighbours.index(n) for n in known_nb]
         if estimates:
-            stacked = np.stack([e[:, :2] for e in estimates.values()])  # (M, H+1, 2)
+            # (M, H+1, 2), contiguous: the estimates stacked whole, then their positions.
+            stacked = np.ascontiguousarray(np.stack(list(estimates.values()))[..., :2])
             others_sum = stacked[:, 1:].sum(axis=0)
             others_now = stacked[:, 0]
         else:
@@ -155,7 +173,7 @@ class Agent:
         near = np.zeros((0, h, 2))
         if spec.separation is not None and estimates:
             plan = self.assumed_controls(step)
-            own = model.rollout(self.state, plan)[1:, :2]
+            own = self._own_states(step, plan)[1:, :2]
             near = stacked[spec.separation.near(own, stacked[:, 1:], plan), 1:]
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
@@ -194,7 +212,7 @@ class Agent:
         k = self.steps_since_solve(step)
         p = th.predict_steps if spec.policy.enabled else 0
         # Own predicted states under the stored plan, steps t..t+p.
-        own = spec.model.rollout(self.state, self.assumed_controls(step))[: p + 1]
+        own = self._own_states(step, self.assumed_controls(step))[: p + 1]
         zone_inward = np.zeros(len(spec.zones), dtype=bool)
         if "E1" in needed and len(spec.zones):
             dxy = spec.zones.centers - self.state[:2]
