@@ -198,6 +198,9 @@ class Scenario(_Table):
             margin = replan_margin(lim.accel_mps2, lim.yaw_rate_radps, lim.speed_mps,
                                    self.simulation.dt_s, self.mpc.integrator == "rk4")  # fmt: skip
             _set(self, "safety", dataclasses.replace(self.safety, margin_m=margin))
+        if self.safety.sense_range_m is None:  # what two UAVs at top speed close in a horizon
+            reach = 2.0 * self.limits.speed_mps[1] * self.mpc.horizon * self.simulation.dt_s
+            _set(self, "safety", dataclasses.replace(self.safety, sense_range_m=reach))
         dx, dy = self.formation.mean_offset()
         if max(abs(dx), abs(dy)) > _CENTRE_TOLERANCE_M:
             centred = tuple((n, (o[0] - dx, o[1] - dy)) for n, o in self.formation.offsets_m)

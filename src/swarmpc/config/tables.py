@@ -297,23 +297,35 @@ class CostConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SafetyConfig(_Table):
-    """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns the separation term off) and
-    ``margin_m`` (m, ≥ 0): the separation term acts within ``min_separation_m + margin_m``.
+    """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns separation off), ``margin_m``
+    (m, ≥ 0): plans keep ``min_separation_m + margin_m`` from every other UAV's estimate (a hard
+    constraint; the separation term acts within the same distance), ``sense_range_m`` (m, > 0):
+    UAVs within it hear each other's messages directly, ``collision_m`` (m, ≥ 0): closer than
+    this counts as a collision in the summary.
 
-    ``margin_m = None`` (not given) is resolved by the reader to
-    :func:`swarmpc.cost.separation.replan_margin` of the scenario's limits (25 m with the
-    default limits), and written out as that number.
+    ``margin_m = None`` and ``sense_range_m = None`` (not given) are resolved by the reader —
+    to :func:`swarmpc.cost.separation.replan_margin` of the scenario's limits (25 m with the
+    default limits) and to what two UAVs at top speed close in one horizon (2 v_max H dt:
+    8 km with the defaults) — and written out as those numbers.
     """
 
     _where = "safety"
-    _checks = _checked(min_separation_m=_float(ge=0, le=MAX_COORDINATE_M))
+    _checks = _checked(
+        min_separation_m=_float(ge=0, le=MAX_COORDINATE_M),
+        collision_m=_float(ge=0, le=MAX_COORDINATE_M),
+    )
     min_separation_m: float = 100.0
     margin_m: float | None = None
+    sense_range_m: float | None = None
+    collision_m: float = 30.0
 
     def _validate(self) -> None:
         if self.margin_m is not None:
             _set(self, "margin_m", check_float("safety.margin_m", self.margin_m, ge=0,
                                                le=MAX_COORDINATE_M))  # fmt: skip
+        if self.sense_range_m is not None:
+            _set(self, "sense_range_m", check_float("safety.sense_range_m", self.sense_range_m,
+                                                    gt=0, le=MAX_COORDINATE_M))  # fmt: skip
 
     @property
     def term_distance_m(self) -> float:

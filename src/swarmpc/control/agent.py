@@ -19,10 +19,12 @@ import numpy as np
 
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
+from swarmpc.control.safety import SafetyPolicy
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
 from swarmpc.core.formation import wrap_angle
 from swarmpc.core.model import THETA, UAVModel
 from swarmpc.core.reference import Reference
+from swarmpc.cost.constraints import INFEASIBLE, Constraints
 from swarmpc.cost.kernel import KernelCost
 from swarmpc.cost.separation import SeparationReach
 from swarmpc.cost.terms import CostFunction, LocalData, NoFlyZones
@@ -43,7 +45,9 @@ class AgentSpec:
     ``neighbours`` are the names of N_i (sorted); ``desired_distance`` and ``desired_bearing``
     ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offsets``
     holds every UAV's slot o (m, [along, left], re-centred), empty when not given;
-    ``separation`` picks the other UAVs that enter the separation term (None: none);
+    ``separation`` picks the other UAVs that enter the separation term and constraint (None:
+    none); ``safety`` the keep-outs and backups (:mod:`swarmpc.control.safety`; None: no
+    separation constraint); ``constraints`` the zones as constraints (numpy path);
     ``block_steps`` is the move blocking of the decisions.
     """
 
@@ -65,6 +69,8 @@ class AgentSpec:
     slot_offsets: tuple[tuple[str, tuple[float, float]], ...] = ()  # every UAV's [along, left]
     separation: SeparationReach | None = None
     block_steps: int = 1
+    safety: SafetyPolicy | None = None
+    constraints: Constraints | None = None
 
     @property
     def slot_offset(self) -> np.ndarray | None:
@@ -169,12 +175,34 @@ class Agent:
             others_sum = others_sum + self._slots_of(stale, estimates, times)
             n_known += len(stale)
         # Separation: only the UAVs whose estimated paths come within reach of this UAV's own
-        # (its plan shifted, what the others hold of it) enter the term (SeparationReach).
+        # (its plan shifted, what the others hold of it) enter the term and the constraint
+        # (SeparationReach); every message held counts, stale ones too, with a keep-out widened
+        # by its age (SafetyPolicy.keepout).
         near = np.zeros((0, h, 2))
-        if spec.separation is not None and estimates:
+        keepout = soft = np.zeros(0)
+        held = sorted(self.buffer.newest.items())
+        if spec.separation is not None and held:
+            tracks = np.stack(
+                [(estimates[s] if s in estimates else m.estimate(model, step, h))[1:, :2]
+                 for s, m in held]
+            )  # fmt: skip
+            ages = np.array([step - m.step for _, m in held])
+            # Right of way: a UAV whose name sorts before this one's has it; this one keeps the
+            # full keep-out from it (and the separation term), and only the yielding keep-out
+            # from the others, which keep the full one from it. Never both dodging.
+            ahead = np.array([s < self.name for s, _ in held])
+            keep = (
+                spec.safety.keepout(ages, ahead)
+                if spec.safety is not None
+                else np.zeros(len(held))
+            )
             plan = self.assumed_controls(step)
             own = self._own_states(step, plan)[1:, :2]
-            near = stacked[spec.separation.near(own, stacked[:, 1:], plan), 1:]
+            extra = np.maximum(keep - spec.separation.min_distance, 0.0)
+            chosen = spec.separation.near(own, tracks, plan, extra)
+            near = np.ascontiguousarray(tracks[chosen])
+            keepout = keep[chosen]
+            soft = ahead[chosen].astype(float)
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
             neighbour_positions=np.array([estimates[n][1:, :2] for n in known_nb]).reshape(
@@ -190,8 +218,9 @@ class Agent:
             previous_control=self.previous_control.copy(),
             slot_offset=spec.slot_offset,
             others_positions=near,
-            others_mask=np.ones(len(near)),
+            others_mask=soft,
             block_steps=spec.block_steps,
+            others_keepout=keepout,
         )
         know = _Knowledge(data, {n: estimates[n] for n in known_nb}, others_now)
         self._knowledge = (step, know)
@@ -247,8 +276,12 @@ class Agent:
             ]
             deviation = np.asarray(dev)
         cost_now = float("nan")
-        if "E6" in needed and self.plan.solved_step >= 0:
-            cost_now = float(self.evaluate(step, encode(self.assumed_controls(step))))
+        violation = 0.0
+        if self.plan.solved_step >= 0 and ("E6" in needed or self.checks_plans):
+            # The stored plan's rank now: its cost, or above every cost by its violation.
+            rank = float(self.evaluate(step, encode(self.assumed_controls(step))))
+            cost_now = rank
+            violation = max(rank - INFEASIBLE, 0.0) if self.checks_plans else 0.0
         return TriggerSnapshot(
             steps_since_solve=k,
             zone_inward=zone_inward,
@@ -258,7 +291,15 @@ class Agent:
             neighbour_deviation_m=deviation,
             cost_now=cost_now,
             cost_at_solve=self.plan.cost,
+            plan_violation_m=violation,
         )
+
+    @property
+    def checks_plans(self) -> bool:
+        """Whether the stored plan is re-checked against the constraints at every step (a
+        separation keep-out or a zone exists)."""
+        spec = self.spec
+        return (spec.safety is not None and spec.safety.keepout_m > 0.0) or len(spec.zones) > 0
 
     def _slots_of(
         self, names: list[str], estimates: dict[str, np.ndarray], times: np.ndarray
@@ -323,7 +364,9 @@ class Agent:
             problem, data=dataclasses.replace(problem.data, block_steps=1), warm_start=None
         )
         spec = self.spec
-        f = batched_objective(spec.model, spec.cost, [problem], spec.horizon, spec.kernel)
+        f = batched_objective(
+            spec.model, spec.cost, [problem], spec.horizon, spec.kernel, spec.constraints
+        )
         x = np.asarray(x, dtype=float)
         return f(x.reshape(1, -1, x.shape[-1]))[0].reshape(x.shape[:-1])
 

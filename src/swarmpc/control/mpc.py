@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpc.core.model import UAVModel
+from swarmpc.cost.constraints import Constraints, ranked
 from swarmpc.cost.kernel import KernelCost
 from swarmpc.cost.problem import LocalProblem, decision_blocks
 from swarmpc.cost.terms import Candidates, CostFunction, LocalData
@@ -124,11 +125,15 @@ def batched_objective(
     problems: Sequence[LocalProblem],
     horizon: int,
     kernel: KernelCost | None = None,
+    constraints: Constraints | None = None,
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """Objective ``f(X (A, B, D)) -> (A, B)`` for A problems solved in lockstep.
+    """Objective ``f(X (A, B, D)) -> (A, B)`` for A problems solved in lockstep: the rank of
+    each candidate (:func:`swarmpc.cost.constraints.ranked`: its cost J_i when it keeps the
+    constraints, else above every feasible cost by its violation).
 
-    With ``kernel`` (the compiled kernel's parameters of the same ``cost``) the fused kernel
-    computes it; otherwise the numpy terms of ``cost`` do (the reference path).
+    With ``kernel`` (the compiled kernel's parameters of the same ``cost`` and zones) the fused
+    kernel computes it; otherwise the numpy terms of ``cost`` and ``constraints`` do (the
+    reference path; without ``constraints`` the rank is the cost alone).
     """
     states = np.stack([p.state for p in problems])
     data = LocalData.stack([p.data for p in problems])
@@ -136,6 +141,10 @@ def batched_objective(
         return kernel.objective(states, data)
 
     def objective(x: np.ndarray) -> np.ndarray:
-        return cost.total(candidates_from(model, states, x, horizon, data.block_steps), data)
+        cand = candidates_from(model, states, x, horizon, data.block_steps)
+        total = cost.total(cand, data)
+        if constraints is None:
+            return total
+        return ranked(total, constraints.violation(cand, data))
 
     return objective

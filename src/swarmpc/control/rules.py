@@ -38,6 +38,7 @@ CONDITIONS: tuple[tuple[str, str], ...] = (
     ("E5", "angle"),
     ("E6", "cost_change"),
     ("E7", "max_interval"),
+    ("E8", "conflict"),
 )
 """(label, name) of every trigger condition, in label order."""
 
@@ -49,7 +50,7 @@ _LOOKUP: dict[str, str] = {
     **{label.lower(): label for label, _ in CONDITIONS},
     **{name.lower(): label for label, name in CONDITIONS},
 }
-_KNOWN = "E1..E7 or a name (" + ", ".join(name for _, name in CONDITIONS) + ")"
+_KNOWN = "E1..E8 or a name (" + ", ".join(name for _, name in CONDITIONS) + ")"
 _WORD_OPERATORS = {"and": "&", "or": "|", "not": "!"}
 # Parentheses deeper than this are certainly a mistake and would exhaust the recursion limit.
 _MAX_DEPTH = 64

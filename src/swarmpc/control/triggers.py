@@ -57,6 +57,9 @@ class TriggerSnapshot:
         last solve, shape ``(J,)``; empty when there is no prediction.
     cost_now, cost_at_solve
         Stored plan's cost re-evaluated now, and its cost at the last solve (NaN if none).
+    plan_violation_m
+        How far the stored plan breaks the separation and zone constraints against the
+        estimates of now (m summed over the horizon; 0: it keeps them, or it was not checked).
     """
 
     steps_since_solve: int
@@ -67,6 +70,7 @@ class TriggerSnapshot:
     neighbour_deviation_m: np.ndarray
     cost_now: float
     cost_at_solve: float
+    plan_violation_m: float = 0.0
 
 
 Predicate = Callable[[TriggerSnapshot, TriggerThresholds], "str | None"]
@@ -118,6 +122,12 @@ def _max_interval(s: TriggerSnapshot, th: TriggerThresholds) -> str | None:
     return None
 
 
+def _conflict(s: TriggerSnapshot, th: TriggerThresholds) -> str | None:
+    if s.plan_violation_m > 0.0:
+        return f"the stored plan breaks separation or a zone by {s.plan_violation_m:.3g} m"
+    return None
+
+
 CONDITION_PREDICATES: dict[str, Predicate] = {
     "E1": _no_fly,
     "E2": _tracking,
@@ -126,6 +136,7 @@ CONDITION_PREDICATES: dict[str, Predicate] = {
     "E5": _angle,
     "E6": _cost_change,
     "E7": _max_interval,
+    "E8": _conflict,
 }
 assert tuple(CONDITION_PREDICATES) == tuple(label for label, _ in CONDITIONS)
 
@@ -154,13 +165,14 @@ class TriggerPolicy:
 
     @property
     def needed(self) -> frozenset[str]:
-        """Labels whose predicates must be evaluated (E7 always: it forces a solve)."""
+        """Labels whose predicates must be evaluated (E7 and E8 always: they force a solve)."""
         if self.rule is None:
-            return frozenset({"E7"})
-        return self.rule.labels | {"E7"}
+            return frozenset({"E7", "E8"})
+        return self.rule.labels | {"E7", "E8"}
 
     def decide(self, snapshot: TriggerSnapshot) -> TriggerDecision:
-        """Evaluate the needed conditions and the rule; plan exhaustion always solves."""
+        """Evaluate the needed conditions and the rule; plan exhaustion (E7) and a stored plan
+        that breaks a constraint (E8) always solve."""
         fired: dict[str, bool] = {}
         reasons: list[str] = []
         for label, predicate in CONDITION_PREDICATES.items():
@@ -171,7 +183,7 @@ class TriggerPolicy:
             fired[label] = reason is not None
             if reason is not None:
                 reasons.append(f"{label}: {reason}")
-        exhausted = fired["E7"]
+        exhausted = fired["E7"] or fired["E8"]
         if self.rule is None:
             solve = True
         else:

@@ -161,6 +161,10 @@ class LocalData:
         Estimated positions of the other UAVs that can come within reach over the horizon
         (separation term), ``(..., M, H, 2)``, and 1/0 for real/padding ``(..., M)``; M = 0
         if not given.
+    others_keepout
+        Keep-out distance r_m (m) of each of those others, ``(..., M)``: the separation
+        constraint (:mod:`swarmpc.cost.constraints`) asks every step's distance to be at least
+        that; 0 (or absent) means no constraint against that UAV.
     block_steps
         Move blocking: each decision is held for this many steps (1: the paper).
     """
@@ -178,6 +182,7 @@ class LocalData:
     others_positions: np.ndarray | None = None
     others_mask: np.ndarray | None = None
     block_steps: int = 1
+    others_keepout: np.ndarray | None = None
 
     @property
     def horizon(self) -> int:
@@ -196,6 +201,13 @@ class LocalData:
             lead = self.previous_control.shape[:-1]
             return np.zeros((*lead, 0, self.horizon, 2)), np.zeros((*lead, 0))
         return self.others_positions, self.others_mask
+
+    def keepout(self) -> np.ndarray:
+        """``others_keepout (..., M)``, zeros (no constraint) when absent."""
+        _, mask = self.others()
+        if self.others_keepout is None:
+            return np.zeros(mask.shape)
+        return self.others_keepout
 
     @staticmethod
     def stack(items: list[LocalData]) -> LocalData:
@@ -218,6 +230,7 @@ class LocalData:
             others_positions=_pad_into([o[0] for o in others], -3),
             others_mask=_pad_into([o[1] for o in others], -1),
             block_steps=items[0].block_steps,
+            others_keepout=_pad_into([d.keepout() for d in items], -1),
         )
 
 

@@ -59,7 +59,7 @@ class KernelUnsupported(SwarmpcError, ValueError):
 
 
 class KernelParams(NamedTuple):
-    """Weights, scales and model constants of one cost, by name (all floats)."""
+    """Weights, scales and model constants of one cost, by name (floats; one int)."""
 
     dt: float
     v_min: float
@@ -87,6 +87,7 @@ class KernelParams(NamedTuple):
     inv_min_sep: float  # 1/d_min of the separation term
     big: float  # the inside penalty M
     depth_gain: float  # growth of the inside penalty with depth
+    separation_steps: int  # the separation constraint's look-ahead L (cost/constraints.py)
 
 
 class KernelData(NamedTuple):
@@ -107,6 +108,7 @@ class KernelData(NamedTuple):
     slot_gain: np.ndarray  # (A,) 1 − 1/N
     others: np.ndarray  # (A, M, H, 2) other UAVs within reach
     others_mask: np.ndarray  # (A, M)
+    keepout: np.ndarray  # (A, M) the separation constraint's keep-out distances (0: none)
     prev: np.ndarray  # (A, 2) previous control
     zc: np.ndarray  # (Z, 2) zone centres
     zr: np.ndarray  # (Z,) zone radii
@@ -318,8 +320,10 @@ class KernelCost:
     zone_safe: np.ndarray
 
     @classmethod
-    def from_cost(cls, model: UAVModel, cost: CostFunction) -> KernelCost:
-        """The kernel form of ``cost``.
+    def from_cost(
+        cls, model: UAVModel, cost: CostFunction, separation_steps: int = 1_000_000
+    ) -> KernelCost:
+        """The kernel form of ``cost`` (and of the separation constraint's look-ahead, steps).
 
         Raises
         ------
@@ -374,6 +378,7 @@ class KernelCost:
             values["w_no_fly"] = 0.0
         else:
             centers, radii, safe = zones.centers, zones.radii, zones.safe_radii
+        values["separation_steps"] = int(separation_steps)
         return cls(
             KernelParams(**values),
             np.ascontiguousarray(centers, dtype=float),
@@ -406,6 +411,7 @@ class KernelCost:
             slot_gain=np.full(n_agents, slot_gain),
             others=np.ascontiguousarray(others, dtype=float),
             others_mask=np.ascontiguousarray(others_mask, dtype=float),
+            keepout=np.ascontiguousarray(data.keepout(), dtype=float),
             prev=np.ascontiguousarray(data.previous_control, dtype=float),
             zc=self.zone_centers,
             zr=self.zone_radii,

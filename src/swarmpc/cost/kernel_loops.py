@@ -21,11 +21,16 @@ from typing import Any
 
 import numpy as np
 
+from swarmpc.core import model
 from swarmpc.core.jit import njit
 from swarmpc.core.model import euler_advance
-from swarmpc.cost import no_fly, vector_math
+from swarmpc.cost import constraints, no_fly, vector_math
 
-__all__ = ["CHUNK", "compiled", "compiled_rows", "rows_source"]
+__all__ = ["CHUNK", "KERNEL_SOURCES", "compiled", "compiled_rows", "rows_source"]
+
+KERNEL_SOURCES = (model, vector_math, no_fly, constraints)
+"""The modules whose code the kernel inlines or freezes: their sources key numba's on-disk cache
+of the kernel (and of every compiled loop that inlines it)."""
 
 CHUNK = 32
 """Candidates per task of the parallel kernel (a multiple of the SIMD width)."""
@@ -49,8 +54,10 @@ def rows_source(
         links += mask[a, j]
     w_no_fly = w_no_fly * max(1.0, links / _zone_links_held)
     band_d, band_b = p.band_d, p.band_b
-    min_sep = 1.0 / p.inv_min_sep
-    reach2 = (min_sep * (1.0 + 1e-9)) ** 2
+    # The soft separation term acts within min_sep (0: off); the constraint within keepout.
+    soft_sep = 1.0 / p.inv_min_sep if w_separation != 0.0 else 0.0
+    keepout = d.keepout
+    sep_steps = p.separation_steps
     lo_x = hi_x = lo_y = hi_y = 0.0
     n_blocks = x.shape[1] // 2
     n_nb = nbp.shape[1]
@@ -70,6 +77,7 @@ def rows_source(
     f2 = np.empty(n)
     f3 = np.zeros(n)
     sep = np.empty(n)
+    viol = np.zeros(n)  # the constraints' violation (cost/constraints.py)
     d2 = np.empty(n)
     prev_a = np.full(n, d.prev[a, 0])
     prev_w = np.full(n, d.prev[a, 1])
@@ -146,24 +154,29 @@ def rows_source(
                     sx = px[i] * slot_gain - qx
                     sy = py[i] * slot_gain - qy
                     total[i] += w_slot * ((sx * sx + sy * sy) * p.inv_so2)
-            if w_separation != 0.0 or w_no_fly != 0.0:
+            if n_other != 0 or n_zones != 0:
                 # The candidates' bounding box at this step: an other UAV or a zone farther
                 # from it than its reach adds exactly 0 to every candidate, so it is skipped.
                 lo_x, hi_x, lo_y, hi_y = _box(px, py)
-            if w_separation != 0.0:
+            if n_other != 0:
                 sep[:] = 0.0
                 for o in range(n_other):
-                    m = others_mask[a, o]
-                    if m == 0.0:
+                    m = others_mask[a, o]  # the separation term's weight of this UAV
+                    # the constraint's keep-out (0: none), over its look-ahead only
+                    keep = keepout[a, o] if k < sep_steps else 0.0
+                    urgency = float(sep_steps - k)  # nearer steps weigh more
+                    reach = max(soft_sep if m != 0.0 else 0.0, keep)
+                    if reach == 0.0:
                         continue
                     qx = others[a, o, k, 0]
                     qy = others[a, o, k, 1]
-                    if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, min_sep):
+                    if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, reach):
                         continue
                     # The squared distances, and whether any candidate is within the reach
                     # (one vectorised pass): most other UAVs are farther than that from every
                     # candidate, and add exactly 0.
                     near = False
+                    reach2 = (reach * (1.0 + 1e-9)) ** 2
                     for i in range(n):
                         ox = qx - px[i]
                         oy = qy - py[i]
@@ -173,17 +186,27 @@ def rows_source(
                     if not near:
                         continue
                     for i in range(n):  # a candidate beyond the reach adds exactly 0 here
-                        gap = 1.0 - math.sqrt(d2[i]) * p.inv_min_sep
+                        dist = math.sqrt(d2[i])
+                        gap = 1.0 - dist * p.inv_min_sep
                         sep[i] += gap * gap * m if gap > 0.0 else 0.0
-                for i in range(n):
-                    total[i] += w_separation * sep[i]
-            if w_no_fly != 0.0:
+                        viol[i] += (keep - dist) * urgency if dist < keep else 0.0
+                if w_separation != 0.0:
+                    for i in range(n):
+                        total[i] += w_separation * sep[i]
+            if n_zones != 0:
                 for z in range(n_zones):
                     zcx = d.zc[z, 0]
                     zcy = d.zc[z, 1]
                     radius = d.zr[z]
                     safe = d.zs[z]
-                    if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, safe):
+                    if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, max(safe, radius)):
+                        continue
+                    for i in range(n):
+                        zx = zcx - px[i]
+                        zy = zcy - py[i]
+                        dz = math.sqrt(zx * zx + zy * zy)
+                        viol[i] += radius - dz if dz < radius else 0.0
+                    if w_no_fly == 0.0:
                         continue
                     for i in range(n):
                         zx = zcx - px[i]
@@ -213,8 +236,7 @@ def rows_source(
                     prev_w[i] = oms[i]
     g_end = p.inv_st2 * d.size[a]
     for i in range(n):
-        t = total[i] + p.w_terminal * (f3[i] * g_end)
-        out[a, b0 + i] = t if math.isfinite(t) else math.inf
+        out[a, b0 + i] = _ranked(total[i] + p.w_terminal * (f3[i] * g_end), viol[i])
 
 
 def _box_source(px: np.ndarray, py: np.ndarray) -> tuple[float, float, float, float]:
@@ -270,6 +292,7 @@ _box: Any = _box_source
 _beyond: Any = _beyond_source
 _sincos: Any = vector_math.sincos
 _atan2: Any = vector_math.atan2
+_ranked: Any = constraints.ranked_scalar
 _zone_links_held = no_fly.ZONE_LINKS_HELD  # frozen into the compiled kernel (cached on no_fly)
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
 
@@ -278,16 +301,14 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
     """The serial and the parallel kernel (numba dispatchers), compiled on first use and
     cached on disk."""
     # A cache of compiled code, set once.
-    global _compiled, _rows, _prange, _advance, _sincos, _atan2, _box, _beyond
+    global _compiled, _rows, _prange, _advance, _sincos, _atan2, _box, _beyond, _ranked
     if _compiled is None:
         import numba
 
-        from swarmpc.core import model
-
         def jit(function: Callable[..., Any], **options: Any) -> Any:
-            # The kernel inlines euler_advance and vector_math and freezes no_fly's constant:
-            # their sources key its cache.
-            return njit(function, depends_on=(model, vector_math, no_fly), **options)
+            # The kernel inlines euler_advance, vector_math and the constraints' rank and
+            # freezes no_fly's constant: their sources key its cache.
+            return njit(function, depends_on=KERNEL_SOURCES, **options)
 
         _prange = numba.prange
         _advance = jit(euler_advance, inline="always")
@@ -295,6 +316,7 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
         _atan2 = jit(vector_math.atan2, inline="always")
         _box = jit(_box_source, inline="always")
         _beyond = jit(_beyond_source, inline="always")
+        _ranked = jit(constraints.ranked_scalar, inline="always")
         _rows = jit(rows_source)
         _compiled = (jit(_serial_source), jit(_parallel_source, parallel=True))
     return _compiled

@@ -145,12 +145,22 @@ class SeparationReach:
             bound[self.lookahead :] = bound[self.lookahead - 1] if self.lookahead else 0.0
         return bound
 
-    def near(self, own: np.ndarray, others: np.ndarray, controls: np.ndarray) -> np.ndarray:
+    def near(
+        self,
+        own: np.ndarray,
+        others: np.ndarray,
+        controls: np.ndarray,
+        extra: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Which others enter the term: ``own (H, 2)`` p̂_i(1..H), ``others (M, H, 2)``
-        o_m(1..H), ``controls (H, 2)`` i's plan; returns ``(M,)`` bool."""
+        o_m(1..H), ``controls (H, 2)`` i's plan, ``extra (M,)`` m added to ``min_distance``
+        for each other (a widened keep-out); returns ``(M,)`` bool."""
         gap = others - own
         dist = np.hypot(gap[..., 0], gap[..., 1])
-        return np.any(dist < self.min_distance + self.margins(controls), axis=-1)
+        limit = self.min_distance + self.margins(controls)
+        if extra is not None:
+            limit = limit + np.asarray(extra, dtype=float)[:, None]
+        return np.any(dist < limit, axis=-1)
 
 
 @register

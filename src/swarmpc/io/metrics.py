@@ -124,7 +124,8 @@ class RunArrays:
     """What a run recorded, as plain arrays; T steps, A agents (scenario-file order).
 
     ``states (T+1, A, 4)`` or ``(T, A, 4)``; ``controls (T, A, 2)``; ``solved (T, A)``;
-    ``triggers[t][a]`` the labels that fired; ``evaluations (T, A)``; ``solve_time_s (T, A)``.
+    ``triggers[t][a]`` the labels that fired; ``evaluations (T, A)``; ``solve_time_s (T, A)``;
+    ``fallback (T, A)`` or None.
     """
 
     names: tuple[str, ...]
@@ -137,6 +138,7 @@ class RunArrays:
     wall_time_s: float = 0.0
     kernel: str = "numpy"
     kernel_threads: int = 1
+    fallback: np.ndarray | None = None  # (T, A) 1 where no feasible plan was found
 
     @property
     def steps(self) -> int:
@@ -318,26 +320,42 @@ def _pair_distances(pos: np.ndarray, chunk: int = 256) -> Iterator[tuple[int, np
 
 
 def separation(scenario: Scenario, run: RunArrays) -> Separation:
-    """Smallest distance between any two UAVs and the steps closer than the minimum."""
+    """Smallest distance between any two UAVs, the steps and pairs closer than the minimum,
+    the steps closer than the collision distance, and the fallbacks flown."""
     minimum, dt, names = scenario.safety.min_separation_m, scenario.simulation.dt_s, run.names
+    collision = scenario.safety.collision_m
+    fallback = run.fallback
+    per_uav = (
+        {}
+        if fallback is None
+        else {n: int(c) for n, c in zip(names, fallback.sum(axis=0), strict=True) if c}
+    )
     if len(names) < 2:
-        return Separation(minimum, None, None, None, 0, None, None)
+        return Separation(minimum, None, None, None, 0, None, None, (), collision, 0,
+                          sum(per_uav.values()), per_uav)  # fmt: skip
     i, j = np.triu_indices(len(names), 1)
     best: tuple[float, int, int] | None = None  # (distance, step, pair index)
     first: tuple[int, int] | None = None
-    below = 0
+    below = below_collision = 0
+    closest = np.full(i.shape[0], np.inf)  # each pair's closest distance
     for t0, d in _pair_distances(run.states[..., :2]):
         step_min = d.min(axis=1)
         t, p = np.unravel_index(int(np.argmin(d)), d.shape)
         if best is None or d[t, p] < best[0]:
             best = (float(d[t, p]), t0 + int(t), int(p))
+        np.minimum(closest, d.min(axis=0), out=closest)
         close = step_min < minimum
         below += int(close.sum())
+        below_collision += int((step_min < collision).sum())
         if first is None and close.any():
             row = int(np.flatnonzero(close)[0])
             first = (t0 + row, int(np.flatnonzero(d[row] < minimum)[0]))
     assert best is not None
     pair = (names[i[best[2]]], names[j[best[2]]])
+    order = np.argsort(closest, kind="stable")
+    pairs_below = tuple(
+        (names[i[p]], names[j[p]], float(closest[p])) for p in order if closest[p] < minimum
+    )
     return Separation(
         minimum_m=minimum,
         min_distance_m=best[0],
@@ -346,6 +364,11 @@ def separation(scenario: Scenario, run: RunArrays) -> Separation:
         steps_below=below,
         first_below_s=None if first is None else first[0] * dt,
         first_below_pair=None if first is None else (names[i[first[1]]], names[j[first[1]]]),
+        pairs_below=pairs_below,
+        collision_m=collision,
+        steps_below_collision=below_collision,
+        fallbacks=sum(per_uav.values()),
+        fallbacks_per_uav=per_uav,
     )
 
 

@@ -162,7 +162,12 @@ class Separation:
     ``min_distance_m`` is the smallest, between ``min_pair`` at ``min_time_s``;
     ``steps_below`` counts the steps at which some pair was closer than ``minimum_m``
     (``safety.min_separation_m``), the first of them at ``first_below_s`` (pair
-    ``first_below_pair``). Fewer than two UAVs: no distances (None).
+    ``first_below_pair``). Fewer than two UAVs: no distances (None). ``pairs_below`` names
+    every pair that came closer than the minimum, with its closest distance (m), closest
+    first; ``collision_m`` (``safety.collision_m``) and ``steps_below_collision`` the steps at
+    which some pair was closer than that; ``fallbacks`` the UAV-steps flown on a plan that
+    breaks a constraint because no feasible plan was found, per UAV in
+    ``fallbacks_per_uav``.
     """
 
     minimum_m: float
@@ -172,6 +177,11 @@ class Separation:
     steps_below: int
     first_below_s: float | None
     first_below_pair: tuple[str, str] | None
+    pairs_below: tuple[tuple[str, str, float], ...] = ()
+    collision_m: float = 30.0
+    steps_below_collision: int = 0
+    fallbacks: int = 0
+    fallbacks_per_uav: dict[str, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

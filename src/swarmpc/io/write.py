@@ -56,7 +56,7 @@ log = logging.getLogger(__name__)
 
 TRAJECTORY_COLUMNS = (
     "step,time_s,uav,x_m,y_m,heading_rad,speed_mps,accel_mps2,yaw_rate_radps,"
-    "solved,triggers,cost,solve_time_s,evaluations"
+    "solved,triggers,cost,solve_time_s,evaluations,fallback"
 ).split(",")
 
 
@@ -96,6 +96,7 @@ def run_summary(log_: SimulationLog, series: Series | None = None) -> Summary:
         wall_time_s=log_.wall_time_s,
         kernel=log_.kernel,
         kernel_threads=log_.kernel_threads,
+        fallback=log_.fallback,
     )
     summary = summarise(log_.scenario, run, series or series_of(log_), __version__)
     if log_.network is None:
@@ -115,6 +116,7 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
     dt = log_.dt
     triggers = log_.triggers  # computed once: the property builds the label lists
     late = log_.late
+    fallback = log_.fallback
     for t in range(log_.steps):
         for k, name in enumerate(log_.names):
             z = log_.states[t, k]
@@ -136,12 +138,13 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(log_.cost[t, k]) if solved else "",
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),
+                "1" if fallback is not None and fallback[t, k] else "0",
             ]
     # The final state (after the last input): step T, inputs and solve columns empty.
     t = log_.steps
     for k, name in enumerate(log_.names):
         z = log_.states[t, k]
-        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), "", "", "", "", "", "", ""]
+        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), *[""] * 8]
 
 
 def run_files(log_: SimulationLog) -> dict[str, str]:

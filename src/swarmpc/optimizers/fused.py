@@ -34,14 +34,11 @@ def _solver(parallel: bool) -> Callable[..., Any]:
     if kernel is None:
         import numba
 
-        from swarmpc.core import model
-        from swarmpc.cost import no_fly, vector_math
         from swarmpc.optimizers import cgwo_steps, chaos_maps, keyed
 
         # Every module whose code or constants the compiled solve holds keys its cache.
-        depends = (
-            compiled, cgwo_steps, chaos_maps, keyed, kernel_loops, vector_math, model, no_fly
-        )
+        depends = (compiled, cgwo_steps, chaos_maps, keyed, kernel_loops,
+                   *kernel_loops.KERNEL_SOURCES)  # fmt: skip
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
             return njit(function, depends_on=depends, **options)

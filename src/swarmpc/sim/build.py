@@ -11,14 +11,16 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import AgentSpec
 from swarmpc.control.mpc import LocalProblem, batched_objective, control_bounds
+from swarmpc.control.safety import SafetyPolicy
 from swarmpc.control.solver import ProblemSolver, problem_solver
 from swarmpc.control.triggers import TriggerPolicy, TriggerThresholds
 from swarmpc.core.formation import Formation
 from swarmpc.core.model import UAVModel
 from swarmpc.core.reference import Reference, make_reference
 from swarmpc.core.topology import Topology
+from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.kernel import KernelCost, KernelUnsupported, resolve_kernel
-from swarmpc.cost.separation import SeparationReach
+from swarmpc.cost.separation import SeparationReach, avoid_steps
 from swarmpc.cost.terms import (
     AngleTerm,
     CostFunction,
@@ -99,12 +101,6 @@ def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
     return CostFunction(terms, weights)
 
 
-def separation_on(cost: CostFunction) -> bool:
-    """Whether the separation term counts (a minimum distance and a weight above 0)."""
-    term = cost.term("separation")
-    return term is not None and term.min_distance > 0.0 and cost.weights["separation"] > 0.0
-
-
 @dataclass(frozen=True)
 class Setup:
     """Everything a simulation needs, built once from a scenario."""
@@ -122,10 +118,15 @@ class Setup:
     warm_start: bool
     kernel: str = "numpy"
     kernel_cost: KernelCost | None = None
+    constraints: Constraints | None = None
+    safety: SafetyPolicy | None = None
 
     def objective(self, problems: Sequence[LocalProblem]) -> Callable[[np.ndarray], np.ndarray]:
-        """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems."""
-        return batched_objective(self.model, self.cost, problems, self.horizon, self.kernel_cost)
+        """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems: each
+        candidate's rank (its cost, or above every cost by its constraint violation)."""
+        return batched_objective(
+            self.model, self.cost, problems, self.horizon, self.kernel_cost, self.constraints
+        )
 
     @property
     def solver(self) -> ProblemSolver:
@@ -156,19 +157,27 @@ def build_setup(scenario: Scenario) -> Setup:
     )
     policy = TriggerPolicy.build(tr.enabled, tr.rule, thresholds)
     kernel = resolve_kernel(scenario.mpc.kernel, scenario.mpc.integrator)
+    sf = scenario.safety
+    turn = max(abs(v) for v in lim.yaw_rate_radps)
+    lookahead = min(avoid_steps(sf.term_distance_m, lim.speed_mps[0], turn, model.dt), horizon)
+    constraints = Constraints(zones, max(lookahead, 1))
     kernel_cost = None
     if kernel == "numba":
         try:
-            kernel_cost = KernelCost.from_cost(model, cost)
+            kernel_cost = KernelCost.from_cost(model, cost, constraints.separation_steps)
         except KernelUnsupported as error:
             raise ScenarioError("mpc.kernel", scenario.mpc.kernel, str(error)) from None
     block = scenario.mpc.block_steps
     reach = (
-        SeparationReach.from_limits(scenario.safety.term_distance_m, lim.accel_mps2,
-                                    lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon,
-                                    model.integrator)
-        if separation_on(cost)
+        SeparationReach.from_limits(sf.term_distance_m, lim.accel_mps2, lim.yaw_rate_radps,
+                                    lim.speed_mps, model.dt, horizon, model.integrator)
+        if sf.min_separation_m > 0.0
         else None
+    )  # fmt: skip
+    safety = SafetyPolicy.from_limits(
+        sf.min_separation_m, sf.margin_m or 0.0,
+        sf.sense_range_m or math.inf, sf.collision_m, lim.accel_mps2,
+        lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon, block, model.integrator == "rk4",
     )  # fmt: skip
     specs = {}
     for name in names:
@@ -194,6 +203,8 @@ def build_setup(scenario: Scenario) -> Setup:
             slot_offsets=tuple(formation.offsets.items()),
             separation=reach,
             block_steps=block,
+            safety=safety,
+            constraints=constraints,
         )
     sv = scenario.solver
     optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)
@@ -212,4 +223,6 @@ def build_setup(scenario: Scenario) -> Setup:
         warm_start=sv.warm_start,
         kernel=kernel,
         kernel_cost=kernel_cost,
+        constraints=constraints,
+        safety=safety,
     )

@@ -74,6 +74,7 @@ class SimulationLog:
     kernel: str = "numpy"
     kernel_threads: int = 1
     late: np.ndarray | None = None  # (T, A) 0 on time, 1 late (missed the deadline), 2 down
+    fallback: np.ndarray | None = None  # (T, A) 1 where no feasible plan was found (see safety)
     network: dict[str, object] | None = None  # message accounting (summary.json "network")
 
     def __repr__(self) -> str:
@@ -136,6 +137,7 @@ def simulate(
     evaluations = np.full((steps, a_count), 0, dtype=np.int64)
     trigger_bits = np.full((steps, a_count), 0, dtype=np.uint8)
     late = np.full((steps, a_count), 0, dtype=np.uint8)
+    fallback = np.full((steps, a_count), 0, dtype=np.uint8)
     times = np.arange(steps) * scenario.simulation.dt_s
     reference = setup.reference.position(times)
     reference_heading = setup.reference.heading(times)
@@ -150,6 +152,8 @@ def simulate(
                 raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
             solved[t], cost[t], solve_time[t] = out.solved, out.cost, out.solve_time_s  # 6.
             evaluations[t], trigger_bits[t], late[t] = out.evaluations, out.trigger_bits, out.late
+            if out.fallback is not None:
+                fallback[t] = out.fallback
             traces.update(out.traces)
             if progress is not None:
                 progress(t + 1, steps)
@@ -175,4 +179,5 @@ def simulate(
         kernel_threads=kernel_threads() if setup.kernel == "numba" else 1,
         late=late,
         network=network,
+        fallback=fallback,
     )

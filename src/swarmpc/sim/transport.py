@@ -28,6 +28,8 @@ from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
 from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.control.rules import CONDITIONS
+from swarmpc.control.safety import screen_warm_starts
+from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import ScenarioError
 from swarmpc.sim.build import Setup
 from swarmpc.sim.faults import FaultModel
@@ -58,8 +60,9 @@ class StepResult:
     ``controls (A, 2)`` applied inputs; ``solved (A,)`` bool; ``late (A,)`` 0 on time, 1 late (the
     control missed the deadline), 2 down (the agent is not running): in both cases the UAV flew
     the next element of its last plan; ``trigger_bits (A,)``; ``cost``,
-    ``solve_time_s (A,)``; ``evaluations (A,)``; ``traces`` name → best cost per iteration
-    (step 0 only).
+    ``solve_time_s (A,)``; ``evaluations (A,)``; ``fallback (A,)`` 1 where the UAV flies a
+    plan that breaks a constraint because no feasible one was found (0 otherwise);
+    ``traces`` name → best cost per iteration (step 0 only).
     """
 
     controls: np.ndarray
@@ -69,6 +72,7 @@ class StepResult:
     solve_time_s: np.ndarray
     evaluations: np.ndarray
     late: np.ndarray
+    fallback: np.ndarray | None = None
     traces: dict[str, np.ndarray] = field(default_factory=dict)
 
     @classmethod
@@ -81,6 +85,7 @@ class StepResult:
             solve_time_s=np.zeros(count),
             evaluations=np.zeros(count, dtype=np.int64),
             late=np.zeros(count, dtype=np.uint8),
+            fallback=np.zeros(count, dtype=np.uint8),
         )
 
 
@@ -108,14 +113,19 @@ def exchange(
     counters: dict[str, MessageCounts] | None = None,
     faults: FaultModel | None = None,
     sizes: dict[tuple[str, int], int] | None = None,
+    sense_range: float = 0.0,
 ) -> None:
     """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3).
 
-    With ``counters`` every round's non-empty outbox counts as one message published by its
-    sender (one plan payload) and one received by each neighbour that gets it; with ``faults``
-    a delivery may be lost (seeded per receiver, sender, step and round).
+    Every round's outbox of a sender goes to its communication neighbours and, with
+    ``sense_range`` > 0 (m), to every other UAV whose measured position is within that range of
+    the sender's (a broadcast every UAV within reach hears, so each holds direct estimates of
+    the UAVs it may meet). With ``counters`` every round's non-empty outbox counts as one
+    message published by its sender (one plan payload) and one received by each UAV that gets
+    it; with ``faults`` a delivery may be lost (seeded per receiver, sender, step and round).
     """
     by_name = {a.name: a for a in agents}
+    hearers = _hearers(agents, neighbours, sense_range)
     first = True
     for rnd in range(len(agents) + 1):
         outboxes = {a.name: a.outbox(step, first) for a in agents}
@@ -131,7 +141,7 @@ def exchange(
                 size = _payload_size(sender, step, msgs, {} if sizes is None else sizes)
                 counters[sender].sent += 1
                 counters[sender].sent_bytes += size
-            for nb in neighbours[sender]:
+            for nb in hearers[sender]:
                 if nb not in by_name:  # crashed: nobody receives
                     continue
                 if faults is not None and faults.lost(nb, sender, step, rnd):
@@ -142,6 +152,25 @@ def exchange(
                     counters[nb].received += 1
                     counters[nb].received_bytes += size
                 by_name[nb].receive(msgs, step)
+
+
+def _hearers(
+    agents: Sequence[Agent], neighbours: dict[str, tuple[str, ...]], sense_range: float
+) -> dict[str, tuple[str, ...]]:
+    """Who hears each sender: its neighbours, then the others within ``sense_range`` (sorted)."""
+    if sense_range <= 0.0 or len(agents) < 2:
+        return {a.name: neighbours[a.name] for a in agents}
+    names = [a.name for a in agents]
+    xy = np.array([a.state[:2] for a in agents])
+    gap = xy[:, None, :] - xy[None, :, :]
+    close = np.hypot(gap[..., 0], gap[..., 1]) <= sense_range
+    out = {}
+    for k, name in enumerate(names):
+        links = neighbours[name]
+        extra = sorted(n for n, c in zip(names, close[k], strict=True)
+                       if c and n != name and n not in links)  # fmt: skip
+        out[name] = (*links, *extra)
+    return out
 
 
 def _payload_size(
@@ -160,6 +189,8 @@ def _payload_size(
 def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[Any, float]]:
     """Solve the problems of ``solving`` at ``step`` in one batched run; name → (result, s)."""
     problems = [a.problem(step) for a in solving]
+    if setup.safety is not None:
+        problems = screen_warm_starts(problems, setup.objective, setup.safety.backups)
     rngs = [a.rng(setup.seed, step) for a in solving]
     t0 = time.perf_counter()
     results = setup.solver.solve(problems, rngs)
@@ -191,6 +222,7 @@ class InProcessTransport(Transport):
         self.faults = FaultModel(scenario) if net.faulty else None
         self.sizes: dict[tuple[str, int], int] = {}
         self.keep = 16 + 2 * scenario.mpc.horizon * (1 + scenario.communication.relay_delay_steps)
+        self.sense_range = setup.safety.sense_range_m if setup.safety is not None else 0.0
 
     def step(self, t: int, states: np.ndarray) -> StepResult:
         out = StepResult.empty(len(self.names))
@@ -205,7 +237,8 @@ class InProcessTransport(Transport):
             a.measure(states[self.col[a.name]])
             if a.plan.solved_step == t - 1:
                 self.counters[a.name].new_plans += 1
-        exchange(live, self.neighbours, t, self.counters, faults, self.sizes)  # 2. exchange
+        exchange(live, self.neighbours, t, self.counters, faults, self.sizes,  # 2. exchange
+                 self.sense_range)  # fmt: skip
         if t % 16 == 0:  # forget the sizes of messages too old to be forwarded again
             self.sizes = {k: v for k, v in self.sizes.items() if k[1] >= t - self.keep}
         decisions = {a.name: a.decide(t) for a in live}  # 3. trigger
@@ -215,7 +248,8 @@ class InProcessTransport(Transport):
                 self.agents[name].adopt(t, result)
                 k = self.col[name]
                 out.solved[k] = True
-                out.cost[k] = result.cost
+                out.fallback[k] = result.cost > INFEASIBLE  # type: ignore[index]
+                out.cost[k] = result.cost if result.cost <= INFEASIBLE else np.nan
                 out.solve_time_s[k] = seconds
                 out.evaluations[k] = result.evaluations
                 out.trigger_bits[k] = bits_of_labels(decisions[name].fired)

@@ -1,0 +1,155 @@
+"""Safety of the applied input: keep-outs, backup manoeuvres and the check before applying.
+
+Separation and no-fly zones are hard constraints of every local problem
+(:mod:`swarmpc.cost.constraints`: a plan that breaks them never beats one that keeps them).
+This module holds what the controller adds around them so that a safe input is applied:
+
+* **Keep-outs** (:meth:`SafetyPolicy.keepout`): UAV i keeps ``min_separation_m + margin_m``
+  from the estimate of every other UAV it holds, widened for an estimate of age s steps by how
+  far that UAV can have departed from the plan it sent since (:func:`~swarmpc.cost.separation.
+  departure_bound` at a corner of the input box, up to ``min_separation_m`` more: a UAV silent
+  for longer is taken to fly the rest of the plan it sent, as a UAV whose agent is down does).
+* **Backups** (:func:`evasive_candidates`): constant-input manoeuvres — hard right, right,
+  straight, left, hard left, each at the lowest, the same and the highest acceleration, held
+  for the whole look-ahead or for its first quarter or half then straight. A solve whose warm
+  start (the rest of the last plan) breaks a constraint starts from the best of them instead
+  (:func:`screen_warm_starts`), so the optimizer refines a manoeuvre that keeps clear, and the
+  plan it returns is never worse than any backup.
+* **Right of way** (the order of the backups): of two backups that rank the same the one
+  listed first wins, and right turns are listed first, so two UAVs meeting head-on in a mirror
+  image both turn right and pass each other left to left, never dodging into each other.
+* **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
+  plan against the estimates of the step; if the plan breaks a constraint it re-solves, whatever
+  the trigger rule says. A UAV whose solve found no feasible plan flies the least-violating one
+  (it is no worse than any backup), logged as ``fallback``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from swarmpc.cost.constraints import INFEASIBLE
+from swarmpc.cost.problem import LocalProblem, decision_blocks
+from swarmpc.cost.separation import departure_bound
+
+__all__ = ["SafetyPolicy", "evasive_candidates", "screen_warm_starts"]
+
+
+@dataclass(frozen=True)
+class SafetyPolicy:
+    """The safety settings of every agent of a run.
+
+    ``keepout_m``: the keep-out from a fresh estimate (``min_separation_m + margin_m``; 0
+    switches the separation constraint off); ``widen_max_m``: the most a stale estimate's
+    keep-out grows; ``sense_range_m``: UAVs within it hear each other's messages directly;
+    ``widening``: ``(S,)`` m, the growth for an estimate of age s (index s, the last value for
+    older ones); ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres.
+    """
+
+    keepout_m: float
+    widen_max_m: float
+    sense_range_m: float
+    widening: np.ndarray
+    backups: np.ndarray = field(repr=False)
+    yield_keepout_m: float = 0.0
+
+    @classmethod
+    def from_limits(
+        cls,
+        min_separation: float,
+        margin: float,
+        sense_range: float,
+        collision: float,
+        accel: tuple[float, float],
+        yaw_rate: tuple[float, float],
+        speed: tuple[float, float],
+        dt: float,
+        horizon: int,
+        block_steps: int,
+        rk4: bool = False,
+    ) -> SafetyPolicy:
+        """The policy of a scenario's limits (units as in :class:`SafetyPolicy`)."""
+        keepout = min_separation + margin if min_separation > 0.0 else 0.0
+        widen_max = min_separation
+        steps = max(4 * horizon, 8)
+        corner = np.tile([accel[0], yaw_rate[0]], (steps, 1))
+        bound = departure_bound(corner, accel, yaw_rate, speed, dt, rk4)
+        # Age 0: none; age s: the bound at step s (k = s + 1 of a plan s steps old), capped.
+        widening = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
+        backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
+        yield_keepout = (collision + margin) if min_separation > 0.0 else 0.0
+        return cls(keepout, widen_max, sense_range, widening, backups, min(yield_keepout, keepout))
+
+    def keepout(self, ages: np.ndarray, right_of_way: np.ndarray | None = None) -> np.ndarray:
+        """Keep-out distances ``(M,)`` m of estimates of ``ages (M,)`` steps: the full one
+        from a UAV that has the right of way over this one (``right_of_way (M,)`` True, the
+        default), the yielding one's (``yield_keepout_m``) from the others; both widened by
+        the age."""
+        if self.keepout_m <= 0.0:
+            return np.zeros(np.shape(ages))
+        index = np.minimum(np.asarray(ages, dtype=int), self.widening.shape[0] - 1)
+        base = np.full(np.shape(ages), self.keepout_m)
+        if right_of_way is not None:
+            base = np.where(right_of_way, self.keepout_m, self.yield_keepout_m)
+        return base + self.widening[np.maximum(index, 0)]
+
+
+def evasive_candidates(
+    accel: tuple[float, float], yaw_rate: tuple[float, float], horizon: int, block_steps: int
+) -> np.ndarray:
+    """The backup manoeuvres as decision vectors ``(K, D)``, right turns first.
+
+    Yaw rates: the lowest (hardest right), half of it, 0, half the highest, the highest; each
+    at the lowest, zero (clipped into the box) and the highest acceleration; each held for the
+    whole look-ahead, for its first half, and for its first quarter (then zero inputs, clipped).
+    K = 45 with the default limits; D = 2 ceil(H / block_steps).
+    """
+    n = decision_blocks(horizon, block_steps)
+    yaws = (yaw_rate[0], 0.5 * yaw_rate[0], 0.0, 0.5 * yaw_rate[1], yaw_rate[1])
+    accels = (0.0, accel[0], accel[1])
+    rows = []
+    for fraction in (1.0, 0.5, 0.25):
+        held = max(1, math.ceil(n * fraction))
+        for yaw in yaws:
+            for acc in accels:
+                a = np.full(n, min(max(0.0, accel[0]), accel[1]))
+                w = np.full(n, min(max(0.0, yaw_rate[0]), yaw_rate[1]))
+                a[:held] = min(max(acc, accel[0]), accel[1])
+                w[:held] = min(max(yaw, yaw_rate[0]), yaw_rate[1])
+                rows.append(np.concatenate((a, w)))
+    out = np.unique(np.array(rows), axis=0, return_index=True)[1]
+    ordered = np.array(rows)[np.sort(out)]  # drop repeats, keep the order (right turns first)
+    ordered.flags.writeable = False
+    return ordered
+
+
+def screen_warm_starts(
+    problems: Sequence[LocalProblem],
+    objective_of: Callable[[Sequence[LocalProblem]], Callable[[np.ndarray], np.ndarray]],
+    backups: np.ndarray,
+) -> list[LocalProblem]:
+    """The problems, each whose warm start breaks a constraint (or is missing) starting from the
+    best-ranked of its warm start and the ``backups (K, D)`` instead; the others unchanged.
+
+    One objective call for all problems (A, 1 + K, D). Ties go to the earlier row: the warm
+    start, then the backups in their order (right of way).
+    """
+    if not problems:
+        return []
+    rows = []
+    for p in problems:
+        warm = p.warm_start if p.warm_start is not None else backups[0]
+        rows.append(np.vstack((warm[None], backups)))
+    ranks = np.asarray(objective_of(problems)(np.stack(rows)))
+    out = []
+    for p, rank, cand in zip(problems, ranks, rows, strict=True):
+        if p.warm_start is not None and rank[0] <= INFEASIBLE:
+            out.append(p)
+            continue
+        best = int(np.argmin(rank))  # the first of equal ranks
+        out.append(replace(p, warm_start=np.array(cand[best])))
+    return out

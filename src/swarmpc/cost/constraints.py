@@ -1,0 +1,120 @@
+"""The hard constraints of the local problem and the feasibility-first ranking of candidates.
+
+A plan is **feasible** when, at every step k = 1..L of its first L steps (the separation
+look-ahead, ``Constraints.separation_steps``), it keeps at least the keep-out distance r_m from
+the estimated position of every other UAV m it holds an estimate of
+(``LocalData.others_positions`` with ``LocalData.others_keepout``), and at every step k = 1..H
+of the horizon stays outside every no-fly zone (distance to the centre at least the zone's
+radius R_z). Its **violation** is how far it breaks them, in metres summed over those steps:
+
+    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, r_m − d_im(k)) + Σ_{k≤H} Σ_z max(0, R_z − d_iz(k))
+
+(≥ 0; a separation breach weighs more the sooner it comes, so that of two plans that cannot
+keep clear the one that gives way now wins over one that cuts across and hopes).
+
+Why separation only over L steps: the other UAVs' estimates are the plans they sent, which they
+revise at every solve; far ahead they sweep through most of the space a UAV can reach, so a
+constraint over a 20 s horizon is infeasible for every plan long before any pair is close. L is
+the time a UAV needs to move a keep-out aside by turning (:func:`~swarmpc.cost.separation.
+avoid_steps`): a conflict further ahead can still be resolved once it comes within L, and the
+separation *term* of the cost keeps pushing plans apart over the whole horizon.
+
+Candidates are compared by Deb's rules (Deb, "An efficient constraint handling method for
+genetic algorithms", CMAME 186, 2000): a feasible candidate beats every infeasible one; of two
+feasible ones the lower cost wins; of two infeasible ones the smaller violation wins. The rules
+are a total order, so they are written once here as one number per candidate, the **rank**
+(:func:`ranked`): the cost itself when feasible (capped at :data:`INFEASIBLE`, which no real cost
+reaches), ``INFEASIBLE + v`` when not. Every comparison an optimizer makes (``<``, sorting,
+taking the best) on ranks is Deb's comparison, so every optimizer — and the compiled solves —
+handle the constraints by construction, without a line of their own; among feasible plans the
+cost is exactly the paper's. Violations are resolved to 1.2e-4 m at this offset.
+
+:func:`ranked_scalar` is the same formula on one candidate for compiled code (the kernel
+inlines it); :func:`ranked` is its numpy form, and :func:`split` undoes it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmpc.cost.base import Candidates, LocalData
+from swarmpc.cost.no_fly import NoFlyZones
+
+__all__ = [
+    "INFEASIBLE",
+    "Constraints",
+    "feasible",
+    "ranked",
+    "ranked_scalar",
+    "split",
+]
+
+INFEASIBLE = 1.0e12
+"""Rank offset of infeasible candidates: above any cost a feasible plan can have (the largest
+default costs, a 100-UAV swarm 10 km off its reference, are about 1e9)."""
+
+
+def ranked_scalar(cost: float, violation: float) -> float:
+    """Rank of one candidate (see the module docstring): ``cost`` if ``violation <= 0`` (capped
+    at :data:`INFEASIBLE`, non-finite → inf), else ``INFEASIBLE + violation``."""
+    if violation > 0.0:
+        return INFEASIBLE + violation if math.isfinite(violation) else math.inf
+    if not math.isfinite(cost):
+        return math.inf
+    return min(cost, INFEASIBLE)
+
+
+def ranked(cost: np.ndarray, violation: np.ndarray) -> np.ndarray:
+    """:func:`ranked_scalar` elementwise: ranks of the same shape as ``cost`` and ``violation``."""
+    cost = np.asarray(cost, dtype=float)
+    violation = np.asarray(violation, dtype=float)
+    good = np.where(np.isfinite(cost), np.minimum(cost, INFEASIBLE), np.inf)
+    bad = np.where(np.isfinite(violation), INFEASIBLE + violation, np.inf)
+    return np.where(violation > 0.0, bad, good)
+
+
+def feasible(rank: np.ndarray | float) -> np.ndarray | bool:
+    """Whether a rank is that of a feasible candidate."""
+    return np.asarray(rank) <= INFEASIBLE if np.ndim(rank) else bool(rank <= INFEASIBLE)
+
+
+def split(rank: float) -> tuple[float, float]:
+    """``(cost, violation)`` of a rank: the cost and 0 when feasible, NaN and the violation
+    when not (an infeasible rank keeps no cost)."""
+    if rank <= INFEASIBLE:
+        return float(rank), 0.0
+    return math.nan, float(rank - INFEASIBLE)
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """The constraints of every local problem of a run: the zones and the separation
+    look-ahead L (steps; the keep-outs come with each problem's data,
+    ``LocalData.others_keepout``: 0 for an other UAV means no constraint against it, as with
+    ``safety.min_separation_m = 0``)."""
+
+    zones: NoFlyZones
+    separation_steps: int = 1_000_000
+
+    def violation(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        """v per candidate, ``(..., B)`` m (0: feasible); the numpy reference of the kernel's."""
+        total = np.zeros(cand.shape)
+        positions, _ = data.others()
+        if positions.shape[-3]:
+            keepout = data.keepout()
+            steps = min(self.separation_steps, cand.x.shape[-1])
+            urgency = (self.separation_steps - np.arange(steps)).astype(float)
+            for m in range(positions.shape[-3]):
+                dx = positions[..., m, None, :steps, 0] - cand.x[..., :steps]
+                dy = positions[..., m, None, :steps, 1] - cand.y[..., :steps]
+                radius = keepout[..., m, None, None]
+                gap = np.maximum(radius - np.sqrt(dx * dx + dy * dy), 0.0)
+                total += (gap * urgency).sum(axis=-1)
+        for z in range(len(self.zones)):
+            cx, cy = self.zones.centers[z]
+            depth = self.zones.radii[z] - np.hypot(cand.x - cx, cand.y - cy)
+            total += np.maximum(depth, 0.0).sum(axis=-1)
+        return total
