@@ -186,20 +186,30 @@ def test_spacing_inside_the_separation_margin_warns():
     assert kinds(two_uavs(safety={"min_separation_m": 270})) == []
 
 
-def test_zone_look_ahead_warns_when_the_ring_and_horizon_are_shorter_than_the_turn():
+def test_zone_look_ahead_warns_when_the_horizon_is_shorter_than_the_turn():
     # H = 10 at 0.5 s and 135 m/s looks 675 m ahead; the turn radius is 1350 m.
     zone = {"center_m": [30000, 0], "radius_m": 600, "safe_factor": 1.1}
     data = two_uavs(mpc={"horizon": 10, "block_steps": 1}, no_fly_zone=[zone])
     need = zone_turn_distance_m(600, 1350)
-    assert 60 + 675 < need < 300 + 675  # a 60 m ring is too narrow, a 300 m ring is not
+    assert 675 < need < 2700
     assert kinds(data) == ["zone_look_ahead"]
     (warning,) = check_setup(parse_scenario(data))
-    assert f"must start turning {need:.0f} m before (turn radius 1350 m)" in warning.message
-    zone["safe_factor"] = 1.5
+    assert f"must start turning {need:.0f} m before its edge (turn radius 1350 m)" in (
+        warning.message
+    )
+    data["mpc"]["block_steps"] = 2  # blocks do not lengthen the look-ahead
+    assert kinds(data) == ["zone_look_ahead"]
+    data["mpc"] = {"horizon": 40, "block_steps": 4}  # the defaults: 2700 m
     assert kinds(data) == []
-    zone["safe_factor"] = 1.1
-    data["mpc"]["block_steps"] = 2  # the look-ahead doubles to 1350 m
-    assert kinds(data) == []
+
+
+def test_the_paper_horizon_with_a_zone_on_the_path_warns_and_a_slot_in_a_zone_too():
+    # The case: the template's old 10-step horizon with a 1500 m zone on the path.
+    zone = {"center_m": [20000, 0], "radius_m": 1500}
+    data = two_uavs(mpc={"horizon": 10, "block_steps": 1}, no_fly_zone=[zone])
+    assert "zone_look_ahead" in kinds(data)
+    data = two_uavs(no_fly_zone=[{"center_m": [0, 0], "radius_m": 1500}])
+    assert "slot_in_zone" in kinds(data)
 
 
 def test_turn_distance_is_the_tangent_geometry():

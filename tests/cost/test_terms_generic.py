@@ -16,6 +16,8 @@ from swarmpc.control.mpc import batched_objective, control_bounds
 from swarmpc.core.model import UAVModel
 from swarmpc.cost import terms as _all_terms  # noqa: F401  (registers every kind)
 from swarmpc.cost.base import TERMS, CostFunction, LocalData
+from swarmpc.cost.constraints import Constraints
+from swarmpc.cost.no_fly import NoFlyTerm, NoFlyZones
 from swarmpc.cost.kernel import KERNEL_TERMS, KernelCost, KernelUnsupported, numba_available
 from swarmpc.cost.problem import LocalProblem
 
@@ -51,8 +53,11 @@ def random_problems(rng, agents=3, horizon=7, block_steps=1):
             previous_control=np.array([rng.uniform(-5, 5), rng.uniform(-0.1, 0.1)]),
             slot_offset=rng.uniform(-300.0, 300.0, 2),
             others_positions=state[:2] + rng.uniform(-120.0, 120.0, (m, 1, 2)) + drift,
-            others_mask=np.ones(m),
+            # the separation term's weight of each (0: a UAV this one has the right of way over)
+            others_mask=rng.integers(0, 2, m).astype(float),
             block_steps=block_steps,
+            # the separation constraint's keep-outs (0: none)
+            others_keepout=rng.choice([0.0, 60.0, 150.0], m),
         )
         problems.append(LocalProblem(f"uav{a}", 0, state, data, None))
     return problems
@@ -109,14 +114,18 @@ def test_kernel_equals_numpy(kind, block_steps):
 
 
 def assert_kernel_matches_numpy(cost, rng, key, agents, horizon, block_steps, candidates):
-    """The compiled kernel's costs equal the numpy terms' (1e-12) on 3 sets of random problems."""
-    kernel = KernelCost.from_cost(MODEL, cost)
+    """The compiled kernel's ranks equal the numpy terms' and constraints' (1e-12) on 3 sets of
+    random problems: the costs of feasible candidates, the violations of the others."""
+    zones = next((t.zones for t in cost.terms if isinstance(t, NoFlyTerm)), NoFlyZones.empty())
+    look = int(rng.integers(1, horizon + 2))  # the separation look-ahead, at most H or beyond
+    constraints = Constraints(zones, look)
+    kernel = KernelCost.from_cost(MODEL, cost, look)
     for seed in range(3):
         problems = random_problems(
             np.random.default_rng([seed, key]), agents, horizon, block_steps
         )
         x = random_x(rng, problems, candidates)
-        reference = batched_objective(MODEL, cost, problems, horizon)(x)
+        reference = batched_objective(MODEL, cost, problems, horizon, None, constraints)(x)
         compiled = batched_objective(MODEL, cost, problems, horizon, kernel)(x)
         np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-12)
 

@@ -20,10 +20,13 @@ them can still fail, one that fails them will.
   speed v (the fastest of the reference speed and the UAVs' start speeds) its tightest turn
   has radius r = v / ω_max. Turning away at once from heading straight at the centre of a zone
   of radius R, it misses the zone only if it starts turning at least
-  ``D = sqrt(R² + 2 R r) − R`` before the zone's edge. The local problem first sees the zone
-  when the end of its horizon enters the safe ring, i.e. ``w + L`` before the edge, with the
-  ring width ``w = d_safe − R`` and the look-ahead ``L = horizon · block_steps · dt_s · v``.
-  The check warns when ``w + L < D``.
+  ``D = sqrt(R² + 2 R r) − R`` before the zone's edge. A plan that enters a zone is refused
+  (a constraint) only once the end of its horizon reaches the edge, ``L = horizon · dt_s · v``
+  before it; the safe ring's approach term acts earlier but is a cost the formation's pull can
+  outweigh. The check warns when ``L < D`` (the paper's 10-step horizon at 135 m/s sees 675 m
+  ahead, against the 1010 m a 1500 m zone needs).
+- **slot in a zone**: a UAV starts inside a zone, or a formation slot is inside a zone at the
+  end of the run (where the reference leaves it), so the formation cannot end in its shape.
 - **circle speeds**: on a circle reference the slots off the centre line fly faster (outside)
   or slower (inside) than the reference: slot speed ``v · ρ / R_c`` with ρ the slot's distance
   from the circle's centre; a slot whose speed is outside ``limits.speed_mps``, or a circle
@@ -62,7 +65,8 @@ CONVERGE_HORIZON_S = 60.0
 @dataclass(frozen=True)
 class SetupWarning:
     """A set-up problem: ``kind`` (``spacing``, ``spacing_margin``, ``start_separation``,
-    ``converging_starts``, ``zone_look_ahead``, ``circle_speed``, ``speed_margin``) and a
+    ``converging_starts``, ``zone_look_ahead``, ``slot_in_zone``, ``circle_speed``,
+    ``speed_margin``) and a
     one-line ``message`` naming the fields and numbers."""
 
     kind: str
@@ -77,8 +81,9 @@ def cruise_speed(s: Scenario) -> float:
 
 
 def look_ahead_m(s: Scenario, speed_mps: float) -> float:
-    """How far ahead the local problem sees (m): ``horizon · block_steps · dt_s · v``."""
-    return s.mpc.horizon * s.mpc.block_steps * s.simulation.dt_s * speed_mps
+    """How far ahead the local problem sees (m): ``horizon · dt_s · v`` (the horizon counts
+    steps, whatever the blocks its decisions are held over)."""
+    return s.mpc.horizon * s.simulation.dt_s * speed_mps
 
 
 def zone_turn_distance_m(radius_m: float, turn_radius_m: float) -> float:
@@ -181,20 +186,50 @@ def _zones(s: Scenario) -> list[SetupWarning]:
     ahead = look_ahead_m(s, v)
     out = []
     for k, z in enumerate(s.no_fly_zones):
-        ring = z.safe_radius_m - z.radius_m
         need = zone_turn_distance_m(z.radius_m, turn)
-        if ring + ahead < need:
+        if ahead < need:
             out.append(
                 SetupWarning(
                     "zone_look_ahead",
-                    f"zone look-ahead: no_fly_zone[{k}] is seen {ring + ahead:.0f} m before its "
-                    f"edge (safe ring {ring:.0f} m + look-ahead {ahead:.0f} m = mpc.horizon "
-                    f"{s.mpc.horizon} x block_steps {s.mpc.block_steps} x {s.simulation.dt_s:g} s "
-                    f"x {v:g} m/s), but a UAV heading at it must start turning {need:.0f} m "
-                    f"before (turn radius {turn:.0f} m); raise mpc.block_steps, mpc.horizon or "
-                    "safe_factor",
+                    f"zone look-ahead: plans see {ahead:.0f} m ahead (mpc.horizon "
+                    f"{s.mpc.horizon} x {s.simulation.dt_s:g} s x {v:g} m/s), but a UAV heading "
+                    f"at no_fly_zone[{k}] must start turning {need:.0f} m before its edge (turn "
+                    f"radius {turn:.0f} m); raise mpc.horizon to at least "
+                    f"{math.ceil(need / (s.simulation.dt_s * v))}",
                 )
             )
+    return out + _slots_in_zones(s)
+
+
+def _slots_in_zones(s: Scenario) -> list[SetupWarning]:
+    """``slot_in_zone``: a start inside a zone, or a slot inside one at the end of the run."""
+    from swarmpc.core.reference import make_reference
+
+    if not s.no_fly_zones:
+        return []
+    out = []
+    end = s.simulation.steps * s.simulation.dt_s
+    reference = make_reference(s.reference)
+    centre = reference.position(np.array([end]))[0]
+    heading = float(reference.heading(np.array([end]))[0])
+    c, n = np.array([math.cos(heading), math.sin(heading)]), np.array(
+        [-math.sin(heading), math.cos(heading)]
+    )
+    for k, z in enumerate(s.no_fly_zones):
+        zc = np.asarray(z.center_m, dtype=float)
+        for u in s.uavs:
+            if math.dist(u.position_m, z.center_m) < z.radius_m:
+                out.append(SetupWarning(
+                    "slot_in_zone", f"slot in a zone: {u.name} starts inside no_fly_zone[{k}]"
+                ))  # fmt: skip
+        for name, (along, left) in s.formation.offsets_m:
+            slot = centre + along * c + left * n
+            if float(np.hypot(*(slot - zc))) < z.radius_m:
+                out.append(SetupWarning(
+                    "slot_in_zone",
+                    f"slot in a zone: the slot of {name} is inside no_fly_zone[{k}] at the end "
+                    f"of the run (t = {end:g} s): the formation cannot end in its shape",
+                ))  # fmt: skip
     return out
 
 

@@ -84,9 +84,12 @@ vee_angle_deg = 45.0                  # sweep of each wing behind line abreast
 # offsets_m = { uav1 = [0.0, 500.0], ... }   # or give each slot as [along-track, left] (m)
 
 [safety]
-min_separation_m = 100.0              # no two UAVs closer than this (m)
-# margin_m = 25.0                     # the separation term acts within min + margin (m);
+min_separation_m = 100.0              # no two UAVs closer than this (m): a hard constraint
+# margin_m = 25.0                     # plans keep min + margin from the others' estimates (m);
                                       # default: 2 R(2) of [limits] (25 m with the defaults)
+# sense_range_m = 8000.0              # UAVs this close hear each other directly (m); default:
+                                      # what two UAVs at top speed close in one horizon
+# collision_m = 30.0                  # closer than this counts as a collision (m)
 
 # A no-fly zone: a circle the UAVs must not enter; they start avoiding it inside
 # safe_factor x radius_m.
@@ -96,7 +99,8 @@ min_separation_m = 100.0              # no two UAVs closer than this (m)
 # safe_factor = 1.5
 
 [mpc]
-horizon = 10                          # prediction horizon (steps)
+horizon = 40                          # prediction horizon (steps): 40 x 0.5 s = 20 s ahead
+block_steps = 4                       # each decision is held for 4 steps (20 decisions)
 
 [trigger]
 enabled = false                       # true: re-plan only when the rule fires

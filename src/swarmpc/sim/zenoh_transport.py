@@ -26,6 +26,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.messages import MessageCounts
+from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import SwarmpcError
 from swarmpc.sim.build import Setup
 from swarmpc.sim.payload import DropCounter, PayloadError, WireContext, decode, encode
@@ -236,7 +237,9 @@ class ZenohTransport(Transport):
                 out.controls[k] = msg["control"]
                 out.solved[k] = msg["solved"]
                 out.trigger_bits[k] = msg["bits"]
-                out.cost[k] = np.nan if msg["cost"] is None else msg["cost"]
+                rank = np.nan if msg["cost"] is None else float(msg["cost"])
+                out.fallback[k] = rank > INFEASIBLE  # type: ignore[index]  # no feasible plan
+                out.cost[k] = rank if rank <= INFEASIBLE else np.nan
                 out.solve_time_s[k] = msg["solve_time_s"]
                 out.evaluations[k] = msg["evaluations"]
                 if msg["trace"] is not None:

@@ -1,0 +1,128 @@
+"""Safety by construction: constraints ranked by Deb's rules in every optimizer, the keep-outs,
+the backups and the right of way, and closed loops whose paths must cross."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmpc import simulate
+from swarmpc.config.load import parse_scenario
+from swarmpc.control.safety import SafetyPolicy, evasive_candidates
+from swarmpc.cost.constraints import INFEASIBLE, feasible, ranked, ranked_scalar, split
+from swarmpc.io.metrics import RunArrays, separation
+from swarmpc.optimizers import registry
+from swarmpc.optimizers.base import Bounds, minimize
+
+
+def test_rank_is_debs_order():
+    cost = np.array([5.0, 1e9, 3.0, np.inf, 0.0, 7.0])
+    viol = np.array([0.0, 0.0, 2.0, 0.0, 0.5, np.nan])
+    r = ranked(cost, viol)
+    # every feasible rank is below every infeasible one; infeasible ordered by violation
+    assert r[0] < r[1] < r[4] < r[2]
+    assert r[3] == np.inf  # a broken feasible cost never wins
+    assert r[5] == 5.0 + 2.0 or r[5] == 7.0  # NaN violation: not > 0, so the cost counts
+    for c, v in zip(cost, viol, strict=True):
+        assert ranked_scalar(float(c), float(v)) == pytest.approx(float(ranked(c, v)))
+    assert split(float(r[2])) == (pytest.approx(np.nan, nan_ok=True), pytest.approx(2.0))
+    assert feasible(r[:2]).all() and not feasible(r[2])
+    assert ranked(np.array([2e12]), np.array([0.0]))[0] == INFEASIBLE  # capped, still feasible
+
+
+def _constrained(x: np.ndarray) -> np.ndarray:
+    """min |x|² subject to x0 ≥ 0.6 (infeasible region attracts: it holds the unconstrained
+    minimum); vectorised over the leading axes."""
+    cost = (x * x).sum(axis=-1)
+    violation = np.maximum(0.6 - x[..., 0], 0.0)
+    return ranked(cost, violation)
+
+
+@pytest.mark.parametrize("name", [n for n in registry.available() if n != "ipopt"])
+def test_every_optimizer_returns_a_feasible_point_when_one_is_reachable(name):
+    bounds = Bounds(np.full(4, -1.0), np.full(4, 1.0))
+    opt = registry.make(name, 12, 15)
+    for seed in range(3):
+        res = minimize(opt, _constrained, bounds, np.random.default_rng(seed))
+        assert res.x[0] >= 0.6 - 1e-12, (name, seed, res.x)
+        assert res.cost <= INFEASIBLE
+        # feasibility first: the best found is not the unconstrained optimum at 0
+        assert res.cost >= 0.36 - 1e-9
+
+
+def test_a_feasible_warm_start_is_never_lost_to_an_infeasible_better_cost():
+    bounds = Bounds(np.full(3, -1.0), np.full(3, 1.0))
+    warm = np.array([0.9, 0.9, 0.9])  # feasible, cost 2.43
+    for name in [n for n in registry.available() if n != "ipopt"]:
+        res = minimize(registry.make(name, 6, 2), _constrained, bounds,
+                       np.random.default_rng(1), warm)  # fmt: skip
+        assert res.x[0] >= 0.6 - 1e-12
+
+
+def test_keepout_grows_with_age_up_to_the_cap_and_yields_to_the_right_of_way():
+    policy = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, 30.0, (-5, 5), (-0.1, 0.1),
+                                      (80, 200), 0.5, 40, 4)  # fmt: skip
+    ages = np.arange(0, 80)
+    keep = policy.keepout(ages)
+    assert keep[0] == 125.0 and keep[1] == 125.0 + policy.widening[1]
+    assert np.all(np.diff(keep) >= 0.0) and keep[-1] == 225.0
+    assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [125.0, 55.0]
+    off = SafetyPolicy.from_limits(0.0, 25.0, 8000.0, 30.0, (-5, 5), (-0.1, 0.1),
+                                   (80, 200), 0.5, 40, 4)  # fmt: skip
+    assert not off.keepout(ages).any()
+
+
+def test_backups_start_with_the_hardest_right_turn_and_are_inside_the_box():
+    b = evasive_candidates((-5.0, 5.0), (-0.1, 0.1), 40, 4)
+    assert b.shape[1] == 20 and len(b) == len(np.unique(b, axis=0))
+    assert np.all(b[:, 10:] >= -0.1) and np.all(b[:, 10:] <= 0.1)
+    assert np.all(b[0, 10:] == -0.1)  # a right turn (negative yaw rate) comes first
+
+
+def _line_swap(n: int, steps: int, **tables) -> dict:
+    """N UAVs line abreast 200 m apart, each starting in the mirrored slot."""
+    ys = [(n - 1) / 2 * 200.0 - k * 200.0 for k in range(n)]
+    data = {
+        "name": "swap-v1",
+        "simulation": {"steps": steps, "seed": 0},
+        "uav": [{"name": f"u{k + 1}", "position_m": [0.0, ys[n - 1 - k]], "heading_deg": 0.0,
+                 "speed_mps": 135.0} for k in range(n)],  # fmt: skip
+        "communication": {"topology": "complete"},
+        "reference": {"kind": "line", "start_m": [0, 0], "heading_deg": 0, "speed_mps": 135},
+        "formation": {"shape": "line", "spacing_m": 200.0},
+    }
+    data.update(tables)
+    return data
+
+
+def _closest(log) -> float:
+    run = RunArrays(log.names, log.states, log.controls, log.solved, log.triggers,
+                    log.evaluations, log.solve_time_s, fallback=log.fallback)  # fmt: skip
+    result = separation(log.scenario, run).min_distance_m
+    assert result is not None
+    return float(result)
+
+
+def test_a_mirrored_pair_swaps_sides_without_coming_within_the_minimum():
+    # Two UAVs that must cross each other's path: a weight let such pairs pass within 10 m.
+    log = simulate(parse_scenario(_line_swap(2, 80)))
+    assert _closest(log) >= 100.0
+    final = log.states[-1, :, 1]
+    assert final[0] > final[1]  # they did swap: u1's slot is on the left (+y)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("loss", [0.0, 0.3])
+def test_a_mirrored_line_of_four_keeps_apart_also_under_message_loss(loss):
+    tables = {"network": {"loss": loss}} if loss else {}
+    log = simulate(parse_scenario(_line_swap(4, 120, **tables)))
+    assert _closest(log) >= (100.0 if loss == 0.0 else 30.0)
+
+
+def test_a_stored_plan_that_breaks_a_constraint_forces_a_solve_under_triggering():
+    # Event-triggered with a rule that would never fire on its own (E5 with a huge threshold):
+    # E8 must still make the UAVs re-plan when their stored plans head into each other.
+    data = _line_swap(2, 60, trigger={"enabled": True, "rule": "E5 | E7", "angle_rad": 3.0})
+    log = simulate(parse_scenario(data))
+    assert any("E8" in labels for row in log.triggers for labels in row)
+    assert _closest(log) >= 100.0
