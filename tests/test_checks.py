@@ -208,7 +208,8 @@ def test_the_paper_horizon_with_a_zone_on_the_path_warns_and_a_slot_in_a_zone_to
     zone = {"center_m": [20000, 0], "radius_m": 1500}
     data = two_uavs(mpc={"horizon": 10, "block_steps": 1}, no_fly_zone=[zone])
     assert "zone_look_ahead" in kinds(data)
-    data = two_uavs(no_fly_zone=[{"center_m": [0, 0], "radius_m": 1500}])
+    # The reference ends (t = 2 s, 270 m on) inside a zone that the UAVs start outside of.
+    data = two_uavs(no_fly_zone=[{"center_m": [1000, 0], "radius_m": 800}])
     assert "slot_in_zone" in kinds(data)
 
 

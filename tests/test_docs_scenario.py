@@ -45,6 +45,7 @@ NONE_DEFAULTS = {
     ("network", "stale_steps"): "`mpc.horizon`",
     ("network.crash", "restart_s"): "none (no restart)",
     ("safety", "margin_m"): "2 R(2) of the limits",
+    ("safety", "sense_range_m"): "2 × top speed × `mpc.horizon` × `dt_s`",
 }
 # Fields documented as a table of their own (``[[network.crash]]``), not as a row.
 SUBTABLES = {("network", "crash")}

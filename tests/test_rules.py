@@ -29,7 +29,7 @@ def all_assignments(labels):
 
 
 def test_conditions_table():
-    assert [label for label, _ in CONDITIONS] == [f"E{i}" for i in range(1, 8)]
+    assert [label for label, _ in CONDITIONS] == [f"E{i}" for i in range(1, 9)]
     assert [name for _, name in CONDITIONS] == [
         "no_fly",
         "tracking",
@@ -38,6 +38,7 @@ def test_conditions_table():
         "angle",
         "cost_change",
         "max_interval",
+        "conflict",
     ]
     assert LABEL_OF_NAME["tracking"] == "E2"
     assert NAME_OF_LABEL["E7"] == "max_interval"
@@ -137,8 +138,9 @@ def _error(text: str) -> RuleError:
 def test_error_unknown_condition_shows_caret():
     error = _error("E2 | E9")
     assert str(error).splitlines() == [
-        "trigger.rule: unknown condition 'E9' at column 6, expected E1..E7 or a name "
-        "(no_fly, tracking, neighbour_state, distance, angle, cost_change, max_interval)",
+        "trigger.rule: unknown condition 'E9' at column 6, expected E1..E8 or a name "
+        "(no_fly, tracking, neighbour_state, distance, angle, cost_change, max_interval, "
+        "conflict)",
         "  E2 | E9",
         "       ^",
     ]
@@ -292,7 +294,7 @@ def render(tree, draw_style):
 
 
 @settings(max_examples=200, deadline=None)
-@given(tree=trees, data=st.data(), bits=st.lists(st.booleans(), min_size=7, max_size=7))
+@given(tree=trees, data=st.data(), bits=st.lists(st.booleans(), min_size=len(LABELS), max_size=len(LABELS)))
 def test_evaluate_matches_python(tree, data, bits):
     text, python = render(tree, data.draw)
     rule = parse_rule(text)

@@ -78,7 +78,7 @@ def test_a_real_run_round_trips_through_summary_json_and_keeps_the_old_keys(tmp_
     assert Summary.from_dict(back.to_dict()) == back
     assert back.to_json() == (folder / "summary.json").read_text(encoding="utf-8")
     assert back.uavs == ("u0", "u1", "u2")
-    assert set(back.solves["u1"].per_condition) == {f"E{k}" for k in range(1, 8)}
+    assert set(back.solves["u1"].per_condition) == {f"E{k}" for k in range(1, 9)}
 
 
 def test_an_older_summary_without_the_new_records_still_reads(tmp_path):

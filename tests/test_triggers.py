@@ -45,6 +45,7 @@ FIRING = {
     "E5": snap(angle_error_rad=np.array([[0.03]])),
     "E6": snap(cost_now=1.06),
     "E7": snap(steps_since_solve=10),
+    "E8": snap(plan_violation_m=3.5),
 }
 
 
@@ -68,6 +69,13 @@ def test_cost_change_is_relative_and_handles_missing_cost():
     assert CONDITION_PREDICATES["E6"](snap(cost_now=104.0, cost_at_solve=100.0), TH) is None
     assert CONDITION_PREDICATES["E6"](snap(cost_now=106.0, cost_at_solve=100.0), TH) is not None
     assert CONDITION_PREDICATES["E6"](snap(cost_at_solve=float("nan")), TH) is not None
+
+
+def test_a_conflicting_stored_plan_forces_a_solve_whatever_the_rule():
+    policy = TriggerPolicy.build(True, "E5", TH)
+    decision = policy.decide(snap(plan_violation_m=0.2))
+    assert decision.solve and decision.fired == ("E8",)
+    assert not policy.decide(QUIET).solve
 
 
 def test_policy_rule_and_forced_solve():
