@@ -15,8 +15,9 @@ to their slots must cross or pass close:
 Each runs for 240 steps (120 s) with ``--strict`` thresholds read from ``summary.json``: the
 closest pair over the run (``min_separation_m``), the steps below 100 m and below the collision
 distance (30 m), the fallbacks flown and the zone entries. A run **passes** when no pair comes
-below ``min_separation_m``; with ``--loss 0.3`` (message loss, in-process) the target is no
-pair below ``collision_m``.
+below ``min_separation_m``; with faults — ``--loss 0.3`` (message loss, in-process), or
+``--crash-at 10 --transport zenoh`` (uav2's agent process killed at 10 s, its UAV flying the
+rest of its last plan) — the target is no pair below ``collision_m``.
 
     python benchmarks/bench_safety.py --workers 2 --csv /tmp/safety.csv --out /tmp/safety.md
     python benchmarks/bench_safety.py --loss 0.3 --csv /tmp/safety-loss.csv
@@ -60,10 +61,14 @@ class Case:
     topology: str
     seed: int
     loss: float = 0.0
+    crash_s: float | None = None  # uav2's agent crashes then (no restart)
+    transport: str = "inprocess"
 
     @property
     def label(self) -> str:
-        return f"{self.geometry}-n{self.n}-{self.topology}-s{self.seed}-loss{self.loss:g}"
+        crash = "" if self.crash_s is None else f"-crash{self.crash_s:g}"
+        return (f"{self.geometry}-n{self.n}-{self.topology}-s{self.seed}-loss{self.loss:g}"
+                f"{crash}-{self.transport}")  # fmt: skip
 
 
 def _line(n: int, spacing: float) -> list[tuple[float, float]]:
@@ -151,8 +156,13 @@ def case_data(case: Case, steps: int = STEPS) -> dict[str, Any]:
                       "speed_mps": SPEED_MPS},  # fmt: skip
         "formation": {"shape": shape, "spacing_m": spacing},
     }
+    network: dict[str, Any] = {}
     if case.loss > 0.0:
-        data["network"] = {"loss": case.loss}
+        network["loss"] = case.loss
+    if case.crash_s is not None:
+        network["crash"] = [{"uav": "uav2", "at_s": case.crash_s}]
+    if network:
+        data["network"] = network
     return data
 
 
@@ -163,7 +173,12 @@ def run_case(case: Case, steps: int, overrides: dict[str, Any] | None = None) ->
         data.setdefault(table, {}).update(fields)
     scenario = parse_scenario(data, source=case.label)
     t0 = time.perf_counter()
-    log_ = simulate(scenario)
+    if case.transport == "zenoh":
+        from swarmpc.sim.world import run_networked
+
+        log_ = run_networked(scenario)
+    else:
+        log_ = simulate(scenario)
     wall = time.perf_counter() - t0
     with tempfile.TemporaryDirectory(prefix="swarmpc-safety-") as work:
         folder = Path(work) / "run"
@@ -184,7 +199,12 @@ def run_case(case: Case, steps: int, overrides: dict[str, Any] | None = None) ->
 
 
 def design(
-    geometries: Sequence[str], sizes: Sequence[int], seeds: int, loss: float
+    geometries: Sequence[str],
+    sizes: Sequence[int],
+    seeds: int,
+    loss: float,
+    crash_s: float | None = None,
+    transport: str = "inprocess",
 ) -> list[Case]:
     """Every geometry at every size, with a topology chosen per size (complete up to 6 UAVs,
     then chain, nearest and ring in turn), over ``seeds`` seeds."""
@@ -193,11 +213,12 @@ def design(
         for i, n in enumerate(sizes):
             topology = "complete" if n <= 6 else ("chain", "nearest", "ring")[i % 3]
             for seed in range(seeds):
-                cases.append(Case(g, n, topology, seed, loss))
+                cases.append(Case(g, n, topology, seed, loss, crash_s, transport))
     return cases
 
 
-FIELDS = ["geometry", "n", "topology", "seed", "loss", "min_separation_m", "steps_below_min",
+FIELDS = ["geometry", "n", "topology", "seed", "loss", "crash_s", "transport",
+          "min_separation_m", "steps_below_min",
           "steps_below_collision", "fallbacks", "zone_entries", "converged_s", "wall_s"]  # fmt: skip
 
 
@@ -231,16 +252,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--steps", type=int, default=STEPS)
     p.add_argument("--loss", type=float, default=0.0)
+    p.add_argument("--crash-at", type=float, default=None, help="uav2's agent crashes then (s)")
+    p.add_argument("--transport", choices=["inprocess", "zenoh"], default="inprocess")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--csv", type=Path, required=True)
     p.add_argument("--out", type=Path)
     args = p.parse_args(argv)
-    cases = design(args.geometries, args.sizes, args.seeds, args.loss)
+    cases = design(args.geometries, args.sizes, args.seeds, args.loss, args.crash_at,
+                   args.transport)  # fmt: skip
     done: set[str] = set()
     if args.csv.exists():
         with args.csv.open(encoding="utf-8") as handle:
             done = {Case(r["geometry"], int(r["n"]), r["topology"], int(r["seed"]),
-                         float(r["loss"])).label for r in csv.DictReader(handle)}  # fmt: skip
+                         float(r["loss"]), float(r["crash_s"]) if r["crash_s"] else None,
+                         r["transport"]).label for r in csv.DictReader(handle)}  # fmt: skip
     todo = [c for c in cases if c.label not in done]
     new = not args.csv.exists()
     with args.csv.open("a", encoding="utf-8", newline="") as handle:
@@ -252,14 +277,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"{case.label}: {metrics}", file=sys.stderr)
                 continue
             row = {"geometry": case.geometry, "n": case.n, "topology": case.topology,
-                   "seed": case.seed, "loss": case.loss, **metrics}  # fmt: skip
+                   "seed": case.seed, "loss": case.loss, "crash_s": case.crash_s or "",
+                   "transport": case.transport, **metrics}  # fmt: skip
             writer.writerow(row)
             handle.flush()
             print(f"{case.label}: closest {metrics['min_separation_m']:.1f} m, "
                   f"fallbacks {metrics['fallbacks']}", flush=True)  # fmt: skip
     with args.csv.open(encoding="utf-8") as handle:
-        rows = [r for r in csv.DictReader(handle) if float(r["loss"]) == args.loss]
-    text = table(rows, 30.0 if args.loss > 0 else 100.0)
+        rows = [r for r in csv.DictReader(handle) if float(r["loss"]) == args.loss
+                and r["transport"] == args.transport
+                and (r["crash_s"] or None) == (None if args.crash_at is None else str(args.crash_at))]
+    faulty = args.loss > 0 or args.crash_at is not None
+    text = table(rows, 30.0 if faulty else 100.0)
     if args.out:
         args.out.write_text(text, encoding="utf-8")
     print(text)

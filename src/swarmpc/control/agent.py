@@ -19,7 +19,7 @@ import numpy as np
 
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
-from swarmpc.control.safety import SafetyPolicy
+from swarmpc.control.safety import SafetyPolicy, right_of_way
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
 from swarmpc.core.formation import wrap_angle
 from swarmpc.core.model import THETA, UAVModel
@@ -187,10 +187,20 @@ class Agent:
                  for s, m in held]
             )  # fmt: skip
             ages = np.array([step - m.step for _, m in held])
-            # Right of way: a UAV whose name sorts before this one's has it; this one keeps the
-            # full keep-out from it (and the separation term), and only the yielding keep-out
-            # from the others, which keep the full one from it. Never both dodging.
-            ahead = np.array([s < self.name for s, _ in held])
+            # Right of way (SafetyPolicy.right_of_way): this UAV keeps the full keep-out (and
+            # the separation term) from the UAVs that have it over this one, and only the
+            # yielding keep-out from the others, which keep the full one from it.
+            now = np.stack(
+                [(estimates[s] if s in estimates else m.estimate(model, step, h))[0, :2]
+                 for s, m in held]
+            )  # fmt: skip
+            ahead = (
+                right_of_way(self.state[:2], now, float(spec.reference.heading(
+                    np.array([step * model.dt]))[0]), spec.safety.keepout_m,
+                    self.name, [s for s, _ in held])
+                if spec.safety is not None
+                else np.ones(len(held), dtype=bool)
+            )  # fmt: skip
             keep = (
                 spec.safety.keepout(ages, ahead)
                 if spec.safety is not None

@@ -15,9 +15,14 @@ This module holds what the controller adds around them so that a safe input is a
   start (the rest of the last plan) breaks a constraint starts from the best of them instead
   (:func:`screen_warm_starts`), so the optimizer refines a manoeuvre that keeps clear, and the
   plan it returns is never worse than any backup.
-* **Right of way** (the order of the backups): of two backups that rank the same the one
-  listed first wins, and right turns are listed first, so two UAVs meeting head-on in a mirror
-  image both turn right and pass each other left to left, never dodging into each other.
+* **Right of way** (:func:`right_of_way`): of two UAVs, the one ahead along the reference
+  heading has it (the overtaking UAV keeps clear); of two abreast (along-track offset within a
+  keep-out), the one on the right has it (the rule of converging aircraft); exactly level, the
+  name that sorts first. A UAV keeps the full keep-out from the UAVs with the right of way over
+  it, and only ``collision_m + margin_m`` from the others, which keep the full one from it, so
+  two UAVs never both dodge into each other. Of two backups that rank the same, the one listed
+  first wins, and right turns are listed first: UAVs meeting head-on in a mirror image both
+  turn right and pass left to left.
 * **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
   plan against the estimates of the step; if the plan breaks a constraint it re-solves, whatever
   the trigger rule says. A UAV whose solve found no feasible plan flies the least-violating one
@@ -36,7 +41,7 @@ from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.cost.problem import LocalProblem, decision_blocks
 from swarmpc.cost.separation import departure_bound
 
-__all__ = ["SafetyPolicy", "evasive_candidates", "screen_warm_starts"]
+__all__ = ["SafetyPolicy", "evasive_candidates", "right_of_way", "screen_warm_starts"]
 
 
 @dataclass(frozen=True)
@@ -96,6 +101,34 @@ class SafetyPolicy:
         if right_of_way is not None:
             base = np.where(right_of_way, self.keepout_m, self.yield_keepout_m)
         return base + self.widening[np.maximum(index, 0)]
+
+
+def right_of_way(
+    own: np.ndarray,
+    others: np.ndarray,
+    heading: float,
+    abreast_m: float,
+    name: str,
+    names: Sequence[str],
+) -> np.ndarray:
+    """Which of the other UAVs have the right of way over this one, ``(M,)`` bool.
+
+    ``own (2,)`` this UAV's position, ``others (M, 2)`` the others' (m), ``heading`` the
+    reference heading (rad), ``abreast_m`` the along-track offset within which two UAVs count
+    as abreast, ``name`` and ``names (M,)`` for exact ties. The relation is antisymmetric: of
+    two UAVs exactly one has it over the other (both compute it from the same positions when
+    their estimates are current).
+    """
+    if len(others) == 0:
+        return np.zeros(0, dtype=bool)
+    gap = np.asarray(others, dtype=float) - np.asarray(own, dtype=float)
+    c, s = math.cos(heading), math.sin(heading)
+    along = gap[:, 0] * c + gap[:, 1] * s
+    left = -gap[:, 0] * s + gap[:, 1] * c
+    by_name = np.array([n < name for n in names])
+    abreast = np.abs(along) <= abreast_m
+    lateral = np.where(left != 0.0, left < 0.0, by_name)
+    return np.where(abreast, lateral, along > 0.0)
 
 
 def evasive_candidates(

@@ -161,6 +161,9 @@ def build_setup(scenario: Scenario) -> Setup:
     turn = max(abs(v) for v in lim.yaw_rate_radps)
     lookahead = min(avoid_steps(sf.term_distance_m, lim.speed_mps[0], turn, model.dt), horizon)
     constraints = Constraints(zones, max(lookahead, 1))
+    # Nothing to keep apart or out of (the paper's examples 1 and 2): no safety machinery, so
+    # those runs are exactly what they were before it.
+    guarded = sf.min_separation_m > 0.0 or len(zones) > 0
     kernel_cost = None
     if kernel == "numba":
         try:
@@ -174,7 +177,7 @@ def build_setup(scenario: Scenario) -> Setup:
         if sf.min_separation_m > 0.0
         else None
     )  # fmt: skip
-    safety = SafetyPolicy.from_limits(
+    safety = None if not guarded else SafetyPolicy.from_limits(
         sf.min_separation_m, sf.margin_m or 0.0,
         sf.sense_range_m or math.inf, sf.collision_m, lim.accel_mps2,
         lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon, block, model.integrator == "rk4",

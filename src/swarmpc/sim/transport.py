@@ -117,18 +117,20 @@ def exchange(
 ) -> None:
     """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3).
 
-    Every round's outbox of a sender goes to its communication neighbours and, with
-    ``sense_range`` > 0 (m), to every other UAV whose measured position is within that range of
-    the sender's (a broadcast every UAV within reach hears, so each holds direct estimates of
-    the UAVs it may meet). With ``counters`` every round's non-empty outbox counts as one
+    Every round's outbox of a sender goes to its communication neighbours (the relay) and, with
+    ``sense_range`` > 0 (m), the sender's own message of the step also to every other UAV whose
+    measured position is within that range of the sender's (a broadcast every UAV within reach
+    hears, so each holds a direct estimate of every UAV it may meet). With ``counters`` every round's non-empty outbox counts as one
     message published by its sender (one plan payload) and one received by each UAV that gets
     it; with ``faults`` a delivery may be lost (seeded per receiver, sender, step and round).
     """
     by_name = {a.name: a for a in agents}
     hearers = _hearers(agents, neighbours, sense_range)
+    links = {name: set(nbs) for name, nbs in neighbours.items()}
     first = True
     for rnd in range(len(agents) + 1):
         outboxes = {a.name: a.outbox(step, first) for a in agents}
+        own_round = first
         first = False
         if not any(outboxes.values()):
             return
@@ -141,7 +143,7 @@ def exchange(
                 size = _payload_size(sender, step, msgs, {} if sizes is None else sizes)
                 counters[sender].sent += 1
                 counters[sender].sent_bytes += size
-            for nb in hearers[sender]:
+            for nb in hearers[sender] if own_round else neighbours[sender]:
                 if nb not in by_name:  # crashed: nobody receives
                     continue
                 if faults is not None and faults.lost(nb, sender, step, rnd):
@@ -151,7 +153,8 @@ def exchange(
                 if counters is not None:
                     counters[nb].received += 1
                     counters[nb].received_bytes += size
-                by_name[nb].receive(msgs, step)
+                # A UAV in range but not linked hears the sender's own message only.
+                by_name[nb].receive(msgs if nb in links[sender] else msgs[:1], step)
 
 
 def _hearers(
