@@ -66,7 +66,7 @@ def test_keepout_grows_with_age_up_to_the_cap_and_yields_to_the_right_of_way():
     keep = policy.keepout(ages)
     assert keep[0] == 125.0 and keep[1] == 125.0 + policy.widening[1]
     assert np.all(np.diff(keep) >= 0.0) and keep[-1] == 225.0
-    assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [125.0, 55.0]
+    assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [125.0, 75.0]
     off = SafetyPolicy.from_limits(0.0, 25.0, 8000.0, 30.0, (-5, 5), (-0.1, 0.1),
                                    (80, 200), 0.5, 40, 4)  # fmt: skip
     assert not off.keepout(ages).any()

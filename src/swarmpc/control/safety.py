@@ -19,8 +19,8 @@ This module holds what the controller adds around them so that a safe input is a
   heading has it (the overtaking UAV keeps clear); of two abreast (along-track offset within a
   keep-out), the one on the right has it (the rule of converging aircraft); exactly level, the
   name that sorts first. A UAV keeps the full keep-out from the UAVs with the right of way over
-  it, and only ``collision_m + margin_m`` from the others, which keep the full one from it, so
-  two UAVs never both dodge into each other. Of two backups that rank the same, the one listed
+  it, and only ``min_separation_m − margin_m`` (at least ``collision_m``) from the others,
+  which keep the full one from it, so two UAVs never both dodge into each other. Of two backups that rank the same, the one listed
   first wins, and right turns are listed first: UAVs meeting head-on in a mirror image both
   turn right and pass left to left.
 * **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
@@ -52,7 +52,8 @@ class SafetyPolicy:
     switches the separation constraint off); ``widen_max_m``: the most a stale estimate's
     keep-out grows; ``sense_range_m``: UAVs within it hear each other's messages directly;
     ``widening``: ``(S,)`` m, the growth for an estimate of age s (index s, the last value for
-    older ones); ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres.
+    older ones); ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres;
+    ``yield_keepout_m``: the keep-out from a UAV this one has the right of way over.
     """
 
     keepout_m: float
@@ -86,7 +87,11 @@ class SafetyPolicy:
         # Age 0: none; age s: the bound at step s (k = s + 1 of a plan s steps old), capped.
         widening = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
-        yield_keepout = (collision + margin) if min_separation > 0.0 else 0.0
+        # The UAV with the right of way keeps the minimum less the margin from the others, the
+        # others the minimum plus the margin from it (75 and 125 m with the defaults): the
+        # burden of giving way is theirs, but no UAV flies blind into another (with 55 m the
+        # 6-UAV mirrors of the safety benchmark closed to 71 m, with 125 m both ways to 9 m).
+        yield_keepout = max(min_separation - margin, collision) if min_separation > 0.0 else 0.0
         return cls(keepout, widen_max, sense_range, widening, backups, min(yield_keepout, keepout))
 
     def keepout(self, ages: np.ndarray, right_of_way: np.ndarray | None = None) -> np.ndarray:

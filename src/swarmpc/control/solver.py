@@ -19,6 +19,7 @@ import numpy as np
 
 from swarmpc.control.mpc import LocalProblem
 from swarmpc.core.model import UAVModel
+from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.terms import CostFunction
 from swarmpc.errors import StateError
 from swarmpc.optimizers.base import (
@@ -80,13 +81,16 @@ class IpoptSolver:
     cost: CostFunction
     bounds: Bounds
     objective_of: ObjectiveOf
+    constraints: Constraints | None = None
 
     def symbolic(self, problem: LocalProblem) -> SymbolicProblem:
         """The symbolic form of ``problem`` (its compiled solver is built once per structure)."""
         cc = symbolic_module()
         layout = cc.ParameterLayout.of(problem)
-        key = cc.cost_signature(self.model, self.cost, layout)
-        nlp = self.optimizer.nlp_for(key, lambda: cc.symbolic_cost(self.model, self.cost, layout))
+        key = cc.cost_signature(self.model, self.cost, layout, self.constraints)
+        nlp = self.optimizer.nlp_for(
+            key, lambda: cc.symbolic_cost(self.model, self.cost, layout, self.constraints)
+        )
         return SymbolicProblem(nlp, readonly(nlp.cost.parameters(problem)))
 
     def solve(
@@ -115,9 +119,11 @@ def problem_solver(
     bounds: Bounds,
     objective_of: ObjectiveOf,
     warm_start: bool = True,
+    constraints: Constraints | None = None,
 ) -> ProblemSolver:
     """The :class:`ProblemSolver` of ``optimizer``: IPOPT needs the problems in symbolic form
-    (it screens its own warm starts), every other optimizer works on the objective's values."""
+    (it screens its own warm starts, and takes ``constraints`` as constraints of its NLP),
+    every other optimizer works on the objective's values (ranks: constraints first)."""
     if isinstance(optimizer, IPOPT):
-        return IpoptSolver(optimizer, model, cost, bounds, objective_of)
+        return IpoptSolver(optimizer, model, cost, bounds, objective_of, constraints)
     return PopulationSolver(optimizer, objective_of, bounds, warm_start)

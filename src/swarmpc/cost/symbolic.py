@@ -24,6 +24,7 @@ import casadi as ca
 import numpy as np
 
 from swarmpc.core.model import UAVModel
+from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.base import CostFunction, CostTerm, LocalData
 from swarmpc.cost.problem import LocalProblem, decision_blocks
 
@@ -44,7 +45,8 @@ class ParameterLayout:
 
     ``p = [z0 (4), p̂_j (J·H·2, neighbour-major, then step, then x/y), mask (J), d_des (J),
     β_des (J), Σ_{l≠i} p̂_l (H·2), 1/N (1), r_p (H·2), θ_ref (H), u_prev (2), o_i (2),
-    p̂_m (M·H·2, the others within reach), mask_m (M)]``; the decision vector has
+    p̂_m (M·H·2, the others within reach), mask_m (M), keep-out r_m (M)]``; the decision
+    vector has
     ``2 ceil(H / block_steps)`` entries.
     """
 
@@ -74,6 +76,7 @@ class ParameterLayout:
             ("slot_offset", 2),
             ("others_positions", self.others * h * 2),
             ("others_mask", self.others),
+            ("others_keepout", self.others),
         )
 
     @property
@@ -107,6 +110,7 @@ class ParameterLayout:
             np.asarray(data.slot(), dtype=float).reshape(2),
             np.asarray(others, dtype=float).reshape(self.others * h * 2),
             np.asarray(others_mask, dtype=float).reshape(self.others),
+            np.asarray(data.keepout(), dtype=float).reshape(self.others),
         )
         return np.concatenate(parts)
 
@@ -141,6 +145,7 @@ class _Symbols:
     slot_offset: tuple[Expr, Expr]
     others_positions: list[list[tuple[Expr, Expr]]]  # [m][k] -> (x, y), k = 1..H
     others_mask: list[Expr]
+    others_keepout: list[Expr]
 
     @classmethod
     def from_vector(cls, p: Expr, layout: ParameterLayout) -> _Symbols:
@@ -175,6 +180,7 @@ class _Symbols:
                 for m in range(layout.others)
             ],
             others_mask=seg("others_mask"),
+            others_keepout=seg("others_keepout"),
         )
 
 
@@ -242,7 +248,12 @@ def _term_expression(term: CostTerm, cand: _Rollout, sym: _Symbols) -> Expr:
     return builder(cand, sym)
 
 
-def cost_signature(model: UAVModel, cost: CostFunction, layout: ParameterLayout) -> tuple[Any, ...]:
+def cost_signature(
+    model: UAVModel,
+    cost: CostFunction,
+    layout: ParameterLayout,
+    constraints: Constraints | None = None,
+) -> tuple[Any, ...]:
     """A hashable key of everything that fixes the symbolic structure (for caching solvers)."""
     terms = []
     for term in cost.terms:
@@ -260,7 +271,11 @@ def cost_signature(model: UAVModel, cost: CostFunction, layout: ParameterLayout)
         )
         terms.append((type(term).__name__, tuple(sorted(fields.items())), repr(zone_key)))
     weights = tuple(sorted((k, float(v)) for k, v in cost.weights.items()))
-    return (model, tuple(terms), weights, layout)
+    shape = None
+    if constraints is not None:
+        z = constraints.zones
+        shape = (constraints.separation_steps, z.centers.tolist(), z.radii.tolist())
+    return (model, tuple(terms), weights, layout, repr(shape))
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,6 +288,11 @@ class SymbolicCost:
         The ``casadi.Function`` ``"J"``, inputs ``x`` and ``p``.
     x, p, expression
         Its symbolic input vectors and output (``casadi.SX``), for building an NLP.
+    constraints
+        The constraints g(x, p) ≥ 0 of the problem (``casadi.SX``, possibly empty): squared
+        distance minus squared keep-out to every other UAV over the separation look-ahead, and
+        squared distance minus squared radius to every zone over the horizon
+        (:mod:`swarmpc.cost.constraints`).
     layout
         How :meth:`parameters` packs a :class:`~swarmpc.control.mpc.LocalProblem` into ``p``.
     """
@@ -282,6 +302,7 @@ class SymbolicCost:
     p: Any
     expression: Any
     layout: ParameterLayout
+    constraints: Any = None
 
     def parameters(self, problem: LocalProblem) -> np.ndarray:
         """The parameter vector ``(layout.size,)`` of ``problem``."""
@@ -301,7 +322,12 @@ class SymbolicCost:
         return np.asarray(out, dtype=float).reshape(x.shape[0])
 
 
-def symbolic_cost(model: UAVModel, cost: CostFunction, layout: ParameterLayout) -> SymbolicCost:
+def symbolic_cost(
+    model: UAVModel,
+    cost: CostFunction,
+    layout: ParameterLayout,
+    constraints: Constraints | None = None,
+) -> SymbolicCost:
     """Build J_i of SPEC section 4 symbolically for one problem structure.
 
     Parameters
@@ -312,6 +338,8 @@ def symbolic_cost(model: UAVModel, cost: CostFunction, layout: ParameterLayout) 
         The weighted cost (terms with weight 0 are left out, as :meth:`CostFunction.total` does).
     layout
         Horizon H and neighbour count J of the problems it will serve.
+    constraints
+        The separation look-ahead and the zones, as constraints of the NLP (None: none).
 
     Returns
     -------
@@ -342,4 +370,27 @@ def symbolic_cost(model: UAVModel, cost: CostFunction, layout: ParameterLayout) 
             continue
         total = total + weight * _term_expression(term, cand, sym)
     function = ca.Function("J", [x, p], [total], ["x", "p"], ["J"])
-    return SymbolicCost(function=function, x=x, p=p, expression=total, layout=layout)
+    g = _constraint_expressions(cand, sym, constraints)
+    return SymbolicCost(function=function, x=x, p=p, expression=total, layout=layout,
+                        constraints=ca.vertcat(*g) if g else None)  # fmt: skip
+
+
+def _constraint_expressions(
+    cand: _Rollout, sym: _Symbols, constraints: Constraints | None
+) -> list[Expr]:
+    """g ≥ 0 of :class:`~swarmpc.cost.constraints.Constraints`, squared to stay smooth: a keep-out
+    of 0 (padding, or separation off) gives d² ≥ 0, always true."""
+    if constraints is None:
+        return []
+    g: list[Expr] = []
+    steps = min(constraints.separation_steps, len(cand.positions))
+    for track, keep in zip(sym.others_positions, sym.others_keepout, strict=True):
+        for (px, py), (ox, oy) in zip(cand.positions[:steps], track[:steps], strict=True):
+            g.append((ox - px) ** 2 + (oy - py) ** 2 - keep * keep)
+    zones = constraints.zones
+    for z in range(len(zones)):
+        cx, cy = (float(v) for v in zones.centers[z])
+        radius = float(zones.radii[z])
+        for px, py in cand.positions:
+            g.append((px - cx) ** 2 + (py - cy) ** 2 - radius * radius)
+    return g

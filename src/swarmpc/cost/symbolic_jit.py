@@ -170,7 +170,8 @@ def nlp_solver(
     derivatives: str = "interpreted",
     folder: Path | None = None,
 ) -> Any:
-    """The parametric IPOPT solver ``solver(x0, p, lbx, ubx)`` of ``cost`` (box bounds only).
+    """The parametric IPOPT solver ``solver(x0, p, lbx, ubx[, lbg, ubg])`` of ``cost``: box
+    bounds, and ``cost.constraints`` g ≥ 0 when it has any.
 
     Parameters
     ----------
@@ -191,6 +192,8 @@ def nlp_solver(
     if derivatives not in DERIVATIVES:
         raise ValueError(f"derivatives must be one of {DERIVATIVES}, got {derivatives!r}")
     nlp = {"x": cost.x, "p": cost.p, "f": cost.expression}
+    if cost.constraints is not None:
+        nlp["g"] = cost.constraints
     solver = ca.nlpsol("ipopt", "ipopt", nlp, options)
     if derivatives == "interpreted":
         return solver

@@ -338,12 +338,17 @@ class IPOPT(Optimizer[IpoptState]):
     ) -> tuple[np.ndarray, int, tuple[str, ...]]:
         """Run IPOPT from every start; a failed run returns its start."""
         solver = problem.nlp.solver
+        extra: dict[str, Any] = {}
+        g = getattr(problem.nlp.cost, "constraints", None)
+        if g is not None:  # the constraints g(x) ≥ 0
+            extra = {"lbg": 0.0, "ubg": np.inf}
         out = np.array(starts, dtype=float)
         evaluations = 0
         statuses = []
         for k, x0 in enumerate(starts):
             try:
-                sol = solver(x0=x0, p=problem.parameters, lbx=bounds.lower, ubx=bounds.upper)
+                sol = solver(x0=x0, p=problem.parameters, lbx=bounds.lower, ubx=bounds.upper,
+                             **extra)  # fmt: skip
                 x = np.asarray(sol["x"], dtype=float).reshape(-1)
                 stats = solver.stats()
                 status = str(stats.get("return_status", "unknown"))

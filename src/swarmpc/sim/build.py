@@ -133,7 +133,8 @@ class Setup:
         """The :class:`~swarmpc.control.solver.ProblemSolver` of the optimizer (a light
         wrapper; compiled state lives in the optimizer)."""
         return problem_solver(
-            self.optimizer, self.model, self.cost, self.bounds, self.objective, self.warm_start
+            self.optimizer, self.model, self.cost, self.bounds, self.objective, self.warm_start,
+            self.constraints,
         )
 
 
