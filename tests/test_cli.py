@@ -261,7 +261,7 @@ def test_short_run_writes_the_spec_files(
         rows = list(csv.reader(handle))
     assert rows[0] == TRAJECTORY_COLUMNS
     assert len(rows) == 1 + (5 + 1) * 3  # steps 0..4 and the final state (step 5)
-    assert all(row[0] == "5" and row[7:] == [""] * 7 for row in rows[-3:])
+    assert all(row[0] == "5" and row[7:] == [""] * 8 for row in rows[-3:])
     assert {row[2] for row in rows[1:]} == {"uav1", "uav2", "uav3"}
     with (out / "reference.csv").open(newline="") as handle:
         reference = list(csv.reader(handle))

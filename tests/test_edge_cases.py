@@ -214,7 +214,8 @@ def test_no_fly_penalty_is_finite_and_bounded_near_any_zone(
 @FAST
 @given(
     inside=st.floats(0.0, 0.999),
-    outside=st.floats(1.0, 3.0, exclude_min=True),
+    # Strictly outside after rounding: at 1 + 2e-16 radii the point's distance rounds to R.
+    outside=st.floats(1.0 + 1e-9, 3.0),
     angle=st.floats(-math.pi, math.pi),
     heading=st.floats(-math.pi, math.pi),
     gain=st.floats(0.01, 10.0),

@@ -107,17 +107,29 @@ def breakdown(setup: Setup, problem: LocalProblem, x: np.ndarray) -> dict[str, n
 
 
 def assert_symbolic_equals_numpy(scenario: Scenario, count: int = 60, seed: int = 0) -> list:
+    import casadi as ca
+
+    from swarmpc.control.mpc import batched_objective
+    from swarmpc.cost.constraints import INFEASIBLE
     from swarmpc.cost.symbolic import ParameterLayout, symbolic_cost
 
     setup, problems = problems_at_start(scenario)
     terms = []
     for k, p in enumerate(problems):
         x = random_points(setup, p, count, seed + k)
-        numpy_cost = setup.objective([p])(x[None])[0]
-        sym = symbolic_cost(setup.model, setup.cost, ParameterLayout.of(p))
+        # The cost J_i itself (the objective's ranks add the constraints: checked below).
+        numpy_cost = batched_objective(setup.model, setup.cost, [p], setup.horizon)(x[None])[0]
+        sym = symbolic_cost(setup.model, setup.cost, ParameterLayout.of(p), setup.constraints)
         symbolic = sym(x, p)
         assert np.all(np.isfinite(symbolic))
         np.testing.assert_allclose(symbolic, numpy_cost, rtol=1e-9, atol=0.0)
+        if sym.constraints is not None:
+            # g(x) >= 0 exactly where the numpy constraints see no violation.
+            g = ca.Function("g", [sym.x, sym.p], [sym.constraints])
+            rank = setup.objective([p])(x[None])[0]
+            params = sym.parameters(p)
+            kept = np.array([np.min(np.asarray(g(xi, params))) >= 0.0 for xi in x])
+            np.testing.assert_array_equal(kept, rank <= INFEASIBLE)
         terms.append(breakdown(setup, p, x))
     return terms
 
@@ -295,7 +307,9 @@ def test_closed_loop_with_the_solver_seam(ca):
     from swarmpc.sim import loop as sim
 
     log = sim.simulate(zone_scenario(solver__algorithm="ipopt", simulation__steps=4))
-    assert log.solved.all() and np.isfinite(log.cost).all() and np.isfinite(log.states).all()
+    assert log.solved.all() and np.isfinite(log.states).all()
+    # A cost for every solve but those that found no plan keeping out of the zone (fallback).
+    assert (np.isfinite(log.cost) | (log.fallback == 1)).all()
     # Step 0 screens P = 30 points and runs 4 starts; later steps run once from the warm start
     # (its row plus the solution's, plus IPOPT's own cost calls).
     assert (log.evaluations[0] > 34).all()

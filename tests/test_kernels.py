@@ -60,7 +60,8 @@ def _example3_batch(candidates=301, seed=5, extra=("cost.rate=0.3",)):
 
 def test_kernel_sees_zones_and_padding():
     setup, problems, kernel, x = _example3_batch(64, 0, ("mpc.kernel=numpy",))
-    a = batched_objective(setup.model, setup.cost, problems, setup.horizon)(x)
+    a = batched_objective(setup.model, setup.cost, problems, setup.horizon, None,
+                          setup.constraints)(x)  # fmt: skip
     b = batched_objective(setup.model, setup.cost, problems, setup.horizon, kernel)(x)
     assert a[0].min() > 0.5  # the zone penalty is in the cost
     np.testing.assert_allclose(b, a, rtol=1e-12)

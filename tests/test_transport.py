@@ -8,7 +8,9 @@ import pytest
 from swarmpc.cli import main
 from swarmpc.config.load import parse_scenario
 from swarmpc.errors import ScenarioError
+from swarmpc.sim.build import build_setup
 from swarmpc.sim.loop import simulate
+from swarmpc.sim.transport import InProcessTransport
 from test_sim import _base, _trajectory_without_timing
 
 LINKS3 = [["u0", "u1"], ["u1", "u2"]]
@@ -22,7 +24,10 @@ def _data(steps=16, **network):
 
 
 def test_counts_are_consistent_without_faults():
-    log = simulate(parse_scenario(_data()))
+    # A sense range shorter than any distance: messages travel on the links alone.
+    data = _data()
+    data["safety"] = {"min_separation_m": 100.0, "sense_range_m": 1.0}
+    log = simulate(parse_scenario(data))
     net = log.network
     neighbours = {"u0": 1, "u1": 2, "u2": 1}
     per = net["per_uav"]
@@ -33,6 +38,29 @@ def test_counts_are_consistent_without_faults():
         # The first message and the one after every solve (but the last step's) carry a new plan.
         assert per[name]["new_plans"] == 1 + int(log.solved[:-1, k].sum())
         assert per[name]["sent_bytes"] > 100 * per[name]["sent"]
+
+
+def test_uavs_within_the_sense_range_hear_each_other_directly():
+    # u0 and u2 are not linked (chain u0-u1-u2): with a relay delay, a relayed message is a step
+    # old, a heard one is current. Within the sense range u0 holds u2's message of this step.
+    data = _data(steps=3)
+    data["communication"]["relay_delay_steps"] = 1
+    data["safety"] = {"min_separation_m": 100.0}  # (no separation: no sense-range broadcast)
+    setup = build_setup(parse_scenario(data))
+    transport = InProcessTransport(setup, parse_scenario(data))
+    transport.step(0, setup.initial_states)
+    assert transport.agents["u0"].buffer.newest["u2"].step == 0
+    data["safety"] = {"min_separation_m": 100.0, "sense_range_m": 1.0}
+    far = InProcessTransport(build_setup(parse_scenario(data)), parse_scenario(data))
+    far.step(0, setup.initial_states)
+    assert "u2" not in far.agents["u0"].buffer.newest  # still on its way through u1
+    # Every UAV hears the others' own messages in the first round: more receptions than links.
+    data = _data()
+    data["safety"] = {"min_separation_m": 100.0}
+    log = simulate(parse_scenario(data))
+    per = log.network["per_uav"]
+    links = {"u0": 1, "u1": 2, "u2": 1}
+    assert log.network["total"]["received"] > sum(per[n]["sent"] * links[n] for n in per)
 
 
 def test_triggering_saves_new_plan_messages():
