@@ -1,12 +1,15 @@
-"""Make the figure gallery of docs/figures.md: every figure kind for a 3-UAV and a 30-UAV run.
+"""Make the figure gallery of docs/figures.md: every figure kind for 3, 12 and 50 UAVs and for
+6 UAVs whose paths must cross.
 
 Usage (from the repository root, swarmpc importable)::
 
-    python docs/make_gallery.py          # 3 and 30 UAVs into docs/figures/ and docs/figures.md
-    python docs/make_gallery.py --uavs 8 100 --out /tmp/look --no-page   # other sizes, elsewhere
+    python docs/make_gallery.py          # into docs/figures/ and docs/figures.md
+    python docs/make_gallery.py --uavs 8 100 --crossing 10 --out /tmp/look --no-page
 
 Each run is a short straight-line flight past one no-fly zone with event-triggered re-planning
-and two phases, so that every figure kind applies. The scenario of each size is written out as
+and two phases, so that every figure kind applies. In the crossing case the UAVs of a line
+abreast start mirrored (the leftmost slot's UAV starts on the right), so every UAV crosses the
+middle of the line. The scenario of each size is written out as
 TOML beside its figures (``scenario-<n>uav.toml``): explicit ``[[uav]]`` entries, offsets and
 links, nothing generated at run time. PNGs are drawn at 80 dpi to keep the committed files small.
 """
@@ -29,6 +32,7 @@ from swarmpc.config.load import load_scenario
 from swarmpc.io.read import RunData
 from swarmpc.io.write import write_run
 from swarmpc.sim.loop import simulate
+from swarmpc.viz.animate import write_animation
 from swarmpc.viz.figures import run_figure_names, save_run_figures
 
 HERE = Path(__file__).resolve().parent
@@ -49,6 +53,12 @@ CAPTIONS = {
     "zone_clearance": "Clearance of every UAV to the nearest no-fly zone.",
     "triggers": "When each UAV re-solved, and which trigger conditions fired.",
     "phase_solves": "Solves and trigger conditions per phase.",
+    "separation": "Distance of the closest pair of UAVs at every step, against "
+    "`[safety] min_separation_m` and `collision_m`; steps below the minimum are shaded and "
+    "marked, each stretch of them labelled with the pair that came closest.",
+    "slot_error": "Each UAV's distance from its formation slot (the formation centre plus its "
+    "offset turned to the reference heading), against `[metrics] slot_m`; the last quarter, "
+    "which the formation warning checks, is shaded.",
 }
 
 
@@ -60,9 +70,14 @@ def grid_shape(count: int) -> tuple[int, int]:
     return rows, count // rows
 
 
-def gallery_scenario(count: int, steps: int, solver_size: int = 20) -> dict[str, Any]:
-    """A scenario of ``count`` UAVs in a grid formation flying a line past a no-fly zone."""
-    rows, cols = grid_shape(count)
+def gallery_scenario(
+    count: int, steps: int, solver_size: int = 20, crossing: bool = False
+) -> dict[str, Any]:
+    """A scenario of ``count`` UAVs in a grid formation flying a line past a no-fly zone.
+
+    ``crossing``: a line abreast whose UAVs start mirrored across the track, so paths cross.
+    """
+    rows, cols = (count, 1) if crossing else grid_shape(count)
     names = [f"uav{k + 1}" for k in range(count)]
     slot = {}
     for k, name in enumerate(names):
@@ -82,7 +97,9 @@ def gallery_scenario(count: int, steps: int, solver_size: int = 20) -> dict[str,
     uavs = []
     for name in names:
         along, left = slot[name]
-        scatter = rng.normal(0.0, 120.0, size=2)
+        scatter = rng.normal(0.0, 40.0 if crossing else 120.0, size=2)
+        if crossing:
+            left = -left
         x, y = rotation @ np.array([along, left]) + scatter
         uavs.append({
             "name": name,
@@ -97,9 +114,9 @@ def gallery_scenario(count: int, steps: int, solver_size: int = 20) -> dict[str,
     zone_centre = rotation @ np.array([along_zone, side])
     duration = steps * 0.5
     return {
-        "name": f"gallery-{count}uav-v1",
+        "name": f"gallery-{count}uav{'-crossing' if crossing else ''}-v1",
         "description": f"Gallery: {count} UAVs in a {rows}x{cols} grid, line at 30 deg past a "
-        "no-fly zone, event-triggered",
+        "no-fly zone, event-triggered" + (", starting mirrored" if crossing else ""),
         "simulation": {"dt_s": 0.5, "steps": steps, "seed": 0},
         "limits": {
             "accel_mps2": [-5.0, 5.0],
@@ -133,18 +150,31 @@ def gallery_scenario(count: int, steps: int, solver_size: int = 20) -> dict[str,
     }
 
 
-def make(
-    count: int, steps: int, out: Path, dpi: int, solver_size: int = 20
-) -> tuple[RunData, float, float]:
-    """Run the gallery scenario of ``count`` UAVs; figures into ``out/<count>uav/``.
+def case_name(count: int, crossing: bool) -> str:
+    """Folder name of a gallery case: ``12uav`` or ``6uav-crossing``."""
+    return f"{count}uav{'-crossing' if crossing else ''}"
 
+
+def make(
+    count: int,
+    steps: int,
+    out: Path,
+    dpi: int,
+    solver_size: int = 20,
+    crossing: bool = False,
+    gif: bool = False,
+) -> tuple[RunData, float, float]:
+    """Run the gallery scenario of ``count`` UAVs; figures into ``out/<case>/``.
+
+    With ``gif``, also ``out/<case>/formation.gif`` (not committed: for looking at).
     Returns the run, the simulation time and the time to draw every figure, s.
     """
-    target = out / f"{count}uav"
+    case = case_name(count, crossing)
+    target = out / case
     target.mkdir(parents=True, exist_ok=True)
-    toml_path = out / f"scenario-{count}uav.toml"
+    toml_path = out / f"scenario-{case}.toml"
     toml_path.write_text(
-        tomli_w.dumps(gallery_scenario(count, steps, solver_size)), encoding="utf-8"
+        tomli_w.dumps(gallery_scenario(count, steps, solver_size, crossing)), encoding="utf-8"
     )
     t0 = time.perf_counter()
     log = simulate(load_scenario(toml_path))
@@ -161,48 +191,63 @@ def make(
             old.unlink()
         for path in written:
             shutil.copy(path, target / path.name)
+        if gif:
+            write_animation(run, target / "formation.gif", force=True)
     return run, simulated, drawn
 
 
-def page(runs: dict[int, RunData]) -> str:
-    """The Markdown of docs/figures.md for the runs made."""
-    sizes = sorted(runs)
+def page(runs: dict[str, RunData]) -> str:
+    """The Markdown of docs/figures.md for the runs made (case name → run)."""
     lines = [
         "# Figure gallery",
         "",
         "Every figure `swarmpc run` (or `swarmpc plot FOLDER`) draws into a run folder's",
-        "`figures/`, for a small and a large formation. Made by `python docs/make_gallery.py`",
-        "(the scenarios are `docs/figures/scenario-<n>uav.toml`); drawn at 80 dpi here, 120 dpi",
-        "in a run folder. With more than 10 UAVs or links the per-UAV and per-link figures show",
-        "the median and the envelope (min to max) and highlight the worst few instead of",
-        "one line each.",
+        "`figures/`, for formations of 3, 12 and 50 UAVs and for 6 UAVs that start mirrored",
+        "(every UAV has to cross the middle of the line, so paths cross). Made by",
+        "`python docs/make_gallery.py` (the scenarios are `docs/figures/scenario-<case>.toml`);",
+        "drawn at 80 dpi here, 120 dpi in a run folder. With more than 10 UAVs or links the",
+        "per-UAV and per-link figures show the median and the envelope (min to max) and name the",
+        "worst few instead of one line each; the ground tracks then label by name the UAVs the",
+        "terminal summary's warnings would name (the closest pair, the three furthest from",
+        "their slots).",
         "",
     ]
-    for name in run_figure_names(runs[sizes[0]]):
+    first = next(iter(runs.values()))
+    names = list(dict.fromkeys(n for run in runs.values() for n in run_figure_names(run)))
+    names.sort(key=lambda n: run_figure_names(first).index(n) if n in run_figure_names(first)
+               else len(names))  # fmt: skip
+    for name in names:
         lines += [f"## {name}.png", "", CAPTIONS.get(name, ""), ""]
-        for size in sizes:
-            image = f"figures/{size}uav/{name}.png"
-            lines += [f"**{size} UAVs**", "", f"![{name}, {size} UAVs]({image})", ""]
+        for case, run in runs.items():
+            if name not in run_figure_names(run):
+                continue
+            image = f"figures/{case}/{name}.png"
+            title = case.replace("uav", " UAVs").replace("-crossing", ", starting mirrored")
+            lines += [f"**{title}**", "", f"![{name}, {title}]({image})", ""]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--uavs", type=int, nargs="+", default=[3, 30])
+    parser.add_argument("--uavs", type=int, nargs="*", default=[3, 12, 50])
+    parser.add_argument("--crossing", type=int, nargs="*", default=[6],
+                        help="sizes of the mirrored line abreast (default 6)")  # fmt: skip
     parser.add_argument("--steps", type=int, default=160, help="steps per run (default 160)")
     parser.add_argument("--out", type=Path, default=HERE / "figures")
     parser.add_argument("--dpi", type=int, default=80)
     parser.add_argument("--solver-size", type=int, default=20,
                         help="population and iterations of CGWO (default 20)")  # fmt: skip
+    parser.add_argument("--gif", action="store_true", help="also write formation.gif per case")
     parser.add_argument("--no-page", action="store_true", help="do not write docs/figures.md")
     args = parser.parse_args(argv)
     runs = {}
-    for count in args.uavs:
-        run, simulated, drawn = make(count, args.steps, args.out, args.dpi, args.solver_size)
-        runs[count] = run
-        print(f"{count} UAVs: simulated in {simulated:.1f} s, figures drawn in {drawn:.1f} s "
-              f"(wall clock)",
-              file=sys.stderr)  # fmt: skip
+    cases = [(count, False) for count in args.uavs] + [(count, True) for count in args.crossing]
+    for count, crossing in cases:
+        run, simulated, drawn = make(count, args.steps, args.out, args.dpi, args.solver_size,
+                                     crossing, args.gif)  # fmt: skip
+        runs[case_name(count, crossing)] = run
+        print(f"{case_name(count, crossing)}: simulated in {simulated:.1f} s, figures drawn in "
+              f"{drawn:.1f} s (wall clock)", file=sys.stderr)  # fmt: skip
     if not args.no_page:
         (HERE / "figures.md").write_text(page(runs), encoding="utf-8")
     return 0

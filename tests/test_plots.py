@@ -155,6 +155,8 @@ def test_unknown_uav_in_trajectory(tmp_path: Path) -> None:
 
 Maker = Callable[..., Figure]
 SINGLE_AXES: list[Maker] = [
+    plots.plot_separation,
+    plots.plot_slot_error,
     plots.plot_centre_error,
     plots.plot_distances,
     plots.plot_angles,
@@ -230,7 +232,8 @@ def test_save_run_figures_writes_expected_set(runs: dict[str, RunData], tmp_path
     zones = plots.save_run_figures(runs["zones"], tmp_path / "zones", dpi=40)
     names = {p.stem for p in zones}
     assert names == {"ground_tracks", "centre_error", "distances", "angles", "states", "cost",
-                     "convergence", "zone_clearance", "triggers", "phase_solves"}  # fmt: skip
+                     "separation", "slot_error", "convergence", "zone_clearance", "triggers",
+                     "phase_solves"}  # fmt: skip
     circle = plots.save_run_figures(runs["circle"], tmp_path / "circle", dpi=40)
     assert {p.stem for p in circle} == names - {"zone_clearance", "triggers", "phase_solves"}
     for path in zones + circle:

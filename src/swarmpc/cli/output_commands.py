@@ -47,6 +47,7 @@ def _cmd_animate(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from swarmpc.report.context import command_line
     from swarmpc.report.reproduce import reproduce
 
     t0 = time.perf_counter()
@@ -59,6 +60,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         threads=args.threads,
         show_progress=not args.quiet,
         seeds=args.seeds,
+        command=command_line(),
     )
     print(report.terminal_table)
     print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")

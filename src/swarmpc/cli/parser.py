@@ -127,7 +127,6 @@ def _parser() -> argparse.ArgumentParser:
     init = command("init", "write a commented template scenario file")
     init.add_argument("file", type=Path, help="the file to create (never overwritten)")
 
-
     plot = command("plot", "(re)draw a results folder's figures from the folder alone")
     plot.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
 
@@ -145,10 +144,22 @@ def _parser() -> argparse.ArgumentParser:
         default=15,
         help=f"frames per second, 1 to {_MAX_FPS} (default 15)",
     )
-    anim.add_argument(
+    view = anim.add_mutually_exclusive_group()
+    view.add_argument(
         "--follow",
-        action="store_true",
-        help="a view centred on the formation that moves with it (default: the whole track)",
+        action="store_const",
+        const=True,
+        dest="follow",
+        default=None,
+        help="a view centred on the formation that moves with it (the default when the "
+        "formation would be a few pixels wide in a view of the whole track)",
+    )
+    view.add_argument(
+        "--whole-track",
+        action="store_const",
+        const=False,
+        dest="follow",
+        help="a fixed view of the whole track (the default for a formation that fills it)",
     )
     anim.add_argument("--force", action="store_true", help="replace an existing GIF")
 

@@ -7,7 +7,7 @@ read back from disk give the same numbers.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -16,6 +16,7 @@ from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.core.formation import wrap_angle
 from swarmpc.core.reference import make_reference
+from swarmpc.io.proximity import closest_pairs, slot_error_series
 from swarmpc.io.summary import (
     Chatter,
     InputChatter,
@@ -308,54 +309,44 @@ def timing(run: RunArrays) -> Timing:
     )
 
 
-def _pair_distances(pos: np.ndarray, chunk: int = 256) -> Iterator[tuple[int, np.ndarray]]:
-    """``(t0, d (t, P))``: distances of every pair (upper triangle order) for steps in chunks,
-    so that N = 100 over long runs stays within a few MB."""
-    i, j = np.triu_indices(pos.shape[1], 1)
-    for t0 in range(0, pos.shape[0], chunk):
-        p = pos[t0 : t0 + chunk]
-        yield t0, np.hypot(p[:, j, 0] - p[:, i, 0], p[:, j, 1] - p[:, i, 1])
-
-
 def separation(scenario: Scenario, run: RunArrays) -> Separation:
-    """Smallest distance between any two UAVs and the steps closer than the minimum."""
+    """Smallest distance between any two UAVs and the steps closer than the minimum.
+
+    From :func:`~swarmpc.io.proximity.closest_pairs`, as the separation figure; the first step
+    below the minimum names its closest pair.
+    """
     minimum, dt, names = scenario.safety.min_separation_m, scenario.simulation.dt_s, run.names
-    if len(names) < 2:
+    closest = closest_pairs(run.states[..., :2])
+    if closest is None:
         return Separation(minimum, None, None, None, 0, None, None)
-    i, j = np.triu_indices(len(names), 1)
-    best: tuple[float, int, int] | None = None  # (distance, step, pair index)
-    first: tuple[int, int] | None = None
-    below = 0
-    for t0, d in _pair_distances(run.states[..., :2]):
-        step_min = d.min(axis=1)
-        t, p = np.unravel_index(int(np.argmin(d)), d.shape)
-        if best is None or d[t, p] < best[0]:
-            best = (float(d[t, p]), t0 + int(t), int(p))
-        close = step_min < minimum
-        below += int(close.sum())
-        if first is None and close.any():
-            row = int(np.flatnonzero(close)[0])
-            first = (t0 + row, int(np.flatnonzero(d[row] < minimum)[0]))
-    assert best is not None
-    pair = (names[i[best[2]]], names[j[best[2]]])
+    best = int(np.argmin(closest.distance))
+    below = np.flatnonzero(closest.below(minimum))
+    first = int(below[0]) if below.size else None
+
+    def pair(step: int) -> tuple[str, str]:
+        return names[int(closest.first[step])], names[int(closest.second[step])]
+
     return Separation(
         minimum_m=minimum,
-        min_distance_m=best[0],
-        min_pair=pair,
-        min_time_s=best[1] * dt,
-        steps_below=below,
-        first_below_s=None if first is None else first[0] * dt,
-        first_below_pair=None if first is None else (names[i[first[1]]], names[j[first[1]]]),
+        min_distance_m=float(closest.distance[best]),
+        min_pair=pair(best),
+        min_time_s=best * dt,
+        steps_below=int(below.size),
+        first_below_s=None if first is None else first * dt,
+        first_below_pair=None if first is None else pair(first),
     )
 
 
 def slot_errors(scenario: Scenario, run: RunArrays, series: Series) -> dict[str, SlotError]:
-    """Distance of each UAV from its slot p_c + R(θ_ref) o_i over the last quarter (m)."""
+    """Distance of each UAV from its slot p_c + R(θ_ref) o_i over the last quarter (m).
+
+    From :func:`~swarmpc.io.proximity.slot_error_series`, as the slot-error figure.
+    """
     steps = run.steps
     heading = _reference_heading(scenario, steps)
     formation = build_formation(scenario)
-    slots = formation.slot_positions(series.centre[:steps], heading, list(run.names))  # (T, A, 2)
-    err = np.hypot(*(run.states[:steps, :, :2] - slots).transpose(2, 0, 1))[_quarter(steps)]
+    offsets = np.array([formation.offsets[n] for n in run.names], dtype=float).reshape(-1, 2)
+    err = slot_error_series(run.states[:steps, :, :2], heading, offsets)[_quarter(steps)]
     return {
         name: SlotError(float(err[:, k].max()), float(np.sqrt(np.mean(err[:, k] ** 2))))
         for k, name in enumerate(run.names)

@@ -7,6 +7,7 @@ are summarised as median and range, with the worst ones named, so the summary st
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from swarmpc.io.summary import Summary, last_quarter_start
@@ -19,6 +20,11 @@ LIST_AT_MOST = 10
 
 def _num(v: float | None, fmt: str = ".3g") -> str:
     return "—" if v is None else format(v, fmt)
+
+
+def _deg(radians: float) -> str:
+    """A bearing error in degrees (as the angles figure) with the radians in brackets."""
+    return f"{math.degrees(radians):.3g} deg ({radians:.4f} rad)"
 
 
 def _spread(values: Sequence[float], fmt: str) -> str:
@@ -104,7 +110,7 @@ def _link_lines(s: Summary) -> list[str]:
             lines.append(
                 f"  {link}: distance {m.mean_distance_last_quarter_m:.1f} m "
                 f"(desired {m.desired_distance_m:.1f} m), bearing error "
-                f"{m.mean_abs_angle_error_last_quarter_rad:.4f} rad"
+                f"{_deg(m.mean_abs_angle_error_last_quarter_rad)}"
             )
         return lines
     errors = {
@@ -117,7 +123,8 @@ def _link_lines(s: Summary) -> list[str]:
         f"{len(links)} links (means over the last quarter):",
         f"  |distance - desired|: {_spread(list(errors.values()), '.1f')} m; worst "
         + ", ".join(f"{link} {errors[link]:.1f} m" for link in worst),
-        f"  bearing error: {_spread(angles, '.4f')} rad",
+        f"  bearing error: {_spread([math.degrees(a) for a in angles], '.3g')} deg "
+        f"({_spread(angles, '.4f')} rad)",
     ]
 
 
@@ -148,6 +155,29 @@ def _safety_lines(s: Summary) -> list[str]:
     return lines
 
 
+def _network_lines(s: Summary) -> list[str]:
+    """The transport and what the messages suffered (lost, refused, late), if recorded."""
+    net = s.network
+    if net is None:
+        return []
+    t = net.total
+    faults = t.lost or t.dropped or t.late_controls or net.events
+    if net.transport == "inprocess" and not faults:
+        return []  # a plain in-process run: nothing was lost, nothing to say
+    name = "in-process" if net.transport == "inprocess" else net.transport
+    lines = [
+        f"network: {name} transport; {t.sent} plan messages sent, {t.received} "
+        f"received; lost {t.lost} ({t.lost / max(t.sent, 1):.1%} of sent), refused "
+        f"{t.dropped}, late controls {t.late_controls} (UAV-steps whose control missed the "
+        "deadline)"
+    ]
+    if net.events:
+        shown = "; ".join(net.events[:3])
+        more = f" (and {len(net.events) - 3} more)" if len(net.events) > 3 else ""
+        lines.append(f"  agent events: {shown}{more}")
+    return lines
+
+
 def format_summary(s: Summary) -> str:
     """Format a run's :class:`Summary` as a short, self-explaining text.
 
@@ -163,6 +193,7 @@ def format_summary(s: Summary) -> str:
         *_uav_lines(s),
         *_link_lines(s),
         *_safety_lines(s),
+        *_network_lines(s),
     ]
     t = s.timing
     median = t.solve_time_median_s

@@ -1,5 +1,5 @@
 """``swarmpc reproduce``: run every paper example and write a report with our numbers beside the
-paper's (SPEC section 9).
+paper's (docs/results.md lists the statements checked).
 
 Runs go to ``OUT/runs/<run>``; comparison figures to ``OUT/figures``; the report to
 ``OUT/report.md`` and ``OUT/report.html``. The whole folder is assembled under a temporary name
@@ -13,13 +13,16 @@ import logging
 import multiprocessing
 import os
 import signal
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from swarmpc import interrupts
 from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.io.progress_text import progress_reporter
 from swarmpc.io.write import atomic_folder
+from swarmpc.report.context import context_lines
 from swarmpc.report.document import Table, write_report
 from swarmpc.report.run_folders import load_summaries, seed_label
 from swarmpc.report.targets import TARGET_HEADERS, targets_rows
@@ -129,6 +132,7 @@ def reproduce(
     show_progress: bool = False,
     on_run_done: Callable[[str], None] | None = None,
     seeds: int = 1,
+    command: str | None = None,
 ) -> ReproduceReport:
     """Run the paper examples and write ``report.md`` / ``report.html`` into ``out``.
 
@@ -148,7 +152,12 @@ def reproduce(
     seeds
         K: with K > 1 every run is repeated with ``simulation.seed`` 0..K-1 into
         ``runs/<label>-s<seed>`` and each claim is stated as a fraction of seeds.
+    show_progress
+        Progress on stderr: a bar on a terminal, a few plain lines elsewhere (a log).
+    command
+        The command line that asked for the report, shown in its context block.
     """
+    started = time.perf_counter()
     specs = _select(only)
     if seeds < 1:
         from swarmpc.errors import SwarmpcError
@@ -172,9 +181,7 @@ def reproduce(
     with atomic_folder(out, force=force, kind="reproduce") as tmp, guard:
         runs_dir = tmp / "runs"
         runs_dir.mkdir()
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(items), desc="paper examples", unit="run", disable=not show_progress)
+        bar = progress_reporter(show_progress, len(items), "paper examples", unit="run")
         walls: dict[str, float] = {}
         try:
             if jobs == 1:
@@ -212,8 +219,23 @@ def reproduce(
         from swarmpc.report.sections import build_sections
 
         sections, table = build_sections(tmp, [s.label for s in specs], walls, seeds)
+        first = load_summaries(tmp, [specs[0].label], None if seeds == 1 else 0)
+        used = (
+            sorted({s.seed for s in load_summaries(tmp, [x.label for x in specs]).values()})
+            if seeds == 1
+            else list(range(seeds))
+        )
+        context = context_lines(
+            first[specs[0].label].version,
+            used,
+            time.perf_counter() - started,
+            command,
+            len(items),
+            jobs,
+        )
+        intro = _INTRO + "\n\n" + "\n".join(context)
         md, html = write_report(
-            tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
+            tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=intro
         )
         interrupts.check()  # the last safe point before the folder is committed
     return ReproduceReport(out, out / md.name, out / html.name, table)
@@ -223,8 +245,9 @@ _INTRO = (
     "Wang, Zhang, Cai, Zhao and Wu, *Multi-UAV coordination control by chaotic grey wolf "
     "optimization based distributed MPC with event-triggered strategy*, Chinese Journal of "
     "Aeronautics 33(11), 2020. Every number below was measured by this run; the paper's "
-    "values are quoted from its text (its tables were lost, see SPEC.md). Each run's folder "
-    "under `runs/` holds its resolved scenario, CSV logs, `summary.json` and figures."
+    "values are quoted from its text (the copy we worked from had lost its tables and some "
+    "equations; docs/method.md states what we reconstructed). Each run's folder under `runs/` "
+    "holds its resolved scenario, CSV logs, `summary.json` and figures."
 )
 
 

@@ -15,7 +15,13 @@ from swarmpc.report.run_folders import load_summaries, seed_label
 from swarmpc.report.targets import TARGET_HEADERS, combine_over_seeds, targets_rows
 from swarmpc.viz import compare as pc
 from swarmpc.viz.common import save_figure
-from swarmpc.viz.figures import plot_distances, plot_ground_tracks, plot_states
+from swarmpc.viz.figures import (
+    plot_centre_error,
+    plot_distances,
+    plot_ground_tracks,
+    plot_states,
+    plot_zone_clearance,
+)
 from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
 __all__ = ["build_sections"]
@@ -25,12 +31,53 @@ LABELS = [label for label, _ in CONDITIONS]
 
 def _figures(
     folder: Path, prefix: str, makers: Mapping[str, Callable[[], Figure]]
-) -> tuple[Path, ...]:
-    """Draw each figure and save it as ``figures/<prefix>_<name>.png``, in the given order."""
-    return tuple(
+) -> tuple[tuple[Path, ...], tuple[str, ...]]:
+    """Draw each figure and save it as ``figures/<prefix>_<name>.png``, in the given order;
+    return the files and their captions (:data:`CAPTIONS`: what to see in each)."""
+    paths = tuple(
         save_figure(make(), folder / "figures" / f"{prefix}_{name}.png")
         for name, make in makers.items()
     )
+    return paths, tuple(CAPTIONS.get(f"{prefix}_{name}", CAPTIONS.get(name, "")) for name in makers)
+
+
+#: What to look for in each figure: by ``<prefix>_<name>`` first, then by ``<name>``.
+CAPTIONS = {
+    "ground_tracks": "Ground tracks (km) with the reference (dashed) and formation snapshots. "
+    "See: the UAVs join the reference and fly it in formation.",
+    "centre_error": "Distance of the formation centre from the reference (log scale) with "
+    "the 6 m tolerance. See: when each run falls below it and stays; the legend gives the "
+    "convergence times.",
+    "distances": "Distance of each link against its desired distance (dashed). See: every "
+    "link settles on its desired distance.",
+    "angles": "Bearing error of each link relative to the reference heading, in degrees. "
+    "See: the errors shrink to a fraction of a degree.",
+    "states": "Speed, acceleration, yaw angle and yaw rate of every UAV (colour) in each run "
+    "(line style). See: the inputs stay within their limits and settle.",
+    "cost": "Optimal cost per step (log scale). See: the cost falls as the formation forms.",
+    "convergence": "Best cost against optimizer iteration at step 0, per UAV. See: which "
+    "optimizer gets lower within its budget (the paper's Fig. 19).",
+    "triggers": "Solve instants of each UAV per case. See: solves are dense while the "
+    "formation forms and sparse once it holds; the counts are in the table above.",
+    "example2_ab_distances": "Link distances in Cases A (line abreast) and B (a V). See: both "
+    "settle on their own desired distances.",
+    "example3_ground_tracks": "Ground tracks past the two no-fly zones (filled) and their "
+    "safe rings (dotted). See: the formation gives way around both zones and rejoins the "
+    "line; the zoomed panels show the shape at five instants.",
+    "example3_centre_error": "Centre error of Example 3 (log scale). See: it grows while the "
+    "formation gives way to a zone and falls back below the tolerance after each.",
+    "example3_zone_clearance": "Clearance of every UAV to the nearest zone edge (d − R). "
+    "See: the lowest point is the 'min clearance' of the table above; no UAV goes below 0 "
+    "(inside a zone).",
+    "example3_distances": "Link distances of Example 3. See: they open while passing a zone "
+    "and close again.",
+    "example3_states": "States and inputs of Example 3. See: the turns around the zones "
+    "stay within the yaw-rate limits.",
+    "example3_triggers": "When each UAV re-solved and which condition fired. See: E1 (a zone "
+    "ahead) fires near the zones, few solves on the straight line between them.",
+    "example3_phase_solves": "Solves per phase with and without triggering (Table 11). See: "
+    "triggering saves most solves in the straight phases.",
+}
 
 
 # Example 2's cases: the run with triggering and the same run without it. Cases C and D differ
@@ -109,8 +156,8 @@ def _table11(s: Summary, s0: Summary | None) -> Table:
     )
 
 
-# A finding about the paper (issue 17), measured by benchmarks/bench_cgwo_readings.py; the numbers
-# are in docs/results.md and benchmarks/RESULTS.md section 8, not recomputed by a reproduce run.
+# A finding about the paper, measured by benchmarks/bench_cgwo_readings.py; the numbers are in
+# docs/results.md and benchmarks/RESULTS.md section 8, not recomputed by a reproduce run.
 CGWO_FINDING = (
     "The paper's central claim is that CGWO solves the local problems better than the PSO-based "
     "approach. We do not reproduce it. The paper's CGWO equations were lost; we implemented "
@@ -123,9 +170,11 @@ CGWO_FINDING = (
     "in all 10 closed-loop seeds. No reading's median best-cost curve at step 0 stays below "
     "PSO's beyond the first 2-15 % of its budget. In Example 1's closed loop (seeds 0-9) the "
     "default converges faster than PSO in 5 of 10 seeds, the best reading in 6 of 10, and that "
-    "reading breaks Example 2's targets. The default stays our first reading (SPEC section 5). "
-    "Evidence: docs/results.md, benchmarks/RESULTS.md section 8; `swarmpc reproduce --seeds K` "
-    "states the closed-loop claim over seeds."
+    "reading breaks Example 2's targets. The default stays our first reading (R0 in "
+    "docs/method.md). The targets row 'CGWO converges faster than PSO' compares the one "
+    "closed-loop run of this report (one seed): whichever way it goes, one seed decides nothing "
+    "about the claim. Evidence: docs/results.md, benchmarks/RESULTS.md section 8; "
+    "`swarmpc reproduce --seeds K` states the closed-loop claim over K seeds."
 )
 
 
@@ -142,9 +191,15 @@ def build_sections(
     summaries = load_summaries(folder, labels, seed0)
     sections: list[ReportSection] = []
     text = (
-        "Each statement of the paper (or of our issues), the measured value and a verdict. "
-        "'n/a' marks a paper number we report but do not hold ourselves to."
+        "Each statement of the paper (or a target we set ourselves where the paper gives no "
+        "number), the measured value and a verdict. 'n/a' marks a paper number we report but "
+        "do not hold ourselves to."
     )
+    if seeds == 1:
+        text += (
+            " Every verdict is of one run (one seed); a comparison of two runs, such as CGWO "
+            "against PSO, is not evidence either way (see the next section)."
+        )
     if seeds == 1:
         targets = targets_rows(summaries)
     else:
@@ -158,7 +213,7 @@ def build_sections(
         )
     sections.append(
         ReportSection(
-            "Targets of SPEC section 9",
+            "Targets: the paper's statements and ours",
             text,
             tables=(Table("Targets", TARGET_HEADERS, tuple(map(tuple, targets))),),
         )
@@ -180,7 +235,7 @@ def build_sections(
 
     if "example1-cgwo" in runs:
         pair = pick("example1-cgwo", "example1-pso")
-        figs = _figures(
+        figs, captions = _figures(
             folder,
             "example1",
             {
@@ -199,11 +254,12 @@ def build_sections(
                 "Three UAVs in a chain fly a line-abreast formation around a 6000 m circle "
                 "at 135 m/s.",
                 figures=figs,
+                captions=captions,
             )
         )
     ab = pick("example2-case-a", "example2-case-b")
     if ab:
-        figs = _figures(
+        figs, captions = _figures(
             folder,
             "example2_ab",
             {
@@ -222,11 +278,12 @@ def build_sections(
                 "Case B: a V with wings 45° behind.",
                 tables=(table5,),
                 figures=figs,
+                captions=captions,
             )
         )
     cd = pick("example2-case-c", "example2-case-d")
     if cd:
-        figs = _figures(
+        figs, captions = _figures(
             folder,
             "example2_cd",
             {"centre_error": lambda: centre(cd), "triggers": lambda: plot_triggers_comparison(cd)},
@@ -240,15 +297,18 @@ def build_sections(
                 "same run as Case A untriggered, which is used as their 'without' column.",
                 tables=(table7,),
                 figures=figs,
+                captions=captions,
             )
         )
     if "example3" in runs:
         r3 = runs["example3"]
-        figs = _figures(
+        figs, captions = _figures(
             folder,
             "example3",
             {
                 "ground_tracks": lambda: plot_ground_tracks(r3),
+                "centre_error": lambda: plot_centre_error(r3),
+                "zone_clearance": lambda: plot_zone_clearance(r3),
                 "distances": lambda: plot_distances(r3),
                 "states": lambda: plot_states(r3),
                 "triggers": lambda: plot_triggers(r3),
@@ -262,6 +322,7 @@ def build_sections(
                 "`E1 | (E6 & (E2 | E4 | E5)) | E7`.",
                 tables=(_table11(summaries["example3"], summaries.get("example3-untriggered")),),
                 figures=figs,
+                captions=captions,
             )
         )
     timing_rows = []

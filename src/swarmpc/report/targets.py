@@ -1,4 +1,7 @@
-"""The targets of SPEC section 9: each statement, the paper's value, ours, and a verdict."""
+"""The targets of the reproduction: each statement, the paper's value, ours, and a verdict.
+
+docs/results.md lists them with what each one checks.
+"""
 
 from __future__ import annotations
 
@@ -116,8 +119,9 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
             rows.append(
                 _row(
                     "1",
-                    "CGWO converges faster than PSO",
-                    "CGWO faster",
+                    "CGWO converges faster than PSO (closed loop)",
+                    "CGWO faster (the paper's claim; a single seed is no evidence either way, "
+                    "see 'CGWO against PSO')",
                     f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
                     "",
                     ok,
@@ -159,7 +163,7 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
             _row(
                 "2",
                 f"Case {label}: max centre error, second half",
-                "≤ 8 m (issue #3)",
+                "≤ 8 m (our target)",
                 f"{s.tracking.max_second_half_m:.2f} m",
                 "",
                 s.tracking.max_second_half_m <= 8.0,
@@ -253,7 +257,7 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
             _row(
                 "3",
                 "link distances converge",
-                "≈ 30 s (issue #3: within 60 s)",
+                "≈ 30 s (our target: within 60 s)",
                 _fmt(first, " s"),
                 "" if first is None else f"{first - 30:+.1f} s",
                 first is not None and first <= 60,

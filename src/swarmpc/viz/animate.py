@@ -1,7 +1,9 @@
 """Animation of a run (GIF, or MP4 through ffmpeg): the formation flying, trails and zones.
 
 The view shows the whole track, or (``follow``) a window centred on the formation centre that
-moves with it, for a formation that is a dot on its long track.
+moves with it, for a formation that is a dot on its long track; by default the one in which the
+formation is larger. Each frame shows the UAVs, their trails, the desired slots (open circles),
+the reference point, the links (thinned when there are more than two per UAV) and the zones.
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.animation import FFMpegWriter, PillowWriter
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
+from matplotlib.patches import Circle, Patch
 
 from swarmpc import interrupts
 from swarmpc.errors import SwarmpcError
@@ -27,9 +30,21 @@ from swarmpc.viz.common import (
     uav_colour,
 )
 from swarmpc.viz.many import is_many
-from swarmpc.viz.run import track_bounds_km, track_panel_size_in
+from swarmpc.viz.track_draw import (
+    desired_slots,
+    reference_at,
+    track_bounds_km,
+    track_extent_km,
+    track_panel_size_in,
+)
 
-__all__ = ["MAX_FPS", "check_animation_path", "frame_steps", "write_animation"]
+__all__ = [
+    "MAX_FPS",
+    "check_animation_path",
+    "follow_is_better",
+    "frame_steps",
+    "write_animation",
+]
 
 _log = logging.getLogger(__name__)
 
@@ -99,6 +114,24 @@ def frame_steps(run: RunData, max_frames: int) -> list[int]:
     return sorted(set(np.linspace(0, run.steps, count).round().astype(int).tolist()))
 
 
+def follow_is_better(run: RunData) -> bool:
+    """Whether the view that follows the formation shows it larger than the whole-track view:
+    when the formation's widest spread is below a fifth of the track's extent."""
+    width_km, height_km = track_extent_km(run)
+    spread = 2.0 * np.abs(run.track - run.track.mean(axis=1, keepdims=True)).max() * 1e-3
+    return bool(spread < 0.2 * max(width_km, height_km))
+
+
+def _thinned_links(run: RunData) -> list[tuple[str, str]]:
+    """The links drawn: all, or evenly chosen ones down to two per UAV (a web at 50 UAVs)."""
+    links = list(run.link_pairs)
+    limit = 2 * len(run.uavs)
+    if len(links) <= limit:
+        return links
+    keep = np.linspace(0, len(links) - 1, limit).round().astype(int)
+    return [links[k] for k in sorted(set(keep.tolist()))]
+
+
 def _follow_half_m(run: RunData) -> float:
     """Half the side of the window that follows the formation, m: its widest spread, plus room."""
     track = run.track
@@ -112,8 +145,8 @@ def write_animation(
     fps: int = 15,
     max_frames: int = 200,
     trail_s: float | None = None,
-    dpi: int = 80,
-    follow: bool = False,
+    dpi: int = 100,
+    follow: bool | None = None,
     force: bool = False,
 ) -> Path:
     """Write a GIF or MP4 of the formation flying: tracks so far, links, reference, zones.
@@ -136,7 +169,8 @@ def write_animation(
         Resolution of the frames.
     follow
         A square view centred on the formation centre that moves with it (in metres from the
-        centre), instead of the whole track.
+        centre), instead of the whole track; ``None`` picks the view in which the formation is
+        larger (:func:`follow_is_better`).
     force
         Replace an existing animation at ``path``; without it an existing ``path`` is an error,
         also when it appears while the frames are drawn (checked at the final rename).
@@ -158,9 +192,12 @@ def write_animation(
     track = run.track  # (T+1, A, 2): every step and the final state
     km = 1e-3
     many = is_many(len(run.uavs))
-    # A fixed layout (margins in inches) keeps the axes still from frame to frame.
-    width, height = (5.0, 5.0) if follow else track_panel_size_in(run, longest_in=6.0)
-    left, bottom, top, right = 0.75, 0.6, 0.4, 0.3 if many else 1.5
+    if follow is None:
+        follow = follow_is_better(run)
+    # A fixed layout (margins in inches) keeps the axes still from frame to frame; the legend
+    # sits on the right.
+    width, height = (6.0, 6.0) if follow else track_panel_size_in(run, longest_in=8.0)
+    left, bottom, top, right = 0.85, 0.65, 0.45, 2.0
     # Whole pixels in even numbers: the H.264 encoder needs even frame sizes.
     fig_width = 2 * np.ceil((width + left + right) * dpi / 2) / dpi
     fig_height = 2 * np.ceil((height + bottom + top) * dpi / 2) / dpi
@@ -180,13 +217,19 @@ def write_animation(
         zone_patches.append((zone, inner, outer))
     (reference_line,) = ax.plot(run.reference[:, 0] * scale, run.reference[:, 1] * scale,
                                 alpha=0.6, **REFERENCE_STYLE)  # fmt: skip
-    (reference_dot,) = ax.plot([], [], marker="x", color="0.2", linestyle="none", markersize=7)
+    (reference_dot,) = ax.plot([], [], marker="x", color="0.1", linestyle="none", markersize=8,
+                               markeredgewidth=1.8, zorder=6)  # fmt: skip
+    (slot_marks,) = ax.plot([], [], linestyle="none", marker="o", markerfacecolor="none",
+                            markeredgecolor="0.35", markersize=5 if many else 8,
+                            zorder=3)  # fmt: skip
     index = {uav: a for a, uav in enumerate(run.uavs)}
-    link_lines = [ax.plot([], [], color="0.4", linewidth=1.0)[0] for _ in run.link_pairs]
+    drawn_links = _thinned_links(run)
+    link_lines = [ax.plot([], [], color="0.45", linewidth=0.6 if many else 1.0,
+                          alpha=0.6 if many else 1.0)[0] for _ in drawn_links]  # fmt: skip
     trails = [ax.plot([], [], color=uav_colour(a), linewidth=0.8 if many else 1.4)[0]
               for a in range(len(run.uavs))]  # fmt: skip
-    heads = [ax.plot([], [], color=uav_colour(a), marker="o", markersize=3 if many else 6)[0]
-             for a in range(len(run.uavs))]  # fmt: skip
+    heads = [ax.plot([], [], color=uav_colour(a), marker="o", markersize=4 if many else 7,
+                     zorder=5)[0] for a in range(len(run.uavs))]  # fmt: skip
     if follow:
         half = _follow_half_m(run)
         ax.set_xlim(-half, half)
@@ -202,14 +245,23 @@ def write_animation(
         ax.set_ylabel("y (km)")
     ax.set_aspect("equal", adjustable="box")
     ax.grid(True, alpha=0.3)
-    if not many:
-        handles = [proxy_line(color=uav_colour(a), marker="o", label=uav)
-                   for a, uav in enumerate(run.uavs)]  # fmt: skip
-        handles.append(proxy_line(color="0.2", marker="x", linestyle="none",
-                                  label="reference now"))  # fmt: skip
-        anchor = ((left + width + 0.1) / fig_width, 1 - top / fig_height)
-        fig.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
-                   bbox_to_anchor=anchor)  # fmt: skip
+    handles: list[Artist] = [] if many else [proxy_line(color=uav_colour(a), marker="o", label=uav)
+                               for a, uav in enumerate(run.uavs)]  # fmt: skip
+    if many:
+        handles.append(proxy_line(color=uav_colour(0), marker="o", markersize=4,
+                                  label=f"{len(run.uavs)} UAVs"))  # fmt: skip
+    handles += [
+        proxy_line(color="0.35", marker="o", markerfacecolor="none", linestyle="none",
+                   label="desired slot"),
+        proxy_line(color="0.1", marker="x", linestyle="none", label="reference now"),
+        proxy_line(color="0.45", label="link" if len(drawn_links) == len(run.link_pairs)
+                   else f"{len(drawn_links)} of {len(run.link_pairs)} links"),
+    ]  # fmt: skip
+    if run.zones:
+        handles.append(Patch(facecolor=ZONE_COLOUR, alpha=0.35, label="no-fly zone"))
+    anchor = ((left + width + 0.1) / fig_width, 1 - top / fig_height)
+    fig.legend(handles=handles, loc="upper left", fontsize="small", frameon=False,
+               bbox_to_anchor=anchor, ncols=2 if len(handles) > 16 else 1)  # fmt: skip
     title = ax.set_title(run.name)
     trail_steps = None if trail_s is None else max(1, round(trail_s / run.dt_s))
 
@@ -237,16 +289,20 @@ def write_animation(
                     segment = (track[first : step + 1, a] - origin) * scale
                     trail.set_data(segment[:, 0], segment[:, 1])
                     head.set_data([segment[-1, 0]], [segment[-1, 1]])
-                for line, (uav_i, uav_j) in zip(link_lines, run.link_pairs, strict=True):
+                slots = desired_slots(run, step)
+                if slots is not None:
+                    shown = (slots - origin) * scale
+                    slot_marks.set_data(shown[:, 0], shown[:, 1])
+                for line, (uav_i, uav_j) in zip(link_lines, drawn_links, strict=True):
                     pair = (track[step, [index[uav_i], index[uav_j]]] - origin) * scale
                     line.set_data(pair[:, 0], pair[:, 1])
-                if step < run.steps:
-                    now = (run.reference[step] - origin) * scale
-                    reference_dot.set_data([now[0]], [now[1]])
-                    time_s = float(run.time_s[step])
-                else:  # the final state: the reference file ends one step earlier
-                    reference_dot.set_data([], [])
-                    time_s = float(run.time_s[-1]) + run.dt_s
+                now = (reference_at(run, step)[0] - origin) * scale
+                reference_dot.set_data([now[0]], [now[1]])
+                time_s = (
+                    float(run.time_s[step])
+                    if step < run.steps
+                    else (float(run.time_s[-1]) + run.dt_s)
+                )  # the final state
                 title.set_text(f"{run.name}   t = {time_s:.1f} s")
                 writer.grab_frame()
         interrupts.check()

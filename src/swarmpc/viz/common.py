@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import secrets
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,8 @@ __all__ = [
     "condition_legend_label",
     "draw_angle_band",
     "figure_of",
+    "fit_title",
+    "log_floor",
     "mark_phases",
     "new_axes",
     "new_figure",
@@ -41,10 +44,11 @@ __all__ = [
     "temporary_sibling",
     "time_axis",
     "uav_colour",
+    "uav_marker",
     "unwrapped_heading_deg",
 ]
 
-#: Event-triggered conditions of SPEC section 6: label → descriptive name.
+#: Event-triggered conditions (docs/method.md): label → descriptive name.
 CONDITION_NAMES: Mapping[str, str] = {
     "E1": "no_fly",
     "E2": "tracking",
@@ -66,7 +70,11 @@ _CONDITION_COLOURS = {
 }
 _EXTRA_COLOURS = ("#e377c2", "#bcbd22", "#17becf", "#393b79", "#637939")
 _UAV_COLOURS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf",
-                "#bcbd22", "#7f7f7f", "#d62728")  # fmt: skip
+                "#bcbd22", "#7f7f7f", "#d62728",
+                # Ten more, darker, so 20 UAVs get 20 distinct colours (markers beyond that).
+                "#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#5254a3", "#8ca252",
+                "#bd9e39", "#ad494a", "#17606e")  # fmt: skip
+_UAV_MARKERS = ("o", "^", "s", "D", "v", "P", "X")
 _RUN_COLOURS = ("#000000", "#d95f02", "#1b9e77", "#7570b3", "#e7298a", "#66a61e")
 _RUN_LINESTYLES = ("-", "--", ":", "-.")
 
@@ -76,8 +84,13 @@ THRESHOLD_STYLE: dict[str, Any] = {"color": "#d62728", "linestyle": "--", "linew
 
 
 def uav_colour(index: int) -> str:
-    """Colour of the UAV at position ``index`` of the scenario."""
+    """Colour of the UAV at position ``index`` of the scenario (20 distinct, then repeated)."""
     return _UAV_COLOURS[index % len(_UAV_COLOURS)]
+
+
+def uav_marker(index: int) -> str:
+    """Marker of the UAV at ``index``: with :func:`uav_colour`, distinct for 140 UAVs."""
+    return _UAV_MARKERS[(index // len(_UAV_COLOURS)) % len(_UAV_MARKERS)]
 
 
 def run_style(index: int) -> tuple[str, str | tuple[int, tuple[int, ...]]]:
@@ -123,6 +136,22 @@ def prepare_figure(fig: Figure | None, width_in: float, height_in: float) -> Fig
     if fig.get_layout_engine() is None:
         fig.set_layout_engine("constrained")
     return fig
+
+
+_TITLE_CHARS_PER_IN = 9.5  # characters of a "large" title per inch, roughly
+
+
+def fit_title(ax: Axes, text: str, **style: Any) -> None:
+    """Set a title on ``ax`` that stays inside the canvas: a title wider than the axes is
+    broken after its " — " (and wrapped), so constrained layout can make room for it."""
+    fig = figure_of(ax)
+    size = style.get("fontsize", "large")
+    scale = 1.2 if size == "medium" else 1.0
+    per_line = max(20, int(0.85 * fig.get_figwidth() * _TITLE_CHARS_PER_IN * scale))
+    if len(text) > per_line:
+        parts = text.split(" — ", 1)
+        text = "\n".join(textwrap.fill(part, per_line) for part in parts)
+    ax.set_title(text, **style)
 
 
 def figure_of(ax: Axes) -> Figure:
@@ -177,6 +206,17 @@ def set_cost_scale(ax: Axes, decades: float = 1.0) -> None:
     values = values[np.isfinite(values)]
     if values.size and values.min() > 0 and values.max() / values.min() > 10.0**decades:
         ax.set_yscale("log")
+
+
+def log_floor(*series: NDArray[np.float64]) -> float:
+    """The value a log axis draws zeros at: half the smallest positive value of ``series``.
+
+    The axis then reaches down to the data's own minimum (a centre error of 4e-4 m is shown,
+    not cut at a fixed centimetre); 1e-9 when nothing is positive.
+    """
+    values = np.concatenate([np.asarray(s, dtype=float).ravel() for s in series])
+    positive = values[np.isfinite(values) & (values > 0)]
+    return 0.5 * float(positive.min()) if positive.size else 1e-9
 
 
 def proxy_line(**style: Any) -> Line2D:

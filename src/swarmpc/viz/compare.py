@@ -19,6 +19,8 @@ from swarmpc.viz.common import (
     THRESHOLD_STYLE,
     draw_angle_band,
     figure_of,
+    fit_title,
+    log_floor,
     mark_phases,
     new_axes,
     prepare_figure,
@@ -30,7 +32,7 @@ from swarmpc.viz.common import (
     unwrapped_heading_deg,
 )
 from swarmpc.viz.many import HIGHLIGHT_COLOURS, is_many, legend_outside, worst_columns
-from swarmpc.viz.run import draw_ground_tracks, track_panel_size_in
+from swarmpc.viz.track_draw import draw_ground_tracks, track_panel_size_in
 
 __all__ = [
     "plot_angles_comparison",
@@ -98,7 +100,8 @@ def plot_centre_error_comparison(
     thresholds = set()
     for k, (label, run) in enumerate(items):
         colour, style = run_style(k)
-        error = np.maximum(run.centre_error, 1e-2) if log else run.centre_error
+        floor = log_floor(*(r.centre_error for _, r in items))
+        error = np.maximum(run.centre_error, floor) if log else run.centre_error
         converged = run.convergence_time_s
         suffix = f" (converged {converged:g} s)" if converged is not None else " (not converged)"
         ax.plot(run.time_s, error, color=colour, linestyle=style, linewidth=1.3,
@@ -112,7 +115,7 @@ def plot_centre_error_comparison(
     time_axis(ax, max((run for _, run in items), key=lambda r: r.steps))
     mark_phases(ax, items[0][1])
     legend_outside(ax)
-    ax.set_title(f"Formation centre tracking error — {_title(items)}")
+    fit_title(ax, f"Formation centre tracking error — {_title(items)}")
     return figure_of(ax)
 
 
@@ -326,8 +329,10 @@ def _convergence_many(items: list[tuple[str, RunData]], fig: Figure | None) -> F
     ax.set_ylabel("best cost so far / at iteration 0 (-)")
     ax.grid(True, alpha=0.3)
     legend_outside(ax)
-    ax.set_title(f"Optimizer convergence at step 0 — {_title(items)}")
+    fit_title(ax, f"Optimizer convergence at step 0 — {_title(items)}")
     return fig
+
+
 def plot_centre_error_spread(
     groups: Mapping[str, Sequence[RunData]], ax: Axes | None = None
 ) -> Figure:
@@ -348,7 +353,8 @@ def plot_centre_error_spread(
     for k, (label, runs) in enumerate(groups.items()):
         colour, style = run_style(k)
         steps = min(r.steps for r in runs)
-        errors = np.maximum(np.stack([r.centre_error[:steps] for r in runs]), 1e-2)  # (K, T)
+        stacked = np.stack([r.centre_error[:steps] for r in runs])
+        errors = np.maximum(stacked, log_floor(stacked))  # (K, T)
         low, median, high = np.percentile(errors, [25, 50, 75], axis=0)
         time = runs[0].time_s[:steps]
         conv = [np.inf if r.convergence_time_s is None else r.convergence_time_s for r in runs]
@@ -366,5 +372,5 @@ def plot_centre_error_spread(
     assert longest is not None
     time_axis(ax, longest)
     legend_outside(ax)
-    ax.set_title("Centre tracking error over seeds: median and inter-quartile band")
+    fit_title(ax, "Centre tracking error over seeds: median and inter-quartile band")
     return figure_of(ax)

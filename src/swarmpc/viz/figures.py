@@ -7,7 +7,8 @@ reference). Functions drawing a single panel accept ``ax``, multi-panel ones ``f
 Single run (:mod:`swarmpc.viz.run`, :mod:`swarmpc.viz.tracks`, :mod:`swarmpc.viz.triggers`):
 :func:`plot_ground_tracks`, :func:`plot_centre_error`, :func:`plot_distances`,
 :func:`plot_angles`, :func:`plot_states`, :func:`plot_cost`, :func:`plot_zone_clearance`,
-:func:`plot_triggers`, :func:`plot_phase_solves`.
+:func:`plot_triggers`, :func:`plot_phase_solves`; the closest pair and the slot errors
+(:mod:`swarmpc.viz.safety`): :func:`plot_separation`, :func:`plot_slot_error`.
 
 Comparisons of several runs, ``runs: Mapping[label, RunData]`` (:mod:`swarmpc.viz.compare`):
 :func:`plot_ground_tracks_comparison`, :func:`plot_centre_error_comparison`,
@@ -46,6 +47,7 @@ from swarmpc.viz.run import (
     plot_states,
     plot_zone_clearance,
 )
+from swarmpc.viz.safety import plot_separation, plot_slot_error, slot_errors
 from swarmpc.viz.tracks import plot_ground_tracks
 from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
@@ -62,6 +64,8 @@ __all__ = [
     "plot_ground_tracks",
     "plot_ground_tracks_comparison",
     "plot_phase_solves",
+    "plot_separation",
+    "plot_slot_error",
     "plot_states",
     "plot_states_comparison",
     "plot_triggers",
@@ -85,6 +89,10 @@ def _figure_makers(run: RunData) -> dict[str, Callable[[RunData], Figure]]:
         "states": plot_states,
         "cost": plot_cost,
     }
+    if len(run.uavs) > 1:
+        makers["separation"] = plot_separation
+    if slot_errors(run) is not None:
+        makers["slot_error"] = plot_slot_error
     if run.traces:
         makers["convergence"] = lambda r: plot_convergence({r.algorithm.upper(): r})
     if run.zones:
@@ -100,6 +108,7 @@ def run_figure_names(run: RunData) -> list[str]:
     """Stems of the PNG files :func:`save_run_figures` writes for ``run``, in order.
 
     Always ``ground_tracks``, ``centre_error``, ``distances``, ``angles``, ``states``, ``cost``;
+    ``separation`` with two UAVs or more, ``slot_error`` when the scenario lists slot offsets;
     ``convergence`` if step-0 traces exist, ``zone_clearance`` if the run has no-fly zones,
     ``triggers`` if triggering is enabled, ``phase_solves`` if phases are defined.
     """
@@ -133,7 +142,7 @@ def save_run_figures(run: RunData, folder: str | Path | None = None, dpi: int = 
     target = Path(folder if folder is not None else run.folder) / "figures"
     written = []
     for name, make in _figure_makers(run).items():
-        interrupts.check()  # a recorded Ctrl-C/SIGTERM stops between figures (issue 16)
+        interrupts.check()  # a recorded Ctrl-C/SIGTERM stops between figures
         fig = make(run)
         written.append(save_figure(fig, target / f"{name}.png", dpi=dpi))
         fig.clear()

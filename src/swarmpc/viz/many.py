@@ -36,6 +36,7 @@ MANY = 10
 #: How many of the worst series are highlighted in a summary.
 WORST = 3
 HIGHLIGHT_COLOURS = ("#d62728", "#1f77b4", "#ff7f0e")
+_SMALL_CHARS_PER_IN = 13.0  # characters of "small" legend text per inch, roughly
 _ENVELOPE: dict[str, Any] = {"color": "0.55", "alpha": 0.3, "linewidth": 0}
 
 
@@ -104,13 +105,15 @@ def legend_outside(
     handles: Sequence[Artist] | None = None,
     labels: Sequence[str] | None = None,
     *,
-    where: str = "right",
+    where: str = "below",
     title: str | None = None,
 ) -> None:
-    """A legend beside the axes' figure (right, or below the axes with ``where="below"``).
+    """A legend outside the axes: below them (the default), or on the right (``"right"``).
 
     A figure legend placed "outside" by constrained layout takes its own space, so it never
-    covers a curve or the title. Entries come from ``ax`` unless given.
+    covers a curve or the title; below, the plot keeps the figure's whole width, and the number
+    of columns follows the longest label so the legend stays within the canvas. Entries come
+    from ``ax`` unless given.
     """
     if handles is None:
         handles, labels = ax.get_legend_handles_labels()
@@ -121,7 +124,9 @@ def legend_outside(
     fig: Figure = figure_of(ax)
     labels = list(labels or [])
     if where == "below":
-        ncols = min(len(handles), 6)
+        longest = max(len(label) for label in labels) if labels else 10
+        per_row = int(fig.get_figwidth() * _SMALL_CHARS_PER_IN / (longest + 5))
+        ncols = max(1, min(len(handles), 6, per_row))
         fig.legend(handles, labels, loc="outside lower center", ncols=ncols, fontsize="small",
                    title=title)  # fmt: skip
     else:

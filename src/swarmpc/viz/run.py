@@ -8,19 +8,17 @@ caller owns it. Nothing here touches ``pyplot``.
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.artist import Artist
 from matplotlib.axes import Axes
-from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
 
 from swarmpc.io.read import RunData
 from swarmpc.viz.common import (
-    REFERENCE_STYLE,
     THRESHOLD_STYLE,
     ZONE_COLOUR,
     draw_angle_band,
     figure_of,
+    fit_title,
+    log_floor,
     mark_phases,
     new_axes,
     prepare_figure,
@@ -40,7 +38,6 @@ from swarmpc.viz.many import (
 )
 
 __all__ = [
-    "draw_ground_tracks",
     "plot_angles",
     "plot_centre_error",
     "plot_cost",
@@ -48,125 +45,6 @@ __all__ = [
     "plot_states",
     "plot_zone_clearance",
 ]
-
-_ERROR_FLOOR_M = 1e-2  # log axes cannot show 0; errors below a centimetre are drawn at it
-
-
-def snapshot_interval_s(run: RunData, count: int) -> float:
-    """A round time interval giving about ``count`` formation snapshots over the run, s."""
-    raw = max(float(run.time_s[-1] - run.time_s[0]), run.dt_s) / max(count - 1, 1)
-    decade = 10.0 ** np.floor(np.log10(raw))
-    nice = [m * decade for m in (1.0, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.5, 8.0, 10.0)]
-    return max(value for value in nice if value <= raw * (1 + 1e-9))
-
-
-def snapshot_steps(run: RunData, count: int) -> list[int]:
-    """Steps at multiples of :func:`snapshot_interval_s` from the first step (none if count < 1)."""
-    if count <= 0 or run.steps == 0:
-        return []
-    interval = snapshot_interval_s(run, count)
-    wanted = np.arange(run.time_s[0], run.time_s[-1] + 1e-9, interval)
-    return sorted({int(np.argmin(np.abs(run.time_s - t))) for t in wanted})
-
-
-def track_bounds_km(run: RunData) -> tuple[np.ndarray, np.ndarray]:
-    """Lower-left and upper-right corners ``(2,)`` of tracks, reference and safe rings, km."""
-    points = [run.track.reshape(-1, 2), run.reference]
-    for zone in run.zones:
-        points.append(zone.centre + zone.safe_radius * np.array([[-1.0, -1.0], [1.0, 1.0]]))
-    stacked = np.concatenate(points) * 1e-3
-    return stacked.min(axis=0), stacked.max(axis=0)
-
-
-def track_extent_km(run: RunData) -> tuple[float, float]:
-    """Width and height of everything the ground-track plot shows, km."""
-    low, high = track_bounds_km(run)
-    return max(float(high[0] - low[0]), 1e-3), max(float(high[1] - low[1]), 1e-3)
-
-
-def track_panel_size_in(run: RunData, longest_in: float = 6.0) -> tuple[float, float]:
-    """Size of an equal-aspect ground-track panel whose longer side is ``longest_in``, inches.
-
-    Sizing the figure to the data keeps equal-aspect axes from leaving wide empty margins (or
-    squeezing an outside legend off the canvas).
-    """
-    width, height = track_extent_km(run)
-    if width >= height:
-        return longest_in, max(longest_in * height / width, 2.5)
-    return max(longest_in * width / height, 3.0), longest_in
-
-
-def draw_ground_tracks(ax: Axes, run: RunData, snapshots: int = 5) -> list[Artist]:
-    """Draw tracks, reference, zones and formation snapshots of ``run`` into ``ax`` (km).
-
-    Tracks end at the final state (after the last input). With more than ten UAVs the tracks
-    are drawn thin and share one legend entry.
-
-    Parameters
-    ----------
-    ax
-        Target axes.
-    run
-        The run.
-    snapshots
-        About how many instants the formation is drawn at (lines along the links), at a round
-        interval.
-
-    Returns
-    -------
-    list of Artist
-        Legend handles (the caller places the legend: equal-aspect axes and an outside axes
-        legend defeat constrained layout, a figure legend does not).
-    """
-    km = 1e-3
-    for zone_index, zone in enumerate(run.zones):
-        first = zone_index == 0
-        ax.add_patch(Circle(tuple(zone.centre * km), zone.radius * km, facecolor=ZONE_COLOUR,
-                            alpha=0.35, edgecolor=ZONE_COLOUR, linewidth=1.2,
-                            label="no-fly zone" if first else None))  # fmt: skip
-        ax.add_patch(Circle(tuple(zone.centre * km), zone.safe_radius * km, fill=False,
-                            edgecolor=ZONE_COLOUR, linestyle=":", linewidth=1.4,
-                            label="safe ring" if first else None))  # fmt: skip
-    ax.plot(run.reference[:, 0] * km, run.reference[:, 1] * km, label="reference",
-            **REFERENCE_STYLE)  # fmt: skip
-    index = {uav: a for a, uav in enumerate(run.uavs)}
-    steps = snapshot_steps(run, snapshots)
-    pairs = np.array([[index[i], index[j]] for i, j in run.link_pairs], dtype=int).reshape(-1, 2)
-    track_all = run.track * km  # (T+1, A, 2)
-    for step in steps:
-        # One collection per instant: a plot call per link is slow with hundreds of links.
-        segments = track_all[step][pairs]  # (L, 2, 2)
-        ax.add_collection(LineCollection(segments, colors="0.45", linewidths=0.9, zorder=3))
-        ax.plot(track_all[step, :, 0], track_all[step, :, 1], linestyle="none", marker=".",
-                color="0.3", markersize=4, zorder=3)  # fmt: skip
-    many = is_many(len(run.uavs))
-    for a, uav in enumerate(run.uavs):
-        track = track_all[:, a]
-        colour = uav_colour(a)
-        ax.plot(track[:, 0], track[:, 1], color=colour, linewidth=0.7 if many else 1.5,
-                label=None if many else uav, zorder=2)  # fmt: skip
-    size = 3 if many else 6
-    colours = [uav_colour(a) for a in range(len(run.uavs))]
-    for column, marker in ((0, "o"), (-1, "s")):  # one scatter each: fast for 100 UAVs
-        ax.scatter(track_all[column, :, 0], track_all[column, :, 1], s=size**2, c=colours,
-                   marker=marker, zorder=4)  # fmt: skip
-    ax.set_aspect("equal", adjustable="box")
-    ax.set_xlabel("x (km)")
-    ax.set_ylabel("y (km)")
-    ax.grid(True, alpha=0.3)
-    handles: list[Artist] = list(ax.get_legend_handles_labels()[0])
-    if many:
-        handles.append(proxy_line(color=uav_colour(0), linewidth=0.7,
-                                  label=f"tracks of {len(run.uavs)} UAVs"))  # fmt: skip
-    handles += [
-        proxy_line(color="0.2", marker="o", linestyle="none", label="start"),
-        proxy_line(color="0.2", marker="s", linestyle="none", label="end"),
-    ]
-    if steps:
-        interval = snapshot_interval_s(run, snapshots)
-        handles.append(proxy_line(color="0.45", marker=".", linewidth=0.9,
-                                  label=f"formation every {interval:g} s"))  # fmt: skip
-    return handles
 
 
 def plot_centre_error(run: RunData, ax: Axes | None = None, log: bool = True) -> Figure:
@@ -181,7 +59,8 @@ def plot_centre_error(run: RunData, ax: Axes | None = None, log: bool = True) ->
     Figure
     """
     ax = new_axes(ax, 8.0, 4.5)
-    error = np.maximum(run.centre_error, _ERROR_FLOOR_M) if log else run.centre_error
+    # A log axis cannot show 0: an exact zero is drawn at half the smallest positive error.
+    error = np.maximum(run.centre_error, log_floor(run.centre_error)) if log else run.centre_error
     ax.plot(run.time_s, error, color="black", linewidth=1.3, label="centre error")
     threshold = run.tracking_threshold_m
     ax.axhline(threshold, label=f"convergence\ntolerance {threshold:g} m", **THRESHOLD_STYLE)
@@ -197,7 +76,7 @@ def plot_centre_error(run: RunData, ax: Axes | None = None, log: bool = True) ->
     time_axis(ax, run)
     mark_phases(ax, run)
     legend_outside(ax)
-    ax.set_title(f"Formation centre tracking error — {run.name}")
+    fit_title(ax, f"Formation centre tracking error — {run.name}")
     return figure_of(ax)
 
 
@@ -239,7 +118,7 @@ def plot_distances(run: RunData, ax: Axes | None = None) -> Figure:
     legend_outside(ax, handles, labels)
     time_axis(ax, run)
     mark_phases(ax, run)
-    ax.set_title(f"{title} — {run.name}")
+    fit_title(ax, f"{title} — {run.name}")
     return figure_of(ax)
 
 
@@ -268,7 +147,7 @@ def plot_angles(run: RunData, ax: Axes | None = None, zoom: bool = False) -> Fig
     mark_phases(ax, run)
     legend_outside(ax)
     count = f" of {len(run.links)} links" if is_many(len(run.links)) else ""
-    ax.set_title(f"Formation angle errors{count} — {run.name}")
+    fit_title(ax, f"Formation angle errors{count} — {run.name}")
     return figure_of(ax)
 
 
@@ -366,7 +245,7 @@ def plot_cost(run: RunData, ax: Axes | None = None) -> Figure:
     mark_phases(ax, run)
     legend_outside(ax)
     title = "Optimal cost per solve" if sparse else "Optimal cost per step"
-    ax.set_title(f"{title} ({run.algorithm}) — {run.name}")
+    fit_title(ax, f"{title} ({run.algorithm}) — {run.name}")
     return figure_of(ax)
 
 
@@ -385,7 +264,7 @@ def plot_zone_clearance(run: RunData, ax: Axes | None = None) -> Figure:
         ax.text(0.5, 0.5, "no no-fly zones in this run", transform=ax.transAxes,
                 ha="center", va="center")  # fmt: skip
         ax.set_axis_off()
-        ax.set_title(f"No-fly zone clearance — {run.name}")
+        fit_title(ax, f"No-fly zone clearance — {run.name}")
         return figure_of(ax)
     centres = np.stack([zone.centre for zone in run.zones])  # (Z, 2)
     radii = np.array([zone.radius for zone in run.zones])
@@ -404,5 +283,5 @@ def plot_zone_clearance(run: RunData, ax: Axes | None = None) -> Figure:
     time_axis(ax, run)
     mark_phases(ax, run)
     legend_outside(ax)
-    ax.set_title(f"No-fly zone clearance — {run.name}")
+    fit_title(ax, f"No-fly zone clearance — {run.name}")
     return figure_of(ax)

@@ -3,12 +3,12 @@
 On a long straight track an equal-aspect plot of the whole flight is a thin strip in which a
 1 km formation is a dot, so a row of panels below it shows the formation itself, centred on its
 centre, at the instants the main panel marks: the UAVs, their links and the slots they should
-hold (reference point plus the formation offsets turned to the reference heading).
+hold (reference point plus the formation offsets turned to the reference heading) and the
+reference point itself, also in the final panel. With a pair closer than the minimum, one panel
+shows its closest instant, the pair ringed in red.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from matplotlib.artist import Artist
@@ -20,59 +20,73 @@ from matplotlib.patches import Circle
 from swarmpc.io.read import RunData
 from swarmpc.viz.common import ZONE_COLOUR, prepare_figure, proxy_line, uav_colour
 from swarmpc.viz.many import is_many
-from swarmpc.viz.run import draw_ground_tracks, track_extent_km
+from swarmpc.viz.safety import approaches, named_uavs
+from swarmpc.viz.track_draw import (
+    VIOLATION_STYLE,
+    desired_slots,
+    draw_ground_tracks,
+    reference_at,
+    track_extent_km,
+)
 
-__all__ = ["desired_slots", "plot_ground_tracks"]
+__all__ = ["desired_slots", "plot_ground_tracks", "zoom_steps"]
 
 _MAX_ZOOMS = 5
 
 
-def desired_slots(run: RunData, step: int) -> np.ndarray | None:
-    """Where each UAV should be at ``step``: reference + turned offset, ``(A, 2)`` m.
-
-    ``None`` when the scenario lists no offset for some UAV, or for the final state.
-    """
-    offsets = run.scenario.get("formation", {}).get("offsets_m", {})
-    if not isinstance(offsets, dict) or any(uav not in offsets for uav in run.uavs):
-        return None
-    if step >= run.steps:  # the final state: reference.csv ends one step earlier
-        return None
-    along_left = np.array([offsets[uav] for uav in run.uavs], dtype=float)  # (A, 2)
-    heading = float(run.reference_heading[step])
-    c, s = math.cos(heading), math.sin(heading)
-    turned = along_left @ np.array([[c, s], [-s, c]])
-    return np.asarray(run.reference[step] + turned)
-
-
-def _zoom_steps(run: RunData) -> list[int]:
-    """Instants zoomed on: evenly spread from the start to the final state (step T)."""
+def zoom_steps(run: RunData) -> list[int]:
+    """Instants zoomed on: evenly spread from the start to the final state (step T); with a
+    pair closer than the minimum, its closest instant replaces the evenly spread one nearest it
+    (never the first or the final one)."""
     count = min(_MAX_ZOOMS, run.steps + 1)
-    return sorted(set(np.linspace(0, run.steps, count).round().astype(int).tolist()))
+    steps = sorted(set(np.linspace(0, run.steps, count).round().astype(int).tolist()))
+    found = approaches(run)
+    if found and len(steps) > 2:
+        worst = min(found, key=lambda a: a.closest_m).step
+        if worst not in steps:
+            inner = steps[1:-1]
+            nearest = min(inner, key=lambda s: abs(s - worst))
+            steps = sorted({*steps[:1], *(s for s in inner if s != nearest), worst, steps[-1]})
+    return steps
 
 
-def _draw_zoom(ax: Axes, run: RunData, step: int, half_m: float, pairs: np.ndarray) -> None:
+def _draw_zoom(
+    ax: Axes, run: RunData, step: int, half_m: float, pairs: np.ndarray, named: dict[str, str]
+) -> None:
     positions = run.track[step]
     centre = positions.mean(axis=0)
     rel = positions - centre
     if len(pairs):
         ax.add_collection(LineCollection(rel[pairs], colors="0.45", linewidths=0.9, zorder=2))
     slots = desired_slots(run, step)
+    many = is_many(len(run.uavs))
     if slots is not None:
-        ax.plot(*(slots - centre).T, linestyle="none", marker="o", markersize=7,
+        ax.plot(*(slots - centre).T, linestyle="none", marker="o", markersize=4.5 if many else 7,
                 markerfacecolor="none", markeredgecolor="0.35", zorder=3)  # fmt: skip
-    size = 3.5 if is_many(len(run.uavs)) else 6
+    size = 3.5 if many else 6
     colours = [uav_colour(a) for a in range(len(run.uavs))]
     ax.scatter(rel[:, 0], rel[:, 1], s=size**2, c=colours, zorder=4)
-    if step < run.steps:
-        ax.plot(*(run.reference[step] - centre), marker="x", color="0.1", markersize=8, zorder=5)
+    point, _ = reference_at(run, step)
+    ax.plot(*(point - centre), marker="x", color="0.1", markersize=8, markeredgewidth=1.6,
+            zorder=5)  # fmt: skip
     for zone in run.zones:
         ax.add_patch(Circle(tuple(zone.centre - centre), zone.radius, facecolor=ZONE_COLOUR,
                             alpha=0.35, edgecolor=ZONE_COLOUR))  # fmt: skip
+    index = {uav: a for a, uav in enumerate(run.uavs)}
+    closest = [a for a in approaches(run) if a.step == step]
+    for approach in closest:
+        pair = rel[[index[approach.pair[0]], index[approach.pair[1]]]]
+        ax.plot(*pair.mean(axis=0), zorder=6, **VIOLATION_STYLE)  # type: ignore[arg-type]
+    if step == run.steps or closest:
+        for uav in named:
+            ax.annotate(uav, tuple(rel[index[uav]]), xytext=(3, 3), textcoords="offset points",
+                        fontsize="x-small", color=uav_colour(index[uav]), fontweight="bold",
+                        zorder=7)  # fmt: skip
     ax.set_xlim(-half_m, half_m)
     ax.set_ylim(-half_m, half_m)
     ax.set_aspect("equal", adjustable="box")
     time_s = run.time_s[step] if step < run.steps else run.time_s[-1] + run.dt_s
-    final = " (final)" if step == run.steps else ""
+    final = " (final)" if step == run.steps else " (closest pair)" if closest else ""
     ax.set_title(f"t = {time_s:g} s{final}", fontsize="medium")
     ax.tick_params(labelsize="small")
     ax.grid(True, alpha=0.3)
@@ -96,7 +110,7 @@ def plot_ground_tracks(run: RunData, fig: Figure | None = None, snapshots: int =
     -------
     Figure
     """
-    zooms = _zoom_steps(run)
+    zooms = zoom_steps(run)
     width_km, height_km = track_extent_km(run)
     main_w = 9.0
     main_h = float(np.clip(main_w * height_km / width_km, 2.0, 5.5))
@@ -114,6 +128,7 @@ def plot_ground_tracks(run: RunData, fig: Figure | None = None, snapshots: int =
         index = {uav: a for a, uav in enumerate(run.uavs)}
         pairs = np.array([[index[i], index[j]] for i, j in run.link_pairs], dtype=int)
         pairs = pairs.reshape(-1, 2)
+        named = named_uavs(run) if is_many(len(run.uavs)) else dict.fromkeys(run.uavs, "")
         spread = []
         for step in zooms:
             points = [run.track[step]]
@@ -125,7 +140,7 @@ def plot_ground_tracks(run: RunData, fig: Figure | None = None, snapshots: int =
         half = 1.15 * max(max(spread), 50.0)
         for k, step in enumerate(zooms):
             zoom_ax = fig.add_subplot(grid[1, k])
-            _draw_zoom(zoom_ax, run, step, half, pairs)
+            _draw_zoom(zoom_ax, run, step, half, pairs, named)
             zoom_ax.set_xlabel("m from centre", fontsize="small")
         handles += [
             proxy_line(color="0.35", marker="o", markerfacecolor="none", linestyle="none",

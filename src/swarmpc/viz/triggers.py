@@ -27,6 +27,7 @@ __all__ = ["phase_condition_counts", "plot_phase_solves", "plot_triggers",
            "plot_triggers_comparison"]  # fmt: skip
 
 _SOLVE_ROW = "solve"
+_CONDITION_STYLES = ("-", "--", "-.", ":")
 
 
 def run_labels(run: RunData) -> list[str]:
@@ -107,11 +108,15 @@ def _plot_triggers_many(run: RunData, labels: list[str], fig: Figure | None) -> 
     raster.set_xlabel("")
     raster.grid(False)
     mark_phases(raster, run)
-    counts.plot(run.time_s, run.solved.sum(axis=1), color="black", linewidth=1.2,
-                label="any solve")  # fmt: skip
-    for label in labels:
+    # "any solve" underneath as a shaded area with a thick edge: a condition that fired at
+    # every solve (often E6) runs along it as a thin line inside the edge, not over it.
+    solves = run.solved.sum(axis=1)
+    counts.fill_between(run.time_s, 0, solves, color="0.85", linewidth=0, zorder=1)
+    counts.plot(run.time_s, solves, color="black", linewidth=2.6, label="any solve", zorder=2)
+    for k, label in enumerate(labels):
         counts.plot(run.time_s, _fired(run, label).sum(axis=1), color=condition_colour(label),
-                    linewidth=1.0, label=condition_legend_label(label))  # fmt: skip
+                    linewidth=1.0, linestyle=_CONDITION_STYLES[k % len(_CONDITION_STYLES)],
+                    label=condition_legend_label(label), zorder=3)  # fmt: skip
     counts.set_ylabel("UAVs")
     counts.set_title("UAVs for which each condition fired, per step", loc="left",
                      fontsize="medium")  # fmt: skip
