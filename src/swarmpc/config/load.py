@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
-from swarmpc.config.expand import expand_communication, expand_formation
+from swarmpc.config.expand import GENERATOR_KEYS, expand_communication, expand_formation
 from swarmpc.config.overrides import apply_overrides
 from swarmpc.config.schema import (
     MISSING,
@@ -183,6 +183,12 @@ def _parse(data: Any) -> Scenario:
     if not uavs:
         raise ScenarioError("uav", [], "at least one [[uav]] entry")
     names = [u.name for u in uavs]
+    tables = (("formation", FormationConfig), ("communication", CommunicationConfig))
+    for table_name, config in tables:
+        raw = top.get(table_name)
+        if isinstance(raw, Mapping):  # an unknown key (a typo) is named before a missing one
+            fields = [f.name for f in dataclasses.fields(config) if f.init]
+            check_keys(raw, table_name, [*fields, *GENERATOR_KEYS[table_name]])
     formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())

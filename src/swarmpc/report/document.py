@@ -39,10 +39,12 @@ main { max-width: 1100px; margin: 0 auto; padding: 1.5rem 2rem 4rem; background:
 h1 { border-bottom: 2px solid #ddd; padding-bottom: .3rem; }
 h2 { margin-top: 2.5rem; border-bottom: 1px solid #eee; padding-bottom: .2rem; }
 nav ol { columns: 2; }
-table { border-collapse: collapse; margin: 1rem 0; font-size: .92rem; }
+.table-wrap { overflow-x: auto; max-width: 100%; margin: 1rem 0; }
+table { border-collapse: collapse; font-size: .92rem; }
+.table-wrap table { margin: 0; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: .3rem; }
 th, td { border: 1px solid #ccc; padding: .25rem .6rem; vertical-align: top; }
-th { background: #f0f0f0; text-align: left; }
+th { background: #f0f0f0; text-align: left; max-width: 12rem; overflow-wrap: anywhere; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tbody tr:nth-child(even) { background: #f8f8f8; }
 figure { margin: 1.2rem 0; }
@@ -373,8 +375,9 @@ def _html_table(table: Table) -> str:
         body.append(f"<tr>{cells}</tr>")
     note = f"\n{markdown_to_html(table.note)}" if table.note.strip() else ""
     return (
-        f"<table>\n<caption>{html.escape(table.title)}</caption>\n"
-        f"<thead><tr>{head}</tr></thead>\n<tbody>\n" + "\n".join(body) + "\n</tbody>\n</table>"
+        f'<div class="table-wrap"><table>\n<caption>{html.escape(table.title)}</caption>\n'
+        f"<thead><tr>{head}</tr></thead>\n<tbody>\n" + "\n".join(body)
+        + "\n</tbody>\n</table></div>"
         + note
     )  # fmt: skip
 

@@ -19,7 +19,8 @@ from matplotlib.figure import Figure
 from swarmpc.report.document import ReportSection, Table, format_cell, write_report
 from swarmpc.report.stats import MedianInterval, bootstrap_median
 from swarmpc.report.sweep import RunTask, SweepSpec
-from swarmpc.viz.common import prepare_figure, save_figure
+from swarmpc.viz.common import fit_title, log_floor, prepare_figure, run_style, save_figure
+from swarmpc.viz.many import legend_outside
 
 __all__ = ["REPORT_METRICS", "plot_distribution", "write_sweep_report"]
 
@@ -35,8 +36,11 @@ REPORT_METRICS: tuple[tuple[str, str, bool], ...] = (
     ("min_separation_m", "minimum separation [m]", False),
     ("zones_min_clearance_m", "minimum no-fly zone clearance [m]", False),
     ("solves_total", "solves, all UAVs", False),
+    ("evaluations_total", "optimizer evaluations per run (cost-function calls)", False),
     ("wall_time_s", "wall time per run [s]", False),
 )
+#: Fewer seeds per case than this: the intervals and box plots get a caution.
+FEW_SEEDS = 5
 
 
 # Matplotlib 3.10 renamed ``vert=False`` to ``orientation="horizontal"`` (3.13 drops ``vert``).
@@ -94,6 +98,59 @@ def plot_distribution(
     return fig
 
 
+def _centre_error(folder: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """Time and centre error ``(T,)`` from a run folder's ``centre.csv``; None if unreadable."""
+    path = folder / "centre.csv"
+    try:
+        with path.open(encoding="utf-8") as handle:
+            header = handle.readline().strip().split(",")
+            table = np.loadtxt(handle, delimiter=",", ndmin=2)
+        return table[:, header.index("time_s")], table[:, header.index("error_m")]
+    except (OSError, ValueError):
+        return None
+
+
+def plot_centre_overlay(
+    runs_dir: Path,
+    spec: SweepSpec,
+    tasks: Sequence[RunTask],
+    results: Mapping[str, tuple[str, str, Mapping[str, Any]]],
+    fig: Figure | None = None,
+) -> Figure | None:
+    """The cases over time: median centre error per case over its finished runs, with the band
+    from the lowest to the highest (log scale). None when no run folder can be read.
+    """
+    series: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for task in tasks:
+        if results.get(task.key, ("",))[0] != "ok":
+            continue
+        read = _centre_error(runs_dir / task.key)
+        if read is not None and read[0].size:
+            series.setdefault(task.case, []).append(read)
+    if not series:
+        return None
+    fig = prepare_figure(fig, 9.0, 4.8)
+    ax = fig.subplots()
+    for k, case in enumerate(c.name for c in spec.cases if c.name in series):
+        runs = series[case]
+        steps = min(t.size for t, _ in runs)
+        errors = np.stack([e[:steps] for _, e in runs])
+        errors = np.maximum(errors, log_floor(errors))
+        colour, style = run_style(k)
+        time = runs[0][0][:steps]
+        ax.plot(time, np.median(errors, axis=0), color=colour, linestyle=style, linewidth=1.3,
+                label=f"{case} ({len(runs)} runs)")  # fmt: skip
+        ax.fill_between(time, errors.min(axis=0), errors.max(axis=0), color=colour, alpha=0.12,
+                        linewidth=0)  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("centre tracking error (m)")
+    ax.grid(True, alpha=0.3)
+    legend_outside(ax)
+    fit_title(ax, "Centre error of each case over time: median and range over its runs")
+    return fig
+
+
 def _interval_text(m: MedianInterval) -> str:
     if m.n == 0:
         return "—"
@@ -127,7 +184,8 @@ def write_sweep_report(
     shown = [c for c in cases if by_case[c]]
     sections: list[ReportSection] = []
     figures = []
-    header = ["case", "runs ok", *[m[0] for m in present]]
+    labels = [f"{label} ({column})" for column, label, _ in present]
+    header = ["case", "runs ok", *labels]
     rows = []
     for case in shown:
         cells: list[object] = [case, len(by_case[case])]
@@ -137,12 +195,26 @@ def write_sweep_report(
                 raw = [math.inf if v is None else v for v in raw]
             cells.append(_interval_text(bootstrap_median(raw, _rng(case, column))))
         rows.append(tuple(cells))
+    constant = []
     for column, label, never in present:
         values = {c: [r.get(column) for r in by_case[c]] for c in shown}
-        if not any(v is not None for vs in values.values() for v in vs):
+        flat = [v for vs in values.values() for v in vs]
+        if not any(v is not None for v in flat):
+            continue
+        if len(set(flat)) == 1:  # the same in every run: a panel would show one dot
+            constant.append(f"{label}: {format_cell(flat[0])} in every run")
             continue
         fig = plot_distribution(values, label, never)
         figures.append(save_figure(fig, out / "figures" / f"{column}.png"))
+    fewest = min((len(by_case[c]) for c in shown), default=0)
+    caution = (
+        f"\n\n**Caution: {fewest} run{'s' if fewest != 1 else ''} per case.** A median of so "
+        f"few runs, its bootstrap interval (which cannot be wider than the runs' own range) and "
+        f"a box plot say little; run at least {FEW_SEEDS} seeds per case (10 or more to compare "
+        "two cases) before drawing a conclusion."
+        if 0 < fewest < FEW_SEEDS
+        else ""
+    )
     grid = ", ".join(f"`{k}`" for k in spec.grid_keys) or "listed cases"
     total = len(tasks)
     done = sum(1 for t in tasks if t.key in results)
@@ -152,17 +224,21 @@ def write_sweep_report(
             f"{len(cases)} cases ({grid}) × {len(spec.seeds)} seeds: {done} of {total} runs "
             f"finished, {len(failed_rows)} failed. Each cell is the median over the case's "
             "finished runs with a 95 % percentile-bootstrap interval (2000 resamples, seeded "
-            "by case and metric); 'never' is a time that was not reached, ranked last.",
+            "by case and metric); 'never' is a time that was not reached, ranked last. Column "
+            "names in brackets are those of `runs.csv`." + caution,
             tables=(Table("Medians [95 % bootstrap interval]", tuple(header), tuple(rows)),),
         )
     )
-    sections.append(
-        ReportSection(
-            "Distributions per case",
-            "One box per case (median, quartiles, whiskers at 1.5 IQR) with every run as a dot.",
-            figures=tuple(figures),
-        )
-    )
+    overlay = plot_centre_overlay(out / "runs", spec, tasks, results)
+    if overlay is not None:
+        figures.insert(0, save_figure(overlay, out / "figures" / "centre_error_over_time.png"))
+    text = "One box per case (median, quartiles, whiskers at 1.5 IQR) with every run as a dot."
+    if overlay is not None:
+        text = ("First, the centre error of every case over time (median over its runs, band "
+                "from the lowest to the highest run); then " + text[0].lower() + text[1:])
+    if constant:
+        text += " Not drawn, being the same in every run: " + "; ".join(constant) + "."
+    sections.append(ReportSection("Distributions per case", text + caution, figures=tuple(figures)))
     if failed_rows:
         sections.append(
             ReportSection(
