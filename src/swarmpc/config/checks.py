@@ -1,4 +1,4 @@
-"""Field checks of the scenario schema and the base of its config classes (SPEC section 7).
+"""Field checks of the scenario schema and the base of its config classes (docs/scenario.md).
 
 Each field check takes the dotted field it reports, returns the value normalised (ints to floats
 where a float is asked for, lists to tuples) and raises :class:`~swarmpc.errors.ScenarioError`
@@ -70,7 +70,7 @@ MAX_NAME_LENGTH = 64
 MAX_COORDINATE_M = 1.0e9
 MAX_DT_S = 3600.0
 MIN_DT_S = 1e-6
-# Bounds that keep a run finite in time (issue 16): beyond them a run is effectively endless
+# Bounds that keep a run finite in time: beyond them a run is effectively endless
 # or its arrays exceed numpy's limits. MAX_TIME_S bounds phase start times.
 MAX_STEPS = 10**7
 MAX_HORIZON = 1000
@@ -78,7 +78,7 @@ MAX_POPULATION = 10_000
 MAX_ITERATIONS = 100_000
 MAX_TIME_S = MAX_DT_S * MAX_STEPS
 # Cost weights and scales within these keep every solved cost finite: with coordinates within
-# 1e9 m the largest term is far below 1e100 (no inf, no division by zero; issue 16).
+# 1e9 m the largest term is far below 1e100 (no inf, no division by zero).
 MAX_WEIGHT = 1.0e6
 MIN_SCALE_M, MAX_SCALE_M = 1.0e-3, 1.0e9
 MIN_SCALE_RAD, MAX_SCALE_RAD = 1.0e-6, 10.0

@@ -1,4 +1,4 @@
-"""Formation shapes and communication topologies generated from a few numbers (SPEC section 10).
+"""Formation shapes and communication topologies generated from a few numbers (docs/method.md).
 
 Pure functions: a shape gives the slot offsets ``(along, left)`` in m of ``n`` UAVs (centred:
 they average to zero), a topology gives the links between UAV indices (``i < j``), from the

@@ -1,4 +1,4 @@
-"""Scenario files: read, override, validate and write TOML scenarios (SPEC section 7).
+"""Scenario files: read, override, validate and write TOML scenarios (docs/scenario.md).
 
 A :class:`Scenario` describes one whole run. :func:`load_scenario` reads a TOML file (with
 optional ``--set KEY=VALUE`` overrides), :func:`parse_scenario` validates already-read data,

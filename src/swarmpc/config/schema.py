@@ -1,4 +1,6 @@
-"""The scenario schema: the :class:`Scenario` record and its checks across tables (SPEC section 7).
+"""The scenario schema: the :class:`Scenario` record and its checks across tables.
+
+docs/scenario.md describes every field.
 
 The field checks live in :mod:`swarmpc.config.checks` and the table records in
 :mod:`swarmpc.config.tables`; both are re-exported here, so ``from swarmpc.config.schema import
@@ -107,7 +109,7 @@ class CrashConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class NetworkConfig(_Table):
-    """``[network]``: the message faults and the step deadline (SPEC section 11).
+    """``[network]``: the message faults and the step deadline (docs/networking.md).
 
     ``loss`` is the probability (0-1) that one message is lost; ``delay_ms`` and ``jitter_ms``
     (ms) delay each message by ``delay + U(-jitter, jitter)`` (at least 0); ``deadline_ms`` (ms)

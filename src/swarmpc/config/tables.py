@@ -429,7 +429,7 @@ class SolverConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class TriggerConfig(_Table):
-    """``[trigger]``: event-triggered re-planning (SPEC section 6).
+    """``[trigger]``: event-triggered re-planning (docs/method.md).
 
     ``enabled = False`` solves every step; an enabled trigger needs a ``rule``. Thresholds:
     ``tracking_m`` ε_p, ``neighbour_state_m`` ε_z, ``distance_m`` ε_d, ``angle_rad`` ε_β,

@@ -1,4 +1,4 @@
-"""One UAV's controller (SPEC sections 3, 4 and 6).
+"""One UAV's controller (docs/method.md).
 
 An :class:`Agent` knows its own measured state, its own plan and the messages it received. It
 never reads another agent's memory, so the same code can run as a separate networked process;
@@ -263,7 +263,7 @@ class Agent:
     def _slots_of(
         self, names: list[str], estimates: dict[str, np.ndarray], times: np.ndarray
     ) -> np.ndarray:
-        """Summed slot positions ``(H, 2)`` of UAVs whose messages went stale (SPEC 11).
+        """Summed slot positions ``(H, 2)`` of UAVs whose messages went stale (docs/networking.md).
 
         Each is placed at its formation slot around the centre that the fresh estimates imply
         (each known UAV's position minus its rotated offset, averaged; the reference when none

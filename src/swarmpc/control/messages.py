@@ -1,4 +1,4 @@
-"""Messages between UAVs and the estimates built from them (SPEC section 3).
+"""Messages between UAVs and the estimates built from them (docs/method.md).
 
 A UAV broadcasts its measured state and its *assumed* future controls (the unused rest of its
 plan, padded to H by holding the last element). Messages from non-neighbours arrive through

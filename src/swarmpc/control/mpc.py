@@ -1,4 +1,4 @@
-"""The local finite-horizon problem of one UAV (SPEC section 4) and its plan record.
+"""The local finite-horizon problem of one UAV (docs/method.md) and its plan record.
 
 The decision vector is ``X = [a_0..a_{n-1}, ω_0..ω_{n-1}]`` with n = ceil(H / block_steps)
 (length D = 2n; block_steps = 1, the paper, gives D = 2H): decision k // block_steps drives step

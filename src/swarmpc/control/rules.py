@@ -1,4 +1,4 @@
-"""Boolean rules over the event-trigger conditions E1..E7 (SPEC section 6).
+"""Boolean rules over the event-trigger conditions E1..E7 (docs/method.md).
 
 A rule such as ``E1 | (E6 & (E2 | E4 | E5)) | E7`` says when a UAV re-solves. It is parsed by a
 small recursive-descent parser (never ``eval``) with the grammar::

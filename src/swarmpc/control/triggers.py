@@ -1,4 +1,4 @@
-"""Event-triggered re-planning (SPEC section 6, paper Algorithm 2).
+"""Event-triggered re-planning (docs/method.md, paper Algorithm 2).
 
 Each condition E1..E7 is a small predicate over a :class:`TriggerSnapshot` (what UAV i knows at
 step t, k steps after its last solve) that returns the reason it fired, or ``None``. A
@@ -25,7 +25,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class TriggerThresholds:
-    """Thresholds of the conditions (SPEC section 6, scenario ``[trigger]``)."""
+    """Thresholds of the conditions (docs/method.md, scenario ``[trigger]``)."""
 
     tracking_m: float = 6.0
     neighbour_state_m: float = 5.0

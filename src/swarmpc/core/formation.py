@@ -1,4 +1,4 @@
-"""Formation geometry: slot offsets to desired link distances and bearings (SPEC section 2).
+"""Formation geometry: slot offsets to desired link distances and bearings (docs/method.md).
 
 Offsets are given in the reference frame: ``along`` the reference heading and ``left`` of it
 (metres). The desired bearing of j seen from i is measured relative to the reference heading θ_ref,

@@ -1,4 +1,4 @@
-"""Mass-point UAV model (SPEC section 1), batched over any leading axes.
+"""Mass-point UAV model (docs/method.md), batched over any leading axes.
 
 State ``z = [x, y, θ, v]`` (m, m, rad, m/s), input ``u = [a, ω]`` (m/s², rad/s). The input is
 held over one sampling period; the speed is clipped to its box after each step.

@@ -1,4 +1,4 @@
-"""Reference trajectories of the formation centre (SPEC section 2).
+"""Reference trajectories of the formation centre (docs/method.md).
 
 A reference gives the desired centre position ``r_p(t)`` and heading ``θ_ref(t)``. Adding a
 kind is one new subclass registered in :data:`REFERENCE_TYPES`.

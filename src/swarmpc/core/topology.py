@@ -1,4 +1,4 @@
-"""Communication graph of the formation (SPEC section 2).
+"""Communication graph of the formation (docs/method.md).
 
 Undirected, connected, no self-links. Neighbours N_i talk directly; the others Ñ_i are reached
 through relays. :func:`components` is the one connectivity check (the scenario checks use it too).

@@ -1,5 +1,5 @@
 """Shared pieces of the cost layer: candidate and local data records, the term protocol, the
-weighted sum and the registry of term kinds (SPEC section 4).
+weighted sum and the registry of term kinds (docs/method.md).
 
 Shapes: leading axes ``...`` (e.g. agents A), candidates B, horizon H, neighbours J, other
 UAVs M, zones Z. Candidate data (:class:`Candidates`) has shape ``(..., B, H, ·)``; what the UAV

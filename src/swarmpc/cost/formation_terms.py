@@ -1,5 +1,5 @@
 """Formation-keeping terms: link distances F_i1, link bearings F_i2 (paper) and the per-UAV slot
-term (ours, SPEC section 10)."""
+term (ours, docs/method.md)."""
 
 from __future__ import annotations
 

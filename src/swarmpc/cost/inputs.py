@@ -1,4 +1,4 @@
-"""Input terms: effort w_u and control rate w_r (SPEC section 4)."""
+"""Input terms: effort w_u and control rate w_r (docs/method.md)."""
 
 from __future__ import annotations
 

@@ -155,7 +155,7 @@ def resolve_kernel(requested: str, integrator: str) -> str:
 # the threads save too little to pay for their risk: on the 2-core machines of the benchmarks,
 # Example 1 (540 candidates × 10 steps a call, about 0.3 ms) ran as fast on one thread as on two
 # when idle, and 10-25 % slower on two with another run or a busy process alongside
-# (CHANGELOG, issue 14), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two. The fused
+# (CHANGELOG), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two. The fused
 # solve (one call for a whole solve, 31 rounds) counts the work of all its rounds: Example 1's
 # three problems, 167 000 candidate-steps and about 4 ms a step, run 1.5 times as fast on two
 # threads (two problems on one, one on the other).

@@ -1,4 +1,4 @@
-"""Separation between UAVs (ours, SPEC section 10): zero beyond ``min_separation_m``, a steep
+"""Separation between UAVs (ours, docs/method.md): zero beyond ``min_separation_m``, a steep
 quadratic inside it, over every other UAV whose estimate is held and can come within reach."""
 
 from __future__ import annotations

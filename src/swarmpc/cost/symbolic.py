@@ -1,4 +1,4 @@
-"""The local cost J_i of SPEC section 4 in CasADi symbolic form, for gradient solvers (IPOPT).
+"""The local cost J_i (docs/method.md) in CasADi symbolic form, for gradient solvers (IPOPT).
 
 This mirrors :mod:`swarmpc.cost.terms` and :mod:`swarmpc.core.model` term by term, so that the
 symbolic cost equals the numpy cost to rounding (``tests/test_ipopt.py`` checks it at random
@@ -188,7 +188,7 @@ class _Rollout:
 
 
 def _derivative(z: Sequence[Expr], u: tuple[Expr, Expr]) -> list[Expr]:
-    """ż = [v cos θ, v sin θ, ω, a] (SPEC section 1)."""
+    """ż = [v cos θ, v sin θ, ω, a] (docs/method.md)."""
     x, y, theta, v = z
     del x, y
     return [v * ca.cos(theta), v * ca.sin(theta), u[1], u[0]]
@@ -302,7 +302,7 @@ class SymbolicCost:
 
 
 def symbolic_cost(model: UAVModel, cost: CostFunction, layout: ParameterLayout) -> SymbolicCost:
-    """Build J_i of SPEC section 4 symbolically for one problem structure.
+    """Build J_i (docs/method.md) symbolically for one problem structure.
 
     Parameters
     ----------

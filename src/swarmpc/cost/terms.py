@@ -1,4 +1,4 @@
-"""The cost terms of the local finite-horizon problem (SPEC sections 4 and 10), in one import.
+"""The cost terms of the local finite-horizon problem (docs/method.md), in one import.
 
 Each term kind lives in its own small module and is registered in
 :data:`swarmpc.cost.base.TERMS`; this module only gathers them:

@@ -1,5 +1,5 @@
 """Folders swarmpc writes: the marker that lets ``--force`` replace them, and the checks made
-before any work on an output path (issue 16).
+before any work on an output path.
 
 Every run, reproduce and sweep folder holds the marker file :data:`MARKER`; ``--force`` replaces
 only a folder that has it, and never ``/``, ``.``, ``..``, the working directory or one of its

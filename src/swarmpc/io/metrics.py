@@ -1,4 +1,4 @@
-"""Derived series and summary metrics of a run (SPEC section 8).
+"""Derived series and summary metrics of a run (README, Usage).
 
 Works on plain arrays so that both a fresh :class:`~swarmpc.sim.loop.SimulationLog` and a run folder
 read back from disk give the same numbers.
@@ -146,7 +146,7 @@ class RunArrays:
 
 
 def summarise(scenario: Scenario, run: RunArrays, series: Series, version: str) -> Summary:
-    """The ``summary.json`` metrics of a run (SPEC sections 8 and 10)."""
+    """The ``summary.json`` metrics of a run (README, Usage)."""
     steps = run.steps
     tolerance = scenario.metrics.convergence_m
     conv = settling_time(series.centre_error, tolerance, scenario.simulation.dt_s)

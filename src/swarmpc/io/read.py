@@ -1,6 +1,6 @@
 """Read a finished run folder back into arrays, for plots, animations and reports.
 
-A run folder is written by ``swarmpc run`` (SPEC section 8). This module only reads it: it never
+A run folder is written by ``swarmpc run`` (see the README). This module only reads it: it never
 re-runs anything, so any figure can be regenerated from the folder alone.
 
 Shapes are time-major: T simulation steps, A UAVs (in the scenario's ``[[uav]]`` order), L

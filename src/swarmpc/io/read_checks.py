@@ -1,4 +1,4 @@
-"""Checks that the files of a run folder are well-formed and agree with each other (issue 16).
+"""Checks that the files of a run folder are well-formed and agree with each other.
 
 A run folder can be edited by hand or assembled from two runs (a ``scenario.toml`` copied from
 another scenario). :func:`check_scenario` and :func:`check_summary` verify what the readers of

@@ -1,4 +1,4 @@
-"""Save a finished run whose results folder could not be written (issue 16).
+"""Save a finished run whose results folder could not be written.
 
 A simulation can take hours; a full disk, a parent folder removed meanwhile or a bug in the
 figure code must not throw it away. :func:`save_rescue` writes what there is to a new folder and

@@ -1,4 +1,4 @@
-"""The typed content of ``summary.json`` (SPEC section 8 and 10): frozen records, JSON both ways.
+"""The typed content of ``summary.json`` (README, Usage): frozen records, JSON both ways.
 
 :class:`Summary` is what :func:`swarmpc.io.metrics.summarise` returns, what ``summary.json``
 holds (``Summary.to_dict`` gives the JSON object, ``Summary.from_dict`` reads it back, and
@@ -205,7 +205,7 @@ class Chatter:
 
 @dataclass(frozen=True)
 class Network:
-    """Message accounting of a run (SPEC section 11), per UAV and in total.
+    """Message accounting of a run (docs/networking.md), per UAV and in total.
 
     ``world`` holds the world process's own counters (networked runs only), ``dropped_by_reason``
     the refused payloads by reason, ``events`` agent crashes, restarts and unexpected exits.

@@ -1,4 +1,4 @@
-"""Write a run's output folder atomically (SPEC section 8).
+"""Write a run's output folder atomically (README, Usage).
 
 The folder is assembled under a temporary name beside the target and renamed into place at
 the end, so a reader sees either a complete folder or none. Every file is the same function of
@@ -60,7 +60,7 @@ TRAJECTORY_COLUMNS = (
 ).split(",")
 
 
-# The triggers cell of a step whose control did not come from a solve of that step (SPEC 11).
+# The triggers cell of a step whose control did not come from a solve of that step.
 _LATE_LABELS = ("", "late", "down")
 
 
@@ -131,7 +131,7 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(u[0]),
                 _f(u[1]),
                 "1" if solved else "0",
-                # Late or down: the UAV flew the next element of its last plan (SPEC 11).
+                # Late or down: the UAV flew the next element of its last plan (docs/networking.md).
                 _late_label(late, t, k, triggers[t][k]),
                 _f(log_.cost[t, k]) if solved else "",
                 _f(log_.solve_time_s[t, k]),

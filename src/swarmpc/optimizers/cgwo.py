@@ -3,7 +3,7 @@
 Wang, Zhang, Cai, Zhao and Wu, "Multi-UAV coordination control by chaotic grey wolf
 optimization based distributed MPC with event-triggered strategy", Chinese Journal of
 Aeronautics 33(11), 2020, doi:10.1016/j.cja.2020.03.028, section 3.3 and Fig. 8, as
-reconstructed in SPEC.md section 5. It builds on GWO (Mirjalili et al. 2014, see ``gwo.py``).
+reconstructed in docs/method.md. It builds on GWO (Mirjalili et al. 2014, see ``gwo.py``).
 
 Ingredients, each named in the paper:
 

@@ -28,7 +28,7 @@ GREEDY_RULES = ("if_better", "threshold")
 class CGWOParams:
     """Parameters of CGWO (scenario table ``[solver.cgwo]``).
 
-    The defaults are SPEC section 5's reading (R0 of docs/method.md, "Readings of the chaotic
+    The defaults are our first reading (R0 of docs/method.md, "Readings of the chaotic
     search"): no other reading measured showed the paper's reported advantage without losing
     the Example 1 closed-loop target (benchmarks/RESULTS.md section 8).
 

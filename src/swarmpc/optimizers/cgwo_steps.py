@@ -2,7 +2,7 @@
 
 Each function works on one pack, e.g. positions (P, D), or on the packs of A problems solved
 together, (A, P, D); :mod:`~swarmpc.optimizers.cgwo` composes them into ``ask_many`` and
-``tell_many``. The algorithm and its references are described there (SPEC.md section 5; Wang et
+``tell_many``. The algorithm and its references are described there (docs/method.md; Wang et
 al. 2020).
 
 Every step is written so that a batch of A packs gives, element for element, the same floating

@@ -1,5 +1,5 @@
 """Statistics for evidence over seeds: bootstrap intervals of the median and the exact paired
-Wilcoxon signed-rank test (SPEC section 12).
+Wilcoxon signed-rank test (docs/sweeps.md).
 
 Only NumPy is used (SciPy is not a dependency); the tests check both against SciPy's values
 where it is installed and against hand-computed distributions where it is not.

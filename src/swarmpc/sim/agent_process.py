@@ -1,8 +1,8 @@
-"""One UAV's agent as its own process over Zenoh (SPEC section 11; ``swarmpc agent``).
+"""One UAV's agent as its own process over Zenoh (docs/networking.md; ``swarmpc agent``).
 
 The agent runs the same :class:`~swarmpc.control.agent.Agent` code as the in-process simulator. Per
 step ``t`` it waits for its measured state (``state/<uav>``), publishes its plan message
-(``plan/<uav>``), forwards what it receives from its neighbours as soon as it arrives (SPEC 3),
+(``plan/<uav>``), forwards what it receives from its neighbours as soon as it arrives,
 and once it holds the step-t message of every other running UAV (or half the deadline has
 passed) it decides, solves with its own optimizer and random stream, and publishes its control
 with the rest of its plan (``control/<uav>``). The seeded message loss, delay and jitter of

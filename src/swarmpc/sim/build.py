@@ -68,7 +68,7 @@ def build_formation(scenario: Scenario) -> Formation:
 
 
 def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
-    """The weighted cost J_i of SPEC section 4 from the scenario's ``[cost]`` table."""
+    """The weighted cost J_i (docs/method.md) from the scenario's ``[cost]`` table."""
     c = scenario.cost
     lim = scenario.limits
     formation = build_formation(scenario)

@@ -1,4 +1,4 @@
-"""Seeded network faults (SPEC section 11): message loss, delay with jitter, agent crashes.
+"""Seeded network faults (docs/networking.md): message loss, delay with jitter, agent crashes.
 
 Every draw comes from its own generator keyed by ``[seed, purpose, receiver, step, sender,
 seq]`` (names through :func:`~swarmpc.control.agent.agent_key`), so whether a message is lost or how

@@ -1,4 +1,4 @@
-"""Wire format of the networked agents (SPEC section 11): versioned, size-bounded JSON.
+"""Wire format of the networked agents (docs/networking.md): versioned, size-bounded JSON.
 
 Every payload is one UTF-8 JSON object with ``version`` (:data:`VERSION`), ``run`` (the run id)
 and ``kind``, plus the fields of its kind:

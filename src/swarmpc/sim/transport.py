@@ -109,7 +109,7 @@ def exchange(
     faults: FaultModel | None = None,
     sizes: dict[tuple[str, int], int] | None = None,
 ) -> None:
-    """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3).
+    """Synchronous message exchange of one step (multi-hop relay, see docs/method.md).
 
     With ``counters`` every round's non-empty outbox counts as one message published by its
     sender (one plan payload) and one received by each neighbour that gets it; with ``faults``

@@ -1,4 +1,4 @@
-"""The world process of a networked run (``swarmpc run --transport zenoh``, SPEC section 11).
+"""The world process of a networked run (``swarmpc run --transport zenoh``, docs/networking.md).
 
 The world owns the plant, the clock and the log: it runs the usual simulator loop
 (:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`,

@@ -1,4 +1,4 @@
-"""The Zenoh transport: the world side of the networked step protocol (SPEC section 11).
+"""The Zenoh transport: the world side of the networked step protocol (docs/networking.md).
 
 Sessions run in peer mode with explicit endpoints and no multicast scouting: the world listens
 on one endpoint, every agent connects to it and listens on its own (loopback by default); the
