@@ -44,7 +44,7 @@ table { border-collapse: collapse; font-size: .92rem; }
 .table-wrap table { margin: 0; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: .3rem; }
 th, td { border: 1px solid #ccc; padding: .25rem .6rem; vertical-align: top; }
-th { background: #f0f0f0; text-align: left; max-width: 12rem; overflow-wrap: anywhere; }
+th { background: #f0f0f0; text-align: left; max-width: 12rem; overflow-wrap: break-word; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tbody tr:nth-child(even) { background: #f8f8f8; }
 figure { margin: 1.2rem 0; }

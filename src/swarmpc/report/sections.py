@@ -53,7 +53,9 @@ CAPTIONS = {
     "angles": "Bearing error of each link relative to the reference heading, in degrees. "
     "See: the errors shrink to a fraction of a degree.",
     "states": "Speed, acceleration, yaw angle and yaw rate of every UAV (colour) in each run "
-    "(line style). See: the inputs stay within their limits and settle.",
+    "(line style). See: each speed settles at its rigid-formation value and the yaw angles turn "
+    "together; the inputs stay within their limits but keep switching (chatter; summary.json "
+    "→ chatter).",
     "cost": "Optimal cost per step (log scale). See: the cost falls as the formation forms.",
     "convergence": "Best cost against optimizer iteration at step 0, per UAV. See: which "
     "optimizer gets lower within its budget (the paper's Fig. 19).",

@@ -116,19 +116,20 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
         if pso:
             c2 = pso.tracking.convergence_time_s
             ok = conv is not None and (c2 is None or conv <= c2)
-            rows.append(
-                _row(
-                    "1",
-                    "CGWO converges faster than PSO (closed loop)",
-                    "CGWO faster (the paper's claim; a single seed is no evidence either way, "
-                    "see 'CGWO against PSO')",
-                    f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
-                    "",
-                    ok,
-                    {"CGWO": conv, "PSO": c2},
-                    " s",
-                )
+            row = _row(
+                "1",
+                "CGWO converges faster than PSO (closed loop)",
+                "CGWO faster (the paper's claim; a single seed is no evidence either way, "
+                "see 'CGWO against PSO')",
+                f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
+                "",
+                ok,
+                {"CGWO": conv, "PSO": c2},
+                " s",
             )
+            # One seed: say so in the verdict itself (over seeds it becomes "k / K seeds").
+            row[5] = f"{row[5]} on this seed"
+            rows.append(row)
     a, b = summaries.get("example2-case-a"), summaries.get("example2-case-b")
     for label, s, paper_conv in (("A", a, 22.0), ("B", b, 51.0)):
         if not s:

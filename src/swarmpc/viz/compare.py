@@ -96,7 +96,7 @@ def plot_centre_error_comparison(
     Figure
     """
     items = _items(runs)
-    ax = new_axes(ax)
+    ax = new_axes(ax, 9.0, 4.8)
     thresholds = set()
     for k, (label, run) in enumerate(items):
         colour, style = run_style(k)
@@ -347,7 +347,7 @@ def plot_centre_error_spread(
     """
     if not groups:
         raise SwarmpcError("a spread figure needs at least one group of runs")
-    ax = new_axes(ax)
+    ax = new_axes(ax, 9.0, 4.8)
     thresholds: set[float] = set()
     longest = None
     for k, (label, runs) in enumerate(groups.items()):
