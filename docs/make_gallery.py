@@ -29,6 +29,7 @@ import numpy as np
 import tomli_w
 
 from swarmpc.config.load import load_scenario
+from swarmpc.errors import SwarmpcError
 from swarmpc.io.read import RunData
 from swarmpc.io.write import write_run
 from swarmpc.sim.loop import simulate
@@ -163,10 +164,13 @@ def make(
     solver_size: int = 20,
     crossing: bool = False,
     gif: bool = False,
+    runs: Path | None = None,
 ) -> tuple[RunData, float, float]:
     """Run the gallery scenario of ``count`` UAVs; figures into ``out/<case>/``.
 
-    With ``gif``, also ``out/<case>/formation.gif`` (not committed: for looking at).
+    With ``gif``, also ``out/<case>/formation.gif`` (not committed: for looking at). With
+    ``runs``, the run folder is kept as ``runs/<case>`` and, if it is already there with the
+    same scenario, reused instead of simulated again (to redraw after a change to a figure).
     Returns the run, the simulation time and the time to draw every figure, s.
     """
     case = case_name(count, crossing)
@@ -176,11 +180,13 @@ def make(
     toml_path.write_text(
         tomli_w.dumps(gallery_scenario(count, steps, solver_size, crossing)), encoding="utf-8"
     )
-    t0 = time.perf_counter()
-    log = simulate(load_scenario(toml_path))
-    simulated = time.perf_counter() - t0
     with tempfile.TemporaryDirectory() as scratch:
-        folder = write_run(log, Path(scratch) / "run")
+        folder = (runs if runs is not None else Path(scratch)) / case
+        t0 = time.perf_counter()
+        scenario = load_scenario(toml_path)
+        if not _same_run(folder, scenario):
+            write_run(simulate(scenario), folder, force=folder.exists())
+        simulated = time.perf_counter() - t0
         run = RunData.load(folder)
         t0, cpu0 = time.perf_counter(), time.process_time()
         written = save_run_figures(run, folder, dpi=dpi)
@@ -194,6 +200,15 @@ def make(
         if gif:
             write_animation(run, target / "formation.gif", force=True)
     return run, simulated, drawn
+
+
+def _same_run(folder: Path, scenario: Any) -> bool:
+    """Whether ``folder`` holds a finished run of ``scenario`` (its resolved file, the same)."""
+    try:
+        kept = load_scenario(folder / "scenario.toml")
+    except SwarmpcError:  # missing or unreadable: simulate
+        return False
+    return (folder / "summary.json").is_file() and kept == scenario
 
 
 def page(runs: dict[str, RunData]) -> str:
@@ -238,13 +253,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--solver-size", type=int, default=20,
                         help="population and iterations of CGWO (default 20)")  # fmt: skip
     parser.add_argument("--gif", action="store_true", help="also write formation.gif per case")
+    parser.add_argument("--runs", type=Path, default=None,
+                        help="keep run folders here; reuse those of the same scenario")  # fmt: skip
     parser.add_argument("--no-page", action="store_true", help="do not write docs/figures.md")
     args = parser.parse_args(argv)
     runs = {}
     cases = [(count, False) for count in args.uavs] + [(count, True) for count in args.crossing]
     for count, crossing in cases:
         run, simulated, drawn = make(count, args.steps, args.out, args.dpi, args.solver_size,
-                                     crossing, args.gif)  # fmt: skip
+                                     crossing, args.gif, args.runs)  # fmt: skip
         runs[case_name(count, crossing)] = run
         print(f"{case_name(count, crossing)}: simulated in {simulated:.1f} s, figures drawn in "
               f"{drawn:.1f} s (wall clock)", file=sys.stderr)  # fmt: skip

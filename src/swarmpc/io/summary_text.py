@@ -157,7 +157,7 @@ def _safety_lines(s: Summary) -> list[str]:
 
 def _network_lines(s: Summary) -> list[str]:
     """The transport and what the messages suffered (lost, refused, late), if recorded."""
-    net = s.network
+    net = getattr(s, "network", None)  # a summary record without message accounting: none
     if net is None:
         return []
     t = net.total

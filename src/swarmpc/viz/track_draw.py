@@ -22,6 +22,7 @@ from swarmpc.viz.many import is_many
 from swarmpc.viz.safety import approaches, min_separation_m, named_uavs
 
 __all__ = [
+    "LABEL_OUTLINE",
     "VIOLATION_STYLE",
     "desired_slots",
     "draw_ground_tracks",
@@ -39,6 +40,8 @@ VIOLATION_STYLE: dict[str, object] = {"marker": "o", "markersize": 14, "markerfa
                                       "linestyle": "none"}  # fmt: skip
 #: A white edge under the reference line keeps it visible over 50 tracks.
 REFERENCE_OUTLINE = [patheffects.withStroke(linewidth=3.2, foreground="white")]
+#: A white edge around a UAV's name keeps light colours readable on tracks and grid.
+LABEL_OUTLINE = [patheffects.withStroke(linewidth=2.5, foreground="white")]
 
 
 def snapshot_interval_s(run: RunData, count: int) -> float:
@@ -191,7 +194,8 @@ def draw_ground_tracks(ax: Axes, run: RunData, snapshots: int = 5) -> list[Artis
     for uav in named:
         end = track_all[-1, index[uav]]
         ax.annotate(uav, tuple(end), xytext=(4, 4), textcoords="offset points", fontsize="small",
-                    color=uav_colour(index[uav]), fontweight="bold", zorder=7)  # fmt: skip
+                    color=uav_colour(index[uav]), fontweight="bold", zorder=7,
+                    path_effects=LABEL_OUTLINE)  # fmt: skip
     handles: list[Artist] = []
     found = approaches(run)
     for approach in sorted(found, key=lambda a: a.closest_m)[:4]:

@@ -22,6 +22,7 @@ from swarmpc.viz.common import ZONE_COLOUR, prepare_figure, proxy_line, uav_colo
 from swarmpc.viz.many import is_many
 from swarmpc.viz.safety import approaches, named_uavs
 from swarmpc.viz.track_draw import (
+    LABEL_OUTLINE,
     VIOLATION_STYLE,
     desired_slots,
     draw_ground_tracks,
@@ -81,7 +82,7 @@ def _draw_zoom(
         for uav in named:
             ax.annotate(uav, tuple(rel[index[uav]]), xytext=(3, 3), textcoords="offset points",
                         fontsize="x-small", color=uav_colour(index[uav]), fontweight="bold",
-                        zorder=7)  # fmt: skip
+                        zorder=7, path_effects=LABEL_OUTLINE)  # fmt: skip
     ax.set_xlim(-half_m, half_m)
     ax.set_ylim(-half_m, half_m)
     ax.set_aspect("equal", adjustable="box")
