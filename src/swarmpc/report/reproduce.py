@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from swarmpc import interrupts
+from swarmpc import __version__, interrupts
 from swarmpc.config.catalog import resolve_scenario_path
 from swarmpc.io.progress_text import progress_reporter
 from swarmpc.io.write import atomic_folder
@@ -167,8 +167,10 @@ def reproduce(
     # Validate every scenario before starting any work: a bad override fails fast.
     from swarmpc.config.load import load_scenario
 
+    scenario_seeds = set()
     for spec in specs:
-        load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
+        checked = load_scenario(resolve_scenario_path(spec.scenario), [*spec.overrides, *overrides])
+        scenario_seeds.add(checked.simulation.seed)
     cores = os.cpu_count() or 1
     jobs = max(1, min(jobs or cores, len(items)))
     per_worker = max(1, threads or cores // jobs)
@@ -219,14 +221,9 @@ def reproduce(
         from swarmpc.report.sections import build_sections
 
         sections, table = build_sections(tmp, [s.label for s in specs], walls, seeds)
-        first = load_summaries(tmp, [specs[0].label], None if seeds == 1 else 0)
-        used = (
-            sorted({s.seed for s in load_summaries(tmp, [x.label for x in specs]).values()})
-            if seeds == 1
-            else list(range(seeds))
-        )
+        used = sorted(scenario_seeds) if seeds == 1 else list(range(seeds))
         context = context_lines(
-            first[specs[0].label].version,
+            __version__,
             used,
             time.perf_counter() - started,
             command,

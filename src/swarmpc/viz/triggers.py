@@ -5,6 +5,7 @@ Paper Figs. 12, 27, 33, 38 (triggered instants) and Tables 5, 7, 11 (solve count
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -89,15 +90,15 @@ def _fired(run: RunData, label: str) -> np.ndarray:
 def _plot_triggers_many(run: RunData, labels: list[str], fig: Figure | None) -> Figure:
     """Many UAVs: a solve raster with a row per UAV, and how many UAVs each condition fired for."""
     count = len(run.uavs)
-    fig = prepare_figure(fig, 10.0, 3.0 + min(0.06 * count, 6.0))
-    raster, counts = fig.subplots(2, 1, sharex=True, height_ratios=[min(0.06 * count, 6.0) + 1.0,
-                                                                     2.2])  # fmt: skip
+    rows_in = min(max(0.06 * count, 1.4), 6.0)  # at least room for eight labelled rows
+    fig = prepare_figure(fig, 10.0, 3.6 + rows_in)
+    raster, counts = fig.subplots(2, 1, sharex=True, height_ratios=[rows_in + 1.0, 2.6])
     events = [run.time_s[run.solved[:, a]] for a in range(count)]
     raster.eventplot(events, lineoffsets=np.arange(count)[::-1], linelengths=0.8,
                      linewidths=0.6, colors="black")  # fmt: skip
-    spacing = max(1, count // 8)
+    spacing = max(1, math.ceil(count / 8))  # at most eight or nine labels
     ticks = list(range(0, count, spacing))
-    if count - 1 - ticks[-1] >= spacing / 2:  # the last UAV too, unless its label would collide
+    if count - 1 - ticks[-1] >= spacing:  # the last UAV too, unless its label would collide
         ticks.append(count - 1)
     raster.set_yticks([count - 1 - k for k in ticks], [run.uavs[k] for k in ticks],
                       fontsize="small")  # fmt: skip
