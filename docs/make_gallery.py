@@ -11,14 +11,14 @@ and two phases, so that every figure kind applies. In the crossing case the UAVs
 abreast start mirrored (the leftmost slot's UAV starts on the right), so every UAV crosses the
 middle of the line. The scenario of each size is written out as
 TOML beside its figures (``scenario-<n>uav.toml``): explicit ``[[uav]]`` entries, offsets and
-links, nothing generated at run time. PNGs are drawn at 80 dpi to keep the committed files small.
+links, nothing generated at run time. PNGs are drawn at 80 dpi and stored with 256 colours to keep
+the committed files small.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import shutil
 import sys
 import tempfile
 import time
@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 import tomli_w
+from PIL import Image
 
 from swarmpc.config.load import load_scenario
 from swarmpc.errors import SwarmpcError
@@ -196,10 +197,17 @@ def make(
         for old in target.glob("*.png"):
             old.unlink()
         for path in written:
-            shutil.copy(path, target / path.name)
+            _small_png(path, target / path.name)
         if gif:
             write_animation(run, target / "formation.gif", force=True)
     return run, simulated, drawn
+
+
+def _small_png(source: Path, target: Path) -> None:
+    """Copy a figure as a 256-colour PNG: the same to the eye, about a third of the bytes (the
+    gallery is committed, so the repository stays small)."""
+    with Image.open(source) as image:
+        image.convert("RGB").quantize(256, dither=Image.Dither.NONE).save(target, optimize=True)
 
 
 def _same_run(folder: Path, scenario: Any) -> bool:
@@ -220,7 +228,8 @@ def page(runs: dict[str, RunData]) -> str:
         "`figures/`, for formations of 3, 12 and 50 UAVs and for 6 UAVs that start mirrored",
         "(every UAV has to cross the middle of the line, so paths cross). Made by",
         "`python docs/make_gallery.py` (the scenarios are `docs/figures/scenario-<case>.toml`);",
-        "drawn at 80 dpi here, 120 dpi in a run folder. With more than 10 UAVs or links the",
+        "drawn at 80 dpi and stored with 256 colours here, 120 dpi in a run folder. With more",
+        "than 10 UAVs or links the",
         "per-UAV and per-link figures show the median and the envelope (min to max) and name the",
         "worst few instead of one line each; the ground tracks then label by name the UAVs the",
         "terminal summary's warnings would name (the closest pair, the three furthest from",
