@@ -132,8 +132,9 @@ def test_the_sweep_report_cautions_labels_and_drops_constant_panels(tmp_path: Pa
     md = md_path.read_text(encoding="utf-8")
     assert "Caution: 2 runs per case." in md and "at least 5 seeds" in md
     # Readable labels (with the runs.csv name beside them), evaluations per run shown.
-    assert "worst link distance error, last quarter [m] (links_max_abs" in md
-    assert "optimizer evaluations per run" in md
+    assert "| worst link distance error, last quarter [m] |" in md
+    assert "worst link distance error, last quarter [m]: `links_max_abs_distance_error" in md
+    assert "cost evaluations per run" in md
     # The same in every run: no panel of one dot, said in the text instead.
     assert not (out / "figures" / "solves_total.png").exists()
     assert "solves, all UAVs: 12 in every run" in md

@@ -41,10 +41,10 @@ h2 { margin-top: 2.5rem; border-bottom: 1px solid #eee; padding-bottom: .2rem; }
 nav ol { columns: 2; }
 .table-wrap { overflow-x: auto; max-width: 100%; margin: 1rem 0; }
 table { border-collapse: collapse; font-size: .92rem; }
-.table-wrap table { margin: 0; }
+.table-wrap table { margin: 0; font-size: .86rem; }
 caption { caption-side: top; text-align: left; font-weight: 600; padding-bottom: .3rem; }
 th, td { border: 1px solid #ccc; padding: .25rem .6rem; vertical-align: top; }
-th { background: #f0f0f0; text-align: left; max-width: 12rem; overflow-wrap: break-word; }
+th { background: #f0f0f0; text-align: left; max-width: 10rem; overflow-wrap: break-word; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 tbody tr:nth-child(even) { background: #f8f8f8; }
 figure { margin: 1.2rem 0; }

@@ -36,7 +36,7 @@ REPORT_METRICS: tuple[tuple[str, str, bool], ...] = (
     ("min_separation_m", "minimum separation [m]", False),
     ("zones_min_clearance_m", "minimum no-fly zone clearance [m]", False),
     ("solves_total", "solves, all UAVs", False),
-    ("evaluations_total", "optimizer evaluations per run (cost-function calls)", False),
+    ("evaluations_total", "cost evaluations per run", False),
     ("wall_time_s", "wall time per run [s]", False),
 )
 #: Fewer seeds per case than this: the intervals and box plots get a caution.
@@ -184,8 +184,8 @@ def write_sweep_report(
     shown = [c for c in cases if by_case[c]]
     sections: list[ReportSection] = []
     figures = []
-    labels = [f"{label} ({column})" for column, label, _ in present]
-    header = ["case", "runs ok", *labels]
+    header = ["case", "runs ok", *(label for _, label, _ in present)]
+    names = "; ".join(f"{label}: `{column}`" for column, label, _ in present)
     rows = []
     for case in shown:
         cells: list[object] = [case, len(by_case[case])]
@@ -196,6 +196,7 @@ def write_sweep_report(
             cells.append(_interval_text(bootstrap_median(raw, _rng(case, column))))
         rows.append(tuple(cells))
     constant = []
+    captions: list[str] = []
     for column, label, never in present:
         values = {c: [r.get(column) for r in by_case[c]] for c in shown}
         flat = [v for vs in values.values() for v in vs]
@@ -206,6 +207,7 @@ def write_sweep_report(
             continue
         fig = plot_distribution(values, label, never)
         figures.append(save_figure(fig, out / "figures" / f"{column}.png"))
+        captions.append(f"{label[:1].upper()}{label[1:]}, per case (`{column}` in runs.csv).")
     fewest = min((len(by_case[c]) for c in shown), default=0)
     caution = (
         f"\n\n**Caution: {fewest} run{'s' if fewest != 1 else ''} per case.** A median of so "
@@ -224,21 +226,24 @@ def write_sweep_report(
             f"{len(cases)} cases ({grid}) × {len(spec.seeds)} seeds: {done} of {total} runs "
             f"finished, {len(failed_rows)} failed. Each cell is the median over the case's "
             "finished runs with a 95 % percentile-bootstrap interval (2000 resamples, seeded "
-            "by case and metric); 'never' is a time that was not reached, ranked last. Column "
-            "names in brackets are those of `runs.csv`." + caution,
-            tables=(Table("Medians [95 % bootstrap interval]", tuple(header), tuple(rows)),),
+            "by case and metric); 'never' is a time that was not reached, ranked last." + caution,
+            tables=(Table("Medians [95 % bootstrap interval]", tuple(header), tuple(rows),
+                          note=f"Columns of `runs.csv`: {names}."),),
         )
     )
     overlay = plot_centre_overlay(out / "runs", spec, tasks, results)
     if overlay is not None:
         figures.insert(0, save_figure(overlay, out / "figures" / "centre_error_over_time.png"))
+        captions.insert(0, "Centre error of each case over time (log scale): the median over its "
+                        "runs, the band from the lowest to the highest run.")  # fmt: skip
     text = "One box per case (median, quartiles, whiskers at 1.5 IQR) with every run as a dot."
     if overlay is not None:
         text = ("First, the centre error of every case over time (median over its runs, band "
                 "from the lowest to the highest run); then " + text[0].lower() + text[1:])
     if constant:
         text += " Not drawn, being the same in every run: " + "; ".join(constant) + "."
-    sections.append(ReportSection("Distributions per case", text + caution, figures=tuple(figures)))
+    sections.append(ReportSection("Distributions per case", text + caution,
+                                  figures=tuple(figures), captions=tuple(captions)))  # fmt: skip
     if failed_rows:
         sections.append(
             ReportSection(
