@@ -140,3 +140,35 @@ def test_the_sweep_report_cautions_labels_and_drops_constant_panels(tmp_path: Pa
     assert "solves, all UAVs: 12 in every run" in md
     assert (out / "figures" / "centre_error_over_time.png").is_file()
     assert (out / "figures" / "evaluations_total.png").is_file()
+
+
+def test_reproduce_off_a_terminal_writes_a_few_plain_lines_and_a_context_block(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from swarmpc.report import reproduce
+
+    written: dict[str, str] = {}
+
+    def no_run(spec: Any, *args: object, **kwargs: object) -> tuple[str, float]:
+        return spec.label, 0.0
+
+    def report(folder: Path, title: str, sections: object, intro_md: str = "") -> tuple[Path, Path]:
+        written["intro"] = intro_md
+        md, html = folder / "report.md", folder / "report.html"
+        md.write_text("# report")
+        html.write_text("<p>report</p>")
+        return md, html
+
+    # Only the progress and the context are under test: no simulation, no figures.
+    monkeypatch.setattr(reproduce, "_run_one", no_run)
+    monkeypatch.setattr("swarmpc.report.sections.build_sections", lambda *args: ([], "table"))
+    monkeypatch.setattr(reproduce, "write_report", report)
+    reproduce.reproduce(tmp_path / "r", jobs=1, show_progress=True, command="swarmpc reproduce")
+    err = capsys.readouterr().err  # captured: not a terminal
+    lines = err.splitlines()
+    assert "\r" not in err and 1 <= len(lines) <= 5, err
+    assert all(line.startswith("paper examples: ") for line in lines), err
+    assert "100% (10/10 runs" in lines[-1]
+    intro = written["intro"]
+    assert "**command**: `swarmpc reproduce`" in intro and "**seeds**: 0" in intro
+    assert "**wall time**" in intro and "for 10 runs in 1 worker process," in intro
