@@ -43,12 +43,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_generality import run_cases  # noqa: E402
-
-from swarmpc import simulate, write_run  # noqa: E402
-from swarmpc.config import generators  # noqa: E402
-from swarmpc.config.load import parse_scenario  # noqa: E402
-from swarmpc.io.summary import read_summary  # noqa: E402
+from bench_generality import run_cases
+from swarmpc import simulate, write_run
+from swarmpc.config import generators
+from swarmpc.config.load import parse_scenario
+from swarmpc.io.summary import read_summary
 
 SPEED_MPS = 135.0
 STEPS = 240
@@ -153,7 +152,7 @@ def case_data(case: Case, steps: int = STEPS) -> dict[str, Any]:
         "uav": uavs,
         "communication": communication,
         "reference": {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0,
-                      "speed_mps": SPEED_MPS},  # fmt: skip
+                      "speed_mps": SPEED_MPS},
         "formation": {"shape": shape, "spacing_m": spacing},
     }
     network: dict[str, Any] = {}
@@ -218,8 +217,8 @@ def design(
 
 
 FIELDS = ["geometry", "n", "topology", "seed", "loss", "crash_s", "transport",
-          "min_separation_m", "steps_below_min",
-          "steps_below_collision", "fallbacks", "zone_entries", "converged_s", "wall_s"]  # fmt: skip
+          "min_separation_m", "steps_below_min", "steps_below_collision", "fallbacks",
+          "zone_entries", "converged_s", "wall_s"]  # fmt: skip
 
 
 def table(rows: Sequence[dict[str, Any]], target_m: float) -> str:
@@ -284,9 +283,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"{case.label}: closest {metrics['min_separation_m']:.1f} m, "
                   f"fallbacks {metrics['fallbacks']}", flush=True)  # fmt: skip
     with args.csv.open(encoding="utf-8") as handle:
+        crash = "" if args.crash_at is None else str(args.crash_at)
         rows = [r for r in csv.DictReader(handle) if float(r["loss"]) == args.loss
-                and r["transport"] == args.transport
-                and (r["crash_s"] or None) == (None if args.crash_at is None else str(args.crash_at))]
+                and r["transport"] == args.transport and r["crash_s"] == crash]  # fmt: skip
     faulty = args.loss > 0 or args.crash_at is not None
     text = table(rows, 30.0 if faulty else 100.0)
     if args.out:

@@ -294,7 +294,11 @@ def render(tree, draw_style):
 
 
 @settings(max_examples=200, deadline=None)
-@given(tree=trees, data=st.data(), bits=st.lists(st.booleans(), min_size=len(LABELS), max_size=len(LABELS)))
+@given(
+    tree=trees,
+    data=st.data(),
+    bits=st.lists(st.booleans(), min_size=len(LABELS), max_size=len(LABELS)),
+)
 def test_evaluate_matches_python(tree, data, bits):
     text, python = render(tree, data.draw)
     rule = parse_rule(text)

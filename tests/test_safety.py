@@ -85,8 +85,11 @@ def _line_swap(n: int, steps: int, **tables) -> dict:
     data = {
         "name": "swap-v1",
         "simulation": {"steps": steps, "seed": 0},
-        "uav": [{"name": f"u{k + 1}", "position_m": [0.0, ys[n - 1 - k]], "heading_deg": 0.0,
-                 "speed_mps": 135.0} for k in range(n)],  # fmt: skip
+        "uav": [
+            {"name": f"u{k + 1}", "position_m": [0.0, ys[n - 1 - k]], "heading_deg": 0.0,
+             "speed_mps": 135.0}
+            for k in range(n)
+        ],
         "communication": {"topology": "complete"},
         "reference": {"kind": "line", "start_m": [0, 0], "heading_deg": 0, "speed_mps": 135},
         "formation": {"shape": "line", "spacing_m": 200.0},

@@ -17,8 +17,8 @@ from swarmpc.core.model import UAVModel
 from swarmpc.cost import terms as _all_terms  # noqa: F401  (registers every kind)
 from swarmpc.cost.base import TERMS, CostFunction, LocalData
 from swarmpc.cost.constraints import Constraints
-from swarmpc.cost.no_fly import NoFlyTerm, NoFlyZones
 from swarmpc.cost.kernel import KERNEL_TERMS, KernelCost, KernelUnsupported, numba_available
+from swarmpc.cost.no_fly import NoFlyTerm, NoFlyZones
 from swarmpc.cost.problem import LocalProblem
 
 MODEL = UAVModel(0.5, 80.0, 200.0)

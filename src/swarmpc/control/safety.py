@@ -20,9 +20,9 @@ This module holds what the controller adds around them so that a safe input is a
   keep-out), the one on the right has it (the rule of converging aircraft); exactly level, the
   name that sorts first. A UAV keeps the full keep-out from the UAVs with the right of way over
   it, and only ``min_separation_m − margin_m`` (at least ``collision_m``) from the others,
-  which keep the full one from it, so two UAVs never both dodge into each other. Of two backups that rank the same, the one listed
-  first wins, and right turns are listed first: UAVs meeting head-on in a mirror image both
-  turn right and pass left to left.
+  which keep the full one from it, so two UAVs never both dodge into each other. Of two
+  backups that rank the same, the one listed first wins, and right turns are listed first:
+  UAVs meeting head-on in a mirror image both turn right and pass left to left.
 * **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
   plan against the estimates of the step; if the plan breaks a constraint it re-solves, whatever
   the trigger rule says. A UAV whose solve found no feasible plan flies the least-violating one

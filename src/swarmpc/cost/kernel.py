@@ -157,7 +157,7 @@ def resolve_kernel(requested: str, integrator: str) -> str:
 # the threads save too little to pay for their risk: on the 2-core machines of the benchmarks,
 # Example 1 (540 candidates × 10 steps a call, about 0.3 ms) ran as fast on one thread as on two
 # when idle, and 10-25 % slower on two with another run or a busy process alongside
-# (CHANGELOG, issue 14), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two. The fused
+# (CHANGELOG), while a 100-UAV grid (18 000 × 40) ran 24 % faster on two. The fused
 # solve (one call for a whole solve, 31 rounds) counts the work of all its rounds: Example 1's
 # three problems, 167 000 candidate-steps and about 4 ms a step, run 1.5 times as fast on two
 # threads (two problems on one, one on the other).
@@ -330,7 +330,7 @@ class KernelCost:
         KernelUnsupported
             If ``cost`` holds a term kind the kernel does not implement (or two of one kind).
         """
-        values: dict[str, float] = dict.fromkeys(KernelParams._fields, 0.0)
+        values: dict[str, Any] = dict.fromkeys(KernelParams._fields, 0.0)
         values.update(dt=model.dt, v_min=model.speed_min, v_max=model.speed_max)
         values.update(inv_sd2=1.0, inv_sb2=1.0, inv_sp2=1.0, inv_st2=1.0, inv_so2=1.0)
         values.update(accel_max=1.0, yaw_max=1.0, accel_range=1.0, yaw_range=1.0)

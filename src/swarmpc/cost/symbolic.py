@@ -1,4 +1,4 @@
-"""The local cost J_i of SPEC section 4 in CasADi symbolic form, for gradient solvers (IPOPT).
+"""The local cost J_i (docs/method.md) in CasADi symbolic form, for gradient solvers (IPOPT).
 
 This mirrors :mod:`swarmpc.cost.terms` and :mod:`swarmpc.core.model` term by term, so that the
 symbolic cost equals the numpy cost to rounding (``tests/test_ipopt.py`` checks it at random
@@ -24,8 +24,8 @@ import casadi as ca
 import numpy as np
 
 from swarmpc.core.model import UAVModel
-from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.base import CostFunction, CostTerm, LocalData
+from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.problem import LocalProblem, decision_blocks
 
 __all__ = [
@@ -194,7 +194,7 @@ class _Rollout:
 
 
 def _derivative(z: Sequence[Expr], u: tuple[Expr, Expr]) -> list[Expr]:
-    """ż = [v cos θ, v sin θ, ω, a] (SPEC section 1)."""
+    """ż = [v cos θ, v sin θ, ω, a] (docs/method.md)."""
     x, y, theta, v = z
     del x, y
     return [v * ca.cos(theta), v * ca.sin(theta), u[1], u[0]]
@@ -328,7 +328,7 @@ def symbolic_cost(
     layout: ParameterLayout,
     constraints: Constraints | None = None,
 ) -> SymbolicCost:
-    """Build J_i of SPEC section 4 symbolically for one problem structure.
+    """Build J_i (docs/method.md) symbolically for one problem structure.
 
     Parameters
     ----------

@@ -1,4 +1,7 @@
-"""The targets of SPEC section 9: each statement, the paper's value, ours, and a verdict."""
+"""The targets of the reproduction: each statement, the paper's value, ours, and a verdict.
+
+docs/results.md lists them with what each one checks.
+"""
 
 from __future__ import annotations
 
@@ -113,18 +116,20 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
         if pso:
             c2 = pso.tracking.convergence_time_s
             ok = conv is not None and (c2 is None or conv <= c2)
-            rows.append(
-                _row(
-                    "1",
-                    "CGWO converges faster than PSO",
-                    "CGWO faster",
-                    f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
-                    "",
-                    ok,
-                    {"CGWO": conv, "PSO": c2},
-                    " s",
-                )
+            row = _row(
+                "1",
+                "CGWO converges faster than PSO (closed loop)",
+                "CGWO faster (the paper's claim; a single seed is no evidence either way, "
+                "see 'CGWO against PSO')",
+                f"CGWO {_fmt(conv, ' s')}, PSO {_fmt(c2, ' s')}",
+                "",
+                ok,
+                {"CGWO": conv, "PSO": c2},
+                " s",
             )
+            # One seed: say so in the verdict itself (over seeds it becomes "k / K seeds").
+            row[5] = f"{row[5]} on this seed"
+            rows.append(row)
     a, b = summaries.get("example2-case-a"), summaries.get("example2-case-b")
     for label, s, paper_conv in (("A", a, 22.0), ("B", b, 51.0)):
         if not s:
@@ -159,7 +164,7 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
             _row(
                 "2",
                 f"Case {label}: max centre error, second half",
-                "≤ 8 m (issue #3)",
+                "≤ 8 m (our target)",
                 f"{s.tracking.max_second_half_m:.2f} m",
                 "",
                 s.tracking.max_second_half_m <= 8.0,
@@ -253,7 +258,7 @@ def targets_rows(summaries: Mapping[str, Summary]) -> list[list[str]]:
             _row(
                 "3",
                 "link distances converge",
-                "≈ 30 s (issue #3: within 60 s)",
+                "≈ 30 s (our target: within 60 s)",
                 _fmt(first, " s"),
                 "" if first is None else f"{first - 30:+.1f} s",
                 first is not None and first <= 60,

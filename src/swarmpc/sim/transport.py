@@ -115,14 +115,15 @@ def exchange(
     sizes: dict[tuple[str, int], int] | None = None,
     sense_range: float = 0.0,
 ) -> None:
-    """Synchronous message exchange of one step (multi-hop relay, see SPEC section 3).
+    """Synchronous message exchange of one step (multi-hop relay, see docs/method.md).
 
     Every round's outbox of a sender goes to its communication neighbours (the relay) and, with
     ``sense_range`` > 0 (m), the sender's own message of the step also to every other UAV whose
     measured position is within that range of the sender's (a broadcast every UAV within reach
-    hears, so each holds a direct estimate of every UAV it may meet). With ``counters`` every round's non-empty outbox counts as one
-    message published by its sender (one plan payload) and one received by each UAV that gets
-    it; with ``faults`` a delivery may be lost (seeded per receiver, sender, step and round).
+    hears, so each holds a direct estimate of every UAV it may meet). With ``counters`` every
+    round's non-empty outbox counts as one message published by its sender (one plan payload)
+    and one received by each UAV that gets it; with ``faults`` a delivery may be lost (seeded
+    per receiver, sender, step and round).
     """
     by_name = {a.name: a for a in agents}
     hearers = _hearers(agents, neighbours, sense_range)

@@ -5,6 +5,7 @@ Paper Figs. 12, 27, 33, 38 (triggered instants) and Tables 5, 7, 11 (solve count
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -27,6 +28,7 @@ __all__ = ["phase_condition_counts", "plot_phase_solves", "plot_triggers",
            "plot_triggers_comparison"]  # fmt: skip
 
 _SOLVE_ROW = "solve"
+_CONDITION_STYLES = ("-", "--", "-.", ":")
 
 
 def run_labels(run: RunData) -> list[str]:
@@ -88,15 +90,15 @@ def _fired(run: RunData, label: str) -> np.ndarray:
 def _plot_triggers_many(run: RunData, labels: list[str], fig: Figure | None) -> Figure:
     """Many UAVs: a solve raster with a row per UAV, and how many UAVs each condition fired for."""
     count = len(run.uavs)
-    fig = prepare_figure(fig, 10.0, 3.0 + min(0.06 * count, 6.0))
-    raster, counts = fig.subplots(2, 1, sharex=True, height_ratios=[min(0.06 * count, 6.0) + 1.0,
-                                                                     2.2])  # fmt: skip
+    rows_in = min(max(0.06 * count, 1.4), 6.0)  # at least room for eight labelled rows
+    fig = prepare_figure(fig, 10.0, 3.6 + rows_in)
+    raster, counts = fig.subplots(2, 1, sharex=True, height_ratios=[rows_in + 1.0, 2.6])
     events = [run.time_s[run.solved[:, a]] for a in range(count)]
     raster.eventplot(events, lineoffsets=np.arange(count)[::-1], linelengths=0.8,
                      linewidths=0.6, colors="black")  # fmt: skip
-    spacing = max(1, count // 8)
+    spacing = max(1, math.ceil(count / 8))  # at most eight or nine labels
     ticks = list(range(0, count, spacing))
-    if count - 1 - ticks[-1] >= spacing / 2:  # the last UAV too, unless its label would collide
+    if count - 1 - ticks[-1] >= spacing:  # the last UAV too, unless its label would collide
         ticks.append(count - 1)
     raster.set_yticks([count - 1 - k for k in ticks], [run.uavs[k] for k in ticks],
                       fontsize="small")  # fmt: skip
@@ -107,11 +109,15 @@ def _plot_triggers_many(run: RunData, labels: list[str], fig: Figure | None) -> 
     raster.set_xlabel("")
     raster.grid(False)
     mark_phases(raster, run)
-    counts.plot(run.time_s, run.solved.sum(axis=1), color="black", linewidth=1.2,
-                label="any solve")  # fmt: skip
-    for label in labels:
+    # "any solve" underneath as a shaded area with a thick edge: a condition that fired at
+    # every solve (often E6) runs along it as a thin line inside the edge, not over it.
+    solves = run.solved.sum(axis=1)
+    counts.fill_between(run.time_s, 0, solves, color="0.85", linewidth=0, zorder=1)
+    counts.plot(run.time_s, solves, color="black", linewidth=2.6, label="any solve", zorder=2)
+    for k, label in enumerate(labels):
         counts.plot(run.time_s, _fired(run, label).sum(axis=1), color=condition_colour(label),
-                    linewidth=1.0, label=condition_legend_label(label))  # fmt: skip
+                    linewidth=1.0, linestyle=_CONDITION_STYLES[k % len(_CONDITION_STYLES)],
+                    label=condition_legend_label(label), zorder=3)  # fmt: skip
     counts.set_ylabel("UAVs")
     counts.set_title("UAVs for which each condition fired, per step", loc="left",
                      fontsize="medium")  # fmt: skip
