@@ -13,8 +13,11 @@ from typing import Any
 import tomli_w
 
 from swarmpc.config.schema import (
+    DisturbanceConfig,
     NetworkConfig,
+    PlantConfig,
     Scenario,
+    SensingConfig,
 )
 
 __all__ = ["dump_scenario", "scenario_to_dict"]
@@ -64,6 +67,11 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         network = _plain(s.network)
         network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
         data["network"] = {k: v for k, v in network.items() if v is not None and v != []}
+    # Written only when set, like [network]: a run folder of the paper's plant stays the same.
+    for key, default in (("plant", PlantConfig()), ("disturbance", DisturbanceConfig()),
+                         ("sensing", SensingConfig())):  # fmt: skip
+        if getattr(s, key) != default:
+            data[key] = _plain(getattr(s, key))
     data["metrics"] = _plain(s.metrics)
     return data
 

@@ -28,12 +28,14 @@ from typing import Any
 from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
 from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.overrides import apply_overrides
+from swarmpc.config.plant_tables import JSBSimConfig
 from swarmpc.config.schema import (
     MISSING,
     REFERENCE_KINDS,
     CommunicationConfig,
     CostConfig,
     CrashConfig,
+    DisturbanceConfig,
     FormationConfig,
     LimitsConfig,
     MetricsConfig,
@@ -41,9 +43,11 @@ from swarmpc.config.schema import (
     NetworkConfig,
     NoFlyZoneConfig,
     PhaseConfig,
+    PlantConfig,
     ReferenceConfig,
     SafetyConfig,
     Scenario,
+    SensingConfig,
     SimulationConfig,
     SolverConfig,
     TriggerConfig,
@@ -81,7 +85,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
     "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
-    "metrics", "network",
+    "metrics", "network", "plant", "disturbance", "sensing",
 )  # fmt: skip
 
 
@@ -175,6 +179,12 @@ def _build_network(raw: Any) -> NetworkConfig:
     return _build(NetworkConfig, table, "network")
 
 
+def _build_plant(raw: Any) -> PlantConfig:
+    table = dict(check_table(raw, "plant"))
+    table["jsbsim"] = _build(JSBSimConfig, table.get("jsbsim", {}), "plant.jsbsim")
+    return _build(PlantConfig, table, "plant")
+
+
 def _parse(data: Any) -> Scenario:
     top = check_table(data, "")
     check_keys(top, "", _TOP_KEYS)
@@ -214,6 +224,9 @@ def _parse(data: Any) -> Scenario:
         ),
         phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
         network=_build_network(top.get("network", {})),
+        plant=_build_plant(top.get("plant", {})),
+        disturbance=_build(DisturbanceConfig, top.get("disturbance", {}), "disturbance"),
+        sensing=_build(SensingConfig, top.get("sensing", {}), "sensing"),
         notes=tuple(notes),
         metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
     )

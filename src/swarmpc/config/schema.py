@@ -45,13 +45,22 @@ from swarmpc.config.tables import (
     TriggerConfig,
     UAVConfig,
 )
+from swarmpc.config.plant_tables import (
+    DisturbanceConfig,
+    PlantConfig,
+    SensingConfig,
+    check_plant_across,
+)
 from swarmpc.core.topology import components
 from swarmpc.cost.separation import replan_margin
 from swarmpc.errors import ScenarioError
 
 # The field checks and the table records are re-exported (``from swarmpc.config.schema import X``
 # keeps working for every X of :mod:`swarmpc.config.checks` and :mod:`swarmpc.config.tables`).
-__all__ = ["CrashConfig", "MetricsConfig", "NetworkConfig", "PhaseConfig", "Scenario"]
+__all__ = [
+    "CrashConfig", "DisturbanceConfig", "MetricsConfig", "NetworkConfig", "PhaseConfig",
+    "PlantConfig", "Scenario", "SensingConfig",
+]  # fmt: skip
 __all__ += _checks.__all__
 __all__ += _tables.__all__
 
@@ -173,6 +182,9 @@ class Scenario(_Table):
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
     network: NetworkConfig = field(default_factory=NetworkConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
     notes: tuple[str, ...] = ()
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
@@ -235,6 +247,9 @@ _PARTS: dict[str, type | tuple[type]] = {
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
     "network": NetworkConfig,
+    "plant": PlantConfig,
+    "disturbance": DisturbanceConfig,
+    "sensing": SensingConfig,
     "notes": (str,),
     "metrics": MetricsConfig,
 }
@@ -327,6 +342,7 @@ def _check_across(s: Scenario) -> None:
                 f"a time after phase[{k - 1}].start_s ({s.phases[k - 1].start_s:g} s)",
             )
     _check_network(s, names)
+    check_plant_across(s.plant, s.simulation.dt_s, s.limits.speed_mps)
 
 
 def _check_network(s: Scenario, names: Sequence[str]) -> None:

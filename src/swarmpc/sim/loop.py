@@ -1,23 +1,12 @@
-"""Closed-loop simulation of the distributed MPC formation (the loop and nothing else).
+"""Closed-loop simulation of the distributed MPC formation: the log and :func:`simulate`.
 
-Phase order of every step ``t`` (documented contract):
-
-1. **measure** — every agent takes its true state z_i(t) from the plant;
-2. **exchange** — every agent sends its message of step t (state, assumed controls) to its
-   neighbours, and forwards relayed messages, round after round until nothing new is sent, so
-   all agents hold the messages of step t before anyone re-plans (synchronous exchange);
-3. **trigger** — every agent decides from what it holds whether to re-solve;
-4. **solve** — the solving agents' problems are solved in one batched optimizer run
-   (lockstep over agents; each agent still uses only its own data and random stream);
-5. **apply** — every agent applies the next element of its plan; the plant advances;
-6. **record** — states, inputs and solve records go to the log.
-
-Agents are visited in order of their names, and nothing depends on that order: problems are
-independent and random streams are keyed by (seed, UAV name, step).
+The loop itself, and the phase order of every step, is :class:`swarmpc.sim.stepper.Stepper`;
+:func:`simulate` drives it over every step of the scenario.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,12 +15,13 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
-from swarmpc.cost.kernel import kernel_threads
-from swarmpc.errors import StateError
-from swarmpc.sim.build import build_setup
-from swarmpc.sim.transport import InProcessTransport, Transport, bits_of_labels, exchange
+from swarmpc.plant.base import PlantFailure
+from swarmpc.sim.stepper import Stepper
+from swarmpc.sim.transport import Transport, bits_of_labels, exchange
 
-__all__ = ["SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "simulate"]
+__all__ = [
+    "SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "log_of", "simulate",
+]  # fmt: skip
 
 _LABELS = tuple(label for label, _ in CONDITIONS)
 
@@ -56,6 +46,8 @@ class SimulationLog:
     ``traces`` name → ``(I+1,)`` best cost per iteration of the step-0 solve.
     ``kernel`` is the cost kernel that ran (``"numpy"`` or ``"numba"``) and ``kernel_threads``
     the threads of the compiled kernel (they change the timings, never the results).
+    ``measured (T+1, A, 4)`` is what the controllers measured (``None``: the true ``states``);
+    ``plant`` the plant's name and ``plant_columns`` its extra states, name → ``(T+1, A)``.
     """
 
     scenario: Scenario
@@ -75,6 +67,9 @@ class SimulationLog:
     kernel_threads: int = 1
     late: np.ndarray | None = None  # (T, A) 0 on time, 1 late (missed the deadline), 2 down
     network: dict[str, object] | None = None  # message accounting (summary.json "network")
+    measured: np.ndarray | None = None
+    plant: str = "prediction"
+    plant_columns: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __repr__(self) -> str:
         # The arrays would make a repr of tens of thousands of characters: summarise instead.
@@ -118,61 +113,68 @@ def simulate(
     Returns
     -------
     SimulationLog
-    """
-    wall0 = time.perf_counter()
-    setup = build_setup(scenario)
-    names = setup.names
-    carrier = (transport or InProcessTransport)(setup, scenario)
-    steps = scenario.simulation.steps
-    a_count = len(names)
-    # Every log array is written in full up front (np.full, not np.empty/zeros), so its memory
-    # is committed at the start and a long run's resident size does not creep while it fills.
-    states = np.full((steps + 1, a_count, 4), np.nan)
-    states[0] = setup.initial_states
-    controls = np.full((steps, a_count, 2), 0.0)
-    solved = np.full((steps, a_count), False)
-    cost = np.full((steps, a_count), np.nan)
-    solve_time = np.full((steps, a_count), 0.0)
-    evaluations = np.full((steps, a_count), 0, dtype=np.int64)
-    trigger_bits = np.full((steps, a_count), 0, dtype=np.uint8)
-    late = np.full((steps, a_count), 0, dtype=np.uint8)
-    times = np.arange(steps) * scenario.simulation.dt_s
-    reference = setup.reference.position(times)
-    reference_heading = setup.reference.heading(times)
-    traces: dict[str, np.ndarray] = {}
 
+    Raises
+    ------
+    swarmpc.plant.base.PlantFailure
+        When an aircraft cannot follow its commands; its ``log`` attribute holds the run up to
+        the step before (to be written like any run).
+    """
+    stepper = Stepper(scenario, transport)
     try:
+        stepper.reset()
+        steps = scenario.simulation.steps
         for t in range(steps):
-            out = carrier.step(t, states[t])  # 1.-5. measure, exchange, trigger, solve, apply
-            controls[t] = out.controls
-            states[t + 1] = setup.model.step(states[t], controls[t])
-            if not np.all(np.isfinite(states[t + 1])):
-                raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
-            solved[t], cost[t], solve_time[t] = out.solved, out.cost, out.solve_time_s  # 6.
-            evaluations[t], trigger_bits[t], late[t] = out.evaluations, out.trigger_bits, out.late
-            traces.update(out.traces)
+            try:
+                stepper.step()
+            except PlantFailure as error:
+                stepper.close()
+                if stepper.t > 0:
+                    error.log = log_of(stepper)
+                raise
             if progress is not None:
                 progress(t + 1, steps)
-        network = carrier.accounting()
     finally:
-        carrier.close()
+        stepper.close()
+    return log_of(stepper)
 
+
+def log_of(stepper: Stepper) -> SimulationLog:
+    """The :class:`SimulationLog` of the steps ``stepper`` has run (all of them, or those before
+    a plant failure: then the log's scenario says so in its notes and has that many steps)."""
+    t = stepper.t
+    scenario = stepper.scenario
+    if t < scenario.simulation.steps:
+        note = f"plant: the run stopped after {t} steps ({stepper.failure})"
+        simulation = dataclasses.replace(scenario.simulation, steps=t)
+        scenario = dataclasses.replace(
+            scenario, simulation=simulation, notes=(*scenario.notes, note)
+        )
+    times = np.arange(t) * scenario.simulation.dt_s
+    setup = stepper.setup
+    measured = stepper.measured_states
     return SimulationLog(
         scenario=scenario,
-        names=names,
-        states=states,
-        controls=controls,
-        solved=solved,
-        trigger_bits=trigger_bits,
-        cost=cost,
-        solve_time_s=solve_time,
-        evaluations=evaluations,
-        reference=reference,
-        reference_heading=reference_heading,
-        traces=traces,
-        wall_time_s=time.perf_counter() - wall0,
+        names=setup.names,
+        states=stepper.states[: t + 1],
+        controls=stepper.controls[:t],
+        solved=stepper.solved[:t],
+        trigger_bits=stepper.trigger_bits[:t],
+        cost=stepper.cost[:t],
+        solve_time_s=stepper.solve_time[:t],
+        evaluations=stepper.evaluations[:t],
+        reference=setup.reference.position(times),
+        reference_heading=setup.reference.heading(times),
+        traces=stepper.traces,
+        wall_time_s=time.perf_counter() - stepper.wall0,
         kernel=setup.kernel,
-        kernel_threads=kernel_threads() if setup.kernel == "numba" else 1,
-        late=late,
-        network=network,
+        kernel_threads=stepper.kernel_threads(),
+        late=stepper.late[:t],
+        network=stepper.network,
+        measured=None if measured is None else measured[: t + 1],
+        plant=stepper.plant.name,
+        plant_columns={
+            name: stepper.extras[: t + 1, :, k]
+            for k, name in enumerate(stepper.plant.extra_columns)
+        },
     )

@@ -1,0 +1,48 @@
+"""The plant, wind and sensors a scenario asks for (``[plant]``, ``[disturbance]``,
+``[sensing]``)."""
+
+from __future__ import annotations
+
+from swarmpc.config.load import Scenario
+from swarmpc.core.model import UAVModel
+from swarmpc.plant.base import Plant
+from swarmpc.plant.disturbance import Wind
+from swarmpc.plant.prediction import PredictionPlant
+from swarmpc.plant.sensing import Sensors
+
+__all__ = ["build_plant", "build_sensors", "build_wind"]
+
+
+def build_plant(scenario: Scenario, model: UAVModel) -> Plant:
+    """The plant of ``[plant] model``; ``model`` is the controller's (the prediction plant)."""
+    if scenario.plant.model == "jsbsim":
+        from swarmpc.plant.jsbsim_plant import JSBSimPlant
+
+        cfg = scenario.plant.jsbsim
+        return JSBSimPlant(
+            scenario.uav_names, cfg.aircraft, cfg.altitude_m, cfg.rate_hz,
+            scenario.simulation.dt_s, scenario.limits.speed_mps,
+        )  # fmt: skip
+    return PredictionPlant(model)
+
+
+def build_wind(scenario: Scenario) -> Wind | None:
+    """The wind of ``[disturbance]``, ``None`` in still air."""
+    d = scenario.disturbance
+    if not d.active:
+        return None
+    return Wind(
+        scenario.uav_names, d.wind_mps, d.wind_from_deg, d.gust_mps, d.gust_time_s,
+        scenario.simulation.dt_s, scenario.simulation.seed,
+    )  # fmt: skip
+
+
+def build_sensors(scenario: Scenario) -> Sensors | None:
+    """The sensors of ``[sensing]``, ``None`` when the controller measures the true state."""
+    s = scenario.sensing
+    if not s.active:
+        return None
+    return Sensors(
+        scenario.uav_names, s.position_noise_m, s.heading_noise_deg, s.speed_noise_mps,
+        s.delay_steps, scenario.simulation.seed,
+    )  # fmt: skip
