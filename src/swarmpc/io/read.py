@@ -10,7 +10,7 @@ communication links (in the order they first appear in ``links.csv``), I optimiz
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -103,6 +103,11 @@ class RunData:
         ``summary.json`` as parsed.
     scenario
         ``scenario.toml`` as parsed.
+    plant_columns
+        The optional columns of ``trajectory.csv`` the run has (what the controller measured,
+        the inputs the plant achieved, a plant's extra states; names in
+        :data:`swarmpc.core.schema.PLANT_COLUMNS`), name → ``(T, A)``; empty for the paper's
+        plant with exact sensing in still air.
     """
 
     folder: Path
@@ -138,6 +143,7 @@ class RunData:
     phases: tuple[Phase, ...]
     summary: Mapping[str, Any]
     scenario: Mapping[str, Any]
+    plant_columns: Mapping[str, FloatArray] = field(default_factory=dict)
 
     def __repr__(self) -> str:
         return (
@@ -269,4 +275,5 @@ class RunData:
             phases=phases,
             summary=summary,
             scenario=scenario,
+            plant_columns={c: _frozen(v) for c, v in traj["plant"].items()},
         )

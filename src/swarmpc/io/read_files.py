@@ -19,6 +19,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmpc.core.schema import INPUT_NAMES, PLANT_COLUMNS, STATE_NAMES
 from swarmpc.errors import SwarmpcError
 
 __all__ = ["Phase", "Zone"]
@@ -28,8 +29,8 @@ _log = logging.getLogger("swarmpc.io.read")  # the logger of the reader as a who
 FloatArray = NDArray[np.float64]
 
 _TRAJECTORY_COLUMNS = (
-    "step", "time_s", "uav", "x_m", "y_m", "heading_rad", "speed_mps", "accel_mps2",
-    "yaw_rate_radps", "solved", "triggers", "cost", "solve_time_s", "evaluations",
+    "step", "time_s", "uav", *STATE_NAMES, *INPUT_NAMES,
+    "solved", "triggers", "cost", "solve_time_s", "evaluations",
 )  # fmt: skip
 _REFERENCE_COLUMNS = ("step", "time_s", "x_m", "y_m", "heading_rad")
 _CENTRE_COLUMNS = ("step", "time_s", "x_m", "y_m", "error_m")
@@ -206,8 +207,12 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     lines: dict[int, int] = {}
     # Final-state rows (step T, after the last input) have empty input and solve columns.
     final: dict[int, tuple[int, list[float]]] = {}
+    # The plant's optional columns, step rows only: name -> {(step, uav): value}.
+    plant: dict[str, dict[tuple[int, int], float]] = {}
     for line, row in _rows(path, _TRAJECTORY_COLUMNS):
         step = _parse(path, line, "step", row["step"], int)
+        if not plant and line == 2:
+            plant = {c: {} for c in PLANT_COLUMNS if c in row}
         uav = row["uav"]
         if uav not in index:
             raise _fail(path, f"line {line}: UAV {uav!r} is not in scenario.toml ({uavs})")
@@ -219,6 +224,8 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
             continue
         if (step, index[uav]) in records:
             raise _fail(path, f"line {line}: step {step} of {uav} appears twice")
+        for c, cells in plant.items():
+            cells[(step, index[uav])] = _parse(path, line, c, row[c], _optional_float)
         values = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:9]]
         solved_text = row["solved"].strip()
         if solved_text not in ("0", "1"):
@@ -270,7 +277,14 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
         last_state = np.array([final[a][1] for a in range(len(uavs))])
     else:  # written before the final row existed: the last recorded state stands in
         last_state = numbers[-1, :, 0:4].copy()
+    columns = {}
+    for c, cells in plant.items():
+        values = np.full((steps, len(uavs)), np.nan)
+        for (step, a), value in cells.items():
+            values[step, a] = value
+        columns[c] = values
     return {
+        "plant": columns,
         "time_s": time_s,
         "dt_s": dt_s,
         "final": last_state,

@@ -33,10 +33,12 @@ import numpy as np
 
 from swarmpc import __version__, interrupts
 from swarmpc.config.load import dump_scenario
+from swarmpc.core.schema import INPUT_NAMES, STATE_NAMES
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.folders import MARKER, OUTPUT_KINDS, check_target, is_swarmpc_output, write_marker
 from swarmpc.io.metrics import RunArrays, Series, compute_series, summarise
 from swarmpc.io.noreplace import rename_noreplace
+from swarmpc.io.plant_columns import plant_columns
 from swarmpc.io.summary import Summary, network_from_dict
 from swarmpc.sim.loop import SimulationLog
 
@@ -54,10 +56,11 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-TRAJECTORY_COLUMNS = (
-    "step,time_s,uav,x_m,y_m,heading_rad,speed_mps,accel_mps2,yaw_rate_radps,"
-    "solved,triggers,cost,solve_time_s,evaluations"
-).split(",")
+TRAJECTORY_COLUMNS = [
+    "step", "time_s", "uav", *STATE_NAMES, *INPUT_NAMES,
+    "solved", "triggers", "cost", "solve_time_s", "evaluations",
+]  # fmt: skip
+"""The columns every ``trajectory.csv`` has; a plant's columns follow (:mod:`.plant_columns`)."""
 
 
 # The triggers cell of a step whose control did not come from a solve of that step (SPEC 11).
@@ -111,7 +114,12 @@ def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
     return buf.getvalue()
 
 
-def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
+def _cells(columns: list[np.ndarray], t: int, k: int) -> list[str]:
+    # A plant column's cell; NaN (no value in that row) is written empty.
+    return ["" if np.isnan(c[t, k]) else _f(c[t, k]) for c in columns]
+
+
+def _trajectory_rows(log_: SimulationLog, extra: list[np.ndarray]) -> Iterator[list[str]]:
     dt = log_.dt
     triggers = log_.triggers  # computed once: the property builds the label lists
     late = log_.late
@@ -136,12 +144,14 @@ def _trajectory_rows(log_: SimulationLog) -> Iterator[list[str]]:
                 _f(log_.cost[t, k]) if solved else "",
                 _f(log_.solve_time_s[t, k]),
                 str(int(log_.evaluations[t, k])),
+                *_cells(extra, t, k),
             ]
     # The final state (after the last input): step T, inputs and solve columns empty.
     t = log_.steps
     for k, name in enumerate(log_.names):
         z = log_.states[t, k]
-        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), "", "", "", "", "", "", ""]
+        yield [str(t), _f(t * dt), name, *(_f(v) for v in z[:4]), "", "", "", "", "", "", "",
+               *_cells(extra, t, k)]  # fmt: skip
 
 
 def run_files(log_: SimulationLog) -> dict[str, str]:
@@ -196,9 +206,12 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
     ]
     traces = _csv(trace_rows, ["step", "uav", "iteration", "best_cost"])
     summary = run_summary(log_, series).to_json()
+    extra = plant_columns(log_)
     return {
         "scenario.toml": dump_scenario(log_.scenario),
-        "trajectory.csv": _csv(_trajectory_rows(log_), TRAJECTORY_COLUMNS),
+        "trajectory.csv": _csv(
+            _trajectory_rows(log_, list(extra.values())), [*TRAJECTORY_COLUMNS, *extra]
+        ),
         "reference.csv": reference,
         "centre.csv": centre,
         "links.csv": links,
