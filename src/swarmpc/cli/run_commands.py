@@ -29,6 +29,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from swarmpc.io.checks import check_tolerances
     from swarmpc.io.summary_text import format_summary
     from swarmpc.io.write import check_target, run_summary
+    from swarmpc.plant.base import PlantFailure
     from swarmpc.sim.loop import simulate
 
     if args.transport != "zenoh":
@@ -45,6 +46,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         set_kernel_threads(args.threads)
     bar = _progress(not args.quiet, scenario.simulation.steps, scenario.name)
+    failure = None
     try:
         interrupts.check()
         if args.transport == "zenoh":
@@ -56,12 +58,20 @@ def _cmd_run(args: argparse.Namespace) -> int:
             )  # fmt: skip
         else:
             log_ = simulate(scenario, progress=lambda done, total: _step_done(bar))
+    except PlantFailure as error:  # an aircraft could not follow: write the steps before it
+        if error.log is None:
+            raise
+        failure, log_ = error, error.log
     finally:
         bar.close()
     for event in (log_.network or {}).get("events", []):  # type: ignore[attr-defined]
         if "unexpectedly" in event:
             print(f"WARNING: {event}", file=sys.stderr)
     write_run(log_, args.out, figures=not args.no_figures, force=args.force)
+    if failure is not None:
+        raise SwarmpcError(
+            f"{failure}; the run stopped there and {args.out} holds its first {log_.steps} steps"
+        )
     kept = f"the results folder {args.out} is complete (the signal came after it was written)"
     _check_interrupt(kept)
     summary = run_summary(log_)

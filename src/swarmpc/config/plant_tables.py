@@ -134,4 +134,3 @@ def check_plant_across(plant: PlantConfig, dt_s: float, speed_mps: Any) -> None:
             [low, high],
             f"speeds the {plant.jsbsim.aircraft} flies at low altitude (within [60, 260] m/s)",
         )
-

@@ -30,6 +30,12 @@ from swarmpc.config.checks import (
     check_str,
     listing,
 )
+from swarmpc.config.plant_tables import (
+    DisturbanceConfig,
+    PlantConfig,
+    SensingConfig,
+    check_plant_across,
+)
 from swarmpc.config.tables import *  # noqa: F403
 from swarmpc.config.tables import (
     CommunicationConfig,
@@ -44,12 +50,6 @@ from swarmpc.config.tables import (
     SolverConfig,
     TriggerConfig,
     UAVConfig,
-)
-from swarmpc.config.plant_tables import (
-    DisturbanceConfig,
-    PlantConfig,
-    SensingConfig,
-    check_plant_across,
 )
 from swarmpc.core.topology import components
 from swarmpc.cost.separation import replan_margin

@@ -29,7 +29,9 @@ y (rad) and speed (m/s)."""
 INPUT_NAMES = ("accel_mps2", "yaw_rate_radps")
 """The controller's input u = [a, ω]: acceleration (m/s²) and yaw rate (rad/s)."""
 
-STATE_LABELS = dict(zip(STATE_NAMES, ("x (m)", "y (m)", "heading (rad)", "speed (m/s)"), strict=True))
+STATE_LABELS = dict(
+    zip(STATE_NAMES, ("x (m)", "y (m)", "heading (rad)", "speed (m/s)"), strict=True)
+)
 INPUT_LABELS = dict(zip(INPUT_NAMES, ("acceleration (m/s²)", "yaw rate (rad/s)"), strict=True))
 
 

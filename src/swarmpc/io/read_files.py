@@ -279,10 +279,10 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
         last_state = numbers[-1, :, 0:4].copy()
     columns = {}
     for c, cells in plant.items():
-        values = np.full((steps, len(uavs)), np.nan)
+        grid = np.full((steps, len(uavs)), np.nan)
         for (step, a), value in cells.items():
-            values[step, a] = value
-        columns[c] = values
+            grid[step, a] = value
+        columns[c] = grid
     return {
         "plant": columns,
         "time_s": time_s,

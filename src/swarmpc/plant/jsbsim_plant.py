@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmpc.core.schema import PLANT_EXTRA_COLUMNS
 from swarmpc.errors import ScenarioError
 from swarmpc.plant.autopilot import Autopilot, Gains, Reading, wrap
 from swarmpc.plant.base import PlantFailure
@@ -69,6 +70,9 @@ def _jsbsim() -> Any:
         raise ScenarioError(
             "plant.model", "jsbsim", "an installed jsbsim package (pip install 'swarmpc[jsbsim]')"
         ) from None
+    # JSBSim prints a banner and its progress on stdout unless told not to before the first
+    # FGFDMExec (a library never prints: the CLI owns the terminal).
+    jsbsim.FGJSBBase().debug_lvl = 0
     return jsbsim
 
 
@@ -90,8 +94,8 @@ class JSBSimPlant:
     """
 
     name = "jsbsim"
-    extra_columns = ("altitude_m", "airspeed_mps", "bank_deg", "pitch_deg", "sideslip_deg",
-                     "throttle")  # fmt: skip
+    # Named in the state schema; extras() gives them in this order.
+    extra_columns: tuple[str, ...] = PLANT_EXTRA_COLUMNS
 
     def __init__(
         self,

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from swarmpc.core.model import THETA, V, UAVModel
+from swarmpc.core.model import THETA, UAVModel, V
 from swarmpc.errors import StateError
 from swarmpc.plant.base import course_and_ground_speed
 
