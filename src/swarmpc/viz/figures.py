@@ -46,6 +46,7 @@ from swarmpc.viz.run import (
     plot_states,
     plot_zone_clearance,
 )
+from swarmpc.viz.plant import has_plant_tracking, plot_plant_tracking
 from swarmpc.viz.tracks import plot_ground_tracks
 from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 
@@ -62,6 +63,7 @@ __all__ = [
     "plot_ground_tracks",
     "plot_ground_tracks_comparison",
     "plot_phase_solves",
+    "plot_plant_tracking",
     "plot_states",
     "plot_states_comparison",
     "plot_triggers",
@@ -93,6 +95,8 @@ def _figure_makers(run: RunData) -> dict[str, Callable[[RunData], Figure]]:
         makers["triggers"] = plot_triggers
     if run.phases:
         makers["phase_solves"] = plot_phase_solves
+    if has_plant_tracking(run):
+        makers["plant_tracking"] = plot_plant_tracking
     return makers
 
 
@@ -101,7 +105,8 @@ def run_figure_names(run: RunData) -> list[str]:
 
     Always ``ground_tracks``, ``centre_error``, ``distances``, ``angles``, ``states``, ``cost``;
     ``convergence`` if step-0 traces exist, ``zone_clearance`` if the run has no-fly zones,
-    ``triggers`` if triggering is enabled, ``phase_solves`` if phases are defined.
+    ``triggers`` if triggering is enabled, ``phase_solves`` if phases are defined,
+    ``plant_tracking`` if the run has the plant's achieved inputs (another plant, or wind).
     """
     return list(_figure_makers(run))
 
