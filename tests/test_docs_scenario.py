@@ -18,6 +18,7 @@ import tomli_w
 from swarmpc.config import schema
 from swarmpc.config.expand import GENERATOR_KEYS
 from swarmpc.config.load import _SOLVER_KEYS
+from swarmpc.config.plant_tables import JSBSimConfig
 from swarmpc.optimizers import registry
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
@@ -39,6 +40,10 @@ TABLES: dict[str, Any] = {
     "metrics": schema.MetricsConfig,
     "network": schema.NetworkConfig,
     "network.crash": schema.CrashConfig,
+    "plant": schema.PlantConfig,
+    "plant.jsbsim": JSBSimConfig,
+    "disturbance": schema.DisturbanceConfig,
+    "sensing": schema.SensingConfig,
 }
 # Fields whose default the schema states as None: the text the docs give instead.
 NONE_DEFAULTS = {
@@ -47,7 +52,7 @@ NONE_DEFAULTS = {
     ("safety", "margin_m"): "2 R(2) of the limits",
 }
 # Fields documented as a table of their own (``[[network.crash]]``), not as a row.
-SUBTABLES = {("network", "crash")}
+SUBTABLES = {("network", "crash"), ("plant", "jsbsim")}
 # Defaults the loader fills in from another field, not the dataclass.
 LOADER_DEFAULTS = {("trigger", "max_interval_steps"): "= mpc.horizon"}
 
