@@ -59,6 +59,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         threads=args.threads,
         show_progress=not args.quiet,
         seeds=args.seeds,
+        robustness=args.robustness,
     )
     print(report.terminal_table)
     print(f"report: {report.markdown} and {report.html} ({time.perf_counter() - t0:.1f} s)")

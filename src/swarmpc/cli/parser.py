@@ -183,6 +183,12 @@ def _parser() -> argparse.ArgumentParser:
     rep.add_argument(
         "--seeds", type=_positive, default=1, help="run every example over seeds 0..K-1 (default 1)"
     )
+    rep.add_argument(
+        "--robustness",
+        action="store_true",
+        help="add a section: the examples on a JSBSim aircraft and in wind with noisy sensing, "
+        "over the same seeds (needs swarmpc[jsbsim]; about a minute a seed)",
+    )
 
     swp = command("sweep", "run a scenario over a grid or list of cases and seeds")
     swp.add_argument("sweep", help="sweep TOML file, or the name of a shipped sweep")

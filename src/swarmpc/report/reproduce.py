@@ -129,6 +129,7 @@ def reproduce(
     show_progress: bool = False,
     on_run_done: Callable[[str], None] | None = None,
     seeds: int = 1,
+    robustness: bool = False,
 ) -> ReproduceReport:
     """Run the paper examples and write ``report.md`` / ``report.html`` into ``out``.
 
@@ -148,6 +149,10 @@ def reproduce(
     seeds
         K: with K > 1 every run is repeated with ``simulation.seed`` 0..K-1 into
         ``runs/<label>-s<seed>`` and each claim is stated as a fraction of seeds.
+    robustness
+        Add the robustness section (:mod:`swarmpc.report.robustness`): the examples on a
+        JSBSim aircraft and in wind with noisy sensing, over the same K seeds, into
+        ``runs/robustness/`` (in this process, after the paper's runs).
     """
     specs = _select(only)
     if seeds < 1:
@@ -212,6 +217,14 @@ def reproduce(
         from swarmpc.report.sections import build_sections
 
         sections, table = build_sections(tmp, [s.label for s in specs], walls, seeds)
+        if robustness:
+            from swarmpc.report.robustness import robustness_section
+            from swarmpc.viz.plant import save_plant_tracking
+
+            section = robustness_section(
+                runs_dir / "robustness", seeds, overrides, save_plant_tracking, on_run_done
+            )
+            sections = [*sections, section]
         md, html = write_report(
             tmp, "swarmpc: reproduction of the paper's examples", sections, intro_md=_INTRO
         )

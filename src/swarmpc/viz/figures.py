@@ -38,6 +38,7 @@ from swarmpc.viz.compare import (
     plot_ground_tracks_comparison,
     plot_states_comparison,
 )
+from swarmpc.viz.plant import has_plant_tracking, plot_plant_tracking
 from swarmpc.viz.run import (
     plot_angles,
     plot_centre_error,
@@ -46,7 +47,6 @@ from swarmpc.viz.run import (
     plot_states,
     plot_zone_clearance,
 )
-from swarmpc.viz.plant import has_plant_tracking, plot_plant_tracking
 from swarmpc.viz.tracks import plot_ground_tracks
 from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers_comparison
 

@@ -10,6 +10,8 @@ Names come from :mod:`swarmpc.core.schema`.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -21,9 +23,9 @@ from swarmpc.core.schema import (
     measured,
 )
 from swarmpc.io.read import RunData
-from swarmpc.viz.common import prepare_figure, time_axis
+from swarmpc.viz.common import prepare_figure, save_figure, time_axis
 
-__all__ = ["has_plant_tracking", "plot_plant_tracking"]
+__all__ = ["has_plant_tracking", "plot_plant_tracking", "save_plant_tracking"]
 
 _COMMANDED = {"color": "0.2", "linewidth": 1.0, "drawstyle": "steps-post", "label": "commanded"}
 _ACHIEVED = {"color": "tab:red", "linewidth": 1.2, "label": "achieved"}
@@ -90,3 +92,9 @@ def plot_plant_tracking(run: RunData, uav: str | None = None, fig: Figure | None
     plant = run.scenario.get("plant", {}).get("model", "prediction")
     fig.suptitle(f"{run.name}: {name} on the {plant} plant, commanded and achieved")
     return fig
+
+
+def save_plant_tracking(folder: Path) -> Path:
+    """Draw :func:`plot_plant_tracking` of the run folder ``folder`` into its ``figures/``."""
+    fig = plot_plant_tracking(RunData.load(folder))
+    return save_figure(fig, Path(folder) / "figures" / "plant_tracking.png")
