@@ -52,7 +52,8 @@ class Stepper:
     -----
     ``reset(seed)`` builds everything afresh (a seed other than the scenario's replaces it);
     ``step()`` runs one step and returns its :class:`~swarmpc.sim.transport.StepResult`;
-    ``measured`` is what the controllers hold at the current step; :meth:`log` assembles the
+    ``measured`` is what the controllers hold at the current step and ``plant_time_s`` the wall
+    time the plant took so far; :func:`swarmpc.sim.loop.log_of` assembles the
     :class:`~swarmpc.sim.loop.SimulationLog` of the steps run so far. :meth:`close` releases the
     transport (also called by the next ``reset``).
     """
@@ -99,7 +100,10 @@ class Stepper:
         self.traces: dict[str, np.ndarray] = {}
         self.t = 0
         self.failure = None
+        self.plant_time_s = 0.0  # wall time spent in the plant (reset and steps)
+        t0 = time.perf_counter()
         self.plant.reset(self.setup.initial_states)
+        self.plant_time_s += time.perf_counter() - t0
         self._record_state(0)
         self.carrier = self.transport(self.setup, sc)
         return self.measured
@@ -147,11 +151,14 @@ class Stepper:
         out = self.carrier.step(t, self.measured)  # 1.-5. measure, exchange, trigger, solve
         self.controls[t] = out.controls
         wind = None if self.wind is None else self.wind.at(t)
+        t0 = time.perf_counter()
         try:
             self.plant.step(t, self.controls[t], wind)  # 5. the plant flies the controls
         except SwarmpcError as error:
             self.failure = str(error)
             raise
+        finally:
+            self.plant_time_s += time.perf_counter() - t0
         self.solved[t], self.cost[t], self.solve_time[t] = out.solved, out.cost, out.solve_time_s
         self.evaluations[t], self.trigger_bits[t], self.late[t] = (
             out.evaluations, out.trigger_bits, out.late,
