@@ -78,10 +78,12 @@ def examples() -> None:
             print(f"<!-- wall {wall:.1f} s, plant {plant:.1f} s -->", flush=True)
 
 
-def wind(seeds: int) -> None:
+def wind(seeds: int, which: str = "both") -> None:
     print(HEADER)
+    chosen = [c for k, c in zip(("paper", "defaults"), CONTROLLERS, strict=True)
+              if which in (k, "both")]  # fmt: skip
     for label, name in EXAMPLES:
-        for controller, overrides in CONTROLLERS:
+        for controller, overrides in chosen:
             met = 0
             for seed in range(seeds):
                 scenario = load_scenario(name, [*overrides, *WIND, f"simulation.seed={seed}"])
@@ -122,13 +124,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", choices=("cost", "examples", "wind", "n30"), required=True)
     parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--controller", choices=("paper", "defaults", "both"), default="both")
     args = parser.parse_args()
     if args.part == "cost":
         cost()
     elif args.part == "examples":
         examples()
     elif args.part == "wind":
-        wind(args.seeds)
+        wind(args.seeds, args.controller)
     else:
         n30()
 

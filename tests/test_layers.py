@@ -17,8 +17,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "swarmpc"
 # Lowest first. ``errors`` (with ``interrupts``, the signal flag) is the shared vocabulary of every
 # layer; the front end sits on top.
 LAYERS = [
-    "errors", "core", "cost", "optimizers", "control", "config", "plant", "sim", "io", "viz",
-    "report",
+    "errors", "core", "cost", "optimizers", "control", "config", "plant", "sim", "env", "io",
+    "viz", "report",
     "api", "cli",
 ]
 TOP_LEVEL = {

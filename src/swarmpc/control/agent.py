@@ -197,6 +197,11 @@ class Agent:
         self._knowledge = (step, know)
         return know
 
+    def neighbour_estimates(self, step: int) -> dict[str, np.ndarray]:
+        """Estimated states ``(H+1, 4)`` at steps ``step..step+H`` of the neighbours whose
+        messages it holds at ``step`` (name → estimate)."""
+        return dict(self._know(step).neighbour_estimates)
+
     # -- trigger --------------------------------------------------------------------------
     def steps_since_solve(self, step: int) -> int:
         if self.plan.solved_step < 0:

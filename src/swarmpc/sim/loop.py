@@ -170,7 +170,7 @@ def log_of(stepper: Stepper) -> SimulationLog:
         kernel=setup.kernel,
         kernel_threads=stepper.kernel_threads(),
         late=stepper.late[:t],
-        network=stepper.network,
+        network=stepper.accounting(),
         measured=None if measured is None else measured[: t + 1],
         plant=stepper.plant.name,
         plant_columns={

@@ -66,6 +66,7 @@ class Stepper:
         self.carrier: Transport | None = None
         self.t = 0
         self.failure: str | None = None
+        self.network: dict[str, object] | None = None
 
     # --- life cycle ----------------------------------------------------------------------
 
@@ -107,6 +108,10 @@ class Stepper:
         self._record_state(0)
         self.carrier = self.transport(self.setup, sc)
         return self.measured
+
+    def accounting(self) -> dict[str, object] | None:
+        """The message accounting so far (``summary.json`` "network")."""
+        return self.network if self.carrier is None else self.carrier.accounting()
 
     def close(self) -> None:
         """Release the transport (processes, sockets); the log stays readable."""

@@ -193,7 +193,10 @@ class InProcessTransport(Transport):
         self.keep = 16 + 2 * scenario.mpc.horizon * (1 + scenario.communication.relay_delay_steps)
 
     def step(self, t: int, states: np.ndarray) -> StepResult:
-        out = StepResult.empty(len(self.names))
+        return self.finish(t, self.prepare(t, states))
+
+    def prepare(self, t: int, states: np.ndarray) -> list[Agent]:
+        """Phases 1-2 of step ``t`` (measure, exchange); returns the live agents."""
         faults = self.faults
         if faults is not None:
             for name in faults.restarts_at(t):  # a new agent: no plan, no messages held
@@ -208,6 +211,12 @@ class InProcessTransport(Transport):
         exchange(live, self.neighbours, t, self.counters, faults, self.sizes)  # 2. exchange
         if t % 16 == 0:  # forget the sizes of messages too old to be forwarded again
             self.sizes = {k: v for k, v in self.sizes.items() if k[1] >= t - self.keep}
+        return live
+
+    def finish(self, t: int, live: list[Agent]) -> StepResult:
+        """Phases 3-5 of step ``t`` (trigger, solve, apply) for the ``live`` agents."""
+        out = StepResult.empty(len(self.names))
+        faults = self.faults
         decisions = {a.name: a.decide(t) for a in live}  # 3. trigger
         solving = [a for a in live if decisions[a.name].solve]
         if solving:  # 4. solve
