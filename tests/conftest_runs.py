@@ -16,6 +16,8 @@ from typing import Any
 import numpy as np
 import tomli_w
 
+from swarmpc.core.schema import INPUT_NAMES, STATE_NAMES
+
 DT_S = 0.5
 SPEED_MPS = 135.0
 SPACING_M = 1000.0
@@ -152,8 +154,8 @@ def make_fake_run(
 
     _write_csv(
         folder / "trajectory.csv",
-        ["step", "time_s", "uav", "x_m", "y_m", "heading_rad", "speed_mps", "accel_mps2",
-         "yaw_rate_radps", "solved", "triggers", "cost", "solve_time_s", "evaluations"],
+        ["step", "time_s", "uav", *STATE_NAMES, *INPUT_NAMES,
+         "solved", "triggers", "cost", "solve_time_s", "evaluations"],
         (
             [t, f"{time_s[t]:.3f}", name, f"{positions[t, a, 0]:.3f}", f"{positions[t, a, 1]:.3f}",
              f"{heading[t, a]:.6f}", f"{speed[t, a]:.4f}", f"{accel[t, a]:.5f}",
