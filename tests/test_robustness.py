@@ -38,3 +38,5 @@ def test_robustness_section_has_every_case_and_target(tmp_path) -> None:
     assert all(r[2] in ("0/1", "1/1") for r in rows)
     assert drawn == [tmp_path / "robustness" / "example1-jsbsim-s0"]
     assert (tmp_path / "robustness" / "example3-wind-s0" / "trajectory.csv").exists()
+    bare = robustness_section(tmp_path / "again", 1, TINY)  # no figure asked for: none drawn
+    assert bare.figures == () and bare.tables[0].rows == rows

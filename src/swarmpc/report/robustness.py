@@ -189,5 +189,6 @@ def robustness_section(
         "The figure shows the commanded and the achieved inputs of one aircraft."
     )
     table = Table("Robustness: targets over seeds", ROBUSTNESS_HEADERS, tuple(rows))
+    captions = ("Commanded and achieved inputs, example 1 on JSBSim",)[: len(figures)]
     return ReportSection("Robustness: another plant, wind and noisy sensing", text, (table,),
-                         figures, ("Commanded and achieved inputs, example 1 on JSBSim",))
+                         figures, captions)  # fmt: skip
