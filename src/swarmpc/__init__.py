@@ -6,7 +6,7 @@ Aeronautics 33(11), 2020.
 
 The entry points of the Python API are importable from the package itself::
 
-    from swarmpc import RunData, load_scenario, run_summary, simulate, write_run
+    from swarmpc import RunData, Stepper, load_scenario, run_summary, simulate, write_run
 
 They are imported on first use (module ``__getattr__``), so ``import swarmpc`` stays cheap.
 """
@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from swarmpc.io.read import RunData
     from swarmpc.io.write import run_summary
     from swarmpc.sim.loop import simulate
+    from swarmpc.sim.stepper import Stepper
 
 # Exported name -> module that defines it.
 _LAZY = {
@@ -34,9 +35,12 @@ _LAZY = {
     "write_run": "swarmpc.api",
     "run_summary": "swarmpc.io.write",
     "RunData": "swarmpc.io.read",
+    "Stepper": "swarmpc.sim.stepper",
 }
 
-__all__ = ["RunData", "__version__", "load_scenario", "run_summary", "simulate", "write_run"]
+__all__ = [
+    "RunData", "Stepper", "__version__", "load_scenario", "run_summary", "simulate", "write_run",
+]  # fmt: skip
 
 
 def __getattr__(name: str) -> Any:

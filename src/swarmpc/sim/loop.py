@@ -15,6 +15,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
+from swarmpc.errors import ScenarioError
 from swarmpc.plant.base import PlantFailure
 from swarmpc.sim.stepper import Stepper
 from swarmpc.sim.transport import Transport, bits_of_labels, exchange
@@ -36,7 +37,8 @@ class SimulationLog:
     """Everything recorded by one closed-loop run; agent axis in scenario-file order.
 
     Shapes: T steps, A agents, I optimizer iterations.
-    ``states (T+1, A, 4)``: row t is the state at the start of step t, row T the final state;
+    ``states (T+1, A, 4)``: row t is the true state (the plant's, projected onto the
+    controller's) at the start of step t, row T the final state;
     the columns are x (m), y (m), heading (rad, from the x axis towards y) and speed (m/s).
     ``controls (T, A, 2)``: acceleration (m/s²) and yaw rate (rad/s) applied during each step.
     ``solved (T, A)``, ``trigger_bits (T, A)``
@@ -130,7 +132,10 @@ def simulate(
             except PlantFailure as error:
                 stepper.close()
                 if stepper.t > 0:
-                    error.log = log_of(stepper)
+                    try:
+                        error.log = log_of(stepper)
+                    except ScenarioError:  # the shortened run contradicts the file (a crash
+                        pass  # after its end): nothing to write, the failure says it all
                 raise
             if progress is not None:
                 progress(t + 1, steps)
