@@ -95,3 +95,17 @@ def test_an_aircraft_that_cannot_follow_stops_the_run(tmp_path, monkeypatch, cap
         simulate(load_scenario("example1-circle-cgwo-v1",
                                ['plant.model="jsbsim"', "simulation.steps=40",
                                 "solver.population=8", "solver.iterations=4"]))  # fmt: skip
+
+
+def test_the_networked_world_flies_the_same_aircraft() -> None:
+    pytest.importorskip("zenoh")
+    from swarmpc.sim.world import run_networked
+
+    scenario = load_scenario(
+        "example1-circle-cgwo-v1",
+        ['plant.model="jsbsim"', "simulation.steps=5", "solver.population=8",
+         "solver.iterations=4"],
+    )  # fmt: skip
+    local, networked = simulate(scenario), run_networked(scenario)
+    assert np.array_equal(networked.states, local.states)
+    assert np.array_equal(networked.plant_columns["bank_deg"], local.plant_columns["bank_deg"])
