@@ -14,6 +14,7 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from swarmpc.core.schema import INPUT_LABELS, STATE_LABELS
 from swarmpc.io.read import RunData
 from swarmpc.viz.common import (
     REFERENCE_STYLE,
@@ -304,10 +305,11 @@ def plot_states(run: RunData, fig: Figure | None = None) -> Figure:
     axes = fig.subplots(2, 2, sharex=True)
     yaw = unwrapped_heading_deg(run)
     panels = (
-        (axes[0, 0], run.speed, "speed (m/s)", _near(run.speed, _limits(run, "speed_mps"))),
-        (axes[0, 1], run.accel, "acceleration (m/s²)", _limits(run, "accel_mps2")),
+        (axes[0, 0], run.speed, STATE_LABELS["speed_mps"],
+         _near(run.speed, _limits(run, "speed_mps"))),
+        (axes[0, 1], run.accel, INPUT_LABELS["accel_mps2"], _limits(run, "accel_mps2")),
         (axes[1, 0], yaw, "yaw angle (deg)", None),
-        (axes[1, 1], run.yaw_rate, "yaw rate (rad/s)", _limits(run, "yaw_rate_radps")),
+        (axes[1, 1], run.yaw_rate, INPUT_LABELS["yaw_rate_radps"], _limits(run, "yaw_rate_radps")),
     )
     highlight = None
     if is_many(len(run.uavs)):
