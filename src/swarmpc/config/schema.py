@@ -32,6 +32,12 @@ from swarmpc.config.checks import (
     check_str,
     listing,
 )
+from swarmpc.config.plant_tables import (
+    DisturbanceConfig,
+    PlantConfig,
+    SensingConfig,
+    check_plant_across,
+)
 from swarmpc.config.tables import *  # noqa: F403
 from swarmpc.config.tables import (
     CommunicationConfig,
@@ -53,7 +59,10 @@ from swarmpc.errors import ScenarioError
 
 # The field checks and the table records are re-exported (``from swarmpc.config.schema import X``
 # keeps working for every X of :mod:`swarmpc.config.checks` and :mod:`swarmpc.config.tables`).
-__all__ = ["CrashConfig", "MetricsConfig", "NetworkConfig", "PhaseConfig", "Scenario"]
+__all__ = [
+    "CrashConfig", "DisturbanceConfig", "MetricsConfig", "NetworkConfig", "PhaseConfig",
+    "PlantConfig", "Scenario", "SensingConfig",
+]  # fmt: skip
 __all__ += _checks.__all__
 __all__ += _tables.__all__
 
@@ -175,6 +184,9 @@ class Scenario(_Table):
     trigger: TriggerConfig
     phases: tuple[PhaseConfig, ...] = ()
     network: NetworkConfig = field(default_factory=NetworkConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    sensing: SensingConfig = field(default_factory=SensingConfig)
     notes: tuple[str, ...] = ()
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
@@ -240,6 +252,9 @@ _PARTS: dict[str, type | tuple[type]] = {
     "trigger": TriggerConfig,
     "phases": (PhaseConfig,),
     "network": NetworkConfig,
+    "plant": PlantConfig,
+    "disturbance": DisturbanceConfig,
+    "sensing": SensingConfig,
     "notes": (str,),
     "metrics": MetricsConfig,
 }
@@ -332,6 +347,7 @@ def _check_across(s: Scenario) -> None:
                 f"a time after phase[{k - 1}].start_s ({s.phases[k - 1].start_s:g} s)",
             )
     _check_network(s, names)
+    check_plant_across(s.plant, s.simulation.dt_s, s.limits.speed_mps)
 
 
 def _check_network(s: Scenario, names: Sequence[str]) -> None:

@@ -133,6 +133,7 @@ def reproduce(
     on_run_done: Callable[[str], None] | None = None,
     seeds: int = 1,
     command: str | None = None,
+    robustness: bool = False,
 ) -> ReproduceReport:
     """Run the paper examples and write ``report.md`` / ``report.html`` into ``out``.
 
@@ -156,6 +157,10 @@ def reproduce(
         Progress on stderr: a bar on a terminal, a few plain lines elsewhere (a log).
     command
         The command line that asked for the report, shown in its context block.
+    robustness
+        Add the robustness section (:mod:`swarmpc.report.robustness`): the examples on a
+        JSBSim aircraft and in wind with noisy sensing, over the same K seeds, into
+        ``runs/robustness/`` (in this process, after the paper's runs).
     """
     started = time.perf_counter()
     specs = _select(only)
@@ -221,6 +226,14 @@ def reproduce(
         from swarmpc.report.sections import build_sections
 
         sections, table = build_sections(tmp, [s.label for s in specs], walls, seeds)
+        if robustness:
+            from swarmpc.report.robustness import robustness_section
+            from swarmpc.viz.plant import save_plant_tracking
+
+            section = robustness_section(
+                runs_dir / "robustness", seeds, overrides, save_plant_tracking, on_run_done
+            )
+            sections = [*sections, section]
         used = sorted(scenario_seeds) if seeds == 1 else list(range(seeds))
         context = context_lines(
             __version__,

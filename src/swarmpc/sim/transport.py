@@ -229,7 +229,10 @@ class InProcessTransport(Transport):
         self.sense_range = setup.safety.sense_range_m if setup.safety is not None else 0.0
 
     def step(self, t: int, states: np.ndarray) -> StepResult:
-        out = StepResult.empty(len(self.names))
+        return self.finish(t, self.prepare(t, states))
+
+    def prepare(self, t: int, states: np.ndarray) -> list[Agent]:
+        """Phases 1-2 of step ``t`` (measure, exchange); returns the live agents."""
         faults = self.faults
         if faults is not None:
             for name in faults.restarts_at(t):  # a new agent: no plan, no messages held
@@ -245,6 +248,12 @@ class InProcessTransport(Transport):
                  self.sense_range)  # fmt: skip
         if t % 16 == 0:  # forget the sizes of messages too old to be forwarded again
             self.sizes = {k: v for k, v in self.sizes.items() if k[1] >= t - self.keep}
+        return live
+
+    def finish(self, t: int, live: list[Agent]) -> StepResult:
+        """Phases 3-5 of step ``t`` (trigger, solve, apply) for the ``live`` agents."""
+        out = StepResult.empty(len(self.names))
+        faults = self.faults
         decisions = {a.name: a.decide(t) for a in live}  # 3. trigger
         solving = [a for a in live if decisions[a.name].solve]
         if solving:  # 4. solve

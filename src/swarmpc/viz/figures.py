@@ -39,6 +39,7 @@ from swarmpc.viz.compare import (
     plot_ground_tracks_comparison,
     plot_states_comparison,
 )
+from swarmpc.viz.plant import has_plant_tracking, plot_plant_tracking
 from swarmpc.viz.run import (
     plot_angles,
     plot_centre_error,
@@ -64,6 +65,7 @@ __all__ = [
     "plot_ground_tracks",
     "plot_ground_tracks_comparison",
     "plot_phase_solves",
+    "plot_plant_tracking",
     "plot_separation",
     "plot_slot_error",
     "plot_states",
@@ -101,6 +103,8 @@ def _figure_makers(run: RunData) -> dict[str, Callable[[RunData], Figure]]:
         makers["triggers"] = plot_triggers
     if run.phases:
         makers["phase_solves"] = plot_phase_solves
+    if has_plant_tracking(run):
+        makers["plant_tracking"] = plot_plant_tracking
     return makers
 
 
@@ -110,7 +114,8 @@ def run_figure_names(run: RunData) -> list[str]:
     Always ``ground_tracks``, ``centre_error``, ``distances``, ``angles``, ``states``, ``cost``;
     ``separation`` with two UAVs or more, ``slot_error`` when the scenario lists slot offsets;
     ``convergence`` if step-0 traces exist, ``zone_clearance`` if the run has no-fly zones,
-    ``triggers`` if triggering is enabled, ``phase_solves`` if phases are defined.
+    ``triggers`` if triggering is enabled, ``phase_solves`` if phases are defined,
+    ``plant_tracking`` if the run has the plant's achieved inputs (another plant, or wind).
     """
     return list(_figure_makers(run))
 
