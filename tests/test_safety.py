@@ -8,7 +8,7 @@ import pytest
 
 from swarmpc import simulate
 from swarmpc.config.load import parse_scenario
-from swarmpc.control.safety import SafetyPolicy, evasive_candidates
+from swarmpc.control.safety import SafetyPolicy, evasive_candidates, right_of_way
 from swarmpc.cost.constraints import INFEASIBLE, feasible, ranked, ranked_scalar, split
 from swarmpc.io.metrics import RunArrays, separation
 from swarmpc.optimizers import registry
@@ -60,16 +60,35 @@ def test_a_feasible_warm_start_is_never_lost_to_an_infeasible_better_cost():
 
 
 def test_keepout_grows_with_age_up_to_the_cap_and_yields_to_the_right_of_way():
-    policy = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, 30.0, (-5, 5), (-0.1, 0.1),
-                                      (80, 200), 0.5, 40, 4)  # fmt: skip
+    policy = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
+                                      0.5, 40, 4)  # fmt: skip
     ages = np.arange(0, 80)
     keep = policy.keepout(ages)
-    assert keep[0] == 125.0 and keep[1] == 125.0 + policy.widening[1]
-    assert np.all(np.diff(keep) >= 0.0) and keep[-1] == 225.0
-    assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [125.0, 75.0]
-    off = SafetyPolicy.from_limits(0.0, 25.0, 8000.0, 30.0, (-5, 5), (-0.1, 0.1),
-                                   (80, 200), 0.5, 40, 4)  # fmt: skip
+    assert keep[0] == 150.0 and keep[1] == 150.0 + policy.widening[1]
+    assert np.all(np.diff(keep) >= 0.0) and keep[-1] == 250.0
+    # The UAV with the right of way keeps min + margin; the other a band more.
+    assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [150.0, 125.0]
+    # A formation whose closest slots are 140 m apart: the band shrinks to 0.95 x 140 - 125.
+    tight = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
+                                     0.5, 40, 4, slot_spacing=140.0)  # fmt: skip
+    assert tight.keepout_m == pytest.approx(133.0) and tight.yield_keepout_m == 125.0
+    off = SafetyPolicy.from_limits(0.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
+                                   0.5, 40, 4)  # fmt: skip
     assert not off.keepout(ages).any()
+
+
+def test_right_of_way_is_antisymmetric():
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        a, b = rng.uniform(-300, 300, 2), rng.uniform(-300, 300, 2)
+        heading = float(rng.uniform(-np.pi, np.pi))
+        ab = right_of_way(a, b[None], heading, 150.0, "a", ["b"])[0]
+        ba = right_of_way(b, a[None], heading, 150.0, "b", ["a"])[0]
+        assert ab != ba
+    # abreast: the one on the right (negative left offset) has it; ahead beats abreast
+    assert right_of_way(np.zeros(2), np.array([[0.0, -100.0]]), 0.0, 150.0, "a", ["b"])[0]
+    assert right_of_way(np.zeros(2), np.array([[400.0, 100.0]]), 0.0, 150.0, "a", ["b"])[0]
+    assert not right_of_way(np.zeros(2), np.array([[-400.0, -100.0]]), 0.0, 150.0, "a", ["b"])[0]
 
 
 def test_backups_start_with_the_hardest_right_turn_and_are_inside_the_box():

@@ -18,9 +18,9 @@ This module holds what the controller adds around them so that a safe input is a
 * **Right of way** (:func:`right_of_way`): of two UAVs, the one ahead along the reference
   heading has it (the overtaking UAV keeps clear); of two abreast (along-track offset within a
   keep-out), the one on the right has it (the rule of converging aircraft); exactly level, the
-  name that sorts first. A UAV keeps the full keep-out from the UAVs with the right of way over
-  it, and only ``min_separation_m − margin_m`` (at least ``collision_m``) from the others,
-  which keep the full one from it, so two UAVs never both dodge into each other. Of two
+  name that sorts first. A UAV keeps ``min_separation_m + margin_m`` and a band more from the
+  UAVs with the right of way over it, and ``min_separation_m + margin_m`` from the others, so
+  that between the two only one of them gives way: two UAVs never both dodge into each other. Of two
   backups that rank the same, the one listed first wins, and right turns are listed first:
   UAVs meeting head-on in a mirror image both turn right and pass left to left.
 * **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
@@ -48,12 +48,13 @@ __all__ = ["SafetyPolicy", "evasive_candidates", "right_of_way", "screen_warm_st
 class SafetyPolicy:
     """The safety settings of every agent of a run.
 
-    ``keepout_m``: the keep-out from a fresh estimate (``min_separation_m + margin_m``; 0
-    switches the separation constraint off); ``widen_max_m``: the most a stale estimate's
-    keep-out grows; ``sense_range_m``: UAVs within it hear each other's messages directly;
-    ``widening``: ``(S,)`` m, the growth for an estimate of age s (index s, the last value for
-    older ones); ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres;
-    ``yield_keepout_m``: the keep-out from a UAV this one has the right of way over.
+    ``keepout_m``: the keep-out of a UAV from a fresh estimate of a UAV that has the right of
+    way over it (``min_separation_m + margin_m`` plus the yielding band; 0 switches the
+    separation constraint off); ``yield_keepout_m``: its keep-out from a UAV it has the right
+    of way over (``min_separation_m + margin_m``); ``widen_max_m``: the most a stale
+    estimate's keep-out grows; ``sense_range_m``: UAVs within it hear each other's messages
+    directly; ``widening``: ``(S,)`` m, the growth for an estimate of age s (index s, the last
+    value for older ones); ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres.
     """
 
     keepout_m: float
@@ -69,7 +70,6 @@ class SafetyPolicy:
         min_separation: float,
         margin: float,
         sense_range: float,
-        collision: float,
         accel: tuple[float, float],
         yaw_rate: tuple[float, float],
         speed: tuple[float, float],
@@ -77,9 +77,26 @@ class SafetyPolicy:
         horizon: int,
         block_steps: int,
         rk4: bool = False,
+        slot_spacing: float = math.inf,
     ) -> SafetyPolicy:
-        """The policy of a scenario's limits (units as in :class:`SafetyPolicy`)."""
-        keepout = min_separation + margin if min_separation > 0.0 else 0.0
+        """The policy of a scenario's limits (units as in :class:`SafetyPolicy`);
+        ``slot_spacing`` is the distance of the formation's two closest slots (m).
+
+        Both UAVs of a pair keep ``min_separation + margin`` from each other's plans; the one
+        without the right of way keeps a band more, ``margin`` wide (less where the formation's
+        closest slots are nearer than ``min_separation + 2 margin``: at most 0.95 of their
+        distance), so that between the two keep-outs only it gives way, and the other's
+        constraint is a backstop that still holds the minimum plus the margin. With one
+        keep-out for both, the two dodged into each other (a 6-UAV mirror closed to 9 m); with
+        the other UAV keeping less than the minimum (55 or 75 m), the yielding one was boxed in
+        (71 and 89 m); with the band, 116–149 m on the same five crossings.
+        """
+        if min_separation <= 0.0:
+            base = 0.0
+            band = 0.0
+        else:
+            base = min_separation + margin
+            band = float(np.clip(0.95 * slot_spacing - base, 0.0, margin))
         widen_max = min_separation
         steps = max(4 * horizon, 8)
         corner = np.tile([accel[0], yaw_rate[0]], (steps, 1))
@@ -87,18 +104,12 @@ class SafetyPolicy:
         # Age 0: none; age s: the bound at step s (k = s + 1 of a plan s steps old), capped.
         widening = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
-        # The UAV with the right of way keeps the minimum less the margin from the others, the
-        # others the minimum plus the margin from it (75 and 125 m with the defaults): the
-        # burden of giving way is theirs, but no UAV flies blind into another (with 55 m the
-        # 6-UAV mirrors of the safety benchmark closed to 71 m, with 125 m both ways to 9 m).
-        yield_keepout = max(min_separation - margin, collision) if min_separation > 0.0 else 0.0
-        return cls(keepout, widen_max, sense_range, widening, backups, min(yield_keepout, keepout))
+        return cls(base + band, widen_max, sense_range, widening, backups, base)
 
     def keepout(self, ages: np.ndarray, right_of_way: np.ndarray | None = None) -> np.ndarray:
-        """Keep-out distances ``(M,)`` m of estimates of ``ages (M,)`` steps: the full one
+        """Keep-out distances ``(M,)`` m of estimates of ``ages (M,)`` steps: ``keepout_m``
         from a UAV that has the right of way over this one (``right_of_way (M,)`` True, the
-        default), the yielding one's (``yield_keepout_m``) from the others; both widened by
-        the age."""
+        default), ``yield_keepout_m`` from the others; both widened by the age."""
         if self.keepout_m <= 0.0:
             return np.zeros(np.shape(ages))
         index = np.minimum(np.asarray(ages, dtype=int), self.widening.shape[0] - 1)

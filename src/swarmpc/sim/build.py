@@ -8,6 +8,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from swarmpc.config.generators import closest_pair
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import AgentSpec
 from swarmpc.control.mpc import LocalProblem, batched_objective, control_bounds
@@ -178,10 +179,11 @@ def build_setup(scenario: Scenario) -> Setup:
         if sf.min_separation_m > 0.0
         else None
     )  # fmt: skip
+    closest = closest_pair([o for _, o in scenario.formation.offsets_m])
     safety = None if not guarded else SafetyPolicy.from_limits(
-        sf.min_separation_m, sf.margin_m or 0.0,
-        sf.sense_range_m or math.inf, sf.collision_m, lim.accel_mps2,
+        sf.min_separation_m, sf.margin_m or 0.0, sf.sense_range_m or math.inf, lim.accel_mps2,
         lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon, block, model.integrator == "rk4",
+        math.inf if closest is None else closest[0],
     )  # fmt: skip
     specs = {}
     for name in names:
