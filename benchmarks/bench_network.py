@@ -68,6 +68,28 @@ def wall_rows() -> list[str]:
     return rows
 
 
+def auth_rows(repeats: int = 5, steps: int = 300) -> list[str]:
+    """Median wall and s/step of a networked Example 1 run over ``repeats`` runs."""
+    from swarmpc.sim.world import run_networked
+
+    ex1 = resolve_scenario_path("example1-circle-cgwo-v1")
+    scenario = load_scenario(ex1, [f"simulation.steps={steps}", "network.deadline_ms=60000"])
+    local = simulate(scenario)
+    walls, per_step, same = [], [], True
+    for _ in range(repeats):
+        net, wall, step = _timed(lambda s, p: run_networked(s, p), scenario)
+        walls.append(wall)
+        per_step.append(step)
+        same = same and _same(local, net)
+    return [
+        "| case | steps | repeats | median wall s | median s/step | min s/step |"
+        " identical to in-process |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+        f"| Example 1 (3 UAVs), zenoh | {steps} | {repeats} | {np.median(walls):.2f} |"
+        f" {np.median(per_step):.4f} | {min(per_step):.4f} | {'yes' if same else 'NO'} |",
+    ]
+
+
 def _same(a: SimulationLog, b: SimulationLog) -> bool:
     return bool(
         np.array_equal(a.states, b.states)

@@ -1,4 +1,4 @@
-"""Wire codec of the networked agents: bit-exact round trips, hostile payloads dropped."""
+"""Wire codec of the networked agents: bit-exact round trips, hostile bodies dropped."""
 
 import json
 
@@ -8,25 +8,34 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmpc.control.messages import PlanMessage
+from swarmpc.sim.auth import Signer, Verifier
 from swarmpc.sim.payload import (
     MAX_PAYLOAD_BYTES,
-    VERSION,
     DropCounter,
     PayloadError,
     WireContext,
-    decode,
-    encode,
-    plan_payload,
+    body_bytes,
+    message_size,
+    parse_body,
+    plan_body,
+    plan_payload_size,
 )
 
+KEY = bytes(range(32))
 CTX = WireContext(run="r1", names=("uav1", "uav2", "uav3"), horizon=3, steps=100)
+BOXED = WireContext(
+    run="r1",
+    names=("uav1", "uav2", "uav3"),
+    horizon=3,
+    steps=100,
+    speed=(100.0, 200.0),
+    accel=(-5.0, 5.0),
+    yaw_rate=(-0.2, 0.2),
+)
 
 
 def _plan(**edit):
     body = {
-        "version": VERSION,
-        "run": "r1",
-        "kind": "plan",
         "from": "uav2",
         "step": 5,
         "messages": [
@@ -37,73 +46,109 @@ def _plan(**edit):
     return json.dumps(body).encode()
 
 
+def _message(**edit):
+    msg = {"sender": "uav1", "step": 5, "state": [0.0, 0.0, 0.0, 130.0], "controls": [[0, 0]] * 3}
+    msg.update(edit)
+    return _plan(messages=[msg])
+
+
+position = st.floats(-1e7, 1e7)
+heading = st.floats(-1e6, 1e6)
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(finite, min_size=4, max_size=4), st.lists(finite, min_size=6, max_size=6))
+@given(
+    st.tuples(position, position, heading, st.floats(100.0, 200.0)),
+    st.lists(st.floats(-0.2, 0.2), min_size=6, max_size=6),
+)
 def test_plan_round_trip_is_bit_exact(state, controls):
-    msg = PlanMessage("uav1", 5, np.array(state), np.array(controls).reshape(3, 2))
-    obj = decode(plan_payload("r1", "uav2", 5, [msg]), "plan", CTX)
+    msg = PlanMessage("uav2", 5, np.array(state), np.array(controls).reshape(3, 2))
+    data = Signer(KEY, "r1", "uav2").seal("plan", plan_body("uav2", 5, [msg]))
+    obj = Verifier(KEY, BOXED).open("swarmpc/r1/plan/uav2", data).body
     back = obj["messages"][0]
-    assert back.sender == "uav1" and back.step == 5
+    assert back.sender == "uav2" and back.step == 5
     assert back.state.tobytes() == msg.state.tobytes()
     assert back.controls.tobytes() == msg.controls.tobytes()
 
 
+# Bodies that fail the field checks (reason in the key's first word where it matters).
 HOSTILE = {
     "oversized": b"[" + b" " * MAX_PAYLOAD_BYTES + b"]",
     "not json": b"\x00\x01garbage",
     "bad utf-8": b'{"a": "\xff\xfe"}',
     "deep nesting": b"[" * 50_000 + b"]" * 50_000,
     "not an object": b"[1, 2, 3]",
-    "old version": _plan(version=0),
-    "version as string": _plan(version="1"),
-    "foreign run": _plan(run="other"),
-    "wrong kind": _plan(kind="control"),
     "unknown relay": _plan(**{"from": "intruder"}),
     "bool step": _plan(step=True),
     "negative step": _plan(step=-1),
     "step past the run": _plan(step=10**30),
     "messages not a list": _plan(messages={"a": 1}),
     "too many messages": _plan(messages=[{}] * 4),
-    "unknown sender": _plan(
-        messages=[{"sender": "x", "step": 5, "state": [0] * 4, "controls": [[0, 0]] * 3}]
-    ),
-    "message from the future": _plan(
-        messages=[{"sender": "uav1", "step": 6, "state": [0] * 4, "controls": [[0, 0]] * 3}]
-    ),
-    "short state": _plan(
-        messages=[{"sender": "uav1", "step": 5, "state": [0] * 3, "controls": [[0, 0]] * 3}]
-    ),
-    "string in state": _plan(
-        messages=[{"sender": "uav1", "step": 5, "state": ["0"] * 4, "controls": [[0, 0]] * 3}]
-    ),
-    "wrong horizon": _plan(
-        messages=[{"sender": "uav1", "step": 5, "state": [0] * 4, "controls": [[0, 0]] * 9}]
-    ),
-    "ragged controls": _plan(
-        messages=[{"sender": "uav1", "step": 5, "state": [0] * 4, "controls": [[0], [0, 0], 1]}]
-    ),
+    "unknown sender": _message(sender="x"),
+    "message from the future": _message(step=6),
+    "short state": _message(state=[0] * 3),
+    "string in state": _message(state=["0"] * 4),
+    "wrong horizon": _message(controls=[[0, 0]] * 9),
+    "ragged controls": _message(controls=[[0], [0, 0], 1]),
+    "number: NaN state": _message(state=[0, 0, 0, float("nan")]),
+    "number: 1e308 position": _message(state=[1e308, 0, 0, 130.0]),
+    "number: far position": _message(state=[0, -2e7, 0, 130.0]),
+    "number: heading": _message(state=[0, 0, 1e300, 130.0]),
+    "number: infinite control": _message(controls=[[float("inf"), 0]] * 3),
 }
 
 
 @pytest.mark.parametrize("name", sorted(HOSTILE))
-def test_hostile_payload_raises_payload_error_only(name):
+def test_hostile_body_raises_payload_error_only(name):
     with pytest.raises(PayloadError) as info:
-        decode(HOSTILE[name], "plan", CTX)
+        parse_body(HOSTILE[name], "plan", CTX)
     counter = DropCounter()
     counter.add(info.value)
     assert counter.total == 1 and info.value.reason
+    if name.startswith("number"):
+        assert info.value.reason == "number"
 
 
-def test_nan_in_state_is_rejected():
-    data = _plan().replace(b"130.0", b"NaN")
-    with pytest.raises(PayloadError, match="finite"):
-        decode(data, "plan", CTX)
+@pytest.mark.parametrize(
+    "state",
+    [[0, 0, 0, 99.0], [0, 0, 0, 1e308], [0, 0, 0, 250.0]],
+)
+def test_speed_outside_the_box_is_out_of_range(state):
+    with pytest.raises(PayloadError) as info:
+        parse_body(_message(state=state), "plan", BOXED)
+    assert info.value.reason == "number"
 
 
-def test_control_payload_checks_its_fields():
+def test_plan_controls_must_lie_in_the_input_box_or_be_zero():
+    assert parse_body(_message(controls=[[5, -0.2], [0, 0], [-5, 0.2]]), "plan", BOXED)
+    for bad in ([[5.01, 0]] * 3, [[0, 0.3]] * 3, [[1e308, 1e308]] * 3):
+        with pytest.raises(PayloadError, match="number"):
+            parse_body(_message(controls=bad), "plan", BOXED)
+
+
+def _state_body(**edit):
+    body = {"uav": "uav2", "step": 3, "state": [0.0, 0.0, 0.0, 130.0], "applied": [0.0, 0.0]}
+    body["alive"] = ["uav1", "uav2"]
+    body.update(edit)
+    return body_bytes(body)
+
+
+def test_state_from_the_world_is_bounds_checked():
+    assert parse_body(_state_body(), "state", BOXED)["state"].tolist() == [0.0, 0.0, 0.0, 130.0]
+    for edit in (
+        {"state": [1e300, 0.0, 0.0, 130.0]},
+        {"state": [0.0, 0.0, 0.0, 1e300]},
+        {"applied": [1e308, 1e308]},
+        {"applied": [0.0, float("-inf")]},
+    ):
+        with pytest.raises(PayloadError, match="number"):
+            parse_body(_state_body(**edit), "state", BOXED)
+    with pytest.raises(PayloadError, match="field"):
+        parse_body(_state_body(step=1500), "state", BOXED)
+
+
+def _control_body(**edit):
     body = {
         "uav": "uav1",
         "step": 3,
@@ -116,28 +161,42 @@ def test_control_payload_checks_its_fields():
         "evaluations": 900,
         "trace": [3.0, 2.0, 1.5],
         "counters": {"sent": 1},
+        "rejected": {"mac": 2},
     }
-    obj = decode(encode("control", "r1", body), "control", CTX)
+    body.update(edit)
+    return body_bytes(body)
+
+
+def test_control_payload_checks_its_fields():
+    obj = parse_body(_control_body(), "control", CTX)
     assert obj["plan"].shape == (2, 2) and obj["trace"].tolist() == [3.0, 2.0, 1.5]
-    for edit in ({"solved": 1}, {"bits": 256}, {"plan": [[0, 0]] * 4}, {"counters": {"x": -1}}):
+    assert obj["rejected"] == {"mac": 2}
+    for edit in (
+        {"solved": 1},
+        {"bits": 256},
+        {"plan": [[0, 0]] * 4},
+        {"counters": {"x": -1}},
+        {"rejected": {"made-up reason": 1}},
+        {"rejected": {"mac": -1}},
+        {"control": [1e308, float("nan")]},
+    ):
         with pytest.raises(PayloadError):
-            decode(encode("control", "r1", {**body, **edit}), "control", CTX)
+            parse_body(_control_body(**edit), "control", CTX)
 
 
-def test_encode_refuses_an_oversized_payload():
+def test_seal_refuses_an_oversized_payload():
     with pytest.raises(PayloadError, match="oversized"):
-        encode("hello", "r1", {"uav": "x" * MAX_PAYLOAD_BYTES})
+        Signer(KEY, "r1", "uav1").seal("hello", {"uav": "x" * MAX_PAYLOAD_BYTES})
 
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.tuples(finite, finite), min_size=0, max_size=3), st.integers(0, 10**7))
 def test_payload_size_from_message_sizes_is_exact(values, step):
-    from swarmpc.sim.payload import message_size, plan_payload_size
-
     msgs = [
         PlanMessage(n, 4, np.array([a, b, 0.5, 130.0]), np.full((3, 2), a))
         for n, (a, b) in zip(("uav1", "uav2", "uav3"), values, strict=False)
     ]
     sizes = [message_size(m) for m in msgs]
-    want = len(plan_payload("r1", "uav2", step, msgs))
+    signer = Signer(KEY, "r1", "uav2")  # a sequence number of 19 digits, as time.time_ns()
+    want = len(signer.seal("plan", plan_body("uav2", step, msgs)))
     assert plan_payload_size("r1", "uav2", step, sizes) == want

@@ -90,7 +90,8 @@ class Watcher:
         self.lock = threading.Lock()
 
     def _on(self, sample):
-        obj = json.loads(bytes(sample.payload.to_bytes()))
+        data = bytes(sample.payload.to_bytes())  # header \n body MAC: read the body
+        obj = json.loads(data[data.index(b"\n") + 1 : -32])
         with self.lock:
             self.steps[obj["uav"]] = max(self.steps.get(obj["uav"], -1), obj["step"])
 

@@ -100,6 +100,21 @@ def _parser() -> argparse.ArgumentParser:
         metavar="UAV",
         help="zenoh: a UAV whose agent is started by hand with `swarmpc agent` (repeatable)",
     )
+    run.add_argument(
+        "--key-file",
+        type=Path,
+        default=None,
+        help="zenoh: the run key (64 hex digits, mode 0600), shared with the agents started by "
+        "hand; default a new key that only the agents this run starts get",
+    )
+    run.add_argument(
+        "--zenoh-config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="zenoh: a Zenoh configuration file (JSON5) to start from, e.g. TLS (the world and "
+        "the agents it starts)",
+    )
 
     agent = command("agent", "run one UAV's agent process of a networked run (zenoh)")
     agent.add_argument("scenario", help="scenario TOML file, or the name of a shipped scenario")
@@ -113,6 +128,26 @@ def _parser() -> argparse.ArgumentParser:
         action="append",
         default=None,
         help="this agent's endpoint for its neighbours (default tcp/127.0.0.1:0)",
+    )
+    agent.add_argument(
+        "--key-file",
+        type=Path,
+        default=None,
+        help="the run key the world was given (64 hex digits; the file must have mode 0600)",
+    )
+    agent.add_argument(
+        "--key-fd",
+        type=int,
+        default=None,
+        metavar="FD",
+        help="read the run key from this inherited pipe (used by the world for its agents)",
+    )
+    agent.add_argument(
+        "--zenoh-config",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="a Zenoh configuration file (JSON5) to start from, e.g. TLS",
     )
     agent.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE")
 

@@ -26,13 +26,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from swarmpc.api import write_run
     from swarmpc.config.catalog import resolve_scenario_path
     from swarmpc.config.load import load_scenario
-    from swarmpc.io.checks import check_tolerances
+    from swarmpc.io.checks import check_network, check_tolerances
     from swarmpc.io.summary_text import format_summary
     from swarmpc.io.write import check_target, run_summary
     from swarmpc.sim.loop import simulate
 
     if args.transport != "zenoh":
-        given = [f for f, v in (("--listen", args.listen), ("--run", args.run_id)) if v]
+        options = (
+            ("--listen", args.listen), ("--run", args.run_id), ("--key-file", args.key_file),
+            ("--zenoh-config", args.zenoh_config),
+        )  # fmt: skip
+        given = [f for f, v in options if v]
         if given or args.external:
             flag = (given or ["--external"])[0]
             raise SwarmpcError(f"{flag}: only with --transport zenoh")
@@ -40,6 +44,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise SwarmpcError("--threads: with --transport zenoh each agent uses one kernel thread")
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     check_target(args.out, args.force)  # before simulating, not after
+    key = _run_key(args)
     if args.threads is not None:
         from swarmpc.cost.kernel import set_kernel_threads
 
@@ -52,7 +57,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
             log_ = run_networked(
                 scenario, lambda done, total: _step_done(bar), args.listen, args.run_id,
-                args.external,
+                args.external, key, args.zenoh_config,
             )  # fmt: skip
         else:
             log_ = simulate(scenario, progress=lambda done, total: _step_done(bar))
@@ -67,6 +72,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     summary = run_summary(log_)
     print(format_summary(summary))
     print(f"results: {args.out}")
+    for message in check_network(summary):  # not a tolerance: --strict does not count it
+        print(f"WARNING: {message}", file=sys.stderr)
     warnings = check_tolerances(summary)
     for warning in warnings:
         print(f"WARNING: {warning.message}", file=sys.stderr)
@@ -74,15 +81,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_TOLERANCE if warnings and args.strict else EXIT_OK
 
 
+def _run_key(args: argparse.Namespace) -> bytes | None:
+    """The key of ``swarmpc run --key-file`` (None: the world makes one); with ``--external``
+    the key file is required, and the world says how the hand-started agents join."""
+    if args.transport != "zenoh" or (args.key_file is None and not args.external):
+        return None
+    from swarmpc.sim.auth import read_key_file
+
+    if args.key_file is None:
+        from swarmpc.sim.auth import KEY_FILE_RECIPE
+
+        raise SwarmpcError(
+            f"--external {', '.join(args.external)}: agents started by hand need the run key; "
+            f"make a key file with\n  {KEY_FILE_RECIPE}\nand give it to this run and to every "
+            "`swarmpc agent` with --key-file FILE"
+        )
+    key = read_key_file(args.key_file)
+    if args.external:
+        where = args.listen or "the world's endpoint"
+        run = args.run_id or "swarmpc"
+        print(
+            f"agents started by hand: swarmpc agent SCENARIO --uav NAME --connect {where} "
+            f"--run {run} --key-file FILE (a copy of {args.key_file}, mode 0600)",
+            file=sys.stderr,
+        )
+    return key
+
+
 def _cmd_agent(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
     from swarmpc.config.load import load_scenario
     from swarmpc.sim.agent_process import run_agent
+    from swarmpc.sim.auth import KEY_FILE_RECIPE, read_key_fd, read_key_file
 
+    if (args.key_file is None) == (args.key_fd is None):
+        raise SwarmpcError(
+            "--key-file: give the run's key file (or --key-fd, not both); make one with "
+            f"{KEY_FILE_RECIPE} and give the same file to `swarmpc run --key-file`"
+        )
+    key = read_key_file(args.key_file) if args.key_file is not None else read_key_fd(args.key_fd)
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     listen = args.listen or ["tcp/127.0.0.1:0"]
     try:
-        run_agent(scenario, args.uav, args.connect, args.run_id, listen)
+        run_agent(
+            scenario, args.uav, args.connect, args.run_id, listen, key,
+            zenoh_config=args.zenoh_config,
+        )  # fmt: skip
     except KeyboardInterrupt:  # Ctrl-C reaches the world and its agents: the world reports it
         return EXIT_INTERRUPTED
     return EXIT_OK

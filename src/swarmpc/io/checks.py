@@ -12,6 +12,9 @@ A run ends outside its tolerances when
 
 :func:`check_tolerances` returns one :class:`ToleranceWarning` per failed check, each naming
 what and when; the CLI prints them as ``WARNING:`` lines and ``swarmpc run --strict`` exits 3.
+
+:func:`check_network` is not a tolerance: it names the payloads a networked run refused (one
+line, or none), which the CLI prints as a ``WARNING:`` line without changing the exit code.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from dataclasses import dataclass
 
 from swarmpc.io.summary import Summary, last_quarter_start
 
-__all__ = ["ToleranceWarning", "check_tolerances"]
+__all__ = ["ToleranceWarning", "check_network", "check_tolerances"]
 
 
 @dataclass(frozen=True)
@@ -120,4 +123,17 @@ def check_tolerances(summary: Summary) -> tuple[ToleranceWarning, ...]:
     """Every tolerance the run of ``summary`` did not hold (empty when it held them all)."""
     return (
         *_convergence(summary), *_separation(summary), *_zones(summary), *_formation(summary)
+    )
+
+
+def check_network(summary: Summary) -> tuple[str, ...]:
+    """One line naming the payloads a networked run refused, by reason (empty when none)."""
+    net = summary.network
+    rejected = {} if net is None else {r: n for r, n in net.rejected_by_reason.items() if n}
+    if not rejected:
+        return ()
+    parts = ", ".join(f"{n} {reason}" for reason, n in sorted(rejected.items()))
+    return (
+        f"network: {sum(rejected.values())} payloads refused ({parts}); none reached the plant "
+        "or a solver (network.rejected_by_reason in summary.json)",
     )

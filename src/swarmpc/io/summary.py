@@ -208,7 +208,9 @@ class Network:
     """Message accounting of a run (SPEC section 11), per UAV and in total.
 
     ``world`` holds the world process's own counters (networked runs only), ``dropped_by_reason``
-    the refused payloads by reason, ``events`` agent crashes, restarts and unexpected exits.
+    the payloads the world refused by reason, ``rejected_by_reason`` those the world and every
+    agent refused, by reason (forged, replayed, foreign, malformed, out of range, rate-limited
+    hellos; networked runs only), ``events`` agent crashes, restarts and unexpected exits.
     """
 
     transport: str
@@ -217,6 +219,7 @@ class Network:
     world: dict[str, int] = field(default_factory=dict)
     dropped_by_reason: dict[str, int] = field(default_factory=dict)
     events: tuple[str, ...] = ()
+    rejected_by_reason: dict[str, int] = field(default_factory=dict)
 
 
 def network_from_dict(data: Any, where: str = "network") -> Network:

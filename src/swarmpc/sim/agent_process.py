@@ -1,4 +1,4 @@
-"""One UAV's agent as its own process over Zenoh (SPEC section 11; ``swarmpc agent``).
+"""One UAV's agent as its own process over Zenoh (``swarmpc agent``).
 
 The agent runs the same :class:`~swarmpc.control.agent.Agent` code as the in-process simulator. Per
 step ``t`` it waits for its measured state (``state/<uav>``), publishes its plan message
@@ -8,9 +8,12 @@ passed) it decides, solves with its own optimizer and random stream, and publish
 with the rest of its plan (``control/<uav>``). The seeded message loss, delay and jitter of
 ``[network]`` are applied here, to the plan messages it receives.
 
-A malformed, oversized or foreign payload is dropped and counted; the agent never crashes on
-one. The agent exits on the world's ``stop``, when its parent process is gone, or after
-``idle_s`` without a state message.
+Every payload is signed with the run key and checked on arrival (:mod:`swarmpc.sim.auth`): a
+forged, replayed, malformed, oversized or foreign one is dropped and counted by reason; the
+agent never crashes on one. States from the world are checked against the position, heading and
+speed limits. A ``hello`` that asks for an answer is answered at most
+:data:`HELLO_ANSWERS_PER_S` times per second per peer. The agent exits on the world's (signed)
+``stop``, when its parent process is gone, or after ``idle_s`` without a state message.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import logging
 import os
 import time
 from collections import defaultdict
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,17 +32,10 @@ from swarmpc.control.agent import Agent
 from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 from swarmpc.errors import SwarmpcError
+from swarmpc.sim.auth import Opened, RateLimit, Signer, Verifier
 from swarmpc.sim.build import Setup, build_setup
 from swarmpc.sim.faults import FaultModel
-from swarmpc.sim.payload import (
-    WORLD,
-    DropCounter,
-    PayloadError,
-    WireContext,
-    decode,
-    encode,
-    plan_payload,
-)
+from swarmpc.sim.payload import WORLD, DropCounter, PayloadError, plan_body, wire_context
 from swarmpc.sim.transport import bits_of_labels, solve_batch
 from swarmpc.sim.zenoh_transport import Bus, key
 
@@ -49,6 +46,7 @@ log = logging.getLogger(__name__)
 # Share of the deadline an agent waits for plan messages before it decides without the rest.
 EXCHANGE_SHARE = 0.5
 HELLO_PERIOD_S = 0.1
+HELLO_ANSWERS_PER_S = 20  # replies to asking hellos, per peer (a peer asks 5-10 times a second)
 
 
 class AgentNode:
@@ -60,6 +58,7 @@ class AgentNode:
         uav: str,
         run: str,
         bus: Bus,
+        secret: bytes,
         *,
         ready_timeout_s: float = 300.0,
         idle_s: float | None = None,
@@ -76,7 +75,10 @@ class AgentNode:
         self.expected = set(self.neighbours)  # neighbours to hear before saying ready
         self.faults = FaultModel(scenario)
         self.deadline_s = scenario.network.deadline_ms / 1000.0
-        self.ctx = WireContext(run, self.setup.names, self.setup.horizon, scenario.simulation.steps)
+        self.ctx = wire_context(run, self.setup.names, self.setup.horizon, scenario)
+        self.signer = Signer(secret, run, uav)
+        self.verifier = Verifier(secret, self.ctx)
+        self.answers = RateLimit(HELLO_ANSWERS_PER_S)
         self.counters = MessageCounts()
         self.dropped = DropCounter()
         self.ready_timeout_s = ready_timeout_s
@@ -96,32 +98,37 @@ class AgentNode:
 
     # -- wire helpers ---------------------------------------------------------------------
     def _put(self, kind: str, body: dict[str, Any], *parts: str) -> None:
-        self.bus.put(key(self.run_id, kind, *parts), encode(kind, self.run_id, body))
+        self.bus.put(key(self.run_id, kind, *parts), self.signer.seal(kind, body))
 
-    def _delay(self, k: str, data: bytes) -> float:
-        """Seeded delay of a plan payload (0 for everything else, and for undecodable ones)."""
-        if "/plan/" not in k or not (self.faults.delay_s or self.faults.jitter_s):
-            return 0.0
+    def _reject(self, error: PayloadError) -> None:
+        self.dropped.add(error)
+        self.counters.dropped += 1
+
+    def _screen(self, k: str, data: bytes) -> tuple[tuple[Opened, int], float] | None:
+        """Check a payload as it arrives: None when refused (counted), else ``((payload,
+        bytes), delay)`` with the seeded delay of a plan payload (0 for everything else)."""
         try:
-            obj = decode(data, "plan", self.ctx)
-        except PayloadError:
-            return 0.0
+            opened = self.verifier.open(k, data)
+        except PayloadError as error:
+            self._reject(error)
+            return None
+        if opened.kind != "plan" or not (self.faults.delay_s or self.faults.jitter_s):
+            return (opened, len(data)), 0.0
+        obj = opened.body
         seq_key = (obj["from"], obj["step"])
         seq = self.delay_seq[seq_key]
         self.delay_seq[seq_key] += 1
-        return self.faults.delay(self.uav, obj["from"], obj["step"], seq)
+        return (opened, len(data)), self.faults.delay(self.uav, obj["from"], obj["step"], seq)
 
     def _handle(self, k: str, data: bytes, step: int) -> None:
-        """Decode and act on one payload while at ``step`` (-1 before the first state)."""
-        kind = k.split("/")[2] if k.count("/") >= 2 else ""
-        try:
-            obj = decode(
-                data, kind if kind in ("state", "plan", "hello", "stop") else "?", self.ctx
-            )
-        except PayloadError as error:
-            self.dropped.add(error)
-            self.counters.dropped += 1
-            return
+        """Check and act on one payload at once while at ``step`` (-1 before the first state)."""
+        screened = self._screen(k, data)
+        if screened is not None:
+            self._act(*screened[0], step)
+
+    def _act(self, opened: Opened, size: int, step: int) -> None:
+        """Act on a checked payload of ``size`` bytes while at ``step``."""
+        kind, obj = opened.kind, opened.body
         if kind == "hello":
             self.heard.add(obj["uav"])
             alive = obj.get("alive")
@@ -129,7 +136,10 @@ class AgentNode:
                 # Wait in the hand-shake only for the neighbours whose agents are running.
                 self.expected = self.neighbours & {n for n in alive if isinstance(n, str)}
             if obj.get("ask") is True and obj["uav"] != self.uav and self._is_ready():
-                self._say_hello(ask=False)
+                if self.answers.allow(obj["uav"]):
+                    self._say_hello(ask=False)
+                else:
+                    self._reject(PayloadError("rate", f"hello of {obj['uav']} not answered"))
         elif kind == "stop":
             self.stopped = True
         elif kind == "state":
@@ -143,9 +153,9 @@ class AgentNode:
                 self.counters.lost += 1
                 return
             self.counters.received += 1
-            self.counters.received_bytes += len(data)
+            self.counters.received_bytes += size
             if obj["step"] > step:
-                self.future[obj["step"]].append((obj, len(data)))
+                self.future[obj["step"]].append((obj, size))
             elif step >= 0:
                 self._receive(obj, step)
 
@@ -158,17 +168,18 @@ class AgentNode:
         self.got_from.add(obj["from"])
 
     def _send(self, msgs: list[PlanMessage], step: int) -> None:
-        data = plan_payload(self.run_id, self.uav, step, msgs)
+        data = self.signer.seal("plan", plan_body(self.uav, step, msgs))
         self.bus.put(key(self.run_id, "plan", self.uav), data)
         self.counters.sent += 1
         self.counters.sent_bytes += len(data)
 
     def _pump(self, timeout: float, step: int) -> bool:
         """Handle at most one payload, waiting up to ``timeout``; False when none came."""
-        item = self.bus.get(timeout, self._delay)
+        item = self.bus.get(timeout, self._screen)
         if item is None:
             return False
-        self._handle(*item, step)
+        opened, size = item[1]
+        self._act(opened, size, step)
         return True
 
     # -- start-up handshake ---------------------------------------------------------------
@@ -259,10 +270,11 @@ class AgentNode:
         body["control"] = control.tolist()
         body["plan"] = (rest if rest.shape[0] else control[None]).tolist()
         body["counters"] = self.counters.as_dict()
+        body["rejected"] = dict(self.dropped.reasons)
         try:
-            data = encode("control", self.run_id, body)
+            data = self.signer.seal("control", body)
         except PayloadError:  # a huge trace: the control matters, the trace does not
-            data = encode("control", self.run_id, {**body, "trace": None})
+            data = self.signer.seal("control", {**body, "trace": None})
         self.bus.put(key(self.run_id, "control", self.uav), data)
 
     def run(self) -> int:
@@ -289,12 +301,17 @@ def run_agent(
     connect: list[str],
     run: str,
     listen: list[str],
+    key: bytes,
     ready_timeout_s: float = 300.0,
+    zenoh_config: Path | None = None,
 ) -> int:
-    """Start the agent of ``uav``, serve the run, return the steps served."""
-    bus = Bus(listen=listen, connect=connect)
+    """Start the agent of ``uav`` with the run ``key``, serve the run, return the steps served.
+
+    ``zenoh_config`` is a Zenoh configuration file to start from (e.g. TLS), or None.
+    """
+    bus = Bus(listen=listen, connect=connect, config=zenoh_config)
     try:
-        node = AgentNode(scenario, uav, run, bus, ready_timeout_s=ready_timeout_s)
+        node = AgentNode(scenario, uav, run, bus, key, ready_timeout_s=ready_timeout_s)
         node.warm_up()
         node.handshake()
         return node.run()

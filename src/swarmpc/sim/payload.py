@@ -1,7 +1,14 @@
-"""Wire format of the networked agents (SPEC section 11): versioned, size-bounded JSON.
+"""Wire format of the networked agents: signed, versioned, size-bounded JSON.
 
-Every payload is one UTF-8 JSON object with ``version`` (:data:`VERSION`), ``run`` (the run id)
-and ``kind``, plus the fields of its kind:
+A payload is three parts, at most :data:`MAX_PAYLOAD_BYTES` in all::
+
+    header JSON  b"\\n"  body JSON  MAC (32 bytes)
+
+The header is ``{"version", "run", "kind", "sender", "seq"}``: the run id, the kind of the
+body, who sent it (``"world"`` or a UAV name) and the sender's sequence number, strictly
+increasing over everything it sends. The MAC is HMAC-SHA256 under the run's key of the header,
+the newline and the body bytes exactly as sent, so every field of every kind is covered without
+the codec naming them (:mod:`swarmpc.sim.auth` signs and checks). The bodies:
 
 ``state`` (world → agent, ``swarmpc/<run>/state/<uav>``)
     ``uav``, ``step``, ``state`` [x, y, θ, v], ``applied`` [a, ω] (the control the plant applied
@@ -12,14 +19,16 @@ and ``kind``, plus the fields of its kind:
 ``control`` (agent → world, ``swarmpc/<run>/control/<uav>``)
     ``uav``, ``step``, ``control`` [a, ω], ``plan`` (the rest of its plan from ``step`` on,
     ``[K][2]``), ``solved``, ``bits`` (trigger bits), ``cost`` (null when not solved),
-    ``solve_time_s``, ``evaluations``, ``trace`` (step 0 only, else null), ``counters``.
+    ``solve_time_s``, ``evaluations``, ``trace`` (step 0 only, else null), ``counters``,
+    ``rejected`` (the payloads it refused, by reason).
 ``hello`` / ``ready`` / ``stop``
     ``uav`` (``"world"`` for the world) — the start-up handshake and the end of the run.
 
-Decoding checks the size (:data:`MAX_PAYLOAD_BYTES`), the JSON, the version, the run id, the
-kind and every field (type, shape, finiteness, known UAV names). Anything else raises
-:class:`PayloadError`; receivers drop the payload and count it (:class:`DropCounter`).
-Floats are written with ``repr`` precision, so a state or plan crosses the wire bit-exact.
+:func:`parse_body` checks the JSON and every field of a body (type, shape, finite numbers within
+:data:`POSITION_LIMIT_M`, :data:`HEADING_LIMIT_RAD` and the scenario's speed and input boxes,
+known UAV names). A failed check raises :class:`PayloadError` with a short reason; receivers
+drop the payload and count it (:class:`DropCounter`). Floats are written with ``repr``
+precision, so a state or plan crosses the wire bit-exact.
 """
 
 from __future__ import annotations
@@ -30,34 +39,52 @@ import math
 from collections import Counter
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from swarmpc.control.messages import PlanMessage
 
+if TYPE_CHECKING:
+    from swarmpc.config.load import Scenario
+
 __all__ = [
     "KINDS",
+    "MAC_BYTES",
     "MAX_PAYLOAD_BYTES",
+    "REASONS",
     "VERSION",
+    "WORLD",
     "DropCounter",
     "PayloadError",
     "WireContext",
-    "decode",
-    "encode",
+    "body_bytes",
     "message_size",
-    "plan_payload",
+    "parse_body",
+    "plan_body",
     "plan_payload_size",
+    "wire_context",
 ]
 
-VERSION = 1
+VERSION = 2
 MAX_PAYLOAD_BYTES = 64 * 1024
+MAC_BYTES = 32
 KINDS = ("state", "plan", "control", "hello", "ready", "stop")
 WORLD = "world"
+# A sequence number of as many digits as time.time_ns() has (until 2286): sizes of payloads
+# the in-process transport counts without sending them.
+NOMINAL_SEQ = 10**18
+POSITION_LIMIT_M = 1.0e7  # |x|, |y|: 10 000 km from the origin
+HEADING_LIMIT_RAD = 1.0e6
+# Why a payload was refused (the keys of ``rejected_by_reason`` in summary.json).
+REASONS = (
+    "oversized", "frame", "json", "version", "run", "kind", "sender", "mac", "replay",
+    "field", "number", "rate",
+)  # fmt: skip
 
 
 class PayloadError(ValueError):
-    """A payload that is malformed, oversized or foreign; ``reason`` is a short tag."""
+    """A payload that is malformed, oversized, forged or foreign; ``reason`` is a short tag."""
 
     def __init__(self, reason: str, detail: str = "") -> None:
         super().__init__(f"{reason}: {detail}" if detail else reason)
@@ -66,7 +93,7 @@ class PayloadError(ValueError):
 
 @dataclass
 class DropCounter:
-    """Dropped payloads by reason (``oversized``, ``json``, ``version``, ``run``, ...)."""
+    """Refused payloads by reason (one of :data:`REASONS`)."""
 
     reasons: Counter[str] = field(default_factory=Counter)
 
@@ -80,22 +107,39 @@ class DropCounter:
 
 @dataclass(frozen=True)
 class WireContext:
-    """What a receiver knows to judge a payload: run id, UAV names, horizon, steps."""
+    """What a receiver knows to judge a payload.
+
+    ``run`` id, UAV ``names``, ``horizon``, ``steps`` of the run; ``speed``, ``accel`` and
+    ``yaw_rate``: the scenario's boxes (m/s, m/s², rad/s) that states and plan controls must lie
+    in (None: no box, only finite numbers within the position and heading limits).
+    """
 
     run: str
     names: Collection[str]
     horizon: int
     steps: int
+    speed: tuple[float, float] | None = None
+    accel: tuple[float, float] | None = None
+    yaw_rate: tuple[float, float] | None = None
 
 
-def encode(kind: str, run: str, body: Mapping[str, Any]) -> bytes:
-    """One payload as bytes; raises :class:`PayloadError` if it would exceed the bound."""
-    data = json.dumps(
-        {"version": VERSION, "run": run, "kind": kind, **body}, separators=(",", ":")
-    ).encode("utf-8")
-    if len(data) > MAX_PAYLOAD_BYTES:
-        raise PayloadError("oversized", f"{len(data)} bytes > {MAX_PAYLOAD_BYTES}")
-    return data
+def wire_context(run: str, names: Collection[str], horizon: int, scenario: Scenario) -> WireContext:
+    """The :class:`WireContext` of a run of ``scenario``."""
+    lim = scenario.limits
+    return WireContext(
+        run,
+        names,
+        horizon,
+        scenario.simulation.steps,
+        speed=tuple(lim.speed_mps),  # type: ignore[arg-type]
+        accel=tuple(lim.accel_mps2),  # type: ignore[arg-type]
+        yaw_rate=tuple(lim.yaw_rate_radps),  # type: ignore[arg-type]
+    )
+
+
+def body_bytes(body: Mapping[str, Any]) -> bytes:
+    """The JSON bytes of a body (compact; floats at round-trip precision)."""
+    return json.dumps(body, separators=(",", ":")).encode("utf-8")
 
 
 def _fail(reason: str, detail: str = "") -> PayloadError:
@@ -124,8 +168,10 @@ def _floats(value: Any, shape: tuple[int, ...], key: str, finite: bool = True) -
 
     def walk(v: Any, depth: int) -> None:
         if depth == len(shape):
-            if not ok(v) or (finite and not math.isfinite(v)):
-                raise _fail("field", f"{key} must hold finite numbers")
+            if not ok(v):
+                raise _fail("field", f"{key} must hold numbers")
+            if finite and not math.isfinite(v):
+                raise _fail("number", f"{key} must hold finite numbers")
             return
         if not isinstance(v, list) or (shape[depth] >= 0 and len(v) != shape[depth]):
             raise _fail("field", f"{key} must have shape {shape}")
@@ -137,8 +183,33 @@ def _floats(value: Any, shape: tuple[int, ...], key: str, finite: bool = True) -
     return array.reshape([len(value), *shape[1:]] if shape and shape[0] < 0 else shape)
 
 
-def decode(data: bytes, kind: str, ctx: WireContext) -> dict[str, Any]:
-    """Check and parse a payload of ``kind``; raises :class:`PayloadError`.
+def _inside(values: np.ndarray, box: tuple[float, float] | None, key: str) -> None:
+    if box is not None and values.size and not (box[0] <= values.min() <= values.max() <= box[1]):
+        raise _fail("number", f"{key} outside [{box[0]:g}, {box[1]:g}]")
+
+
+def _state(value: Any, key: str, ctx: WireContext) -> np.ndarray:
+    """A state [x, y, θ, v] of finite numbers inside the position, heading and speed limits."""
+    state = _floats(value, (4,), key)
+    if max(abs(state[0]), abs(state[1])) > POSITION_LIMIT_M:
+        raise _fail("number", f"{key} position beyond {POSITION_LIMIT_M:g} m")
+    if abs(state[2]) > HEADING_LIMIT_RAD:
+        raise _fail("number", f"{key} heading beyond {HEADING_LIMIT_RAD:g} rad")
+    _inside(state[3:], ctx.speed, f"{key} speed")
+    return state
+
+
+def _controls(value: Any, shape: tuple[int, ...], key: str, ctx: WireContext) -> np.ndarray:
+    """Controls [..][a, ω] inside the input box widened to hold 0 (a plan not yet solved)."""
+    controls = _floats(value, shape, key)
+    for col, box in enumerate((ctx.accel, ctx.yaw_rate)):
+        wide = None if box is None else (min(box[0], 0.0), max(box[1], 0.0))
+        _inside(controls[..., col], wide, key)
+    return controls
+
+
+def parse_body(data: bytes, kind: str, ctx: WireContext) -> dict[str, Any]:
+    """Check and parse the body of a payload of ``kind``; raises :class:`PayloadError`.
 
     Returns the JSON object with arrays as numpy arrays (``state``, ``applied``, ``control``,
     ``plan``, ``trace``) and plan messages as
@@ -152,32 +223,28 @@ def decode(data: bytes, kind: str, ctx: WireContext) -> dict[str, Any]:
         raise _fail("json", type(exc).__name__) from None
     if not isinstance(obj, dict):
         raise _fail("json", "not an object")
-    if obj.get("version") != VERSION:
-        raise _fail("version", repr(obj.get("version"))[:40])
-    if obj.get("run") != ctx.run:
-        raise _fail("run", repr(obj.get("run"))[:40])
-    if obj.get("kind") != kind:
-        raise _fail("kind", repr(obj.get("kind"))[:40])
-    if kind in ("hello", "ready"):
+    if kind in ("hello", "ready", "stop"):
         _name(obj, "uav", [*ctx.names, WORLD])
     elif kind == "state":
         _name(obj, "uav", ctx.names)
         _int(obj, "step", 0, ctx.steps)
-        obj["state"] = _floats(obj.get("state"), (4,), "state")
-        obj["applied"] = _floats(obj.get("applied"), (2,), "applied")
+        obj["state"] = _state(obj.get("state"), "state", ctx)
+        obj["applied"] = _controls(obj.get("applied"), (2,), "applied", ctx)
         alive = obj.get("alive")
         if not isinstance(alive, list) or not all(
             isinstance(n, str) and n in ctx.names for n in alive
         ):
             raise _fail("field", "alive must list known UAV names")
     elif kind == "plan":
-        _decode_plan(obj, ctx)
+        _parse_plan(obj, ctx)
     elif kind == "control":
-        _decode_control(obj, ctx)
+        _parse_control(obj, ctx)
+    else:
+        raise _fail("kind", repr(kind)[:40])
     return obj
 
 
-def _decode_plan(obj: dict[str, Any], ctx: WireContext) -> None:
+def _parse_plan(obj: dict[str, Any], ctx: WireContext) -> None:
     _name(obj, "from", ctx.names)
     step = _int(obj, "step", 0, ctx.steps)
     raw = obj.get("messages")
@@ -191,16 +258,26 @@ def _decode_plan(obj: dict[str, Any], ctx: WireContext) -> None:
             PlanMessage(
                 sender=_name(m, "sender", ctx.names),
                 step=_int(m, "step", 0, step),
-                state=_floats(m.get("state"), (4,), "state"),
-                controls=_floats(m.get("controls"), (ctx.horizon, 2), "controls"),
+                state=_state(m.get("state"), "state", ctx),
+                controls=_controls(m.get("controls"), (ctx.horizon, 2), "controls", ctx),
             )
         )
     obj["messages"] = messages
 
 
-def _decode_control(obj: dict[str, Any], ctx: WireContext) -> None:
+def _counts(obj: Mapping[str, Any], key: str, names: Collection[str] | None = None) -> None:
+    value = obj.get(key)
+    if not isinstance(value, dict) or not all(
+        isinstance(v, int) and not isinstance(v, bool) and v >= 0 and (names is None or k in names)
+        for k, v in value.items()
+    ):
+        raise _fail("field", f"{key} must map names to integers >= 0")
+
+
+def _parse_control(obj: dict[str, Any], ctx: WireContext) -> None:
     _name(obj, "uav", ctx.names)
     _int(obj, "step", 0, ctx.steps)
+    # Out of the input box is clamped by the world; non-finite is refused here.
     obj["control"] = _floats(obj.get("control"), (2,), "control")
     plan = _floats(obj.get("plan"), (-1, 2), "plan")
     if plan.shape[0] > ctx.horizon:
@@ -218,11 +295,9 @@ def _decode_control(obj: dict[str, Any], ctx: WireContext) -> None:
         raise _fail("field", "solve_time_s must be a number >= 0")
     trace = obj.get("trace")
     obj["trace"] = None if trace is None else _floats(trace, (-1,), "trace", finite=False)
-    counters = obj.get("counters")
-    if not isinstance(counters, dict) or not all(
-        isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in counters.values()
-    ):
-        raise _fail("field", "counters must map names to integers >= 0")
+    _counts(obj, "counters")
+    obj.setdefault("rejected", {})
+    _counts(obj, "rejected", REASONS)
 
 
 def _message(m: PlanMessage) -> dict[str, Any]:
@@ -234,26 +309,32 @@ def _message(m: PlanMessage) -> dict[str, Any]:
     }
 
 
-def plan_payload(run: str, sender: str, step: int, messages: list[PlanMessage]) -> bytes:
-    """The ``plan`` payload a UAV publishes in one exchange round."""
-    return encode(
-        "plan", run, {"from": sender, "step": step, "messages": [_message(m) for m in messages]}
-    )
+def plan_body(sender: str, step: int, messages: list[PlanMessage]) -> dict[str, Any]:
+    """The body of the ``plan`` payload a UAV publishes in one exchange round."""
+    return {"from": sender, "step": step, "messages": [_message(m) for m in messages]}
+
+
+def header(run: str, kind: str, sender: str, seq: int) -> bytes:
+    """The header bytes of a payload (without the newline that follows it)."""
+    head = {"version": VERSION, "run": run, "kind": kind, "sender": sender, "seq": seq}
+    return body_bytes(head)
 
 
 def message_size(m: PlanMessage) -> int:
     """Bytes one message takes inside a ``plan`` payload."""
-    return len(json.dumps(_message(m), separators=(",", ":")).encode("utf-8"))
+    return len(body_bytes(_message(m)))
 
 
 def plan_payload_size(run: str, sender: str, step: int, sizes: list[int]) -> int:
-    """``len(plan_payload(run, sender, step, msgs))`` from the messages' :func:`message_size`."""
+    """Bytes of the signed ``plan`` payload of ``sender`` at ``step`` holding messages of
+    :func:`message_size` ``sizes``, with a sequence number of 19 digits."""
     # JSON writes the step as str(step): the rest of an empty payload is the same at every step.
-    header = _empty_plan_size(run, sender) + len(str(step))
-    return header + sum(sizes) + max(len(sizes) - 1, 0)
+    head = _empty_plan_size(run, sender) + len(str(step))
+    return head + sum(sizes) + max(len(sizes) - 1, 0)
 
 
 @functools.lru_cache(maxsize=4096)
 def _empty_plan_size(run: str, sender: str) -> int:
-    """Bytes of an empty ``plan`` payload of ``sender``, less the digits of its step."""
-    return len(plan_payload(run, sender, 0, [])) - 1
+    """Bytes of a signed empty ``plan`` payload of ``sender``, less the digits of its step."""
+    head = header(run, "plan", sender, NOMINAL_SEQ)
+    return len(head) + 1 + len(body_bytes(plan_body(sender, 0, []))) - 1 + MAC_BYTES

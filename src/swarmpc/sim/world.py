@@ -1,4 +1,4 @@
-"""The world process of a networked run (``swarmpc run --transport zenoh``, SPEC section 11).
+"""The world process of a networked run (``swarmpc run --transport zenoh``).
 
 The world owns the plant, the clock and the log: it runs the usual simulator loop
 (:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`,
@@ -6,7 +6,11 @@ starts one agent process per UAV (``python -m swarmpc agent``) that connects to 
 endpoint, kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on
 its own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
 Ctrl-C or SIGTERM — every agent it started is stopped (SIGTERM, then SIGKILL after a grace period)
-and its session closed before it returns, so no process or port is left behind."""
+and its session closed before it returns, so no process or port is left behind.
+
+Each run has a secret key (:mod:`swarmpc.sim.auth`): made here unless given (agents started by
+hand read it from a key file), and handed to every agent this process starts through a pipe
+it inherits (``--key-fd``), never on its command line, in its environment or in a file."""
 
 from __future__ import annotations
 
@@ -26,9 +30,10 @@ from typing import Any
 
 from swarmpc.config.load import Scenario, dump_scenario
 from swarmpc.errors import SwarmpcError
+from swarmpc.sim.auth import KEY_FILE_RECIPE, new_key
 from swarmpc.sim.build import Setup
 from swarmpc.sim.loop import SimulationLog, simulate
-from swarmpc.sim.payload import WORLD, PayloadError, WireContext, decode, encode
+from swarmpc.sim.payload import WORLD, PayloadError
 from swarmpc.sim.zenoh_transport import Bus, ZenohTransport, key
 
 __all__ = ["AgentProcesses", "free_port", "run_networked"]
@@ -61,6 +66,10 @@ class AgentProcesses:
         Folder for each agent's stderr (its last line is quoted when it fails).
     external
         UAVs whose agents are started by hand (never spawned or killed by the world).
+    key
+        The run key, written into a pipe each agent inherits.
+    zenoh_config
+        A Zenoh configuration file every agent starts from (e.g. TLS), or None.
     """
 
     def __init__(
@@ -70,23 +79,44 @@ class AgentProcesses:
         run: str,
         log_dir: Path,
         external: Sequence[str] = (),
+        key: bytes = b"",
+        zenoh_config: Path | None = None,
     ) -> None:
         self.scenario_file, self.endpoint, self.run = scenario_file, endpoint, run
         self.log_dir = log_dir
         self.external = set(external)
+        self.key, self.zenoh_config = key, zenoh_config
         self.procs: dict[str, subprocess.Popen[bytes]] = {}
         self._reported: set[int] = set()
 
     def spawn(self, name: str) -> None:
         if name in self.external:
             return
+        protocol = self.endpoint.split("/", 1)[0]  # the agents listen as the world does (tls)
         command = [sys.executable, "-m", "swarmpc", "-q", "agent", str(self.scenario_file)]
         command += ["--uav", name, "--connect", self.endpoint, "--run", self.run]
+        command += ["--listen", f"{protocol}/127.0.0.1:0"]
+        if self.zenoh_config is not None:
+            command += ["--zenoh-config", str(self.zenoh_config)]
         env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # one kernel thread per agent
-        with open(self.log_dir / f"{name}.log", "ab") as err:
-            self.procs[name] = subprocess.Popen(
-                command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=err, env=env
-            )
+        read, write = os.pipe()  # the key goes through a pipe only this agent inherits
+        try:
+            os.write(write, self.key.hex().encode("ascii"))
+            os.close(write)
+            write = -1
+            with open(self.log_dir / f"{name}.log", "ab") as err:
+                self.procs[name] = subprocess.Popen(
+                    [*command, "--key-fd", str(read)],
+                    stdin=subprocess.DEVNULL,
+                    stdout=subprocess.DEVNULL,
+                    stderr=err,
+                    env=env,
+                    pass_fds=(read,),
+                )
+        finally:
+            os.close(read)
+            if write >= 0:
+                os.close(write)
 
     def last_line(self, name: str) -> str:
         try:
@@ -130,9 +160,11 @@ class AgentProcesses:
 class _World(ZenohTransport):
     """The Zenoh transport plus the start-up and restart handshakes."""
 
-    def __init__(self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any) -> None:
+    def __init__(
+        self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any, secret: bytes
+    ) -> None:
         bus.subscribe(key(run, "ready", "*"))
-        super().__init__(setup, scenario, bus, run, agents)
+        super().__init__(setup, scenario, bus, run, agents, secret)
         self.ready_timeout_s = READY_TIMEOUT_S
         self.threads: dict[str, int] = {}  # kernel threads each agent reported
         for name in self.names:
@@ -141,7 +173,6 @@ class _World(ZenohTransport):
 
     def wait_ready(self, names: Sequence[str]) -> set[str]:
         """Say hello until every agent of ``names`` said ready; raise naming those that did not."""
-        ctx = WireContext(self.run, self.names, self.ctx.horizon, self.ctx.steps)
         waiting = set(names)
         end = time.monotonic() + self.ready_timeout_s
         next_hello = 0.0
@@ -157,16 +188,19 @@ class _World(ZenohTransport):
                 raise SwarmpcError(f"agent(s) {', '.join(missing)} {what} ({hint or 'no output'})")
             if now >= next_hello:
                 body = {"uav": WORLD, "ask": True, "alive": sorted(self.live | waiting)}
-                self.bus.put(key(self.run, "hello", WORLD), encode("hello", self.run, body))
+                self.bus.put(key(self.run, "hello", WORLD), self.signer.seal("hello", body))
                 next_hello = now + 0.2
             item = self.bus.get(min(0.2, end - now))
             if item is None or "/ready/" not in item[0]:
                 continue
             try:
-                ready = decode(item[1], "ready", ctx)
+                opened = self.verifier.open(item[0], item[1])
             except PayloadError as error:
                 self.dropped.add(error)
                 continue
+            if opened.kind != "ready":
+                continue
+            ready = opened.body
             waiting.discard(ready["uav"])
             threads = ready.get("threads")
             self.threads[ready["uav"]] = threads if isinstance(threads, int) else 0
@@ -201,6 +235,8 @@ def run_networked(
     listen: str | None = None,
     run: str | None = None,
     external: Sequence[str] = (),
+    key: bytes | None = None,
+    zenoh_config: Path | None = None,
 ) -> SimulationLog:
     """Run ``scenario`` as a world process plus one agent process per UAV over Zenoh.
 
@@ -214,6 +250,11 @@ def run_networked(
         Run id (default: random; give it when agents are started by hand).
     external
         UAVs whose agents are started by hand with ``swarmpc agent``.
+    key
+        The run key (32 bytes); default a new one. Required with ``external`` (the agents
+        started by hand read the same key from their ``--key-file``).
+    zenoh_config
+        A Zenoh configuration file the world and its agents start from (e.g. TLS), or None.
 
     Returns
     -------
@@ -223,20 +264,27 @@ def run_networked(
     unknown = sorted(set(external) - set(scenario.uav_names))
     if unknown:
         raise SwarmpcError(f"--external {', '.join(unknown)}: not a UAV of the scenario")
+    if external and key is None:
+        raise SwarmpcError(
+            f"--external {', '.join(external)}: agents started by hand need the run key; make a "
+            f"key file with {KEY_FILE_RECIPE} and give it to the world and every agent with "
+            "--key-file FILE"
+        )
+    key = new_key() if key is None else key
     run = run or ("swarmpc" if external else secrets.token_hex(4))
     endpoint = listen or f"tcp/127.0.0.1:{free_port()}"
     # Agents started here reach the world on loopback even when it listens on every interface.
     local = endpoint.replace("0.0.0.0", "127.0.0.1")
     tmp = Path(tempfile.mkdtemp(prefix="swarmpc-world-"))
     bus: Bus | None = None
-    procs = AgentProcesses(tmp / "scenario.toml", local, run, tmp, external)
+    procs = AgentProcesses(tmp / "scenario.toml", local, run, tmp, external, key, zenoh_config)
     try:
         (tmp / "scenario.toml").write_text(dump_scenario(scenario), encoding="utf-8")
-        bus = Bus(listen=[endpoint])
+        bus = Bus(listen=[endpoint], config=zenoh_config)
         agents = _Restartable(procs)
 
         def factory(setup: Setup, sc: Scenario) -> _World:
-            world = _World(setup, sc, bus, run, agents)
+            world = _World(setup, sc, bus, run, agents, key)
             agents.world = world
             return world
 

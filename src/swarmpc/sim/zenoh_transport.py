@@ -1,14 +1,16 @@
-"""The Zenoh transport: the world side of the networked step protocol (SPEC section 11).
+"""The Zenoh transport: the world side of the networked step protocol.
 
 Sessions run in peer mode with explicit endpoints and no multicast scouting: the world listens
 on one endpoint, every agent connects to it and listens on its own (loopback by default); the
 gossip protocol (over those connections, never multicast) tells peers each other's endpoints, so
-agents exchange plan messages directly and no router is needed.
+agents exchange plan messages directly and no router is needed. A Zenoh configuration file
+(``--zenoh-config``) may add what swarmpc does not set, e.g. TLS or mutual TLS for the links.
 
 Key expressions, all under ``swarmpc/<run>/``: ``state/<uav>`` (world → agent), ``plan/<uav>``
 (agent → its neighbours), ``control/<uav>`` (agent → world), ``hello/<uav|world>`` and
-``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads:
-:mod:`swarmpc.sim.payload`.
+``ready/<uav>`` (start-up handshake), ``stop`` (end of the run). Payloads are signed with the
+run key (:mod:`swarmpc.sim.auth`, :mod:`swarmpc.sim.payload`); the world refuses what does not
+check and clamps every control to the input box before the plant sees it.
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ import json
 import logging
 import queue
 import time
+from collections import Counter
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -27,8 +31,9 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.messages import MessageCounts
 from swarmpc.errors import SwarmpcError
+from swarmpc.sim.auth import Signer, Verifier
 from swarmpc.sim.build import Setup
-from swarmpc.sim.payload import DropCounter, PayloadError, WireContext, decode, encode
+from swarmpc.sim.payload import WORLD, DropCounter, PayloadError, wire_context
 from swarmpc.sim.transport import StepResult, Transport, network_summary
 
 __all__ = ["Bus", "ZenohTransport", "key", "zenoh_config"]
@@ -43,11 +48,24 @@ def key(run: str, *parts: str) -> str:
     return "/".join(("swarmpc", run, *parts))
 
 
-def zenoh_config(listen: Iterable[str] = (), connect: Iterable[str] = ()) -> Any:
-    """A peer-mode :class:`zenoh.Config` with explicit endpoints and no multicast scouting."""
+def zenoh_config(
+    listen: Iterable[str] = (), connect: Iterable[str] = (), base: Path | None = None
+) -> Any:
+    """A peer-mode :class:`zenoh.Config` with explicit endpoints and no multicast scouting.
+
+    ``base`` is a Zenoh configuration file (JSON5) to start from: swarmpc sets ``mode``,
+    ``scouting/multicast/enabled`` and the endpoints; everything else (``transport/link/tls``,
+    ...) is taken from the file as it is.
+    """
     import zenoh
 
-    config = zenoh.Config()
+    if base is None:
+        config = zenoh.Config()
+    else:
+        try:
+            config = zenoh.Config.from_file(str(base))
+        except Exception as exc:  # zenoh raises its own ZError for a missing or bad file
+            raise SwarmpcError(f"--zenoh-config {base}: {exc}") from None
     config.insert_json5("mode", json.dumps("peer"))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
@@ -60,22 +78,27 @@ class _Item:
     ready: float
     seq: int
     key: str = field(compare=False)
-    data: bytes = field(compare=False)
+    data: Any = field(compare=False)
 
 
 class Bus:
     """A Zenoh session whose subscriptions feed one queue, read by one thread.
 
     Callbacks run on Zenoh's threads and only enqueue ``(key, bytes, arrival time)``; all
-    decoding and state changes happen in the reading thread. ``delay(key, data)`` (optional)
-    returns extra seconds a payload waits before it is handed out (fault injection).
+    decoding and state changes happen in the reading thread. ``screen(key, data)`` (optional)
+    is called once per payload as it is taken from the queue, in arrival order: it returns None
+    to drop the payload, or ``(item, delay)``: ``item`` is handed out (instead of the bytes)
+    after ``delay`` more seconds (fault injection; 0 for at once).
     """
 
-    def __init__(self, listen: Iterable[str] = (), connect: Iterable[str] = ()) -> None:
+    def __init__(
+        self, listen: Iterable[str] = (), connect: Iterable[str] = (), config: Path | None = None
+    ) -> None:
         import zenoh
 
+        cfg = zenoh_config(listen, connect, config)
         try:
-            self.session = zenoh.open(zenoh_config(listen, connect))
+            self.session = zenoh.open(cfg)
         except Exception as exc:  # zenoh raises its own ZError for a bad or busy endpoint
             raise SwarmpcError(f"cannot open a Zenoh session ({exc})") from None
         self._queue: queue.SimpleQueue[tuple[str, bytes, float]] = queue.SimpleQueue()
@@ -99,9 +122,10 @@ class Bus:
         pub.put(data)
 
     def get(
-        self, timeout: float, delay: Callable[[str, bytes], float] | None = None
-    ) -> tuple[str, bytes] | None:
-        """The next payload due, waiting at most ``timeout`` s; None when none came."""
+        self, timeout: float, screen: Callable[[str, bytes], tuple[Any, float] | None] | None = None
+    ) -> tuple[str, Any] | None:
+        """The next ``(key, bytes or screened item)`` due, waiting at most ``timeout`` s; None
+        when none came."""
         end = time.monotonic() + max(0.0, timeout)
         while True:
             now = time.monotonic()
@@ -120,11 +144,16 @@ class Bus:
                 if now >= end:
                     return None
                 continue
-            extra = delay(k, data) if delay is not None else 0.0
-            if extra <= 0.0:
+            if screen is None:
                 return k, data
+            screened = screen(k, data)
+            if screened is None:
+                continue
+            item, extra = screened
+            if extra <= 0.0:
+                return k, item
             self._seq += 1
-            heapq.heappush(self._held, _Item(arrived + extra, self._seq, k, data))
+            heapq.heappush(self._held, _Item(arrived + extra, self._seq, k, item))
 
     def close(self) -> None:
         for sub in self._subs:
@@ -151,12 +180,16 @@ class ZenohTransport(Transport):
     """World side: publish the measured states, collect controls until the deadline.
 
     ``agents`` is the process manager of :mod:`swarmpc.sim.world` (it starts, kills and watches the
-    agent processes; see :class:`swarmpc.sim.world.AgentProcesses`).
+    agent processes; see :class:`swarmpc.sim.world.AgentProcesses`); ``secret`` the run key every
+    payload is signed and checked with. A control is refused when a number in it is not finite
+    and clamped to the input box otherwise (``world.clamped`` counts the controls that were).
     """
 
     name = "zenoh"
 
-    def __init__(self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any) -> None:
+    def __init__(
+        self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any, secret: bytes
+    ) -> None:
         from swarmpc.sim.faults import FaultModel
 
         self.bus, self.run, self.agents = bus, run, agents
@@ -164,14 +197,23 @@ class ZenohTransport(Transport):
         self.col = {n: k for k, n in enumerate(self.names)}
         self.deadline_s = scenario.network.deadline_ms / 1000.0
         self.faults = FaultModel(scenario)
-        self.ctx = WireContext(run, self.names, setup.horizon, scenario.simulation.steps)
+        self.ctx = wire_context(run, self.names, setup.horizon, scenario)
+        lim = scenario.limits
+        self.low = np.array([lim.accel_mps2[0], lim.yaw_rate_radps[0]], dtype=float)
+        self.high = np.array([lim.accel_mps2[1], lim.yaw_rate_radps[1]], dtype=float)
+        self.signer = Signer(secret, run, WORLD)
+        self.verifier = Verifier(secret, self.ctx)
         self.last = {n: _Last() for n in self.names}
         self.applied = {n: np.zeros(2) for n in self.names}
         self.live = set(self.names)
         self.late_count = dict.fromkeys(self.names, 0)
         self.dropped = DropCounter()
-        self.world = {"state_sent": 0, "state_bytes": 0, "control_received": 0, "control_bytes": 0}
+        self.world = {
+            "state_sent": 0, "state_bytes": 0, "control_received": 0, "control_bytes": 0,
+            "clamped": 0,
+        }  # fmt: skip
         self.agent_counters: dict[tuple[str, int], dict[str, int]] = {}
+        self.agent_rejected: dict[tuple[str, int], dict[str, int]] = {}
         self.incarnation = dict.fromkeys(self.names, 0)
         self.events: list[str] = []
         self.deferred_deaths: list[tuple[str, int]] = []  # seen while waiting for a restart
@@ -213,7 +255,7 @@ class ZenohTransport(Transport):
                 "applied": self.applied[name].tolist(),
                 "alive": alive,
             }
-            data = encode("state", self.run, body)
+            data = self.signer.seal("state", body)
             self.bus.put(key(self.run, "state", name), data)
             self.world["state_sent"] += 1
             self.world["state_bytes"] += len(data)
@@ -223,7 +265,7 @@ class ZenohTransport(Transport):
             item = self.bus.get(end - time.monotonic())
             if item is None:
                 break
-            self._take(item[1], t, got)
+            self._take(item[0], item[1], t, got)
         for name in self.names:
             k = self.col[name]
             msg = got.get(name)
@@ -244,16 +286,25 @@ class ZenohTransport(Transport):
             self.applied[name] = out.controls[k].copy()
         return out
 
-    def _take(self, data: bytes, t: int, got: dict[str, dict[str, Any]]) -> None:
+    def _take(self, k: str, data: bytes, t: int, got: dict[str, dict[str, Any]]) -> None:
         try:
-            msg = decode(data, "control", self.ctx)
+            opened = self.verifier.open(k, data)
         except PayloadError as error:
             self.dropped.add(error)
             return
+        if opened.kind != "control":  # an authentic late ``ready``: nothing to do
+            return
+        msg = opened.body
         name, step = msg["uav"], msg["step"]
         self.world["control_received"] += 1
         self.world["control_bytes"] += len(data)
         self.agent_counters[(name, self.incarnation[name])] = msg["counters"]
+        self.agent_rejected[(name, self.incarnation[name])] = msg["rejected"]
+        control = np.clip(msg["control"], self.low, self.high)
+        plan = np.clip(msg["plan"], self.low, self.high)
+        if not (np.array_equal(control, msg["control"]) and np.array_equal(plan, msg["plan"])):
+            self.world["clamped"] += 1
+            msg["control"], msg["plan"] = control, plan
         if step >= self.last[name].start:
             self.last[name] = _Last(step, msg["plan"] if len(msg["plan"]) else msg["control"][None])
         if step == t:
@@ -266,15 +317,19 @@ class ZenohTransport(Transport):
             for field_name in vars(c):
                 setattr(c, field_name, getattr(c, field_name) + int(values.get(field_name, 0)))
         world = {**self.world, "dropped": self.dropped.total}
+        rejected = Counter(self.dropped.reasons)
+        for reasons in self.agent_rejected.values():
+            rejected.update(reasons)
         extra = {
             "world": world,
             "dropped_by_reason": dict(self.dropped.reasons),
+            "rejected_by_reason": {r: rejected[r] for r in sorted(rejected) if rejected[r]},
             "events": list(self.events),
         }
         return network_summary(self.name, counters, self.late_count, extra)
 
     def close(self) -> None:
         try:
-            self.bus.put(key(self.run, "stop"), encode("stop", self.run, {"uav": "world"}))
+            self.bus.put(key(self.run, "stop"), self.signer.seal("stop", {"uav": WORLD}))
         except Exception:  # closing must not fail; the agents also stop on their own
             log.debug("could not publish stop", exc_info=True)
