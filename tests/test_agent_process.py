@@ -94,7 +94,8 @@ def test_forged_and_replayed_payloads_are_refused_by_reason(scenario):
     node._handle("swarmpc/r1/plan/uav1", signed, 0)  # a replay
     node._handle("swarmpc/r1/plan/uav1", forged, 0)
     node._handle("swarmpc/r1/plan/uav1", other_run, 0)
-    node._handle("swarmpc/r1/stop", Signer(new_key(), "r1", "world").seal("stop", {"uav": "world"}), 0)
+    unkeyed = Signer(new_key(), "r1", "world").seal("stop", {"uav": "world"})
+    node._handle("swarmpc/r1/stop", unkeyed, 0)
     node._handle("swarmpc/r1/stop", Signer(KEY, "r1", "uav1").seal("stop", {"uav": "uav1"}), 0)
     assert not node.stopped and node.counters.received == 1
     assert dict(node.dropped.reasons) == {"replay": 1, "mac": 2, "run": 1, "sender": 1}
