@@ -2,7 +2,7 @@
 
 Run from the repository root (not a timed test; each part takes one to three minutes)::
 
-    PYTHONPATH=src python benchmarks/bench_network.py [--part wall|messages|faults|all]
+    PYTHONPATH=src python benchmarks/bench_network.py [--part wall|messages|faults|auth|all]
 
 It prints markdown tables for ``benchmarks/RESULTS.md``.
 """
@@ -88,6 +88,51 @@ def auth_rows(repeats: int = 5, steps: int = 300) -> list[str]:
         f"| Example 1 (3 UAVs), zenoh | {steps} | {repeats} | {np.median(walls):.2f} |"
         f" {np.median(per_step):.4f} | {min(per_step):.4f} | {'yes' if same else 'NO'} |",
     ]
+
+
+def codec_rows(repeats: int = 400, rounds: int = 7) -> list[str]:
+    """Microseconds per payload: JSON and field checks alone, and signed (seal + open)."""
+    from swarmpc.control.messages import PlanMessage
+    from swarmpc.sim.auth import Signer, Verifier, new_key
+    from swarmpc.sim.payload import body_bytes, parse_body, plan_body, wire_context
+
+    ex1 = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"))
+    names, h = ex1.uav_names, ex1.mpc.horizon
+    ctx = wire_context("bench", names, h, ex1)
+    state = np.array([0.0, 0.0, 0.1, 130.0])
+    msgs = [PlanMessage(n, 5, state, np.full((h, 2), 0.01 * k)) for k, n in enumerate(names)]
+    plan = plan_body("uav2", 5, msgs)
+    control = {
+        "uav": "uav2", "step": 5, "control": [0.1, 0.01], "plan": [[0.1, 0.01]] * h,
+        "solved": True, "bits": 3, "cost": 12.5, "solve_time_s": 0.002, "evaluations": 5460,
+        "trace": None, "counters": {"sent": 5, "received": 9}, "rejected": {},
+    }  # fmt: skip
+    key = new_key()
+    rows = [
+        "| payload | bytes signed | JSON + checks µs | signed: seal + open µs | added µs |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    for kind, body, key_expr in (
+        ("plan", plan, "swarmpc/bench/plan/uav2"),
+        ("control", control, "swarmpc/bench/control/uav2"),
+    ):
+        signer, verifier = Signer(key, "bench", "uav2"), Verifier(key, ctx)
+        plain_s, signed_s = [], []
+        for _ in range(rounds):  # interleaved blocks; the fastest of each is the cost
+            t0 = time.perf_counter()
+            for _ in range(repeats):
+                parse_body(body_bytes(body), kind, ctx)
+            plain_s.append((time.perf_counter() - t0) / repeats * 1e6)
+            t0 = time.perf_counter()
+            for _ in range(repeats):
+                data = signer.seal(kind, body)
+                verifier.open(key_expr, data)
+            signed_s.append((time.perf_counter() - t0) / repeats * 1e6)
+        plain, signed = min(plain_s), min(signed_s)
+        rows.append(
+            f"| {kind} | {len(data)} | {plain:.1f} | {signed:.1f} | {signed - plain:.1f} |"
+        )
+    return rows
 
 
 def _same(a: SimulationLog, b: SimulationLog) -> bool:
@@ -185,6 +230,7 @@ TITLES = {
     "wall": "### 6a. Wall time, networked vs in-process (no faults)",
     "messages": "### 6b. Messages per UAV-step with and without event triggering (in-process)",
     "faults": "### 6c. Faults: 5-UAV chain, 30 % loss, 50 ± 20 ms delay, relay agent down 40-55 s",
+    "auth": "### 6d. Signed payloads: what the MAC and the checks cost",
 }
 
 
@@ -212,7 +258,9 @@ def write_section(part: str, lines: list[str], path: Path = HERE / "RESULTS.md")
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=("wall", "messages", "faults", "all"), default="all")
+    parser.add_argument(
+        "--part", choices=("wall", "messages", "faults", "auth", "all"), default="all"
+    )
     parser.add_argument("--write", action="store_true", help="write into RESULTS.md")
     args = parser.parse_args()
     info = machine_info()
@@ -221,6 +269,7 @@ def main() -> None:
         "wall": wall_rows,
         "messages": message_rows,
         "faults": lambda: [*fault_rows("zenoh"), "", *fault_rows("inprocess")],
+        "auth": lambda: [*auth_rows(), "", *codec_rows()],
     }
     for part, rows in parts.items():
         if args.part in (part, "all"):

@@ -178,3 +178,15 @@ def test_state_far_out_of_range_is_refused(scenario):
     node._handle("swarmpc/r1/state/uav2", WORLD.seal("state", body), 0)
     assert node.state_msg is None and node.dropped.reasons["number"] == 1
     assert body_bytes(body)  # the body itself is well-formed JSON
+
+
+def test_a_restarted_agent_takes_no_state_from_before_the_step_the_world_is_at(scenario):
+    node = AgentNode(scenario, "uav3", "r1", FakeBus(), KEY)
+    hello = {"uav": "world", "ask": True, "alive": ["uav1", "uav2", "uav3"], "step": 2}
+    node._handle("swarmpc/r1/hello/world", WORLD.seal("hello", hello), -1)
+    old = {"uav": "uav3", "step": 1, "state": [0.0, 0.0, 0.0, 130.0], "applied": [0, 0]}
+    old["alive"] = ["uav3"]
+    node._handle("swarmpc/r1/state/uav3", WORLD.seal("state", old), -1)  # recorded earlier
+    assert node.state_msg is None and node.dropped.reasons["replay"] == 1
+    node._handle("swarmpc/r1/state/uav3", WORLD.seal("state", {**old, "step": 2}), -1)
+    assert node.state_msg["step"] == 2

@@ -70,3 +70,64 @@ def test_a_missing_zenoh_config_is_an_input_error(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"--zenoh-config {missing}" in err and "Traceback" not in err
     assert not (tmp_path / "o").exists()
+
+
+def test_an_agent_started_by_hand_with_the_key_file_joins_the_run(tmp_path, key_file):
+    """The world starts uav1 and uav2 itself; uav3's agent is started by hand (--key-file)."""
+    import csv
+    import io
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    pytest.importorskip("zenoh")
+    from swarmpc.config.catalog import resolve_scenario_path
+    from swarmpc.config.load import load_scenario
+    from swarmpc.io.write import run_files
+    from swarmpc.sim.loop import simulate
+    from swarmpc.sim.world import free_port
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    sets = ["--set", "simulation.steps=10"]
+    base = [sys.executable, "-m", "swarmpc", "-q"]
+    world_cmd = [*base, "run", "example1-circle-cgwo-v1", "--out", str(tmp_path / "o"), *sets]
+    world_cmd += ["--no-figures", "--transport", "zenoh", "--listen", endpoint, "--run", "h1"]
+    world_cmd += ["--external", "uav3", "--key-file", str(key_file)]
+    agent_cmd = [*base, "agent", "example1-circle-cgwo-v1", "--uav", "uav3", *sets]
+    agent_cmd += ["--connect", endpoint, "--run", "h1", "--key-file", str(key_file)]
+    procs = []
+    try:
+        for command in (world_cmd, agent_cmd):
+            pipe = subprocess.PIPE
+            proc = subprocess.Popen(
+                command, stdout=pipe, stderr=pipe, env=env, start_new_session=True
+            )
+            procs.append(proc)
+        _, err = procs[0].communicate(timeout=120)
+        procs[1].wait(timeout=30)
+    finally:
+        for proc in procs:
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait(timeout=10)
+    text = err.decode()
+    assert procs[0].returncode == 0, text
+    assert procs[1].returncode == 0, procs[1].stderr.read().decode()
+    assert "agents started by hand: swarmpc agent SCENARIO --uav NAME" in text
+    assert "WARNING: network" not in text and "unexpectedly" not in text
+    scenario = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"), [sets[1]])
+
+    def rows(csv_text):
+        out = list(csv.DictReader(io.StringIO(csv_text)))
+        for r in out:
+            r.pop("solve_time_s")
+        return out
+
+    local = rows(run_files(simulate(scenario))["trajectory.csv"])
+    assert rows((tmp_path / "o" / "trajectory.csv").read_text()) == local

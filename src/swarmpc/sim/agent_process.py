@@ -91,6 +91,7 @@ class AgentNode:
         self.stopped = False
         self.state_msg: dict[str, Any] | None = None
         self.heard: set[str] = set()
+        self.first_step = 0  # states of earlier steps come from before this agent started
         for part in ("state/" + uav, "hello/*", "stop"):
             bus.subscribe(key(run, *part.split("/")))
         for nb in self.spec.neighbours:
@@ -135,6 +136,9 @@ class AgentNode:
             if obj["uav"] == WORLD and isinstance(alive, list):
                 # Wait in the hand-shake only for the neighbours whose agents are running.
                 self.expected = self.neighbours & {n for n in alive if isinstance(n, str)}
+            first = obj.get("step")
+            if obj["uav"] == WORLD and isinstance(first, int) and not isinstance(first, bool):
+                self.first_step = max(self.first_step, first)  # the step the world is at
             if obj.get("ask") is True and obj["uav"] != self.uav and self._is_ready():
                 if self.answers.allow(obj["uav"]):
                     self._say_hello(ask=False)
@@ -143,7 +147,9 @@ class AgentNode:
         elif kind == "stop":
             self.stopped = True
         elif kind == "state":
-            if self.state_msg is None or obj["step"] > self.state_msg["step"]:
+            if obj["step"] < self.first_step:  # from before this agent was started: replayed
+                self._reject(PayloadError("replay", f"state of step {obj['step']}"))
+            elif self.state_msg is None or obj["step"] > self.state_msg["step"]:
                 self.state_msg = obj
         elif kind == "plan":
             seq_key = (obj["from"], obj["step"])

@@ -187,7 +187,8 @@ class _World(ZenohTransport):
                 hint = "; ".join(f"{n}: {self.agents.last_line(n)}" for n in missing)
                 raise SwarmpcError(f"agent(s) {', '.join(missing)} {what} ({hint or 'no output'})")
             if now >= next_hello:
-                body = {"uav": WORLD, "ask": True, "alive": sorted(self.live | waiting)}
+                alive = sorted(self.live | waiting)
+                body = {"uav": WORLD, "ask": True, "alive": alive, "step": self.now}
                 self.bus.put(key(self.run, "hello", WORLD), self.signer.seal("hello", body))
                 next_hello = now + 0.2
             item = self.bus.get(min(0.2, end - now))

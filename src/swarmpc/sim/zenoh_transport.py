@@ -217,10 +217,12 @@ class ZenohTransport(Transport):
         self.incarnation = dict.fromkeys(self.names, 0)
         self.events: list[str] = []
         self.deferred_deaths: list[tuple[str, int]] = []  # seen while waiting for a restart
+        self.now = 0  # the step being run (a restarted agent takes no state before it)
         bus.subscribe(key(run, "control", "*"))
 
     # -- life cycle of agents -------------------------------------------------------------
     def _watch(self, t: int) -> None:
+        self.now = t
         for name in self.faults.crashes_at(t):
             if name in self.live:
                 self.agents.kill(name)
