@@ -18,7 +18,6 @@ Each refusal raises :class:`~swarmpc.sim.payload.PayloadError` with its reason.
 
 from __future__ import annotations
 
-import hashlib
 import hmac
 import json
 import os
@@ -116,7 +115,7 @@ def read_key_fd(fd: int) -> bytes:
 
 
 def _mac(key: bytes, data: bytes) -> bytes:
-    return hmac.new(key, data, hashlib.sha256).digest()
+    return hmac.digest(key, data, "sha256")  # one-shot HMAC-SHA256 (OpenSSL's fast path)
 
 
 class Signer:
@@ -131,11 +130,15 @@ class Signer:
     ) -> None:
         self.key, self.run, self.sender, self.clock = key, run, sender, clock
         self.last = 0
+        self._heads: dict[str, bytes] = {}  # kind → the header bytes up to the digits of seq
 
     def seal(self, kind: str, body: Mapping[str, Any]) -> bytes:
         """The signed payload of ``body``; raises ``PayloadError("oversized")`` past the bound."""
         self.last = max(self.last + 1, self.clock())
-        data = header(self.run, kind, self.sender, self.last) + b"\n" + body_bytes(body)
+        head = self._heads.get(kind)
+        if head is None:  # the header with seq 0, less its "0}": the same bytes as header()
+            head = self._heads[kind] = header(self.run, kind, self.sender, 0)[:-2]
+        data = b"%s%d}\n%s" % (head, self.last, body_bytes(body))
         if len(data) + MAC_BYTES > MAX_PAYLOAD_BYTES:
             raise PayloadError("oversized", f"{len(data) + MAC_BYTES} bytes > {MAX_PAYLOAD_BYTES}")
         return data + _mac(self.key, data)
