@@ -37,7 +37,7 @@ import functools
 import json
 import math
 from collections import Counter
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -183,28 +183,36 @@ def _floats(value: Any, shape: tuple[int, ...], key: str, finite: bool = True) -
     return array.reshape([len(value), *shape[1:]] if shape and shape[0] < 0 else shape)
 
 
-def _inside(values: np.ndarray, box: tuple[float, float] | None, key: str) -> None:
-    if box is not None and values.size and not (box[0] <= values.min() <= values.max() <= box[1]):
-        raise _fail("number", f"{key} outside [{box[0]:g}, {box[1]:g}]")
+def _inside(values: Iterable[float], box: tuple[float, float] | None, key: str) -> None:
+    """Raise ``number`` unless every value lies in ``box`` (None: no box). Plain floats: a
+    comparison in Python costs less than a numpy reduction over a handful of numbers."""
+    if box is None:
+        return
+    low, high = box
+    for v in values:
+        if not low <= v <= high:
+            raise _fail("number", f"{key} outside [{low:g}, {high:g}]")
 
 
 def _state(value: Any, key: str, ctx: WireContext) -> np.ndarray:
     """A state [x, y, θ, v] of finite numbers inside the position, heading and speed limits."""
     state = _floats(value, (4,), key)
-    if max(abs(state[0]), abs(state[1])) > POSITION_LIMIT_M:
+    x, y, heading, speed = value  # checked: four finite numbers
+    if max(abs(x), abs(y)) > POSITION_LIMIT_M:
         raise _fail("number", f"{key} position beyond {POSITION_LIMIT_M:g} m")
-    if abs(state[2]) > HEADING_LIMIT_RAD:
+    if abs(heading) > HEADING_LIMIT_RAD:
         raise _fail("number", f"{key} heading beyond {HEADING_LIMIT_RAD:g} rad")
-    _inside(state[3:], ctx.speed, f"{key} speed")
+    _inside((speed,), ctx.speed, f"{key} speed")
     return state
 
 
 def _controls(value: Any, shape: tuple[int, ...], key: str, ctx: WireContext) -> np.ndarray:
     """Controls [..][a, ω] inside the input box widened to hold 0 (a plan not yet solved)."""
     controls = _floats(value, shape, key)
+    rows = value if len(shape) == 2 else [value]  # checked: rows of two finite numbers
     for col, box in enumerate((ctx.accel, ctx.yaw_rate)):
         wide = None if box is None else (min(box[0], 0.0), max(box[1], 0.0))
-        _inside(controls[..., col], wide, key)
+        _inside((row[col] for row in rows), wide, key)
     return controls
 
 
