@@ -55,6 +55,9 @@ def test_key_is_read_from_an_inherited_pipe():
     assert read_key_fd(read) == KEY
     with pytest.raises(OSError):
         os.fstat(read)  # closed after reading
+    for bad in (-1, 10_000):
+        with pytest.raises(SwarmpcError, match=f"--key-fd {bad}"):
+            read_key_fd(bad)
 
 
 def test_sequence_numbers_increase_strictly_and_survive_a_restart():

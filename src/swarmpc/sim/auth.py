@@ -106,6 +106,8 @@ def read_key_file(path: Path) -> bytes:
 def read_key_fd(fd: int) -> bytes:
     """The key written (as hex) into the inherited pipe ``fd`` by the parent; closes ``fd``."""
     where = f"--key-fd {fd}"
+    if fd < 0:
+        raise SwarmpcError(f"{where}: expected a file descriptor number >= 0")
     try:
         with os.fdopen(fd, "rb") as handle:
             text = handle.read(1024)
