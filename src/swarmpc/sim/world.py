@@ -192,7 +192,10 @@ class _World(ZenohTransport):
                 self.bus.put(key(self.run, "hello", WORLD), self.signer.seal("hello", body))
                 next_hello = now + 0.2
             item = self.bus.get(min(0.2, end - now))
-            if item is None or "/ready/" not in item[0]:
+            if item is None:
+                continue
+            if "/ready/" not in item[0]:  # a control: checked (refusals counted), kept if late
+                self._take(item[0], item[1], -1, {})
                 continue
             try:
                 opened = self.verifier.open(item[0], item[1])
