@@ -84,15 +84,20 @@ def c_compiler() -> list[str] | None:
 
 
 def _key(cost: SymbolicCost, compiler: list[str]) -> str:
-    """Hash naming the library: the expression itself (so any change of structure gives a new
-    library), the casadi version (the generated code and its loader must match) and the
-    compile command."""
+    """Hash naming the library: the expression itself and the constraints (so any change of
+    structure gives a new library), the casadi version (the generated code and its loader must
+    match) and the compile command."""
     digest = hashlib.sha256()
     version = str(getattr(ca, "__version__", "unknown"))
     for part in (version, " ".join(compiler), " ".join(COMPILE_FLAGS)):
         digest.update(part.encode())
         digest.update(b"\0")
     digest.update(cost.function.serialize().encode())
+    constraints = getattr(cost, "constraints", None)
+    if constraints is not None:
+        g = ca.Function("g", [cost.x, cost.p], [constraints])
+        digest.update(b"\0g")
+        digest.update(g.serialize().encode())
     return digest.hexdigest()[:32]
 
 
@@ -192,8 +197,9 @@ def nlp_solver(
     if derivatives not in DERIVATIVES:
         raise ValueError(f"derivatives must be one of {DERIVATIVES}, got {derivatives!r}")
     nlp = {"x": cost.x, "p": cost.p, "f": cost.expression}
-    if cost.constraints is not None:
-        nlp["g"] = cost.constraints
+    constraints = getattr(cost, "constraints", None)  # a cost of a test may have none
+    if constraints is not None:
+        nlp["g"] = constraints
     solver = ca.nlpsol("ipopt", "ipopt", nlp, options)
     if derivatives == "interpreted":
         return solver

@@ -94,8 +94,14 @@ class AgentNode:
         self.first_step = 0  # states of earlier steps come from before this agent started
         for part in ("state/" + uav, "hello/*", "stop"):
             bus.subscribe(key(run, *part.split("/")))
-        for nb in self.spec.neighbours:
-            bus.subscribe(key(run, "plan", nb))
+        # Plans of the neighbours (the relay), and of every other UAV when UAVs within the sense
+        # range hear each other directly (their own messages only, see _receive).
+        safety = self.setup.safety
+        self.sense_range = safety.sense_range_m if safety is not None else 0.0
+        heard = self.setup.names if self.sense_range > 0.0 else self.spec.neighbours
+        for other in heard:
+            if other != uav:
+                bus.subscribe(key(run, "plan", other))
 
     # -- wire helpers ---------------------------------------------------------------------
     def _put(self, kind: str, body: dict[str, Any], *parts: str) -> None:
@@ -167,6 +173,14 @@ class AgentNode:
 
     def _receive(self, obj: dict[str, Any], step: int) -> None:
         msgs: list[PlanMessage] = [m for m in obj["messages"] if m.step <= step]
+        if obj["from"] not in self.neighbours:
+            # Not linked: only the sender's own message of this step, heard when the sender is
+            # within the sense range (as the in-process exchange delivers it).
+            here = self.agent.state[:2]
+            msgs = [m for m in msgs if m.sender == obj["from"] and m.step == step
+                    and float(np.hypot(*(m.state[:2] - here))) <= self.sense_range]  # fmt: skip
+            if not msgs:
+                return
         if self.agent.receive(msgs, step):
             forward = self.agent.buffer.to_forward(step)
             if forward:
