@@ -107,7 +107,8 @@ def test_a_failed_run_is_recorded_and_does_not_stop_the_sweep(tmp_path: Path) ->
         encoding="utf-8",
     )
     out = tmp_path / "out"
-    assert main(["-q", "sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    # Every run tried, one failed: exit 4 (EXIT_RUNS_FAILED), the rest of the sweep is kept.
+    assert main(["-q", "sweep", str(path), "--out", str(out), "--workers", "1"]) == 4
     bad, good = _rows(out)
     assert (bad["case"], bad["seed"], bad["status"]) == ("bad", "4", "failed")
     assert "solver.algorithm" in bad["error"] and "nope" in bad["error"]
@@ -182,7 +183,9 @@ def test_grid_case_names_are_unique_and_safe(tmp_path: Path) -> None:
     spec = load_sweep(path)
     names = [c.name for c in spec.cases]
     assert len(names) == len(set(names)) == 4
-    assert names[0] == "population-8_horizon-5_speed_mps-80.0-200.0_kind-a-b-c"
+    # A value that is not a plain word ("a b/c") is slugged and the name gets a hash of it.
+    assert names[0].startswith("population-8_horizon-5_speed_mps-80.0-200.0_kind-a-b-c-")
+    assert len(names[0].rsplit("-", 1)[1]) == 8
     tasks = plan_tasks(spec, ["simulation.steps=3"])
     assert [t.key for t in tasks][:2] == [f"{names[0]}-s0", f"{names[0]}-s5"]
     assert tasks[0].overrides[-2:] == ("simulation.steps=3", "simulation.seed=0")

@@ -29,6 +29,10 @@ def write_run(
     :func:`swarmpc.viz.figures.write_run_figures` when ``figures`` is true (imported only then,
     so a run without figures never loads matplotlib).
     """
+    from swarmpc.errors import check_argument
+
+    check_argument("write_run", "figures", figures, bool, "True or False")
+    check_argument("write_run", "force", force, bool, "True or False")
     if figures and figure_writer is None:
         from swarmpc.viz.figures import write_run_figures
 

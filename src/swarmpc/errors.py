@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["ScenarioError", "StateError", "SwarmpcError"]
+__all__ = ["ArgumentTypeError", "ScenarioError", "StateError", "SwarmpcError", "check_argument"]
 
 
 class SwarmpcError(Exception):
@@ -51,3 +51,30 @@ class ScenarioError(SwarmpcError, ValueError):
 
 class StateError(SwarmpcError, ValueError):
     """A state or input given to the library is not finite or has the wrong shape."""
+
+
+class ArgumentTypeError(SwarmpcError, TypeError):
+    """An argument of a public function has the wrong type; names the argument and the type.
+
+    A :class:`TypeError` as well, so code that catches that still does.
+    """
+
+    def __init__(self, function: str, argument: str, value: Any, expected: str) -> None:
+        self.argument = argument
+        super().__init__(
+            f"{function}(): argument {argument!r} must be {expected}, "
+            f"got {type(value).__name__} {_show(value)}"
+        )
+
+
+def check_argument(
+    function: str, argument: str, value: Any, types: type | tuple[type, ...], expected: str
+) -> Any:
+    """``value`` if it is an instance of ``types``, else :class:`ArgumentTypeError`."""
+    if not isinstance(value, types) or (isinstance(value, bool) and bool not in _tuple(types)):
+        raise ArgumentTypeError(function, argument, value, expected)
+    return value
+
+
+def _tuple(types: type | tuple[type, ...]) -> tuple[type, ...]:
+    return types if isinstance(types, tuple) else (types,)

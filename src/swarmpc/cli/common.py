@@ -10,6 +10,7 @@ from swarmpc.errors import SwarmpcError
 
 EXIT_OK, EXIT_INTERNAL, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 EXIT_TOLERANCE = 3  # `run --strict`: the run ended outside its tolerances
+EXIT_RUNS_FAILED = 4  # `sweep`: every run was tried and at least one failed (see runs.csv)
 # Commands during which SIGINT/SIGTERM only set a flag, acted on at safe points (issue 16);
 # `reproduce` keeps the exceptions, which stop its worker pool promptly (with one job it
 # records them itself: swarmpc.report.reproduce).

@@ -4,17 +4,34 @@
 from __future__ import annotations
 
 import argparse
+import os
+import stat
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from swarmpc.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_OK,
+    EXIT_RUNS_FAILED,
+    EXIT_TERMINATED,
     _check_interrupt,
     _progress,
+    _Terminated,
 )
 from swarmpc.errors import SwarmpcError
+
+
+def _writable_folder(folder: Path, what: str) -> None:
+    """Refuse, before drawing, a ``folder`` to write in that is a file, a link or read-only."""
+    if os.path.lexists(folder):
+        if folder.is_symlink() or not folder.is_dir():
+            raise SwarmpcError(f"{what} {folder} is not a folder (a file or a link is there)")
+        if not os.access(folder, os.W_OK | os.X_OK):
+            raise SwarmpcError(f"{what} {folder} is not writable")
+    elif not os.access(folder.parent, os.W_OK | os.X_OK):
+        raise SwarmpcError(f"cannot create {what} {folder}: {folder.parent} is not writable")
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -22,13 +39,17 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from swarmpc.viz.figures import save_run_figures
 
     run = RunData.load(args.folder)
+    where = args.folder / "figures"
+    _writable_folder(where, "figures folder")
     _check_interrupt("nothing was written")
     try:
         paths = save_run_figures(run, args.folder)
     except KeyboardInterrupt as exc:
-        where = args.folder / "figures"
         exc.swarmpc_outcome = f"the figures in {where} may be partly redrawn"  # type: ignore[attr-defined]
         raise
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise SwarmpcError(f"cannot write the figures in {where}: {reason}") from None
     print(f"wrote {len(paths)} figures to {args.folder / 'figures'}")
     return EXIT_OK
 
@@ -38,9 +59,16 @@ def _cmd_animate(args: argparse.Namespace) -> int:
     from swarmpc.viz.animate import check_animation_path, write_animation
 
     out = args.out or args.folder / "formation.gif"
+    if os.path.lexists(out) and not (out.is_symlink() or stat.S_ISREG(os.stat(out).st_mode)):
+        # Not even opened: a FIFO would block, a device never end.
+        raise SwarmpcError(f"animation {out} is not a regular file; it was left untouched")
     check_animation_path(out, force=args.force)  # before rendering: exits 2 on a bad --out
-    write_animation(RunData.load(args.folder), out, fps=args.fps, follow=args.follow,
-                    force=args.force)  # fmt: skip
+    run = RunData.load(args.folder)
+    try:
+        write_animation(run, out, fps=args.fps, follow=args.follow, force=args.force)
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise SwarmpcError(f"cannot write the animation {out}: {reason}") from None
     _check_interrupt(f"{out} is complete (the signal came after it was written)")
     print(f"wrote {out}")
     return EXIT_OK
@@ -113,19 +141,30 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             figures=args.figures,
             overrides=args.set,
             on_progress=progress,
+            force=args.force,
         )
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         progress.close()
+        term = isinstance(exc, _Terminated)
         print(
-            f"interrupted; finished runs are kept in {args.out} (rerun the sweep to resume)",
+            f"{'terminated' if term else 'interrupted'}; finished runs are kept in {args.out} "
+            "(rerun the sweep to resume)",
             file=sys.stderr,
         )
-        return EXIT_INTERRUPTED
+        return EXIT_TERMINATED if term else EXIT_INTERRUPTED
     finally:
         progress.close()
+    redone = f" ({result.redone} of them redone: other settings)" if result.redone else ""
     print(
-        f"{result.total} runs: {result.skipped} already finished, {result.ran} run now, "
-        f"{result.failed} failed"
+        f"{result.total} runs: {result.skipped} already finished, {result.ran} run now"
+        f"{redone}, {result.failed} failed"
     )
     print(f"runs: {args.out / 'runs.csv'}; report: {result.markdown} and {result.html}")
+    if result.failed:
+        print(
+            f"WARNING: {result.failed} of {result.total} runs failed (their errors are in "
+            "runs.csv); rerun the sweep to retry them",
+            file=sys.stderr,
+        )
+        return EXIT_RUNS_FAILED
     return EXIT_OK

@@ -192,6 +192,10 @@ def _parser() -> argparse.ArgumentParser:
     swp.add_argument("--address", default=None, help="Ray cluster to join, e.g. auto or HOST:6379")
     swp.add_argument("--figures", action="store_true", help="draw each run's figures")
     swp.add_argument(
+        "--force", action="store_true",
+        help="resume a folder made with other settings: keep the runs that match, redo others",
+    )  # fmt: skip
+    swp.add_argument(
         "--set", action="append", default=[], metavar="FIELD=VALUE", help="override in every run"
     )
     return p

@@ -56,7 +56,7 @@ from swarmpc.config.schema import (
     registry,
     to_tuples,
 )
-from swarmpc.errors import ScenarioError, SwarmpcError
+from swarmpc.errors import ArgumentTypeError, ScenarioError, SwarmpcError
 
 __all__ = [
     "Scenario",
@@ -273,16 +273,51 @@ def _read_bounded(path: Path) -> bytes:
     return raw
 
 
-def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> Scenario:
-    """Read, override and validate a scenario TOML file.
+def _check_overrides(overrides: Any) -> tuple[str, ...]:
+    if isinstance(overrides, str | bytes) or not isinstance(overrides, Sequence):
+        raise ArgumentTypeError(
+            "load_scenario", "overrides", overrides,
+            'a sequence of "KEY=VALUE" strings (a list or tuple; a single override is '
+            '["KEY=VALUE"], not a bare string)',
+        )  # fmt: skip
+    for k, item in enumerate(overrides):
+        if not isinstance(item, str):
+            raise ArgumentTypeError(
+                "load_scenario", f"overrides[{k}]", item, 'a "KEY=VALUE" string'
+            )
+    return tuple(overrides)
+
+
+def _from_mapping(data: Mapping[str, Any], overrides: Sequence[str]) -> Scenario:
+    """A scenario built in code, validated exactly like a file: written as TOML and read back."""
+    import tomli_w
+
+    try:
+        text = tomli_w.dumps(data)
+    except RecursionError:
+        raise ScenarioError("scenario", "(a mapping)", "tables nested less deeply") from None
+    except (TypeError, ValueError) as error:
+        raise ScenarioError(
+            "scenario", "(a mapping)", f"tables and values TOML can hold ({error})"
+        ) from None
+    return parse_scenario(apply_overrides(tomllib.loads(text), overrides), source="<mapping>")
+
+
+def load_scenario(
+    path: str | PathLike[str] | Mapping[str, Any], overrides: Sequence[str] = ()
+) -> Scenario:
+    """Read, override and validate a scenario TOML file (or a scenario built in code).
 
     Parameters
     ----------
     path
         The ``.toml`` file, or the name of a shipped scenario (``"example1-circle-cgwo-v1"``,
         see ``swarmpc scenarios``), as the CLI accepts. An existing file wins over a name.
+        A mapping (the tables of a scenario built in code) is validated exactly as a file
+        with that content would be.
     overrides
-        ``KEY=VALUE`` strings applied before validation, see :func:`apply_overrides`.
+        A sequence of ``KEY=VALUE`` strings applied before validation, see
+        :func:`apply_overrides`.
 
     Returns
     -------
@@ -295,7 +330,17 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
         If the file is missing, not a regular file (a folder, a FIFO, a device), larger than
         :data:`MAX_SCENARIO_BYTES`, not UTF-8 or not TOML (naming the file and line), or
         invalid.
+    ArgumentTypeError
+        If ``path`` is not a path or a mapping, or ``overrides`` not a sequence of strings.
     """
+    overrides = _check_overrides(overrides)
+    if isinstance(path, Mapping):
+        return _from_mapping(path, overrides)
+    if not isinstance(path, str | PathLike):
+        raise ArgumentTypeError(
+            "load_scenario", "path", path,
+            "a path (str or os.PathLike), a shipped scenario name or a mapping",
+        )  # fmt: skip
     path = Path(path)
     if not path.exists() and len(path.parts) == 1:
         from swarmpc.config.catalog import shipped_scenarios

@@ -9,6 +9,7 @@ communication links (in the order they first appear in ``links.csv``), I optimiz
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmpc.errors import SwarmpcError
+from swarmpc.errors import SwarmpcError, check_argument
 from swarmpc.io.read_checks import check_same_times, check_scenario, check_summary
 from swarmpc.io.read_files import (
     _CENTRE_COLUMNS,
@@ -217,9 +218,22 @@ class RunData:
         SwarmpcError
             If a file is missing or malformed; the message names the file.
         """
+        check_argument("RunData.load", "folder", folder, (str, os.PathLike), "a path")
         folder = Path(folder)
         if not folder.is_dir():
             raise SwarmpcError(f"run folder {folder} does not exist or is not a folder")
+        try:
+            return cls._load(folder)
+        except (TypeError, ValueError, KeyError, IndexError, AttributeError, OverflowError,
+                RecursionError) as exc:  # fmt: skip
+            # A hand-edited file of a shape no check above foresaw: still an input error.
+            text = " ".join(str(exc).split())[:200]
+            raise SwarmpcError(
+                f"run folder {folder}: a file is malformed ({type(exc).__name__}: {text})"
+            ) from None
+
+    @classmethod
+    def _load(cls, folder: Path) -> RunData:
         scenario = _read_toml(folder / "scenario.toml")
         summary = _read_json(folder / "summary.json")
         uavs = _scenario_uavs(scenario, folder / "scenario.toml")

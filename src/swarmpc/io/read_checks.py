@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from swarmpc.errors import SwarmpcError
+from swarmpc.io.bounded import read_bounded
 
 __all__ = ["check_same_times", "check_scenario", "check_summary", "locate_json", "locate_toml"]
 
@@ -173,7 +174,7 @@ def check_scenario(
     SwarmpcError
         Naming the file, the key and its line and column.
     """
-    c = _Checker(path, path.read_text(encoding="utf-8", errors="replace"), toml=True)
+    c = _Checker(path, read_bounded(path).decode("utf-8", errors="replace"), toml=True)
     c.string(scenario, ["name"])
     if not isinstance(scenario.get("simulation", {}), Mapping):
         raise c.fail(["simulation"], "expected a table [simulation]")
@@ -227,11 +228,11 @@ def check_summary(
 ) -> None:
     """Check the fields of ``summary.json`` that the readers use, and that they agree with the
     CSV files (UAVs, steps, time step)."""
-    c = _Checker(path, path.read_text(encoding="utf-8", errors="replace"), toml=False)
+    c = _Checker(path, read_bounded(path).decode("utf-8", errors="replace"), toml=False)
     for key in ("name", "algorithm", "rule"):
         c.string(summary, [key])
     listed = summary.get("uavs")
-    if listed is not None and list(listed) != list(uavs):
+    if listed is not None and (not isinstance(listed, list) or listed != list(uavs)):
         raise c.fail(["uavs"], f"{listed!r} disagree with scenario.toml's {list(uavs)!r}")
     written = summary.get("steps")
     if written is not None and written != steps:

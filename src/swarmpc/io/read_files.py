@@ -8,6 +8,7 @@ Shapes are time-major (T steps, A UAVs, L links, I iterations).
 from __future__ import annotations
 
 import csv
+import io
 import json
 import logging
 import math
@@ -20,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmpc.errors import SwarmpcError
+from swarmpc.io.bounded import MAX_CSV_BYTES, read_bounded_text
 
 __all__ = ["Phase", "Zone"]
 
@@ -77,21 +79,22 @@ def _fail(path: Path, what: str) -> SwarmpcError:
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    text = read_bounded_text(path)
     try:
-        with path.open("rb") as handle:
-            return tomllib.load(handle)
-    except FileNotFoundError:
-        raise _fail(path, "file is missing") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        return tomllib.loads(text)
+    except RecursionError:
+        raise _fail(path, "not valid TOML: arrays or tables nested too deeply") from None
+    except ValueError as exc:  # TOMLDecodeError, or an integer of thousands of digits
         raise _fail(path, f"not valid TOML: {exc}") from None
 
 
 def _read_json(path: Path) -> dict[str, Any]:
+    text = read_bounded_text(path)
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise _fail(path, "file is missing") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        data = json.loads(text)
+    except RecursionError:
+        raise _fail(path, "not valid JSON: arrays or objects nested too deeply") from None
+    except ValueError as exc:  # JSONDecodeError, or an integer of thousands of digits
         raise _fail(path, f"not valid JSON: {exc}") from None
     if not isinstance(data, dict):
         raise _fail(path, f"expected a JSON object, got {type(data).__name__}")
@@ -160,12 +163,9 @@ def _phases(
 
 def _rows(path: Path, columns: tuple[str, ...]) -> Iterator[tuple[int, dict[str, str]]]:
     """Yield ``(line_number, row)`` of a CSV file after checking its header."""
+    handle = io.StringIO(read_bounded_text(path, MAX_CSV_BYTES), newline="")
+    reader = csv.DictReader(handle)
     try:
-        handle = path.open(newline="", encoding="utf-8")
-    except FileNotFoundError:
-        raise _fail(path, "file is missing") from None
-    with handle:
-        reader = csv.DictReader(handle)
         header = reader.fieldnames or []
         missing = [c for c in columns if c not in header]
         if missing:
@@ -174,6 +174,8 @@ def _rows(path: Path, columns: tuple[str, ...]) -> Iterator[tuple[int, dict[str,
             if None in row or any(row.get(c) is None for c in columns):
                 raise _fail(path, f"line {reader.line_num}: wrong number of fields")
             yield reader.line_num, row
+    except csv.Error as exc:  # a NUL byte, a field beyond the csv module's size limit
+        raise _fail(path, f"line {reader.line_num}: not valid CSV ({exc})") from None
 
 
 def _parse(

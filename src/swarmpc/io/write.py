@@ -33,8 +33,15 @@ import numpy as np
 
 from swarmpc import __version__, interrupts
 from swarmpc.config.load import dump_scenario
-from swarmpc.errors import SwarmpcError
-from swarmpc.io.folders import MARKER, OUTPUT_KINDS, check_target, is_swarmpc_output, write_marker
+from swarmpc.errors import ArgumentTypeError, SwarmpcError, check_argument
+from swarmpc.io.folders import (
+    MARKER,
+    OUTPUT_KINDS,
+    check_target,
+    is_swarmpc_output,
+    marker_kind,
+    write_marker,
+)
 from swarmpc.io.metrics import RunArrays, Series, compute_series, summarise
 from swarmpc.io.noreplace import rename_noreplace
 from swarmpc.io.summary import Summary, network_from_dict
@@ -85,6 +92,7 @@ def series_of(log_: SimulationLog) -> Series:
 
 def run_summary(log_: SimulationLog, series: Series | None = None) -> Summary:
     """The summary metrics of a run (the content of ``summary.json``)."""
+    check_argument("run_summary", "log_", log_, SimulationLog, "a SimulationLog (from simulate)")
     run = RunArrays(
         names=log_.names,
         states=log_.states,
@@ -276,7 +284,7 @@ def atomic_folder(
         If ``target`` may not be written (see :func:`check_target`), or appeared meanwhile.
     """
     target = Path(target)
-    check_target(target, force)
+    check_target(target, force, kind)
     tmp: Path | None = None
     committed = False
     try:
@@ -321,7 +329,8 @@ def _commit(tmp: Path, target: Path, force: bool = False) -> None:
         except FileExistsError:
             raise appeared from None
         return
-    check_target(target, force=True)  # still a folder swarmpc wrote
+    # Still a folder swarmpc wrote, of the kind being written (the new folder's marker).
+    check_target(target, force=True, kind=marker_kind(tmp))
     trash = target.parent / f".{target.name}.old-{secrets.token_hex(4)}"
     os.replace(target, trash)
     try:
@@ -359,8 +368,21 @@ def write_run(
         :func:`check_target`). The finished simulation is not lost: it is saved to a rescue
         folder beside ``out`` (or in the system's temporary folder) and the message says
         where. Any other exception gets the same rescue and a note naming the folder.
+        An ``out`` that can never name a folder (empty, ``.``, ``..``) is refused before
+        anything is written (the caller still holds ``log_``).
+    ArgumentTypeError
+        If ``log_`` is not a :class:`SimulationLog` or ``out`` not a path.
     """
+    check_argument("write_run", "log_", log_, SimulationLog, "a SimulationLog (from simulate)")
+    check_argument("write_run", "out", out, (str, os.PathLike), "a path (str or os.PathLike)")
     out = Path(out)
+    if out.name in ("", ".", ".."):
+        raise SwarmpcError(
+            f"write_run(): out={os.fspath(out)!r} names no folder to create; give the path of "
+            "a new folder"
+        )
+    if figure_writer is not None and not callable(figure_writer):
+        raise ArgumentTypeError("write_run", "figure_writer", figure_writer, "a callable or None")
     files: dict[str, str] | None = None
     try:
         files = run_files(log_)

@@ -12,10 +12,8 @@ keeping the sweep folder is :mod:`swarmpc.report.sweep_backends`' business.
 
 from __future__ import annotations
 
-import csv
-import io
+import hashlib
 import itertools
-import json
 import logging
 import math
 import os
@@ -26,14 +24,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import tomli_w
-
 from swarmpc.config.schema import check_keys, check_table, check_table_list
 from swarmpc.errors import ScenarioError, SwarmpcError
 from swarmpc.io.folders import MARKER
+from swarmpc.report.runs_table import (
+    TIMING_COLUMNS,
+    flatten_summary,
+    runs_csv_text,
+    toml_value,
+)
 
 __all__ = [
     "MARKER",
+    "MAX_CASES",
+    "MAX_RUNS",
+    "TIMING_COLUMNS",
     "RunOutcome",
     "RunTask",
     "SweepCase",
@@ -41,7 +46,6 @@ __all__ = [
     "flatten_summary",
     "load_sweep",
     "plan_tasks",
-    "read_flat",
     "runs_csv_text",
 ]
 
@@ -50,6 +54,15 @@ log = logging.getLogger(__name__)
 _TOP_KEYS = ("name", "description", "scenario", "seeds", "grid", "case", "set")
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,79}$")
 RUN_FILES = ("scenario.toml", "trajectory.csv", "summary.json")
+# A grid label or value kept as it is in a case name; anything else is slugged and the name
+# gets a hash of the full text, so two different cases never share a folder.
+_PLAIN = re.compile(r"^[A-Za-z0-9_.]{1,40}$")
+_NAME_LENGTH = 72
+
+MAX_CASES = 100_000
+"""Most cases a sweep may have (grid product or ``[[case]]`` tables)."""
+MAX_RUNS = 1_000_000
+"""Most runs (cases × seeds) a sweep may have."""
 
 
 @dataclass(frozen=True)
@@ -85,6 +98,7 @@ class RunTask:
     seed: int
     scenario: str
     overrides: tuple[str, ...]
+    fingerprint: str = ""  # of everything that determines the run (set by the sweep folder)
 
     @property
     def key(self) -> str:
@@ -104,19 +118,6 @@ class RunOutcome:
 # --- the sweep file ----------------------------------------------------------------------------
 
 
-def _toml_value(value: Any) -> str:
-    """``value`` as one-line TOML text for a ``--set`` override (strings quoted)."""
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, Mapping):  # e.g. a grid over whole formation.offsets_m tables
-        return (
-            "{"
-            + ", ".join(f"{json.dumps(str(k))} = {_toml_value(v)}" for k, v in value.items())
-            + "}"
-        )
-    return tomli_w.dumps({"v": value}).partition("=")[2].strip()
-
-
 def _flatten_paths(table: Mapping[str, Any], where: str, prefix: str = "") -> dict[str, Any]:
     """``{"solver": {"algorithm": x}}`` and ``{"solver.algorithm": x}`` both → dotted paths."""
     out: dict[str, Any] = {}
@@ -133,7 +134,7 @@ def _flatten_paths(table: Mapping[str, Any], where: str, prefix: str = "") -> di
 
 def _overrides(table: Any, where: str) -> tuple[str, ...]:
     return tuple(
-        f"{k}={_toml_value(v)}" for k, v in _flatten_paths(check_table(table, where), where).items()
+        f"{k}={toml_value(v)}" for k, v in _flatten_paths(check_table(table, where), where).items()
     )
 
 
@@ -175,6 +176,40 @@ def _value_slug(value: Any) -> str:
     return re.sub(r"[^A-Za-z0-9.]+", "-", text).strip("-.") or "x"
 
 
+def _plain_value(value: Any) -> bool:
+    """Whether ``value``'s slug is faithful (numbers, bools, simple words, lists of numbers)."""
+    if isinstance(value, bool | int | float):
+        return True
+    if isinstance(value, str):
+        return bool(_PLAIN.match(value)) and not value.startswith(".")
+    if isinstance(value, list):
+        return all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    return False
+
+
+def _case_name(labels: Sequence[str], plain: Sequence[bool], combo: Sequence[Any]) -> str:
+    """``label-value_label-value``; slugged plus a hash of the full text where not faithful."""
+    parts = [
+        f"{re.sub(r'[^A-Za-z0-9_.]+', '-', lab).strip('-.') or 'x'}-{_value_slug(v)}"
+        for lab, v in zip(labels, combo, strict=True)
+    ]
+    name = "_".join(parts)
+    faithful = all(plain) and all(_plain_value(v) for v in combo)
+    if faithful and len(name) <= _NAME_LENGTH and _SAFE_NAME.match(name):
+        return name
+    full = "\n".join(f"{lab}={toml_value(v)}" for lab, v in zip(labels, combo, strict=True))
+    digest = hashlib.sha256(full.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+    stem = name[: _NAME_LENGTH - 9].strip("-._") or "case"
+    return f"{stem}-{digest}"
+
+
+def _check_count(cases: int, where: str, value: Any) -> None:
+    if cases > MAX_CASES:
+        raise ScenarioError(
+            where, value, f"at most {MAX_CASES:,} cases (this sweep has {cases:,}); split it"
+        )
+
+
 def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCase, ...]]:
     paths = _flatten_paths(check_table(grid, "grid"), "grid")
     if not paths:
@@ -183,22 +218,29 @@ def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCa
         if not isinstance(values, list) or not values:
             raise ScenarioError(f"grid.{path}", values, "a non-empty list of values")
     keys = tuple(paths)
+    # Counted before anything is built: 20 keys of 4 values are 10^12 cases.
+    _check_count(math.prod(len(paths[k]) for k in keys), "grid", f"{len(keys)} keys")
     # Names from the last part of each path; the full path where two keys share a last part.
     leaves = [k.rsplit(".", 1)[-1] for k in keys]
+    counts: dict[str, int] = {}
+    for leaf in leaves:
+        counts[leaf] = counts.get(leaf, 0) + 1
     labels = [
-        k.replace(".", "-") if leaves.count(leaf) > 1 else leaf
+        k.replace(".", "-") if counts[leaf] > 1 else leaf
         for k, leaf in zip(keys, leaves, strict=True)
     ]
+    plain = [bool(re.fullmatch(r"[A-Za-z0-9_-]{1,40}", lab)) for lab in labels]
     cases: list[SweepCase] = []
     used: set[str] = set()
+    next_suffix: dict[str, int] = {}
     for combo in itertools.product(*(paths[k] for k in keys)):
-        base = "_".join(f"{lab}-{_value_slug(v)}" for lab, v in zip(labels, combo, strict=True))
-        base = base[:72]
-        name, k = base, 2
-        while name in used:
+        base = _case_name(labels, plain, combo)
+        name, k = base, next_suffix.get(base, 2)
+        while name in used:  # linear: each base remembers its next suffix
             name, k = f"{base}-{k}", k + 1
+        next_suffix[base] = k
         used.add(name)
-        overrides = tuple(f"{key}={_toml_value(v)}" for key, v in zip(keys, combo, strict=True))
+        overrides = tuple(f"{key}={toml_value(v)}" for key, v in zip(keys, combo, strict=True))
         cases.append(SweepCase(name, overrides, tuple(zip(keys, combo, strict=True))))
     return keys, tuple(cases)
 
@@ -206,7 +248,9 @@ def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCa
 def _listed_cases(raw: Any, base: Path) -> tuple[SweepCase, ...]:
     cases: list[SweepCase] = []
     seen: set[str] = set()
-    for index, entry in enumerate(check_table_list(raw, "case")):
+    entries = check_table_list(raw, "case")
+    _check_count(len(entries), "case", f"{len(entries)} tables")
+    for index, entry in enumerate(entries):
         where = f"case[{index}]"
         check_keys(entry, where, ("name", "set", "scenario"))
         if "name" not in entry:
@@ -219,6 +263,7 @@ def _listed_cases(raw: Any, base: Path) -> tuple[SweepCase, ...]:
         cases.append(SweepCase(name, _overrides(entry.get("set", {}), f"{where}.set"), (), own))
     if not cases:
         raise ScenarioError("case", raw, "at least one [[case]]")
+    _check_count(len(cases), "case", f"{len(cases)} tables")
     return tuple(cases)
 
 
@@ -265,11 +310,17 @@ def parse_sweep(data: Mapping[str, Any], base: Path) -> SweepSpec:
     cases = tuple(
         SweepCase(c.name, (*common, *c.overrides), c.values, c.scenario or resolved) for c in cases
     )
+    seeds = _seeds(data["seeds"])
+    if len(cases) * len(seeds) > MAX_RUNS:
+        raise ScenarioError(
+            "seeds", data["seeds"], f"at most {MAX_RUNS:,} runs (cases × seeds) in a sweep; "
+            f"this one has {len(cases):,} × {len(seeds):,}",
+        )  # fmt: skip
     return SweepSpec(
         name=_check_name(data.get("name", "sweep"), "name"),
         description=data.get("description", ""),
         scenario=resolved,
-        seeds=_seeds(data["seeds"]),
+        seeds=seeds,
         grid_keys=keys,
         cases=cases,
     )
@@ -278,7 +329,7 @@ def parse_sweep(data: Mapping[str, Any], base: Path) -> SweepSpec:
 def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
     """Read and validate a sweep TOML file (a shipped sweep name is accepted too)."""
     path = Path(path)
-    if not path.is_file():
+    if not os.path.exists(path):
         shipped = shipped_sweeps()
         if path.name.removesuffix(".toml") in shipped and len(path.parts) == 1:
             path = shipped[path.name.removesuffix(".toml")]
@@ -288,9 +339,14 @@ def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
                 str(path),
                 f"an existing sweep TOML file or a shipped sweep ({', '.join(shipped)})",
             )
+    from swarmpc.io.bounded import read_bounded_text
+
+    text = read_bounded_text(path, 16 * 2**20)  # a regular file (not a FIFO), at most 16 MiB
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(str(path), "(nested too deeply)", "a TOML sweep file") from None
+    except ValueError as error:  # TOMLDecodeError, or an integer of thousands of digits
         raise ScenarioError(
             str(path), "(unreadable)", f"a UTF-8 TOML sweep file ({error})"
         ) from None
@@ -319,152 +375,3 @@ def plan_tasks(spec: SweepSpec, extra: Sequence[str] = ()) -> list[RunTask]:
         for case in spec.cases
         for seed in spec.seeds
     ]
-
-
-# --- runs.csv ----------------------------------------------------------------------------------
-
-# Headline metrics first, under SPEC section 12's names; every other scalar follows generically.
-_HEADLINE: tuple[tuple[str, tuple[tuple[str, ...], ...]], ...] = (
-    ("centre_convergence_s", (("tracking", "convergence_time_s"),)),
-    ("centre_first_below_s", (("tracking", "first_below_threshold_s"),)),
-    ("centre_error_final_rms_m", (("tracking", "final_rms_m"),)),
-    ("centre_error_max_second_half_m", (("tracking", "max_second_half_m"),)),
-    (
-        "min_separation_m",
-        (
-            ("min_separation_m",),
-            ("separation", "min_distance_m"),
-            ("separation", "min_separation_m"),
-        ),
-    ),
-    ("links_distance_settled_s", (("links_all", "distance_settled_s"),)),
-    ("solves_total", (("timing", "uav_solves"),)),
-    ("evaluations_total", (("timing", "evaluations_total"),)),
-    ("wall_time_s", (("timing", "wall_time_s"),)),
-)
-_SKIP_TOP = frozenset({"seed", "version", "name", "rule", "algorithm", "uavs", "phases", "kernel"})
-# Measured on the machine, not functions of the scenario and seed.
-TIMING_COLUMNS = frozenset({"wall_time_s", "timing_solve_time_median_s", "timing_solve_time_p95_s"})
-
-
-def _get(summary: Mapping[str, Any], path: tuple[str, ...]) -> Any:
-    node: Any = summary
-    for part in path:
-        if not isinstance(node, Mapping) or part not in node:
-            return _MISSING
-        node = node[part]
-    return node
-
-
-_MISSING = object()
-
-
-def _scalar(value: Any) -> bool:
-    return value is None or isinstance(value, int | float | bool)
-
-
-def flatten_summary(summary: Mapping[str, Any]) -> dict[str, Any]:
-    """The scalar metrics of a ``summary.json`` as one flat row (name → value).
-
-    Headline metrics get fixed names; every other scalar leaf appears as its path joined by
-    ``_`` (``links_all_distance_first_within_s``), so a metric added to the summary appears
-    here without a change. Tables keyed by UAV or link are aggregated (totals, worst cases)
-    rather than spread over one column per UAV, so the columns do not depend on the formation.
-    """
-    row: dict[str, Any] = {}
-    used: set[tuple[str, ...]] = set()
-    for column, paths in _HEADLINE:
-        for path in paths:
-            value = _get(summary, path)
-            if value is not _MISSING and _scalar(value):
-                row[column] = value
-                used.add(path)
-                break
-    entities = set(summary.get("uavs", ())) | set(summary.get("links", {}) or ())
-    solves = summary.get("solves", {})
-    if isinstance(solves, Mapping) and solves:
-        per = [v for v in solves.values() if isinstance(v, Mapping)]
-        row["solves_max_per_uav"] = max(int(v.get("total", 0)) for v in per)
-        labels = sorted({lab for v in per for lab in v.get("per_condition", {})})
-        for lab in labels:
-            row[f"solves_{lab}"] = sum(int(v.get("per_condition", {}).get(lab, 0)) for v in per)
-    links = summary.get("links", {})
-    if isinstance(links, Mapping) and links:
-        vals = [v for v in links.values() if isinstance(v, Mapping)]
-        for key in (
-            "max_abs_distance_error_last_quarter_m",
-            "max_abs_angle_error_last_quarter_rad",
-        ):
-            got = [v[key] for v in vals if isinstance(v.get(key), int | float)]
-            if got:
-                row[f"links_{key}"] = max(got)
-    zones = summary.get("no_fly_zones", [])
-    if isinstance(zones, list) and zones:
-        row["zones_min_clearance_m"] = min(z["min_clearance_m"] for z in zones)
-        row["zones_violations"] = sum(int(z["violations"]) for z in zones)
-
-    def walk(node: Mapping[str, Any], path: tuple[str, ...]) -> None:
-        if path and set(node) & entities:
-            return  # per-UAV / per-link tables: aggregated above
-        for key, value in node.items():
-            here = (*path, str(key))
-            if not path and key in _SKIP_TOP:
-                continue
-            if isinstance(value, Mapping):
-                if key not in ("solves", "links", "last_quarter"):
-                    walk(value, here)
-            elif _scalar(value) and here not in used:
-                row.setdefault("_".join(here), value)
-
-    walk(summary, ())
-    return row
-
-
-def _cell(value: Any) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else str(value)
-    if isinstance(value, list):
-        return _toml_value(value)
-    return str(value)
-
-
-def runs_csv_text(
-    tasks: Sequence[RunTask],
-    grid_values: Mapping[str, Mapping[str, Any]],
-    grid_keys: Sequence[str],
-    results: Mapping[str, tuple[str, str, Mapping[str, Any]]],
-) -> str:
-    """``runs.csv`` text: one row per task with a result, in plan order.
-
-    ``results``: run key → (status, error, flat metrics). Metric columns: the headline ones in
-    their fixed order, then the others in order of first appearance in plan order.
-    """
-    metric_cols: list[str] = [c for c, _ in _HEADLINE if any(c in r[2] for r in results.values())]
-    for task in tasks:
-        if task.key in results:
-            for col in results[task.key][2]:
-                if col not in metric_cols:
-                    metric_cols.append(col)
-    header = ["case", "seed", *grid_keys, "status", "error", *metric_cols]
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    for task in tasks:
-        if task.key not in results:
-            continue
-        status, error, metrics = results[task.key]
-        values = grid_values.get(task.case, {})
-        writer.writerow(
-            [task.case, task.seed, *(_cell(values.get(k)) for k in grid_keys), status, error]
-            + [_cell(metrics.get(c)) for c in metric_cols]
-        )
-    return buf.getvalue()
-
-
-def read_flat(folder: Path) -> dict[str, Any]:
-    """Flat metrics of a finished run folder."""
-    return flatten_summary(json.loads((folder / "summary.json").read_text(encoding="utf-8")))

@@ -9,38 +9,40 @@ same whichever ran them (timing columns aside).
 
 from __future__ import annotations
 
-import json
 import logging
 import multiprocessing
 import os
-import shutil
 import signal
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from swarmpc import __version__
 from swarmpc.errors import SwarmpcError
-from swarmpc.io.folders import marker_kind, write_marker
-from swarmpc.report.document import write_text_atomic
-from swarmpc.report.sweep import (
-    MARKER,
-    RUN_FILES,
-    RunOutcome,
-    RunTask,
-    SweepSpec,
-    plan_tasks,
-    read_flat,
-    runs_csv_text,
+from swarmpc.io.folders import check_inside
+from swarmpc.report.sweep import RunOutcome, RunTask, SweepSpec, plan_tasks
+from swarmpc.report.sweep_folder import (
+    STAMP,
+    RunsTable,
+    fingerprint_tasks,
+    open_sweep_folder,
+    remove_temporaries,
+    stamp_text,
+    verify_run,
 )
+from swarmpc.report.worker_guard import guard_worker, process_token
 
 __all__ = ["BACKENDS", "Backend", "SweepResult", "execute_task", "make_backend", "run_sweep"]
 
 log = logging.getLogger(__name__)
 
 BACKENDS = ("process", "ray")
+# The files of a run folder a remote worker may return (io.write.run_files' names).
+RUN_FILE_NAMES = frozenset(
+    ("scenario.toml", "trajectory.csv", "reference.csv", "centre.csv", "links.csv",
+     "traces.csv", "summary.json")
+)  # fmt: skip
 
 
 # --- executing one run (called in worker processes) --------------------------------------------
@@ -58,13 +60,19 @@ def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutco
     from swarmpc.sim.loop import simulate
     from swarmpc.viz.figures import write_run_figures
 
+    def finish(folder: Path) -> None:  # in the temporary folder, before it is committed
+        (folder / STAMP).write_text(stamp_text(task), encoding="utf-8")
+        if figures:
+            write_run_figures(folder)
+
     try:
         scenario = load_scenario(task.scenario, task.overrides)
+        if runs_dir is not None:  # before hours of simulation, not after
+            check_inside(Path(runs_dir), Path(runs_dir) / task.key, "run folder")
         result = simulate(scenario)
         if runs_dir is None:
             return RunOutcome(task.key, True, files=run_files(result))
-        writer = write_run_figures if figures else None
-        write_run(result, Path(runs_dir) / task.key, force=True, figure_writer=writer)
+        write_run(result, Path(runs_dir) / task.key, force=True, figure_writer=finish)
     except Exception as error:  # recorded in runs.csv; one bad run must not stop the sweep
         text = str(error) if isinstance(error, SwarmpcError) else f"{type(error).__name__}: {error}"
         log.warning("run %s failed: %s", task.key, text)
@@ -72,79 +80,25 @@ def execute_task(task: RunTask, runs_dir: str | None, figures: bool) -> RunOutco
     return RunOutcome(task.key, True)
 
 
-def write_returned_files(outcome: RunOutcome, runs_dir: Path, figures: bool) -> None:
+def write_returned_files(
+    outcome: RunOutcome, task: RunTask, runs_dir: Path, figures: bool
+) -> None:
     """Write a run folder from the files a remote worker returned (atomically)."""
     from swarmpc.io.write import atomic_folder
 
     assert outcome.files is not None
-    with atomic_folder(runs_dir / outcome.key, force=True) as tmp:
+    check_inside(runs_dir, runs_dir / task.key, "run folder")
+    with atomic_folder(runs_dir / task.key, force=True, kind="run") as tmp:
         for name, text in outcome.files.items():
+            if name not in RUN_FILE_NAMES:  # a name from elsewhere never becomes a path
+                raise SwarmpcError(f"run {task.key}: unexpected file {name!r} returned")
             (tmp / name).write_text(text, encoding="utf-8")
+        (tmp / STAMP).write_text(stamp_text(task), encoding="utf-8")
         if figures:
             from swarmpc.io.read import RunData
             from swarmpc.viz.figures import save_run_figures
 
             save_run_figures(RunData.load(tmp), tmp)
-
-
-# --- the output folder -------------------------------------------------------------------------
-
-
-def is_complete(folder: Path) -> bool:
-    """A run folder counts as finished when it exists with its files (the writer is atomic)."""
-    return folder.is_dir() and all((folder / name).is_file() for name in RUN_FILES)
-
-
-def prepare_folder(out: Path, tasks: Sequence[RunTask]) -> None:
-    """Create or reopen the sweep folder ``out``: marker, plan check, stale temporaries removed.
-
-    Raises
-    ------
-    SwarmpcError
-        If ``out`` is a non-empty folder that is not a sweep, or holds a run made with other
-        settings than the plan's (a changed sweep file: use another folder).
-    """
-    marker = out / MARKER
-    if out.exists():
-        if not out.is_dir():
-            raise SwarmpcError(f"--out {out}: exists and is not a folder")
-        if marker.is_file():
-            kind = marker_kind(out)
-            if kind != "sweep":
-                raise SwarmpcError(
-                    f"--out {out}: holds swarmpc output of kind {kind!r}, not a sweep"
-                )
-        elif any(out.iterdir()):
-            raise SwarmpcError(f"--out {out}: a non-empty folder that is not a sweep folder")
-    runs = out / "runs"
-    runs.mkdir(parents=True, exist_ok=True)
-    write_marker(out, "sweep")
-    plan_path = out / "plan.json"
-    plan = json.loads(plan_path.read_text(encoding="utf-8")) if plan_path.is_file() else {}
-    runs_plan = dict(plan.get("runs", {}))
-    for task in tasks:
-        before = runs_plan.get(task.key)
-        if (
-            before is not None
-            and is_complete(runs / task.key)
-            and list(before["overrides"]) != list(task.overrides)
-        ):
-            raise SwarmpcError(
-                f"--out {out}: run {task.key} was made with other settings "
-                f"({' '.join(before['overrides'])}); use another --out folder for a changed sweep"
-            )
-        runs_plan[task.key] = {"scenario": task.scenario, "overrides": list(task.overrides)}
-    write_text_atomic(
-        plan_path, json.dumps({"version": __version__, "runs": runs_plan}, indent=1) + "\n"
-    )
-    # Temporary folders of runs killed without clean-up (SIGKILL, power loss) are garbage.
-    for stale in runs.glob(".*.tmp-*"):
-        shutil.rmtree(stale, ignore_errors=True)
-
-
-def pending(tasks: Iterable[RunTask], runs_dir: Path) -> list[RunTask]:
-    """The tasks whose folder is not complete yet."""
-    return [t for t in tasks if not is_complete(runs_dir / t.key)]
 
 
 class Backend(Protocol):
@@ -159,10 +113,11 @@ class Backend(Protocol):
         ...
 
 
-def _worker_init(threads: int) -> None:
+def _worker_init(threads: int, sweep_pid: int, sweep_token: str) -> None:
     # Ctrl-C is the parent's business: it cancels pending runs and stops the workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    guard_worker(sweep_pid, sweep_token)  # and a killed sweep takes its workers with it
     from swarmpc.cost.kernel import set_kernel_threads
 
     set_kernel_threads(threads)
@@ -180,9 +135,11 @@ class ProcessBackend:
         context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         self.workers = workers
         self._futures: list[Future[RunOutcome]] = []
+        me = os.getpid()
         self._pool = ProcessPoolExecutor(
-            workers, mp_context=context, initializer=_worker_init, initargs=(1,)
-        )
+            workers, mp_context=context, initializer=_worker_init,
+            initargs=(1, me, process_token(me)),
+        )  # fmt: skip
 
     def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
         futures: dict[Future[RunOutcome], RunTask] = {
@@ -295,7 +252,8 @@ def make_backend(
 
 @dataclass(frozen=True)
 class SweepResult:
-    """Counts and paths of a finished sweep."""
+    """Counts and paths of a finished sweep (``redone``: finished runs of other settings that
+    ``force`` ran again)."""
 
     folder: Path
     total: int
@@ -304,6 +262,24 @@ class SweepResult:
     failed: int
     markdown: Path | None
     html: Path | None
+    redone: int = 0
+
+
+def _verified(
+    outcome: RunOutcome, task: RunTask, runs_dir: Path, figures: bool
+) -> tuple[str, str, dict[str, Any]]:
+    """A backend's outcome as a row: a run counts as ok only once its folder verifies."""
+    if not outcome.ok:
+        return "failed", outcome.error, {}
+    try:
+        if outcome.files is not None:
+            write_returned_files(outcome, task, runs_dir, figures)
+    except (SwarmpcError, OSError) as error:
+        return "failed", f"cannot write the run folder: {error}"[:500], {}
+    verdict, reason, metrics = verify_run(runs_dir / task.key, task)
+    if verdict != "ok":
+        return "failed", f"the run folder does not verify: {reason}"[:500], {}
+    return "ok", "", metrics
 
 
 def run_sweep(
@@ -316,68 +292,100 @@ def run_sweep(
     overrides: Sequence[str] = (),
     on_progress: Callable[[int, int, int], None] | None = None,
     report: bool = True,
+    force: bool = False,
 ) -> SweepResult:
     """Run every unfinished run of ``spec`` into ``out`` and write ``runs.csv`` and the report.
 
     Parameters
     ----------
     out
-        Sweep folder; created, or reopened to resume (finished runs are skipped).
+        Sweep folder; created (whole or not at all), or reopened to resume (finished runs that
+        verify are skipped). Locked while the sweep runs: a second sweep into it is refused.
     workers
         Worker processes or Ray CPUs (default: the cores of this machine).
     overrides
         ``--set`` overrides applied to every run.
     on_progress
         Called as ``(finished, to_run, failed)`` after each run (and once at the start).
+    force
+        Resume a folder made with other settings (another fingerprint, see
+        :mod:`swarmpc.report.sweep_folder`): runs that still match are kept, others redone.
+
+    Raises
+    ------
+    SwarmpcError
+        If ``out`` is not a sweep folder, is locked by another sweep, or (without ``force``)
+        holds runs of other settings.
 
     An interrupt (KeyboardInterrupt) cancels pending runs, stops the workers and propagates;
     finished runs and ``runs.csv`` stay.
     """
     out = Path(out)
-    tasks = plan_tasks(spec, overrides)
+    tasks, fingerprint = fingerprint_tasks(plan_tasks(spec, overrides))
     runs_dir = out / "runs"
-    prepare_folder(out, tasks)
-    grid_values = {c.name: dict(c.values) for c in spec.cases}
-    results: dict[str, tuple[str, str, dict[str, Any]]] = {}
-    todo: list[RunTask] = []
-    for task in tasks:
-        if is_complete(runs_dir / task.key):
-            results[task.key] = ("ok", "", read_flat(runs_dir / task.key))
-        else:
-            todo.append(task)
+    lock, verdicts = open_sweep_folder(out, tasks, fingerprint, force)
+    try:
+        grid_values = {c.name: dict(c.values) for c in spec.cases}
+        results: dict[str, tuple[str, str, dict[str, Any]]] = {}
+        todo: list[RunTask] = []
+        redone = 0
+        for task in tasks:
+            verdict, reason, metrics = verdicts[task.key]
+            if verdict == "ok":
+                results[task.key] = ("ok", "", metrics)
+            else:
+                if verdict == "broken":
+                    log.warning("run %s is run again: %s", task.key, reason)
+                redone += verdict == "stale"
+                todo.append(task)
+        table = RunsTable(out / "runs.csv", tasks, grid_values, spec.grid_keys, results)
+        table.rebuild()
+        failed = _execute(todo, runs_dir, figures, backend, workers, address, results, table,
+                          on_progress)  # fmt: skip
+        table.rebuild()
+        md = html = None
+        if report:
+            from swarmpc.report.sweep_report import write_sweep_report
 
-    def write_csv() -> None:
-        text = runs_csv_text(tasks, grid_values, spec.grid_keys, results)
-        write_text_atomic(out / "runs.csv", text)
+            md, html = write_sweep_report(out, spec, tasks, results)
+    finally:
+        lock.release()
+    return SweepResult(
+        out, len(tasks), len(tasks) - len(todo), len(todo), failed, md, html, redone
+    )
 
-    write_csv()
+
+def _execute(
+    todo: Sequence[RunTask],
+    runs_dir: Path,
+    figures: bool,
+    backend: str,
+    workers: int | None,
+    address: str | None,
+    results: dict[str, tuple[str, str, dict[str, Any]]],
+    table: RunsTable,
+    on_progress: Callable[[int, int, int], None] | None,
+) -> int:
+    """Run ``todo``, recording each outcome in ``results`` and ``table``; the failed count."""
     failed = 0
     if on_progress is not None:
         on_progress(0, len(todo), 0)
-    if todo:
-        n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
-        # On a joined cluster the cluster's CPUs set the pace; --workers, if given, caps it.
-        runner = make_backend(backend, n, address, workers if address else None)
-        try:
-            for done, outcome in enumerate(runner.run(todo, runs_dir, figures), start=1):
-                if outcome.ok:
-                    if outcome.files is not None:
-                        write_returned_files(outcome, runs_dir, figures)
-                    results[outcome.key] = ("ok", "", read_flat(runs_dir / outcome.key))
-                else:
-                    failed += 1
-                    results[outcome.key] = ("failed", outcome.error, {})
-                write_csv()
-                if on_progress is not None:
-                    on_progress(done, len(todo), failed)
-        finally:
-            runner.close()
-            # Runs the stopped workers left half-written (after Ctrl-C): nothing to keep.
-            for stale in runs_dir.glob(".*.tmp-*"):
-                shutil.rmtree(stale, ignore_errors=True)
-    md = html = None
-    if report:
-        from swarmpc.report.sweep_report import write_sweep_report
-
-        md, html = write_sweep_report(out, spec, tasks, results)
-    return SweepResult(out, len(tasks), len(tasks) - len(todo), len(todo), failed, md, html)
+    if not todo:
+        return 0
+    by_key = {t.key: t for t in todo}
+    n = max(1, min(workers or os.cpu_count() or 1, len(todo)))
+    # On a joined cluster the cluster's CPUs set the pace; --workers, if given, caps it.
+    runner = make_backend(backend, n, address, workers if address else None)
+    try:
+        for done, outcome in enumerate(runner.run(todo, runs_dir, figures), start=1):
+            task = by_key[outcome.key]
+            results[task.key] = _verified(outcome, task, runs_dir, figures)
+            failed += results[task.key][0] != "ok"
+            table.append(task)
+            if on_progress is not None:
+                on_progress(done, len(todo), failed)
+    finally:
+        runner.close()
+        # Runs the stopped workers left half-written (after Ctrl-C): nothing to keep.
+        remove_temporaries(runs_dir)
+    return failed

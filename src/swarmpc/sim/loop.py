@@ -27,7 +27,7 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
 from swarmpc.cost.kernel import kernel_threads
-from swarmpc.errors import StateError
+from swarmpc.errors import ArgumentTypeError, StateError
 from swarmpc.sim.build import build_setup
 from swarmpc.sim.transport import InProcessTransport, Transport, bits_of_labels, exchange
 
@@ -119,6 +119,8 @@ def simulate(
     -------
     SimulationLog
     """
+    if not isinstance(scenario, Scenario):  # a clear message, not an AttributeError deep inside
+        raise ArgumentTypeError("simulate", "scenario", scenario, "a Scenario (load_scenario)")
     wall0 = time.perf_counter()
     setup = build_setup(scenario)
     names = setup.names

@@ -1,0 +1,76 @@
+"""Workers that die with their sweep, however the sweep ends (even SIGKILL).
+
+A worker of a process pool is a child of the pool's fork server, not of the sweep, and a
+killed parent runs no clean-up: left alone its workers would go on running and writing into
+the sweep folder. :func:`guard_worker`, called in each worker as it starts, does two things:
+on Linux it asks for SIGKILL when its parent (the fork server) ends (``prctl
+PR_SET_PDEATHSIG``, through ctypes), and everywhere it starts a watchdog thread that checks
+twice a second that the sweep process still exists (the same pid with the same start time,
+so a reused pid does not count) and kills its own process if not. What the killed worker
+was writing is a temporary folder, removed when the sweep is resumed.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+
+__all__ = ["guard_worker", "process_token"]
+
+log = logging.getLogger(__name__)
+
+_PR_SET_PDEATHSIG = 1
+POLL_S = 0.5
+
+
+def process_token(pid: int) -> str:
+    """What identifies process ``pid`` beyond its number: its start time (Linux), else ``""``."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as handle:
+            text = handle.read().decode("ascii", "replace")
+    except OSError:
+        return ""
+    return text.rpartition(")")[2].split()[19] if ")" in text else ""
+
+
+def _alive(pid: int, token: str) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return not token or process_token(pid) == token
+
+
+def _parent_death_signal() -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0:
+            log.debug("prctl(PR_SET_PDEATHSIG) failed: errno %d", ctypes.get_errno())
+    except (OSError, AttributeError) as error:
+        log.debug("no prctl: %s", error)
+
+
+def _watch(pid: int, token: str) -> None:
+    while _alive(pid, token):
+        time.sleep(POLL_S)
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def guard_worker(sweep_pid: int, sweep_token: str) -> None:
+    """Make this worker process die when the sweep ``sweep_pid`` (with ``sweep_token``) ends."""
+    parent = os.getppid()
+    _parent_death_signal()
+    if os.getppid() != parent or not _alive(sweep_pid, sweep_token):
+        os.kill(os.getpid(), signal.SIGKILL)  # gone before the guard was set
+    threading.Thread(target=_watch, args=(sweep_pid, sweep_token), daemon=True,
+                     name="swarmpc-sweep-watchdog").start()  # fmt: skip
