@@ -31,7 +31,7 @@ from swarmpc.report.sweep_folder import (
     stamp_text,
     verify_run,
 )
-from swarmpc.report.worker_guard import guard_worker, process_token
+from swarmpc.report.worker_guard import guard_worker, process_token, release_semaphore
 
 __all__ = ["BACKENDS", "Backend", "SweepResult", "execute_task", "make_backend", "run_sweep"]
 
@@ -121,6 +121,11 @@ def _worker_init(threads: int, sweep_pid: int, sweep_token: str) -> None:
     from swarmpc.cost.kernel import set_kernel_threads
 
     set_kernel_threads(threads)
+    # numba made a named semaphore while it started its threads; unlinked now, the
+    # resource tracker has nothing to report when this worker is terminated.
+    from numba.np.ufunc import parallel
+
+    release_semaphore(getattr(parallel, "_backend_init_process_lock", None))
 
 
 class ProcessBackend:
@@ -163,12 +168,25 @@ class ProcessBackend:
         # Taken before shutdown, which forgets them. Runs in flight are abandoned: their
         # temporary folders are removed on the next start.
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        queues = [getattr(self._pool, name, None) for name in ("_call_queue", "_result_queue")]
+        manager = getattr(self._pool, "_executor_manager_thread", None)
         self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             if process.is_alive():
                 process.terminate()
         for process in processes:
             process.join(timeout=10)
+        self._release_queues(queues, manager)
+
+    def _release_queues(self, queues: list[Any], manager: Any) -> None:
+        """Unlink the pool's semaphores now: the interpreter may end by ``os._exit`` (after a
+        signal), and the resource tracker would then report them leaked on stderr."""
+        if manager is not None:
+            manager.join(timeout=10)  # it ends once it sees the workers gone
+        self._futures = []
+        for queue in queues:
+            for name in ("_rlock", "_wlock", "_sem"):
+                release_semaphore(getattr(queue, name, None))
 
 
 def _ray_task(task: RunTask) -> RunOutcome:

@@ -21,7 +21,7 @@ import sys
 import threading
 import time
 
-__all__ = ["guard_worker", "process_token"]
+__all__ = ["guard_worker", "process_token", "release_semaphore"]
 
 log = logging.getLogger(__name__)
 
@@ -74,3 +74,21 @@ def guard_worker(sweep_pid: int, sweep_token: str) -> None:
         os.kill(os.getpid(), signal.SIGKILL)  # gone before the guard was set
     threading.Thread(target=_watch, args=(sweep_pid, sweep_token), daemon=True,
                      name="swarmpc-sweep-watchdog").start()  # fmt: skip
+
+
+def release_semaphore(lock: object) -> None:
+    """Unlink the named semaphore of a multiprocessing ``lock`` now (it stays usable here).
+
+    Its finalizer (unlink and tell the resource tracker) runs at once instead of at exit: a
+    process that ends by a signal or ``os._exit`` runs no finalizers, and the tracker would
+    then print a "leaked semaphore" warning on the terminal.
+    """
+    from multiprocessing import util
+
+    if lock is None:
+        return
+    for finalizer in list(getattr(util, "_finalizer_registry", {}).values()):
+        ref = getattr(finalizer, "_weakref", None)
+        if ref is not None and ref() is lock:
+            finalizer()
+            return
