@@ -9,6 +9,7 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import Any
 
 from swarmpc import interrupts
 from swarmpc.cli.common import (
@@ -39,7 +40,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     elif args.threads is not None:
         raise SwarmpcError("--threads: with --transport zenoh each agent uses one kernel thread")
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
-    check_target(args.out, args.force)  # before simulating, not after
+    check_target(args.out, args.force, kind="run")  # before simulating, not after
+    _setup_warnings(scenario)  # the same checks as `validate`
     if args.threads is not None:
         from swarmpc.cost.kernel import set_kernel_threads
 
@@ -90,18 +92,24 @@ def _cmd_agent(args: argparse.Namespace) -> int:
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     from swarmpc.config.catalog import resolve_scenario_path
-    from swarmpc.config.feasibility import check_setup
     from swarmpc.config.load import dump_scenario, load_scenario
 
     scenario = load_scenario(resolve_scenario_path(args.scenario), args.set)
     if args.out is not None:
         from swarmpc.io.write import check_target
 
-        check_target(args.out, args.force)
+        check_target(args.out, args.force, kind="run")
     sys.stdout.write(dump_scenario(scenario))
+    _setup_warnings(scenario)
+    return EXIT_OK
+
+
+def _setup_warnings(scenario: Any) -> None:
+    """Print the set-up checks' warnings (``run`` and ``validate`` alike)."""
+    from swarmpc.config.feasibility import check_setup
+
     for warning in check_setup(scenario):
         print(f"WARNING: {warning.message}", file=sys.stderr)
-    return EXIT_OK
 
 
 def _cmd_init(args: argparse.Namespace) -> int:

@@ -17,6 +17,7 @@ from typing import Any, ClassVar
 from swarmpc.errors import ScenarioError
 
 __all__ = [
+    "MAX_ANGLE_DEG",
     "MAX_COORDINATE_M",
     "MAX_DT_S",
     "MAX_HORIZON",
@@ -36,6 +37,7 @@ __all__ = [
     "UAV_NAME_FORBIDDEN",
     "UAV_NAME_FORBIDDEN_START",
     "Check",
+    "check_angle_deg",
     "check_bool",
     "check_choice",
     "check_float",
@@ -87,6 +89,9 @@ MIN_SCALE_RAD, MAX_SCALE_RAD = 1.0e-6, 10.0
 UAV_NAME_FORBIDDEN = "-"
 UAV_NAME_FORBIDDEN_START = "=+@"
 MAX_LIMIT = {"accel_mps2": 1.0e4, "yaw_rate_radps": 1.0e2, "speed_mps": 1.0e5}
+# An angle in degrees (start heading, a circle's start angle) is within ±10 turns: beyond,
+# 1e300 gives inf and 1e17 rounds every small turn away (the heading never changes).
+MAX_ANGLE_DEG = 3600.0
 
 
 def _expect(value: Any, expected: str) -> str:
@@ -153,6 +158,11 @@ def check_int(field: str, value: Any, *, ge: int | None = None, le: int | None =
     if (ge is not None and value < ge) or (le is not None and value > le):
         raise ScenarioError(field, value, expected)
     return value
+
+
+def check_angle_deg(field: str, value: Any) -> float:
+    """Check an angle in degrees within ±:data:`MAX_ANGLE_DEG`; return it as float."""
+    return check_float(field, value, ge=-MAX_ANGLE_DEG, le=MAX_ANGLE_DEG)
 
 
 def check_bool(field: str, value: Any) -> bool:

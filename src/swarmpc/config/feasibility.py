@@ -130,6 +130,8 @@ def _converging(s: Scenario) -> list[SetupWarning]:
         return []
     dt = s.simulation.dt_s
     t = np.arange(1, int(min(CONVERGE_HORIZON_S, s.simulation.steps * dt) / dt) + 1) * dt
+    if t.size == 0:  # a first step after the horizon (dt_s > 60 s): nothing to look at
+        return []
     accel = max(abs(a) for a in s.limits.accel_mps2)
     omega = max(abs(w) for w in s.limits.yaw_rate_radps)
     p = np.array([u.position_m for u in s.uavs], dtype=float)

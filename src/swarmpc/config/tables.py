@@ -33,6 +33,7 @@ from swarmpc.config.checks import (
     _int,
     _set,
     _Table,
+    check_angle_deg,
     check_bool,
     check_choice,
     check_float,
@@ -123,7 +124,7 @@ class UAVConfig(_Table):
     _checks = _checked(
         name=check_uav_name,
         position_m=check_position,
-        heading_deg=check_float,
+        heading_deg=check_angle_deg,
         speed_mps=_float(ge=0),
     )
     name: str
@@ -180,7 +181,7 @@ class CircleReferenceConfig(ReferenceConfig):
         radius_m=_float(gt=0, le=MAX_COORDINATE_M),
         speed_mps=_float(gt=0),
         clockwise=check_bool,
-        start_angle_deg=check_float,
+        start_angle_deg=check_angle_deg,
     )
     center_m: tuple[float, float]
     radius_m: float
@@ -194,7 +195,7 @@ class LineReferenceConfig(ReferenceConfig):
     """``kind = "line"``: uniform straight motion from ``start_m`` along ``heading_deg``."""
 
     kind = "line"
-    _checks = _checked(start_m=check_position, heading_deg=check_float, speed_mps=_float(gt=0))
+    _checks = _checked(start_m=check_position, heading_deg=check_angle_deg, speed_mps=_float(gt=0))
     start_m: tuple[float, float]
     heading_deg: float
     speed_mps: float
