@@ -187,22 +187,6 @@ def _plain_value(value: Any) -> bool:
     return False
 
 
-def _case_name(labels: Sequence[str], plain: Sequence[bool], combo: Sequence[Any]) -> str:
-    """``label-value_label-value``; slugged plus a hash of the full text where not faithful."""
-    parts = [
-        f"{re.sub(r'[^A-Za-z0-9_.]+', '-', lab).strip('-.') or 'x'}-{_value_slug(v)}"
-        for lab, v in zip(labels, combo, strict=True)
-    ]
-    name = "_".join(parts)
-    faithful = all(plain) and all(_plain_value(v) for v in combo)
-    if faithful and len(name) <= _NAME_LENGTH and _SAFE_NAME.match(name):
-        return name
-    full = "\n".join(f"{lab}={toml_value(v)}" for lab, v in zip(labels, combo, strict=True))
-    digest = hashlib.sha256(full.encode("utf-8", "surrogatepass")).hexdigest()[:8]
-    stem = name[: _NAME_LENGTH - 9].strip("-._") or "case"
-    return f"{stem}-{digest}"
-
-
 def _check_count(cases: int, where: str, value: Any) -> None:
     if cases > MAX_CASES:
         raise ScenarioError(
@@ -211,6 +195,13 @@ def _check_count(cases: int, where: str, value: Any) -> None:
 
 
 def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCase, ...]]:
+    """Every combination of the grid's values, each named ``label-value_label-value``.
+
+    A label or value that is not a plain word or number is slugged, and a name too long or
+    slugged gets a hash of the case's full text: two cases never share a folder, and a name
+    never holds ``/``, a newline or a leading ``.``. Linear in the number of cases: each
+    value's text and slug are made once.
+    """
     paths = _flatten_paths(check_table(grid, "grid"), "grid")
     if not paths:
         raise ScenarioError("grid", grid, "at least one --set path with a list of values")
@@ -229,19 +220,34 @@ def _grid_cases(grid: Mapping[str, Any]) -> tuple[tuple[str, ...], tuple[SweepCa
         k.replace(".", "-") if counts[leaf] > 1 else leaf
         for k, leaf in zip(keys, leaves, strict=True)
     ]
-    plain = [bool(re.fullmatch(r"[A-Za-z0-9_-]{1,40}", lab)) for lab in labels]
+    # Per key and value: (name part, faithful?, full text, override).
+    parts = []
+    for key, label in zip(keys, labels, strict=True):
+        slug = re.sub(r"[^A-Za-z0-9_.]+", "-", label).strip("-.") or "x"
+        plain = bool(re.fullmatch(r"[A-Za-z0-9_-]{1,40}", label))
+        row = []
+        for value in paths[key]:
+            text = toml_value(value)
+            row.append((f"{slug}-{_value_slug(value)}", plain and _plain_value(value),
+                        f"{label}={text}", f"{key}={text}"))  # fmt: skip
+        parts.append(row)
     cases: list[SweepCase] = []
     used: set[str] = set()
     next_suffix: dict[str, int] = {}
-    for combo in itertools.product(*(paths[k] for k in keys)):
-        base = _case_name(labels, plain, combo)
-        name, k = base, next_suffix.get(base, 2)
+    for indices in itertools.product(*(range(len(paths[k])) for k in keys)):
+        chosen = [parts[k][i] for k, i in enumerate(indices)]
+        base = "_".join(c[0] for c in chosen)
+        if not (all(c[1] for c in chosen) and len(base) <= _NAME_LENGTH and _SAFE_NAME.match(base)):
+            full = "\n".join(c[2] for c in chosen).encode("utf-8", "surrogatepass")
+            digest = hashlib.sha256(full).hexdigest()[:8]
+            base = f"{base[: _NAME_LENGTH - 9].strip('-._') or 'case'}-{digest}"
+        name, n = base, next_suffix.get(base, 2)
         while name in used:  # linear: each base remembers its next suffix
-            name, k = f"{base}-{k}", k + 1
-        next_suffix[base] = k
+            name, n = f"{base}-{n}", n + 1
+        next_suffix[base] = n
         used.add(name)
-        overrides = tuple(f"{key}={toml_value(v)}" for key, v in zip(keys, combo, strict=True))
-        cases.append(SweepCase(name, overrides, tuple(zip(keys, combo, strict=True))))
+        values = tuple((key, paths[key][i]) for key, i in zip(keys, indices, strict=True))
+        cases.append(SweepCase(name, tuple(c[3] for c in chosen), values))
     return keys, tuple(cases)
 
 

@@ -29,14 +29,20 @@ _PR_SET_PDEATHSIG = 1
 POLL_S = 0.5
 
 
-def process_token(pid: int) -> str:
-    """What identifies process ``pid`` beyond its number: its start time (Linux), else ``""``."""
+def _stat(pid: int) -> list[str]:
+    """The fields of ``/proc/<pid>/stat`` after the command name (state first), or []."""
     try:
         with open(f"/proc/{pid}/stat", "rb") as handle:
             text = handle.read().decode("ascii", "replace")
     except OSError:
-        return ""
-    return text.rpartition(")")[2].split()[19] if ")" in text else ""
+        return []
+    return text.rpartition(")")[2].split()
+
+
+def process_token(pid: int) -> str:
+    """What identifies process ``pid`` beyond its number: its start time (Linux), else ``""``."""
+    fields = _stat(pid)
+    return fields[19] if len(fields) > 19 else ""
 
 
 def _alive(pid: int, token: str) -> bool:
@@ -46,7 +52,10 @@ def _alive(pid: int, token: str) -> bool:
         return False
     except PermissionError:
         return True
-    return not token or process_token(pid) == token
+    if not token:
+        return True
+    fields = _stat(pid)  # a zombie (killed, not yet reaped) is gone all the same
+    return len(fields) > 19 and fields[0] not in ("Z", "X") and fields[19] == token
 
 
 def _parent_death_signal() -> None:
