@@ -419,7 +419,8 @@ def _alive(pids: set[int]) -> set[int]:
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_7_killed_sweep_takes_its_workers_and_sigterm_exits_143(tmp_path: Path) -> None:
-    path = _sweep_file(tmp_path, f'scenario = "{SCENARIO}"\nseeds = 4\n[set]\nsimulation.steps = 400\n')
+    body = f'scenario = "{SCENARIO}"\nseeds = 4\n[set]\nsimulation.steps = 400\n'
+    path = _sweep_file(tmp_path, body)
     for sig, out in ((signal.SIGKILL, tmp_path / "killed"), (signal.SIGTERM, tmp_path / "term")):
         sweep = subprocess.Popen(
             [sys.executable, "-m", "swarmpc", "-q", "sweep", str(path), "--out", str(out),
@@ -486,15 +487,15 @@ def test_8_validate_and_run_run_the_same_checks(
 def test_9_api_type_errors_name_the_argument(tmp_path: Path) -> None:
     import swarmpc
 
-    with pytest.raises(TypeError, match="'overrides'.*sequence"):
+    with pytest.raises(TypeError, match=r"'overrides'.*sequence"):
         swarmpc.load_scenario(SCENARIO, overrides="simulation.steps=3")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match=r"'overrides\[0\]'"):
         swarmpc.load_scenario(SCENARIO, overrides=[3])  # type: ignore[list-item]
     with pytest.raises(TypeError, match="'path'"):
         swarmpc.load_scenario(42)  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="'scenario'.*Scenario"):
+    with pytest.raises(TypeError, match=r"'scenario'.*Scenario"):
         swarmpc.simulate("example1")  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match="'log_'.*SimulationLog"):
+    with pytest.raises(TypeError, match=r"'log_'.*SimulationLog"):
         swarmpc.write_run("log", tmp_path / "o")  # type: ignore[arg-type]
     with pytest.raises(TypeError, match="'folder'"):
         swarmpc.RunData.load(3.5)  # type: ignore[arg-type]
@@ -512,7 +513,7 @@ def test_9_load_scenario_accepts_a_mapping_validated_like_a_file() -> None:
     data = tomllib.loads(dump_scenario(swarmpc.load_scenario(SCENARIO)))
     assert swarmpc.load_scenario(data, ("simulation.steps=3",)) == from_file
     data["simulation"]["dt_s"] = -1.0
-    with pytest.raises(ScenarioError, match="simulation.dt_s"):
+    with pytest.raises(ScenarioError, match=r"simulation.dt_s"):
         swarmpc.load_scenario(data)
     data["simulation"]["dt_s"] = None  # no TOML value: refused as a file could not hold it
     with pytest.raises(ScenarioError):
