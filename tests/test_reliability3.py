@@ -376,7 +376,7 @@ def test_7_disk_full_at_the_plan_leaves_no_half_made_folder(
     real_open = builtins.open
 
     def full_open(file: object, mode: str = "r", *args: object, **kwargs: object) -> object:
-        if "plan.json" in str(file) and "w" in mode:
+        if "plan" in os.path.basename(str(file)) and "w" in mode:  # plan.json or its temporary
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(file))
         return real_open(file, mode, *args, **kwargs)  # type: ignore[call-overload]
 
