@@ -323,12 +323,15 @@ except (TypeError, SwarmpcError) as error:
 def inputs(tally: Tally, base: Path) -> None:
     """Finding 8: huge angles, a time step beyond the look-ahead; validate and run alike."""
     for override in ("uav.uav1.heading_deg=1e300", "uav.uav1.heading_deg=1e17",
-                     "reference.start_angle_deg=-1e20"):  # fmt: skip
+                     "reference.start_angle_deg=-1e20", "uav.uav1.heading_deg=inf",
+                     "uav.uav1.heading_deg=nan", "uav.uav1.heading_deg=" + "9" * 5000,
+                     "uav.uav1.heading_deg=true", "simulation.dt_s=1e-300",
+                     "simulation.steps=" + "9" * 400):  # fmt: skip
         for command in ("validate", "run"):
             box = Sandbox(base, f"in-{len(os.listdir(base))}")
             extra = ("--out", box.out, *RUN_QUICK) if command == "run" else ()
-            _run(tally, box, f"{command} {override}",
-                 _swarmpc(command, SCENARIO, "--set", override, *extra), (2,))  # fmt: skip
+            _run(tally, box, f"{command} {override[:60]}",
+                 _swarmpc(command, SCENARIO, *extra, "--set", override), (2,))  # fmt: skip
     box = Sandbox(base, "dt100")
     _run(tally, box, "validate dt_s=100",
          _swarmpc("validate", SCENARIO, "--set", "simulation.dt_s=100"), (0,))
@@ -358,6 +361,50 @@ def planning(tally: Tally, base: Path) -> None:
         "sys.exit(0 if n == 3 ** 10 else 5)"
     )
     _run(tally, box, "59049 cases planned", [sys.executable, "-c", code], (0,))
+
+
+def sweep_files(tally: Tally, base: Path) -> None:
+    """Finding 5 for ``sweep``: hostile sweep files and scenarios, refused before any run."""
+    spoil: dict[str, Callable[[Path], None]] = {
+        "sweep file is a FIFO": lambda f: os.mkfifo(f),
+        "sweep file -> /dev/zero": lambda f: f.symlink_to("/dev/zero"),
+        "sweep file is a folder": lambda f: f.mkdir(),
+        "binary sweep file": lambda f: f.write_bytes(b"\0\xff" * 1000),
+        "deep sweep file": lambda f: f.write_text("x = " + "[" * 100_000 + "]" * 100_000),
+        "5000-digit seeds": lambda f: f.write_text(
+            f'scenario = "{SCENARIO}"\nseeds = {"9" * 5000}\n'),
+        "seeds beyond the run cap": lambda f: f.write_text(
+            f'scenario = "{SCENARIO}"\nseeds = 100000\n[grid]\n"solver.population" = '
+            f"{list(range(6, 26))}\n"),
+        "scenario is a FIFO": lambda f: (os.mkfifo(f.with_name("fifo.toml")), f.write_text(
+            'scenario = "fifo.toml"\nseeds = 1\n')),
+        "scenario -> /dev/zero": lambda f: (f.with_name("zero.toml").symlink_to("/dev/zero"),
+                                            f.write_text('scenario = "zero.toml"\nseeds = 1\n')),
+        "case name with a slash": lambda f: f.write_text(
+            f'scenario = "{SCENARIO}"\nseeds = 1\n[[case]]\nname = "../x"\n'),
+        "sweep name with a newline": lambda f: f.write_text(
+            f'scenario = "{SCENARIO}"\nseeds = 1\nname = "a\\nb"\n'),
+    }  # fmt: skip
+    for label, make in spoil.items():
+        box = Sandbox(base, f"sf-{len(os.listdir(base))}")
+        make(box.cwd / "s.toml")
+        _run(tally, box, label, _swarmpc("sweep", box.cwd / "s.toml", "--out", box.out), (2,))
+    template = _run_folder(base)
+    for label, setup in {
+        "--out is a run folder": lambda o: shutil.copytree(template, o),
+        "--out inside a run folder": lambda o: shutil.copytree(template, o.parent / "r"),
+        "--out is a file": lambda o: o.write_text("mine\n"),
+        "--out holds a user's file": lambda o: (o.mkdir(), (o / "mine.txt").write_text("x")),
+    }.items():  # fmt: skip
+        box = Sandbox(base, f"so-{len(os.listdir(base))}")
+        setup(box.out)
+        out = box.out.parent / "r" / "inner" if "inside" in label else box.out
+        sweep = box.root / "outside" / "s.toml"
+        sweep.write_text(f'scenario = "{SCENARIO}"\nseeds = 1\n{QUICK_SET}')
+        if "inside" in label:  # the run folder beside out is the thing that must not change
+            shutil.rmtree(box.out, ignore_errors=True)
+            box.out = out
+        _run(tally, box, f"sweep {label}", _swarmpc("sweep", sweep, "--out", out), (2,))
 
 
 def _sweep_box(base: Path, name: str, body: str) -> tuple[Sandbox, Path]:
@@ -444,7 +491,7 @@ def _shipped(name: str) -> Path:
 
 GROUPS: dict[str, Callable[[Tally, Path], None]] = {
     "folders": folders, "readers": readers, "inputs": inputs, "planning": planning,
-    "sweeps": sweeps,
+    "sweep_files": sweep_files, "sweeps": sweeps,
 }  # fmt: skip
 QUICK = ("folders", "readers", "planning")
 QUICK_MODE = False  # --quick: a few trials of each of those groups (about a minute)

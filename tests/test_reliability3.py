@@ -116,6 +116,21 @@ def test_1_a_run_folder_linked_outside_is_neither_counted_nor_replaced(
     assert json.loads((victim / "summary.json").read_text())["tracking"]["final_rms_m"] == 123.0
 
 
+def test_1_a_sweep_file_linked_outside_is_refused_before_any_run(
+    finished_sweep: tuple[Path, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, done = finished_sweep
+    out = tmp_path / "out"
+    shutil.copytree(done, out, symlinks=True)
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    shutil.rmtree(out / "figures")
+    (out / "figures").symlink_to(elsewhere)  # the report would draw its figures there
+    code, err = _cli(capsys, "sweep", path, "--out", out, "--workers", "1")
+    assert code == 2 and "figures is a symbolic link" in err, err
+    assert list(elsewhere.iterdir()) == []
+
+
 # --- 2. --force replaces only the same kind; no nesting ----------------------------------------
 
 

@@ -364,7 +364,7 @@ def load_scenario(
         raise ScenarioError(
             str(path), "(arrays or tables nested too deeply)", "TOML nested less deeply"
         ) from None
-    except tomllib.TOMLDecodeError as error:
+    except ValueError as error:  # TOMLDecodeError, or an integer of thousands of digits
         match = re.search(r"at line (\d+)", str(error))
         lines = text.splitlines() or [""]
         line = int(match.group(1)) if match else len(lines)

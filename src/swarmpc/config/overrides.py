@@ -35,7 +35,7 @@ def _parse_value(text: str) -> Any:
     """A TOML value if ``text`` is one (``3``, ``[80, 210]``, ``true``), else the plain string."""
     try:
         parsed = tomllib.loads(f"v = {text}")
-    except (tomllib.TOMLDecodeError, RecursionError):
+    except (ValueError, RecursionError):  # TOMLDecodeError, or an int of thousands of digits
         return text.strip()
     if set(parsed) != {"v"}:
         return text.strip()
@@ -47,7 +47,7 @@ def _select(entries: list[Any], part: str, path: str, text: str) -> int:
     for index, entry in enumerate(entries):
         if isinstance(entry, Mapping) and entry.get("name") == part:
             return index
-    if part.isdigit() and int(part) < len(entries):
+    if part.isdigit() and len(part) < 10 and int(part) < len(entries):
         return int(part)
     names = [str(e.get("name")) for e in entries if isinstance(e, Mapping) and "name" in e]
     which = f"a name ({listing(names)}) or an index" if names else "an index"

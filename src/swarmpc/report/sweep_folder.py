@@ -302,6 +302,9 @@ def _reopen(
             write_marker(out, "sweep")
         if runs.is_symlink() or (os.path.lexists(runs) and not runs.is_dir()):
             raise SwarmpcError(f"{runs} is not a folder (a file or a link); refused")
+        for name in (PLAN, "runs.csv", "report.md", "report.html", "figures"):
+            if (out / name).is_symlink():  # written through, it would land elsewhere
+                raise SwarmpcError(f"{out / name} is a symbolic link; a sweep writes it itself")
         runs.mkdir(exist_ok=True)
         remove_temporaries(runs)
     except OSError as error:
