@@ -482,6 +482,20 @@ def test_8_angles_beyond_ten_turns_are_refused_by_validate_and_run(
     assert not (tmp_path / "o").exists()
 
 
+def test_8_integers_of_thousands_of_digits_are_input_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    digits = "9" * 5000
+    code, err = _cli(capsys, "validate", SCENARIO, "--set", f"uav.uav1.heading_deg={digits}")
+    assert code == 2 and "uav[0].heading_deg" in err, err
+    code, err = _cli(capsys, "validate", SCENARIO, "--set", f"uav.{digits}.speed_mps=1")
+    assert code == 2 and "--set" in err, err
+    path = tmp_path / "big.toml"
+    path.write_text(f'name = "big"\nx = {digits}\n')
+    code, err = _cli(capsys, "validate", path)
+    assert code == 2 and "big.toml:2" in err, err
+
+
 def test_8_validate_and_run_run_the_same_checks(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
