@@ -1,4 +1,4 @@
-"""``swarmpc sweep``: the sweep file, the plan of runs, and ``runs.csv`` (SPEC section 12).
+"""``swarmpc sweep``: the sweep file and the plan of runs (SPEC section 12).
 
 A sweep file names a ``scenario`` (a shipped name, or a path relative to the sweep file),
 ``seeds`` (an int n for 0..n-1, or a list of ints >= 0), and either a ``[grid]`` table whose keys
@@ -6,8 +6,11 @@ are ``--set`` paths and values lists (the full product is run) or ``[[case]]`` t
 a ``name``, a ``set`` table and optionally its own ``scenario``; optional ``name``,
 ``description`` and a top-level ``set`` table applied to every case. Each run is
 ``<case>-s<seed>`` and writes its folder under ``DIR/runs/`` with the ordinary atomic writer,
-so a folder that exists is complete; that is what makes a sweep resumable. Executing runs and
-keeping the sweep folder is :mod:`swarmpc.report.sweep_backends`' business.
+so a folder that exists is complete; that is what makes a sweep resumable. Grid case names are
+safe slugs (a hash of the full text appended where the text is not a plain word or number), and
+a sweep has at most :data:`MAX_CASES` cases and :data:`MAX_RUNS` runs. Executing runs is
+:mod:`swarmpc.report.sweep_backends`' business, keeping the sweep folder
+:mod:`swarmpc.report.sweep_folder`'s and ``runs.csv`` :mod:`swarmpc.report.runs_table`'s.
 """
 
 from __future__ import annotations
