@@ -12,12 +12,22 @@ import io
 import json
 import math
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import tomli_w
 
-if TYPE_CHECKING:
-    from swarmpc.report.sweep import RunTask
+
+class RunTask(Protocol):
+    """What a row needs of a run (:class:`swarmpc.report.sweep.RunTask` has it)."""
+
+    @property
+    def case(self) -> str: ...
+
+    @property
+    def seed(self) -> int: ...
+
+    @property
+    def key(self) -> str: ...
 
 __all__ = [
     "TIMING_COLUMNS", "flatten_summary", "metric_columns", "runs_csv_header", "runs_csv_row",

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import errno
-import fcntl
 import hashlib
 import json
 import os
@@ -68,6 +67,10 @@ class SweepLock:
             self._fd: int | None = os.open(path, flags, 0o644)
         except OSError as error:
             raise SwarmpcError(f"cannot open the sweep lock {path}: {error.strerror}") from None
+        try:
+            import fcntl  # POSIX; where there is none, the folder is not locked
+        except ImportError:
+            return
         try:
             fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as error:
