@@ -188,11 +188,12 @@ def _check_sweep(out: Path, tally: Tally, label: str) -> int:
             folder = out / "runs" / key
             try:
                 summary = json.loads((folder / "summary.json").read_text())
-                stamp = json.loads((folder / ".swarmpc-sweep-run").read_text())
+                stamp_file = folder / ".swarmpc-sweep-run"  # where the version writes one
+                stamp = json.loads(stamp_file.read_text()) if stamp_file.exists() else {}
                 ok = (
                     key in plan
                     and summary["seed"] == int(row["seed"])
-                    and stamp["fingerprint"] == plan[key]["fingerprint"]
+                    and stamp.get("fingerprint") == plan[key].get("fingerprint")
                     and float(row["centre_error_final_rms_m"])
                     == summary["tracking"]["final_rms_m"]
                 )
