@@ -186,8 +186,8 @@ def check_target(
                 f"{what} exists; pass force=True to replace it (--force on the command line)"
             )
         if target.is_symlink() or not target.is_dir():
-            kind = "a symbolic link" if target.is_symlink() else "not a folder"
-            raise SwarmpcError(f"{what} is {kind}; --force replaces only a folder swarmpc wrote")
+            shape = "a symbolic link" if target.is_symlink() else "not a folder"
+            raise SwarmpcError(f"{what} is {shape}; --force replaces only a folder swarmpc wrote")
         old = marker_kind(target)
         if old is None:
             raise SwarmpcError(
