@@ -15,7 +15,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
-from swarmpc.errors import ScenarioError
+from swarmpc.errors import ArgumentTypeError, ScenarioError
 from swarmpc.plant.base import PlantFailure
 from swarmpc.sim.stepper import Stepper
 from swarmpc.sim.transport import Transport, bits_of_labels, exchange
@@ -123,6 +123,8 @@ def simulate(
         When an aircraft cannot follow its commands; its ``log`` attribute holds the run up to
         the step before (to be written like any run).
     """
+    if not isinstance(scenario, Scenario):  # a clear message, not an AttributeError deep inside
+        raise ArgumentTypeError("simulate", "scenario", scenario, "a Scenario (load_scenario)")
     stepper = Stepper(scenario, transport)
     try:
         stepper.reset()
