@@ -27,6 +27,7 @@ from swarmpc.config.schema import (
     SimulationConfig,
     TriggerConfig,
     UAVConfig,
+    WaypointsReferenceConfig,
 )
 from swarmpc.control.rules import RuleError
 from swarmpc.errors import ScenarioError
@@ -203,7 +204,11 @@ def test_disabled_trigger_may_keep_a_valid_rule():
 
 
 def test_reference_kinds_registry():
-    assert REFERENCE_KINDS == {"circle": CircleReferenceConfig, "line": LineReferenceConfig}
+    assert REFERENCE_KINDS == {
+        "circle": CircleReferenceConfig,
+        "line": LineReferenceConfig,
+        "waypoints": WaypointsReferenceConfig,
+    }
 
 
 def test_with_seed_and_replace_revalidate():
@@ -292,7 +297,7 @@ CASES = [
     ("no uav", _set("uav", []), "uav", "at least one [[uav]] entry"),
     ("missing links", _drop("communication.links"), "communication.links", "(required)"),
     ("missing reference", _drop("reference"), "reference", "(required)"),
-    ("missing kind", _drop("reference.kind"), "reference.kind", "one of circle, line (required)"),
+    ("missing kind", _drop("reference.kind"), "reference.kind", "one of circle, line, waypoints (required)"),
     ("missing radius", _drop("reference.radius_m"), "reference.radius_m", "(required)"),
     ("missing formation", _drop("formation"), "formation", "(required)"),
     ("missing offsets", _drop("formation.offsets_m"), "formation.offsets_m", "(required)"),

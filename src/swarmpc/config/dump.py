@@ -39,13 +39,17 @@ def _plain(value: Any) -> Any:
     raise TypeError(f"cannot write {value!r} ({type(value).__name__}) to TOML")
 
 
+def _without_none(table: dict[str, Any]) -> dict[str, Any]:
+    return {key: value for key, value in table.items() if value is not None}
+
+
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """The fully resolved scenario as TOML-ready data that :func:`parse_scenario` reads back."""
     s = scenario
     data: dict[str, Any] = {"name": s.name, "description": s.description, "notes": list(s.notes)}
     data["simulation"] = _plain(s.simulation)
     data["limits"] = _plain(s.limits)
-    data["uav"] = _plain(s.uavs)
+    data["uav"] = [_without_none(u) for u in _plain(s.uavs)]  # limits: None is the scenario's
     data["communication"] = _plain(s.communication)
     data["reference"] = {"kind": s.reference.kind, **_plain(s.reference)}
     data["formation"] = _plain(s.formation)
@@ -59,7 +63,10 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["solver"] = solver | {name: _plain(params) for name, params in s.solver.tables}
     data["trigger"] = _plain(s.trigger)
     if s.phases:
-        data["phase"] = _plain(s.phases)
+        data["phase"] = [_without_none(p) for p in _plain(s.phases)]
+        for entry, phase in zip(data["phase"], s.phases, strict=True):
+            if phase.formation is not None:
+                entry["formation"]["offsets_m"] = {n: list(o) for n, o in phase.formation.offsets_m}
     if s.network != NetworkConfig():  # written only when set: older run folders stay the same
         network = _plain(s.network)
         network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]

@@ -27,6 +27,7 @@ from typing import Any
 
 from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
 from swarmpc.config.expand import expand_communication, expand_formation
+from swarmpc.config.mission_read import read_phases, read_swarm, read_uav_limits
 from swarmpc.config.overrides import apply_overrides
 from swarmpc.config.schema import (
     MISSING,
@@ -40,7 +41,6 @@ from swarmpc.config.schema import (
     MPCConfig,
     NetworkConfig,
     NoFlyZoneConfig,
-    PhaseConfig,
     ReferenceConfig,
     SafetyConfig,
     Scenario,
@@ -81,7 +81,7 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
     "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
-    "metrics", "network",
+    "metrics", "network", "swarm",
 )  # fmt: skip
 
 
@@ -179,11 +179,22 @@ def _parse(data: Any) -> Scenario:
     top = check_table(data, "")
     check_keys(top, "", _TOP_KEYS)
     simulation = _build(SimulationConfig, top.get("simulation", MISSING), "simulation")
-    uavs = _build_list(UAVConfig, top.get("uav", MISSING), "uav")
-    if not uavs:
-        raise ScenarioError("uav", [], "at least one [[uav]] entry")
-    names = [u.name for u in uavs]
-    formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
+    limits = _build(LimitsConfig, top.get("limits", {}), "limits")
+    reference = _build_reference(top.get("reference", MISSING))
+    # [swarm] generates the [[uav]] entries (after the formation, for starts on the slots).
+    swarm = read_swarm(top)
+    swarm_note = None
+    if swarm is None:
+        uavs = _build_list(UAVConfig, read_uav_limits(top.get("uav", MISSING), top), "uav")
+        if not uavs:
+            raise ScenarioError("uav", [], "at least one [[uav]] entry")
+        names = [u.name for u in uavs]
+        formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
+    else:
+        names, make_uavs = swarm
+        formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
+        uav_raw, swarm_note = make_uavs(formation_table, reference, limits, top, simulation.seed)
+        uavs = _build_list(UAVConfig, uav_raw, "uav")
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())
     communication, links_note = expand_communication(
@@ -194,15 +205,17 @@ def _parse(data: Any) -> Scenario:
     if not isinstance(notes, list | tuple):
         raise ScenarioError("notes", notes, "a list of strings")
     # A re-read resolved file already carries these notes; add each once.
-    notes = [*notes, *(n for n in (formation_note, links_note) if n and n not in notes)]
+    phases, phase_notes = read_phases(top.get("phase", []), names, formation_table)
+    generated = (swarm_note, formation_note, links_note, *phase_notes)
+    notes = [*notes, *(n for n in generated if n and n not in notes)]
     return Scenario(
         name=top.get("name", MISSING),
         description=top.get("description", ""),
         simulation=simulation,
-        limits=_build(LimitsConfig, top.get("limits", {}), "limits"),
+        limits=limits,
         uavs=uavs,
         communication=_build(CommunicationConfig, communication, "communication"),
-        reference=_build_reference(top.get("reference", MISSING)),
+        reference=reference,
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
         safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
@@ -212,7 +225,7 @@ def _parse(data: Any) -> Scenario:
         trigger=_build(
             TriggerConfig, top.get("trigger", {}), "trigger", {"max_interval_steps": mpc.horizon}
         ),
-        phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
+        phases=phases,
         network=_build_network(top.get("network", {})),
         notes=tuple(notes),
         metrics=_build(MetricsConfig, top.get("metrics", {}), "metrics"),
@@ -273,14 +286,23 @@ def _read_bounded(path: Path) -> bytes:
     return raw
 
 
-def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> Scenario:
-    """Read, override and validate a scenario TOML file.
+def _load_mapping(data: Mapping[str, Any], overrides: Sequence[str]) -> Scenario:
+    """A scenario built in code: the same overrides and validation as a file's data."""
+    return parse_scenario(apply_overrides(data, overrides), source="<mapping>")
+
+
+def load_scenario(
+    path: str | PathLike[str] | Mapping[str, Any], overrides: Sequence[str] = ()
+) -> Scenario:
+    """Read, override and validate a scenario TOML file (or a scenario built in code).
 
     Parameters
     ----------
     path
         The ``.toml`` file, or the name of a shipped scenario (``"example1-circle-cgwo-v1"``,
         see ``swarmpc scenarios``), as the CLI accepts. An existing file wins over a name.
+        A mapping (the tables of a file as dicts and lists, e.g. built in a script) is
+        validated exactly as a file's contents are.
     overrides
         ``KEY=VALUE`` strings applied before validation, see :func:`apply_overrides`.
 
@@ -296,6 +318,8 @@ def load_scenario(path: str | PathLike[str], overrides: Sequence[str] = ()) -> S
         :data:`MAX_SCENARIO_BYTES`, not UTF-8 or not TOML (naming the file and line), or
         invalid.
     """
+    if isinstance(path, Mapping):
+        return _load_mapping(path, overrides)
     path = Path(path)
     if not path.exists() and len(path.parts) == 1:
         from swarmpc.config.catalog import shipped_scenarios

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from swarmpc.config import checks as _checks
 from swarmpc.config import tables as _tables
 from swarmpc.config.checks import *  # noqa: F403
+from swarmpc.config.mission import check_mission, formation_checked
 from swarmpc.config.checks import (
     MAX_TIME_S,
     _checked,
@@ -75,12 +76,17 @@ class MetricsConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class PhaseConfig(_Table):
-    """One ``[[phase]]``: a ``name`` and the time ``start_s`` (s) it starts at."""
+    """One ``[[phase]]``: a ``name``, the time ``start_s`` (s) it starts at and, optionally,
+    the ``formation`` flown from then on (``None``: the one in force goes on)."""
 
     _where = "phase"
     _checks = _checked(name=check_name, start_s=_float(ge=0, le=MAX_TIME_S))
     name: str
     start_s: float
+    formation: FormationConfig | None = None
+
+    def _validate(self) -> None:
+        _set(self, "formation", formation_checked(self.formation, "phase.formation"))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -193,10 +199,14 @@ class Scenario(_Table):
                         where, item, "a string" if kind is str else f"a {kind.__name__}"
                     )
         _check_across(self)
+        check_mission(self)  # per-UAV limits, the route's turns, the phases' formations
         if self.safety.margin_m is None:  # resolved here, so a run's scenario.toml states it
-            lim = self.limits
-            margin = replan_margin(lim.accel_mps2, lim.yaw_rate_radps, lim.speed_mps,
-                                   self.simulation.dt_s, self.mpc.integrator == "rk4")  # fmt: skip
+            # With per-UAV limits, the most agile UAV's (the largest margin).
+            margin = max(
+                replan_margin(lim.accel_mps2, lim.yaw_rate_radps, lim.speed_mps,
+                              self.simulation.dt_s, self.mpc.integrator == "rk4")
+                for lim in {self.limits, *(u.limits for u in self.uavs if u.limits)}
+            )  # fmt: skip
             _set(self, "safety", dataclasses.replace(self.safety, margin_m=margin))
         dx, dy = self.formation.mean_offset()
         if max(abs(dx), abs(dy)) > _CENTRE_TOLERANCE_M:
@@ -250,19 +260,12 @@ def _check_across(s: Scenario) -> None:
         # One UAV has no formation to keep; the formation terms and link files assume one.
         raise ScenarioError("uav", names, "at least two [[uav]] entries (a formation)")
     first: dict[str, int] = {}
-    low, high = s.limits.speed_mps
     for i, uav in enumerate(s.uavs):
         if uav.name in first:
             raise ScenarioError(
                 f"uav[{i}].name", uav.name, f"a unique name, but uav[{first[uav.name]}] has it"
             )
         first[uav.name] = i
-        if not low <= uav.speed_mps <= high:
-            raise ScenarioError(
-                f"uav[{i}].speed_mps",
-                uav.speed_mps,
-                f"a value inside limits.speed_mps [{low!r}, {high!r}]",
-            )
         for k, zone in enumerate(s.no_fly_zones):
             if math.dist(uav.position_m, zone.center_m) <= zone.radius_m:
                 raise ScenarioError(
@@ -298,11 +301,6 @@ def _check_across(s: Scenario) -> None:
             "formation.offsets_m",
             list(offsets),
             f"an offset for every UAV; missing {listing(missing)}",
-        )
-    speed = getattr(s.reference, "speed_mps", None)
-    if speed is not None and not low <= speed <= high:
-        raise ScenarioError(
-            "reference.speed_mps", speed, f"a value inside limits.speed_mps [{low!r}, {high!r}]"
         )
     horizon = s.mpc.horizon
     for key in ("max_interval_steps", "predict_steps"):

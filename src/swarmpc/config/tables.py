@@ -64,6 +64,7 @@ __all__ = [
     "SolverConfig",
     "TriggerConfig",
     "UAVConfig",
+    "WaypointsReferenceConfig",
     "registry",
 ]
 
@@ -117,7 +118,9 @@ class LimitsConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class UAVConfig(_Table):
-    """One ``[[uav]]``: ``name`` and initial state (heading from +x, counter-clockwise, deg)."""
+    """One ``[[uav]]``: ``name`` and initial state (heading from +x, counter-clockwise, deg);
+    ``limits`` this UAV's own ``[limits]`` (a file's partial table is completed from the
+    scenario's by the reader; ``None``: the scenario's)."""
 
     _where = "uav"
     _checks = _checked(
@@ -130,6 +133,11 @@ class UAVConfig(_Table):
     position_m: tuple[float, float]
     heading_deg: float
     speed_mps: float
+    limits: LimitsConfig | None = None
+
+    def _validate(self) -> None:
+        if self.limits is not None and not isinstance(self.limits, LimitsConfig):
+            raise ScenarioError("uav.limits", self.limits, "a LimitsConfig (a table of limits)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -200,8 +208,56 @@ class LineReferenceConfig(ReferenceConfig):
     speed_mps: float
 
 
+@dataclass(frozen=True, slots=True, kw_only=True)
+class WaypointsReferenceConfig(ReferenceConfig):
+    """``kind = "waypoints"``: a route through ``points_m`` at ``speed_mps`` (one value or
+    one per leg, stored per leg), ``loop`` to close and repeat it; turns of ``turn_radius_m``
+    (``None``: resolved by the scenario to the smallest flyable radius, see
+    :func:`swarmpc.core.reference.min_turn_radius`). The construction is
+    :class:`swarmpc.core.reference.WaypointsReference`'s."""
+
+    kind = "waypoints"
+    _checks = _checked(loop=check_bool)
+    points_m: tuple[tuple[float, float], ...]
+    speed_mps: tuple[float, ...]
+    loop: bool = False
+    turn_radius_m: float | None = None
+
+    def _validate(self) -> None:
+        from swarmpc.core.reference import RouteError, WaypointsReference
+
+        raw = self.points_m
+        if not isinstance(raw, list | tuple) or len(raw) < 2:
+            raise ScenarioError("reference.points_m", raw, _expect(raw, "at least 2 points [x, y]"))
+        points = tuple(check_position(f"reference.points_m[{k}]", p) for k, p in enumerate(raw))
+        for k in range(1, len(points)):
+            if points[k] in points[:k]:
+                first = points.index(points[k])
+                raise ScenarioError(f"reference.points_m[{k}]", list(points[k]),
+                                    f"a point not repeated (it is points_m[{first}])")  # fmt: skip
+        legs = len(points) if self.loop else len(points) - 1
+        speed = self.speed_mps
+        values = list(speed) if isinstance(speed, list | tuple) else [speed] * legs
+        if len(values) != legs:
+            raise ScenarioError("reference.speed_mps", speed,
+                                f"one speed or {legs} (one per leg)")  # fmt: skip
+        speeds = tuple(check_float("reference.speed_mps", v, gt=0) for v in values)
+        _set(self, "points_m", points)
+        _set(self, "speed_mps", speeds)
+        if self.turn_radius_m is None:
+            return
+        radius = check_float("reference.turn_radius_m", self.turn_radius_m, gt=0,
+                             le=MAX_COORDINATE_M)  # fmt: skip
+        _set(self, "turn_radius_m", radius)
+        try:
+            WaypointsReference(points, speeds, radius, self.loop)
+        except RouteError as error:
+            raise ScenarioError(error.field, error.value, error.expected) from None
+
+
 REFERENCE_KINDS: dict[str, type[ReferenceConfig]] = {
-    cls.kind: cls for cls in (CircleReferenceConfig, LineReferenceConfig)
+    cls.kind: cls
+    for cls in (CircleReferenceConfig, LineReferenceConfig, WaypointsReferenceConfig)
 }
 """Config class of every ``[reference]`` kind."""
 

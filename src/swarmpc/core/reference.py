@@ -13,7 +13,16 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["REFERENCE_TYPES", "CircleReference", "LineReference", "Reference", "make_reference"]
+__all__ = [
+    "REFERENCE_TYPES",
+    "CircleReference",
+    "LineReference",
+    "Reference",
+    "RouteError",
+    "WaypointsReference",
+    "make_reference",
+    "min_turn_radius",
+]
 
 
 class Reference(ABC):
@@ -110,9 +119,181 @@ class LineReference(Reference):
         )
 
 
+class RouteError(ValueError):
+    """A waypoint route that cannot be built (its message names the field and the problem)."""
+
+    def __init__(self, field: str, value: Any, expected: str) -> None:
+        super().__init__(f"{field}: got {value!r}, expected {expected}")
+        self.field, self.value, self.expected = field, value, expected
+
+
+def min_turn_radius(speed_mps: float, yaw_rate_radps: float, fraction: float = 0.5) -> float:
+    """Smallest turn radius (m) of a waypoint route flown at ``speed_mps``: ``v / (k ω_max)``.
+
+    The reference turns at ``k = fraction`` of the yaw-rate limit ``ω_max`` (rad/s), so the
+    formation keeps the rest to correct errors; every UAV of a rigid formation turns at the
+    centre's yaw rate, the outer ones at a higher speed (``v (R + left) / R``).
+    """
+    return float(speed_mps) / (fraction * float(yaw_rate_radps))
+
+
+@dataclass(frozen=True)
+class WaypointsReference(Reference):
+    """A route through waypoints: straight legs joined by circular arcs of one radius.
+
+    Construction (documented in docs/scenario.md): leg k runs from ``points[k]`` to
+    ``points[k+1]`` (and, with ``loop``, from the last point back to the first) at the constant
+    speed ``speeds[k]`` (m/s). At every interior corner (every corner, with ``loop``) the two
+    legs are joined by the arc of radius ``turn_radius`` (m) tangent to both: it starts
+    ``R tan(Δ/2)`` before the corner and ends as far after it, Δ the change of heading, and is
+    flown at the incoming leg's speed. Each leg's straight part is what its two arcs leave of it;
+    a leg too short for them is refused. Without ``loop`` the reference starts at the first
+    point and, after the last, goes straight on along the last leg; with ``loop`` it starts where
+    the turn at the first point ends and repeats. Times before 0 extend the first leg backwards.
+
+    Parameters
+    ----------
+    points
+        Waypoints ``(N, 2)`` in m, N ≥ 2 (N ≥ 3 with ``loop``).
+    speeds
+        Speed of each leg in m/s, ``(N − 1,)`` or ``(N,)`` with ``loop``.
+    turn_radius
+        Radius of every turn in m.
+    loop
+        Whether the route closes back to the first point and repeats.
+    """
+
+    points: tuple[tuple[float, float], ...]
+    speeds: tuple[float, ...]
+    turn_radius: float
+    loop: bool = False
+    kind: ClassVar[str] = "waypoints"
+
+    def __post_init__(self) -> None:
+        segments = _route_segments(self.points, self.speeds, self.turn_radius, self.loop)
+        object.__setattr__(self, "_segments", segments)
+
+    @property
+    def duration(self) -> float:
+        """Time (s) to fly the route once (to the last point; with ``loop`` one lap)."""
+        return float(self._segments["end"])
+
+    def _locate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Segment index, time into it (s) and the times, all of ``t``'s shape."""
+        seg = self._segments
+        tt = np.asarray(t, dtype=float)
+        if self.loop:
+            tt = np.mod(tt, self.duration)
+        # Before 0 the first segment (a straight leg) runs backwards; without a loop the last
+        # segment is the straight on after the last point, its end time infinite.
+        k = np.clip(np.searchsorted(seg["t1"], tt, side="right"), 0, len(seg["t1"]) - 1)
+        return k, tt - seg["t0"][k], tt
+
+    def position(self, t: np.ndarray | float) -> np.ndarray:
+        seg = self._segments
+        k, tau, _ = self._locate(t)
+        dist = seg["speed"][k] * tau
+        h0 = seg["heading"][k]
+        turn = seg["turn"][k]  # +1 left, -1 right, 0 straight
+        straight = turn == 0
+        r = self.turn_radius
+        with np.errstate(invalid="ignore", divide="ignore"):
+            phi = np.where(straight, 0.0, dist / r) * turn
+            # A left arc turns about the centre R to the left of the start point.
+            ax = np.where(straight, dist * np.cos(h0),
+                          r * turn * (np.sin(h0 + phi) - np.sin(h0)))  # fmt: skip
+            ay = np.where(straight, dist * np.sin(h0),
+                          -r * turn * (np.cos(h0 + phi) - np.cos(h0)))  # fmt: skip
+        return np.stack((seg["x"][k] + ax, seg["y"][k] + ay), axis=-1)
+
+    def heading(self, t: np.ndarray | float) -> np.ndarray:
+        seg = self._segments
+        k, tau, _ = self._locate(t)
+        phi = seg["speed"][k] * tau / self.turn_radius * seg["turn"][k]
+        return np.asarray(seg["heading"][k] + phi, dtype=float)
+
+    def speed(self, t: np.ndarray | float) -> np.ndarray:
+        """Reference speed in m/s at ``t``, shape ``t.shape``."""
+        k, _, _ = self._locate(t)
+        return np.asarray(self._segments["speed"][k], dtype=float)
+
+    @classmethod
+    def from_config(cls, config: Any) -> WaypointsReference:
+        return cls(
+            points=tuple((float(p[0]), float(p[1])) for p in config.points_m),
+            speeds=tuple(float(v) for v in config.speed_mps),
+            turn_radius=float(config.turn_radius_m),
+            loop=bool(config.loop),
+        )
+
+
+def _route_segments(
+    points: Any, speeds: Any, radius: float, loop: bool
+) -> dict[str, np.ndarray]:
+    """The route as alternating straight and arc segments: start point, heading, turn sign,
+    speed and start/end times of each, arrays ``(S,)``. Raises :class:`RouteError`."""
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
+        raise RouteError("reference.points_m", points, "at least 2 points [x, y]")
+    if loop and len(p) < 3:
+        raise RouteError("reference.points_m", points, "at least 3 points with loop = true")
+    legs = len(p) if loop else len(p) - 1
+    v = np.asarray(speeds, dtype=float).reshape(-1)
+    if v.shape != (legs,) or not np.all(v > 0):
+        raise RouteError("reference.speed_mps", speeds, f"{legs} speeds > 0, one per leg")
+    if not radius > 0:
+        raise RouteError("reference.turn_radius_m", radius, "a radius > 0")
+    ends = np.roll(p, -1, axis=0)[:legs]
+    vec = ends - p[:legs]
+    length = np.hypot(vec[:, 0], vec[:, 1])
+    for k in np.flatnonzero(length <= 1e-9):
+        raise RouteError("reference.points_m", points,
+                         f"distinct consecutive points (leg {k} has length 0)")  # fmt: skip
+    heading = np.arctan2(vec[:, 1], vec[:, 0])
+    # Corner c joins leg c-1 to leg c; without a loop the first and last points have none.
+    corners = range(legs) if loop else range(1, legs)
+    delta = np.zeros(legs)  # change of heading at the start of each leg, (−π, π]
+    for c in corners:
+        d = float(np.pi - np.mod(np.pi - (heading[c] - heading[c - 1]), 2 * np.pi))
+        if abs(d) > np.pi - 1e-6:
+            raise RouteError("reference.points_m", points,
+                             f"no turn back at point {c} (legs {c - 1} and {c} are opposite)")
+        delta[c] = d
+    cut = radius * np.tan(np.abs(delta) / 2)  # arc's tangent length at the start of each leg
+    cut_end = np.roll(cut, -1) if loop else np.append(cut[1:], 0.0)
+    for k in range(legs):
+        if cut[k] + cut_end[k] > length[k] + 1e-9:
+            raise RouteError(
+                "reference.points_m", points,
+                f"legs long enough for their turns: leg {k} is {length[k]:.1f} m, its turns "
+                f"of radius {radius:.1f} m need {cut[k] + cut_end[k]:.1f} m (fewer or wider-apart "
+                "points, slower legs or a larger limits.yaw_rate_radps)")  # fmt: skip
+    rows: list[tuple[float, float, float, float, float, float]] = []  # x, y, heading, turn, v, T
+    unit = vec / length[:, None]
+    for k in range(legs):
+        start = p[k] + unit[k] * cut[k]
+        straight = length[k] - cut[k] - cut_end[k]
+        rows.append((*start, heading[k], 0.0, v[k], straight / v[k]))
+        nxt = (k + 1) % legs
+        if (loop or k + 1 < legs) and delta[nxt] != 0.0:
+            arc_start = ends[k] - unit[k] * cut_end[k]
+            arc = radius * abs(delta[nxt])
+            rows.append((*arc_start, heading[k], float(np.sign(delta[nxt])), v[k], arc / v[k]))
+    if not loop:  # the straight on after the last point
+        rows.append((*p[-1], heading[-1], 0.0, v[-1], np.inf))
+    table = np.array(rows)
+    t1 = np.cumsum(table[:, 5])
+    t0 = np.concatenate(([0.0], t1[:-1]))
+    end = float(t1[-1]) if loop else float(t0[-1])
+    out = {"x": table[:, 0], "y": table[:, 1], "heading": table[:, 2], "turn": table[:, 3],
+           "speed": table[:, 4], "t0": t0, "t1": t1, "end": np.array(end)}  # fmt: skip
+    return out
+
+
 REFERENCE_TYPES: dict[str, type[Reference]] = {
     CircleReference.kind: CircleReference,
     LineReference.kind: LineReference,
+    WaypointsReference.kind: WaypointsReference,
 }
 
 
