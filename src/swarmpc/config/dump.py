@@ -65,8 +65,10 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     if s.phases:
         data["phase"] = [_without_none(p) for p in _plain(s.phases)]
         for entry, phase in zip(data["phase"], s.phases, strict=True):
-            if phase.formation is not None:
-                entry["formation"]["offsets_m"] = {n: list(o) for n, o in phase.formation.offsets_m}
+            if phase.formation is not None:  # the bands are [formation]'s, not written twice
+                entry["formation"] = {
+                    "offsets_m": {n: list(o) for n, o in phase.formation.offsets_m}
+                }
     if s.network != NetworkConfig():  # written only when set: older run folders stay the same
         network = _plain(s.network)
         network["crash"] = [{k: v for k, v in c.items() if v is not None} for c in network["crash"]]
@@ -104,6 +106,15 @@ def _inline_arrays(text: str, width: int = 100) -> str:
     return "\n".join(out) + "\n"
 
 
+def _nested(key: str, text: str) -> str:
+    """An entry of ``[[key]]`` written on its own: its sub-table headers (``[limits]`` of a UAV)
+    made ``[key.limits]``, which TOML reads as the last entry's sub-table."""
+    return "\n".join(
+        f"[{key}.{line[1:]}" if line.startswith("[") and not line.startswith("[[") else line
+        for line in text.splitlines()
+    ) + "\n"
+
+
 def dump_scenario(scenario: Scenario) -> str:
     """The fully resolved scenario as TOML text (every default and the seed written out)."""
     header = f"# Resolved swarmpc scenario {scenario.name!r}: every default is written out.\n"
@@ -116,5 +127,5 @@ def dump_scenario(scenario: Scenario) -> str:
             chunks.append(tomli_w.dumps({key: value}))
         elif key in _ARRAYS_OF_TABLES:
             # Written by hand: tomli_w would put small entries inline, unlike the other tables.
-            chunks.extend(f"[[{key}]]\n" + tomli_w.dumps(entry) for entry in value)
+            chunks.extend(f"[[{key}]]\n" + _nested(key, tomli_w.dumps(entry)) for entry in value)
     return header + _inline_arrays("\n".join(chunks))

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpc.config.generators import closest_pair
+from swarmpc.config.mission import reference_speeds
 from swarmpc.config.schema import CircleReferenceConfig, LineReferenceConfig, Scenario
 
 __all__ = [
@@ -72,8 +73,7 @@ class SetupWarning:
 def cruise_speed(s: Scenario) -> float:
     """The speed v (m/s) the checks assume: the reference speed or the fastest start speed."""
     speeds = [u.speed_mps for u in s.uavs]
-    ref = getattr(s.reference, "speed_mps", None)
-    return max([*speeds, *([ref] if ref is not None else [])])
+    return max([*speeds, *reference_speeds(s.reference)])
 
 
 def look_ahead_m(s: Scenario, speed_mps: float) -> float:
@@ -259,4 +259,6 @@ def _circle(s: Scenario) -> list[SetupWarning]:
 
 def check_setup(s: Scenario) -> tuple[SetupWarning, ...]:
     """Every set-up warning of scenario ``s`` (empty when none applies)."""
-    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s))
+    from swarmpc.config.mission_checks import mission_warnings
+
+    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s), *mission_warnings(s))

@@ -56,7 +56,7 @@ def _swarm_maker(raw: Any) -> SwarmMaker:
                                      TURN_FRACTION)  # fmt: skip
             reference = dataclasses.replace(reference, turn_radius_m=radius)
         ref = make_reference(reference)
-        start = tuple(float(v) for v in ref.position(0.0))
+        x, y = (float(v) for v in ref.position(0.0))
         speeds = getattr(reference, "speed_mps", 0.0)
         speed = float(speeds[0] if isinstance(speeds, tuple) else speeds)
         safety = check_table(top.get("safety", {}), "safety")
@@ -71,7 +71,7 @@ def _swarm_maker(raw: Any) -> SwarmMaker:
                 if name not in offsets:
                     raise ScenarioError("swarm.start", "slots",
                                         f"a formation slot for {name} (formation.offsets_m)")
-        return generate_uavs(raw, offsets, start, float(ref.heading(0.0)), speed,
+        return generate_uavs(raw, offsets, (x, y), float(ref.heading(0.0)), speed,
                              float(minimum), seed)  # fmt: skip
 
     return make
@@ -110,6 +110,11 @@ def read_phases(
         where = f"phase[{k}]"
         entry = dict(entry)
         if "formation" in entry:
+            own = check_table(entry["formation"], f"{where}.formation")
+            for key in ("distance_band_m", "angle_band_deg"):
+                if key in own:
+                    raise ScenarioError(f"{where}.formation.{key}", own[key],
+                                        "no band here: [formation]'s bands hold in every phase")
             with _located("formation", f"{where}.formation"):
                 table, note = expand_formation(entry["formation"], names)
                 offsets = check_table(table.get("offsets_m"), "formation.offsets_m")

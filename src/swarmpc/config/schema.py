@@ -18,7 +18,6 @@ from dataclasses import dataclass, field
 from swarmpc.config import checks as _checks
 from swarmpc.config import tables as _tables
 from swarmpc.config.checks import *  # noqa: F403
-from swarmpc.config.mission import check_mission, formation_checked
 from swarmpc.config.checks import (
     MAX_TIME_S,
     _checked,
@@ -31,6 +30,7 @@ from swarmpc.config.checks import (
     check_str,
     listing,
 )
+from swarmpc.config.mission import check_mission, formation_checked
 from swarmpc.config.tables import *  # noqa: F403
 from swarmpc.config.tables import (
     CommunicationConfig,

@@ -150,7 +150,7 @@ def generate_uavs(
         base = np.zeros((n, 2))
     else:
         if pattern == "slots":
-            local = [tuple(float(v) for v in offsets[name]) for name in names]
+            local = [(float(offsets[n][0]), float(offsets[n][1])) for n in names]
         else:
             shape = "line" if pattern == "line" else "grid"
             local = generators.shape_offsets(shape, n, spacing)

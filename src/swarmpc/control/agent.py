@@ -12,11 +12,13 @@ Per step the driver calls, in order: :meth:`Agent.measure`, then messages go out
 from __future__ import annotations
 
 import dataclasses
+import functools
 import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
+from swarmpc.control.formation_targets import FormationTargets
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
@@ -44,7 +46,9 @@ class AgentSpec:
     ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offsets``
     holds every UAV's slot o (m, [along, left], re-centred), empty when not given;
     ``separation`` picks the other UAVs that enter the separation term (None: none);
-    ``block_steps`` is the move blocking of the decisions.
+    ``block_steps`` is the move blocking of the decisions. ``formation_changes`` lists
+    ``(first step, FormationTargets)`` of the formations flown after the first (empty: the
+    fields above hold for the whole run).
     """
 
     name: str
@@ -65,11 +69,30 @@ class AgentSpec:
     slot_offsets: tuple[tuple[str, tuple[float, float]], ...] = ()  # every UAV's [along, left]
     separation: SeparationReach | None = None
     block_steps: int = 1
+    formation_changes: tuple[tuple[int, FormationTargets], ...] = ()
 
     @property
     def slot_offset(self) -> np.ndarray | None:
         """This UAV's o_i ``(2,)`` from :attr:`slot_offsets` (None when it is not there)."""
         own = dict(self.slot_offsets).get(self.name)
+        return None if own is None else np.asarray(own, dtype=float)
+
+    @functools.cached_property
+    def _first_targets(self) -> FormationTargets:
+        return FormationTargets(self.desired_distance, self.desired_bearing, self.slot_offsets)
+
+    def targets(self, step: int) -> FormationTargets:
+        """The formation targets in force at ``step``."""
+        current = self._first_targets
+        for start, targets in self.formation_changes:
+            if start > step:
+                break
+            current = targets
+        return current
+
+    def slot_offset_at(self, step: int) -> np.ndarray | None:
+        """This UAV's o_i ``(2,)`` in the formation of ``step`` (None when it has none)."""
+        own = dict(self.targets(step).slot_offsets).get(self.name)
         return None if own is None else np.asarray(own, dtype=float)
 
 
@@ -165,8 +188,9 @@ class Agent:
         n_known = 1 + len(estimates)
         times = (step + np.arange(1, h + 1)) * model.dt
         stale = [n for n in self.buffer.newest if n not in estimates]
-        if stale and spec.slot_offsets:  # a UAV went silent (lost messages, crashed agent)
-            others_sum = others_sum + self._slots_of(stale, estimates, times)
+        targets = spec.targets(step)
+        if stale and targets.slot_offsets:  # a UAV went silent (lost messages, crashed agent)
+            others_sum = others_sum + self._slots_of(stale, estimates, times, targets)
             n_known += len(stale)
         # Separation: only the UAVs whose estimated paths come within reach of this UAV's own
         # (its plan shifted, what the others hold of it) enter the term (SeparationReach).
@@ -181,14 +205,14 @@ class Agent:
                 len(known_nb), h, 2
             ),
             neighbour_mask=np.ones(len(known_nb)),
-            desired_distance=spec.desired_distance[idx],
-            desired_bearing=spec.desired_bearing[idx],
+            desired_distance=targets.desired_distance[idx],
+            desired_bearing=targets.desired_bearing[idx],
             others_position_sum=others_sum,
             n_uavs=n_known,
             reference_position=spec.reference.position(times),
             reference_heading=spec.reference.heading(times),
             previous_control=self.previous_control.copy(),
-            slot_offset=spec.slot_offset,
+            slot_offset=spec.slot_offset_at(step),
             others_positions=near,
             others_mask=np.ones(len(near)),
             block_steps=spec.block_steps,
@@ -226,14 +250,15 @@ class Agent:
         centre_error = np.hypot(*(centre - ref).T)
         nb = list(know.neighbour_estimates)
         idx = [spec.neighbours.index(n) for n in nb]
+        targets = spec.targets(step)
         if nb:
             nbp = np.stack([know.neighbour_estimates[n][: p + 1, :2] for n in nb], axis=1)
             vec = nbp - own[:, None, :2]  # (p+1, J, 2)
-            dist_err = np.abs(np.hypot(vec[..., 0], vec[..., 1]) - spec.desired_distance[idx])
+            dist_err = np.abs(np.hypot(vec[..., 0], vec[..., 1]) - targets.desired_distance[idx])
             bearing = np.arctan2(vec[..., 1], vec[..., 0])
             ang_err = np.abs(
                 wrap_angle(
-                    bearing - spec.reference.heading(times)[:, None] - spec.desired_bearing[idx]
+                    bearing - spec.reference.heading(times)[:, None] - targets.desired_bearing[idx]
                 )
             )
         else:
@@ -261,7 +286,11 @@ class Agent:
         )
 
     def _slots_of(
-        self, names: list[str], estimates: dict[str, np.ndarray], times: np.ndarray
+        self,
+        names: list[str],
+        estimates: dict[str, np.ndarray],
+        times: np.ndarray,
+        targets: FormationTargets,
     ) -> np.ndarray:
         """Summed slot positions ``(H, 2)`` of UAVs whose messages went stale (SPEC 11).
 
@@ -271,7 +300,7 @@ class Agent:
         over the ones still heard.
         """
         spec = self.spec
-        offsets = dict(spec.slot_offsets)
+        offsets = dict(targets.slot_offsets)
         heading = spec.reference.heading(times)
         c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -168,6 +168,7 @@ class WaypointsReference(Reference):
     turn_radius: float
     loop: bool = False
     kind: ClassVar[str] = "waypoints"
+    _segments: dict[str, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         segments = _route_segments(self.points, self.speeds, self.turn_radius, self.loop)
@@ -246,9 +247,9 @@ def _route_segments(
     ends = np.roll(p, -1, axis=0)[:legs]
     vec = ends - p[:legs]
     length = np.hypot(vec[:, 0], vec[:, 1])
-    for k in np.flatnonzero(length <= 1e-9):
+    for short in np.flatnonzero(length <= 1e-9):
         raise RouteError("reference.points_m", points,
-                         f"distinct consecutive points (leg {k} has length 0)")  # fmt: skip
+                         f"distinct consecutive points (leg {short} has length 0)")  # fmt: skip
     heading = np.arctan2(vec[:, 1], vec[:, 0])
     # Corner c joins leg c-1 to leg c; without a loop the first and last points have none.
     corners = range(legs) if loop else range(1, legs)
@@ -268,7 +269,7 @@ def _route_segments(
                 f"legs long enough for their turns: leg {k} is {length[k]:.1f} m, its turns "
                 f"of radius {radius:.1f} m need {cut[k] + cut_end[k]:.1f} m (fewer or wider-apart "
                 "points, slower legs or a larger limits.yaw_rate_radps)")  # fmt: skip
-    rows: list[tuple[float, float, float, float, float, float]] = []  # x, y, heading, turn, v, T
+    rows: list[tuple[float, ...]] = []  # x, y, heading, turn, speed, duration
     unit = vec / length[:, None]
     for k in range(legs):
         start = p[k] + unit[k] * cut[k]

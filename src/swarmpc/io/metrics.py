@@ -33,7 +33,7 @@ from swarmpc.io.summary import (
     ZoneMetrics,
     last_quarter_start,
 )
-from swarmpc.sim.build import build_formation
+from swarmpc.sim.schedule import formation_schedule, formation_steps
 
 __all__ = ["RunArrays", "Series", "compute_series", "settling_time", "summarise"]
 
@@ -43,7 +43,9 @@ class Series:
     """Per-step derived quantities; T steps, L links.
 
     ``centre (T, 2)``, ``centre_error (T,)``, ``links`` names ``"i-j"``, ``pairs`` (i, j),
-    ``distance (T, L)``, ``desired_distance (L,)``, ``angle_error (T, L)`` rad.
+    ``distance (T, L)``, ``desired_distance (L,)`` (of the first formation),
+    ``angle_error (T, L)`` rad, ``desired_distance_series (T, L)`` (of the formation flown at
+    each step: phases may change it).
     """
 
     centre: np.ndarray
@@ -53,6 +55,7 @@ class Series:
     distance: np.ndarray
     desired_distance: np.ndarray
     angle_error: np.ndarray
+    desired_distance_series: np.ndarray
 
 
 def compute_series(
@@ -66,21 +69,24 @@ def compute_series(
 
     Returns a :class:`Series`.
     """
-    formation = build_formation(scenario)
+    schedule = formation_schedule(scenario)
+    which = formation_steps(schedule, positions.shape[0])  # (T,) formation of each step
     col = {n: k for k, n in enumerate(names)}
     centre = positions.mean(axis=1)
     err = np.hypot(*(centre - reference).T)
     pairs = tuple((a, b) for a, b in scenario.communication.links)
     dist = np.empty((positions.shape[0], len(pairs)))
     ang = np.empty_like(dist)
-    desired = np.empty(len(pairs))
+    desired = np.empty_like(dist)
     for k, (a, b) in enumerate(pairs):
         vec = positions[:, col[b]] - positions[:, col[a]]
         dist[:, k] = np.hypot(vec[:, 0], vec[:, 1])
-        desired[k] = formation.desired_distance(a, b)
+        desired[:, k] = np.array([f.desired_distance(a, b) for _, f in schedule])[which]
+        want = np.array([f.desired_bearing(a, b) for _, f in schedule])[which]
         bearing = np.arctan2(vec[:, 1], vec[:, 0])
-        ang[:, k] = wrap_angle(bearing - reference_heading - formation.desired_bearing(a, b))
-    return Series(centre, err, tuple(f"{a}-{b}" for a, b in pairs), pairs, dist, desired, ang)
+        ang[:, k] = wrap_angle(bearing - reference_heading - want)
+    links = tuple(f"{a}-{b}" for a, b in pairs)
+    return Series(centre, err, links, pairs, dist, desired[0].copy(), ang, desired)
 
 
 def settling_time(values: np.ndarray, limit: float, dt: float) -> float | None:
@@ -231,10 +237,10 @@ def link_metrics(scenario: Scenario, series: Series, steps: int) -> dict[str, Li
     quarter, tol, dt = _quarter(steps), scenario.trigger.distance_m, scenario.simulation.dt_s
     out = {}
     for k, link in enumerate(series.links):
-        derr = series.distance[:, k] - series.desired_distance[k]
+        derr = series.distance[:, k] - series.desired_distance_series[:, k]
         aerr = np.abs(series.angle_error[quarter, k])
         out[link] = LinkMetrics(
-            desired_distance_m=float(series.desired_distance[k]),
+            desired_distance_m=float(series.desired_distance_series[-1, k]),  # the one at the end
             mean_distance_last_quarter_m=float(series.distance[quarter, k].mean()),
             max_abs_distance_error_last_quarter_m=float(np.abs(derr[quarter]).max()),
             mean_abs_angle_error_last_quarter_rad=float(aerr.mean()),
@@ -248,7 +254,7 @@ def link_metrics(scenario: Scenario, series: Series, steps: int) -> dict[str, Li
 def links_all(scenario: Scenario, series: Series) -> LinksAll:
     """When the worst link came, and stayed, within ε_d (``trigger.distance_m``)."""
     tol, dt = scenario.trigger.distance_m, scenario.simulation.dt_s
-    worst = np.abs(series.distance - series.desired_distance).max(axis=1, initial=0.0)
+    worst = np.abs(series.distance - series.desired_distance_series).max(axis=1, initial=0.0)
     return LinksAll(first_time_within(worst, tol, dt), settling_time(worst, tol, dt))
 
 
@@ -353,8 +359,13 @@ def slot_errors(scenario: Scenario, run: RunArrays, series: Series) -> dict[str,
     """Distance of each UAV from its slot p_c + R(θ_ref) o_i over the last quarter (m)."""
     steps = run.steps
     heading = _reference_heading(scenario, steps)
-    formation = build_formation(scenario)
-    slots = formation.slot_positions(series.centre[:steps], heading, list(run.names))  # (T, A, 2)
+    schedule = formation_schedule(scenario)
+    which = formation_steps(schedule, steps)
+    slots = np.empty((steps, len(run.names), 2))  # (T, A, 2), each step in its formation
+    for k, (_, formation) in enumerate(schedule):
+        at = which == k
+        slots[at] = formation.slot_positions(series.centre[:steps][at], heading[at],
+                                             list(run.names))  # fmt: skip
     err = np.hypot(*(run.states[:steps, :, :2] - slots).transpose(2, 0, 1))[_quarter(steps)]
     return {
         name: SlotError(float(err[:, k].max()), float(np.sqrt(np.mean(err[:, k] ** 2))))

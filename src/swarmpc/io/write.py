@@ -171,7 +171,7 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
                     a,
                     b,
                     _f(series.distance[t, k]),
-                    _f(series.desired_distance[k]),
+                    _f(series.desired_distance_series[t, k]),
                     _f(series.angle_error[t, k]),
                 ]
             )

@@ -9,6 +9,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from swarmpc.config.load import Scenario
+from swarmpc.config.tables import LimitsConfig
 from swarmpc.control.agent import AgentSpec
 from swarmpc.control.mpc import LocalProblem, batched_objective, control_bounds
 from swarmpc.control.solver import ProblemSolver, problem_solver
@@ -35,6 +36,8 @@ from swarmpc.cost.terms import (
 from swarmpc.errors import ScenarioError
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Bounds, Optimizer
+from swarmpc.sim.fleet import Fleet, build_fleet, envelope
+from swarmpc.sim.schedule import targets_schedule
 
 __all__ = ["Setup", "build_cost", "build_setup", "initial_states"]
 
@@ -67,10 +70,13 @@ def build_formation(scenario: Scenario) -> Formation:
     return Formation(dict(f.offsets_m), f.distance_band_m, math.radians(f.angle_band_deg))
 
 
-def build_cost(scenario: Scenario, zones: NoFlyZones) -> CostFunction:
-    """The weighted cost J_i of SPEC section 4 from the scenario's ``[cost]`` table."""
+def build_cost(
+    scenario: Scenario, zones: NoFlyZones, limits: LimitsConfig | None = None
+) -> CostFunction:
+    """The weighted cost J_i of SPEC section 4 from the scenario's ``[cost]`` table; the
+    effort and rate terms normalised by ``limits`` (default: the scenario's)."""
     c = scenario.cost
-    lim = scenario.limits
+    lim = scenario.limits if limits is None else limits
     formation = build_formation(scenario)
     terms = (
         DistanceTerm(c.distance_scale_m, formation.distance_band),
@@ -122,6 +128,7 @@ class Setup:
     warm_start: bool
     kernel: str = "numpy"
     kernel_cost: KernelCost | None = None
+    fleet: Fleet | None = None  # UAVs with limits of their own (None: all the scenario's)
 
     def objective(self, problems: Sequence[LocalProblem]) -> Callable[[np.ndarray], np.ndarray]:
         """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems."""
@@ -131,15 +138,27 @@ class Setup:
     def solver(self) -> ProblemSolver:
         """The :class:`~swarmpc.control.solver.ProblemSolver` of the optimizer (a light
         wrapper; compiled state lives in the optimizer)."""
+        if self.fleet is not None:
+            return self.fleet.solver(self.horizon, self.warm_start)
         return problem_solver(
             self.optimizer, self.model, self.cost, self.bounds, self.objective, self.warm_start
         )
+
+
+    def step_plant(self, states: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """States ``(A, 4)`` after one step under ``controls (A, 2)``, each UAV's speed in its
+        own box."""
+        if self.fleet is not None:
+            return self.fleet.step_plant(self.model, states, controls)
+        return self.model.step(states, controls)
 
 
 def build_setup(scenario: Scenario) -> Setup:
     """Build model, reference, topology, cost, per-agent specs and the optimizer."""
     names = tuple(u.name for u in scenario.uavs)
     lim = scenario.limits
+    if any(u.limits is not None for u in scenario.uavs):  # the envelope of a mixed fleet
+        lim = envelope([lim, *(u.limits for u in scenario.uavs if u.limits is not None)])
     model = UAVModel(
         scenario.simulation.dt_s, lim.speed_mps[0], lim.speed_mps[1], scenario.mpc.integrator
     )
@@ -147,7 +166,6 @@ def build_setup(scenario: Scenario) -> Setup:
     topology = Topology.from_links(names, scenario.communication.links)
     zones = build_zones(scenario)
     cost = build_cost(scenario, zones)
-    formation = build_formation(scenario)
     horizon = scenario.mpc.horizon
     tr = scenario.trigger
     # [trigger] names every threshold as TriggerThresholds does.
@@ -163,6 +181,7 @@ def build_setup(scenario: Scenario) -> Setup:
         except KernelUnsupported as error:
             raise ScenarioError("mpc.kernel", scenario.mpc.kernel, str(error)) from None
     block = scenario.mpc.block_steps
+    fleet = build_fleet(scenario, zones, kernel, build_cost)
     reach = (
         SeparationReach.from_limits(scenario.safety.term_distance_m, lim.accel_mps2,
                                     lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon,
@@ -173,27 +192,30 @@ def build_setup(scenario: Scenario) -> Setup:
     specs = {}
     for name in names:
         nbs = topology.neighbours(name)
+        (_, first), *changes = targets_schedule(scenario, name, nbs)
+        group = None if fleet is None else fleet.group(name)
         specs[name] = AgentSpec(
             name=name,
             n_uavs=len(names),
             neighbours=nbs,
-            desired_distance=np.array([formation.desired_distance(name, j) for j in nbs]),
-            desired_bearing=np.array([formation.desired_bearing(name, j) for j in nbs]),
-            model=model,
+            desired_distance=first.desired_distance,
+            desired_bearing=first.desired_bearing,
+            model=model if group is None else group.model,
             reference=reference,
-            cost=cost,
+            cost=cost if group is None else group.cost,
             zones=zones,
             horizon=horizon,
             policy=policy,
             relay_delay_steps=scenario.communication.relay_delay_steps,
             warm_start=scenario.solver.warm_start,
-            kernel=kernel_cost,
+            kernel=kernel_cost if group is None else group.kernel_cost,
             stale_steps=(
                 horizon if scenario.network.stale_steps is None else scenario.network.stale_steps
             ),
-            slot_offsets=tuple(formation.offsets.items()),
+            slot_offsets=first.slot_offsets,
             separation=reach,
             block_steps=block,
+            formation_changes=tuple(changes),
         )
     sv = scenario.solver
     optimizer = registry.make(sv.algorithm, sv.population, sv.iterations, sv.params)
@@ -212,4 +234,5 @@ def build_setup(scenario: Scenario) -> Setup:
         warm_start=sv.warm_start,
         kernel=kernel,
         kernel_cost=kernel_cost,
+        fleet=fleet,
     )

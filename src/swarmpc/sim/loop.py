@@ -145,7 +145,7 @@ def simulate(
         for t in range(steps):
             out = carrier.step(t, states[t])  # 1.-5. measure, exchange, trigger, solve, apply
             controls[t] = out.controls
-            states[t + 1] = setup.model.step(states[t], controls[t])
+            states[t + 1] = setup.step_plant(states[t], controls[t])
             if not np.all(np.isfinite(states[t + 1])):
                 raise StateError(f"non-finite state at step {t + 1}: {states[t + 1].tolist()}")
             solved[t], cost[t], solve_time[t] = out.solved, out.cost, out.solve_time_s  # 6.

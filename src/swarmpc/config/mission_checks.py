@@ -1,0 +1,84 @@
+"""Warnings before a run for the mission fields (``swarmpc validate``, with
+:mod:`swarmpc.config.feasibility`'s):
+
+- **route speeds**: on a waypoint route's turns of radius R the slot ``left`` of the centre line
+  flies ``v (R − left) / R`` (left turns; ``+`` for right turns): a slot whose speed leaves its
+  UAV's speed box on some turn cannot be held through it.
+- **phase spacing**: a phase's formation has two slots nearer than
+  ``safety.min_separation_m`` (as the spacing check of ``[formation]``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+
+from swarmpc.config.generators import closest_pair
+from swarmpc.config.mission import uav_limits
+from swarmpc.config.tables import FormationConfig, WaypointsReferenceConfig
+
+if TYPE_CHECKING:
+    from swarmpc.config.feasibility import SetupWarning
+    from swarmpc.config.schema import Scenario
+
+__all__ = ["mission_warnings"]
+
+
+def mission_warnings(s: Scenario) -> list[SetupWarning]:
+    """The route-speed and phase-spacing warnings of ``s`` (empty when none applies)."""
+    return [*_route_speeds(s), *_phase_spacing(s)]
+
+
+def _formations(s: Scenario) -> list[tuple[str, FormationConfig]]:
+    out = [("formation", s.formation)]
+    out += [(f"phase[{k}].formation", p.formation) for k, p in enumerate(s.phases) if p.formation]
+    return out
+
+
+def _route_speeds(s: Scenario) -> list[SetupWarning]:
+    from swarmpc.config.feasibility import SetupWarning
+    from swarmpc.core.reference import make_reference
+
+    ref = s.reference
+    if not isinstance(ref, WaypointsReferenceConfig) or ref.turn_radius_m is None:
+        return []
+    route = make_reference(ref)
+    seg = route._segments  # noqa: SLF001  (the route's own table of turns)
+    turns = [(float(seg["turn"][k]), float(seg["speed"][k])) for k in range(len(seg["turn"]))
+             if seg["turn"][k] != 0]  # fmt: skip
+    radius = ref.turn_radius_m
+    out = []
+    limits = dict(zip(s.uav_names, uav_limits(s), strict=True))
+    for where, formation in _formations(s):
+        for name, (_, left) in formation.offsets_m:
+            low, high = limits[name].speed_mps
+            for sign, v in turns:
+                speed = v * (radius - sign * left) / radius
+                if not low <= speed <= high:
+                    out.append(SetupWarning(
+                        "route_speed",
+                        f"route speed: on a turn of reference.turn_radius_m = {radius:g} m the "
+                        f"slot of {name} in {where} ({left:g} m left of the centre) must fly "
+                        f"{speed:.1f} m/s, outside its speed box [{low:g}, {high:g}]: widen the "
+                        "turns (reference.turn_radius_m) or narrow the formation"))  # fmt: skip
+                    break
+    return out[:5]
+
+
+def _phase_spacing(s: Scenario) -> list[SetupWarning]:
+    from swarmpc.config.feasibility import SetupWarning
+
+    minimum = s.safety.min_separation_m
+    out = []
+    for where, formation in _formations(s)[1:]:
+        closest = closest_pair([o for _, o in formation.offsets_m])
+        if closest is not None and closest[0] < minimum:
+            d, i, j = closest
+            a, b = formation.offsets_m[i][0], formation.offsets_m[j][0]
+            out.append(SetupWarning(
+                "spacing",
+                f"spacing: in {where} the slots of {a} and {b} are {d:.1f} m apart, below "
+                f"safety.min_separation_m = {minimum:g} m"))  # fmt: skip
+    return out
+
+
