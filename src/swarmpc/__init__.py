@@ -6,7 +6,7 @@ Aeronautics 33(11), 2020.
 
 The entry points of the Python API are importable from the package itself::
 
-    from swarmpc import RunData, load_scenario, run_summary, simulate, write_run
+    from swarmpc import RunData, load_run, load_scenario, run_summary, simulate, write_run
 
 They are imported on first use (module ``__getattr__``), so ``import swarmpc`` stays cheap.
 """
@@ -23,6 +23,7 @@ __version__ = "0.1.0"
 if TYPE_CHECKING:
     from swarmpc.api import write_run
     from swarmpc.config.load import load_scenario
+    from swarmpc.io.frames import load_run
     from swarmpc.io.read import RunData
     from swarmpc.io.write import run_summary
     from swarmpc.sim.loop import simulate
@@ -34,9 +35,18 @@ _LAZY = {
     "write_run": "swarmpc.api",
     "run_summary": "swarmpc.io.write",
     "RunData": "swarmpc.io.read",
+    "load_run": "swarmpc.io.frames",
 }
 
-__all__ = ["RunData", "__version__", "load_scenario", "run_summary", "simulate", "write_run"]
+__all__ = [
+    "RunData",
+    "__version__",
+    "load_run",
+    "load_scenario",
+    "run_summary",
+    "simulate",
+    "write_run",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -35,7 +35,14 @@ from swarmpc.cli.common import (
 )
 from swarmpc.cli.common import EXIT_OK as EXIT_OK
 from swarmpc.cli.common import EXIT_TOLERANCE as EXIT_TOLERANCE
-from swarmpc.cli.output_commands import _cmd_animate, _cmd_plot, _cmd_reproduce, _cmd_sweep
+from swarmpc.cli.output_commands import (
+    _cmd_animate,
+    _cmd_compare,
+    _cmd_export,
+    _cmd_plot,
+    _cmd_reproduce,
+    _cmd_sweep,
+)
 from swarmpc.cli.parser import _parser
 from swarmpc.cli.run_commands import _cmd_agent, _cmd_init, _cmd_run, _cmd_scenarios, _cmd_validate
 from swarmpc.errors import SwarmpcError
@@ -53,6 +60,8 @@ COMMANDS = {
     "animate": _cmd_animate,
     "reproduce": _cmd_reproduce,
     "sweep": _cmd_sweep,
+    "compare": _cmd_compare,
+    "export": _cmd_export,
 }
 
 

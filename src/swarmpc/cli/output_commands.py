@@ -129,3 +129,23 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )
     print(f"runs: {args.out / 'runs.csv'}; report: {result.markdown} and {result.html}")
     return EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from swarmpc.report.compare_runs import compare_runs
+
+    result = compare_runs(args.runs, args.out, force=args.force)
+    print(f"wrote {len(result.figures)} figures, {result.markdown.name} and {result.csv.name} "
+          f"to {args.out}")  # fmt: skip
+    print(result.markdown.read_text(encoding="utf-8").split("\n\nFigures")[0])
+    return EXIT_OK
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from swarmpc.io.frames import export_parquet
+
+    if not args.parquet:
+        raise SwarmpcError("export: choose a format: --parquet")
+    paths = export_parquet(args.folder, args.out)
+    print(f"wrote {len(paths)} Parquet files to {paths[0].parent}")
+    return EXIT_OK

@@ -131,6 +131,16 @@ def _parser() -> argparse.ArgumentParser:
     plot = command("plot", "(re)draw a results folder's figures from the folder alone")
     plot.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
 
+    cmp_ = command("compare", "overlay the figures and tabulate the metrics of runs of one swarm")
+    cmp_.add_argument("runs", nargs="+", type=Path, help="results folders (at least two)")
+    cmp_.add_argument("--out", required=True, type=Path, help="folder for figures and tables")
+    cmp_.add_argument("--force", action="store_true", help="write into a non-empty --out")
+
+    exp = command("export", "write a results folder's tables in another format")
+    exp.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
+    exp.add_argument("--parquet", action="store_true", help="Parquet files (needs pyarrow)")
+    exp.add_argument("--out", type=Path, default=None, help="folder (default FOLDER/parquet)")
+
     anim = command("animate", "write a GIF (or MP4) of the formation flying")
     anim.add_argument("folder", type=Path, help="results folder written by `swarmpc run`")
     anim.add_argument(
