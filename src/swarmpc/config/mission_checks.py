@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-
 from swarmpc.config.generators import closest_pair
 from swarmpc.config.mission import uav_limits
 from swarmpc.config.tables import FormationConfig, WaypointsReferenceConfig
@@ -37,15 +36,13 @@ def _formations(s: Scenario) -> list[tuple[str, FormationConfig]]:
 
 def _route_speeds(s: Scenario) -> list[SetupWarning]:
     from swarmpc.config.feasibility import SetupWarning
-    from swarmpc.core.reference import make_reference
+    from swarmpc.core.reference import WaypointsReference, make_reference
 
     ref = s.reference
     if not isinstance(ref, WaypointsReferenceConfig) or ref.turn_radius_m is None:
         return []
     route = make_reference(ref)
-    seg = route._segments  # noqa: SLF001  (the route's own table of turns)
-    turns = [(float(seg["turn"][k]), float(seg["speed"][k])) for k in range(len(seg["turn"]))
-             if seg["turn"][k] != 0]  # fmt: skip
+    turns = route.turns() if isinstance(route, WaypointsReference) else []
     radius = ref.turn_radius_m
     out = []
     limits = dict(zip(s.uav_names, uav_limits(s), strict=True))

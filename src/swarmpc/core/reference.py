@@ -180,15 +180,18 @@ class WaypointsReference(Reference):
         return float(self._segments["end"])
 
     def _locate(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Segment index, time into it (s) and the times, all of ``t``'s shape."""
+        """Segment index, time into it (s) and completed laps (0 without a loop), all of
+        ``t``'s shape."""
         seg = self._segments
         tt = np.asarray(t, dtype=float)
+        laps = np.zeros_like(tt)
         if self.loop:
-            tt = np.mod(tt, self.duration)
+            laps = np.floor(tt / self.duration)
+            tt = tt - laps * self.duration
         # Before 0 the first segment (a straight leg) runs backwards; without a loop the last
         # segment is the straight on after the last point, its end time infinite.
         k = np.clip(np.searchsorted(seg["t1"], tt, side="right"), 0, len(seg["t1"]) - 1)
-        return k, tt - seg["t0"][k], tt
+        return k, tt - seg["t0"][k], laps
 
     def position(self, t: np.ndarray | float) -> np.ndarray:
         seg = self._segments
@@ -209,9 +212,16 @@ class WaypointsReference(Reference):
 
     def heading(self, t: np.ndarray | float) -> np.ndarray:
         seg = self._segments
-        k, tau, _ = self._locate(t)
+        k, tau, laps = self._locate(t)
         phi = seg["speed"][k] * tau / self.turn_radius * seg["turn"][k]
-        return np.asarray(seg["heading"][k] + phi, dtype=float)
+        # Continuous over laps: each lap adds the loop's total turn (±2π per winding).
+        return np.asarray(seg["heading"][k] + phi + laps * seg["lap_turn"], dtype=float)
+
+    def turns(self) -> list[tuple[float, float]]:
+        """``(direction, speed)`` of every turn in route order: +1 left, −1 right; m/s."""
+        seg = self._segments
+        return [(float(d), float(v)) for d, v in zip(seg["turn"], seg["speed"], strict=True)
+                if d != 0]  # fmt: skip
 
     def speed(self, t: np.ndarray | float) -> np.ndarray:
         """Reference speed in m/s at ``t``, shape ``t.shape``."""
@@ -260,6 +270,9 @@ def _route_segments(
             raise RouteError("reference.points_m", points,
                              f"no turn back at point {c} (legs {c - 1} and {c} are opposite)")
         delta[c] = d
+    # Headings unwrapped along the route (each leg's is the last one's plus the turn), so the
+    # reference heading is continuous: a route that winds round has headings beyond ±π.
+    heading = heading[0] + np.concatenate(([0.0], np.cumsum(delta[1:])))
     cut = radius * np.tan(np.abs(delta) / 2)  # arc's tangent length at the start of each leg
     cut_end = np.roll(cut, -1) if loop else np.append(cut[1:], 0.0)
     for k in range(legs):
@@ -287,7 +300,8 @@ def _route_segments(
     t0 = np.concatenate(([0.0], t1[:-1]))
     end = float(t1[-1]) if loop else float(t0[-1])
     out = {"x": table[:, 0], "y": table[:, 1], "heading": table[:, 2], "turn": table[:, 3],
-           "speed": table[:, 4], "t0": t0, "t1": t1, "end": np.array(end)}  # fmt: skip
+           "speed": table[:, 4], "t0": t0, "t1": t1, "end": np.array(end),
+           "lap_turn": np.array(delta.sum() if loop else 0.0)}  # fmt: skip
     return out
 
 

@@ -91,11 +91,8 @@ def run_series(run: RunData) -> RunSeries:
     solves = solved.sum(axis=1)
     with np.errstate(invalid="ignore"):
         cost = np.where(solves > 0, np.nansum(np.where(solved, run.cost, 0.0), axis=1), np.nan)
-        time_ms = np.where(
-            solves > 0,
-            1e3 * np.nansum(np.where(solved, run.solve_time_s, 0.0), axis=1) / np.maximum(solves, 1),
-            np.nan,
-        )
+        total_s = np.nansum(np.where(solved, run.solve_time_s, 0.0), axis=1)
+        time_ms = np.where(solves > 0, 1e3 * total_s / np.maximum(solves, 1), np.nan)
     return RunSeries(gaps.min(axis=1), (run.uavs[i[worst]], run.uavs[j[worst]]), slot_error,
                      solves, cost, time_ms)  # fmt: skip
 

@@ -30,9 +30,15 @@ _MAX_ZOOMS = 5
 def desired_slots(run: RunData, step: int) -> np.ndarray | None:
     """Where each UAV should be at ``step``: reference + turned offset, ``(A, 2)`` m.
 
-    ``None`` when the scenario lists no offset for some UAV, or for the final state.
+    The offsets are those of the formation flown at ``step`` (a ``[[phase]]`` with a formation
+    changes them from the step its ``start_s`` rounds to). ``None`` when the scenario lists no
+    offset for some UAV, or for the final state.
     """
     offsets = run.scenario.get("formation", {}).get("offsets_m", {})
+    for phase in run.scenario.get("phase", []):
+        changed = phase.get("formation", {}).get("offsets_m") if isinstance(phase, dict) else None
+        if changed is not None and round(float(phase.get("start_s", 0.0)) / run.dt_s) <= step:
+            offsets = changed
     if not isinstance(offsets, dict) or any(uav not in offsets for uav in run.uavs):
         return None
     if step >= run.steps:  # the final state: reference.csv ends one step earlier
