@@ -18,6 +18,7 @@ import tomli_w
 from swarmpc.config import schema
 from swarmpc.config.expand import GENERATOR_KEYS
 from swarmpc.config.load import _SOLVER_KEYS
+from swarmpc.config.swarm import SWARM_KEYS
 from swarmpc.optimizers import registry
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
@@ -29,6 +30,7 @@ TABLES: dict[str, Any] = {
     "communication": schema.CommunicationConfig,
     "reference.circle": schema.CircleReferenceConfig,
     "reference.line": schema.LineReferenceConfig,
+    "reference.waypoints": schema.WaypointsReferenceConfig,
     "formation": schema.FormationConfig,
     "safety": schema.SafetyConfig,
     "cost": schema.CostConfig,
@@ -45,6 +47,9 @@ NONE_DEFAULTS = {
     ("network", "stale_steps"): "`mpc.horizon`",
     ("network.crash", "restart_s"): "none (no restart)",
     ("safety", "margin_m"): "2 R(2) of the limits",
+    ("reference.waypoints", "turn_radius_m"): "v / (k·ω_max) with k = 0.5",
+    ("uav", "limits"): "none (the scenario's `[limits]`)",
+    ("phase", "formation"): "none (the formation goes on)",
 }
 # Fields documented as a table of their own (``[[network.crash]]``), not as a row.
 SUBTABLES = {("network", "crash")}
@@ -84,6 +89,8 @@ def expected_fields() -> dict[tuple[str, str], str]:
     for table, keys in GENERATOR_KEYS.items():
         for key, (_, default, _) in keys.items():
             out[table, key] = "`" + default + "`" if default[0].isdigit() else default.split()[0]
+    for key, (_, default, _) in SWARM_KEYS.items():
+        out["swarm", key] = default
     out["reference", "kind"] = "required"
     add("solver", schema.SolverConfig, _SOLVER_KEYS)
     for name in registry.available():

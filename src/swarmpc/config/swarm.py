@@ -60,7 +60,7 @@ SWARM_KEYS: dict[str, tuple[str, str, str]] = {
     "name_prefix": (
         "str", '`"uav"`',
         "UAV k is named prefix + k, zero-padded to the width of count (`uav01` … `uav20`)"),
-    "start": ("str", '`"slots"`', "start pattern: " + " | ".join(f"`{s!r}`" for s in STARTS)),
+    "start": ("str", '`"slots"`', "start pattern: " + ", ".join(f'`"{s}"`' for s in STARTS)),
     "spacing_m": (
         "float ≥ `safety.min_separation_m`, m", "2 · `safety.min_separation_m`",
         '`line` and `block`: distance between neighbouring starts'),
