@@ -73,7 +73,8 @@ def test_the_run_flies_into_the_new_formation_and_keeps_the_separation():
     # The desired distances per step follow the schedule (the links are the same in both).
     assert np.allclose(series.desired_distance_series, 300.0)
     pos = log.states[:, :, :2]
-    gaps = [np.hypot(*(pos[:, i] - pos[:, j]).T).min() for i, j in itertools.combinations(range(4), 2)]
+    pairs = itertools.combinations(range(4), 2)
+    gaps = [np.hypot(*(pos[:, i] - pos[:, j]).T).min() for i, j in pairs]
     assert min(gaps) >= s.safety.min_separation_m
     # After the change every UAV closes in on its vee slot (heading east: along = x - x_c).
     target = np.array([o[0] for _, o in s.phases[1].formation.offsets_m])  # along, m

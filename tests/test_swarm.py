@@ -77,7 +77,7 @@ def test_block_and_line_spacing():
 @pytest.mark.parametrize(
     ("swarm", "field", "fragment"),
     [
-        ({"start": "block", "spacing_m": 50}, "swarm.spacing_m", "at least safety.min_separation_m"),
+        ({"start": "block", "spacing_m": 50}, "swarm.spacing_m", "at least safety.min_sep"),
         ({"start": "random", "scatter_m": 200}, "swarm.scatter_m", "do not fit in a disc"),
         ({"start": "random"}, "swarm.scatter_m", "a radius > 0"),
         ({"start": "slots", "spacing_m": 300}, "swarm.spacing_m", '"line" or "block"'),

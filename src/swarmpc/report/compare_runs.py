@@ -12,14 +12,19 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.read import RunData
-from swarmpc.viz.run_comparison import check_same_swarm, run_series, save_comparison_figures
+from swarmpc.viz.run_comparison import (
+    RunSeries,
+    check_same_swarm,
+    run_series,
+    save_comparison_figures,
+)
 
 __all__ = ["METRIC_COLUMNS", "ComparisonOutput", "compare_runs", "metrics_rows"]
 
@@ -63,8 +68,11 @@ def _labels(folders: Sequence[Path]) -> list[str]:
     return out
 
 
-def metrics_rows(runs: dict[str, RunData]) -> list[dict[str, Any]]:
-    """One row per run (label → run) with the :data:`METRIC_COLUMNS` keys."""
+def metrics_rows(
+    runs: dict[str, RunData], series: Mapping[str, RunSeries] | None = None
+) -> list[dict[str, Any]]:
+    """One row per run (label → run) with the :data:`METRIC_COLUMNS` keys: from its
+    ``summary.json``; the closest pair from ``series`` where a summary has no separation."""
     rows = []
     for label, run in runs.items():
         s = run.summary
@@ -74,6 +82,10 @@ def metrics_rows(runs: dict[str, RunData]) -> list[dict[str, Any]]:
         timing = s.get("timing") or {}
         tracking = s.get("tracking") or {}
         median = timing.get("solve_time_median_s")
+        closest_m, closest_pair = None, ()
+        if series is not None and label in series:
+            closest_m = float(series[label].closest_m.min())
+            closest_pair = series[label].closest_pair
         rows.append({
             "run": label,
             "algorithm": run.algorithm,
@@ -81,8 +93,8 @@ def metrics_rows(runs: dict[str, RunData]) -> list[dict[str, Any]]:
             "steps": run.steps,
             "centre_convergence_s": tracking.get("convergence_time_s"),
             "centre_error_final_rms_m": tracking.get("final_rms_m"),
-            "min_separation_m": sep.get("min_distance_m"),
-            "closest_pair": "-".join(sep.get("min_pair") or ()),
+            "min_separation_m": sep.get("min_distance_m", closest_m),
+            "closest_pair": "-".join(sep.get("min_pair") or closest_pair),
             "steps_below_min_separation": sep.get("steps_below"),
             "zone_min_clearance_m": min((z["min_clearance_m"] for z in zones), default=None),
             "zone_violations": sum(int(z["violations"]) for z in zones) if zones else None,
@@ -147,7 +159,7 @@ def compare_runs(
     out.mkdir(parents=True, exist_ok=True)
     series = {label: run_series(run) for label, run in runs.items()}
     figures = save_comparison_figures(runs, out, series)
-    rows = metrics_rows(runs)
+    rows = metrics_rows(runs, series)
     markdown, table = out / "metrics.md", out / "metrics.csv"
     markdown.write_text(_markdown(rows, figures), encoding="utf-8")
     table.write_text(_csv(rows), encoding="utf-8")

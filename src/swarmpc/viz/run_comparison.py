@@ -16,10 +16,10 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from swarmpc.config.load import parse_scenario
+from swarmpc.core.formation import Formation
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.read import RunData
-from swarmpc.sim.schedule import formation_schedule, formation_steps
+from swarmpc.sim.schedule import formation_steps
 from swarmpc.viz.common import (
     THRESHOLD_STYLE,
     figure_of,
@@ -78,15 +78,16 @@ def run_series(run: RunData) -> RunSeries:
     i, j = np.triu_indices(len(run.uavs), k=1)
     gaps = np.hypot(*(pos[:, i] - pos[:, j]).transpose(2, 0, 1))  # (T, pairs)
     worst = np.argmin(gaps.min(axis=0))
-    scenario = parse_scenario(run.scenario, source=str(run.folder / "scenario.toml"))
-    schedule = formation_schedule(scenario)
-    which = formation_steps(schedule, run.steps)
-    slots = np.empty_like(pos)
-    for k, (_, formation) in enumerate(schedule):
-        at = which == k
-        slots[at] = formation.slot_positions(run.centre[at], run.reference_heading[at],
-                                             list(run.uavs))  # fmt: skip
-    slot_error = np.hypot(*(pos - slots).transpose(2, 0, 1)).max(axis=1)
+    schedule = _formations(run)
+    slot_error = np.full(run.steps, np.nan)
+    if schedule:
+        which = formation_steps(schedule, run.steps)
+        slots = np.empty_like(pos)
+        for k, (_, formation) in enumerate(schedule):
+            at = which == k
+            slots[at] = formation.slot_positions(run.centre[at], run.reference_heading[at],
+                                                 list(run.uavs))  # fmt: skip
+        slot_error = np.hypot(*(pos - slots).transpose(2, 0, 1)).max(axis=1)
     solved = run.solved
     solves = solved.sum(axis=1)
     with np.errstate(invalid="ignore"):
@@ -95,6 +96,24 @@ def run_series(run: RunData) -> RunSeries:
         time_ms = np.where(solves > 0, 1e3 * total_s / np.maximum(solves, 1), np.nan)
     return RunSeries(gaps.min(axis=1), (run.uavs[i[worst]], run.uavs[j[worst]]), slot_error,
                      solves, cost, time_ms)  # fmt: skip
+
+
+def _formations(run: RunData) -> list[tuple[int, Formation]]:
+    """``(first step, Formation)`` of the formations the run's ``scenario.toml`` flies (its
+    ``[formation]``, then each ``[[phase]]`` with one); empty when a UAV has no slot."""
+    out: list[tuple[int, Formation]] = []
+    tables = [(0.0, run.scenario.get("formation", {}))]
+    tables += [(float(p.get("start_s", 0.0)), p["formation"]) for p in run.scenario.get("phase", [])
+               if isinstance(p, dict) and isinstance(p.get("formation"), dict)]  # fmt: skip
+    for start_s, table in tables:
+        offsets = table.get("offsets_m", {}) if isinstance(table, dict) else {}
+        if not isinstance(offsets, dict) or any(u not in offsets for u in run.uavs):
+            return []
+        step = round(start_s / run.dt_s)
+        if out and out[-1][0] == step:
+            out.pop()
+        out.append((step, Formation({u: tuple(offsets[u]) for u in run.uavs})))
+    return out
 
 
 def _overlay(
