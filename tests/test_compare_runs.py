@@ -22,6 +22,7 @@ def _quiet(argv: list[str]) -> int:
         return main(argv)
 
 
+@pytest.mark.slow  # six figures drawn: about 5 s on an idle core
 def test_compare_writes_every_figure_and_a_row_per_run(tmp_path):
     a = make_fake_run(tmp_path, algorithm="cgwo", folder_name="cgwo")
     b = make_fake_run(tmp_path, algorithm="pso", folder_name="pso", seed=1)

@@ -45,6 +45,7 @@ import numpy as np
 
 from swarmpc.config.generators import closest_pair
 from swarmpc.config.mission import reference_speeds
+from swarmpc.config.mission_checks import mission_warnings
 from swarmpc.config.schema import CircleReferenceConfig, LineReferenceConfig, Scenario
 
 __all__ = [
@@ -63,7 +64,8 @@ CONVERGE_HORIZON_S = 60.0
 @dataclass(frozen=True)
 class SetupWarning:
     """A set-up problem: ``kind`` (``spacing``, ``spacing_margin``, ``start_separation``,
-    ``converging_starts``, ``zone_look_ahead``, ``circle_speed``, ``speed_margin``) and a
+    ``converging_starts``, ``zone_look_ahead``, ``circle_speed``, ``speed_margin``,
+    ``route_speed``) and a
     one-line ``message`` naming the fields and numbers."""
 
     kind: str
@@ -259,6 +261,5 @@ def _circle(s: Scenario) -> list[SetupWarning]:
 
 def check_setup(s: Scenario) -> tuple[SetupWarning, ...]:
     """Every set-up warning of scenario ``s`` (empty when none applies)."""
-    from swarmpc.config.mission_checks import mission_warnings
-
-    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s), *mission_warnings(s))
+    mission = [SetupWarning(kind, message) for kind, message in mission_warnings(s)]
+    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s), *mission)

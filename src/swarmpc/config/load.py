@@ -19,12 +19,13 @@ import os
 import re
 import stat
 import tomllib
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
+from swarmpc.config.build_table import build as _build
+from swarmpc.config.build_table import build_list as _build_list
 from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
 from swarmpc.config.expand import expand_communication, expand_formation
 from swarmpc.config.mission_read import read_phases, read_swarm, read_uav_limits
@@ -51,7 +52,6 @@ from swarmpc.config.schema import (
     check_choice,
     check_keys,
     check_table,
-    check_table_list,
     listing,
     registry,
     to_tuples,
@@ -83,42 +83,6 @@ _TOP_KEYS = (
     "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
     "metrics", "network", "swarm",
 )  # fmt: skip
-
-
-@contextmanager
-def _located(generic: str, specific: str) -> Iterator[None]:
-    """Re-label errors raised as ``generic.<field>`` (e.g. ``uav.name``) as ``specific.<field>``."""
-    try:
-        yield
-    except ScenarioError as error:
-        if error.field == generic or error.field.startswith(generic + "."):
-            field_name = specific + error.field[len(generic) :]
-            raise ScenarioError(field_name, error.value, error.expected) from None
-        raise
-
-
-def _build(cls: Any, raw: Any, where: str, defaults: Mapping[str, Any] | None = None) -> Any:
-    """Check the keys of table ``raw`` against the fields of ``cls`` and construct it."""
-    table = check_table(raw, where)
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
-    check_keys(table, where, names)
-    kwargs: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        if f.name in table:
-            kwargs[f.name] = table[f.name]
-        elif defaults is not None and f.name in defaults:
-            kwargs[f.name] = defaults[f.name]
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            kwargs[f.name] = MISSING
-    return cls(**kwargs)
-
-
-def _build_list(cls: Any, raw: Any, where: str) -> tuple[Any, ...]:
-    items = []
-    for k, entry in enumerate(check_table_list(raw, where)):
-        with _located(where, f"{where}[{k}]"):
-            items.append(_build(cls, entry, f"{where}[{k}]"))
-    return tuple(items)
 
 
 def _build_params(algorithm: str, raw: Any) -> object:

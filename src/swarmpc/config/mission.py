@@ -10,15 +10,16 @@ phase's formation is checked against the UAVs and re-centred.
 from __future__ import annotations
 
 import dataclasses
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from swarmpc.config.checks import _set, listing
 from swarmpc.config.tables import FormationConfig, LimitsConfig, WaypointsReferenceConfig
 from swarmpc.core.reference import min_turn_radius
 from swarmpc.errors import ScenarioError
 
-if TYPE_CHECKING:
-    from swarmpc.config.schema import Scenario
+# ``Scenario`` is not imported (the record calls these checks while it is being built): the
+# functions take it as ``Any`` and use its documented attributes.
+Scenario = Any
 
 __all__ = [
     "TURN_FRACTION",

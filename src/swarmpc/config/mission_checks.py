@@ -10,21 +10,20 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from swarmpc.config.generators import closest_pair
 from swarmpc.config.mission import uav_limits
+from swarmpc.config.schema import Scenario
 from swarmpc.config.tables import FormationConfig, WaypointsReferenceConfig
+from swarmpc.core.reference import WaypointsReference, make_reference
 
-if TYPE_CHECKING:
-    from swarmpc.config.feasibility import SetupWarning
-    from swarmpc.config.schema import Scenario
+Warning_ = tuple[str, str]  # (kind, message): feasibility makes them SetupWarnings
 
 __all__ = ["mission_warnings"]
 
 
-def mission_warnings(s: Scenario) -> list[SetupWarning]:
-    """The route-speed and phase-spacing warnings of ``s`` (empty when none applies)."""
+def mission_warnings(s: Scenario) -> list[Warning_]:
+    """The route-speed and phase-spacing warnings of ``s`` as (kind, message), empty when none
+    applies."""
     return [*_route_speeds(s), *_phase_spacing(s)]
 
 
@@ -34,10 +33,7 @@ def _formations(s: Scenario) -> list[tuple[str, FormationConfig]]:
     return out
 
 
-def _route_speeds(s: Scenario) -> list[SetupWarning]:
-    from swarmpc.config.feasibility import SetupWarning
-    from swarmpc.core.reference import WaypointsReference, make_reference
-
+def _route_speeds(s: Scenario) -> list[Warning_]:
     ref = s.reference
     if not isinstance(ref, WaypointsReferenceConfig) or ref.turn_radius_m is None:
         return []
@@ -52,7 +48,7 @@ def _route_speeds(s: Scenario) -> list[SetupWarning]:
             for sign, v in turns:
                 speed = v * (radius - sign * left) / radius
                 if not low <= speed <= high:
-                    out.append(SetupWarning(
+                    out.append((
                         "route_speed",
                         f"route speed: on a turn of reference.turn_radius_m = {radius:g} m the "
                         f"slot of {name} in {where} ({left:g} m left of the centre) must fly "
@@ -62,9 +58,7 @@ def _route_speeds(s: Scenario) -> list[SetupWarning]:
     return out[:5]
 
 
-def _phase_spacing(s: Scenario) -> list[SetupWarning]:
-    from swarmpc.config.feasibility import SetupWarning
-
+def _phase_spacing(s: Scenario) -> list[Warning_]:
     minimum = s.safety.min_separation_m
     out = []
     for where, formation in _formations(s)[1:]:
@@ -72,7 +66,7 @@ def _phase_spacing(s: Scenario) -> list[SetupWarning]:
         if closest is not None and closest[0] < minimum:
             d, i, j = closest
             a, b = formation.offsets_m[i][0], formation.offsets_m[j][0]
-            out.append(SetupWarning(
+            out.append((
                 "spacing",
                 f"spacing: in {where} the slots of {a} and {b} are {d:.1f} m apart, below "
                 f"safety.min_separation_m = {minimum:g} m"))  # fmt: skip

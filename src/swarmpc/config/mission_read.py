@@ -13,8 +13,10 @@ import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from swarmpc.config.build_table import build, located
 from swarmpc.config.checks import check_table, check_table_list
 from swarmpc.config.expand import expand_formation
+from swarmpc.config.schema import PhaseConfig
 from swarmpc.config.swarm import generate_uavs, swarm_names
 from swarmpc.config.tables import (
     FormationConfig,
@@ -80,8 +82,6 @@ def _swarm_maker(raw: Any) -> SwarmMaker:
 def read_uav_limits(uav_raw: Any, top: Mapping[str, Any]) -> Any:
     """``uav_raw`` with each entry's partial ``limits`` table completed from ``[limits]`` and
     built into a :class:`LimitsConfig` (errors named ``uav[k].limits.<field>``)."""
-    from swarmpc.config.load import _build, _located
-
     if not isinstance(uav_raw, list):
         return uav_raw
     out = []
@@ -89,8 +89,8 @@ def read_uav_limits(uav_raw: Any, top: Mapping[str, Any]) -> Any:
         if isinstance(entry, Mapping) and "limits" in entry:
             own = dict(check_table(entry["limits"], f"uav[{k}].limits"))
             base = dict(check_table(top.get("limits", {}), "limits"))
-            with _located("limits", f"uav[{k}].limits"):
-                limits = _build(LimitsConfig, {**base, **own}, f"uav[{k}].limits")
+            with located("limits", f"uav[{k}].limits"):
+                limits = build(LimitsConfig, {**base, **own}, f"uav[{k}].limits")
             entry = {**entry, "limits": limits}
         out.append(entry)
     return out
@@ -101,9 +101,6 @@ def read_phases(
 ) -> tuple[tuple[Any, ...], list[str]]:
     """The ``[[phase]]`` records, each ``formation`` expanded (bands default to
     ``[formation]``'s), and the notes of the expansions."""
-    from swarmpc.config.load import _build, _located
-    from swarmpc.config.schema import PhaseConfig
-
     notes: list[str] = []
     phases = []
     for k, entry in enumerate(check_table_list(raw, "phase")):
@@ -115,17 +112,17 @@ def read_phases(
                 if key in own:
                     raise ScenarioError(f"{where}.formation.{key}", own[key],
                                         "no band here: [formation]'s bands hold in every phase")
-            with _located("formation", f"{where}.formation"):
+            with located("formation", f"{where}.formation"):
                 table, note = expand_formation(entry["formation"], names)
                 offsets = check_table(table.get("offsets_m"), "formation.offsets_m")
                 table["offsets_m"] = tuple(offsets.items())
                 bands = {key: formation[key] for key in ("distance_band_m", "angle_band_deg")
                          if key in formation}  # fmt: skip
-                entry["formation"] = _build(FormationConfig, {**bands, **table}, "formation")
+                entry["formation"] = build(FormationConfig, {**bands, **table}, "formation")
             if note:
                 notes.append(f"{where}.{note}")
-        with _located("phase", where):
-            phases.append(_build(PhaseConfig, entry, where))
+        with located("phase", where):
+            phases.append(build(PhaseConfig, entry, where))
     return tuple(phases), notes
 
 

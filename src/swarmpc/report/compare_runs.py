@@ -82,7 +82,8 @@ def metrics_rows(
         timing = s.get("timing") or {}
         tracking = s.get("tracking") or {}
         median = timing.get("solve_time_median_s")
-        closest_m, closest_pair = None, ()
+        closest_m: float | None = None
+        closest_pair: tuple[str, ...] = ()
         if series is not None and label in series:
             closest_m = float(series[label].closest_m.min())
             closest_pair = series[label].closest_pair
