@@ -28,6 +28,13 @@ yaw_rate_radps = [-0.1, 0.1]
 speed_mps = [80.0, 200.0]
 
 # One [[uav]] entry per UAV; their order is the slot order of the formation shape below.
+# Or, instead of the [[uav]] entries, generate them (never both):
+# [swarm]
+# count = 20                          # uav01 ... uav20
+# start = "slots"                     # slots | line | block | random, around the reference start
+# scatter_m = 50.0                    # each start moved up to this far (seeded by simulation.seed)
+# A UAV may have limits of its own (keys it does not give are [limits]'s):
+# limits = { accel_mps2 = [-2.0, 2.0], speed_mps = [100.0, 160.0] }
 [[uav]]
 name = "uav1"
 position_m = [0.0, 1500.0]            # start [x, y] (m)
@@ -75,7 +82,9 @@ kind = "line"                         # "line" or "circle"
 start_m = [0.0, 0.0]
 heading_deg = 0.0
 speed_mps = 135.0
-# kind = "circle" takes center_m, radius_m, speed_mps, clockwise, start_angle_deg instead.
+# kind = "circle" takes center_m, radius_m, speed_mps, clockwise, start_angle_deg instead;
+# kind = "waypoints" a route: points_m = [[0.0, 0.0], [20000.0, 0.0], ...], speed_mps (one, or
+# one per leg), loop = false, turns of the smallest flyable radius (or turn_radius_m).
 
 [formation]
 shape = "vee"                         # line | vee | column | box | grid | circle
@@ -97,6 +106,12 @@ min_separation_m = 100.0              # no two UAVs closer than this (m)
 
 [mpc]
 horizon = 10                          # prediction horizon (steps)
+
+# Named phases; a phase may change the formation from its start on:
+# [[phase]]
+# name = "vee"
+# start_s = 120.0
+# formation = { shape = "column", spacing_m = 300.0 }
 
 [trigger]
 enabled = false                       # true: re-plan only when the rule fires
