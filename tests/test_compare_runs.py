@@ -73,6 +73,9 @@ def test_load_run_gives_frames_and_export_writes_parquet(tmp_path):
     first = frames.trajectory[frames.trajectory["step"] == 0].set_index("uav")
     assert first.loc[run.uavs[0], "x_m"] == run.positions[0, 0, 0]
     assert list(frames.links["link"].unique()) == list(run.links)
+    assert frames.trajectory["yaw_rate_radps"].dtype.kind == "f"  # NaN in the final rows
+    last = frames.trajectory[frames.trajectory["step"] == 20]
+    assert last["accel_mps2"].isna().all() and (last["uav"] == list(run.uavs)).all()
     assert frames.summary == run.summary
     assert _quiet(["export", str(folder), "--parquet"]) == 0
     back = pd.read_parquet(folder / "parquet" / "trajectory.parquet")

@@ -26,6 +26,9 @@ FRAME_FILES = ("trajectory", "links", "centre", "reference", "traces")
 UAV, link or iteration) with the CSV's columns (docs/outputs: the run folder)."""
 
 
+_TEXT_COLUMNS = frozenset({"triggers", "uav", "link", "uav_i", "uav_j"})
+
+
 def _module(name: str, extra: str, what: str) -> Any:
     try:
         return importlib.import_module(name)
@@ -41,8 +44,9 @@ class RunFrames:
 
     ``trajectory`` (one row per step and UAV), ``links`` (per step and link), ``centre`` and
     ``reference`` (per step), ``traces`` (per iteration of the step-0 solves); columns and
-    units as in the CSV files (``x_m``, ``speed_mps``, ...); ``triggers`` as text (``""`` when
-    no condition fired).
+    units as in the CSV files (``x_m``, ``speed_mps``, ...); names and ``triggers`` as text
+    (``""`` when no condition fired). The trajectory's last step (T, the final state) has no
+    inputs and no solve: NaN there, so those columns are floats.
     """
 
     folder: Path
@@ -72,9 +76,15 @@ def load_run(path: str | Path) -> RunFrames:
     folder = Path(path)
     tables = {}
     for name in FRAME_FILES:
-        dtype = {"triggers": str, "uav": str, "link": str, "uav_i": str, "uav_j": str}
-        tables[name] = pd.read_csv(folder / f"{name}.csv", dtype=dtype, keep_default_na=False,
-                                   na_values={"cost": [""], "solve_time_s": [""]})  # fmt: skip
+        path = folder / f"{name}.csv"
+        with path.open(encoding="utf-8") as handle:
+            header = handle.readline().strip().split(",")
+        # Names and trigger labels stay text (a UAV may be called "NA"); in the numbers an
+        # empty cell (no solve, the final state's inputs) is NaN.
+        text = [c for c in header if c in _TEXT_COLUMNS]
+        tables[name] = pd.read_csv(
+            path, dtype=dict.fromkeys(text, str), keep_default_na=False,
+            na_values={c: [""] for c in header if c not in _TEXT_COLUMNS})  # fmt: skip
     return RunFrames(folder=folder, summary=run.summary, scenario=run.scenario, **tables)
 
 
