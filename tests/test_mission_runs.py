@@ -128,3 +128,14 @@ def test_infeasible_uav_limits_name_the_field(limits, speed, field, fragment):
         parse_scenario(copy.deepcopy(data))
     assert info.value.field == field, str(info.value)
     assert fragment in str(info.value)
+
+
+def test_per_uav_limits_round_trip_through_the_resolved_file():
+    from tomllib import loads
+
+    s = parse_scenario(_fleet({"accel_mps2": [-1.0, 1.0]}))
+    text = dump_scenario(s)
+    assert "[uav.limits]" in text
+    again = parse_scenario(loads(text))
+    assert again == s and again.uavs[1].limits.accel_mps2 == (-1.0, 1.0)
+    assert again.uavs[0].limits is None

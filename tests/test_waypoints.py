@@ -134,3 +134,27 @@ def test_bad_routes_name_the_field(reference, field, fragment):
         parse_scenario(_scenario(**reference))
     assert info.value.field == field, str(info.value)
     assert fragment in str(info.value)
+
+
+def test_validate_warns_when_a_turn_pushes_a_slot_outside_its_speed_box():
+    from swarmpc.config.feasibility import check_setup
+
+    data = _scenario(points_m=[[0, 0], [30000, 0], [30000, 30000]], speed_mps=135)
+    data["formation"]["spacing_m"] = 3000  # slots 1.5 km each side; the turn's radius 2.7 km
+    data["uav"][0]["position_m"], data["uav"][1]["position_m"] = [0, 1500], [0, -1500]
+    warnings = [w for w in check_setup(parse_scenario(data)) if w.kind == "route_speed"]
+    assert len(warnings) == 1
+    assert "a 60.0 m/s outside [80, 200]" in warnings[0].message  # 135 (2700 - 1500) / 2700
+    data["reference"]["turn_radius_m"] = 6000.0
+    assert not [w for w in check_setup(parse_scenario(data)) if w.kind == "route_speed"]
+
+
+def test_validate_warns_on_a_phase_formation_nearer_than_the_minimum():
+    from swarmpc.config.feasibility import check_setup
+
+    data = _scenario(points_m=[[0, 0], [30000, 0]], speed_mps=135)
+    data["phase"] = [{"name": "tight", "start_s": 5.0,
+                      "formation": {"shape": "column", "spacing_m": 60}}]  # fmt: skip
+    found = [w.message for w in check_setup(parse_scenario(data)) if w.kind == "spacing"]
+    assert found == ["spacing: in phase[0].formation the slots of a and b are 60.0 m apart, "
+                     "below safety.min_separation_m = 100 m"]  # fmt: skip

@@ -39,23 +39,29 @@ def _route_speeds(s: Scenario) -> list[Warning_]:
         return []
     route = make_reference(ref)
     turns = route.turns() if isinstance(route, WaypointsReference) else []
+    if not turns:
+        return []
     radius = ref.turn_radius_m
     out = []
     limits = dict(zip(s.uav_names, uav_limits(s), strict=True))
     for where, formation in _formations(s):
+        bad = []  # (how far outside, name, speed, box)
         for name, (_, left) in formation.offsets_m:
             low, high = limits[name].speed_mps
-            for sign, v in turns:
-                speed = v * (radius - sign * left) / radius
-                if not low <= speed <= high:
-                    out.append((
-                        "route_speed",
-                        f"route speed: on a turn of reference.turn_radius_m = {radius:g} m the "
-                        f"slot of {name} in {where} ({left:g} m left of the centre) must fly "
-                        f"{speed:.1f} m/s, outside its speed box [{low:g}, {high:g}]: widen the "
-                        "turns (reference.turn_radius_m) or narrow the formation"))  # fmt: skip
-                    break
-    return out[:5]
+            speeds = [v * (radius - sign * left) / radius for sign, v in turns]
+            worst = max(speeds, key=lambda v: max(low - v, v - high))
+            if not low <= worst <= high:
+                bad.append((max(low - worst, worst - high), name, worst, (low, high)))
+        if bad:
+            bad.sort(reverse=True)
+            shown = ", ".join(f"{n} {v:.1f} m/s outside [{lo:g}, {hi:g}]"
+                              for _, n, v, (lo, hi) in bad[:3])  # fmt: skip
+            out.append((
+                "route_speed",
+                f"route speed: on the turns of reference.turn_radius_m = {radius:g} m, "
+                f"{len(bad)} slot(s) of {where} must fly outside their speed box ({shown}): "
+                "widen the turns (reference.turn_radius_m) or narrow the formation"))  # fmt: skip
+    return out
 
 
 def _phase_spacing(s: Scenario) -> list[Warning_]:
