@@ -139,3 +139,16 @@ def test_per_uav_limits_round_trip_through_the_resolved_file():
     again = parse_scenario(loads(text))
     assert again == s and again.uavs[1].limits.accel_mps2 == (-1.0, 1.0)
     assert again.uavs[0].limits is None
+
+
+def test_the_shipped_mission_is_what_its_name_says_and_validate_is_quiet():
+    from swarmpc.config.feasibility import check_setup
+    from swarmpc.config.load import load_scenario
+
+    s = load_scenario("mission20-waypoints-line-vee-v1")
+    assert len(s.uavs) == 20 and s.notes[0].startswith("uav: generated from [swarm]")
+    assert s.reference.kind == "waypoints" and len(s.reference.points_m) >= 4
+    changes = [p for p in s.phases if p.formation is not None]
+    assert len(changes) == 1 and "shape = 'vee'" in s.notes[3]
+    assert len(s.no_fly_zones) == 1
+    assert check_setup(s) == ()

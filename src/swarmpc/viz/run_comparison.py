@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
 from swarmpc.core.formation import Formation
 from swarmpc.errors import SwarmpcError
@@ -167,6 +168,15 @@ def _simple(
     return draw
 
 
+def _solves(runs: Mapping[str, RunData], series: Mapping[str, RunSeries]) -> Figure:
+    ax = _overlay(runs, series, lambda s: s.solves, "UAVs solving",
+                  "Local problems solved per step")  # fmt: skip
+    ax.set_ylim(0, max(len(r.uavs) for r in runs.values()) * 1.05)  # from 0 up to every UAV
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    legend_outside(ax)
+    return figure_of(ax)
+
+
 def _centre(runs: Mapping[str, RunData], series: Mapping[str, RunSeries]) -> Figure:
     return plot_centre_error_comparison(runs)
 
@@ -177,7 +187,7 @@ COMPARISON_FIGURES = {
     "compare_closest_pair": _closest,
     "compare_slot_error": _simple(lambda s: s.slot_error_m, "largest slot error (m)",
                                   "Largest distance of a UAV from its slot", log=True),
-    "compare_solves": _simple(lambda s: s.solves, "UAVs solving", "Local problems solved per step"),
+    "compare_solves": _solves,
     "compare_cost": _simple(lambda s: s.cost, "summed optimal cost",
                             "Optimal cost of the step's solves (summed over UAVs)", log=True),
     "compare_solve_time": _simple(lambda s: s.solve_time_ms, "mean solve time (ms)",
