@@ -9,9 +9,9 @@ import io
 
 import numpy as np
 import pytest
-from conftest_runs import make_fake_run
 
 import swarmpc
+from conftest_runs import make_fake_run
 from swarmpc.cli import main
 from swarmpc.io.read import RunData
 from swarmpc.viz.run_comparison import COMPARISON_FIGURES, run_series

@@ -57,12 +57,12 @@ def test_every_recipe_runs_as_written(tmp_path, monkeypatch):
                 commands += 1
         else:
             with contextlib.redirect_stdout(io.StringIO()):
-                exec(compile(body, str(DOC), "exec"), {"__name__": "recipe"})  # noqa: S102
+                exec(compile(body, str(DOC), "exec"), {"__name__": "recipe"})
     assert commands == 7
     for stem in ("centre_error", "closest_pair", "slot_error", "solves", "cost", "solve_time"):
         assert (tmp_path / "runs" / "compare" / f"compare_{stem}.png").stat().st_size > 1000
     table = (tmp_path / "runs" / "compare" / "metrics.csv").read_text().splitlines()
-    assert len(table) == 3 and table[1].split(",")[1] == "cgwo" and table[2].split(",")[1] == "ipopt"
+    assert [row.split(",")[1] for row in table] == ["algorithm", "cgwo", "ipopt"]
     assert sorted(os.listdir(tmp_path / "runs" / "cgwo" / "parquet")) == [
         "centre.parquet", "links.parquet", "reference.parquet", "traces.parquet",
         "trajectory.parquet"]  # fmt: skip
