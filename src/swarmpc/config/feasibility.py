@@ -47,6 +47,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpc.config.generators import closest_pair
+from swarmpc.config.mission import reference_speeds
+from swarmpc.config.mission_checks import mission_warnings
 from swarmpc.config.schema import CircleReferenceConfig, LineReferenceConfig, Scenario
 
 __all__ = [
@@ -66,7 +68,7 @@ CONVERGE_HORIZON_S = 60.0
 class SetupWarning:
     """A set-up problem: ``kind`` (``spacing``, ``spacing_margin``, ``start_separation``,
     ``converging_starts``, ``zone_look_ahead``, ``slot_in_zone``, ``circle_speed``,
-    ``speed_margin``) and a
+    ``speed_margin``, ``route_speed``) and a
     one-line ``message`` naming the fields and numbers."""
 
     kind: str
@@ -76,8 +78,7 @@ class SetupWarning:
 def cruise_speed(s: Scenario) -> float:
     """The speed v (m/s) the checks assume: the reference speed or the fastest start speed."""
     speeds = [u.speed_mps for u in s.uavs]
-    ref = getattr(s.reference, "speed_mps", None)
-    return max([*speeds, *([ref] if ref is not None else [])])
+    return max([*speeds, *reference_speeds(s.reference)])
 
 
 def look_ahead_m(s: Scenario, speed_mps: float) -> float:
@@ -296,4 +297,5 @@ def _circle(s: Scenario) -> list[SetupWarning]:
 
 def check_setup(s: Scenario) -> tuple[SetupWarning, ...]:
     """Every set-up warning of scenario ``s`` (empty when none applies)."""
-    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s))
+    mission = [SetupWarning(kind, message) for kind, message in mission_warnings(s)]
+    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s), *mission)

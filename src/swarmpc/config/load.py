@@ -19,14 +19,16 @@ import os
 import re
 import stat
 import tomllib
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
+from swarmpc.config.build_table import build as _build
+from swarmpc.config.build_table import build_list as _build_list
 from swarmpc.config.dump import _SOLVER_KEYS, dump_scenario, scenario_to_dict
 from swarmpc.config.expand import GENERATOR_KEYS, expand_communication, expand_formation
+from swarmpc.config.mission_read import read_phases, read_swarm, read_uav_limits
 from swarmpc.config.overrides import apply_overrides
 from swarmpc.config.plant_tables import JSBSimConfig
 from swarmpc.config.schema import (
@@ -42,7 +44,6 @@ from swarmpc.config.schema import (
     MPCConfig,
     NetworkConfig,
     NoFlyZoneConfig,
-    PhaseConfig,
     PlantConfig,
     ReferenceConfig,
     SafetyConfig,
@@ -55,7 +56,6 @@ from swarmpc.config.schema import (
     check_choice,
     check_keys,
     check_table,
-    check_table_list,
     listing,
     registry,
     to_tuples,
@@ -85,44 +85,8 @@ def with_seed(scenario: Scenario, seed: int) -> Scenario:
 _TOP_KEYS = (
     "name", "description", "notes", "simulation", "limits", "uav", "communication", "reference",
     "formation", "cost", "no_fly_zone", "mpc", "solver", "trigger", "phase", "safety",
-    "metrics", "network", "plant", "disturbance", "sensing",
+    "metrics", "network", "plant", "disturbance", "sensing", "swarm",
 )  # fmt: skip
-
-
-@contextmanager
-def _located(generic: str, specific: str) -> Iterator[None]:
-    """Re-label errors raised as ``generic.<field>`` (e.g. ``uav.name``) as ``specific.<field>``."""
-    try:
-        yield
-    except ScenarioError as error:
-        if error.field == generic or error.field.startswith(generic + "."):
-            field_name = specific + error.field[len(generic) :]
-            raise ScenarioError(field_name, error.value, error.expected) from None
-        raise
-
-
-def _build(cls: Any, raw: Any, where: str, defaults: Mapping[str, Any] | None = None) -> Any:
-    """Check the keys of table ``raw`` against the fields of ``cls`` and construct it."""
-    table = check_table(raw, where)
-    names = [f.name for f in dataclasses.fields(cls) if f.init]
-    check_keys(table, where, names)
-    kwargs: dict[str, Any] = {}
-    for f in dataclasses.fields(cls):
-        if f.name in table:
-            kwargs[f.name] = table[f.name]
-        elif defaults is not None and f.name in defaults:
-            kwargs[f.name] = defaults[f.name]
-        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-            kwargs[f.name] = MISSING
-    return cls(**kwargs)
-
-
-def _build_list(cls: Any, raw: Any, where: str) -> tuple[Any, ...]:
-    items = []
-    for k, entry in enumerate(check_table_list(raw, where)):
-        with _located(where, f"{where}[{k}]"):
-            items.append(_build(cls, entry, f"{where}[{k}]"))
-    return tuple(items)
 
 
 def _build_params(algorithm: str, raw: Any) -> object:
@@ -189,17 +153,28 @@ def _parse(data: Any) -> Scenario:
     top = check_table(data, "")
     check_keys(top, "", _TOP_KEYS)
     simulation = _build(SimulationConfig, top.get("simulation", MISSING), "simulation")
-    uavs = _build_list(UAVConfig, top.get("uav", MISSING), "uav")
-    if not uavs:
-        raise ScenarioError("uav", [], "at least one [[uav]] entry")
-    names = [u.name for u in uavs]
+    limits = _build(LimitsConfig, top.get("limits", {}), "limits")
+    reference = _build_reference(top.get("reference", MISSING))
     tables = (("formation", FormationConfig), ("communication", CommunicationConfig))
     for table_name, config in tables:
         raw = top.get(table_name)
         if isinstance(raw, Mapping):  # an unknown key (a typo) is named before a missing one
             fields = [f.name for f in dataclasses.fields(config) if f.init]
             check_keys(raw, table_name, [*fields, *GENERATOR_KEYS[table_name]])
-    formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
+    # [swarm] generates the [[uav]] entries (after the formation, for starts on the slots).
+    swarm = read_swarm(top)
+    swarm_note = None
+    if swarm is None:
+        uavs = _build_list(UAVConfig, read_uav_limits(top.get("uav", MISSING), top), "uav")
+        if not uavs:
+            raise ScenarioError("uav", [], "at least one [[uav]] entry")
+        names = [u.name for u in uavs]
+        formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
+    else:
+        names, make_uavs = swarm
+        formation_table, formation_note = expand_formation(top.get("formation", MISSING), names)
+        uav_raw, swarm_note = make_uavs(formation_table, reference, limits, top, simulation.seed)
+        uavs = _build_list(UAVConfig, uav_raw, "uav")
     offsets = check_table(formation_table.get("offsets_m", MISSING), "formation.offsets_m")
     formation_table["offsets_m"] = tuple(offsets.items())
     communication, links_note = expand_communication(
@@ -210,15 +185,17 @@ def _parse(data: Any) -> Scenario:
     if not isinstance(notes, list | tuple):
         raise ScenarioError("notes", notes, "a list of strings")
     # A re-read resolved file already carries these notes; add each once.
-    notes = [*notes, *(n for n in (formation_note, links_note) if n and n not in notes)]
+    phases, phase_notes = read_phases(top.get("phase", []), names, formation_table)
+    generated = (swarm_note, formation_note, links_note, *phase_notes)
+    notes = [*notes, *(n for n in generated if n and n not in notes)]
     return Scenario(
         name=top.get("name", MISSING),
         description=top.get("description", ""),
         simulation=simulation,
-        limits=_build(LimitsConfig, top.get("limits", {}), "limits"),
+        limits=limits,
         uavs=uavs,
         communication=_build(CommunicationConfig, communication, "communication"),
-        reference=_build_reference(top.get("reference", MISSING)),
+        reference=reference,
         formation=_build(FormationConfig, formation_table, "formation"),
         cost=_build(CostConfig, top.get("cost", {}), "cost"),
         safety=_build(SafetyConfig, top.get("safety", {}), "safety"),
@@ -228,7 +205,7 @@ def _parse(data: Any) -> Scenario:
         trigger=_build(
             TriggerConfig, top.get("trigger", {}), "trigger", {"max_interval_steps": mpc.horizon}
         ),
-        phases=_build_list(PhaseConfig, top.get("phase", []), "phase"),
+        phases=phases,
         network=_build_network(top.get("network", {})),
         plant=_build_plant(top.get("plant", {})),
         disturbance=_build(DisturbanceConfig, top.get("disturbance", {}), "disturbance"),

@@ -11,7 +11,7 @@ import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any
 
 from swarmpc.config.checks import (
     MAX_COORDINATE_M,
@@ -43,6 +43,13 @@ from swarmpc.config.checks import (
     check_str,
     check_uav_name,
 )
+from swarmpc.config.references import (
+    REFERENCE_KINDS,
+    CircleReferenceConfig,
+    LineReferenceConfig,
+    ReferenceConfig,
+    WaypointsReferenceConfig,
+)
 from swarmpc.control.rules import Rule, parse_rule
 from swarmpc.control.triggers import TriggerThresholds
 from swarmpc.errors import ScenarioError
@@ -65,6 +72,7 @@ __all__ = [
     "SolverConfig",
     "TriggerConfig",
     "UAVConfig",
+    "WaypointsReferenceConfig",
     "registry",
 ]
 
@@ -118,7 +126,9 @@ class LimitsConfig(_Table):
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class UAVConfig(_Table):
-    """One ``[[uav]]``: ``name`` and initial state (heading from +x, counter-clockwise, deg)."""
+    """One ``[[uav]]``: ``name`` and initial state (heading from +x, counter-clockwise, deg);
+    ``limits`` this UAV's own ``[limits]`` (a file's partial table is completed from the
+    scenario's by the reader; ``None``: the scenario's)."""
 
     _where = "uav"
     _checks = _checked(
@@ -131,6 +141,11 @@ class UAVConfig(_Table):
     position_m: tuple[float, float]
     heading_deg: float
     speed_mps: float
+    limits: LimitsConfig | None = None
+
+    def _validate(self) -> None:
+        if self.limits is not None and not isinstance(self.limits, LimitsConfig):
+            raise ScenarioError("uav.limits", self.limits, "a LimitsConfig (a table of limits)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -161,50 +176,6 @@ class CommunicationConfig(_Table):
             seen[frozenset(link)] = k
             links.append((a, b))
         _set(self, "links", tuple(links))
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class ReferenceConfig(_Table):
-    """Base of the ``[reference]`` kinds; a new kind is one subclass put in REFERENCE_KINDS."""
-
-    _where = "reference"
-    kind: ClassVar[str] = ""
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class CircleReferenceConfig(ReferenceConfig):
-    """``kind = "circle"``: uniform motion on a circle from polar angle ``start_angle_deg``."""
-
-    kind = "circle"
-    _checks = _checked(
-        center_m=check_position,
-        radius_m=_float(gt=0, le=MAX_COORDINATE_M),
-        speed_mps=_float(gt=0),
-        clockwise=check_bool,
-        start_angle_deg=check_angle_deg,
-    )
-    center_m: tuple[float, float]
-    radius_m: float
-    speed_mps: float
-    clockwise: bool
-    start_angle_deg: float = 0.0
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class LineReferenceConfig(ReferenceConfig):
-    """``kind = "line"``: uniform straight motion from ``start_m`` along ``heading_deg``."""
-
-    kind = "line"
-    _checks = _checked(start_m=check_position, heading_deg=check_angle_deg, speed_mps=_float(gt=0))
-    start_m: tuple[float, float]
-    heading_deg: float
-    speed_mps: float
-
-
-REFERENCE_KINDS: dict[str, type[ReferenceConfig]] = {
-    cls.kind: cls for cls in (CircleReferenceConfig, LineReferenceConfig)
-}
-"""Config class of every ``[reference]`` kind."""
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

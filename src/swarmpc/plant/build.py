@@ -3,6 +3,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+import numpy as np
+
 from swarmpc.config.load import Scenario
 from swarmpc.core.model import UAVModel
 from swarmpc.plant.base import Plant
@@ -13,8 +17,13 @@ from swarmpc.plant.sensing import Sensors
 __all__ = ["build_plant", "build_sensors", "build_wind"]
 
 
-def build_plant(scenario: Scenario, model: UAVModel) -> Plant:
-    """The plant of ``[plant] model``; ``model`` is the controller's (the prediction plant)."""
+def build_plant(
+    scenario: Scenario,
+    model: UAVModel,
+    advance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> Plant:
+    """The plant of ``[plant] model``; ``model`` is the controller's and ``advance`` one step of
+    every UAV with its own speed box (the prediction plant; default ``model.step``)."""
     if scenario.plant.model == "jsbsim":
         from swarmpc.plant.jsbsim_plant import JSBSimPlant
 
@@ -23,7 +32,7 @@ def build_plant(scenario: Scenario, model: UAVModel) -> Plant:
             scenario.uav_names, cfg.aircraft, cfg.altitude_m, cfg.rate_hz,
             scenario.simulation.dt_s, scenario.limits.speed_mps,
         )  # fmt: skip
-    return PredictionPlant(model)
+    return PredictionPlant(model, advance)
 
 
 def build_wind(scenario: Scenario) -> Wind | None:

@@ -9,6 +9,8 @@ ground (course and ground speed), as a satellite receiver gives it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from swarmpc.core.model import THETA, UAVModel, V
@@ -25,13 +27,21 @@ class PredictionPlant:
     ----------
     model
         The controller's :class:`~swarmpc.core.model.UAVModel`.
+    advance
+        ``advance(states (A, 4), controls (A, 2)) -> (A, 4)``, one step of every UAV (default
+        ``model.step``; a fleet of UAVs with speed boxes of their own clips each to its own).
     """
 
     name = "prediction"
     extra_columns: tuple[str, ...] = ()
 
-    def __init__(self, model: UAVModel) -> None:
+    def __init__(
+        self,
+        model: UAVModel,
+        advance: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    ) -> None:
         self.model = model
+        self.advance = advance or model.step
         self.z = np.zeros((0, 4))
         self.wind: np.ndarray | None = None
 
@@ -40,7 +50,7 @@ class PredictionPlant:
         self.wind = None
 
     def step(self, step: int, controls: np.ndarray, wind: np.ndarray | None = None) -> None:
-        nxt = self.model.step(self.z, controls)
+        nxt = self.advance(self.z, controls)
         if wind is not None:
             nxt[:, :2] += self.model.dt * wind
         if not np.all(np.isfinite(nxt)):

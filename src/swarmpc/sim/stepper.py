@@ -79,7 +79,7 @@ class Stepper:
             self.scenario = with_seed(self.scenario, seed)
         sc = self.scenario
         self.setup: Setup = build_setup(sc)
-        self.plant: Plant = build_plant(sc, self.setup.model)
+        self.plant: Plant = build_plant(sc, self.setup.model, self.setup.step_plant)
         self.wind = build_wind(sc)
         self.sensors = build_sensors(sc)
         steps, a_count = sc.simulation.steps, len(self.setup.names)

@@ -107,9 +107,15 @@ def desired_slots(run: RunData, step: int) -> np.ndarray | None:
     """Where each UAV should be at ``step`` (0..T): reference + turned offset, ``(A, 2)`` m.
 
     Offsets are re-centred to average zero, as the formation does, so the slots sit around the
-    reference point the centre tracks. ``None`` when the scenario lists no offset for some UAV.
+    reference point the centre tracks; they are those of the formation flown at ``step`` (a
+    ``[[phase]]`` with a formation changes them from the step its ``start_s`` rounds to).
+    ``None`` when the scenario lists no offset for some UAV.
     """
     offsets = run.scenario.get("formation", {}).get("offsets_m", {})
+    for phase in run.scenario.get("phase", []):
+        changed = phase.get("formation", {}).get("offsets_m") if isinstance(phase, dict) else None
+        if changed is not None and round(float(phase.get("start_s", 0.0)) / run.dt_s) <= step:
+            offsets = changed
     if not isinstance(offsets, dict) or any(uav not in offsets for uav in run.uavs):
         return None
     along_left = np.array([offsets[uav] for uav in run.uavs], dtype=float).reshape(-1, 2)
