@@ -186,11 +186,12 @@ def run_case(case: Case, steps: int, overrides: dict[str, Any] | None = None) ->
     sep = s.separation
     assert sep is not None
     zones = sum(z.violations for z in s.no_fly_zones)
+    # (getattr: the benchmark also measures earlier versions of swarmpc, without these fields)
     return {
         "min_separation_m": sep.min_distance_m,
         "steps_below_min": sep.steps_below,
-        "steps_below_collision": sep.steps_below_collision,
-        "fallbacks": sep.fallbacks,
+        "steps_below_collision": getattr(sep, "steps_below_collision", ""),
+        "fallbacks": getattr(sep, "fallbacks", ""),
         "zone_entries": zones,
         "converged_s": s.tracking.convergence_time_s,
         "wall_s": wall,
@@ -234,7 +235,7 @@ def table(rows: Sequence[dict[str, Any]], target_m: float) -> str:
     for (g, n, topo), rs in sorted(groups.items()):
         mins = [float(r["min_separation_m"]) for r in rs]
         ok = sum(m >= target_m for m in mins)
-        fb = float(np.median([float(r["fallbacks"]) for r in rs]))
+        fb = float(np.median([float(r["fallbacks"] or 0) for r in rs]))
         zones = sum(int(r["zone_entries"]) for r in rs)
         lines.append(f"| {g} | {n} | {topo} | {len(rs)} | {min(mins):.1f} | {ok} / {len(rs)} |"
                      f" {fb:g} | {zones} |")  # fmt: skip

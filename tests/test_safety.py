@@ -65,7 +65,8 @@ def test_keepout_grows_with_age_up_to_the_cap_and_yields_to_the_right_of_way():
     ages = np.arange(0, 80)
     keep = policy.keepout(ages)
     assert keep[0] == 150.0 and keep[1] == 150.0 + policy.widening[1]
-    assert np.all(np.diff(keep) >= 0.0) and keep[-1] == 250.0
+    # capped at min_separation_m above the full bound, then R(2) = 12.5 m a step (lost link)
+    assert np.all(np.diff(keep) >= 0.0) and keep[20] == 150.0 + 12.5 * 20
     # The UAV with the right of way keeps min + margin; the other a band more.
     assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [150.0, 125.0]
     # A formation whose closest slots are 140 m apart: the band shrinks to 0.95 x 140 - 125.
@@ -148,3 +149,34 @@ def test_a_stored_plan_that_breaks_a_constraint_forces_a_solve_under_triggering(
     log = simulate(parse_scenario(data))
     assert any("E8" in labels for row in log.triggers for labels in row)
     assert _closest(log) >= 100.0
+
+
+def test_a_crashed_agent_flies_the_plan_it_last_broadcast_within_the_keep_out_widening():
+    # Its agent down from 2 s, uav u2 flies the rest of the plan the others hold (then its last
+    # input): their estimate of it departs only by the input it applied after its last message,
+    # within the widening of the keep-out for the estimate's age (the newest plan, which nobody
+    # saw, took it 560 m off in 30 s).
+    from swarmpc.sim.build import build_setup
+    from swarmpc.sim.transport import InProcessTransport, down_control
+
+    assert down_control(None, 5).tolist() == [0.0, 0.0]
+    assert down_control((3, np.array([[1.0, 0.1], [2.0, 0.2]])), 9).tolist() == [2.0, 0.2]
+    data = _line_swap(4, 70, network={"crash": [{"uav": "u2", "at_s": 2.0}]})
+    scenario = parse_scenario(data)
+    setup = build_setup(scenario)
+    transport = InProcessTransport(setup, scenario)
+    states = setup.initial_states.copy()
+    k2 = setup.names.index("u2")
+    worst = 0.0
+    for t in range(70):
+        out = transport.step(t, states)
+        states = setup.model.step(states, out.controls)
+        held = transport.agents["u4"].buffer.newest["u2"]
+        estimate = held.estimate(setup.model, t + 1, setup.horizon)[0, :2]
+        error = float(np.hypot(*(estimate - states[k2, :2])))
+        age = t + 1 - held.step
+        assert setup.safety is not None
+        widening = setup.safety.keepout(np.array([age]))[0] - setup.safety.keepout_m
+        assert error <= widening + 1e-6, (t, error, widening)
+        worst = max(worst, error)
+    assert held.step == 3 and worst > 0.0  # its last message: the step before the crash

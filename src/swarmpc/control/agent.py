@@ -428,6 +428,13 @@ class Agent:
             neighbour_prediction={n: e[:, :2] for n, e in know.neighbour_estimates.items()},
         )
 
+    def broadcast_plan(self) -> tuple[int, np.ndarray] | None:
+        """``(step, controls (H, 2))`` of the plan message this UAV sent last: what every other
+        UAV holds of it (None before the first)."""
+        if self._sent is None:
+            return None
+        return self._sent[1].step, self._sent[1].controls
+
     # -- apply ----------------------------------------------------------------------------
     def next_control(self, step: int) -> np.ndarray:
         """Control ``(2,)`` to apply during ``step``: the next element of the stored plan."""

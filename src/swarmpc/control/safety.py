@@ -7,8 +7,10 @@ This module holds what the controller adds around them so that a safe input is a
 * **Keep-outs** (:meth:`SafetyPolicy.keepout`): UAV i keeps ``min_separation_m + margin_m``
   from the estimate of every other UAV it holds, widened for an estimate of age s steps by how
   far that UAV can have departed from the plan it sent since (:func:`~swarmpc.cost.separation.
-  departure_bound` at a corner of the input box, up to ``min_separation_m`` more: a UAV silent
-  for longer is taken to fly the rest of the plan it sent, as a UAV whose agent is down does).
+  departure_bound` at a corner of the input box, up to ``min_separation_m``), and at least by
+  s R(2): a UAV silent for longer is taken to fly the rest of the plan it last broadcast, as a
+  UAV whose agent is down does (a lost-link rule), departing from it only by the one input it
+  applied after sending (R(2) = 12.5 m per step with the default limits).
 * **Backups** (:func:`evasive_candidates`): constant-input manoeuvres — hard right, right,
   straight, left, hard left, each at the lowest, the same and the highest acceleration, held
   for the whole look-ahead or for its first quarter or half then straight. A solve whose warm
@@ -101,8 +103,13 @@ class SafetyPolicy:
         steps = max(4 * horizon, 8)
         corner = np.tile([accel[0], yaw_rate[0]], (steps, 1))
         bound = departure_bound(corner, accel, yaw_rate, speed, dt, rk4)
-        # Age 0: none; age s: the bound at step s (k = s + 1 of a plan s steps old), capped.
-        widening = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
+        # Age 0: none; age s: the bound at step s (k = s + 1 of a plan s steps old), capped; and
+        # at least s times its growth per step after one differing input, R(2): a UAV silent
+        # that long is taken to fly the plan it last broadcast (its agent down, or its radio:
+        # a lost-link rule), which departs from it only by the input applied after sending.
+        ages = np.arange(steps, dtype=float)
+        capped = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
+        widening = np.maximum(capped, bound[1] * ages)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
         return cls(base + band, widen_max, sense_range, widening, backups, base)
 

@@ -289,6 +289,8 @@ class AgentNode:
         rest = agent.plan.remaining(t)
         body["control"] = control.tolist()
         body["plan"] = (rest if rest.shape[0] else control[None]).tolist()
+        sent = agent.broadcast_plan()
+        body["broadcast"] = None if sent is None else sent[1].tolist()
         body["counters"] = self.counters.as_dict()
         body["rejected"] = dict(self.dropped.reasons)
         try:

@@ -17,7 +17,9 @@ the codec naming them (:mod:`swarmpc.sim.auth` signs and checks). The bodies:
     ``from`` (the relaying UAV), ``step``, ``messages``: a list of
     ``{sender, step, state [4], controls [H][2]}`` (its own message and the ones it forwards).
 ``control`` (agent → world, ``swarmpc/<run>/control/<uav>``)
-    ``uav``, ``step``, ``control`` [a, ω], ``plan`` (the rest of its plan from ``step`` on,
+    ``uav``, ``step``, ``control`` [a, ω], ``broadcast`` (the controls of the plan message it
+    sent at ``step``, from ``step`` on: flown if its agent goes down), ``plan`` (the rest of its
+    plan from ``step`` on,
     ``[K][2]``), ``solved``, ``bits`` (trigger bits), ``cost`` (null when not solved),
     ``solve_time_s``, ``evaluations``, ``trace`` (step 0 only, else null), ``counters``,
     ``rejected`` (the payloads it refused, by reason).
@@ -291,6 +293,15 @@ def _parse_control(obj: dict[str, Any], ctx: WireContext) -> None:
     if plan.shape[0] > ctx.horizon:
         raise _fail("field", "plan longer than the horizon")
     obj["plan"] = plan
+    # The plan the UAV broadcast this step (what the others hold of it): flown if its agent goes
+    # down. Optional (an older agent sends none).
+    if obj.get("broadcast") is not None:
+        sent = _floats(obj.get("broadcast"), (-1, 2), "broadcast")
+        if sent.shape[0] > ctx.horizon:
+            raise _fail("field", "broadcast longer than the horizon")
+        obj["broadcast"] = sent
+    else:
+        obj["broadcast"] = None
     if not isinstance(obj.get("solved"), bool):
         raise _fail("field", "solved must be true or false")
     _int(obj, "bits", 0, 255)

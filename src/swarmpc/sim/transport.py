@@ -40,6 +40,7 @@ __all__ = [
     "StepResult",
     "Transport",
     "bits_of_labels",
+    "down_control",
     "exchange",
     "solve_batch",
 ]
@@ -268,14 +269,30 @@ class InProcessTransport(Transport):
                 out.trigger_bits[k] = bits_of_labels(decisions[name].fired)
                 if t == 0:
                     out.traces[name] = np.asarray(result.trace)
-        for name in sorted(self.names):  # 5. apply (a crashed agent's UAV flies its last plan)
-            out.controls[self.col[name]] = self.agents[name].next_control(t)
+        for name in sorted(self.names):  # 5. apply
+            agent = self.agents[name]
             if faults is not None and faults.down(name, t):
+                # A crashed agent's UAV flies the plan it last broadcast: what the others hold
+                # of it (the one it solved after sending was never seen by anyone).
+                out.controls[self.col[name]] = down_control(agent.broadcast_plan(), t)
                 out.late[self.col[name]] = 2  # down
+            else:
+                out.controls[self.col[name]] = agent.next_control(t)
         return out
 
     def accounting(self) -> dict[str, Any]:
         return network_summary(self.name, self.counters, late=dict.fromkeys(self.names, 0))
+
+
+def down_control(sent: tuple[int, np.ndarray] | None, step: int) -> np.ndarray:
+    """The control ``(2,)`` at ``step`` of a UAV whose agent is down: the next element of the
+    plan it last broadcast (``(sent step, controls (H, 2))``), its last element held when it
+    runs out; zero inputs if it never sent one."""
+    if sent is None:
+        return np.zeros(2)
+    start, controls = sent
+    k = min(max(step - start, 0), controls.shape[0] - 1)
+    return np.array(controls[k], dtype=float)
 
 
 def network_summary(

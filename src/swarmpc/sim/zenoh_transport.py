@@ -208,6 +208,7 @@ class ZenohTransport(Transport):
         self.applied = {n: np.zeros(2) for n in self.names}
         self.live = set(self.names)
         self.late_count = dict.fromkeys(self.names, 0)
+        self.sent: dict[str, _Last] = {}  # the plan each UAV last broadcast (flown when down)
         self.dropped = DropCounter()
         self.world = {
             "state_sent": 0, "state_bytes": 0, "control_received": 0, "control_bytes": 0,
@@ -276,7 +277,11 @@ class ZenohTransport(Transport):
                 out.late[k] = LATE if name in self.live else DOWN
                 if name in self.live:
                     self.late_count[name] += 1
-                out.controls[k] = self.last[name].control(t)
+                # Late: the next element of its newest plan (its agent broadcast it at this
+                # step); down: of the plan it last broadcast (what the others hold of it).
+                sent = self.sent.get(name) if name not in self.live else None
+                flown = sent if sent is not None else self.last[name]
+                out.controls[k] = flown.control(t)
             else:
                 out.controls[k] = msg["control"]
                 out.solved[k] = msg["solved"]
@@ -312,6 +317,8 @@ class ZenohTransport(Transport):
             msg["control"], msg["plan"] = control, plan
         if step >= self.last[name].start:
             self.last[name] = _Last(step, msg["plan"] if len(msg["plan"]) else msg["control"][None])
+            if msg["broadcast"] is not None and len(msg["broadcast"]):
+                self.sent[name] = _Last(step, np.clip(msg["broadcast"], self.low, self.high))
         if step == t:
             got[name] = msg
 
