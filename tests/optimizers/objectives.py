@@ -44,7 +44,8 @@ def symbolic_problem(optimizer, kind: str, shift: np.ndarray):
             f = ca.sumsqr(z)
         else:
             f = 10.0 * dim + ca.sum1(z * z - 10.0 * ca.cos(2.0 * np.pi * z))
-        return types.SimpleNamespace(x=x, p=p, expression=f, function=ca.Function("J", [x, p], [f]))
+        function = ca.Function("J", [x, p], [f])
+        return types.SimpleNamespace(x=x, p=p, expression=f, function=function, constraints=None)
 
     nlp = optimizer.nlp_for(("test", kind, dim), build)
     return SymbolicProblem(nlp, np.array(shift, dtype=float))

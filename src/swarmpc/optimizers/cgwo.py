@@ -79,8 +79,6 @@ from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
     Workspace,
-    begin_ask,
-    begin_tell,
     evolve,
     gather,
     personal_bests,
@@ -95,6 +93,7 @@ __all__ = [
     "CGWOParams",
     "CGWOState",
 ]
+
 
 @dataclass(frozen=True, eq=False)
 class CGWOState(PopulationState):
@@ -180,34 +179,35 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         """K, the number of centres of the chaotic search."""
         return self.params.centres(self.population_size)
 
-    def ask_many(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
+    def _ask(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
         """The 2P chaotic initial points (the warm start last), then per iteration P moved
         wolves and K·C_max chaotic candidates; shape (A, B, D)."""
-        begin_ask(state, self.iterations)
         if state.positions is None:
             theta, batch = self._initial(state.rngs, state.boxes)
             state.warm.insert(batch)
             keys = readonly(draw_keys(state.rngs))
-            batch = readonly(batch)
-            return evolve(state, theta=readonly(theta), keys=keys, pending=batch), batch
+            return evolve(state, theta=readonly(theta), keys=keys), batch
         theta, batch = self._move(state)
-        batch = readonly(batch)
-        return evolve(state, theta=readonly(theta), pending=batch), batch
+        return evolve(state, theta=readonly(theta)), batch
 
-    def tell_many(self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike) -> CGWOState:
-        """Costs (A, B) of the batches (A, B, D): odd-rank selection first, then greedy
-        selection per wolf, personal bests and leaders."""
+    def _raw_costs(self, state: CGWOState) -> bool:
+        """After the initial batch, the compiled tell (it sanitizes the costs itself)."""
         steps = self.params.chaotic_search_steps
-        legacy = self.params.legacy()
-        if state.positions is not None and steps > 0 and legacy and compiled.enabled():
+        return (
+            state.positions is not None and steps > 0 and self.params.legacy()
+            and compiled.enabled()
+        )  # fmt: skip
+
+    def _tell(self, state: CGWOState, candidates: np.ndarray, costs: np.ndarray) -> CGWOState:
+        """Odd-rank selection first, then greedy selection per wolf, personal bests and
+        leaders."""
+        if self._raw_costs(state):
             return self._tell_compiled(state, candidates, costs)
-        x, f = begin_tell(state, candidates, costs)
-        progress = state.progress.record(x, f)
         if state.positions is None:
-            fields = self._first_pack(x, f)
+            fields = self._first_pack(candidates, costs)
         else:
-            fields = self._next_pack(x, f, self._greedy_draws(state), state)
-        return evolve(state, progress=progress, pending=None, **fields)
+            fields = self._next_pack(candidates, costs, self._greedy_draws(state), state)
+        return evolve(state, **fields)
 
     def finish(
         self, state: CGWOState, objective: Callable[[np.ndarray], ArrayLike]
@@ -272,11 +272,8 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         fields = dict(zip(_PACK_FIELDS, map(readonly, fields_out), strict=True))
         return evolve(state, theta=readonly(theta), progress=progress, pending=None, **fields)
 
-    def _tell_compiled(
-        self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike
-    ) -> CGWOState:
-        """:meth:`tell_many` after the initial batch, in one compiled pass."""
-        x, raw = begin_tell(state, candidates, costs, clean=False)
+    def _tell_compiled(self, state: CGWOState, x: np.ndarray, raw: np.ndarray) -> CGWOState:
+        """:meth:`_tell` after the initial batch, in one compiled pass (with the bests)."""
         D = x.shape[2]
         assert state.personal_best is not None and state.personal_best_costs is not None
         assert state.leaders is not None and state.leader_costs is not None
@@ -296,7 +293,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         )
         progress = state.progress.advanced(best_x, best_cost, x.shape[1])
         fields = dict(zip(_PACK_FIELDS, map(readonly, arrays), strict=True))
-        return evolve(state, progress=progress, pending=None, **fields)
+        return evolve(state, progress=progress, **fields)
 
     def _initial(
         self, rngs: Sequence[np.random.Generator], boxes: Boxes

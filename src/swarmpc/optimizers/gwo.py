@@ -27,8 +27,6 @@ from swarmpc.optimizers.box import Box, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
-    begin_ask,
-    begin_tell,
     draw,
     evolve,
     gather,
@@ -209,32 +207,21 @@ class GWO(PopulationOptimizer[GWOState, GWOParams]):
     params_type = GWOParams
     state_type = GWOState
 
-    def ask_many(self, state: GWOState) -> tuple[GWOState, np.ndarray]:
+    def _ask(self, state: GWOState) -> tuple[GWOState, np.ndarray]:
         """Initial batches (P uniform points, the warm start last) or the moved packs;
         shape (A, P, D). Each problem draws its r1, r2 (3, P, D) in turn."""
-        begin_ask(state, self.iterations)
         if state.positions is None or state.leaders is None:
-            batch = self._uniform(state)
-        else:
-            P, D = self.population_size, state.boxes.dim
-            a = float(linear_a(state.progress.iteration, self.iterations))
-            r = draw(state.rngs, (2, LEADERS, P, D))
-            rows = state.boxes.rows(P)
-            batch = gwo_move(state.positions, state.leaders, a, r[:, 0], r[:, 1], rows)
-        batch = readonly(batch)
-        return evolve(state, pending=batch), batch
+            return state, self._uniform(state)
+        P, D = self.population_size, state.boxes.dim
+        a = float(linear_a(state.progress.iteration, self.iterations))
+        r = draw(state.rngs, (2, LEADERS, P, D))
+        rows = state.boxes.rows(P)
+        return state, gwo_move(state.positions, state.leaders, a, r[:, 0], r[:, 1], rows)
 
-    def tell_many(self, state: GWOState, candidates: np.ndarray, costs: ArrayLike) -> GWOState:
-        """Costs (A, P) of the batches (A, P, D): the batches become the packs."""
-        x, f = begin_tell(state, candidates, costs)
-        f = readonly(f)
-        leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, x, f)
+    def _tell(self, state: GWOState, candidates: np.ndarray, costs: np.ndarray) -> GWOState:
+        """The batches (A, P, D) and their costs become the packs; the leaders follow."""
+        f = readonly(costs)
+        leaders, leader_costs = select_leaders(state.leaders, state.leader_costs, candidates, f)
         return evolve(
-            state,
-            progress=state.progress.record(x, f),
-            positions=x,
-            costs=f,
-            leaders=leaders,
-            leader_costs=leader_costs,
-            pending=None,
+            state, positions=candidates, costs=f, leaders=leaders, leader_costs=leader_costs
         )

@@ -41,17 +41,15 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from swarmpc.errors import ScenarioError, StateError
-from swarmpc.optimizers.base import Optimizer, OptimizeResult, Rngs, WarmRows
+from swarmpc.optimizers.base import OptimizeResult, Rngs, WarmRows
 from swarmpc.optimizers.box import Bounds, Boxes, readonly
 from swarmpc.optimizers.population import (
+    PopulationOptimizer,
     PopulationState,
     Progress,
     WarmStarts,
-    begin_ask,
-    begin_tell,
     check_choice,
     check_count,
     check_real,
@@ -189,7 +187,7 @@ def _padded(batches: Sequence[np.ndarray]) -> np.ndarray:
     return np.stack([np.concatenate((b, np.repeat(b[-1:], size - b.shape[0], 0))) for b in batches])
 
 
-class IPOPT(Optimizer[IpoptState]):
+class IPOPT(PopulationOptimizer[IpoptState, IpoptParams]):
     """Multi-start IPOPT with exact derivatives of the symbolic local cost.
 
     Evaluations per solve: P + K numpy rows plus IPOPT's own cost evaluations, K =
@@ -214,6 +212,7 @@ class IPOPT(Optimizer[IpoptState]):
 
     name = "ipopt"
     params_type = IpoptParams
+    state_type = IpoptState
     requires_problem = True
     iterations = 1
 
@@ -299,10 +298,9 @@ class IPOPT(Optimizer[IpoptState]):
             told=count,
         )
 
-    def ask_many(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
+    def _ask(self, state: IpoptState) -> tuple[IpoptState, np.ndarray]:
         """Screening candidates (P, D) (or the warm start alone) per problem first, then the
         IPOPT solutions (K_a, D); padded to (A, B, D)."""
-        begin_ask(state, self.iterations)
         assert state.screen is not None
         if state.starts is None:
             batches = []
@@ -314,19 +312,17 @@ class IPOPT(Optimizer[IpoptState]):
                 if state.warm.given[a]:
                     batch[0] = state.warm.points[a]
                 batches.append(batch)
-            batch = readonly(_padded(batches))
             rows = np.array([b.shape[0] for b in batches])
-            return evolve(state, pending=batch, rows=rows), batch
+            return evolve(state, rows=rows), _padded(batches)
         runs = [
             self._polish(problem, starts, box)
             for problem, starts, box in zip(
                 state.problems, state.starts, state.boxes.bounds, strict=True
             )
         ]
-        batch = readonly(_padded([r[0] for r in runs]))
+        batch = _padded([r[0] for r in runs])
         new = evolve(
             state,
-            pending=batch,
             rows=np.array([r[0].shape[0] for r in runs]),
             ipopt_evaluations=np.array([r[1] for r in runs]),
             statuses=tuple(r[2] for r in runs),
@@ -360,25 +356,21 @@ class IPOPT(Optimizer[IpoptState]):
             statuses.append(status)
         return out, evaluations, tuple(statuses)
 
-    def tell_many(self, state: IpoptState, candidates: np.ndarray, costs: ArrayLike) -> IpoptState:
+    def _tell(self, state: IpoptState, candidates: np.ndarray, costs: np.ndarray) -> IpoptState:
         """Costs (A, B) of the batches; after screening, the ``multi_starts`` best of each
         problem become its starts. Costs of padding rows are dropped."""
-        candidates, f = begin_tell(state, candidates, costs)
+        f = costs
         assert state.rows is not None and state.told is not None
         f[np.arange(f.shape[1])[None, :] >= state.rows[:, None]] = np.inf
         progress = state.progress.record(candidates, f)
         told = state.told + state.rows
         if state.starts is not None:
-            return evolve(state, progress=progress, told=told, pending=None)
+            return evolve(state, progress=progress, told=told)
         starts = tuple(
             readonly(np.array(x[np.argsort(c[:n], kind="stable")[: self.multi_starts]]))
             for x, c, n in zip(candidates, f, state.rows, strict=True)
         )
-        return evolve(state, progress=progress, told=told, starts=starts, pending=None)
-
-    def done(self, state: IpoptState) -> bool:
-        """Whether the screening and the polish have been told."""
-        return bool(state.progress.iteration >= self.iterations)
+        return evolve(state, progress=progress, told=told, starts=starts)
 
     def results(self, state: IpoptState) -> list[OptimizeResult]:
         """One result per problem; evaluations count the numpy rows told plus IPOPT's own

@@ -1,15 +1,18 @@
 """Machinery shared by the population optimizers: validation, draws, bookkeeping, the base class.
 
 :class:`PopulationOptimizer` holds the budget, starts a solve (:meth:`~PopulationOptimizer.
-init_many`), checks every ask and tell against the state, and gives the results from a
-:class:`Progress` record; an algorithm adds ``ask_many`` and ``tell_many`` over arrays with a
-leading problem axis A. Every problem keeps its own random generator and draws, in the same
-order, what it would draw alone (:func:`draw`).
+init_many`), owns the public ``ask_many`` and ``tell_many`` (the checks of every ask and tell
+against the state, the pending batch, the best-so-far) and gives the results from a
+:class:`Progress` record; an algorithm writes only ``_ask`` and ``_tell`` over arrays with a
+leading problem axis A (as evosax's ``ask``/``tell`` call a strategy's own). Every problem
+keeps its own random generator and draws, in the same order, what it would draw alone
+(:func:`draw`).
 """
 
 from __future__ import annotations
 
 import math
+from abc import abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Generic, TypeVar
@@ -411,8 +414,9 @@ class PopulationOptimizer(Optimizer[StateT], Generic[StateT, ParamsT]):
     solve, the checks of ask and tell, and the results.
 
     Subclasses hold their state in a frozen dataclass (``state_type``) derived from
-    :class:`PopulationState`. Their ``ask_many`` starts with :func:`begin_ask`, their
-    ``tell_many`` with :func:`begin_tell`.
+    :class:`PopulationState` and write only :meth:`_ask` and :meth:`_tell`; the public
+    :meth:`ask_many` and :meth:`tell_many` check the call (:func:`begin_ask`,
+    :func:`begin_tell`), keep the pending batch and record the best-so-far.
 
     Parameters
     ----------
@@ -450,6 +454,35 @@ class PopulationOptimizer(Optimizer[StateT], Generic[StateT, ParamsT]):
         warm = WarmStarts.of(warm_starts, boxes)
         state: StateT = self.state_type(boxes, tuple(rngs), Progress.start(warm), warm)
         return state
+
+    def ask_many(self, state: StateT) -> tuple[StateT, np.ndarray]:
+        """The next batches (A, B, D) of :meth:`_ask`, read-only and pending until told."""
+        begin_ask(state, self.iterations)
+        state, batch = self._ask(state)
+        batch = readonly(batch)
+        return evolve(state, pending=batch), batch
+
+    def tell_many(self, state: StateT, candidates: np.ndarray, costs: ArrayLike) -> StateT:
+        """Costs (A, B) of the batches (A, B, D) asked for: checked, to :meth:`_tell`, recorded."""
+        x, f = begin_tell(state, candidates, costs, clean=not self._raw_costs(state))
+        told, before = self._tell(state, x, f), state.progress  # type: ignore[attr-defined]
+        progress = told.progress  # type: ignore[attr-defined]
+        progress = progress.record(x, f) if progress is before else progress
+        return evolve(told, progress=progress, pending=None)
+
+    @abstractmethod
+    def _ask(self, state: StateT) -> tuple[StateT, np.ndarray]:
+        """The next batches (A, B, D), inside the boxes, and the state with what made them."""
+
+    @abstractmethod
+    def _tell(self, state: StateT, candidates: np.ndarray, costs: np.ndarray) -> StateT:
+        """The state after the checked ``candidates`` (A, B, D) with sanitized ``costs``
+        (A, B). The base then records the best-so-far, unless the state has a new ``progress``
+        (a compiled tell that finds the bests itself)."""
+
+    def _raw_costs(self, state: StateT) -> bool:
+        """Whether :meth:`_tell` takes the costs unsanitized (only their shape checked)."""
+        return False
 
     def _uniform(self, state: Any) -> np.ndarray:
         """P uniform points per problem, the warm start (if any) in the last row; (A, P, D)."""

@@ -22,14 +22,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from swarmpc.optimizers.box import Box, clip_into, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
-    begin_ask,
-    begin_tell,
     check_real,
     draw,
     evolve,
@@ -148,10 +145,9 @@ class PSO(PopulationOptimizer[PSOState, PSOParams]):
     params_type = PSOParams
     state_type = PSOState
 
-    def ask_many(self, state: PSOState) -> tuple[PSOState, np.ndarray]:
+    def _ask(self, state: PSOState) -> tuple[PSOState, np.ndarray]:
         """Initial batches (P uniform points, the warm start last, zero velocities) or the
         moved swarms; shape (A, P, D). Each problem draws its r1, r2 (P, D) in turn."""
-        begin_ask(state, self.iterations)
         if state.positions is None or state.velocities is None or state.personal_best is None:
             batch = self._uniform(state)
             velocities = np.zeros(batch.shape)
@@ -167,21 +163,18 @@ class PSO(PopulationOptimizer[PSOState, PSOParams]):
                 self.params,
                 state.boxes.rows(self.population_size),
             )
-        batch = readonly(batch)
-        new = evolve(state, pending=batch, pending_velocities=readonly(velocities))
-        return new, batch
+        return evolve(state, pending_velocities=readonly(velocities)), batch
 
-    def tell_many(self, state: PSOState, candidates: np.ndarray, costs: ArrayLike) -> PSOState:
-        """Costs (A, P) of the batches (A, P, D); updates personal bests and each swarm's best."""
-        x, f = begin_tell(state, candidates, costs)
-        best, best_f = personal_bests(state.personal_best, state.personal_best_costs, x, f)
+    def _tell(self, state: PSOState, candidates: np.ndarray, costs: np.ndarray) -> PSOState:
+        """Personal bests after the batches (A, P, D); each swarm's best is the base's."""
+        best, best_f = personal_bests(
+            state.personal_best, state.personal_best_costs, candidates, costs
+        )
         return evolve(
             state,
-            progress=state.progress.record(x, f),
-            positions=x,
+            positions=candidates,
             velocities=state.pending_velocities,
             personal_best=best,
             personal_best_costs=best_f,
-            pending=None,
             pending_velocities=None,
         )
