@@ -138,6 +138,13 @@ def test_each_documented_default_is_the_schema_default(key, default):
     assert default in cell, f"{key}: docs say {cell!r}, the schema's default is {default!r}"
 
 
+def test_the_algorithm_row_names_every_registered_optimizer():
+    text = DOC.read_text(encoding="utf-8")
+    line = next(x for x in text.splitlines() if x.startswith("| `algorithm` |"))
+    named = set(re.findall(r'`"([a-z0-9_-]+)"`', line.split("|")[4]))  # the meaning cell
+    assert named == set(registry.available()), line
+
+
 def test_the_doc_covers_frames_conditions_and_overrides_without_pointing_to_the_spec():
     text = DOC.read_text(encoding="utf-8")
     assert "SPEC" not in text

@@ -86,7 +86,7 @@ def expected_evaluations(name: str, population: int, iterations: int) -> int | N
     """The documented budget of the population optimizers at default parameters."""
     if name == "cgwo":
         return 2 * population + iterations * population * (1 + 5)
-    if name in ("gwo", "pso"):
+    if name in ("de", "gwo", "pso"):
         return population + iterations * population
     return None
 

@@ -49,10 +49,10 @@ def test_make_passes_params():
 
 def test_unknown_name():
     with pytest.raises(ScenarioError) as info:
-        make("de")
+        make("nelder-mead")
     assert info.value.field == "solver.algorithm"
     assert info.value.expected == "one of " + ", ".join(available())
-    assert info.value.expected.startswith("one of cgwo, gwo")
+    assert info.value.expected.startswith("one of cgwo, de, gwo")
     with pytest.raises(ScenarioError):
         params_type("nelder-mead")
 

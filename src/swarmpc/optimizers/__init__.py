@@ -1,4 +1,5 @@
-"""Box-constrained, batched, ask/tell optimizers: CGWO (the paper's), GWO, PSO and IPOPT.
+"""Box-constrained, batched, ask/tell optimizers: CGWO (the paper's), DE, GWO, PSO and
+IPOPT.
 
 See :mod:`swarmpc.optimizers.base` for the interface and the drivers :func:`minimize` (one
 problem) and :func:`minimize_many` (A problems in lockstep), and
@@ -17,6 +18,7 @@ from swarmpc.optimizers.base import (
 from swarmpc.optimizers.cgwo import CGWO, CGWOParams, CGWOState
 from swarmpc.optimizers.chaos import chaotic_seed
 from swarmpc.optimizers.chaos_maps import CHAOTIC_MAPS, chaotic_sequence
+from swarmpc.optimizers.de import DE, DEParams, DEState
 from swarmpc.optimizers.gwo import GWO, GWOParams, GWOState
 from swarmpc.optimizers.population import PopulationOptimizer
 from swarmpc.optimizers.pso import PSO, PSOParams, PSOState
@@ -25,12 +27,15 @@ from swarmpc.optimizers.registry import available, make, make_params, params_typ
 __all__ = [
     "CGWO",
     "CHAOTIC_MAPS",
+    "DE",
     "GWO",
     "PSO",
     "Bounds",
     "Boxes",
     "CGWOParams",
     "CGWOState",
+    "DEParams",
+    "DEState",
     "GWOParams",
     "GWOState",
     "OptimizeResult",

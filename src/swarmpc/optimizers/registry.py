@@ -1,8 +1,8 @@
 """Optimizers by name, as in nevergrad's registry (Rapin and Teytaud, "Nevergrad - A
 gradient-free optimization platform", 2018, https://GitHub.com/FacebookResearch/Nevergrad).
 
-``cgwo``, ``gwo``, ``pso`` and ``ipopt`` (casadi loads on use) are registered on import. Another
-optimizer joins with :func:`register`; it needs a constructor
+``cgwo``, ``de``, ``gwo``, ``pso`` and ``ipopt`` (casadi loads on use) are registered on import.
+Another optimizer joins with :func:`register`; it needs a constructor
 ``cls(population_size=..., iterations=..., params=...)``, a class attribute ``params_type`` (its
 frozen parameter dataclass) and to be an :class:`~swarmpc.optimizers.base.Optimizer`.
 """
@@ -16,6 +16,7 @@ from typing import Any
 from swarmpc.errors import ScenarioError
 from swarmpc.optimizers.base import Optimizer
 from swarmpc.optimizers.cgwo import CGWO
+from swarmpc.optimizers.de import DE
 from swarmpc.optimizers.gwo import GWO
 from swarmpc.optimizers.ipopt import IPOPT
 from swarmpc.optimizers.pso import PSO
@@ -108,6 +109,7 @@ def make(
 
 
 register(CGWO.name, CGWO)
+register(DE.name, DE)
 register(GWO.name, GWO)
 register(PSO.name, PSO)
 register(IPOPT.name, IPOPT)
