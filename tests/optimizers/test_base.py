@@ -143,3 +143,52 @@ def test_optimizers_are_batched():
     assert all(issubclass(registry._lookup(n), Optimizer) for n in registry.available())
     with pytest.raises(TypeError):
         Optimizer()  # type: ignore[abstract]
+
+
+class _Compiled:
+    """A plain objective that also says it offers a compiled kernel (``fused``)."""
+
+    def __call__(self, x):
+        return sphere(x.reshape(-1, x.shape[-1])).reshape(x.shape[:2])
+
+    def fused(self, candidates, dim, rounds):
+        raise AssertionError("not called here")
+
+
+def test_the_driver_offers_the_compiled_solve_only_to_an_optimizer_that_fuses():
+    from swarmpc.optimizers import GWO, run
+    from swarmpc.optimizers.base import CompiledObjective
+
+    calls = []
+
+    class Fusing(GWO):
+        fuses = True
+
+        def finish(self, state, objective):
+            calls.append(type(objective))
+            return None
+
+    class NotFusing(Fusing):
+        fuses = False
+
+    assert isinstance(_Compiled(), CompiledObjective) and not isinstance(sphere, CompiledObjective)
+    box, rng = small_box(), np.random.default_rng(0)
+    for cls, objective in ((NotFusing, _Compiled()), (Fusing, lambda x: _Compiled()(x))):
+        opt = cls(6, 3)
+        run(opt, opt.init_many(box.stacked, [rng]), objective)
+    assert calls == []
+    opt = Fusing(6, 3)
+    run(opt, opt.init_many(box.stacked, [rng]), _Compiled())
+    assert calls == [_Compiled] * 4  # after each ask: it declined, the loop went on
+
+
+def test_the_problem_solver_follows_the_declared_capability_not_the_type():
+    from swarmpc.control.solver import IpoptSolver, PopulationSolver, problem_solver
+    from swarmpc.optimizers import GWO
+
+    class NeedsProblems(GWO):
+        requires_problem = True
+
+    args = (None, None, small_box(), lambda problems: sphere)
+    assert isinstance(problem_solver(GWO(6, 2), *args), PopulationSolver)
+    assert isinstance(problem_solver(NeedsProblems(6, 2), *args), IpoptSolver)

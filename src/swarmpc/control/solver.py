@@ -6,14 +6,14 @@ whether the optimizer works on cost values alone (the population optimizers, dri
 symbolic form as well (IPOPT, :class:`IpoptSolver`, which builds the CasADi cost of each
 :class:`~swarmpc.control.mpc.LocalProblem`). Both end in the same batched ask/tell driver,
 :func:`~swarmpc.optimizers.base.run`. :func:`problem_solver` picks the one that fits an
-optimizer.
+optimizer by the capability its class declares (``requires_problem``), not by its type.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -31,9 +31,15 @@ from swarmpc.optimizers.base import (
     readonly,
     run,
 )
-from swarmpc.optimizers.ipopt import IPOPT, SymbolicProblem, symbolic_module
+from swarmpc.optimizers.ipopt import SymbolicProblem, symbolic_module
 
-__all__ = ["IpoptSolver", "PopulationSolver", "ProblemSolver", "problem_solver"]
+__all__ = [
+    "IpoptSolver",
+    "PopulationSolver",
+    "ProblemSolver",
+    "SymbolicOptimizer",
+    "problem_solver",
+]
 
 ObjectiveOf = Callable[[Sequence[LocalProblem]], Callable[[np.ndarray], Any]]
 
@@ -45,6 +51,30 @@ class ProblemSolver(Protocol):
         self, problems: Sequence[LocalProblem], rngs: Sequence[np.random.Generator]
     ) -> list[OptimizeResult]:
         """One result per problem, in order; ``rngs`` holds one generator per problem."""
+        ...
+
+
+class SymbolicOptimizer(Protocol):
+    """An optimizer with ``requires_problem``: it compiles each problem structure's symbolic
+    cost once (``nlp_for``) and starts a solve with the problems in symbolic form; ``params``
+    has ``later_starts`` (``"screened"``: screen at every step). IPOPT is one."""
+
+    requires_problem: bool
+    params: Any
+
+    def nlp_for(self, key: tuple[Any, ...], build: Callable[[], Any]) -> Any:
+        """The compiled solver of the problem structure ``key``."""
+        ...
+
+    def init_many(
+        self,
+        boxes: Boxes,
+        rngs: Sequence[np.random.Generator],
+        warm_starts: Sequence[np.ndarray | None] | None = None,
+        problems: Sequence[SymbolicProblem] | None = None,
+        screen: Sequence[bool] | None = None,
+    ) -> Any:
+        """Start A solves of ``problems``."""
         ...
 
 
@@ -76,7 +106,7 @@ class IpoptSolver:
     later_starts = "warm"``).
     """
 
-    optimizer: IPOPT
+    optimizer: SymbolicOptimizer
     model: UAVModel
     cost: CostFunction
     bounds: Bounds
@@ -109,7 +139,7 @@ class IpoptSolver:
             problems=[self.symbolic(p) for p in problems],
             screen=[screened or p.step == 0 for p in problems],
         )
-        return run(opt, state, self.objective_of(problems))
+        return run(cast(Optimizer[Any], opt), state, self.objective_of(problems))
 
 
 def problem_solver(
@@ -124,6 +154,7 @@ def problem_solver(
     """The :class:`ProblemSolver` of ``optimizer``: IPOPT needs the problems in symbolic form
     (it screens its own warm starts, and takes ``constraints`` as constraints of its NLP),
     every other optimizer works on the objective's values (ranks: constraints first)."""
-    if isinstance(optimizer, IPOPT):
-        return IpoptSolver(optimizer, model, cost, bounds, objective_of, constraints)
+    if optimizer.requires_problem:
+        symbolic = cast(SymbolicOptimizer, optimizer)
+        return IpoptSolver(symbolic, model, cost, bounds, objective_of, constraints)
     return PopulationSolver(optimizer, objective_of, bounds, warm_start)

@@ -21,7 +21,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import ClassVar, Generic, TypeVar
+from typing import Any, ClassVar, Generic, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -32,6 +32,7 @@ from swarmpc.optimizers.box import Bounds, Boxes, readonly
 __all__ = [
     "Bounds",
     "Boxes",
+    "CompiledObjective",
     "OptimizeResult",
     "Optimizer",
     "Rngs",
@@ -47,6 +48,16 @@ Rngs = Sequence[np.random.Generator]
 """One generator per problem."""
 WarmRows = Sequence[np.ndarray | None] | None
 """``None``, or one warm start (D,) or ``None`` per problem."""
+
+
+@runtime_checkable
+class CompiledObjective(Protocol):
+    """An objective that also offers its compiled kernel, for an optimizer whose whole solve can
+    run in one compiled call (``fuses``; :class:`swarmpc.cost.kernel.KernelObjective`)."""
+
+    def fused(self, candidates: int, dim: int, rounds: int) -> Any:
+        """The kernel's records for a compiled loop of ``rounds`` batches (A, candidates, dim)."""
+        ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -93,8 +104,8 @@ class Optimizer(ABC, Generic[StateT]):
         P, the population size.
     iterations
         Iterations after the initial batch.
-    requires_problem
-        See below.
+    requires_problem, fuses
+        Capabilities, see below; the drivers read them, never the optimizer's type.
     """
 
     name: str = ""
@@ -103,6 +114,9 @@ class Optimizer(ABC, Generic[StateT]):
     requires_problem: ClassVar[bool] = False
     """Whether ``init_many`` needs each problem in symbolic form (``problems=``, IPOPT) besides
     the values of the objective; the MPC layer's ``ProblemSolver`` seam provides them."""
+    fuses: ClassVar[bool] = False
+    """Whether :meth:`finish` may end a solve in one compiled call when the objective is a
+    :class:`CompiledObjective`; :func:`run` offers it such an objective only if so."""
 
     @abstractmethod
     def init_many(self, boxes: Boxes, rngs: Rngs, warm_starts: WarmRows = None) -> StateT:
@@ -167,10 +181,12 @@ def run(
     objective: Callable[[np.ndarray], ArrayLike],
 ) -> list[OptimizeResult]:
     """Drive a started solve to its end: ask, evaluate ``objective`` (A, B, D) -> (A, B), tell;
-    or, when the optimizer can (:meth:`Optimizer.finish`), the rest in one compiled call."""
+    or, when the optimizer ``fuses`` and the objective is a :class:`CompiledObjective`, the rest
+    in one compiled call (:meth:`Optimizer.finish`) if the optimizer takes it."""
+    fusable = optimizer.fuses and isinstance(objective, CompiledObjective)
     while not optimizer.done(state):
         state, candidates = optimizer.ask_many(state)
-        finished = optimizer.finish(state, objective)
+        finished = optimizer.finish(state, objective) if fusable else None
         if finished is not None:
             state = finished
             break

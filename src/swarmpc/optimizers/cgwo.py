@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled, fused
+from swarmpc.optimizers.base import CompiledObjective
 from swarmpc.optimizers.box import Boxes, readonly
 from swarmpc.optimizers.cgwo_params import (
     CHAOTIC_SEARCH_CENTRES,
@@ -146,6 +147,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     """
 
     name = "cgwo"
+    fuses = True
     params_type = CGWOParams
     state_type = CGWOState
 
@@ -214,14 +216,12 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     ) -> CGWOState | None:
         """From the initial batch (asked, not told), the whole solve in one compiled call
         (:func:`~swarmpc.optimizers.fused.solve`, on numba's threads when that is measured
-        faster) when the objective is the compiled cost kernel and the steps are the compiled
-        ones: the same bits as the ask/tell loop."""
-        from swarmpc.cost.kernel import KernelObjective
-
+        faster) when the objective offers the compiled cost kernel and the steps are the
+        compiled ones: the same bits as the ask/tell loop."""
         params, steps = self.params, self.params.chaotic_search_steps
         initial, theta = state.pending, state.theta
         if not (
-            isinstance(objective, KernelObjective)
+            isinstance(objective, CompiledObjective)
             and initial is not None
             and theta is not None
             and state.positions is None
