@@ -236,24 +236,24 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         # The initial batch (2P) and the iterations' (B each), counted in batches of B.
         kernel = objective.fused(B, D, self.iterations + -(-2 * P // B))
         iterations = range(self.iterations)
-        settings = (
-            state.keys,
-            np.array([self._first_draw(t, D) for t in iterations], dtype=np.int64),
-            self._move_draws(D),
-            np.array(self._decays),
-            np.array(self._radii),
-            params.leader_weights == "fitness",
-            params.personal_best_weight,
-            state.boxes.lower,
-            state.boxes.upper,
-            state.boxes.width,
-            self._avoid.starts,
-            self._avoid.ends,
-            params.chaotic_search == "local",
-            params.greedy_threshold,
-            steps,
-            initial,
-            state.progress.found,
+        settings = fused.Settings(
+            keys=state.keys,
+            firsts=np.array([self._first_draw(t, D) for t in iterations], dtype=np.int64),
+            tell_offset=self._move_draws(D),
+            decays=np.array(self._decays),
+            radii=np.array(self._radii),
+            fitness=params.leader_weights == "fitness",
+            personal_best_weight=params.personal_best_weight,
+            lower=state.boxes.lower,
+            upper=state.boxes.upper,
+            width=state.boxes.width,
+            starts=self._avoid.starts,
+            ends=self._avoid.ends,
+            local=params.chaotic_search == "local",
+            threshold=params.greedy_threshold,
+            steps=steps,
+            initial=initial,
+            found=state.progress.found,
         )
         # The pack, personal bests and leaders come from the initial batch's tell.
         pack = (np.empty((A, P, D)), np.empty((A, P))) * 2 + (

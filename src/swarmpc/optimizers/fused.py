@@ -13,7 +13,7 @@ others', so the parallel form shares the problems among numba's threads (again t
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -21,7 +21,60 @@ from swarmpc.core.jit import njit
 from swarmpc.cost import kernel_loops
 from swarmpc.optimizers import compiled
 
-__all__ = ["solve", "solve_parallel_source", "solve_source"]
+__all__ = ["Settings", "solve", "solve_parallel_source", "solve_source"]
+
+
+class Settings(NamedTuple):
+    """What a fused solve reads and never changes (numba takes a named tuple as it is).
+
+    Attributes
+    ----------
+    keys
+        Key of each problem's coefficient draws, (A,) uint64.
+    firsts
+        The first draw of each iteration's moves, (T,) int64.
+    tell_offset
+        The greedy draws' offset from it.
+    decays, radii
+        ``1 - t/t_max`` (or -1.0: no decay) and the local search's ρ of each iteration, (T,).
+    fitness
+        Whether the leaders are weighted by fitness.
+    personal_best_weight
+        λ_p.
+    lower, upper, width
+        The boxes, (A, 1, D).
+    starts, ends
+        The nudge table of the chaotic map.
+    local
+        Whether the chaotic search is local.
+    threshold
+        ξ_G of the greedy selection.
+    steps
+        C_max >= 1.
+    initial
+        The initial batch, (A, 2P, D), asked for and not told.
+    found
+        Whether each problem's best point before the initial tell is one (a warm start), (A,).
+    """
+
+    keys: np.ndarray
+    firsts: np.ndarray
+    tell_offset: int
+    decays: np.ndarray
+    radii: np.ndarray
+    fitness: bool
+    personal_best_weight: float
+    lower: np.ndarray
+    upper: np.ndarray
+    width: np.ndarray
+    starts: np.ndarray
+    ends: np.ndarray
+    local: bool
+    threshold: float
+    steps: int
+    initial: np.ndarray
+    found: np.ndarray
+
 
 _compiled: dict[str, Callable[..., Any]] = {}
 
@@ -63,7 +116,7 @@ def _solver(parallel: bool) -> Callable[..., Any]:
 
 
 def solve(
-    settings: tuple[Any, ...],
+    settings: Settings,
     state: tuple[np.ndarray, ...],
     data: Any,
     params: Any,
@@ -77,12 +130,7 @@ def solve(
     without a return to Python in between. Each problem's solve is independent of the
     others', so with ``parallel`` they are shared among numba's threads (again the same bits).
 
-    ``settings``: ``keys`` (A,), ``firsts`` (T,) the first draw of each iteration's moves,
-    ``tell_offset`` (the greedy draws' offset from it), ``decays`` and ``radii`` (T,),
-    ``fitness``, ``personal_best_weight``, the boxes' ``lower``, ``upper`` and ``width``
-    (A, 1, D), the nudge table's ``starts`` and ``ends``, ``local``, ``threshold`` ξ_G and
-    ``steps`` C_max >= 1, as for :func:`ask` and :func:`tell`; then the ``initial`` batch
-    (A, 2P, D) and ``found`` (A,) bool, whether each best point below is one (a warm start).
+    ``settings``: :class:`Settings`, as for :func:`ask` and :func:`tell`.
     ``state``: ϑ (A,), scratch arrays for the pack (A, P, D) and its costs (A, P), personal
     bests and costs, leaders (A, 3, D) and costs (A, 3) (the initial tell fills them), best
     points (A, D) and costs (A,) before the initial tell (Progress's start). ``data`` and
@@ -107,7 +155,7 @@ def solve_source(
 ) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
     # Each problem's solve is independent of the others': one after the other here, shared
     # among numba's threads in solve_parallel_source (the same bits).
-    result, out = _begin(state, settings[14])
+    result, out = _begin(state, settings.steps)
     for i in range(result[0].shape[0]):
         _one_inline(i, settings, data, params, out, trace, result)
     return result
@@ -116,7 +164,7 @@ def solve_source(
 def solve_parallel_source(
     settings: Any, state: Any, data: Any, params: Any, trace: np.ndarray
 ) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled by numba
-    result, out = _begin(state, settings[14])
+    result, out = _begin(state, settings.steps)
     for i in _prange(result[0].shape[0]):
         _one(i, settings, data, params, out, trace, result)
     return result
@@ -143,8 +191,12 @@ def _one_source(
 ) -> None:  # pragma: no cover - compiled by numba
     """Problem i's iterations, on its rows of ``result``, ``data.x``, ``out`` and ``trace``;
     the steps see it as a batch of one."""
-    keys, firsts, tell_offset, decays, radii, fitness, personal_best_weight = settings[:7]
-    lower, upper, width, starts, ends, local, threshold, steps = settings[7:15]
+    keys, firsts = settings.keys, settings.firsts
+    tell_offset, steps = settings.tell_offset, settings.steps
+    decays, radii, fitness = settings.decays, settings.radii, settings.fitness
+    personal_best_weight, threshold = settings.personal_best_weight, settings.threshold
+    lower, upper, width = settings.lower, settings.upper, settings.width
+    starts, ends, local = settings.starts, settings.ends, settings.local
     j = i + 1
     theta_all, positions_all, costs_all, best_all, best_costs_all = result[:5]
     leaders_all, leader_costs_all, best_x_all, best_cost_all = result[5:]
@@ -157,7 +209,7 @@ def _one_source(
     B = P * (1 + steps)
     batch = np.empty((1, B, D))
     xt = data.x  # (A, D, B): the kernel's layout, candidates last
-    initial, found = settings[15], settings[16]
+    initial, found = settings.initial, settings.found
     for b in range(initial.shape[1]):  # the 2P rows of the initial batch
         for d in range(D):
             xt[i, d, b] = initial[i, b, d]
