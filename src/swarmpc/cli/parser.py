@@ -7,6 +7,8 @@ from pathlib import Path
 
 from swarmpc import __version__
 from swarmpc.cli.common import _Parser
+from swarmpc.report.sweep_backends import BACKENDS
+from swarmpc.sim.names import INPROCESS, TRANSPORTS
 
 DESCRIPTION = (
     "Command-line front end: swarmpc run | agent | sweep | reproduce | plot | animate | ...."
@@ -87,8 +89,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     run.add_argument(
         "--transport",
-        choices=("inprocess", "zenoh"),
-        default="inprocess",
+        choices=TRANSPORTS,
+        default=INPROCESS,
         help="inprocess (default) or zenoh: one agent process per UAV (docs/networking.md)",
     )
     run.add_argument("--listen", default=None, help="zenoh: the world's endpoint")
@@ -239,7 +241,7 @@ def _parser() -> argparse.ArgumentParser:
     swp = command("sweep", "run a scenario over a grid or list of cases and seeds")
     swp.add_argument("sweep", help="sweep TOML file, or the name of a shipped sweep")
     swp.add_argument("--out", required=True, type=Path, help="sweep folder (rerun to resume)")
-    swp.add_argument("--backend", choices=("process", "ray"), default="process")
+    swp.add_argument("--backend", choices=BACKENDS, default=BACKENDS[0])
     swp.add_argument("--workers", type=_positive, default=None, help="runs at once (default cores)")
     swp.add_argument("--address", default=None, help="Ray cluster to join, e.g. auto or HOST:6379")
     swp.add_argument("--figures", action="store_true", help="draw each run's figures")

@@ -28,7 +28,17 @@ from dataclasses import dataclass, field
 
 from swarmpc.errors import ScenarioError, SwarmpcError
 
-__all__ = ["CONDITIONS", "LABEL_OF_NAME", "NAME_OF_LABEL", "Rule", "RuleError", "parse_rule"]
+__all__ = [
+    "CONDITIONS",
+    "LABELS",
+    "LABEL_OF_NAME",
+    "NAME_OF_LABEL",
+    "Rule",
+    "RuleError",
+    "bits_of_labels",
+    "labels_of_bits",
+    "parse_rule",
+]
 
 CONDITIONS: tuple[tuple[str, str], ...] = (
     ("E1", "no_fly"),
@@ -42,6 +52,8 @@ CONDITIONS: tuple[tuple[str, str], ...] = (
 )
 """(label, name) of every trigger condition, in label order."""
 
+LABELS: tuple[str, ...] = tuple(label for label, _ in CONDITIONS)
+"""The labels E1.. in order: bit i of a trigger mask is condition ``LABELS[i]``."""
 LABEL_OF_NAME: dict[str, str] = {name: label for label, name in CONDITIONS}
 NAME_OF_LABEL: dict[str, str] = {label: name for label, name in CONDITIONS}
 
@@ -55,6 +67,16 @@ _WORD_OPERATORS = {"and": "&", "or": "|", "not": "!"}
 # Parentheses deeper than this are certainly a mistake and would exhaust the recursion limit.
 _MAX_DEPTH = 64
 _WINDOW = 70
+
+
+def bits_of_labels(labels: tuple[str, ...]) -> int:
+    """Condition labels → bit mask (bit i for ``LABELS[i]``)."""
+    return sum(1 << LABELS.index(label) for label in labels)
+
+
+def labels_of_bits(bits: int) -> tuple[str, ...]:
+    """Bit mask → condition labels in ``LABELS`` order."""
+    return tuple(label for i, label in enumerate(LABELS) if bits >> i & 1)
 
 
 class RuleError(ScenarioError):

@@ -4,19 +4,26 @@ numba keys a function's cached machine code on the hash of the one file that def
 that inlines or calls functions of other modules, or freezes their constants, would then run
 stale after those modules change (say, after an upgrade that rewrote only them) until the
 cache is deleted by hand. :func:`njit` here adds the hash of each module the function depends
-on to the cache's stamp, so any change to any of them recompiles it.
+on to the cache's stamp, so any change to any of them recompiles it. :func:`numba_available`
+is the one test of whether numba is installed, for every layer.
 """
 
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import inspect
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-__all__ = ["njit", "source_stamp"]
+__all__ = ["njit", "numba_available", "source_stamp"]
+
+
+def numba_available() -> bool:
+    """Whether numba can be imported (without importing it)."""
+    return importlib.util.find_spec("numba") is not None
 
 
 def source_stamp(modules: Sequence[ModuleType]) -> bytes:

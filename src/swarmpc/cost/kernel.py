@@ -16,7 +16,6 @@ scales, fixed for a run) and :class:`KernelData` (the stacked problems of one ca
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import sys
 import threading
@@ -27,6 +26,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from swarmpc.core.jit import numba_available
 from swarmpc.core.model import UAVModel
 from swarmpc.cost import kernel_loops
 from swarmpc.cost.base import CostFunction, LocalData
@@ -127,11 +127,6 @@ KERNEL_TERMS = (
     SeparationTerm,
 )
 """Term kinds the kernel implements (the generic test checks it covers every registered one)."""
-
-
-def numba_available() -> bool:
-    """Whether numba can be imported."""
-    return importlib.util.find_spec("numba") is not None
 
 
 def resolve_kernel(requested: str, integrator: str) -> str:

@@ -41,6 +41,7 @@ from swarmpc.io.noreplace import rename_noreplace
 from swarmpc.io.plant_columns import plant_columns
 from swarmpc.io.summary import Summary, network_from_dict
 from swarmpc.sim.loop import SimulationLog
+from swarmpc.sim.names import LATE_LABELS
 
 __all__ = [
     "MARKER",
@@ -65,12 +66,10 @@ TRAJECTORY_COLUMNS = [
 was found (empty on the final row)."""
 
 
-# The triggers cell of a step whose control did not come from a solve of that step.
-_LATE_LABELS = ("", "late", "down")
-
-
 def _late_label(late: Any, t: int, k: int, labels: tuple[str, ...]) -> str:
-    return _LATE_LABELS[late[t, k]] if late is not None and late[t, k] else ";".join(labels)
+    """The triggers cell: the fired labels, or what a step whose control did not come from a
+    solve of that step says instead (:data:`swarmpc.sim.names.LATE_LABELS`)."""
+    return LATE_LABELS[late[t, k]] if late is not None and late[t, k] else ";".join(labels)
 
 
 def _f(value: float) -> str:

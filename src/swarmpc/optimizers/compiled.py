@@ -25,7 +25,6 @@ the machine code.
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import os
 import sys
@@ -35,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmpc.core.jit import njit
+from swarmpc.core.jit import njit, numba_available
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
 from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
 from swarmpc.optimizers.keyed import GAMMA, MIX1, MIX2
@@ -55,9 +54,8 @@ _switch: bool | None = None
 _environment: bool | None = None
 
 
-def available() -> bool:
-    """Whether numba can be imported."""
-    return importlib.util.find_spec("numba") is not None
+available = numba_available
+"""Whether numba can be imported (:func:`swarmpc.core.jit.numba_available`)."""
 
 
 def enabled() -> bool:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from swarmpc.control.rules import CONDITIONS
+from swarmpc.control.rules import LABELS
 from swarmpc.io.read import RunData
 from swarmpc.io.summary import Summary
 from swarmpc.report.document import ReportSection, Table
@@ -26,7 +26,6 @@ from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers
 
 __all__ = ["build_sections"]
 
-LABELS = [label for label, _ in CONDITIONS]
 
 
 def _figures(

@@ -14,22 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarmpc.config.load import Scenario
-from swarmpc.control.rules import CONDITIONS
+from swarmpc.control.rules import bits_of_labels, labels_of_bits
 from swarmpc.errors import ScenarioError
 from swarmpc.plant.base import PlantFailure
 from swarmpc.sim.stepper import Stepper
-from swarmpc.sim.transport import Transport, bits_of_labels, exchange
+from swarmpc.sim.transport import Transport, exchange
 
 __all__ = [
     "SimulationLog", "bits_of_labels", "exchange", "labels_of_bits", "log_of", "simulate",
 ]  # fmt: skip
 
-_LABELS = tuple(label for label, _ in CONDITIONS)
-
-
-def labels_of_bits(bits: int) -> tuple[str, ...]:
-    """Bit mask → condition labels in E1..E7 order."""
-    return tuple(label for i, label in enumerate(_LABELS) if bits >> i & 1)
 
 
 @dataclass
@@ -67,7 +61,7 @@ class SimulationLog:
     wall_time_s: float = 0.0
     kernel: str = "numpy"
     kernel_threads: int = 1
-    late: np.ndarray | None = None  # (T, A) 0 on time, 1 late (missed the deadline), 2 down
+    late: np.ndarray | None = None  # (T, A) codes of sim.names: ON_TIME, LATE, DOWN
     fallback: np.ndarray | None = None  # (T, A) 1 where no feasible plan was found (see safety)
     network: dict[str, object] | None = None  # message accounting (summary.json "network")
     measured: np.ndarray | None = None

@@ -27,12 +27,13 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
 from swarmpc.control.messages import MessageCounts, PlanMessage
-from swarmpc.control.rules import CONDITIONS
+from swarmpc.control.rules import bits_of_labels
 from swarmpc.control.safety import screen_warm_starts
 from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import ScenarioError
 from swarmpc.sim.build import Setup
 from swarmpc.sim.faults import FaultModel
+from swarmpc.sim.names import DOWN, INPROCESS
 from swarmpc.sim.payload import message_size, plan_payload_size
 
 __all__ = [
@@ -44,13 +45,7 @@ __all__ = [
     "solve_batch",
 ]
 
-_LABELS = tuple(label for label, _ in CONDITIONS)
 LOCAL_RUN = "local"
-
-
-def bits_of_labels(labels: tuple[str, ...]) -> int:
-    """Condition labels → bit mask (bit i for E(i+1))."""
-    return sum(1 << _LABELS.index(label) for label in labels)
 
 
 @dataclass
@@ -205,7 +200,7 @@ def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tupl
 class InProcessTransport(Transport):
     """All agents in this process; synchronous exchange; one batched solve per step."""
 
-    name = "inprocess"
+    name = INPROCESS
 
     def __init__(self, setup: Setup, scenario: Scenario) -> None:
         net = scenario.network
@@ -271,7 +266,7 @@ class InProcessTransport(Transport):
         for name in sorted(self.names):  # 5. apply (a crashed agent's UAV flies its last plan)
             out.controls[self.col[name]] = self.agents[name].next_control(t)
             if faults is not None and faults.down(name, t):
-                out.late[self.col[name]] = 2  # down
+                out.late[self.col[name]] = DOWN
         return out
 
     def accounting(self) -> dict[str, Any]:
