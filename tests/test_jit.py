@@ -6,10 +6,12 @@ fails if it stops being the one :func:`swarmpc.core.jit.njit` fixes.
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -53,8 +55,16 @@ def test_the_stamp_covers_every_dependency():
     def f(x):
         return x + 1.0
 
-    dispatcher = jit.njit(f, depends_on=(model,))
+    dispatcher = jit.njit(f, depends_on=(model, jit))
     stamp = dispatcher._cache._cache_file._source_stamp
-    assert isinstance(stamp, tuple) and stamp[1] == jit.source_stamp((model,))
+    # numba's own stamp of this file (as plain numba makes it), then the hash of the
+    # dependencies, computed here from the files' bytes, independently of source_stamp.
+    import numba
+
+    own = numba.njit(cache=True)(f)._cache._cache_file._source_stamp
+    expected = hashlib.sha256()
+    for path in sorted((Path(model.__file__), Path(jit.__file__))):
+        expected.update(path.name.encode() + hashlib.sha256(path.read_bytes()).digest())
+    assert stamp == (own, expected.digest())
     assert jit.source_stamp((model,)) != jit.source_stamp((model, jit))
     assert dispatcher(1.0) == 2.0

@@ -80,8 +80,8 @@ def imports_of(path: Path) -> set[str]:
 
 MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
-# Upward imports still being removed (issue 10). Each entry must still exist: when it is fixed,
-# delete it here, so the list can only shrink.
+# Tolerated upward imports and cycles: none. An entry must still exist (when it is fixed,
+# delete it here), and the lists are checked to be empty, so a new one is a visible decision.
 KNOWN_UPWARD: set[tuple[str, str]] = set()
 KNOWN_CYCLES: set[tuple[str, str]] = set()
 
@@ -133,10 +133,15 @@ def test_the_checker_sees_imports() -> None:
     assert "swarmpc.core.model" in imports_of(MODULES["swarmpc.cost.kernel"])
 
 
-@pytest.mark.parametrize("edge", sorted(KNOWN_UPWARD | KNOWN_CYCLES))
-def test_known_exceptions_still_exist(edge: tuple[str, str]) -> None:
-    module, target = edge
-    assert target in imports_of(MODULES[module]), f"{edge} is fixed: remove it from the list"
+def test_no_exceptions_to_the_layering_are_tolerated() -> None:
+    fixed = [
+        (module, target)
+        for module, target in sorted(KNOWN_UPWARD | KNOWN_CYCLES)
+        if module not in MODULES or target not in imports_of(MODULES[module])
+    ]
+    assert not fixed, f"{fixed} are fixed: remove them from the lists"
+    assert KNOWN_UPWARD == set(), f"upward imports tolerated: {sorted(KNOWN_UPWARD)}"
+    assert KNOWN_CYCLES == set(), f"import cycles tolerated: {sorted(KNOWN_CYCLES)}"
 
 
 def test_the_package_keeps_the_shape_of_issue_10() -> None:
