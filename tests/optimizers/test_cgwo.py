@@ -17,7 +17,7 @@ from swarmpc.optimizers.cgwo_steps import (
 )
 from swarmpc.optimizers.chaos import nudge
 from swarmpc.optimizers.chaos_maps import CHAOTIC_MAPS, chaotic_sequence
-from swarmpc.optimizers.keyed import uniforms
+from swarmpc.optimizers.splitmix64 import uniforms
 
 from .objectives import box, rastrigin, small_box, sphere
 

@@ -75,7 +75,6 @@ from swarmpc.optimizers.chaos_maps import (
     resolve_map,
 )
 from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
-from swarmpc.optimizers.keyed import draw_keys, uniforms
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
@@ -84,6 +83,7 @@ from swarmpc.optimizers.population import (
     gather,
     personal_bests,
 )
+from swarmpc.optimizers.splitmix64 import draw_keys, uniforms
 
 __all__ = [
     "CGWO",
@@ -106,7 +106,7 @@ class CGWOState(PopulationState):
     theta
         Chaotic variable ϑ of the parameter a of each problem, shape (A,).
     keys
-        Key of each problem's coefficient draws (:mod:`~swarmpc.optimizers.keyed`), shape
+        Key of each problem's coefficient draws (:mod:`~swarmpc.optimizers.splitmix64`), shape
         (A,), uint64, drawn from its generator after c0 and ϑ0.
     positions, costs
         Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.

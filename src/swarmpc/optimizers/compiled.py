@@ -13,7 +13,7 @@ round is about a hundred small array operations over (A, P, D) = (3, 30, 20): nu
 cost and the temporaries dominate, and the loops replace most of them. Only the logistic map
 (the default, and the paper's) is compiled; the other maps use numpy.
 
-The random coefficients are keyed counter-based draws (:mod:`~swarmpc.optimizers.keyed`): the
+The random coefficients are keyed counter-based draws (:mod:`~swarmpc.optimizers.splitmix64`): the
 loops form each one where they use it, from the problem's key and the draw's number, so no
 array of draws is filled or read.
 
@@ -37,7 +37,7 @@ import numpy as np
 from swarmpc.core.jit import njit, numba_available
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
 from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
-from swarmpc.optimizers.keyed import GAMMA, MIX1, MIX2
+from swarmpc.optimizers.splitmix64 import GAMMA, MIX1, MIX2
 
 __all__ = [
     "ask",
@@ -88,11 +88,11 @@ def _kernel(name: str) -> Callable[..., Any]:
     global _uniform, _search, _sanitized  # the helpers the loops call: compiled before them
     kernel = _compiled.get(name)
     if kernel is None:
-        from swarmpc.optimizers import cgwo_steps, chaos_maps, keyed
+        from swarmpc.optimizers import cgwo_steps, chaos_maps, splitmix64
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
             # The loops freeze constants of these modules: their sources key the cache too.
-            return njit(function, depends_on=(cgwo_steps, chaos_maps, keyed), **options)
+            return njit(function, depends_on=(cgwo_steps, chaos_maps, splitmix64), **options)
 
         if "helpers" not in _compiled:
             _uniform = _compiled["helpers"] = jit(_uniform_source, inline="always")
@@ -147,7 +147,7 @@ def ask(*arrays: Any) -> np.ndarray:
     Steps ϑ by the guarded logistic map (``a = 2ϑ``, times ``decay`` = 1 - t/t_max unless it
     is -1.0), weighs the leaders (inverse fitness if ``fitness``, else equal), moves every
     wolf towards α, β, δ and its personal best with ``r1, r2`` = draws ``first …`` of each
-    problem's key (:func:`~swarmpc.optimizers.keyed.uniforms` of shape (2, 4, P, D)), mixes
+    problem's key (:func:`~swarmpc.optimizers.splitmix64.uniforms` of shape (2, 4, P, D)), mixes
     the four moves with λ_p = ``personal_best_weight``, clips the mix into the box and writes
     it to rows 0 … P-1 of ``batch`` (A, P + P·C_max, D), C-contiguous; with ``steps`` =
     C_max > 0, wolf p's chaotic candidates (logistic map, ``"carrier"`` or ``local``) go to
@@ -164,7 +164,7 @@ def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
     Arguments, in order: ``x`` (A, P·(1 + C_max), D) and ``costs`` (A, P·(1 + C_max)), the
     batch and its raw costs (NaN and ±inf count as +inf, the caller's array is left alone),
     ``keys`` (A,) and ``first_draw``: r3 of wolf p is draw ``first_draw + p`` of the problem's key
-    (:func:`~swarmpc.optimizers.keyed.uniforms` of shape (P,)), ``threshold`` ξ_G, ``steps``
+    (:func:`~swarmpc.optimizers.splitmix64.uniforms` of shape (P,)), ``threshold`` ξ_G, ``steps``
     C_max >= 1, ``personal_best`` (A, P, D) and costs (A, P), ``leaders`` (A, 3, D) and costs
     (A, 3), ``best_x`` (A, D) and ``best_cost`` (A,) the best so far. Returns new arrays:
     pack (A, P, D) and costs (A, P), personal bests (A, P, D) and costs (A, P), leaders
@@ -178,14 +178,14 @@ def tell(*arrays: Any) -> tuple[np.ndarray, ...]:
 
 # -- loop sources, compiled by _kernel -------------------------------------------------------
 _FLOAT_MIN = sys.float_info.min
-# Shifts of keyed.uniforms (module globals: numba freezes them into the code as uint64).
+# Shifts of splitmix64.uniforms (module globals: numba freezes them into the code as uint64).
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 _ONE = np.uint64(1)
 _UNIT = 2.0**-53
 
 
 def _uniform_source(key: Any, n: int) -> float:  # pragma: no cover - compiled by numba
-    # keyed.uniforms for one draw, SplitMix64's output n from seed key (uint64 throughout:
+    # splitmix64.uniforms for one draw, SplitMix64's output n from seed key (uint64 throughout:
     # numba would turn a mix of uint64 and int64 into float64).
     z = key + (np.uint64(n) + _ONE) * GAMMA
     z = (z ^ (z >> _S30)) * MIX1

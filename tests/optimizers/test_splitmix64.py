@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from swarmpc.optimizers import compiled
-from swarmpc.optimizers.keyed import draw_keys, uniforms
+from swarmpc.optimizers.splitmix64 import draw_keys, uniforms
 
 MASK = 2**64 - 1
 
