@@ -169,7 +169,7 @@ def test_fork_after_the_parallel_kernel_ran(two_threads):
 
 
 def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
-    from swarmpc.cost.pace import PROBE_FIRST, PROBE_LAST, Pace
+    from swarmpc.cost.serial_or_parallel import PROBE_FIRST, PROBE_LAST, Pace
 
     pace = Pace()
     assert pace.choose() == (False, False)  # each kernel measured once first
@@ -197,7 +197,7 @@ def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
 def test_pace_gives_a_tie_to_the_serial_kernel():
     # Threads that save less than 1 - PARALLEL_GAIN of the time are not worth the cores they
     # take from other work.
-    from swarmpc.cost.pace import PARALLEL_GAIN, Pace
+    from swarmpc.cost.serial_or_parallel import PARALLEL_GAIN, Pace
 
     for ratio, expected in ((1.0, False), (PARALLEL_GAIN * 1.01, False), (0.5, True)):
         pace = Pace()

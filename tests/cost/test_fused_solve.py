@@ -12,7 +12,7 @@ import pytest
 
 from swarmpc.control.mpc import batched_objective, control_bounds
 from swarmpc.cost.kernel import KernelCost, KernelObjective, numba_available
-from swarmpc.cost.pace import Pace
+from swarmpc.cost.serial_or_parallel import Pace
 from swarmpc.optimizers import CGWO, CGWOParams, fused
 from swarmpc.optimizers.base import minimize_many
 

@@ -33,8 +33,8 @@ from swarmpc.cost.base import CostFunction, LocalData
 from swarmpc.cost.formation_terms import AngleTerm, DistanceTerm, SlotTerm, slot_targets
 from swarmpc.cost.inputs import EffortTerm, RateTerm
 from swarmpc.cost.no_fly import NO_FLY_INSIDE_PENALTY, NoFlyTerm
-from swarmpc.cost.pace import Pace
 from swarmpc.cost.separation import SeparationTerm
+from swarmpc.cost.serial_or_parallel import Pace
 from swarmpc.cost.tracking import TerminalTerm, TrackingTerm, size_factor
 from swarmpc.errors import SwarmpcError
 
@@ -274,7 +274,7 @@ _fused_pace = Pace()  # the same for compiled loops that call the kernel (FusedK
 
 def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int], None]:
     """``run(args, rows)`` for arguments typed like ``args``: the kernel measured faster now
-    (:class:`~swarmpc.cost.pace.Pace`), serial when the batch is small or another thread is
+    (:class:`Pace`), serial when the batch is small or another thread is
     in the parallel one."""
     serial, parallel = kernel_loops.compiled()
     sig = _signature(args)
@@ -473,7 +473,7 @@ class FusedKernel:
 
     def run(self, loop: Callable[[bool], Any]) -> Any:
         """``loop(parallel)``: the serial or the parallel form, the one measured faster now
-        (its own :class:`~swarmpc.cost.pace.Pace`, the loops' times per row); serial unless
+        (its own :class:`Pace`, the loops' times per row); serial unless
         :attr:`parallel` or while another Python thread runs a parallel one. The result must
         not depend on the choice."""
         if not self.parallel:

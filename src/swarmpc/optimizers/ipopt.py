@@ -105,7 +105,7 @@ class IpoptParams:
     derivatives
         ``"interpreted"``: CasADi evaluates the cost and its derivatives in its virtual machine;
         ``"compiled"``: as C compiled once per structure and cached on disk
-        (:mod:`swarmpc.cost.symbolic_jit`; interpreted, with a warning, without a C compiler).
+        (:mod:`swarmpc.cost.symbolic_codegen`; interpreted, with a warning, without a C compiler).
     """
 
     multi_starts: int = 4
@@ -254,7 +254,7 @@ class IPOPT(PopulationOptimizer[IpoptState, IpoptParams]):
             "ipopt.max_iter": self.params.max_iter,
             "ipopt.tol": self.params.tol,
         }
-        jit = importlib.import_module("swarmpc.cost.symbolic_jit")
+        jit = importlib.import_module("swarmpc.cost.symbolic_codegen")
         solver = jit.nlp_solver(symbolic_cost, options, self.params.derivatives)
         return _CompiledNLP(solver, symbolic_cost)
 

@@ -1,4 +1,4 @@
-"""Compiled IPOPT derivatives (swarmpc.cost.symbolic_jit): same solutions as the interpreted
+"""Compiled IPOPT derivatives (swarmpc.cost.symbolic_codegen): same solutions as the interpreted
 ones, one compile per structure cached on disk, clean fallback without a compiler."""
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from swarmpc.errors import ScenarioError
 
 ca = pytest.importorskip("casadi", reason="casadi not installed (the ipopt extra)")
 
-from swarmpc.cost import symbolic_jit as jit  # noqa: E402  (needs casadi)
+from swarmpc.cost import symbolic_codegen as jit  # noqa: E402  (needs casadi)
 from swarmpc.cost.symbolic import ParameterLayout, SymbolicCost  # noqa: E402
 from swarmpc.optimizers.ipopt import IpoptParams  # noqa: E402
 
@@ -77,7 +77,7 @@ def test_no_compiler_falls_back_with_a_warning(
     monkeypatch.setenv("CC", "no-such-compiler-swarmpc")
     assert jit.c_compiler() is None
     plain = jit.nlp_solver(small_cost(), OPTIONS, "interpreted")
-    with caplog.at_level(logging.WARNING, logger="swarmpc.cost.symbolic_jit"):
+    with caplog.at_level(logging.WARNING, logger="swarmpc.cost.symbolic_codegen"):
         solver = jit.nlp_solver(small_cost(), OPTIONS, "compiled")
     assert "needs a C compiler" in caplog.text
     np.testing.assert_array_equal(solve(solver, [1.0, 0.0]), solve(plain, [1.0, 0.0]))
@@ -89,7 +89,7 @@ def test_a_failing_compile_falls_back_with_a_warning(
     cache: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
     monkeypatch.setenv("CC", "false")
-    with caplog.at_level(logging.WARNING, logger="swarmpc.cost.symbolic_jit"):
+    with caplog.at_level(logging.WARNING, logger="swarmpc.cost.symbolic_codegen"):
         solver = jit.nlp_solver(small_cost(), OPTIONS, "compiled")
     assert "compiling the derivatives failed" in caplog.text
     assert solve(solver, [1.0, 0.0]).shape == (2,)
@@ -103,7 +103,7 @@ def test_a_damaged_library_in_the_cache_falls_back(
     jit.nlp_solver(small_cost(), OPTIONS, "compiled")
     (library,) = cache.glob("nlp-*.so")
     library.write_bytes(b"not a shared library")
-    with caplog.at_level(logging.WARNING, logger="swarmpc.cost.symbolic_jit"):
+    with caplog.at_level(logging.WARNING, logger="swarmpc.cost.symbolic_codegen"):
         solver = jit.nlp_solver(small_cost(), OPTIONS, "compiled")
     assert "loading" in caplog.text and "failed" in caplog.text
     assert solve(solver, [1.0, 0.0]).shape == (2,)
