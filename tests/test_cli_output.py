@@ -15,7 +15,7 @@ from typing import Any
 import pytest
 from PIL import Image
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
 from swarmpc.io.progress_text import PlainProgress, SilentProgress, progress_reporter

@@ -16,7 +16,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.io.proximity import closest_pairs, slot_error_series
 from swarmpc.io.read import RunData
 from swarmpc.viz import figures as plots

@@ -17,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.cli import main
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.read import RunData

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from snapshots import first_problems_of
+from first_problems import first_problems_of
 from swarmpc.config.catalog import resolve_scenario_path
 from swarmpc.config.load import load_scenario
 from swarmpc.control.mpc import batched_objective

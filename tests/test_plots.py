@@ -15,7 +15,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from PIL import Image
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.read import RunData
 from swarmpc.viz import figures as plots

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.read import RunData
 from swarmpc.report.document import (

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.io.read import RunData
 from swarmpc.report.document import ReportSection, Table, write_report
 from swarmpc.viz.figures import run_figure_names, save_run_figures

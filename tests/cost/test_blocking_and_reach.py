@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from snapshots import first_problems_of
+from first_problems import first_problems_of
 from swarmpc.config.load import parse_scenario
 from swarmpc.control.mpc import candidates_from, control_bounds, decode, encode
 from swarmpc.core.model import UAVModel

@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 import tomli_w
 
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from signals import default_sigint, python_sigint
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
