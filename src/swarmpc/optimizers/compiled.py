@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from swarmpc.core.jit import njit, numba_available
+from swarmpc.optimizers import cgwo_steps, chaos_maps, splitmix64
 from swarmpc.optimizers.cgwo_steps import WEIGHT_FLOOR
 from swarmpc.optimizers.chaos_maps import LOWER, REINJECT_SHIFT, UPPER
 from swarmpc.optimizers.splitmix64 import GAMMA, MIX1, MIX2
@@ -81,6 +82,10 @@ def use_compiled(on: bool) -> Iterator[None]:
         _switch = previous
 
 
+SOURCES = (cgwo_steps, chaos_maps, splitmix64)
+"""The modules whose code or constants the compiled steps freeze: with this file, their sources
+key numba's on-disk cache of the steps and of every loop that inlines them (the fused solve)."""
+
 _compiled: dict[str, Callable[..., Any]] = {}
 
 
@@ -88,11 +93,9 @@ def _kernel(name: str) -> Callable[..., Any]:
     global _uniform, _search, _sanitized  # the helpers the loops call: compiled before them
     kernel = _compiled.get(name)
     if kernel is None:
-        from swarmpc.optimizers import cgwo_steps, chaos_maps, splitmix64
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
-            # The loops freeze constants of these modules: their sources key the cache too.
-            return njit(function, depends_on=(cgwo_steps, chaos_maps, splitmix64), **options)
+            return njit(function, depends_on=SOURCES, **options)
 
         if "helpers" not in _compiled:
             _uniform = _compiled["helpers"] = jit(_uniform_source, inline="always")

@@ -87,11 +87,8 @@ def _solver(parallel: bool) -> Callable[..., Any]:
     if kernel is None:
         import numba
 
-        from swarmpc.optimizers import cgwo_steps, chaos_maps, splitmix64
-
         # Every module whose code or constants the compiled solve holds keys its cache.
-        depends = (compiled, cgwo_steps, chaos_maps, splitmix64, kernel_loops,
-                   *kernel_loops.KERNEL_SOURCES)  # fmt: skip
+        depends = (compiled, *compiled.SOURCES, kernel_loops, *kernel_loops.KERNEL_SOURCES)
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
             return njit(function, depends_on=depends, **options)
