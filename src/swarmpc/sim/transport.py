@@ -52,9 +52,10 @@ LOCAL_RUN = "local"
 class StepResult:
     """What the UAVs do in one step, agent axis in scenario-file order (A agents).
 
-    ``controls (A, 2)`` applied inputs; ``solved (A,)`` bool; ``late (A,)`` 0 on time, 1 late (the
-    control missed the deadline), 2 down (the agent is not running): in both cases the UAV flew
-    the next element of its last plan; ``trigger_bits (A,)``; ``cost``,
+    ``controls (A, 2)`` applied inputs; ``solved (A,)`` bool; ``late (A,)`` a code of
+    :mod:`swarmpc.sim.names`: ``ON_TIME``, ``LATE`` (the control missed the deadline) or
+    ``DOWN`` (the agent is not running), in both latter cases the UAV flew the next element of
+    its last plan; ``trigger_bits (A,)``; ``cost``,
     ``solve_time_s (A,)``; ``evaluations (A,)``; ``fallback (A,)`` 1 where the UAV flies a
     plan that breaks a constraint because no feasible one was found (0 otherwise);
     ``traces`` name → best cost per iteration (step 0 only).
