@@ -460,7 +460,7 @@ CASES = [
         "radius 100 m",
     ),
     # solver
-    ("algorithm", _set("solver.algorithm", "sa"), "solver.algorithm", "one of cgwo, gwo"),
+    ("algorithm", _set("solver.algorithm", "sa"), "solver.algorithm", "one of cgwo, de, gwo"),
     (
         "unregistered table",
         _set("solver.sa", {"t": 1}),
