@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import swarmpc
-from conftest_runs import make_fake_run
+from fake_runs import make_fake_run
 from swarmpc.cli import main
 from swarmpc.io.read import RunData
 from swarmpc.viz.run_comparison import COMPARISON_FIGURES, run_series

@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled, fused
+from swarmpc.optimizers.base import CompiledObjective
 from swarmpc.optimizers.box import Boxes, readonly
 from swarmpc.optimizers.cgwo_params import (
     CHAOTIC_SEARCH_CENTRES,
@@ -74,17 +75,15 @@ from swarmpc.optimizers.chaos_maps import (
     resolve_map,
 )
 from swarmpc.optimizers.gwo import LEADERS, linear_a, select_leaders
-from swarmpc.optimizers.keyed import draw_keys, uniforms
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
     Workspace,
-    begin_ask,
-    begin_tell,
     evolve,
     gather,
     personal_bests,
 )
+from swarmpc.optimizers.splitmix64 import draw_keys, uniforms
 
 __all__ = [
     "CGWO",
@@ -96,6 +95,7 @@ __all__ = [
     "CGWOState",
 ]
 
+
 @dataclass(frozen=True, eq=False)
 class CGWOState(PopulationState):
     """State of A CGWO solves in lockstep: :class:`PopulationState` (its pending batches are
@@ -106,7 +106,7 @@ class CGWOState(PopulationState):
     theta
         Chaotic variable ϑ of the parameter a of each problem, shape (A,).
     keys
-        Key of each problem's coefficient draws (:mod:`~swarmpc.optimizers.keyed`), shape
+        Key of each problem's coefficient draws (:mod:`~swarmpc.optimizers.splitmix64`), shape
         (A,), uint64, drawn from its generator after c0 and ϑ0.
     positions, costs
         Packs, shapes (A, P, D) and (A, P); ``None`` before the initial batch is told.
@@ -147,6 +147,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     """
 
     name = "cgwo"
+    fuses = True
     params_type = CGWOParams
     state_type = CGWOState
 
@@ -180,48 +181,47 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         """K, the number of centres of the chaotic search."""
         return self.params.centres(self.population_size)
 
-    def ask_many(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
+    def _ask(self, state: CGWOState) -> tuple[CGWOState, np.ndarray]:
         """The 2P chaotic initial points (the warm start last), then per iteration P moved
         wolves and K·C_max chaotic candidates; shape (A, B, D)."""
-        begin_ask(state, self.iterations)
         if state.positions is None:
             theta, batch = self._initial(state.rngs, state.boxes)
             state.warm.insert(batch)
             keys = readonly(draw_keys(state.rngs))
-            batch = readonly(batch)
-            return evolve(state, theta=readonly(theta), keys=keys, pending=batch), batch
+            return evolve(state, theta=readonly(theta), keys=keys), batch
         theta, batch = self._move(state)
-        batch = readonly(batch)
-        return evolve(state, theta=readonly(theta), pending=batch), batch
+        return evolve(state, theta=readonly(theta)), batch
 
-    def tell_many(self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike) -> CGWOState:
-        """Costs (A, B) of the batches (A, B, D): odd-rank selection first, then greedy
-        selection per wolf, personal bests and leaders."""
+    def _raw_costs(self, state: CGWOState) -> bool:
+        """After the initial batch, the compiled tell (it sanitizes the costs itself)."""
         steps = self.params.chaotic_search_steps
-        legacy = self.params.legacy()
-        if state.positions is not None and steps > 0 and legacy and compiled.enabled():
+        return (
+            state.positions is not None and steps > 0 and self.params.legacy()
+            and compiled.enabled()
+        )  # fmt: skip
+
+    def _tell(self, state: CGWOState, candidates: np.ndarray, costs: np.ndarray) -> CGWOState:
+        """Odd-rank selection first, then greedy selection per wolf, personal bests and
+        leaders."""
+        if self._raw_costs(state):
             return self._tell_compiled(state, candidates, costs)
-        x, f = begin_tell(state, candidates, costs)
-        progress = state.progress.record(x, f)
         if state.positions is None:
-            fields = self._first_pack(x, f)
+            fields = self._first_pack(candidates, costs)
         else:
-            fields = self._next_pack(x, f, self._greedy_draws(state), state)
-        return evolve(state, progress=progress, pending=None, **fields)
+            fields = self._next_pack(candidates, costs, self._greedy_draws(state), state)
+        return evolve(state, **fields)
 
     def finish(
         self, state: CGWOState, objective: Callable[[np.ndarray], ArrayLike]
     ) -> CGWOState | None:
         """From the initial batch (asked, not told), the whole solve in one compiled call
         (:func:`~swarmpc.optimizers.fused.solve`, on numba's threads when that is measured
-        faster) when the objective is the compiled cost kernel and the steps are the compiled
-        ones: the same bits as the ask/tell loop."""
-        from swarmpc.cost.kernel import KernelObjective
-
+        faster) when the objective offers the compiled cost kernel and the steps are the
+        compiled ones: the same bits as the ask/tell loop."""
         params, steps = self.params, self.params.chaotic_search_steps
         initial, theta = state.pending, state.theta
         if not (
-            isinstance(objective, KernelObjective)
+            isinstance(objective, CompiledObjective)
             and initial is not None
             and theta is not None
             and state.positions is None
@@ -236,24 +236,24 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         # The initial batch (2P) and the iterations' (B each), counted in batches of B.
         kernel = objective.fused(B, D, self.iterations + -(-2 * P // B))
         iterations = range(self.iterations)
-        settings = (
-            state.keys,
-            np.array([self._first_draw(t, D) for t in iterations], dtype=np.int64),
-            self._move_draws(D),
-            np.array(self._decays),
-            np.array(self._radii),
-            params.leader_weights == "fitness",
-            params.personal_best_weight,
-            state.boxes.lower,
-            state.boxes.upper,
-            state.boxes.width,
-            self._avoid.starts,
-            self._avoid.ends,
-            params.chaotic_search == "local",
-            params.greedy_threshold,
-            steps,
-            initial,
-            state.progress.found,
+        settings = fused.Settings(
+            keys=state.keys,
+            firsts=np.array([self._first_draw(t, D) for t in iterations], dtype=np.int64),
+            tell_offset=self._move_draws(D),
+            decays=np.array(self._decays),
+            radii=np.array(self._radii),
+            fitness=params.leader_weights == "fitness",
+            personal_best_weight=params.personal_best_weight,
+            lower=state.boxes.lower,
+            upper=state.boxes.upper,
+            width=state.boxes.width,
+            starts=self._avoid.starts,
+            ends=self._avoid.ends,
+            local=params.chaotic_search == "local",
+            threshold=params.greedy_threshold,
+            steps=steps,
+            initial=initial,
+            found=state.progress.found,
         )
         # The pack, personal bests and leaders come from the initial batch's tell.
         pack = (np.empty((A, P, D)), np.empty((A, P))) * 2 + (
@@ -272,11 +272,8 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         fields = dict(zip(_PACK_FIELDS, map(readonly, fields_out), strict=True))
         return evolve(state, theta=readonly(theta), progress=progress, pending=None, **fields)
 
-    def _tell_compiled(
-        self, state: CGWOState, candidates: np.ndarray, costs: ArrayLike
-    ) -> CGWOState:
-        """:meth:`tell_many` after the initial batch, in one compiled pass."""
-        x, raw = begin_tell(state, candidates, costs, clean=False)
+    def _tell_compiled(self, state: CGWOState, x: np.ndarray, raw: np.ndarray) -> CGWOState:
+        """:meth:`_tell` after the initial batch, in one compiled pass (with the bests)."""
         D = x.shape[2]
         assert state.personal_best is not None and state.personal_best_costs is not None
         assert state.leaders is not None and state.leader_costs is not None
@@ -296,7 +293,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         )
         progress = state.progress.advanced(best_x, best_cost, x.shape[1])
         fields = dict(zip(_PACK_FIELDS, map(readonly, arrays), strict=True))
-        return evolve(state, progress=progress, pending=None, **fields)
+        return evolve(state, progress=progress, **fields)
 
     def _initial(
         self, rngs: Sequence[np.random.Generator], boxes: Boxes

@@ -27,12 +27,13 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
 from swarmpc.control.messages import MessageCounts, PlanMessage
-from swarmpc.control.rules import CONDITIONS
+from swarmpc.control.rules import bits_of_labels
 from swarmpc.control.safety import screen_warm_starts
 from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import ScenarioError
 from swarmpc.sim.build import Setup
 from swarmpc.sim.faults import FaultModel
+from swarmpc.sim.names import DOWN, INPROCESS
 from swarmpc.sim.payload import message_size, plan_payload_size
 
 __all__ = [
@@ -45,22 +46,17 @@ __all__ = [
     "solve_batch",
 ]
 
-_LABELS = tuple(label for label, _ in CONDITIONS)
 LOCAL_RUN = "local"
-
-
-def bits_of_labels(labels: tuple[str, ...]) -> int:
-    """Condition labels → bit mask (bit i for E(i+1))."""
-    return sum(1 << _LABELS.index(label) for label in labels)
 
 
 @dataclass
 class StepResult:
     """What the UAVs do in one step, agent axis in scenario-file order (A agents).
 
-    ``controls (A, 2)`` applied inputs; ``solved (A,)`` bool; ``late (A,)`` 0 on time, 1 late (the
-    control missed the deadline), 2 down (the agent is not running): in both cases the UAV flew
-    the next element of its last plan; ``trigger_bits (A,)``; ``cost``,
+    ``controls (A, 2)`` applied inputs; ``solved (A,)`` bool; ``late (A,)`` a code of
+    :mod:`swarmpc.sim.names`: ``ON_TIME``, ``LATE`` (the control missed the deadline) or
+    ``DOWN`` (the agent is not running), in both latter cases the UAV flew the next element of
+    its last plan; ``trigger_bits (A,)``; ``cost``,
     ``solve_time_s (A,)``; ``evaluations (A,)``; ``fallback (A,)`` 1 where the UAV flies a
     plan that breaks a constraint because no feasible one was found (0 otherwise);
     ``traces`` name → best cost per iteration (step 0 only).
@@ -206,7 +202,7 @@ def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tupl
 class InProcessTransport(Transport):
     """All agents in this process; synchronous exchange; one batched solve per step."""
 
-    name = "inprocess"
+    name = INPROCESS
 
     def __init__(self, setup: Setup, scenario: Scenario) -> None:
         net = scenario.network
@@ -275,7 +271,7 @@ class InProcessTransport(Transport):
                 # A crashed agent's UAV flies the plan it last broadcast: what the others hold
                 # of it (the one it solved after sending was never seen by anyone).
                 out.controls[self.col[name]] = down_control(agent.broadcast_plan(), t)
-                out.late[self.col[name]] = 2  # down
+                out.late[self.col[name]] = DOWN
             else:
                 out.controls[self.col[name]] = agent.next_control(t)
         return out

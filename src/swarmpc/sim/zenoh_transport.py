@@ -34,6 +34,7 @@ from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import SwarmpcError
 from swarmpc.sim.auth import Signer, Verifier
 from swarmpc.sim.build import Setup
+from swarmpc.sim.names import DOWN, LATE, ZENOH
 from swarmpc.sim.payload import WORLD, DropCounter, PayloadError, wire_context
 from swarmpc.sim.transport import StepResult, Transport, network_summary
 
@@ -41,7 +42,6 @@ __all__ = ["Bus", "ZenohTransport", "key", "zenoh_config"]
 
 log = logging.getLogger(__name__)
 
-LATE, DOWN = 1, 2  # codes of SimulationLog.late: missed the deadline, agent not running
 
 
 def key(run: str, *parts: str) -> str:
@@ -186,7 +186,7 @@ class ZenohTransport(Transport):
     and clamped to the input box otherwise (``world.clamped`` counts the controls that were).
     """
 
-    name = "zenoh"
+    name = ZENOH
 
     def __init__(
         self, setup: Setup, scenario: Scenario, bus: Bus, run: str, agents: Any, secret: bytes
