@@ -148,6 +148,10 @@ def plot_ground_tracks(run: RunData, fig: Figure | None = None, snapshots: int =
                        label="desired slot (zoom)"),
             proxy_line(color="0.1", marker="x", linestyle="none", label="reference point (zoom)"),
         ]  # fmt: skip
-    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5),
+    # As many columns as fit the figure's width at the small font (about 12 characters an
+    # inch, the marker included): long labels (a pair named in a WARNING) take fewer.
+    longest = max(len(str(h.get_label())) for h in handles) + 5
+    columns = max(1, min(len(handles), 5, int(fig.get_figwidth() * 12 // longest)))
+    fig.legend(handles=handles, loc="outside lower center", ncols=columns,
                fontsize="small")  # fmt: skip
     return fig
