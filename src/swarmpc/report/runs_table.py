@@ -49,7 +49,7 @@ def toml_value(value: Any) -> str:
     return tomli_w.dumps({"v": value}).partition("=")[2].strip()
 
 
-# Headline metrics first, under SPEC section 12's names; every other scalar follows generically.
+# Headline metrics first, under the names docs/sweeps.md gives; every other scalar follows.
 _HEADLINE: tuple[tuple[str, tuple[tuple[str, ...], ...]], ...] = (
     ("centre_convergence_s", (("tracking", "convergence_time_s"),)),
     ("centre_first_below_s", (("tracking", "first_below_threshold_s"),)),

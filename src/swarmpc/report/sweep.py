@@ -1,4 +1,4 @@
-"""``swarmpc sweep``: the sweep file and the plan of runs (SPEC section 12).
+"""``swarmpc sweep``: the sweep file and the plan of runs (docs/sweeps.md).
 
 A sweep file names a ``scenario`` (a shipped name, or a path relative to the sweep file),
 ``seeds`` (an int n for 0..n-1, or a list of ints >= 0), and either a ``[grid]`` table whose keys
