@@ -53,7 +53,9 @@ def _example3_batch(candidates=301, seed=5, extra=("cost.rate=0.3",)):
         ["uav.uav1.position_m=[7660.0, 4900.0]", "uav.uav1.heading_deg=90.0", *extra],
     )
     setup, problems = first_problems_of(scenario)
-    kernel = KernelCost.from_cost(setup.model, setup.cost)
+    c = setup.constraints
+    assert c is not None
+    kernel = KernelCost.from_cost(setup.model, setup.cost, c.separation_steps, c.zone_margin)
     unit = np.random.default_rng(seed).random((3, candidates, 2 * setup.horizon))
     return setup, problems, kernel, setup.bounds.from_unit(unit)
 

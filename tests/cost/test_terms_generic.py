@@ -118,8 +118,9 @@ def assert_kernel_matches_numpy(cost, rng, key, agents, horizon, block_steps, ca
     random problems: the costs of feasible candidates, the violations of the others."""
     zones = next((t.zones for t in cost.terms if isinstance(t, NoFlyTerm)), NoFlyZones.empty())
     look = int(rng.integers(1, horizon + 2))  # the separation look-ahead, at most H or beyond
-    constraints = Constraints(zones, look)
-    kernel = KernelCost.from_cost(MODEL, cost, look)
+    margin = float(rng.choice([0.0, 25.0]))  # the zones' margin
+    constraints = Constraints(zones, look, margin)
+    kernel = KernelCost.from_cost(MODEL, cost, look, margin)
     for seed in range(3):
         problems = random_problems(
             np.random.default_rng([seed, key]), agents, horizon, block_steps

@@ -94,10 +94,12 @@ class Constraints:
     """The constraints of every local problem of a run: the zones and the separation
     look-ahead L (steps; the keep-outs come with each problem's data,
     ``LocalData.others_keepout``: 0 for an other UAV means no constraint against it, as with
-    ``safety.min_separation_m = 0``)."""
+    ``safety.min_separation_m = 0``), and ``zone_margin`` (m): plans keep that much outside
+    every zone's radius (the plant may fly wide of the plan: an aircraft rolls into a turn)."""
 
     zones: NoFlyZones
     separation_steps: int = 1_000_000
+    zone_margin: float = 0.0
 
     def violation(self, cand: Candidates, data: LocalData) -> np.ndarray:
         """v per candidate, ``(..., B)`` m (0: feasible); the numpy reference of the kernel's."""
@@ -115,6 +117,7 @@ class Constraints:
                 total += (gap * urgency).sum(axis=-1)
         for z in range(len(self.zones)):
             cx, cy = self.zones.centers[z]
-            depth = self.zones.radii[z] - np.hypot(cand.x - cx, cand.y - cy)
+            out_to = self.zones.radii[z] + self.zone_margin
+            depth = out_to - np.hypot(cand.x - cx, cand.y - cy)
             total += np.maximum(depth, 0.0).sum(axis=-1)
         return total

@@ -88,6 +88,7 @@ class KernelParams(NamedTuple):
     big: float  # the inside penalty M
     depth_gain: float  # growth of the inside penalty with depth
     separation_steps: int  # the separation constraint's look-ahead L (cost/constraints.py)
+    zone_margin: float  # the zone constraint keeps this much beyond each zone's radius (m)
 
 
 class KernelData(NamedTuple):
@@ -316,9 +317,14 @@ class KernelCost:
 
     @classmethod
     def from_cost(
-        cls, model: UAVModel, cost: CostFunction, separation_steps: int = 1_000_000
+        cls,
+        model: UAVModel,
+        cost: CostFunction,
+        separation_steps: int = 1_000_000,
+        zone_margin: float = 0.0,
     ) -> KernelCost:
-        """The kernel form of ``cost`` (and of the separation constraint's look-ahead, steps).
+        """The kernel form of ``cost`` (and of the constraints: the separation look-ahead in
+        steps, the zones' margin in m).
 
         Raises
         ------
@@ -374,6 +380,7 @@ class KernelCost:
         else:
             centers, radii, safe = zones.centers, zones.radii, zones.safe_radii
         values["separation_steps"] = int(separation_steps)
+        values["zone_margin"] = float(zone_margin)
         return cls(
             KernelParams(**values),
             np.ascontiguousarray(centers, dtype=float),

@@ -58,6 +58,7 @@ def rows_source(
     soft_sep = 1.0 / p.inv_min_sep if w_separation != 0.0 else 0.0
     keepout = d.keepout
     sep_steps = p.separation_steps
+    zone_margin = p.zone_margin
     lo_x = hi_x = lo_y = hi_y = 0.0
     n_blocks = x.shape[1] // 2
     n_nb = nbp.shape[1]
@@ -199,13 +200,14 @@ def rows_source(
                     zcy = d.zc[z, 1]
                     radius = d.zr[z]
                     safe = d.zs[z]
-                    if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, max(safe, radius)):
+                    if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, max(safe, radius + zone_margin)):
                         continue
                     for i in range(n):
                         zx = zcx - px[i]
                         zy = zcy - py[i]
                         dz = math.sqrt(zx * zx + zy * zy)
-                        viol[i] += radius - dz if dz < radius else 0.0
+                        out_to = radius + zone_margin  # the constraint's radius
+                        viol[i] += out_to - dz if dz < out_to else 0.0
                     if w_no_fly == 0.0:
                         continue
                     for i in range(n):

@@ -274,7 +274,8 @@ def cost_signature(
     shape = None
     if constraints is not None:
         z = constraints.zones
-        shape = (constraints.separation_steps, z.centers.tolist(), z.radii.tolist())
+        shape = (constraints.separation_steps, z.centers.tolist(), z.radii.tolist(),
+                 constraints.zone_margin)  # fmt: skip
     return (model, tuple(terms), weights, layout, repr(shape))
 
 
@@ -390,7 +391,7 @@ def _constraint_expressions(
     zones = constraints.zones
     for z in range(len(zones)):
         cx, cy = (float(v) for v in zones.centers[z])
-        radius = float(zones.radii[z])
+        radius = float(zones.radii[z]) + constraints.zone_margin
         for px, py in cand.positions:
             g.append((px - cx) ** 2 + (py - cy) ** 2 - radius * radius)
     return g

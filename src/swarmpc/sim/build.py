@@ -180,18 +180,23 @@ def build_setup(scenario: Scenario) -> Setup:
     sf = scenario.safety
     turn = max(abs(v) for v in lim.yaw_rate_radps)
     lookahead = min(avoid_steps(sf.term_distance_m, lim.speed_mps[0], turn, model.dt), horizon)
-    constraints = Constraints(zones, max(lookahead, 1))
+    # Zones keep the separation margin too: the plant may fly wide of the plan (an aircraft
+    # rolling into a turn entered Example 3's zones by 0.3-2.5 m without it).
+    constraints = Constraints(zones, max(lookahead, 1), sf.margin_m or 0.0)
     # Nothing to keep apart or out of (the paper's examples 1 and 2): no safety machinery, so
     # those runs are exactly what they were before it.
     guarded = sf.min_separation_m > 0.0 or len(zones) > 0
     kernel_cost = None
     if kernel == "numba":
         try:
-            kernel_cost = KernelCost.from_cost(model, cost, constraints.separation_steps)
+            kernel_cost = KernelCost.from_cost(
+                model, cost, constraints.separation_steps, constraints.zone_margin
+            )
         except KernelUnsupported as error:
             raise ScenarioError("mpc.kernel", scenario.mpc.kernel, str(error)) from None
     block = scenario.mpc.block_steps
-    fleet = build_fleet(scenario, zones, kernel, build_cost, constraints.separation_steps)
+    fleet = build_fleet(scenario, zones, kernel, build_cost, constraints.separation_steps,
+                        constraints.zone_margin)  # fmt: skip
     reach = (
         SeparationReach.from_limits(sf.term_distance_m, lim.accel_mps2, lim.yaw_rate_radps,
                                     lim.speed_mps, model.dt, horizon, model.integrator)

@@ -103,6 +103,7 @@ def build_fleet(
     kernel: str,
     build_cost: Callable[[Scenario, NoFlyZones, LimitsConfig], CostFunction],
     separation_steps: int = 1_000_000,
+    zone_margin: float = 0.0,
 ) -> Fleet | None:
     """The fleet of ``scenario``, or ``None`` when no UAV has limits of its own;
     ``separation_steps`` is the separation constraint's look-ahead of its kernels."""
@@ -123,7 +124,7 @@ def build_fleet(
         kernel_cost = None
         if kernel == "numba":
             try:
-                kernel_cost = KernelCost.from_cost(model, cost, separation_steps)
+                kernel_cost = KernelCost.from_cost(model, cost, separation_steps, zone_margin)
             except KernelUnsupported as error:
                 raise ScenarioError("mpc.kernel", mpc.kernel, str(error)) from None
         groups.append(LimitGroup(
