@@ -8,8 +8,10 @@ the tests that press Ctrl-C test swarmpc's behaviour, so they restore the defaul
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
-from collections.abc import Iterator
+import subprocess
+from collections.abc import Iterable, Iterator
 
 
 def default_sigint() -> None:
@@ -26,3 +28,12 @@ def python_sigint() -> Iterator[None]:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def kill_groups(processes: Iterable[subprocess.Popen[bytes]]) -> None:
+    """SIGKILL each process's whole group (it was started with ``start_new_session=True``) and
+    reap it: no agent, world or child of theirs outlives a test."""
+    for proc in processes:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)

@@ -2,6 +2,7 @@
 
 import pytest
 
+from signals import kill_groups
 from swarmpc.cli import main
 
 KEY_HEX = bytes(range(32)).hex()
@@ -77,7 +78,6 @@ def test_an_agent_started_by_hand_with_the_key_file_joins_the_run(tmp_path, key_
     import csv
     import io
     import os
-    import signal
     import subprocess
     import sys
     from pathlib import Path
@@ -110,12 +110,7 @@ def test_an_agent_started_by_hand_with_the_key_file_joins_the_run(tmp_path, key_
         _, err = procs[0].communicate(timeout=120)
         procs[1].wait(timeout=30)
     finally:
-        for proc in procs:
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            proc.wait(timeout=10)
+        kill_groups(procs)
     text = err.decode()
     assert procs[0].returncode == 0, text
     assert procs[1].returncode == 0, procs[1].stderr.read().decode()

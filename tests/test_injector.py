@@ -15,13 +15,14 @@ import csv
 import io
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
+
+from signals import kill_groups
 
 pytest.importorskip("zenoh", reason="the networked transport needs eclipse-zenoh")
 
@@ -132,12 +133,7 @@ def attacked(tmp_path_factory):
         injector.wait(timeout=30)
         inj_err = injector.stderr.read().decode(errors="replace")
     finally:
-        for proc in procs:
-            try:
-                os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
-            proc.wait(timeout=10)
+        kill_groups(procs)
     assert injector.returncode == 0, inj_err
     return {
         "key": key,

@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from signals import kill_groups
+
 zenoh = pytest.importorskip("zenoh", reason="the networked transport needs eclipse-zenoh")
 
 from swarmpc.config.catalog import resolve_scenario_path  # noqa: E402
@@ -133,12 +135,7 @@ def world(tmp_path):
         return proc, out, Watcher(endpoint, "t1")
 
     yield start
-    for proc in started:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait(timeout=10)
+    kill_groups(started)
 
 
 def test_sigint_stops_the_world_and_every_agent(world):
