@@ -109,3 +109,32 @@ def test_the_networked_world_flies_the_same_aircraft() -> None:
     local, networked = simulate(scenario), run_networked(scenario)
     assert np.array_equal(networked.states, local.states)
     assert np.array_equal(networked.plant_columns["bank_deg"], local.plant_columns["bank_deg"])
+
+
+def test_the_f16_tracking_margin_bounds_its_deviation_from_the_model() -> None:
+    from swarmpc.core.model import UAVModel
+    from swarmpc.plant.tracking import manoeuvres, tracking_deviation
+
+    moves = manoeuvres(5.0, 0.1, (90.0, 135.0, 180.0), DT)
+    deviation = tracking_deviation(
+        lambda: JSBSimPlant(["a"], "f16", 914.4, 120, DT, (80.0, 200.0)),
+        UAVModel(DT, 80.0, 200.0, "euler"), moves, window_steps=4,
+    )  # fmt: skip
+    worst = max(deviation.values())
+    margin = jsbsim_plant.AIRFRAMES["f16"].tracking_margin_m
+    assert worst <= margin, deviation  # the margin still bounds what the aircraft does
+    assert worst > 0.6 * margin  # and is not far above it (the bound is measured, not a guess)
+    # A reversal is the hardest to follow, a steady braking the easiest.
+    assert deviation["reversal at 180 m/s"] > deviation["braking at 180 m/s"]
+
+
+def test_zones_keep_the_aircraft_tracking_margin_beyond_the_safety_margin() -> None:
+    from swarmpc.sim.build import build_setup
+
+    base = ["safety.margin_m=25.0"]
+    on_model = build_setup(load_scenario("example3-line-nofly-v1", base))
+    on_f16 = build_setup(load_scenario("example3-line-nofly-v1", [*base, 'plant.model="jsbsim"']))
+    assert on_model.constraints is not None and on_f16.constraints is not None
+    assert on_model.constraints.zone_margin == 25.0  # the model flies its plan: nothing added
+    margin = jsbsim_plant.AIRFRAMES["f16"].tracking_margin_m
+    assert on_f16.constraints.zone_margin == 25.0 + margin

@@ -14,7 +14,7 @@ from swarmpc.plant.disturbance import Wind
 from swarmpc.plant.prediction import PredictionPlant
 from swarmpc.plant.sensing import Sensors
 
-__all__ = ["build_plant", "build_sensors", "build_wind"]
+__all__ = ["build_plant", "build_sensors", "build_wind", "tracking_margin"]
 
 
 def build_plant(
@@ -33,6 +33,18 @@ def build_plant(
             scenario.simulation.dt_s, scenario.limits.speed_mps,
         )  # fmt: skip
     return PredictionPlant(model, advance)
+
+
+def tracking_margin(scenario: Scenario) -> float:
+    """How far (m) the plant of ``[plant] model`` may fly from the controller's plan before a
+    new command takes effect: 0 for the prediction plant (it flies the plan), the aircraft's
+    ``tracking_margin_m`` for JSBSim (:mod:`swarmpc.plant.tracking`). The zones' constraint
+    keeps it beyond ``safety.margin_m``."""
+    if scenario.plant.model == "jsbsim":
+        from swarmpc.plant.jsbsim_plant import AIRFRAMES
+
+        return AIRFRAMES[scenario.plant.jsbsim.aircraft].tracking_margin_m
+    return 0.0
 
 
 def build_wind(scenario: Scenario) -> Wind | None:

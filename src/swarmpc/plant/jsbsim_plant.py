@@ -40,19 +40,27 @@ class Airframe:
 
     ``stall_mps`` and ``overspeed_mps`` bound the true airspeed (m/s), ``alpha_max_deg`` the
     angle of attack, ``altitude_band_m`` the distance from the altitude to hold (m).
+    ``tracking_margin_m`` (m) is how far the aircraft flies from the controller's model within
+    2 s of any command at yaw rates up to 0.1 rad/s, accelerations up to 5 m/s² and 90-180 m/s
+    (:mod:`swarmpc.plant.tracking`, rounded up): the zones' constraint keeps it beyond
+    ``safety.margin_m``.
     """
 
     gains: Gains
     stall_mps: float
     overspeed_mps: float
     alpha_max_deg: float
+    tracking_margin_m: float
     altitude_band_m: float = 300.0
 
 
 AIRFRAMES = {
     # The F-16's fly-by-wire (roll-rate and load-factor demands) makes the loops well behaved at
-    # every speed of the scenarios (80-200 m/s); it trims at 135 m/s and 3000 ft.
-    "f16": Airframe(Gains(), stall_mps=60.0, overspeed_mps=300.0, alpha_max_deg=25.0),
+    # every speed of the scenarios (80-200 m/s); it trims at 135 m/s and 3000 ft. Its tracking
+    # bound: 46.6 m (a full-rate turn reversed at 180 m/s; tests/test_jsbsim.py measures it).
+    "f16": Airframe(
+        Gains(), stall_mps=60.0, overspeed_mps=300.0, alpha_max_deg=25.0, tracking_margin_m=50.0
+    ),
 }
 
 _PROPS = (

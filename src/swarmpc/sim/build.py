@@ -39,6 +39,7 @@ from swarmpc.cost.terms import (
 from swarmpc.errors import ScenarioError
 from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Bounds, Optimizer
+from swarmpc.plant.build import tracking_margin
 from swarmpc.sim.fleet import Fleet, build_fleet, envelope
 from swarmpc.sim.schedule import targets_schedule
 
@@ -180,9 +181,10 @@ def build_setup(scenario: Scenario) -> Setup:
     sf = scenario.safety
     turn = max(abs(v) for v in lim.yaw_rate_radps)
     lookahead = min(avoid_steps(sf.term_distance_m, lim.speed_mps[0], turn, model.dt), horizon)
-    # Zones keep the separation margin too: the plant may fly wide of the plan (an aircraft
-    # rolling into a turn entered Example 3's zones by 0.3-2.5 m without it).
-    constraints = Constraints(zones, max(lookahead, 1), sf.margin_m or 0.0)
+    # Zones keep the separation margin too, and the plant's tracking margin: an aircraft flies
+    # wide of the plan while it rolls into a turn (swarmpc.plant.tracking).
+    zone_margin = (sf.margin_m or 0.0) + tracking_margin(scenario)
+    constraints = Constraints(zones, max(lookahead, 1), zone_margin)
     # Nothing to keep apart or out of (the paper's examples 1 and 2): no safety machinery, so
     # those runs are exactly what they were before it.
     guarded = sf.min_separation_m > 0.0 or len(zones) > 0
