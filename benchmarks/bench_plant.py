@@ -4,6 +4,7 @@ JSBSim, and what JSBSim costs next to the controller (``benchmarks/RESULTS.md`` 
 Usage::
 
     python benchmarks/bench_plant.py --part cost       # 10 UAVs x 400 steps, plant vs controller
+    python benchmarks/bench_plant.py --part cost --plants jsbsim   # the JSBSim run only
     python benchmarks/bench_plant.py --part examples   # Examples 1 and 3 on JSBSim
     python benchmarks/bench_plant.py --part wind --seeds 10
     python benchmarks/bench_plant.py --part n30        # 30 UAVs, box/grid, line+zone, on JSBSim
@@ -96,10 +97,10 @@ def wind(seeds: int, which: str = "both") -> None:
                   flush=True)  # fmt: skip
 
 
-def cost() -> None:
+def cost(plants: tuple[str, ...] = ("prediction", "jsbsim")) -> None:
     case = Case(10, "box", "grid", "line", 0)
     print("| plant | wall s | plant s | controller s (wall − plant) |\n| --- | --- | --- | --- |")
-    for plant in ("prediction", "jsbsim"):
+    for plant in plants:
         data = case_data(case, 400)
         data["plant"] = {"model": plant}
         _, wall, plant_s, _ = _fly(parse_scenario(data))
@@ -125,9 +126,11 @@ def main() -> None:
     parser.add_argument("--part", choices=("cost", "examples", "wind", "n30"), required=True)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--controller", choices=("paper", "defaults", "both"), default="both")
+    parser.add_argument("--plants", nargs="+", choices=("prediction", "jsbsim"),
+                        default=["prediction", "jsbsim"], help="--part cost: the plants to time")
     args = parser.parse_args()
     if args.part == "cost":
-        cost()
+        cost(tuple(args.plants))
     elif args.part == "examples":
         examples()
     elif args.part == "wind":

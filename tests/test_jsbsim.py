@@ -138,3 +138,11 @@ def test_zones_keep_the_aircraft_tracking_margin_beyond_the_safety_margin() -> N
     assert on_model.constraints.zone_margin == 25.0  # the model flies its plan: nothing added
     margin = jsbsim_plant.AIRFRAMES["f16"].tracking_margin_m
     assert on_f16.constraints.zone_margin == 25.0 + margin
+
+
+def test_a_full_rate_turn_at_the_speed_floor_holds_its_altitude() -> None:
+    # Braking into a full-rate turn, then reversing it while still asked to slow down (a UAV of
+    # a head-on crossing did this): the throttle makes up the altitude lost (total energy).
+    states, extras = fly([(-5.0, 0.1)] * 16 + [(-2.0, -0.1)] * 60)
+    assert states[:, 3].min() > 80.0
+    assert np.max(np.abs(extras[:, 0] - 914.4)) < 120.0  # without the energy term: > 300 m

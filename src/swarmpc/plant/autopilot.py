@@ -6,10 +6,14 @@ flight-dynamics rate; the gains are :class:`Gains` (tuned for the JSBSim f16, wh
 system takes a roll-rate demand on the aileron channel and a load-factor demand on the elevator
 channel; the step responses are tested in ``tests/test_plant.py``):
 
-* **speed → throttle**: the airspeed reference v_r integrates a (kept within ``speed_lead_mps``
-  of the airspeed and inside the speed limits); throttle = PI(v_r − v) about the trim throttle,
-  clipped to [0, 1]; the speedbrake opens when the throttle is at 0 and the aircraft is more than
-  ``brake_mps`` too fast.
+* **speed → throttle** (total energy): the airspeed reference v_r integrates a (kept within
+  ``speed_lead_mps`` of the airspeed and inside the speed limits); an altitude deficit Δh counts
+  as the speed deficit g Δh / v it is worth in energy, weighted by ``energy_gain``;
+  throttle = PI(v_r − v + k_E g Δh / v) about the trim throttle, clipped to [0, 1]; the
+  speedbrake opens when the throttle is at 0 and the aircraft is more than ``brake_mps`` too
+  fast. (Without the energy term an aircraft turning at full rate at the bottom of the speed box,
+  still asked to slow down, kept its throttle near idle while the elevator alone could not hold
+  its altitude, and sank out of its band.)
 * **yaw rate → bank**: the course reference χ_r integrates ω (kept within ``course_lead_rad`` of
   the course); the turn rate asked of the aircraft is ω_c = ω + k_χ (χ_r − χ) + k_χi ∫(χ_r − χ),
   and the bank angle is the coordinated-turn relation tan φ_r = −v ω_c / g (a left turn banks the
@@ -43,6 +47,7 @@ class Gains:
 
     throttle_p: float = 0.05  # per m/s
     throttle_i: float = 0.01  # per m (per m/s per s)
+    energy_gain: float = 2.0  # weight of an altitude deficit, as its speed deficit g Δh / v
     speed_lead_mps: float = 10.0
     brake_mps: float = 3.0
     course_p: float = 0.5  # 1/s
@@ -131,6 +136,9 @@ class Autopilot:
         ref = min(max(ref, r.airspeed - lead, self.v_min), r.airspeed + lead, self.v_max)
         self.speed_ref = ref
         error = ref - r.airspeed
+        # Total energy: an altitude deficit Δh is a speed deficit g Δh / v the engine makes up.
+        energy = k.energy_gain * G * (self.altitude - r.altitude) / max(r.airspeed, 1.0)
+        error += energy
         self.throttle_i = min(max(self.throttle_i + k.throttle_i * error * dt, 0.0), 1.0)
         throttle = min(max(self.throttle_i + k.throttle_p * error, 0.0), 1.0)
         brake = 1.0 if throttle <= 0.0 and error < -k.brake_mps else 0.0
