@@ -60,7 +60,13 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     data["cost"] = _plain(s.cost)
     data["safety"] = _plain(s.safety)
     if s.no_fly_zones:
-        data["no_fly_zone"] = _plain(s.no_fly_zones)
+        # A circle's fields or a polygon's; the velocity only when moving (older run folders
+        # stay the same).
+        data["no_fly_zone"] = [
+            {k: v for k, v in _plain(z).items()
+             if v is not None and (k != "velocity_mps" or z.moving)}
+            for z in s.no_fly_zones
+        ]  # fmt: skip
     data["mpc"] = _plain(s.mpc)
     solver = {key: getattr(s.solver, key) for key in _SOLVER_KEYS}
     data["solver"] = solver | {name: _plain(params) for name, params in s.solver.tables}

@@ -189,7 +189,7 @@ def _zones(s: Scenario) -> list[SetupWarning]:
     ahead = look_ahead_m(s, v)
     out = []
     for k, z in enumerate(s.no_fly_zones):
-        need = zone_turn_distance_m(z.radius_m, turn)
+        need = zone_turn_distance_m(z.size_m, turn)
         if ahead < need:
             out.append(
                 SetupWarning(
@@ -219,15 +219,14 @@ def _slots_in_zones(s: Scenario) -> list[SetupWarning]:
         [-math.sin(heading), math.cos(heading)]
     )
     for k, z in enumerate(s.no_fly_zones):
-        zc = np.asarray(z.center_m, dtype=float)
         for u in s.uavs:
-            if math.dist(u.position_m, z.center_m) < z.radius_m:
+            if z.signed_distance_m(u.position_m) > 0.0:
                 out.append(SetupWarning(
                     "slot_in_zone", f"slot in a zone: {u.name} starts inside no_fly_zone[{k}]"
                 ))  # fmt: skip
         for name, (along, left) in s.formation.offsets_m:
             slot = centre + along * c + left * n
-            if float(np.hypot(*(slot - zc))) < z.radius_m:
+            if z.signed_distance_m(slot, end) > 0.0:
                 out.append(SetupWarning(
                     "slot_in_zone",
                     f"slot in a zone: the slot of {name} is inside no_fly_zone[{k}] at the end "

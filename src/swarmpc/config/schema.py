@@ -287,12 +287,11 @@ def _check_across(s: Scenario) -> None:
             )
         first[uav.name] = i
         for k, zone in enumerate(s.no_fly_zones):
-            if math.dist(uav.position_m, zone.center_m) <= zone.radius_m:
+            if zone.signed_distance_m(uav.position_m) >= 0.0:
                 raise ScenarioError(
                     f"uav[{i}].position_m",
                     uav.position_m,
-                    f"a start outside no_fly_zone[{k}] (centre {zone.center_m}, "
-                    f"radius {zone.radius_m:g} m)",
+                    f"a start outside no_fly_zone[{k}] ({zone.describe()})",
                 )
     known = listing(names)
     for k, link in enumerate(s.communication.links):

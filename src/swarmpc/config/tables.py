@@ -50,6 +50,7 @@ from swarmpc.config.references import (
     ReferenceConfig,
     WaypointsReferenceConfig,
 )
+from swarmpc.config.zones import NoFlyZoneConfig
 from swarmpc.control.rules import Rule, parse_rule
 from swarmpc.control.triggers import TriggerThresholds
 from swarmpc.errors import ScenarioError
@@ -306,26 +307,6 @@ class SafetyConfig(_Table):
         if self.min_separation_m <= 0.0:
             return 0.0
         return self.min_separation_m + (self.margin_m or 0.0)
-
-
-@dataclass(frozen=True, slots=True, kw_only=True)
-class NoFlyZoneConfig(_Table):
-    """One ``[[no_fly_zone]]``: circle ``center_m``, ``radius_m``; d_safe = factor · radius."""
-
-    _where = "no_fly_zone"
-    _checks = _checked(
-        center_m=check_position,
-        radius_m=_float(gt=0, le=MAX_COORDINATE_M),
-        safe_factor=_float(gt=1, le=1e3),
-    )
-    center_m: tuple[float, float]
-    radius_m: float
-    safe_factor: float = 1.5
-
-    @property
-    def safe_radius_m(self) -> float:
-        """Safe radius d_safe in m."""
-        return self.safe_factor * self.radius_m
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -28,6 +28,7 @@ from swarmpc.core.model import THETA, UAVModel
 from swarmpc.core.reference import Reference
 from swarmpc.cost.constraints import INFEASIBLE, Constraints
 from swarmpc.cost.kernel import KernelCost
+from swarmpc.cost.no_fly import heading_into
 from swarmpc.cost.separation import SeparationReach
 from swarmpc.cost.terms import CostFunction, LocalData, NoFlyZones
 from swarmpc.optimizers.base import OptimizeResult
@@ -255,6 +256,7 @@ class Agent:
             others_mask=soft,
             block_steps=spec.block_steps,
             others_keepout=keepout,
+            times=times if spec.zones.moving else None,
         )
         know = _Knowledge(data, {n: estimates[n] for n in known_nb}, others_now)
         self._knowledge = (step, know)
@@ -283,10 +285,8 @@ class Agent:
         own = self._own_states(step, self.assumed_controls(step))[: p + 1]
         zone_inward = np.zeros(len(spec.zones), dtype=bool)
         if "E1" in needed and len(spec.zones):
-            dxy = spec.zones.centers - self.state[:2]
-            d = np.hypot(dxy[:, 0], dxy[:, 1])
-            heading = np.array([np.cos(self.state[THETA]), np.sin(self.state[THETA])])
-            zone_inward = (d <= spec.zones.safe_radii) & (dxy @ heading > 0.0)
+            zone_inward = heading_into(spec.zones, self.state[:2], float(self.state[THETA]),
+                                       step * spec.model.dt)  # fmt: skip
         times = (step + np.arange(p + 1)) * spec.model.dt
         ref = spec.reference.position(times)
         others = [e[: p + 1, :2] for e in self._all_estimates(step)]

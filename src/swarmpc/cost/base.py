@@ -167,6 +167,9 @@ class LocalData:
         that; 0 (or absent) means no constraint against that UAV.
     block_steps
         Move blocking: each decision is held for this many steps (1: the paper).
+    times
+        Time (s) of the predicted steps k = 1..H, ``(..., H)``: where a moving no-fly zone is
+        at each step (None: every zone stands at its t = 0 place).
     """
 
     neighbour_positions: np.ndarray
@@ -183,6 +186,7 @@ class LocalData:
     others_mask: np.ndarray | None = None
     block_steps: int = 1
     others_keepout: np.ndarray | None = None
+    times: np.ndarray | None = None
 
     @property
     def horizon(self) -> int:
@@ -201,6 +205,12 @@ class LocalData:
             lead = self.previous_control.shape[:-1]
             return np.zeros((*lead, 0, self.horizon, 2)), np.zeros((*lead, 0))
         return self.others_positions, self.others_mask
+
+    def step_times(self) -> np.ndarray:
+        """``times (..., H)``, zeros when absent."""
+        if self.times is None:
+            return np.zeros(self.reference_heading.shape)
+        return self.times
 
     def keepout(self) -> np.ndarray:
         """``others_keepout (..., M)``, zeros (no constraint) when absent."""
@@ -231,6 +241,9 @@ class LocalData:
             others_mask=_pad_into([o[1] for o in others], -1),
             block_steps=items[0].block_steps,
             others_keepout=_pad_into([d.keepout() for d in items], -1),
+            times=None
+            if all(d.times is None for d in items)
+            else np.stack([d.step_times() for d in items]),
         )
 
 

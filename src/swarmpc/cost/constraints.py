@@ -4,10 +4,12 @@ A plan is **feasible** when, at every step k = 1..L of its first L steps (the se
 look-ahead, ``Constraints.separation_steps``), it keeps at least the keep-out distance r_m from
 the estimated position of every other UAV m it holds an estimate of
 (``LocalData.others_positions`` with ``LocalData.others_keepout``), and at every step k = 1..H
-of the horizon stays outside every no-fly zone (distance to the centre at least the zone's
-radius R_z). Its **violation** is how far it breaks them, in metres summed over those steps:
+of the horizon stays outside every no-fly zone (signed distance s_iz ≤ 0 to its edge, positive
+inside: a circle's R_z − d_iz, a polygon's distance to its nearest edge, the zone where it is
+at that step's time). Its **violation** is how far it breaks them, in metres summed over those
+steps:
 
-    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, r_m − d_im(k)) + Σ_{k≤H} Σ_z max(0, R_z − d_iz(k))
+    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, r_m − d_im(k)) + Σ_{k≤H} Σ_z max(0, s_iz(k))
 
 (≥ 0; a separation breach weighs more the sooner it comes, so that of two plans that cannot
 keep clear the one that gives way now wins over one that cuts across and hopes).
@@ -41,7 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpc.cost.base import Candidates, LocalData
-from swarmpc.cost.no_fly import NoFlyZones
+from swarmpc.cost.no_fly import NoFlyZones, zone_geometry
 
 __all__ = [
     "INFEASIBLE",
@@ -115,9 +117,22 @@ class Constraints:
                 radius = keepout[..., m, None, None]
                 gap = np.maximum(radius - np.sqrt(dx * dx + dy * dy), 0.0)
                 total += (gap * urgency).sum(axis=-1)
+        if len(self.zones):
+            total += self.zone_violation(cand, data)
+        return total
+
+    def zone_violation(self, cand: Candidates, data: LocalData) -> np.ndarray:
+        """Σ_k Σ_z max(0, s_z(k) + margin) per candidate, ``(..., B)`` m: s the signed distance
+        to zone z's edge (positive inside) where the zone is at step k's time."""
+        total = np.zeros(cand.shape)
+        times = None if data.times is None else data.times[..., None, :]  # (..., 1, H)
         for z in range(len(self.zones)):
-            cx, cy = self.zones.centers[z]
-            out_to = self.zones.radii[z] + self.zone_margin
-            depth = out_to - np.hypot(cand.x - cx, cand.y - cy)
+            if self.zones.polygon(z) is None and not self.zones.moving:
+                cx, cy = self.zones.centers[z]
+                out_to = self.zones.radii[z] + self.zone_margin
+                depth = out_to - np.hypot(cand.x - cx, cand.y - cy)
+            else:
+                position = np.stack((cand.x, cand.y), axis=-1)
+                depth = zone_geometry(position, self.zones, z, times)[0] + self.zone_margin
             total += np.maximum(depth, 0.0).sum(axis=-1)
         return total

@@ -36,6 +36,7 @@ from swarmpc.cost.no_fly import NO_FLY_INSIDE_PENALTY, NoFlyTerm
 from swarmpc.cost.separation import SeparationTerm
 from swarmpc.cost.serial_or_parallel import Pace
 from swarmpc.cost.tracking import TerminalTerm, TrackingTerm, size_factor
+from swarmpc.cost.zone_shapes import ZoneArrays, zone_arrays
 from swarmpc.errors import SwarmpcError
 
 __all__ = [
@@ -111,9 +112,7 @@ class KernelData(NamedTuple):
     others_mask: np.ndarray  # (A, M)
     keepout: np.ndarray  # (A, M) the separation constraint's keep-out distances (0: none)
     prev: np.ndarray  # (A, 2) previous control
-    zc: np.ndarray  # (Z, 2) zone centres
-    zr: np.ndarray  # (Z,) zone radii
-    zs: np.ndarray  # (Z,) safe radii
+    zones: ZoneArrays  # the zones: shapes, motion, the predicted steps' times (A, H)
 
 
 KERNEL_TERMS = (
@@ -308,12 +307,10 @@ def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int],
 @dataclass(frozen=True)
 class KernelCost:
     """A :class:`~swarmpc.cost.base.CostFunction` in the kernel's form: named parameters and
-    the zone arrays."""
+    the zone arrays (their ``zt`` set per call)."""
 
     params: KernelParams
-    zone_centers: np.ndarray
-    zone_radii: np.ndarray
-    zone_safe: np.ndarray
+    zones: ZoneArrays
 
     @classmethod
     def from_cost(
@@ -375,18 +372,10 @@ class KernelCost:
                     inv_min_sep=1.0 / term.min_distance if on else 1.0,
                 )
         if zones is None or len(zones) == 0:
-            centers, radii, safe = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
             values["w_no_fly"] = 0.0
-        else:
-            centers, radii, safe = zones.centers, zones.radii, zones.safe_radii
         values["separation_steps"] = int(separation_steps)
         values["zone_margin"] = float(zone_margin)
-        return cls(
-            KernelParams(**values),
-            np.ascontiguousarray(centers, dtype=float),
-            np.ascontiguousarray(radii, dtype=float),
-            np.ascontiguousarray(safe, dtype=float),
-        )
+        return cls(KernelParams(**values), zone_arrays(zones))
 
     def objective(self, states: np.ndarray, data: LocalData) -> KernelObjective:
         """``f(X (A, B, D)) -> (A, B)`` for stacked agents ``states (A, 4)``, ``data`` (A, ...)."""
@@ -415,9 +404,7 @@ class KernelCost:
             others_mask=np.ascontiguousarray(others_mask, dtype=float),
             keepout=np.ascontiguousarray(data.keepout(), dtype=float),
             prev=np.ascontiguousarray(data.previous_control, dtype=float),
-            zc=self.zone_centers,
-            zr=self.zone_radii,
-            zs=self.zone_safe,
+            zones=self.zones._replace(zt=np.ascontiguousarray(data.step_times(), dtype=float)),
         )
         return KernelObjective(base, self.params, threads)
 

@@ -24,11 +24,11 @@ import numpy as np
 from swarmpc.core import model
 from swarmpc.core.jit import njit
 from swarmpc.core.model import euler_advance
-from swarmpc.cost import constraints, no_fly, vector_math
+from swarmpc.cost import constraints, no_fly, vector_math, zone_shapes
 
 __all__ = ["CHUNK", "KERNEL_SOURCES", "compiled", "compiled_rows", "rows_source"]
 
-KERNEL_SOURCES = (model, vector_math, no_fly, constraints)
+KERNEL_SOURCES = (model, vector_math, no_fly, constraints, zone_shapes)
 """The modules whose code the kernel inlines or freezes: their sources key numba's on-disk cache
 of the kernel (and of every compiled loop that inlines it)."""
 
@@ -63,7 +63,8 @@ def rows_source(
     n_blocks = x.shape[1] // 2
     n_nb = nbp.shape[1]
     n_other = others.shape[1]
-    n_zones = d.zr.shape[0]
+    zones = d.zones
+    n_zones = zones.zr.shape[0]
     n = b1 - b0
     # The candidates' states and running sums, one array each (structure of arrays).
     px = np.full(n, d.z0[a, 0])
@@ -196,10 +197,16 @@ def rows_source(
                         total[i] += w_separation * sep[i]
             if n_zones != 0:
                 for z in range(n_zones):
-                    zcx = d.zc[z, 0]
-                    zcy = d.zc[z, 1]
-                    radius = d.zr[z]
-                    safe = d.zs[z]
+                    # Where the zone is at this step: moved by v t (exactly 0 when static).
+                    zcx = zones.zc[z, 0] + zones.zv[z, 0] * zones.zt[a, k]
+                    zcy = zones.zc[z, 1] + zones.zv[z, 1] * zones.zt[a, k]
+                    radius = zones.zr[z]
+                    safe = zones.zs[z]
+                    if zones.pn[z] != 0:
+                        _polygon_zone(a, k, z, n, px, py, cth, sth, zones, zcx, zcy, lo_x,
+                                      hi_x, lo_y, hi_y, zone_margin, w_no_fly, p.big,
+                                      p.depth_gain, total, viol)  # fmt: skip
+                        continue
                     if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, max(safe, radius + zone_margin)):
                         continue
                     for i in range(n):
@@ -239,6 +246,40 @@ def rows_source(
     g_end = p.inv_st2 * d.size[a]
     for i in range(n):
         out[a, b0 + i] = _ranked(total[i] + p.w_terminal * (f3[i] * g_end), viol[i])
+
+
+def _polygon_zone_source(
+    a: int, k: int, z: int, n: int, px: np.ndarray, py: np.ndarray, cth: np.ndarray,
+    sth: np.ndarray, zones: Any, zcx: float, zcy: float, lo_x: float, hi_x: float, lo_y: float,
+    hi_y: float, zone_margin: float, w_no_fly: float, big: float, depth_gain: float,
+    total: np.ndarray, viol: np.ndarray,
+) -> None:  # fmt: skip  # pragma: no cover - compiled by numba; checked against numpy in tests
+    """Add polygonal zone ``z`` at step ``k`` (its bounding-box centre at ``(zcx, zcy)``) to
+    the cost and the violation of the candidates: as the circle's, with the signed distance s
+    to the edge (cost/no_fly.py's _polygon_penalty)."""
+    radius = zones.zr[z]
+    width = zones.zs[z] - radius
+    if _beyond(zcx, zcy, lo_x, hi_x, lo_y, hi_y, zones.zb[z] + max(width, zone_margin)):
+        return
+    # The candidates measured in the zone's frame at t = 0 (the zone moved by v t).
+    sx = zones.zv[z, 0] * zones.zt[a, k]
+    sy = zones.zv[z, 1] * zones.zt[a, k]
+    count = zones.pn[z]
+    for i in range(n):
+        qx = px[i] - sx
+        qy = py[i] - sy
+        signed, nx, ny = _polygon_distance(qx, qy, zones.pv, z, count)
+        depth = signed + zone_margin
+        viol[i] += depth if depth > 0.0 else 0.0
+        if w_no_fly == 0.0:
+            continue
+        if signed >= 0.0:
+            total[i] += w_no_fly * (big * (1.0 + depth_gain * (1.0 + signed / radius)))
+        elif -signed < width:
+            cos_sigma = ((nx - qx) * cth[i] + (ny - qy) * sth[i]) / -signed
+            if cos_sigma > 0.0:
+                ratio = cos_sigma * (width + signed) / max(-signed, 1e-9 * radius)
+                total[i] += w_no_fly * min(ratio, big)
 
 
 def _box_source(px: np.ndarray, py: np.ndarray) -> tuple[float, float, float, float]:
@@ -292,6 +333,8 @@ _rows: Any = rows_source
 _advance: Any = euler_advance
 _box: Any = _box_source
 _beyond: Any = _beyond_source
+_polygon_zone: Any = _polygon_zone_source
+_polygon_distance: Any = zone_shapes.polygon_distance_scalar
 _sincos: Any = vector_math.sincos
 _atan2: Any = vector_math.atan2
 _ranked: Any = constraints.ranked_scalar
@@ -304,6 +347,7 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
     cached on disk."""
     # A cache of compiled code, set once.
     global _compiled, _rows, _prange, _advance, _sincos, _atan2, _box, _beyond, _ranked
+    global _polygon_zone, _polygon_distance
     if _compiled is None:
         import numba
 
@@ -319,6 +363,8 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
         _box = jit(_box_source, inline="always")
         _beyond = jit(_beyond_source, inline="always")
         _ranked = jit(constraints.ranked_scalar, inline="always")
+        _polygon_distance = jit(zone_shapes.polygon_distance_scalar, inline="always")
+        _polygon_zone = jit(_polygon_zone_source)
         _rows = jit(rows_source)
         _compiled = (jit(_serial_source), jit(_parallel_source, parallel=True))
     return _compiled

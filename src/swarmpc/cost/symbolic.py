@@ -27,6 +27,7 @@ from swarmpc.core.model import UAVModel
 from swarmpc.cost.base import CostFunction, CostTerm, LocalData
 from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.problem import LocalProblem, decision_blocks
+from swarmpc.cost.zone_shapes import polygon_distance_symbolic
 
 __all__ = [
     "ParameterLayout",
@@ -45,7 +46,8 @@ class ParameterLayout:
 
     ``p = [z0 (4), p̂_j (J·H·2, neighbour-major, then step, then x/y), mask (J), d_des (J),
     β_des (J), Σ_{l≠i} p̂_l (H·2), 1/N (1), r_p (H·2), θ_ref (H), u_prev (2), o_i (2),
-    p̂_m (M·H·2, the others within reach), mask_m (M), keep-out r_m (M)]``; the decision
+    p̂_m (M·H·2, the others within reach), mask_m (M), keep-out r_m (M), t (H, the steps'
+    times)]``; the decision
     vector has
     ``2 ceil(H / block_steps)`` entries.
     """
@@ -77,6 +79,7 @@ class ParameterLayout:
             ("others_positions", self.others * h * 2),
             ("others_mask", self.others),
             ("others_keepout", self.others),
+            ("times", h),
         )
 
     @property
@@ -111,6 +114,7 @@ class ParameterLayout:
             np.asarray(others, dtype=float).reshape(self.others * h * 2),
             np.asarray(others_mask, dtype=float).reshape(self.others),
             np.asarray(data.keepout(), dtype=float).reshape(self.others),
+            np.asarray(data.step_times(), dtype=float).reshape(h),
         )
         return np.concatenate(parts)
 
@@ -146,6 +150,7 @@ class _Symbols:
     others_positions: list[list[tuple[Expr, Expr]]]  # [m][k] -> (x, y), k = 1..H
     others_mask: list[Expr]
     others_keepout: list[Expr]
+    times: list[Expr]  # [k], s: where moving zones are
 
     @classmethod
     def from_vector(cls, p: Expr, layout: ParameterLayout) -> _Symbols:
@@ -181,6 +186,7 @@ class _Symbols:
             ],
             others_mask=seg("others_mask"),
             others_keepout=seg("others_keepout"),
+            times=seg("times"),
         )
 
 
@@ -259,23 +265,13 @@ def cost_signature(
     for term in cost.terms:
         fields = {k: v for k, v in vars(term).items() if k != "zones"}
         zones = getattr(term, "zones", None)
-        zone_key = (
-            None
-            if zones is None
-            else (
-                zones.centers.tolist(),
-                zones.radii.tolist(),
-                zones.safe_radii.tolist(),
-                zones.depth_gain,
-            )
-        )
+        zone_key = None if zones is None else zones.key()
         terms.append((type(term).__name__, tuple(sorted(fields.items())), repr(zone_key)))
     weights = tuple(sorted((k, float(v)) for k, v in cost.weights.items()))
     shape = None
     if constraints is not None:
         z = constraints.zones
-        shape = (constraints.separation_steps, z.centers.tolist(), z.radii.tolist(),
-                 constraints.zone_margin)  # fmt: skip
+        shape = (constraints.separation_steps, z.key(), constraints.zone_margin)
     return (model, tuple(terms), weights, layout, repr(shape))
 
 
@@ -389,9 +385,17 @@ def _constraint_expressions(
         for (px, py), (ox, oy) in zip(cand.positions[:steps], track[:steps], strict=True):
             g.append((ox - px) ** 2 + (oy - py) ** 2 - keep * keep)
     zones = constraints.zones
+    margin = constraints.zone_margin
     for z in range(len(zones)):
         cx, cy = (float(v) for v in zones.centers[z])
-        radius = float(zones.radii[z]) + constraints.zone_margin
-        for px, py in cand.positions:
-            g.append((px - cx) ** 2 + (py - cy) ** 2 - radius * radius)
+        vx, vy = (float(v) for v in zones.velocity(z))
+        radius = float(zones.radii[z]) + margin
+        vertices = zones.polygon(z)
+        for (px, py), t in zip(cand.positions, sym.times, strict=True):
+            if zones.moving:  # the candidate in the zone's frame at t = 0
+                px, py = px - vx * t, py - vy * t
+            if vertices is None:
+                g.append((px - cx) ** 2 + (py - cy) ** 2 - radius * radius)
+            else:  # outside by the margin: −s − margin ≥ 0 (piecewise smooth)
+                g.append(-polygon_distance_symbolic(px, py, vertices)[0] - margin)
     return g

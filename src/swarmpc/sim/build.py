@@ -60,11 +60,19 @@ def build_zones(scenario: Scenario) -> NoFlyZones:
     zones = scenario.no_fly_zones
     if not zones:
         return NoFlyZones.empty()
+    polygons = any(z.is_polygon for z in zones)
+    moving = any(z.moving for z in zones)
     return NoFlyZones(
-        centers=np.array([z.center_m for z in zones], dtype=float),
-        radii=np.array([z.radius_m for z in zones], dtype=float),
-        safe_radii=np.array([z.radius_m * z.safe_factor for z in zones], dtype=float),
+        centers=np.array([z.anchor_m for z in zones], dtype=float),
+        radii=np.array([z.size_m for z in zones], dtype=float),
+        safe_radii=np.array([z.safe_radius_m for z in zones], dtype=float),
         depth_gain=scenario.cost.no_fly_depth,
+        polygons=tuple(
+            None if z.polygon_m is None else np.array(z.polygon_m, dtype=float) for z in zones
+        )
+        if polygons
+        else (),
+        velocities=np.array([z.velocity_mps for z in zones], dtype=float) if moving else None,
     )
 
 
