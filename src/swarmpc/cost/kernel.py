@@ -112,7 +112,16 @@ class KernelData(NamedTuple):
     others_mask: np.ndarray  # (A, M)
     keepout: np.ndarray  # (A, M) the separation constraint's keep-out distances (0: none)
     prev: np.ndarray  # (A, 2) previous control
-    zones: ZoneArrays  # the zones: shapes, motion, the predicted steps' times (A, H)
+    # The zones (cost/zone_shapes.py's ZoneArrays, flat: numba's parallel loops take no
+    # nested records).
+    zc: np.ndarray  # (Z, 2) zone centres (a polygon's bounding-box centre)
+    zr: np.ndarray  # (Z,) zone radii (a polygon's equivalent radius)
+    zs: np.ndarray  # (Z,) safe radii
+    zv: np.ndarray  # (Z, 2) velocities
+    pv: np.ndarray  # (Z, V, 2) polygon vertices, padded
+    pn: np.ndarray  # (Z,) int64 vertex counts (0: a circle)
+    zb: np.ndarray  # (Z,) radius around zc holding the zone
+    zt: np.ndarray  # (A, H) time of each predicted step (moving zones)
 
 
 KERNEL_TERMS = (
@@ -404,7 +413,7 @@ class KernelCost:
             others_mask=np.ascontiguousarray(others_mask, dtype=float),
             keepout=np.ascontiguousarray(data.keepout(), dtype=float),
             prev=np.ascontiguousarray(data.previous_control, dtype=float),
-            zones=self.zones._replace(zt=np.ascontiguousarray(data.step_times(), dtype=float)),
+            **self.zones._replace(zt=np.ascontiguousarray(data.step_times(), float))._asdict(),
         )
         return KernelObjective(base, self.params, threads)
 

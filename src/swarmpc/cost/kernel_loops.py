@@ -63,7 +63,7 @@ def rows_source(
     n_blocks = x.shape[1] // 2
     n_nb = nbp.shape[1]
     n_other = others.shape[1]
-    zones = d.zones
+    zones = d  # its zone arrays (cost/zone_shapes.py's ZoneArrays)
     n_zones = zones.zr.shape[0]
     n = b1 - b0
     # The candidates' states and running sums, one array each (structure of arrays).
