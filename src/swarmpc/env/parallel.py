@@ -190,8 +190,9 @@ class SwarmParallelEnv(ParallelEnv):
         np.fill_diagonal(gap, np.inf)
         if gap.min() < self.collision_m:
             return True
+        now = self.stepper.t * self.scenario.simulation.dt_s  # where moving zones are
         for zone in self.scenario.no_fly_zones:
-            if np.any(np.linalg.norm(p - np.asarray(zone.center_m), axis=-1) < zone.radius_m):
+            if np.any(zone.signed_distance_m(p, now) > 0.0):  # inside a circle or a polygon
                 return True
         return False
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from swarmpc.io.summary import Summary, last_quarter_start
+from swarmpc.io.summary import Summary, ZoneMetrics, last_quarter_start
 
 __all__ = ["ToleranceWarning", "check_network", "check_tolerances"]
 
@@ -90,13 +90,25 @@ def _zones(s: Summary) -> list[ToleranceWarning]:
         out.append(
             ToleranceWarning(
                 "zone",
-                f"zone: {who} entered no_fly_zone[{k}] (centre [{z.center_m[0]:g}, "
-                f"{z.center_m[1]:g}] m, radius {z.radius_m:g} m){when}, up to "
+                f"zone: {who} entered no_fly_zone[{k}] ({_shape(z)}){when}, up to "
                 f"{z.max_depth_m:.1f} m deep; {z.violations} UAV-steps inside",
                 z.first_violation_s,
             )
         )
     return out
+
+
+def _shape(z: ZoneMetrics) -> str:
+    """``centre [x, y] m, radius R m`` or ``a polygon of V vertices around [x, y] m``."""
+    x, y = z.center_m
+    text = (
+        f"centre [{x:g}, {y:g}] m, radius {z.radius_m:g} m"
+        if z.polygon_m is None
+        else f"a polygon of {len(z.polygon_m)} vertices around [{x:g}, {y:g}] m"
+    )
+    if z.velocity_mps is not None:
+        text += f" at t = 0, moving at [{z.velocity_mps[0]:g}, {z.velocity_mps[1]:g}] m/s"
+    return text
 
 
 def _formation(s: Summary) -> list[ToleranceWarning]:

@@ -262,26 +262,30 @@ def links_all(scenario: Scenario, series: Series) -> LinksAll:
 
 
 def zone_metrics(scenario: Scenario, run: RunArrays) -> tuple[ZoneMetrics, ...]:
-    """Clearance d − R of every UAV to each zone, steps inside, first entry and depth."""
+    """Clearance of every UAV to each zone's edge (minus its signed distance, where the zone
+    was at each step), steps inside, first entry and depth."""
     pos = run.states[..., :2]
+    times = np.arange(pos.shape[0])[:, None] * scenario.simulation.dt_s  # (T, 1)
     out = []
     for z in scenario.no_fly_zones:
-        d = np.hypot(pos[..., 0] - z.center_m[0], pos[..., 1] - z.center_m[1])  # (T, A)
-        inside = d <= z.radius_m
+        signed = z.signed_distance_m(pos, times)  # (T, A), positive inside
+        inside = signed >= 0.0
         first_s, first_uav = None, None
         if inside.any():
             t, a = np.argwhere(inside)[0]
             first_s, first_uav = float(t * scenario.simulation.dt_s), run.names[int(a)]
         out.append(
             ZoneMetrics(
-                center_m=z.center_m,
-                radius_m=z.radius_m,
-                safe_radius_m=z.radius_m * z.safe_factor,
-                min_clearance_m=float((d - z.radius_m).min()),
+                center_m=z.anchor_m,
+                radius_m=z.size_m,
+                safe_radius_m=z.safe_radius_m,
+                min_clearance_m=float((-signed).min()),
                 violations=int(inside.sum()),
                 first_violation_s=first_s,
                 first_violation_uav=first_uav,
-                max_depth_m=float(max(0.0, (z.radius_m - d).max())),
+                max_depth_m=float(max(0.0, signed.max())),
+                polygon_m=z.polygon_m,
+                velocity_mps=z.velocity_mps if z.moving else None,
             )
         )
     return tuple(out)

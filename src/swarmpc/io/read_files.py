@@ -20,8 +20,10 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from swarmpc.config.zones import NoFlyZoneConfig
 from swarmpc.core.schema import INPUT_NAMES, PLANT_COLUMNS, STATE_NAMES
-from swarmpc.errors import SwarmpcError
+from swarmpc.core.zones import circle_signed_distance, polygon_area, polygon_signed_distance
+from swarmpc.errors import ScenarioError, SwarmpcError
 from swarmpc.io.bounded import MAX_CSV_BYTES, read_bounded_text
 
 __all__ = ["Phase", "Zone"]
@@ -44,21 +46,76 @@ _TRACE_COLUMNS = ("step", "uav", "iteration", "best_cost")
 
 
 class Zone(NamedTuple):
-    """A circular no-fly zone.
+    """A no-fly zone of a run: a circle or a polygon, static or moving.
 
     Attributes
     ----------
     centre
-        Centre ``(2,)``, m.
+        Centre ``(2,)`` at t = 0, m (a polygon's bounding-box centre).
     radius
-        Radius R, m.
+        Radius R, m (a polygon's size, its equivalent radius sqrt(area / π)).
     safe_radius
-        Safe radius d_safe = safe_factor · R, m.
+        Safe radius d_safe = safe_factor · R, m (R plus the safe ring's width).
+    polygon
+        Vertices ``(V, 2)`` at t = 0, m, or None for a circle.
+    velocity
+        Velocity ``(2,)``, m/s (zeros: static).
     """
 
     centre: FloatArray
     radius: float
     safe_radius: float
+    polygon: FloatArray | None = None
+    velocity: FloatArray = np.zeros(2)
+
+    @property
+    def moving(self) -> bool:
+        """Whether the zone moves."""
+        return bool(np.any(self.velocity != 0.0))
+
+    def shift(self, time_s: float) -> FloatArray:
+        """How far the zone has moved at ``time_s`` (m), ``(2,)``."""
+        return np.asarray(self.velocity * time_s)
+
+    def outline(self, time_s: float = 0.0, grow_m: float = 0.0) -> FloatArray:
+        """The zone's edge at ``time_s`` as a closed outline ``(K, 2)`` m (a circle sampled at
+        90 points), ``grow_m`` beyond it (a circle's radius plus ``grow_m``; a polygon offset
+        outwards along its vertices' bisectors, for the safe ring's outline)."""
+        if self.polygon is None:
+            angle = np.linspace(0.0, 2.0 * np.pi, 91)
+            ring = (self.radius + grow_m) * np.stack((np.cos(angle), np.sin(angle)), axis=-1)
+            return np.asarray(self.centre + ring + self.shift(time_s))
+        points = self.polygon
+        if grow_m:
+            points = _offset_polygon(points, grow_m)
+        return np.asarray(np.vstack((points, points[:1])) + self.shift(time_s))
+
+    def signed_distance(self, points: FloatArray, times: Any = 0.0) -> FloatArray:
+        """Signed distance (m, positive inside) of points ``(..., 2)`` at ``times`` (s,
+        broadcasting against ``(...)``) to the zone's edge, ``(...)``."""
+        p = np.asarray(points, dtype=float)
+        if self.moving:
+            p = p - np.asarray(times, dtype=float)[..., None] * self.velocity
+        if self.polygon is None:
+            return np.asarray(circle_signed_distance(p, self.centre, self.radius))
+        return np.asarray(polygon_signed_distance(p, self.polygon)[0])
+
+
+def _offset_polygon(points: FloatArray, grow: float) -> FloatArray:
+    """The vertices of ``points (V, 2)`` moved ``grow`` m outwards along the bisectors of their
+    edges' normals (a drawing aid: exact for straight edges, mitred at corners)."""
+    ccw = polygon_area(points) > 0.0
+    prev = points - np.roll(points, 1, axis=0)
+    nxt = np.roll(points, -1, axis=0) - points
+
+    def normal(edge: FloatArray) -> FloatArray:
+        n = np.stack((edge[:, 1], -edge[:, 0]), axis=-1) * (1.0 if ccw else -1.0)
+        return np.asarray(n / np.hypot(n[:, 0], n[:, 1])[:, None])
+
+    n1, n2 = normal(prev), normal(nxt)
+    bisector = n1 + n2
+    scale = np.maximum((bisector * n1).sum(axis=-1), 0.2)  # cos of the half angle, capped mitre
+    return np.asarray(points + grow * bisector / scale[:, None])
 
 
 class Phase(NamedTuple):
@@ -118,16 +175,18 @@ def _scenario_uavs(scenario: Mapping[str, Any], path: Path) -> tuple[str, ...]:
 
 def _scenario_zones(scenario: Mapping[str, Any], path: Path) -> tuple[Zone, ...]:
     zones = []
-    for index, entry in enumerate(scenario.get("no_fly_zone", [])):
+    entries = scenario.get("no_fly_zone", [])
+    for index, entry in enumerate(entries if isinstance(entries, list) else [entries]):
         try:
-            centre = np.asarray(entry["center_m"], dtype=float)
-            radius = float(entry["radius_m"])
-            factor = float(entry.get("safe_factor", 1.5))
-        except (KeyError, TypeError, ValueError) as exc:
-            raise _fail(path, f"no_fly_zone[{index}] is malformed: {exc!r}") from None
-        if centre.shape != (2,) or not radius > 0:
-            raise _fail(path, f"no_fly_zone[{index}] needs center_m [x, y] and radius_m > 0")
-        zones.append(Zone(_frozen(centre), radius, factor * radius))
+            z = NoFlyZoneConfig(**entry)
+        except ScenarioError as exc:
+            raise _fail(path, f"no_fly_zone[{index}] is malformed: {exc}") from None
+        except TypeError:
+            raise _fail(path, f"no_fly_zone[{index}] is malformed: {entry!r}") from None
+        polygon = None if z.polygon_m is None else _frozen(np.array(z.polygon_m, dtype=float))
+        zones.append(Zone(_frozen(np.array(z.anchor_m, dtype=float)), z.size_m,
+                          z.safe_radius_m, polygon,
+                          _frozen(np.array(z.velocity_mps, dtype=float))))  # fmt: skip
     return tuple(zones)
 
 

@@ -111,8 +111,12 @@ class LinksAll:
 
 @dataclass(frozen=True)
 class ZoneMetrics:
-    """One no-fly zone: geometry, the smallest clearance d − R of any UAV (m), the UAV-steps
-    inside it (``violations``), and the first entry (time, UAV) and the deepest point (m)."""
+    """One no-fly zone: geometry, the smallest clearance of any UAV to its edge (m: d − R for
+    a circle, the distance to the nearest edge for a polygon, where the zone was at that time;
+    negative inside), the UAV-steps inside it (``violations``), and the first entry (time,
+    UAV) and the deepest point (m). A polygon's ``center_m`` is its bounding-box centre and
+    ``radius_m`` its equivalent radius; ``polygon_m`` and ``velocity_mps`` are given for
+    polygons and moving zones (None otherwise)."""
 
     center_m: tuple[float, float]
     radius_m: float
@@ -122,6 +126,8 @@ class ZoneMetrics:
     first_violation_s: float | None = None
     first_violation_uav: str | None = None
     max_depth_m: float = 0.0
+    polygon_m: tuple[tuple[float, float], ...] | None = None
+    velocity_mps: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)

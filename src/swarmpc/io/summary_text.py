@@ -149,7 +149,9 @@ def _safety_lines(s: Summary) -> list[str]:
         )
     for k, z in enumerate(s.no_fly_zones):
         lines.append(
-            f"no-fly zone {k}: closest approach {z.min_clearance_m:.0f} m from its edge "
+            f"no-fly zone {k}{'' if z.polygon_m is None else ' (polygon)'}"
+            f"{'' if z.velocity_mps is None else ' (moving)'}: closest approach "
+            f"{z.min_clearance_m:.0f} m from its edge "
             f"(negative = inside); violations {z.violations} (UAV-steps inside the zone)"
         )
     return lines

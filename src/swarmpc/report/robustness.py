@@ -106,9 +106,9 @@ def run_targets(log_: SimulationLog, failure: str = "") -> TargetsMet:
     centre = float(np.max(series.centre_error[-q:]))
     positions = log_.states[:, :, :2]
     inside = 0
+    times = np.arange(positions.shape[0])[:, None] * log_.scenario.simulation.dt_s
     for zone in log_.scenario.no_fly_zones:
-        gap = np.linalg.norm(positions - np.asarray(zone.center_m), axis=-1) - zone.radius_m
-        inside += int(np.sum(gap < 0.0))
+        inside += int(np.sum(zone.signed_distance_m(positions, times) > 0.0))
     diff = positions[:, :, None, :] - positions[:, None, :, :]
     dist = np.linalg.norm(diff, axis=-1)
     a = len(log_.names)

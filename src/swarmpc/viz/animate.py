@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.artist import Artist
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle, Patch
+from matplotlib.patches import Patch
 
 from swarmpc import interrupts
 from swarmpc.errors import SwarmpcError
@@ -37,6 +37,7 @@ from swarmpc.viz.track_draw import (
     track_extent_km,
     track_panel_size_in,
 )
+from swarmpc.viz.zone_draw import ZonePatches
 
 __all__ = [
     "MAX_FPS",
@@ -206,15 +207,7 @@ def write_animation(
                        height / fig_height))  # fmt: skip
     scale = 1.0 if follow else km  # follow: metres from the centre; else km in the world
     origin = np.zeros(2)
-    zone_patches = []
-    for zone in run.zones:
-        inner = Circle(tuple(zone.centre * scale), zone.radius * scale, facecolor=ZONE_COLOUR,
-                       alpha=0.35, edgecolor=ZONE_COLOUR)  # fmt: skip
-        outer = Circle(tuple(zone.centre * scale), zone.safe_radius * scale, fill=False,
-                       edgecolor=ZONE_COLOUR, linestyle=":")  # fmt: skip
-        ax.add_patch(inner)
-        ax.add_patch(outer)
-        zone_patches.append((zone, inner, outer))
+    zone_patches = [ZonePatches(ax, zone, scale, label=False) for zone in run.zones]
     (reference_line,) = ax.plot(run.reference[:, 0] * scale, run.reference[:, 1] * scale,
                                 alpha=0.6, **REFERENCE_STYLE)  # fmt: skip
     (reference_dot,) = ax.plot([], [], marker="x", color="0.1", linestyle="none", markersize=8,
@@ -279,9 +272,9 @@ def write_animation(
                 interrupts.check()
                 if follow:
                     origin = track[step].mean(axis=0)
-                    for zone, inner, outer in zone_patches:
-                        inner.set_center(tuple(zone.centre - origin))
-                        outer.set_center(tuple(zone.centre - origin))
+                for patches in zone_patches:  # a moving zone where it is now
+                    patches.place(float(run.time_s[step]), origin)
+                if follow:
                     shifted = run.reference - origin
                     reference_line.set_data(shifted[:, 0], shifted[:, 1])
                 first = 0 if trail_steps is None else max(0, step - trail_steps)

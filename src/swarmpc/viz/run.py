@@ -252,7 +252,8 @@ def plot_cost(run: RunData, ax: Axes | None = None) -> Figure:
 
 
 def plot_zone_clearance(run: RunData, ax: Axes | None = None) -> Figure:
-    """Clearance ``d − R`` of every UAV to the nearest no-fly zone over time.
+    """Clearance of every UAV to the nearest no-fly zone's edge over time (``d − R`` for a
+    circle; for a polygon the distance to its nearest edge; a moving zone where it was then).
 
     The y axis is cut at five safe-ring widths: far from the zones the value only grows. With
     more than ten UAVs: median, envelope and the three UAVs that came closest.
@@ -268,20 +269,20 @@ def plot_zone_clearance(run: RunData, ax: Axes | None = None) -> Figure:
         ax.set_axis_off()
         fit_title(ax, f"No-fly zone clearance — {run.name}")
         return figure_of(ax)
-    centres = np.stack([zone.centre for zone in run.zones])  # (Z, 2)
-    radii = np.array([zone.radius for zone in run.zones])
-    gaps = np.linalg.norm(run.positions[:, :, None, :] - centres, axis=-1) - radii  # (T, A, Z)
-    nearest = gaps.min(axis=-1)
+    # Minus the signed distance to each zone's edge (d − R for a circle), where the zone was.
+    times = run.time_s[:, None]
+    gaps = np.stack([-z.signed_distance(run.positions, times) for z in run.zones], axis=-1)
+    nearest = gaps.min(axis=-1)  # (T, A)
     draw_series(ax, run.time_s, nearest, run.uavs, uav_colour, score=-nearest.min(axis=0),
                 linewidth=1.3)  # fmt: skip
-    ax.axhline(0.0, label="zone boundary (d = R)", **THRESHOLD_STYLE)
+    ax.axhline(0.0, label="zone edge", **THRESHOLD_STYLE)
     margins = sorted({round(z.safe_radius - z.radius, 6) for z in run.zones})
     for k, margin in enumerate(margins):
         ax.axhline(margin, color=ZONE_COLOUR, linestyle=":", linewidth=1.6,
-                   label="safe ring (d = d_safe)" if k == 0 else None)  # fmt: skip
+                   label="safe ring" if k == 0 else None)  # fmt: skip
     low = min(0.0, float(nearest.min()))
     ax.set_ylim(low - 0.1 * margins[-1], 5.0 * margins[-1])
-    ax.set_ylabel("clearance to nearest zone d − R (m)")
+    ax.set_ylabel("clearance to nearest zone edge (m)")
     time_axis(ax, run)
     mark_phases(ax, run)
     legend_outside(ax)

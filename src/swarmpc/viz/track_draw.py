@@ -14,12 +14,12 @@ from matplotlib import patheffects
 from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
-from matplotlib.patches import Circle
 
 from swarmpc.io.read import RunData
-from swarmpc.viz.common import REFERENCE_STYLE, ZONE_COLOUR, proxy_line, uav_colour, uav_marker
+from swarmpc.viz.common import REFERENCE_STYLE, proxy_line, uav_colour, uav_marker
 from swarmpc.viz.many import is_many
 from swarmpc.viz.safety import approaches, min_separation_m, named_uavs
+from swarmpc.viz.zone_draw import draw_zone, zone_bounds
 
 __all__ = [
     "LABEL_OUTLINE",
@@ -65,7 +65,7 @@ def track_bounds_km(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """Lower-left and upper-right corners ``(2,)`` of tracks, reference and safe rings, km."""
     points = [run.track.reshape(-1, 2), run.reference]
     for zone in run.zones:
-        points.append(zone.centre + zone.safe_radius * np.array([[-1.0, -1.0], [1.0, 1.0]]))
+        points.append(zone_bounds(zone, float(run.time_s[0]), float(run.time_s[-1])))
     stacked = np.concatenate(points) * 1e-3
     return stacked.min(axis=0), stacked.max(axis=0)
 
@@ -127,14 +127,10 @@ def desired_slots(run: RunData, step: int) -> np.ndarray | None:
 
 
 def _draw_zones(ax: Axes, run: RunData, km: float) -> None:
+    # A moving zone where it is at the end, with faint outlines of where it was.
+    start, end = float(run.time_s[0]), float(run.time_s[-1])
     for zone_index, zone in enumerate(run.zones):
-        first = zone_index == 0
-        ax.add_patch(Circle(tuple(zone.centre * km), zone.radius * km, facecolor=ZONE_COLOUR,
-                            alpha=0.35, edgecolor=ZONE_COLOUR, linewidth=1.2,
-                            label="no-fly zone" if first else None))  # fmt: skip
-        ax.add_patch(Circle(tuple(zone.centre * km), zone.safe_radius * km, fill=False,
-                            edgecolor=ZONE_COLOUR, linestyle=":", linewidth=1.4,
-                            label="safe ring" if first else None))  # fmt: skip
+        draw_zone(ax, zone, end, km, label=zone_index == 0, trace_from_s=start)
 
 
 def draw_ground_tracks(ax: Axes, run: RunData, snapshots: int = 5) -> list[Artist]:

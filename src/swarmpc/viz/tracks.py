@@ -15,10 +15,9 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Circle
 
 from swarmpc.io.read import RunData
-from swarmpc.viz.common import ZONE_COLOUR, prepare_figure, proxy_line, uav_colour
+from swarmpc.viz.common import prepare_figure, proxy_line, uav_colour
 from swarmpc.viz.many import is_many
 from swarmpc.viz.safety import approaches, named_uavs
 from swarmpc.viz.track_draw import (
@@ -29,6 +28,7 @@ from swarmpc.viz.track_draw import (
     reference_at,
     track_extent_km,
 )
+from swarmpc.viz.zone_draw import draw_zone
 
 __all__ = ["desired_slots", "plot_ground_tracks", "zoom_steps"]
 
@@ -70,9 +70,8 @@ def _draw_zoom(
     point, _ = reference_at(run, step)
     ax.plot(*(point - centre), marker="x", color="0.1", markersize=8, markeredgewidth=1.6,
             zorder=5)  # fmt: skip
-    for zone in run.zones:
-        ax.add_patch(Circle(tuple(zone.centre - centre), zone.radius, facecolor=ZONE_COLOUR,
-                            alpha=0.35, edgecolor=ZONE_COLOUR))  # fmt: skip
+    for zone in run.zones:  # where it is at this snapshot
+        draw_zone(ax, zone, float(run.time_s[step]), origin=centre)
     index = {uav: a for a, uav in enumerate(run.uavs)}
     closest = [a for a in approaches(run) if a.step == step]
     for approach in closest:
