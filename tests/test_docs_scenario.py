@@ -56,6 +56,9 @@ NONE_DEFAULTS = {
     ("reference.waypoints", "turn_radius_m"): "v / (k·ω_max) with k = 0.5",
     ("uav", "limits"): "none (the scenario's `[limits]`)",
     ("phase", "formation"): "none (the formation goes on)",
+    ("no_fly_zone", "center_m"): "required for a circle",
+    ("no_fly_zone", "radius_m"): "required for a circle",
+    ("no_fly_zone", "polygon_m"): "none (a circle)",
 }
 # Fields documented as a table of their own (``[[network.crash]]``), not as a row.
 SUBTABLES = {("network", "crash"), ("plant", "jsbsim")}

@@ -101,7 +101,8 @@ min_separation_m = 100.0              # no two UAVs closer than this (m): a hard
 # collision_m = 30.0                  # closer than this counts as a collision (m)
 
 # A no-fly zone: a circle the UAVs must not enter; they start avoiding it inside
-# safe_factor x radius_m.
+# safe_factor x radius_m. Or a polygon (convex or not): polygon_m = [[x, y], ...] instead of
+# center_m and radius_m. Either may move: velocity_mps = [vx, vy].
 # [[no_fly_zone]]
 # center_m = [20000.0, 3000.0]
 # radius_m = 1500.0
