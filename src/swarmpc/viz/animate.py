@@ -273,7 +273,7 @@ def write_animation(
                 if follow:
                     origin = track[step].mean(axis=0)
                 for patches in zone_patches:  # a moving zone where it is now
-                    patches.place(float(run.time_s[step]), origin)
+                    patches.place(float(run.time_s[0] + step * run.dt_s), origin)
                 if follow:
                     shifted = run.reference - origin
                     reference_line.set_data(shifted[:, 0], shifted[:, 1])

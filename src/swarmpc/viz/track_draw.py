@@ -65,7 +65,7 @@ def track_bounds_km(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """Lower-left and upper-right corners ``(2,)`` of tracks, reference and safe rings, km."""
     points = [run.track.reshape(-1, 2), run.reference]
     for zone in run.zones:
-        points.append(zone_bounds(zone, float(run.time_s[0]), float(run.time_s[-1])))
+        points.append(zone_bounds(zone, float(run.time_s[0]), float(run.time_s[-1]) + run.dt_s))
     stacked = np.concatenate(points) * 1e-3
     return stacked.min(axis=0), stacked.max(axis=0)
 
@@ -128,7 +128,7 @@ def desired_slots(run: RunData, step: int) -> np.ndarray | None:
 
 def _draw_zones(ax: Axes, run: RunData, km: float) -> None:
     # A moving zone where it is at the end, with faint outlines of where it was.
-    start, end = float(run.time_s[0]), float(run.time_s[-1])
+    start, end = float(run.time_s[0]), float(run.time_s[-1]) + run.dt_s  # the final state
     for zone_index, zone in enumerate(run.zones):
         draw_zone(ax, zone, end, km, label=zone_index == 0, trace_from_s=start)
 

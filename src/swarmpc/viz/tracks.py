@@ -71,7 +71,7 @@ def _draw_zoom(
     ax.plot(*(point - centre), marker="x", color="0.1", markersize=8, markeredgewidth=1.6,
             zorder=5)  # fmt: skip
     for zone in run.zones:  # where it is at this snapshot
-        draw_zone(ax, zone, float(run.time_s[step]), origin=centre)
+        draw_zone(ax, zone, float(run.time_s[0] + step * run.dt_s), origin=centre)
     index = {uav: a for a, uav in enumerate(run.uavs)}
     closest = [a for a in approaches(run) if a.step == step]
     for approach in closest:
