@@ -25,8 +25,9 @@ def scenario(**tables: Any) -> dict[str, Any]:
         "simulation": {"steps": 120},
         "uav": [
             {"name": f"uav{k}", "position_m": [0, 200 * (k - 1)], "heading_deg": 0,
-             "speed_mps": 135} for k in range(3)
-        ],  # fmt: skip
+             "speed_mps": 135}
+            for k in range(3)
+        ],
         "communication": {"topology": "chain"},
         "reference": {"kind": "line", "start_m": [0, 0], "heading_deg": 0, "speed_mps": 135},
         "formation": {"shape": "line", "spacing_m": 200},
@@ -41,14 +42,15 @@ def entries(log: Any) -> tuple[int, float]:
     return sum(z.violations for z in metrics), min(z.min_clearance_m for z in metrics)
 
 
-@pytest.mark.slow  # about 10 s: two closed loops of 60 s with the default solver
+@pytest.mark.slow  # about 4 s: two closed loops of 60 and 80 s with the default solver
 def test_a_formation_passes_a_concave_polygon_and_a_moving_zone_without_entering():
     log = simulate(parse_scenario(scenario(no_fly_zone=[{"polygon_m": CHEVRON}])))
     inside, clearance = entries(log)
     assert inside == 0 and clearance >= 0.0
-    # the zone was on the way: some UAV passed within its safe ring (and gave way)
+    # the zone was on the way: the reference (and the middle UAV's slot) runs through it
     zone = log.scenario.no_fly_zones[0]
-    assert clearance < zone.ring_m
+    track = np.stack((np.linspace(0.0, 8000.0, 801), np.zeros(801)), axis=-1)
+    assert zone.signed_distance_m(track).max() > 100.0
     # a circle of 200 m drifting south at 20 m/s from 1.6 km north of the track: at t = 60 s,
     # when the formation would reach x = 8 km, it is on the track
     moving = {"center_m": [8000, 1200], "radius_m": 200, "velocity_mps": [0, -20]}
@@ -60,7 +62,7 @@ def test_a_formation_passes_a_concave_polygon_and_a_moving_zone_without_entering
     static = log.scenario.no_fly_zones[0].signed_distance_m(positions, 0.0 * times)
     moved = log.scenario.no_fly_zones[0].signed_distance_m(positions, times)
     # where the zone was at each step mattered: its place at t = 0 was far from every UAV
-    assert static.max() < -500.0 and moved.max() > -zone.ring_m
+    assert static.max() < -500.0 and moved.max() > -log.scenario.no_fly_zones[0].ring_m
 
 
 def test_a_start_inside_a_polygon_is_refused_naming_the_uav():

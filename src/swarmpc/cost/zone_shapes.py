@@ -10,12 +10,9 @@ order), the nearest point of the boundary, and the sign by the even-odd rule (po
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
-
-if TYPE_CHECKING:
-    from swarmpc.cost.no_fly import NoFlyZones
 
 __all__ = ["ZoneArrays", "polygon_distance_scalar", "polygon_distance_symbolic", "zone_arrays"]
 
@@ -99,8 +96,9 @@ class ZoneArrays(NamedTuple):
     zt: np.ndarray  # (A, H) time of each predicted step of each problem (set per call)
 
 
-def zone_arrays(zones: NoFlyZones | None) -> ZoneArrays:
-    """:class:`ZoneArrays` of ``zones`` (None or empty: no zones), ``zt`` empty ``(0, 0)``."""
+def zone_arrays(zones: Any) -> ZoneArrays:
+    """:class:`ZoneArrays` of ``zones`` (a :class:`~swarmpc.cost.no_fly.NoFlyZones`; None or
+    empty: no zones), ``zt`` empty ``(0, 0)``."""
     n = 0 if zones is None else len(zones)
     velocities = np.zeros((n, 2))
     counts = np.zeros(n, dtype=np.int64)
