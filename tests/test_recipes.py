@@ -58,7 +58,8 @@ def test_every_recipe_runs_as_written(tmp_path, monkeypatch):
         else:
             with contextlib.redirect_stdout(io.StringIO()):
                 exec(compile(body, str(DOC), "exec"), {"__name__": "recipe"})
-    assert commands == 7
+    assert commands == 10
+    assert (tmp_path / "runs" / "zones" / "figures" / "ground_tracks.png").stat().st_size > 1000
     for stem in ("centre_error", "closest_pair", "slot_error", "solves", "cost", "solve_time"):
         assert (tmp_path / "runs" / "compare" / f"compare_{stem}.png").stat().st_size > 1000
     table = (tmp_path / "runs" / "compare" / "metrics.csv").read_text().splitlines()
@@ -66,3 +67,15 @@ def test_every_recipe_runs_as_written(tmp_path, monkeypatch):
     assert sorted(os.listdir(tmp_path / "runs" / "cgwo" / "parquet")) == [
         "centre.parquet", "links.parquet", "reference.parquet", "traces.parquet",
         "trajectory.parquet"]  # fmt: skip
+
+
+def test_the_zones_recipe_is_the_shipped_scenario():
+    from swarmpc.config.load import load_scenario
+
+    (body,) = [b for _, name, b in _blocks() if name == "zones.toml"]
+    shipped = load_scenario("mission20-waypoints-polygon-v1")
+    import tomllib
+
+    assert load_scenario(tomllib.loads(body)) == shipped
+    assert any(z.is_polygon for z in shipped.no_fly_zones)
+    assert any(z.moving for z in shipped.no_fly_zones)
