@@ -15,11 +15,11 @@ from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.collections import LineCollection
 
-from swarmpc.io.read import RunData
+from swarmpc.io.read import RunData, Zone
 from swarmpc.viz.common import REFERENCE_STYLE, proxy_line, uav_colour, uav_marker
 from swarmpc.viz.many import is_many
 from swarmpc.viz.safety import approaches, min_separation_m, named_uavs
-from swarmpc.viz.zone_draw import draw_zone, zone_bounds
+from swarmpc.viz.zone_draw import closest_time_s, draw_zone, zone_bounds
 
 __all__ = [
     "LABEL_OUTLINE",
@@ -64,8 +64,9 @@ def snapshot_steps(run: RunData, count: int) -> list[int]:
 def track_bounds_km(run: RunData) -> tuple[np.ndarray, np.ndarray]:
     """Lower-left and upper-right corners ``(2,)`` of tracks, reference and safe rings, km."""
     points = [run.track.reshape(-1, 2), run.reference]
-    for zone in run.zones:
-        points.append(zone_bounds(zone, float(run.time_s[0]), float(run.time_s[-1]) + run.dt_s))
+    for zone in run.zones:  # a moving zone where the UAVs came closest to it
+        t = _zone_time_s(run, zone)
+        points.append(zone_bounds(zone, t, t))
     stacked = np.concatenate(points) * 1e-3
     return stacked.min(axis=0), stacked.max(axis=0)
 
@@ -127,10 +128,17 @@ def desired_slots(run: RunData, step: int) -> np.ndarray | None:
 
 
 def _draw_zones(ax: Axes, run: RunData, km: float) -> None:
-    # A moving zone where it is at the end, with faint outlines of where it was.
+    # A moving zone when the UAVs came closest to it, with faint outlines of where it was.
     start, end = float(run.time_s[0]), float(run.time_s[-1]) + run.dt_s  # the final state
     for zone_index, zone in enumerate(run.zones):
-        draw_zone(ax, zone, end, km, label=zone_index == 0, trace_from_s=start)
+        draw_zone(ax, zone, _zone_time_s(run, zone), km, label=zone_index == 0,
+                  trace=(start, end))  # fmt: skip
+
+
+def _zone_time_s(run: RunData, zone: Zone) -> float:
+    """When the UAVs came closest to ``zone`` (s; the start for a static zone)."""
+    times = run.time_s[0] + np.arange(run.positions.shape[0]) * run.dt_s
+    return closest_time_s(zone, run.positions, times)
 
 
 def draw_ground_tracks(ax: Axes, run: RunData, snapshots: int = 5) -> list[Artist]:

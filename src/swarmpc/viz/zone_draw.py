@@ -1,16 +1,18 @@
 """Drawing no-fly zones: circles and polygons, filled, with their safe ring dotted; a moving zone
-where it is at a given time, with faint outlines where it was before (its swept trace)."""
+where it is at a given time (on a ground track: when the UAVs came closest to it), with faint
+outlines of where it was over the run (its swept trace)."""
 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import patheffects
 from matplotlib.axes import Axes
 from matplotlib.patches import Polygon
 
 from swarmpc.io.read import Zone
 from swarmpc.viz.common import ZONE_COLOUR
 
-__all__ = ["ZonePatches", "draw_zone", "zone_bounds"]
+__all__ = ["ZonePatches", "closest_time_s", "draw_zone", "zone_bounds"]
 
 TRACE_OUTLINES = 6
 """Faint outlines of a moving zone's earlier places on a ground track."""
@@ -24,10 +26,10 @@ class ZonePatches:
         self.zone = zone
         self.scale = scale
         self.inner = Polygon(zone.outline(0.0) * scale, closed=True, facecolor=ZONE_COLOUR,
-                             alpha=0.35, edgecolor=ZONE_COLOUR, linewidth=1.2,
+                             alpha=0.35, edgecolor=ZONE_COLOUR, linewidth=1.2, zorder=3,
                              label="no-fly zone" if label else None)  # fmt: skip
         self.outer = Polygon(self._ring(0.0) * scale, closed=True, fill=False,
-                             edgecolor=ZONE_COLOUR, linestyle=":", linewidth=1.4,
+                             edgecolor=ZONE_COLOUR, linestyle=":", linewidth=1.4, zorder=3,
                              label="safe ring" if label else None)  # fmt: skip
         ax.add_patch(self.inner)
         ax.add_patch(self.outer)
@@ -49,24 +51,45 @@ def draw_zone(
     scale: float = 1.0,
     origin: np.ndarray | None = None,
     label: bool = False,
-    trace_from_s: float | None = None,
+    trace: tuple[float, float] | None = None,
 ) -> ZonePatches:
-    """Draw ``zone`` at ``time_s`` (scaled by ``scale``, relative to ``origin`` m); a moving
-    zone with ``trace_from_s`` also gets faint outlines of where it was between that time and
-    ``time_s`` and an arrow of its motion."""
+    """Draw ``zone`` at ``time_s`` (scaled by ``scale``, relative to ``origin`` m). A moving
+    zone with ``trace = (start_s, end_s)`` also gets faint outlines of where it was over that
+    interval, the dashed path of its centre, an arrow of its motion and the time it is drawn
+    at."""
     patches = ZonePatches(ax, zone, scale, label)
     patches.place(time_s, origin)
-    if zone.moving and trace_from_s is not None and time_s > trace_from_s:
+    if zone.moving and trace is not None and trace[1] > trace[0]:
+        # The trace over a window around time_s: the zone's motion by 3 sizes either way
+        # (a zone that drifts for the whole run would stretch the plot far beyond the tracks).
+        half = (3.0 * zone.radius + zone.safe_radius) / float(np.hypot(*zone.velocity))
+        trace = (max(trace[0], time_s - half), min(trace[1], time_s + half))
         shift = np.zeros(2) if origin is None else origin
-        for t in np.linspace(trace_from_s, time_s, TRACE_OUTLINES + 1)[:-1]:
+        for t in np.linspace(trace[0], trace[1], TRACE_OUTLINES):
             ax.add_patch(Polygon((zone.outline(float(t)) - shift) * scale, closed=True,
                                  fill=False, edgecolor=ZONE_COLOUR, alpha=0.35, linewidth=0.8,
                                  linestyle="--"))  # fmt: skip
-        start = (zone.centre + zone.shift(trace_from_s) - shift) * scale
-        end = (zone.centre + zone.shift(time_s) - shift) * scale
-        arrow = {"arrowstyle": "->", "color": ZONE_COLOUR, "alpha": 0.8}
-        ax.annotate("", xy=tuple(end), xytext=tuple(start), arrowprops=arrow)
+        path = np.stack([zone.centre + zone.shift(t) for t in trace]) - shift
+        ax.plot(*(path * scale).T, color=ZONE_COLOUR, alpha=0.5, linewidth=0.9, linestyle="--")
+        here = zone.centre + zone.shift(time_s) - shift
+        step = zone.velocity / float(np.hypot(*zone.velocity)) * 1.5 * zone.radius
+        arrow = {"arrowstyle": "-|>", "color": ZONE_COLOUR, "linewidth": 1.4}
+        ax.annotate("", xy=tuple((here + step) * scale), xytext=tuple(here * scale),
+                    arrowprops=arrow, annotation_clip=True)  # fmt: skip
+        ax.annotate(f"zone at t = {time_s:.0f} s", tuple(here * scale), xytext=(14, 14),
+                    textcoords="offset points", fontsize="x-small", color="0.15", zorder=8,
+                    path_effects=[patheffects.withStroke(linewidth=2.5, foreground="white")],
+                    annotation_clip=True)  # fmt: skip
     return patches
+
+
+def closest_time_s(zone: Zone, positions: np.ndarray, times: np.ndarray) -> float:
+    """The time (s) at which any UAV came closest to (or deepest into) a moving zone, from
+    positions ``(T, A, 2)`` m at ``times (T,)`` s (the start for a static zone)."""
+    if not zone.moving or positions.shape[0] == 0:
+        return float(times[0]) if len(times) else 0.0
+    signed = zone.signed_distance(positions, times[:, None])  # (T, A)
+    return float(times[int(np.argmax(signed.max(axis=1)))])
 
 
 def zone_bounds(zone: Zone, start_s: float, end_s: float) -> np.ndarray:
