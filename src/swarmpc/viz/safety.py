@@ -117,12 +117,23 @@ def approaches(run: RunData) -> list[Approach]:
 
 
 def slot_errors(run: RunData) -> np.ndarray | None:
-    """Each UAV's distance from its slot at each step, ``(T, A)`` m (None without offsets)."""
+    """Each UAV's distance from its slot at each step, ``(T, A)`` m (None without offsets), the
+    slot of the formation flown at that step."""
     offsets = run.scenario.get("formation", {}).get("offsets_m", {})
     if not isinstance(offsets, dict) or any(uav not in offsets for uav in run.uavs):
         return None
     table = np.array([offsets[uav] for uav in run.uavs], dtype=float).reshape(-1, 2)
-    return slot_error_series(run.positions, run.reference_heading, table)
+    errors = slot_error_series(run.positions, run.reference_heading, table)
+    # A [[phase]] with a formation changes the slots from the step its start_s rounds to (as
+    # the summary's slots and desired_slots judge them).
+    for phase in run.scenario.get("phase", []):
+        changed = phase.get("formation", {}).get("offsets_m") if isinstance(phase, dict) else None
+        if not isinstance(changed, dict) or any(uav not in changed for uav in run.uavs):
+            continue
+        start = round(float(phase.get("start_s", 0.0)) / run.dt_s)
+        table = np.array([changed[uav] for uav in run.uavs], dtype=float).reshape(-1, 2)
+        errors[start:] = slot_error_series(run.positions, run.reference_heading, table)[start:]
+    return errors
 
 
 def _last_quarter_max(run: RunData, errors: np.ndarray) -> np.ndarray:
