@@ -99,3 +99,17 @@ def test_a_bad_zone_is_one_message_naming_the_field_and_exit_2(tmp_path, capsys,
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert field in err and expected in err and "Traceback" not in err
+
+
+def test_validate_warns_of_a_zone_faster_than_the_uavs_and_a_moving_zone_over_an_end_slot():
+    from swarmpc.config.feasibility import check_setup
+
+    # 120 steps of 0.5 s: at t = 60 s the reference is at x = 8.1 km; a zone starting 2.4 km
+    # north of there drifting south at 40 m/s sits on the end slots then.
+    fast = {"center_m": [8100, 2400], "radius_m": 300, "velocity_mps": [0, -40]}
+    kinds = {w.kind for w in check_setup(parse_scenario(scenario(no_fly_zone=[fast])))}
+    assert "slot_in_zone" in kinds and "zone_speed" not in kinds
+    faster = {"center_m": [8100, 90000], "radius_m": 300, "velocity_mps": [0, -250]}
+    warnings = check_setup(parse_scenario(scenario(no_fly_zone=[faster])))
+    (speed,) = [w for w in warnings if w.kind == "zone_speed"]
+    assert "no_fly_zone[0] moves at 250 m/s" in speed.message

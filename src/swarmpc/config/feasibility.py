@@ -25,6 +25,7 @@ them can still fail, one that fails them will.
   before it; the safe ring's approach term acts earlier but is a cost the formation's pull can
   outweigh. The check warns when ``L < D`` (the paper's 10-step horizon at 135 m/s sees 675 m
   ahead, against the 1010 m a 1500 m zone needs).
+- **zone speed**: a moving zone at least as fast as the UAVs' top speed.
 - **slot in a zone**: a UAV starts inside a zone, or a formation slot is inside a zone at the
   end of the run (where the reference leaves it), so the formation cannot end in its shape.
 - **circle speeds**: on a circle reference the slots off the centre line fly faster (outside)
@@ -67,7 +68,7 @@ CONVERGE_HORIZON_S = 60.0
 @dataclass(frozen=True)
 class SetupWarning:
     """A set-up problem: ``kind`` (``spacing``, ``spacing_margin``, ``start_separation``,
-    ``converging_starts``, ``zone_look_ahead``, ``slot_in_zone``, ``circle_speed``,
+    ``converging_starts``, ``zone_look_ahead``, ``zone_speed``, ``slot_in_zone``, ``circle_speed``,
     ``speed_margin``, ``route_speed``) and a
     one-line ``message`` naming the fields and numbers."""
 
@@ -189,7 +190,8 @@ def _zones(s: Scenario) -> list[SetupWarning]:
     ahead = look_ahead_m(s, v)
     out = []
     for k, z in enumerate(s.no_fly_zones):
-        need = zone_turn_distance_m(z.size_m, turn)
+        # A polygon as its enclosing circle: the larger the circle, the longer the turn.
+        need = zone_turn_distance_m(z.outer_radius_m, turn)
         if ahead < need:
             out.append(
                 SetupWarning(
@@ -199,6 +201,17 @@ def _zones(s: Scenario) -> list[SetupWarning]:
                     f"at no_fly_zone[{k}] must start turning {need:.0f} m before its edge (turn "
                     f"radius {turn:.0f} m); raise mpc.horizon to at least "
                     f"{math.ceil(need / (s.simulation.dt_s * v))}",
+                )
+            )
+        speed = math.hypot(*z.velocity_mps)
+        top = s.limits.speed_mps[1]
+        if speed >= top:
+            out.append(
+                SetupWarning(
+                    "zone_speed",
+                    f"zone speed: no_fly_zone[{k}] moves at {speed:g} m/s, not slower than the "
+                    f"UAVs' top speed limits.speed_mps[1] = {top:g} m/s: it can catch a UAV "
+                    "that cannot outrun it",
                 )
             )
     return out + _slots_in_zones(s)

@@ -102,6 +102,15 @@ class NoFlyZoneConfig(_Table):
         return float(centre[0]), float(centre[1])
 
     @property
+    def outer_radius_m(self) -> float:
+        """Radius (m) around :attr:`anchor_m` that holds the zone (a circle's radius)."""
+        if self.polygon_m is None:
+            return float(self.radius_m)  # type: ignore[arg-type]
+        from swarmpc.core.zones import bounding_circle
+
+        return bounding_circle(np.asarray(self.polygon_m))[1]
+
+    @property
     def moving(self) -> bool:
         """Whether the zone has a non-zero velocity."""
         return self.velocity_mps != (0.0, 0.0)
