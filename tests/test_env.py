@@ -73,3 +73,27 @@ def test_collision_terminates_every_agent(scenario) -> None:
     _, _, terminations, truncations, _ = env.step(DMPCPolicy(env)(obs))
     assert all(terminations.values()) and not any(truncations.values())
     assert env.agents == []
+
+
+def test_entering_a_moving_polygon_terminates_every_agent() -> None:
+    # A triangle drifting west at 150 m/s from 2 km east of uav1 (at [0, 150], flying east at
+    # 135 m/s): it reaches uav1 within 8 s while uav1 holds its course (zero actions).
+    from swarmpc.config.dump import scenario_to_dict
+
+    data = scenario_to_dict(load_scenario("example1-circle-cgwo-v1", QUICK))
+    x, y = data["uav"][0]["position_m"]
+    triangle = [[x + 2000, y - 300], [x + 2600, y], [x + 2000, y + 300]]
+
+    def steps_to_end(zones: list) -> int:
+        env = SwarmParallelEnv(load_scenario({**data, "no_fly_zone": zones}))
+        env.reset()
+        for step in range(16):
+            _, _, terminations, _, _ = env.step({a: np.zeros(2) for a in env.agents})
+            if any(terminations.values()):
+                assert all(terminations.values()) and env.agents == []
+                return step
+        return 16
+
+    moving = {"polygon_m": triangle, "velocity_mps": [-150.0, 0.0]}
+    assert steps_to_end([moving]) < 16
+    assert steps_to_end([{"polygon_m": triangle}]) == 16  # static, it is never reached
