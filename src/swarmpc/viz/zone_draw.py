@@ -76,8 +76,9 @@ def draw_zone(
         arrow = {"arrowstyle": "-|>", "color": ZONE_COLOUR, "linewidth": 1.4}
         ax.annotate("", xy=tuple((here + step) * scale), xytext=tuple(here * scale),
                     arrowprops=arrow, annotation_clip=True)  # fmt: skip
-        ax.annotate(f"zone at t = {time_s:.0f} s", tuple(here * scale), xytext=(14, 14),
+        ax.annotate(f"zone at t = {time_s:.0f} s", tuple(here * scale), xytext=(-6, 8),
                     textcoords="offset points", fontsize="x-small", color="0.15", zorder=8,
+                    ha="right", va="bottom",
                     path_effects=[patheffects.withStroke(linewidth=2.5, foreground="white")],
                     annotation_clip=True)  # fmt: skip
     return patches
