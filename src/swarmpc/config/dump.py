@@ -115,9 +115,28 @@ def _inline_arrays(text: str, width: int = 100) -> str:
                     joined += token
                 else:
                     joined += " " + token
-            out.extend([joined] if len(joined) <= width else block)
+            out.extend([joined] if len(joined) <= width else _per_item(joined, block, width))
             block = None
     return "\n".join(out) + "\n"
+
+
+def _per_item(joined: str, block: list[str], width: int) -> list[str]:
+    """An array of numbers or of arrays of numbers too long for one line (a polygon's
+    vertices): one item per line when each fits ``width``; else tomli_w's ``block``."""
+    head, _, body = joined.partition(" = [")
+    if not body.endswith("]") or any(q in body for q in "\"'"):
+        return block
+    items, depth, start = [], 0, 0
+    for k, char in enumerate(body[:-1]):
+        depth += (char == "[") - (char == "]")
+        if char == "," and depth == 0:
+            items.append(body[start:k].strip())
+            start = k + 1
+    items.append(body[start:-1].strip())
+    lines = [f"    {item}," for item in items if item]
+    if any(len(line) > width for line in lines):
+        return block
+    return [f"{head} = [", *lines, "]"]
 
 
 def _nested(key: str, text: str) -> str:
