@@ -78,7 +78,9 @@ def polygon_distance_symbolic(px: Any, py: Any, vertices: np.ndarray) -> tuple[A
             straddle = ca.logic_and(py < max(ay, by), py >= min(ay, by))
             crossing = ca.logic_and(straddle, px < ax + (py - ay) * ex / ey)
             crossings = crossings + ca.if_else(crossing, 1.0, 0.0)
-    dist = ca.sqrt(best)
+    # Floored far below rounding: on the edge itself the square root's derivative is infinite
+    # (IPOPT would meet a NaN gradient); the value differs only below 1e-15 m.
+    dist = ca.sqrt(ca.fmax(best, 1e-30))
     inside = ca.fmod(crossings, 2.0) == 1.0
     return ca.if_else(inside, dist, -dist), qx, qy
 
