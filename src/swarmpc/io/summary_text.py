@@ -149,8 +149,8 @@ def _safety_lines(s: Summary) -> list[str]:
         )
     for k, z in enumerate(s.no_fly_zones):
         lines.append(
-            f"no-fly zone {k}{'' if z.polygon_m is None else ' (polygon)'}"
-            f"{'' if z.velocity_mps is None else ' (moving)'}: closest approach "
+            f"no-fly zone {k}{'' if getattr(z, 'polygon_m', None) is None else ' (polygon)'}"
+            f"{'' if getattr(z, 'velocity_mps', None) is None else ' (moving)'}: closest approach "
             f"{z.min_clearance_m:.0f} m from its edge "
             f"(negative = inside); violations {z.violations} (UAV-steps inside the zone)"
         )
