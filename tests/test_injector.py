@@ -60,6 +60,13 @@ def _children(pid):
         return []
 
 
+def _descendants(pid):
+    out = []
+    for child in _children(pid):
+        out += [child, *_descendants(child)]
+    return out
+
+
 def _read(path):
     try:
         return Path(path).read_bytes()
@@ -110,8 +117,8 @@ def attacked(tmp_path_factory):
         procs.append(injector)
         end = time.monotonic() + 120  # about 15 s on an idle machine
         while world.poll() is None and time.monotonic() < end:
-            agents = _children(world.pid)
-            seen["agents"] = max(seen["agents"], len(agents))
+            agents = _descendants(world.pid)  # the launcher and the agents forked from it
+            seen["agents"] = max(seen["agents"], len(agents) - 1)
             for pid in [world.pid, *agents]:
                 seen["pids"].add(pid)
                 argv = _read(f"/proc/{pid}/cmdline")
@@ -127,7 +134,10 @@ def attacked(tmp_path_factory):
                     except OSError:
                         continue
                     if target.startswith("/") and os.path.isfile(target):
-                        seen["logs"] += _read(target)  # the agents' log files
+                        seen["logs"] += _read(target)  # the agents' log files ...
+                        for path in Path(target).parent.glob("*"):  # ... and their folder's
+                            if path.is_file() and str(path) != target:
+                                seen["logs"] += _read(path)
             time.sleep(0.25)
         stdout, stderr = world.communicate(timeout=max(1.0, end - time.monotonic()))
         injector.wait(timeout=30)
@@ -186,7 +196,7 @@ def test_exit_0_with_one_warning_naming_the_refusals(attacked):
 def test_the_key_is_in_no_file_argv_environment_or_log_of_the_run(attacked):
     key, seen = attacked["key"], attacked["seen"]
     assert seen["agents"] == 3 and len(seen["pids"]) >= 4
-    assert b"--key-fd" in seen["argv"]  # the agents got it through a pipe ...
+    assert b"--control-fd" in seen["argv"]  # the agents got it through a socket pair ...
     assert not _leaks(seen["argv"], key)  # ... not on their command line
     assert not _leaks(seen["environ"], key)
     assert not _leaks(seen["logs"], key)

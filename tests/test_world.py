@@ -67,19 +67,32 @@ def _children(pid):
     return [int(p) for p in text.split()]
 
 
+def _descendants(pid):
+    out = []
+    for child in _children(pid):
+        out += [child, *_descendants(child)]
+    return out
+
+
+def _agents(pid):
+    """The agent processes below ``pid`` by UAV: each writes its stderr to ``<uav>.log``."""
+    out = {}
+    for p in _descendants(pid):
+        try:
+            target = os.readlink(f"/proc/{p}/fd/2")
+        except OSError:
+            continue
+        if target.endswith(".log") and not target.endswith("launcher.log"):
+            out[Path(target).stem] = p
+    return out
+
+
 def _alive(pid):
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:
         return False
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
-
-
-def _cmdline(pid):
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
-    except OSError:
-        return ""
 
 
 class Watcher:
@@ -142,8 +155,8 @@ def test_sigint_stops_the_world_and_every_agent(world):
     proc, out, watcher = world()
     try:
         assert watcher.wait_step(3, timeout=90), "the run did not reach step 3"
-        agents = _children(proc.pid)
-        assert len(agents) == 3
+        assert sorted(_agents(proc.pid)) == ["uav1", "uav2", "uav3"]
+        agents = _descendants(proc.pid)  # the agents and the launcher they were forked from
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=20)
     finally:
@@ -161,7 +174,7 @@ def test_an_agent_killed_mid_run_is_reported_and_the_run_completes(world):
     proc, out, watcher = world(steps=40)
     try:
         assert watcher.wait_step(5, timeout=90), "the run did not reach step 5"
-        victim = next(p for p in _children(proc.pid) if "--uav uav3" in _cmdline(p))
+        victim = _agents(proc.pid)["uav3"]
         os.kill(victim, signal.SIGKILL)
         _, err = proc.communicate(timeout=120)
     finally:

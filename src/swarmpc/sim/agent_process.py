@@ -62,12 +62,13 @@ class AgentNode:
         *,
         ready_timeout_s: float = 300.0,
         idle_s: float | None = None,
+        setup: Setup | None = None,
     ) -> None:
         if uav not in scenario.uav_names:
             raise SwarmpcError(f"--uav {uav!r}: expected one of {', '.join(scenario.uav_names)}")
         set_kernel_threads(1)  # one kernel thread per agent: N agents share the machine
         self.scenario, self.uav, self.run_id, self.bus = scenario, uav, run, bus
-        self.setup: Setup = build_setup(scenario)
+        self.setup: Setup = build_setup(scenario) if setup is None else setup
         self.spec = self.setup.specs[uav]
         k = self.setup.names.index(uav)
         self.agent = Agent(self.spec, self.setup.initial_states[k])
@@ -227,16 +228,7 @@ class AgentNode:
 
     def warm_up(self) -> None:
         """Solve once on a throw-away agent so the compiled kernel is built before step 0."""
-        scratch = Agent(self.spec, self.agent.state)
-        scratch.measure(self.agent.state)
-        h = self.setup.horizon
-        others = [
-            PlanMessage(n, 0, self.setup.initial_states[k], np.zeros((h, 2)))
-            for k, n in enumerate(self.setup.names)
-            if n != self.uav
-        ]
-        scratch.receive(others, 0)
-        solve_batch(self.setup, [scratch], 0)
+        warm_up(self.setup, self.uav)
 
     def _check_alive(self) -> None:
         if os.getppid() != self.parent:
@@ -276,7 +268,9 @@ class AgentNode:
         body: dict[str, Any] = {"uav": self.uav, "step": t, "solved": False, "bits": 0}
         body.update(cost=None, solve_time_s=0.0, evaluations=0, trace=None)
         if decision.solve:
-            result, seconds = solve_batch(self.setup, [agent], t)[self.uav]
+            # CPU time of the solve (one kernel thread, this one): agents that share the cores
+            # wait for one, and the wall time would count the other agents' solves.
+            result, seconds = solve_batch(self.setup, [agent], t, time.thread_time)[self.uav]
             agent.adopt(t, result)
             cost = float(result.cost)
             body.update(solved=True, bits=bits_of_labels(decision.fired), solve_time_s=seconds)
@@ -317,6 +311,22 @@ class AgentNode:
         return served
 
 
+def warm_up(setup: Setup, uav: str) -> None:
+    """Solve once for ``uav`` on a throw-away agent (at its initial state, every other UAV
+    announced at its own) so that every compiled kernel its solves call is loaded."""
+    k = setup.names.index(uav)
+    scratch = Agent(setup.specs[uav], setup.initial_states[k])
+    scratch.measure(setup.initial_states[k])
+    h = setup.horizon
+    others = [
+        PlanMessage(n, 0, setup.initial_states[j], np.zeros((h, 2)))
+        for j, n in enumerate(setup.names)
+        if n != uav
+    ]
+    scratch.receive(others, 0)
+    solve_batch(setup, [scratch], 0)
+
+
 def run_agent(
     scenario: Scenario,
     uav: str,
@@ -326,15 +336,19 @@ def run_agent(
     key: bytes,
     ready_timeout_s: float = 300.0,
     zenoh_config: Path | None = None,
+    setup: Setup | None = None,
 ) -> int:
     """Start the agent of ``uav`` with the run ``key``, serve the run, return the steps served.
 
-    ``zenoh_config`` is a Zenoh configuration file to start from (e.g. TLS), or None.
+    ``zenoh_config`` is a Zenoh configuration file to start from (e.g. TLS), or None; ``setup``
+    the set-up of ``scenario`` built (and warmed up, :func:`warm_up`) by a parent this process
+    was forked from (None: built and warmed up here).
     """
     bus = Bus(listen=listen, connect=connect, config=zenoh_config)
     try:
-        node = AgentNode(scenario, uav, run, bus, key, ready_timeout_s=ready_timeout_s)
-        node.warm_up()
+        node = AgentNode(scenario, uav, run, bus, key, ready_timeout_s=ready_timeout_s, setup=setup)
+        if setup is None:
+            node.warm_up()
         node.handshake()
         return node.run()
     finally:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import abc
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -187,15 +187,18 @@ def _payload_size(
     return plan_payload_size(LOCAL_RUN, sender, step, parts)
 
 
-def solve_batch(setup: Setup, solving: list[Agent], step: int) -> dict[str, tuple[Any, float]]:
-    """Solve the problems of ``solving`` at ``step`` in one batched run; name → (result, s)."""
+def solve_batch(
+    setup: Setup, solving: list[Agent], step: int, clock: Callable[[], float] = time.perf_counter
+) -> dict[str, tuple[Any, float]]:
+    """Solve the problems of ``solving`` at ``step`` in one batched run; name → (result, s),
+    s the run's time on ``clock`` (wall time by default) shared among them."""
     problems = [a.problem(step) for a in solving]
     if setup.safety is not None:
         problems = screen_warm_starts(problems, setup.objective, setup.safety.backups)
     rngs = [a.rng(setup.seed, step) for a in solving]
-    t0 = time.perf_counter()
+    t0 = clock()
     results = setup.solver.solve(problems, rngs)
-    per_agent = (time.perf_counter() - t0) / len(solving)
+    per_agent = (clock() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
 

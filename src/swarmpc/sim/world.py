@@ -30,6 +30,7 @@ from typing import Any
 
 from swarmpc.config.load import Scenario, dump_scenario
 from swarmpc.errors import SwarmpcError
+from swarmpc.sim.agent_fork import ForkedAgents
 from swarmpc.sim.auth import KEY_FILE_RECIPE, new_key
 from swarmpc.sim.build import Setup
 from swarmpc.sim.loop import SimulationLog, simulate
@@ -214,7 +215,7 @@ class _World(ZenohTransport):
 class _Restartable:
     """Adds ``restart`` to :class:`AgentProcesses` once the transport can wait for ready."""
 
-    def __init__(self, procs: AgentProcesses) -> None:
+    def __init__(self, procs: AgentProcesses | ForkedAgents) -> None:
         self.procs = procs
         self.world: _World | None = None
 
@@ -281,9 +282,13 @@ def run_networked(
     local = endpoint.replace("0.0.0.0", "127.0.0.1")
     tmp = Path(tempfile.mkdtemp(prefix="swarmpc-world-"))
     bus: Bus | None = None
-    procs = AgentProcesses(tmp / "scenario.toml", local, run, tmp, external, key, zenoh_config)
+    # Agents forked from one warmed launcher where the OS can fork, else one process each.
+    kind = ForkedAgents if hasattr(os, "fork") else AgentProcesses
+    procs = kind(tmp / "scenario.toml", local, run, tmp, external, key, zenoh_config)
     try:
         (tmp / "scenario.toml").write_text(dump_scenario(scenario), encoding="utf-8")
+        if isinstance(procs, ForkedAgents) and set(scenario.uav_names) - set(external):
+            procs.start()  # it warms up while this process sets the world up
         bus = Bus(listen=[endpoint], config=zenoh_config)
         agents = _Restartable(procs)
 
