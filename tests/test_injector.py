@@ -46,8 +46,10 @@ def _receivers(key_expr):
     if parts[1] != "t1":
         return 0
     kind = parts[2]
-    if kind in ("stop", "hello"):
+    if kind == "stop" or (kind == "hello" and parts[3] == "world"):
         return 3  # every agent
+    if kind == "hello":
+        return NEIGHBOURS[parts[3]]  # an agent hears the hellos of its neighbours
     if kind == "plan":
         return NEIGHBOURS[parts[3]]
     return 1  # state/<uav>: that agent; control/<uav>: the world

@@ -119,6 +119,7 @@ def _agent(run: dict[str, Any], name: str, scenario: Any, setup: Any, key: bytes
         run_agent(
             scenario, name, [run["connect"]], run["run"], [run["listen"]], key,
             zenoh_config=None if config is None else Path(config), setup=setup,
+            close_session=False,  # the process ends right after (os._exit in _fork)
         )  # fmt: skip
     except SwarmpcError as error:
         print(f"error: {error}", file=sys.stderr)

@@ -93,8 +93,12 @@ class AgentNode:
         self.state_msg: dict[str, Any] | None = None
         self.heard: set[str] = set()
         self.first_step = 0  # states of earlier steps come from before this agent started
-        for part in ("state/" + uav, "hello/*", "stop"):
+        # The hand-shake needs the hellos of the world and of the neighbours only: hearing
+        # every agent's would cost each of N agents the checks of N hellos ten times a second.
+        for part in ("state/" + uav, f"hello/{WORLD}", "stop"):
             bus.subscribe(key(run, *part.split("/")))
+        for other in self.spec.neighbours:
+            bus.subscribe(key(run, "hello", other))
         # Plans of the neighbours (the relay), and of every other UAV when UAVs within the sense
         # range hear each other directly (their own messages only, see _receive).
         safety = self.setup.safety
@@ -337,12 +341,15 @@ def run_agent(
     ready_timeout_s: float = 300.0,
     zenoh_config: Path | None = None,
     setup: Setup | None = None,
+    close_session: bool = True,
 ) -> int:
     """Start the agent of ``uav`` with the run ``key``, serve the run, return the steps served.
 
     ``zenoh_config`` is a Zenoh configuration file to start from (e.g. TLS), or None; ``setup``
     the set-up of ``scenario`` built (and warmed up, :func:`warm_up`) by a parent this process
-    was forked from (None: built and warmed up here).
+    was forked from (None: built and warmed up here). ``close_session=False`` leaves the Zenoh
+    session open for a caller that ends the process at once (its sockets close with it): the
+    polite close of a session linked to 30 peers takes 1-2 s.
     """
     bus = Bus(listen=listen, connect=connect, config=zenoh_config)
     try:
@@ -352,4 +359,5 @@ def run_agent(
         node.handshake()
         return node.run()
     finally:
-        bus.close()
+        if close_session:
+            bus.close()

@@ -2,15 +2,18 @@
 
 The world owns the plant, the clock and the log: it runs the usual simulator loop
 (:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`,
-starts one agent process per UAV (``python -m swarmpc agent``) that connects to the world's
-endpoint, kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on
-its own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
-Ctrl-C or SIGTERM — every agent it started is stopped (SIGTERM, then SIGKILL after a grace period)
-and its session closed before it returns, so no process or port is left behind.
+starts one agent per UAV that connects to the world's endpoint (forked from one warmed launcher,
+:mod:`swarmpc.sim.agent_fork`, where the OS can fork; else one ``python -m swarmpc agent``
+process each, :class:`AgentProcesses`), kills and restarts agents as ``[[network.crash]]`` asks,
+and reports an agent that dies on its own by name (its UAV flies its last plan). Whatever
+happens — the end of the run, an error, Ctrl-C or SIGTERM — every agent it started is stopped
+(SIGTERM, then SIGKILL after a grace period) and its session closed before it returns, so no
+process or port is left behind.
 
 Each run has a secret key (:mod:`swarmpc.sim.auth`): made here unless given (agents started by
-hand read it from a key file), and handed to every agent this process starts through a pipe
-it inherits (``--key-fd``), never on its command line, in its environment or in a file."""
+hand read it from a key file), and handed to the agents this process starts through a socket
+pair the launcher inherits (``--control-fd``; without fork, a pipe each agent inherits,
+``--key-fd``), never on a command line, in an environment or in a file."""
 
 from __future__ import annotations
 
