@@ -2,23 +2,29 @@
 
 Run from the repository root (not a timed test; each part takes one to three minutes)::
 
-    PYTHONPATH=src python benchmarks/bench_network.py [--part wall|messages|faults|auth|all]
+    PYTHONPATH=src python benchmarks/bench_network.py [--part wall|messages|faults|auth|startup|all]
 
-It prints markdown tables for ``benchmarks/RESULTS.md``.
+It prints markdown tables for ``benchmarks/RESULTS.md``. ``startup`` runs the whole command
+``swarmpc run --transport zenoh`` of 30 UAVs for 2 steps ``--rounds`` times (medians).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bench_common import line_scenario, machine_info
+from bench_common import line_scenario, machine_info, spread
 from swarmpc.config.catalog import resolve_scenario_path
-from swarmpc.config.load import Scenario, load_scenario, parse_scenario
+from swarmpc.config.load import Scenario, dump_scenario, load_scenario, parse_scenario
 from swarmpc.sim.loop import SimulationLog, simulate
 
 HERE = Path(__file__).resolve().parent
@@ -216,6 +222,99 @@ def fault_rows(transport: str = "zenoh") -> list[str]:
     ]
 
 
+# A child process: the library call the CLI makes, with the time the world heard every agent's
+# ``ready`` (start-up) and the time of each step; argv: scenario file, the parent's clock at
+# the child's start (time.time()).
+_STARTUP_CHILD = """
+import json, sys, time
+t0 = float(sys.argv[2])
+from pathlib import Path
+import swarmpc.sim.world as world
+from swarmpc.config.load import load_scenario
+stamps = {}
+wait_ready = world._World.wait_ready
+def timed(self, names):
+    out = wait_ready(self, names)
+    stamps.setdefault("ready_s", time.time() - t0)
+    return out
+world._World.wait_ready = timed
+steps = []
+log = world.run_networked(load_scenario(Path(sys.argv[1])),
+                          lambda done, total: steps.append(time.time() - t0))
+stamps.update(steps_s=steps, returned_s=time.time() - t0,
+              late=int(log.network["total"]["late_controls"]))
+print(json.dumps(stamps))
+"""
+
+
+def startup_rows(rounds: int = 5, n_uavs: int = 30, steps: int = 2) -> list[str]:
+    """The whole networked command of ``n_uavs`` UAVs for ``steps`` steps, ``rounds`` times:
+    wall time from command start to exit, start-up (until every agent said ready), time per
+    step, and the median solve of the agents (CPU time) against the in-process run's."""
+    from swarmpc.io.write import run_files
+
+    scenario = parse_scenario(line_scenario(n_uavs, name=f"net-{n_uavs}", steps=steps))
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    local_rows = _csv_rows(run_files(simulate(scenario))["trajectory.csv"])  # also warms up
+    per_solve = []
+    for _ in range(rounds):
+        log = simulate(scenario)
+        per_solve.append(float(np.median(log.solve_time_s[log.solved])))
+    cli_wall, ready, step_s, returned, agent_solve, late, same = [], [], [], [], [], [], True
+    with tempfile.TemporaryDirectory(prefix="bench-net-") as tmp:
+        path = Path(tmp) / "scenario.toml"
+        path.write_text(dump_scenario(scenario), encoding="utf-8")
+        for k in range(rounds):
+            out = Path(tmp) / f"out{k}"
+            command = [sys.executable, "-m", "swarmpc", "-q", "run", str(path), "--out",
+                       str(out), "--no-figures", "--transport", "zenoh"]  # fmt: skip
+            t0 = time.perf_counter()
+            done = subprocess.run(command, env=env, capture_output=True, timeout=600)
+            cli_wall.append(time.perf_counter() - t0)
+            if done.returncode not in (0, 3):
+                raise RuntimeError(done.stderr.decode(errors="replace")[-500:])
+            summary = json.loads((out / "summary.json").read_text())
+            agent_solve.append(summary["timing"]["solve_time_median_s"] or float("nan"))
+            late.append(summary["network"]["total"]["late_controls"])
+            got = _csv_rows((out / "trajectory.csv").read_text())
+            same = same and got == local_rows
+            child = subprocess.run(
+                [sys.executable, "-c", _STARTUP_CHILD, str(path), repr(time.time())],
+                env=env, capture_output=True, timeout=600, check=True,
+            )  # fmt: skip
+            stamps = json.loads(child.stdout.decode().strip().splitlines()[-1])
+            ready.append(stamps["ready_s"])
+            step_s.append(float(np.median(np.diff([stamps["ready_s"], *stamps["steps_s"]]))))
+            returned.append(stamps["returned_s"])
+    local, net = float(np.median(per_solve)), float(np.median(agent_solve))
+    return [
+        f"{n_uavs} UAVs line abreast (chain links), {steps} steps, default deadline (1 s);"
+        f" {rounds} rounds, medians [min–max].",
+        "",
+        "| measure | value |",
+        "| --- | --- |",
+        f"| `swarmpc run ... --transport zenoh`, start to exit (s) | {spread(cli_wall).fmt()} |",
+        f"| start-up: until the world heard every agent's ready (s) | {spread(ready).fmt()} |",
+        f"| time per step, from ready (s) | {spread(step_s).fmt()} |",
+        f"| library call, start to return (s) | {spread(returned).fmt()} |",
+        f"| median solve per UAV-solve, agents (CPU ms) | {spread(agent_solve).fmt(3, 1e3)} |",
+        f"| median solve per UAV-solve, in-process (ms) | {spread(per_solve).fmt(3, 1e3)} |",
+        f"| ratio networked / in-process | {net / local:.2f} |",
+        f"| late controls per run (of {n_uavs * steps}) | {spread(late).fmt()} |",
+        f"| trajectory identical to in-process (every round) | {'yes' if same else 'NO'} |",
+    ]
+
+
+def _csv_rows(text: str) -> list[dict[str, str]]:
+    import csv
+    import io
+
+    rows = list(csv.DictReader(io.StringIO(text)))
+    for r in rows:
+        r.pop("solve_time_s")
+    return rows
+
+
 SECTION = "## 6. Networked agents (`benchmarks/bench_network.py`)"
 INTRO = (
     "Written by `python benchmarks/bench_network.py --part PART --write` (each part replaces its"
@@ -231,6 +330,7 @@ TITLES = {
     "messages": "### 6b. Messages per UAV-step with and without event triggering (in-process)",
     "faults": "### 6c. Faults: 5-UAV chain, 30 % loss, 50 ± 20 ms delay, relay agent down 40-55 s",
     "auth": "### 6d. Signed payloads: what the MAC and the checks cost",
+    "startup": "### 6e. Start-up: 30 agents, a whole 2-step run",
 }
 
 
@@ -240,6 +340,8 @@ def write_section(part: str, lines: list[str], path: Path = HERE / "RESULTS.md")
     if SECTION not in text:
         text = text.rstrip("\n") + f"\n\n{SECTION}\n\n{INTRO}\n"
     head, _, section = text.partition(SECTION)
+    section, cut, tail = section.partition("\n## ")  # the sections after this one stay
+    tail = cut.lstrip("\n") + tail if cut else ""
     blocks: dict[str, str] = {}
     for chunk in section.split("\n### ")[1:]:
         title = "### " + chunk.splitlines()[0]
@@ -251,16 +353,16 @@ def write_section(part: str, lines: list[str], path: Path = HERE / "RESULTS.md")
     )
     blocks[TITLES[part]] = "\n".join([TITLES[part], "", stamp, "", *lines])
     ordered = [blocks[t] for t in TITLES.values() if t in blocks]
-    path.write_text(
-        head + SECTION + "\n\n" + INTRO + "\n\n" + "\n\n".join(ordered) + "\n", encoding="utf-8"
-    )
+    body = head + SECTION + "\n\n" + INTRO + "\n\n" + "\n\n".join(ordered) + "\n"
+    path.write_text(body + ("\n" + tail if tail else ""), encoding="utf-8")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--part", choices=("wall", "messages", "faults", "auth", "all"), default="all"
+        "--part", choices=("wall", "messages", "faults", "auth", "startup", "all"), default="all"
     )
+    parser.add_argument("--rounds", type=int, default=5, help="startup: rounds (medians)")
     parser.add_argument("--write", action="store_true", help="write into RESULTS.md")
     args = parser.parse_args()
     info = machine_info()
@@ -270,6 +372,7 @@ def main() -> None:
         "messages": message_rows,
         "faults": lambda: [*fault_rows("zenoh"), "", *fault_rows("inprocess")],
         "auth": lambda: [*auth_rows(), "", *codec_rows()],
+        "startup": lambda: startup_rows(args.rounds),
     }
     for part, rows in parts.items():
         if args.part in (part, "all"):

@@ -347,15 +347,16 @@ def run_agent(
 
     ``zenoh_config`` is a Zenoh configuration file to start from (e.g. TLS), or None; ``setup``
     the set-up of ``scenario`` built (and warmed up, :func:`warm_up`) by a parent this process
-    was forked from (None: built and warmed up here). ``close_session=False`` leaves the Zenoh
+    was forked from (None: built here). ``close_session=False`` leaves the Zenoh
     session open for a caller that ends the process at once (its sockets close with it): the
     polite close of a session linked to 30 peers takes 1-2 s.
     """
     bus = Bus(listen=listen, connect=connect, config=zenoh_config)
     try:
         node = AgentNode(scenario, uav, run, bus, key, ready_timeout_s=ready_timeout_s, setup=setup)
-        if setup is None:
-            node.warm_up()
+        # Also when forked from a warmed parent: the first solve of a fork writes to pages it
+        # shares with the parent (copied then), which would slow its solve of step 0.
+        node.warm_up()
         node.handshake()
         return node.run()
     finally:
