@@ -170,6 +170,22 @@ def test_sigint_stops_the_world_and_every_agent(world):
     assert not out.exists() and list(out.parent.iterdir()) == []
 
 
+def test_a_world_killed_outright_leaves_no_launcher_or_agent_behind(world):
+    proc, out, watcher = world()
+    try:
+        assert watcher.wait_step(2, timeout=90), "the run did not reach step 2"
+        assert sorted(_agents(proc.pid)) == ["uav1", "uav2", "uav3"]
+        below = _descendants(proc.pid)  # the launcher and its agents
+        os.kill(proc.pid, signal.SIGKILL)  # no clean-up code of the world runs
+        proc.wait(timeout=10)
+    finally:
+        watcher.close()
+    end = time.monotonic() + 10  # the launcher sees end of file; the agents their parent go
+    while any(_alive(p) for p in below) and time.monotonic() < end:
+        time.sleep(0.05)
+    assert not any(_alive(p) for p in below)
+
+
 def test_an_agent_killed_mid_run_is_reported_and_the_run_completes(world):
     proc, out, watcher = world(steps=40)
     try:
