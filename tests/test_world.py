@@ -171,7 +171,7 @@ def test_sigint_stops_the_world_and_every_agent(world):
 
 
 def test_a_world_killed_outright_leaves_no_launcher_or_agent_behind(world):
-    proc, out, watcher = world()
+    proc, _out, watcher = world()
     try:
         assert watcher.wait_step(2, timeout=90), "the run did not reach step 2"
         assert sorted(_agents(proc.pid)) == ["uav1", "uav2", "uav3"]
