@@ -2,15 +2,18 @@
 
 The world owns the plant, the clock and the log: it runs the usual simulator loop
 (:func:`swarmpc.sim.loop.simulate`) with a :class:`~swarmpc.sim.zenoh_transport.ZenohTransport`,
-starts one agent process per UAV (``python -m swarmpc agent``) that connects to the world's
-endpoint, kills and restarts agents as ``[[network.crash]]`` asks, and reports an agent that dies on
-its own by name (its UAV flies its last plan). Whatever happens — the end of the run, an error,
-Ctrl-C or SIGTERM — every agent it started is stopped (SIGTERM, then SIGKILL after a grace period)
-and its session closed before it returns, so no process or port is left behind.
+starts one agent per UAV that connects to the world's endpoint (forked from one warmed launcher,
+:mod:`swarmpc.sim.agent_fork`, where the OS can fork; else one ``python -m swarmpc agent``
+process each, :class:`AgentProcesses`), kills and restarts agents as ``[[network.crash]]`` asks,
+and reports an agent that dies on its own by name (its UAV flies its last plan). Whatever
+happens — the end of the run, an error, Ctrl-C or SIGTERM — every agent it started is stopped
+(SIGTERM, then SIGKILL after a grace period) and its session closed before it returns, so no
+process or port is left behind.
 
 Each run has a secret key (:mod:`swarmpc.sim.auth`): made here unless given (agents started by
-hand read it from a key file), and handed to every agent this process starts through a pipe
-it inherits (``--key-fd``), never on its command line, in its environment or in a file."""
+hand read it from a key file), and handed to the agents this process starts through a socket
+pair the launcher inherits (``--control-fd``; without fork, a pipe each agent inherits,
+``--key-fd``), never on a command line, in an environment or in a file."""
 
 from __future__ import annotations
 
@@ -30,6 +33,7 @@ from typing import Any
 
 from swarmpc.config.load import Scenario, dump_scenario
 from swarmpc.errors import SwarmpcError
+from swarmpc.sim.agent_fork import ForkedAgents
 from swarmpc.sim.auth import KEY_FILE_RECIPE, new_key
 from swarmpc.sim.build import Setup
 from swarmpc.sim.loop import SimulationLog, simulate
@@ -214,7 +218,7 @@ class _World(ZenohTransport):
 class _Restartable:
     """Adds ``restart`` to :class:`AgentProcesses` once the transport can wait for ready."""
 
-    def __init__(self, procs: AgentProcesses) -> None:
+    def __init__(self, procs: AgentProcesses | ForkedAgents) -> None:
         self.procs = procs
         self.world: _World | None = None
 
@@ -281,9 +285,13 @@ def run_networked(
     local = endpoint.replace("0.0.0.0", "127.0.0.1")
     tmp = Path(tempfile.mkdtemp(prefix="swarmpc-world-"))
     bus: Bus | None = None
-    procs = AgentProcesses(tmp / "scenario.toml", local, run, tmp, external, key, zenoh_config)
+    # Agents forked from one warmed launcher where the OS can fork, else one process each.
+    kind = ForkedAgents if hasattr(os, "fork") else AgentProcesses
+    procs = kind(tmp / "scenario.toml", local, run, tmp, external, key, zenoh_config)
     try:
         (tmp / "scenario.toml").write_text(dump_scenario(scenario), encoding="utf-8")
+        if isinstance(procs, ForkedAgents) and set(scenario.uav_names) - set(external):
+            procs.start()  # it warms up while this process sets the world up
         bus = Bus(listen=[endpoint], config=zenoh_config)
         agents = _Restartable(procs)
 
