@@ -16,7 +16,13 @@ from typing import Any
 import numpy as np
 import tomli_w
 
-from swarmpc.core.schema import INPUT_NAMES, STATE_NAMES
+from swarmpc.io.columns import (
+    CENTRE_COLUMNS,
+    LINK_COLUMNS,
+    REFERENCE_COLUMNS,
+    TRACE_COLUMNS,
+    TRAJECTORY_REQUIRED,
+)
 
 DT_S = 0.5
 SPEED_MPS = 135.0
@@ -154,8 +160,7 @@ def make_fake_run(
 
     _write_csv(
         folder / "trajectory.csv",
-        ["step", "time_s", "uav", *STATE_NAMES, *INPUT_NAMES,
-         "solved", "triggers", "cost", "solve_time_s", "evaluations"],
+        TRAJECTORY_REQUIRED,
         (
             [t, f"{time_s[t]:.3f}", name, f"{positions[t, a, 0]:.3f}", f"{positions[t, a, 1]:.3f}",
              f"{heading[t, a]:.6f}", f"{speed[t, a]:.4f}", f"{accel[t, a]:.5f}",
@@ -175,14 +180,14 @@ def make_fake_run(
     )  # fmt: skip
     _write_csv(
         folder / "reference.csv",
-        ["step", "time_s", "x_m", "y_m", "heading_rad"],
+        REFERENCE_COLUMNS,
         ([t, time_s[t], ref[t, 0], ref[t, 1], ref_heading[t]] for t in range(steps)),
     )
     centre = positions.mean(axis=1)
     error = np.linalg.norm(centre - ref, axis=-1)
     _write_csv(
         folder / "centre.csv",
-        ["step", "time_s", "x_m", "y_m", "error_m"],
+        CENTRE_COLUMNS,
         ([t, time_s[t], centre[t, 0], centre[t, 1], error[t]] for t in range(steps)),
     )
     links = [(names[k], names[k + 1]) for k in range(uavs - 1)]
@@ -205,8 +210,7 @@ def make_fake_run(
     link_rows.sort(key=lambda row: row[0])
     _write_csv(
         folder / "links.csv",
-        ["step", "time_s", "link", "uav_i", "uav_j", "distance_m", "desired_distance_m",
-         "angle_error_rad"],
+        LINK_COLUMNS,
         link_rows,
     )  # fmt: skip
     trace_rows = []
@@ -215,7 +219,7 @@ def make_fake_run(
         rates = rng.uniform(0.5, 0.85, size=iterations) ** (1.0 / slow)
         best = np.minimum.accumulate(start * np.cumprod(np.r_[1.0, rates]) + cost[0, a])
         trace_rows += [[0, name, k, best[k]] for k in range(iterations + 1)]
-    _write_csv(folder / "traces.csv", ["step", "uav", "iteration", "best_cost"], trace_rows)
+    _write_csv(folder / "traces.csv", TRACE_COLUMNS, trace_rows)
 
     # Like the simulator: without [[phase]] entries, summary.json lists one phase "all".
     phase_list = [{"name": "all", "start_s": 0.0, "end_s": duration}]
@@ -331,7 +335,7 @@ def _solve_summary(
     }
 
 
-def _write_csv(path: Path, header: list[str], rows: Any, *more_rows: Any) -> None:
+def _write_csv(path: Path, header: tuple[str, ...], rows: Any, *more_rows: Any) -> None:
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)

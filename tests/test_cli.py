@@ -23,7 +23,8 @@ import tomli_w
 import swarmpc
 from swarmpc.cli import main
 from swarmpc.config.catalog import shipped_scenarios
-from swarmpc.io.write import TRAJECTORY_COLUMNS, write_marker
+from swarmpc.io.columns import REFERENCE_COLUMNS, TRAJECTORY_COLUMNS
+from swarmpc.io.write import write_marker
 from swarmpc.sim import loop as sim
 
 SEED_NAME = "example1-circle-cgwo-v1"
@@ -259,13 +260,13 @@ def test_short_run_writes_the_spec_files(
     assert not (out / "figures").exists()
     with (out / "trajectory.csv").open(newline="") as handle:
         rows = list(csv.reader(handle))
-    assert rows[0] == TRAJECTORY_COLUMNS
+    assert rows[0] == list(TRAJECTORY_COLUMNS)
     assert len(rows) == 1 + (5 + 1) * 3  # steps 0..4 and the final state (step 5)
     assert all(row[0] == "5" and row[7:] == [""] * 8 for row in rows[-3:])
     assert {row[2] for row in rows[1:]} == {"uav1", "uav2", "uav3"}
     with (out / "reference.csv").open(newline="") as handle:
         reference = list(csv.reader(handle))
-    assert reference[0] == ["step", "time_s", "x_m", "y_m", "heading_rad"]
+    assert reference[0] == list(REFERENCE_COLUMNS)
     assert len(reference) == 1 + 5
     resolved = tomllib.loads((out / "scenario.toml").read_text(encoding="utf-8"))
     assert resolved["simulation"] == {"dt_s": 0.5, "steps": 5, "seed": 0}

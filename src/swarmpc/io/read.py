@@ -19,10 +19,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from swarmpc.errors import SwarmpcError, check_argument
+from swarmpc.io.columns import CENTRE_COLUMNS, REFERENCE_COLUMNS
 from swarmpc.io.read_checks import check_same_times, check_scenario, check_summary
 from swarmpc.io.read_files import (
-    _CENTRE_COLUMNS,
-    _REFERENCE_COLUMNS,
     FloatArray,
     Phase,
     Zone,
@@ -245,8 +244,8 @@ class RunData:
         uavs = _scenario_uavs(scenario, folder / "scenario.toml")
         traj = _read_trajectory(folder / "trajectory.csv", uavs)
         steps = traj["time_s"].shape[0]
-        ref = _read_per_step(folder / "reference.csv", _REFERENCE_COLUMNS, steps)
-        centre = _read_per_step(folder / "centre.csv", _CENTRE_COLUMNS, steps)
+        ref = _read_per_step(folder / "reference.csv", REFERENCE_COLUMNS, steps)
+        centre = _read_per_step(folder / "centre.csv", CENTRE_COLUMNS, steps)
         links = _read_links(folder / "links.csv", steps, set(uavs))
         for path, table in (("reference.csv", ref), ("centre.csv", centre), ("links.csv", links)):
             check_same_times(folder / path, table["time_s"], table["lines"], traj["time_s"])

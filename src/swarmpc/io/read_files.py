@@ -20,27 +20,16 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from swarmpc.core.schema import INPUT_NAMES, PLANT_COLUMNS, STATE_NAMES
+from swarmpc.core.schema import PLANT_COLUMNS
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.bounded import MAX_CSV_BYTES, read_bounded_text
+from swarmpc.io.columns import LINK_COLUMNS, TRACE_COLUMNS, TRAJECTORY_REQUIRED
 
 __all__ = ["Phase", "Zone"]
 
 _log = logging.getLogger("swarmpc.io.read")  # the logger of the reader as a whole
 
 FloatArray = NDArray[np.float64]
-
-_TRAJECTORY_COLUMNS = (
-    "step", "time_s", "uav", *STATE_NAMES, *INPUT_NAMES,
-    "solved", "triggers", "cost", "solve_time_s", "evaluations",
-)  # fmt: skip
-_REFERENCE_COLUMNS = ("step", "time_s", "x_m", "y_m", "heading_rad")
-_CENTRE_COLUMNS = ("step", "time_s", "x_m", "y_m", "error_m")
-_LINK_COLUMNS = (
-    "step", "time_s", "link", "uav_i", "uav_j", "distance_m", "desired_distance_m",
-    "angle_error_rad",
-)  # fmt: skip
-_TRACE_COLUMNS = ("step", "uav", "iteration", "best_cost")
 
 
 class Zone(NamedTuple):
@@ -211,7 +200,7 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
     final: dict[int, tuple[int, list[float]]] = {}
     # The plant's optional columns, step rows only: name -> {(step, uav): value}.
     plant: dict[str, dict[tuple[int, int], float]] = {}
-    for line, row in _rows(path, _TRAJECTORY_COLUMNS):
+    for line, row in _rows(path, TRAJECTORY_REQUIRED):
         step = _parse(path, line, "step", row["step"], int)
         if not plant and line == 2:
             plant = {c: {} for c in PLANT_COLUMNS if c in row}
@@ -221,14 +210,14 @@ def _read_trajectory(path: Path, uavs: tuple[str, ...]) -> dict[str, Any]:
         if row["solved"].strip() == "" and row["accel_mps2"].strip() == "":
             if index[uav] in final:
                 raise _fail(path, f"line {line}: a second final-state row of {uav}")
-            state = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:7]]
+            state = [_parse(path, line, c, row[c], float) for c in TRAJECTORY_REQUIRED[3:7]]
             final[index[uav]] = (step, state)
             continue
         if (step, index[uav]) in records:
             raise _fail(path, f"line {line}: step {step} of {uav} appears twice")
         for c, cells in plant.items():
             cells[(step, index[uav])] = _parse(path, line, c, row[c], _optional_float)
-        values = [_parse(path, line, c, row[c], float) for c in _TRAJECTORY_COLUMNS[3:9]]
+        values = [_parse(path, line, c, row[c], float) for c in TRAJECTORY_REQUIRED[3:9]]
         solved_text = row["solved"].strip()
         if solved_text not in ("0", "1"):
             raise _fail(path, f"line {line}: column 'solved' has {solved_text!r}, expected 0 or 1")
@@ -330,7 +319,7 @@ def _read_links(path: Path, steps: int, uavs: set[str]) -> dict[str, Any]:
     values: dict[tuple[int, tuple[str, str]], tuple[float, float, float]] = {}
     times: dict[int, float] = {}
     lines: dict[int, int] = {}
-    for line, row in _rows(path, _LINK_COLUMNS):
+    for line, row in _rows(path, LINK_COLUMNS):
         step = _parse(path, line, "step", row["step"], int)
         pair = (row["uav_i"], row["uav_j"])
         if pair not in pairs:
@@ -368,7 +357,7 @@ def _read_links(path: Path, steps: int, uavs: set[str]) -> dict[str, Any]:
 def _read_traces(path: Path, uavs: set[str]) -> dict[str, FloatArray]:
     # The file holds the solves at step 0; should it ever hold more, keep each UAV's first solve.
     collected: dict[str, dict[int, dict[int, float]]] = {}
-    for line, row in _rows(path, _TRACE_COLUMNS):
+    for line, row in _rows(path, TRACE_COLUMNS):
         uav = row["uav"]
         if uav not in uavs:
             raise _fail(path, f"line {line}: UAV {uav!r} is not in scenario.toml")

@@ -23,7 +23,7 @@ import secrets
 import shutil
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
@@ -33,8 +33,14 @@ import numpy as np
 
 from swarmpc import __version__, interrupts
 from swarmpc.config.load import dump_scenario
-from swarmpc.core.schema import INPUT_NAMES, STATE_NAMES
 from swarmpc.errors import ArgumentTypeError, SwarmpcError, check_argument
+from swarmpc.io.columns import (
+    CENTRE_COLUMNS,
+    LINK_COLUMNS,
+    REFERENCE_COLUMNS,
+    TRACE_COLUMNS,
+    TRAJECTORY_COLUMNS,
+)
 from swarmpc.io.folders import (
     MARKER,
     OUTPUT_KINDS,
@@ -53,7 +59,6 @@ from swarmpc.sim.names import LATE_LABELS
 __all__ = [
     "MARKER",
     "OUTPUT_KINDS",
-    "TRAJECTORY_COLUMNS",
     "atomic_folder",
     "check_target",
     "is_swarmpc_output",
@@ -63,14 +68,6 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
-
-TRAJECTORY_COLUMNS = [
-    "step", "time_s", "uav", *STATE_NAMES, *INPUT_NAMES,
-    "solved", "triggers", "cost", "solve_time_s", "evaluations", "fallback",
-]  # fmt: skip
-"""The columns every ``trajectory.csv`` has; a plant's columns follow (:mod:`.plant_columns`).
-``fallback`` is 1 where the UAV flew a plan that breaks a constraint because no feasible one
-was found (empty on the final row)."""
 
 
 def _late_label(late: Any, t: int, k: int, labels: tuple[str, ...]) -> str:
@@ -116,7 +113,7 @@ def run_summary(log_: SimulationLog, series: Series | None = None) -> Summary:
     return dataclasses.replace(summary, network=network_from_dict(log_.network))
 
 
-def _csv(rows: Iterator[list[str]] | list[list[str]], header: list[str]) -> str:
+def _csv(rows: Iterator[list[str]] | list[list[str]], header: Sequence[str]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
@@ -171,17 +168,14 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
     series = series_of(log_)
     dt = log_.dt
     steps = range(log_.steps)
-    def per_step(xy: np.ndarray, value: np.ndarray, columns: list[str]) -> str:
+
+    def per_step(xy: np.ndarray, value: np.ndarray, columns: Sequence[str]) -> str:
         # One row a step: step, time, a point (T, 2) and one value (T,).
         rows = ([str(t), _f(t * dt), _f(xy[t, 0]), _f(xy[t, 1]), _f(value[t])] for t in steps)
         return _csv(rows, columns)
 
-    reference = per_step(
-        log_.reference, log_.reference_heading, ["step", "time_s", "x_m", "y_m", "heading_rad"]
-    )
-    centre = per_step(
-        series.centre, series.centre_error, ["step", "time_s", "x_m", "y_m", "error_m"]
-    )
+    reference = per_step(log_.reference, log_.reference_heading, REFERENCE_COLUMNS)
+    centre = per_step(series.centre, series.centre_error, CENTRE_COLUMNS)
     link_rows = []
     for t in steps:
         for k, (a, b) in enumerate(series.pairs):
@@ -197,26 +191,14 @@ def run_files(log_: SimulationLog) -> dict[str, str]:
                     _f(series.angle_error[t, k]),
                 ]
             )
-    links = _csv(
-        link_rows,
-        [
-            "step",
-            "time_s",
-            "link",
-            "uav_i",
-            "uav_j",
-            "distance_m",
-            "desired_distance_m",
-            "angle_error_rad",
-        ],
-    )
+    links = _csv(link_rows, LINK_COLUMNS)
     trace_rows = [
         ["0", name, str(i), _f(v)]
         for name in log_.names
         if name in log_.traces
         for i, v in enumerate(log_.traces[name])
     ]
-    traces = _csv(trace_rows, ["step", "uav", "iteration", "best_cost"])
+    traces = _csv(trace_rows, TRACE_COLUMNS)
     summary = run_summary(log_, series).to_json()
     extra = plant_columns(log_)
     return {
