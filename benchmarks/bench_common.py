@@ -18,6 +18,7 @@ import numpy as np
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
 from swarmpc.control.mpc import LocalProblem
+from swarmpc.core.formation import rotate
 from swarmpc.sim.build import Setup, build_setup
 from swarmpc.sim.loop import exchange
 
@@ -152,7 +153,6 @@ def line_scenario(
     """
     names = [f"uav{k + 1}" for k in range(n_uavs)]
     h = math.radians(heading_deg)
-    along, left = np.array([math.cos(h), math.sin(h)]), np.array([-math.sin(h), math.cos(h)])
     uavs, offsets = [], {}
     for k, nm in enumerate(names):
         lat = (n_uavs - 1) / 2.0 * spacing_m - k * spacing_m
@@ -160,7 +160,7 @@ def line_scenario(
         dx, dh, dv = (30.0 * math.sin(1.7 * k + 0.3), 2.0 * math.sin(2.3 * k), 5.0 * math.cos(k))
         if not perturb:
             dx = dh = dv = 0.0
-        pos = lat * left + dx * along
+        pos = rotate(np.array([dx, lat]), h)  # the slot's frame: along the heading, left of it
         uavs.append(
             {
                 "name": nm,

@@ -23,7 +23,7 @@ from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
 from swarmpc.control.safety import SafetyPolicy, right_of_way
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
-from swarmpc.core.formation import wrap_angle
+from swarmpc.core.formation import link_measures, rotate
 from swarmpc.core.model import THETA, UAVModel
 from swarmpc.core.reference import Reference
 from swarmpc.cost.constraints import INFEASIBLE, Constraints
@@ -298,13 +298,10 @@ class Agent:
         if nb:
             nbp = np.stack([know.neighbour_estimates[n][: p + 1, :2] for n in nb], axis=1)
             vec = nbp - own[:, None, :2]  # (p+1, J, 2)
-            dist_err = np.abs(np.hypot(vec[..., 0], vec[..., 1]) - targets.desired_distance[idx])
-            bearing = np.arctan2(vec[..., 1], vec[..., 0])
-            ang_err = np.abs(
-                wrap_angle(
-                    bearing - spec.reference.heading(times)[:, None] - targets.desired_bearing[idx]
-                )
-            )
+            ref_heading = spec.reference.heading(times)[:, None]
+            dist, bearing_err = link_measures(vec, ref_heading, targets.desired_bearing[idx])
+            dist_err = np.abs(dist - targets.desired_distance[idx])
+            ang_err = np.abs(bearing_err)
         else:
             dist_err = ang_err = np.zeros((p + 1, 0))
         deviation = np.zeros(0)
@@ -358,11 +355,9 @@ class Agent:
         spec = self.spec
         offsets = dict(targets.slot_offsets)
         heading = spec.reference.heading(times)
-        c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
 
         def rotated(name: str) -> np.ndarray:  # (H, 2): [along, left] in the world frame
-            along, left = offsets[name]
-            return along * np.hstack((c, s)) + left * np.hstack((-s, c))
+            return rotate(np.asarray(offsets[name]), heading)
 
         if estimates:
             centre = np.mean([e[1:, :2] - rotated(n) for n, e in estimates.items()], axis=0)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Formation", "wrap_angle"]
+__all__ = ["Formation", "link_measures", "rotate", "wrap_angle"]
 
 
 def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
@@ -21,6 +21,34 @@ def wrap_angle(angle: np.ndarray | float) -> np.ndarray:
     a = np.asarray(angle, dtype=float)
     wrapped = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
     return wrapped
+
+
+def rotate(offset: np.ndarray, heading: np.ndarray) -> np.ndarray:
+    """R(θ)·o: offsets ``(..., 2)`` [along, left] in the frame of heading θ ``(...)`` (rad) as
+    world-frame vectors ``(..., 2)`` (m); the leading axes broadcast.
+
+    The one place the slot rotation is written (slots, the slot cost term, stale neighbours).
+    """
+    o = np.asarray(offset, dtype=float)
+    c, s = np.cos(heading), np.sin(heading)
+    along, left = o[..., 0], o[..., 1]
+    return np.stack((c * along - s * left, s * along + c * left), axis=-1)
+
+
+def link_measures(
+    vector: np.ndarray, reference_heading: np.ndarray | float, desired_bearing: np.ndarray | float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Length and bearing error of link vectors ``(..., 2)`` from UAV i to UAV j (m).
+
+    Returns the distance ``(...)`` (m) and the bearing error wrap(atan2(v) − θ_ref − β_des)
+    ``(...)`` (rad, in (−π, π]); ``reference_heading`` and ``desired_bearing`` broadcast
+    against ``(...)``. The distance error is the distance minus d_des. The numpy cost terms
+    (:mod:`swarmpc.cost.formation_terms`) compute the same errors in a vectorised form that
+    tests compare with this one.
+    """
+    distance = np.hypot(vector[..., 0], vector[..., 1])
+    bearing = np.arctan2(vector[..., 1], vector[..., 0])
+    return distance, wrap_angle(bearing - reference_heading - desired_bearing)
 
 
 @dataclass(frozen=True)
@@ -72,7 +100,4 @@ class Formation:
         Returns shape ``(..., len(names), 2)``.
         """
         off = np.array([self.offsets[n] for n in names])  # (A, 2)
-        c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
-        x = centre[..., None, 0] + c * off[:, 0] - s * off[:, 1]
-        y = centre[..., None, 1] + s * off[:, 0] + c * off[:, 1]
-        return np.stack((x, y), axis=-1)
+        return centre[..., None, :] + rotate(off, np.asarray(heading)[..., None])

@@ -9,6 +9,7 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
+from swarmpc.core.formation import rotate
 from swarmpc.cost.base import Candidates, LocalData, StepTerm, register, squared
 
 __all__ = ["AngleTerm", "DistanceTerm", "SlotTerm", "slot_targets"]
@@ -159,12 +160,8 @@ def slot_targets(data: LocalData) -> tuple[np.ndarray, float]:
     target = Σ_{l≠i} p̂_l / N + R(θ_ref) o_i (o_i = [along, left] in the reference frame).
     """
     inv_n = 1.0 / data.n_uavs
-    o = data.slot()
-    c, s = np.cos(data.reference_heading), np.sin(data.reference_heading)  # (..., H)
-    along, left = o[..., 0, None], o[..., 1, None]
     target = data.others_position_sum * inv_n
-    target[..., 0] += c * along - s * left
-    target[..., 1] += s * along + c * left
+    target += rotate(data.slot()[..., None, :], data.reference_heading)  # (..., H, 2)
     return target, 1.0 - inv_n
 
 

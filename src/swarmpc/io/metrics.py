@@ -14,7 +14,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.rules import CONDITIONS
-from swarmpc.core.formation import wrap_angle
+from swarmpc.core.formation import link_measures
 from swarmpc.core.reference import make_reference
 from swarmpc.io.proximity import closest_pairs, pair_distances
 from swarmpc.io.summary import (
@@ -81,11 +81,9 @@ def compute_series(
     desired = np.empty_like(dist)
     for k, (a, b) in enumerate(pairs):
         vec = positions[:, col[b]] - positions[:, col[a]]
-        dist[:, k] = np.hypot(vec[:, 0], vec[:, 1])
         desired[:, k] = np.array([f.desired_distance(a, b) for _, f in schedule])[which]
         want = np.array([f.desired_bearing(a, b) for _, f in schedule])[which]
-        bearing = np.arctan2(vec[:, 1], vec[:, 0])
-        ang[:, k] = wrap_angle(bearing - reference_heading - want)
+        dist[:, k], ang[:, k] = link_measures(vec, reference_heading, want)
     links = tuple(f"{a}-{b}" for a, b in pairs)
     return Series(centre, err, links, pairs, dist, desired[0].copy(), ang, desired)
 
