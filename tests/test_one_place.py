@@ -118,3 +118,24 @@ def test_the_run_folder_columns_are_written_and_read_from_one_place():
     for module in (write, read_files, read):
         source = inspect.getsource(module)
         assert '"step", "' not in source, module.__name__  # a header written out again
+
+
+def test_cost_weights_and_kernel_parameters_come_from_the_term_registry():
+    import dataclasses
+
+    from swarmpc.config.load import load_scenario
+    from swarmpc.config.tables import CostConfig
+    from swarmpc.cost.kernel import KERNEL_TERMS
+    from swarmpc.cost.terms import TERMS
+    from swarmpc.sim.build import build_cost, build_zones
+
+    fields = {f.name for f in dataclasses.fields(CostConfig)}
+    assert set(TERMS) <= fields, "a registered cost term without its [cost] weight"
+    assert set(KERNEL_TERMS) == set(TERMS.values())
+    scenario = load_scenario("example1-circle-cgwo-v1")
+    cost = build_cost(scenario, build_zones(scenario))
+    assert {t.name for t in cost.terms} == set(TERMS)
+    expected = {name: getattr(scenario.cost, name) for name in TERMS}
+    if scenario.safety.min_separation_m <= 0.0:  # separation off: its term weighs nothing
+        expected["separation"] = 0.0
+    assert cost.weights == expected

@@ -52,6 +52,7 @@ from swarmpc.config.references import (
 )
 from swarmpc.control.rules import Rule, parse_rule
 from swarmpc.control.triggers import TriggerThresholds
+from swarmpc.cost.terms import TERMS
 from swarmpc.errors import ScenarioError
 
 __all__ = [
@@ -236,13 +237,8 @@ class CostConfig(_Table):
 
     _where = "cost"
     _checks = _checked(
-        **dict.fromkeys(
-            (
-                "distance", "angle", "tracking", "no_fly", "effort", "rate", "terminal", "slot",
-                "separation", "no_fly_depth",
-            ),
-            _float(ge=0, le=MAX_WEIGHT),
-        ),
+        # A weight per registered cost term (cost.terms.TERMS, by name) and the zone growth.
+        **dict.fromkeys((*TERMS, "no_fly_depth"), _float(ge=0, le=MAX_WEIGHT)),
         **dict.fromkeys(
             ("distance_scale_m", "tracking_scale_m", "slot_scale_m"),
             _float(ge=MIN_SCALE_M, le=MAX_SCALE_M),

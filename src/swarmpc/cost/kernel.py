@@ -30,12 +30,11 @@ from swarmpc.core.jit import numba_available
 from swarmpc.core.model import UAVModel
 from swarmpc.cost import kernel_loops
 from swarmpc.cost.base import CostFunction, LocalData
-from swarmpc.cost.formation_terms import AngleTerm, DistanceTerm, SlotTerm, slot_targets
-from swarmpc.cost.inputs import EffortTerm, RateTerm
+from swarmpc.cost.formation_terms import slot_targets
 from swarmpc.cost.no_fly import NO_FLY_INSIDE_PENALTY, NoFlyTerm
-from swarmpc.cost.separation import SeparationTerm
 from swarmpc.cost.serial_or_parallel import Pace
-from swarmpc.cost.tracking import TerminalTerm, TrackingTerm, size_factor
+from swarmpc.cost.terms import TERMS  # every registered kind
+from swarmpc.cost.tracking import size_factor
 from swarmpc.errors import SwarmpcError
 
 __all__ = [
@@ -116,17 +115,22 @@ class KernelData(NamedTuple):
     zs: np.ndarray  # (Z,) safe radii
 
 
-KERNEL_TERMS = (
-    DistanceTerm,
-    AngleTerm,
-    TrackingTerm,
-    TerminalTerm,
-    NoFlyTerm,
-    EffortTerm,
-    RateTerm,
-    SlotTerm,
-    SeparationTerm,
-)
+_KERNEL_PARAMS: dict[str, Callable[[Any, float], dict[str, float]]] = {
+    "distance": lambda t, w: dict(w_distance=w, inv_sd2=1.0 / t.scale**2, band_d=t.band),
+    "angle": lambda t, w: dict(w_angle=w, inv_sb2=1.0 / t.scale**2, band_b=t.band),
+    "tracking": lambda t, w: dict(w_tracking=w, inv_sp2=1.0 / (t.scale * t.scale)),
+    "terminal": lambda t, w: dict(w_terminal=w, inv_st2=1.0 / (t.scale * t.scale)),
+    "no_fly": lambda t, w: dict(w_no_fly=w, depth_gain=t.zones.depth_gain),
+    "effort": lambda t, w: dict(w_effort=w, accel_max=t.accel_max, yaw_max=t.yaw_rate_max),
+    "rate": lambda t, w: dict(w_rate=w, accel_range=t.accel_range, yaw_range=t.yaw_rate_range),
+    "slot": lambda t, w: dict(w_slot=w, inv_so2=1.0 / (t.scale * t.scale)),
+    "separation": lambda t, w: (
+        dict(w_separation=w, inv_min_sep=1.0 / t.min_distance) if t.min_distance > 0.0 else {}
+    ),
+}
+"""The kernel's parameters of each term kind, by its registered name (:data:`TERMS`)."""
+
+KERNEL_TERMS = tuple(TERMS[name] for name in _KERNEL_PARAMS)
 """Term kinds the kernel implements (the generic test checks it covers every registered one)."""
 
 
@@ -350,30 +354,10 @@ class KernelCost:
             if kind in seen:
                 raise KernelUnsupported(f"the compiled kernel takes one {kind.__name__}, got two")
             seen.add(kind)
-            w = float(cost.weights[term.name])
-            if isinstance(term, DistanceTerm):
-                values.update(w_distance=w, inv_sd2=1.0 / term.scale**2, band_d=term.band)
-            elif isinstance(term, AngleTerm):
-                values.update(w_angle=w, inv_sb2=1.0 / term.scale**2, band_b=term.band)
-            elif isinstance(term, TrackingTerm):
-                values.update(w_tracking=w, inv_sp2=1.0 / (term.scale * term.scale))
-            elif isinstance(term, TerminalTerm):
-                values.update(w_terminal=w, inv_st2=1.0 / (term.scale * term.scale))
-            elif isinstance(term, NoFlyTerm):
-                values.update(w_no_fly=w, depth_gain=term.zones.depth_gain)
+            registered = next(name for name, cls in TERMS.items() if cls is kind)
+            values.update(_KERNEL_PARAMS[registered](term, float(cost.weights[term.name])))
+            if isinstance(term, NoFlyTerm):
                 zones = term.zones
-            elif isinstance(term, EffortTerm):
-                values.update(w_effort=w, accel_max=term.accel_max, yaw_max=term.yaw_rate_max)
-            elif isinstance(term, RateTerm):
-                values.update(w_rate=w, accel_range=term.accel_range, yaw_range=term.yaw_rate_range)
-            elif isinstance(term, SlotTerm):
-                values.update(w_slot=w, inv_so2=1.0 / (term.scale * term.scale))
-            elif isinstance(term, SeparationTerm):
-                on = term.min_distance > 0.0
-                values.update(
-                    w_separation=w if on else 0.0,
-                    inv_min_sep=1.0 / term.min_distance if on else 1.0,
-                )
         if zones is None or len(zones) == 0:
             centers, radii, safe = np.zeros((0, 2)), np.zeros(0), np.zeros(0)
             values["w_no_fly"] = 0.0

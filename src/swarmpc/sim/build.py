@@ -94,17 +94,10 @@ def build_cost(
         SlotTerm(c.slot_scale_m),
         SeparationTerm(scenario.safety.term_distance_m),
     )
-    weights = {
-        "distance": c.distance,
-        "angle": c.angle,
-        "tracking": c.tracking,
-        "no_fly": c.no_fly,
-        "effort": c.effort,
-        "rate": c.rate,
-        "terminal": c.terminal,
-        "slot": c.slot,
-        "separation": c.separation if scenario.safety.min_separation_m > 0.0 else 0.0,
-    }
+    # A term's weight is the [cost] field of its registered name (config/tables.py CostConfig).
+    weights = {term.name: float(getattr(c, term.name)) for term in terms}
+    if scenario.safety.min_separation_m <= 0.0:
+        weights["separation"] = 0.0
     return CostFunction(terms, weights)
 
 
