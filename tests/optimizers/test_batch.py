@@ -19,7 +19,8 @@ from swarmpc.optimizers import (
 )
 from swarmpc.optimizers.cgwo_steps import leader_weights
 from swarmpc.optimizers.gwo import select_leaders
-from swarmpc.optimizers.population import Progress, WarmStarts, Workspace, draw, gather
+from swarmpc.optimizers.population import Workspace, draw, gather
+from swarmpc.optimizers.progress import Progress, WarmStarts
 
 from .objectives import rastrigin, small_box, sphere
 from .reference import leader_weights_reference

@@ -20,7 +20,8 @@ from swarmpc.optimizers.cgwo_steps import (
 from swarmpc.optimizers.chaos import avoid_table
 from swarmpc.optimizers.chaos_maps import fast_map
 from swarmpc.optimizers.gwo import select_leaders
-from swarmpc.optimizers.population import Progress, WarmStarts, personal_bests, sanitize
+from swarmpc.optimizers.population import personal_bests, sanitize
+from swarmpc.optimizers.progress import Progress, WarmStarts
 from swarmpc.optimizers.splitmix64 import uniforms
 
 from .objectives import box, rastrigin

@@ -48,13 +48,12 @@ from swarmpc.optimizers.box import Bounds, Boxes, readonly
 from swarmpc.optimizers.population import (
     PopulationOptimizer,
     PopulationState,
-    Progress,
-    WarmStarts,
     check_choice,
     check_count,
     check_real,
     evolve,
 )
+from swarmpc.optimizers.progress import Progress, WarmStarts
 
 __all__ = [
     "IPOPT",
