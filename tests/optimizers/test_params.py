@@ -107,3 +107,22 @@ def test_smallest_budget_runs():
             cls(population_size=4, iterations=1), sphere, small_box(), np.random.default_rng(0)
         )
         assert result.trace.shape == (2,)
+
+
+def test_cgwo_options_are_named_members_and_choose_the_compiled_reading():
+    from swarmpc.optimizers.cgwo_params import (
+        COMPILED_READING,
+        GreedyRule,
+        GreedySelection,
+        SearchCentres,
+    )
+
+    given = CGWOParams(greedy_rule="threshold", chaotic_search_around="leaders")
+    assert given.greedy_rule is GreedyRule.THRESHOLD and given.greedy_rule == "threshold"
+    assert given.chaotic_search_around is SearchCentres.LEADERS
+    assert given.centres(30) == 3 and CGWOParams().centres(30) == 30
+    assert CGWOParams(chaotic_search_around="best").centres(30) == 1
+    assert CGWOParams().reading == COMPILED_READING and given.reading != COMPILED_READING
+    assert CGWOParams(greedy_selection=GreedySelection.EVERY_MOVE).reading != COMPILED_READING
+    with pytest.raises(ScenarioError, match="solver.cgwo.greedy_rule"):
+        CGWOParams(greedy_rule="sometimes")

@@ -52,10 +52,16 @@ from swarmpc.optimizers.base import CompiledObjective
 from swarmpc.optimizers.box import Boxes, readonly
 from swarmpc.optimizers.cgwo_params import (
     CHAOTIC_SEARCH_CENTRES,
+    COMPILED_READING,
     GREEDY_RULES,
     GREEDY_SELECTIONS,
     MAX_CHAOTIC_STEPS,
     CGWOParams,
+    ChaoticA,
+    ChaoticSearch,
+    GreedySelection,
+    LeaderWeights,
+    SearchCentres,
 )
 from swarmpc.optimizers.cgwo_steps import (
     cgwo_move,
@@ -167,7 +173,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
     @cached_property
     def _decays(self) -> tuple[float, ...]:
         """``1 - t/t_max`` of each iteration t (``a = 2ϑ`` times it), -1.0 for ``"pure"``."""
-        if self.params.chaotic_a != "decaying":
+        if self.params.chaotic_a is not ChaoticA.DECAYING:
             return (-1.0,) * self.iterations
         return tuple(0.5 * float(linear_a(t, self.iterations)) for t in range(self.iterations))
 
@@ -196,7 +202,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         """After the initial batch, the compiled tell (it sanitizes the costs itself)."""
         steps = self.params.chaotic_search_steps
         return (
-            state.positions is not None and steps > 0 and self.params.legacy()
+            state.positions is not None and steps > 0 and self.params.reading == COMPILED_READING
             and compiled.enabled()
         )  # fmt: skip
 
@@ -227,7 +233,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             and state.positions is None
             and steps > 0
             and self._compiled
-            and params.legacy()
+            and params.reading == COMPILED_READING
             and compiled.enabled()
         ):
             return None
@@ -242,14 +248,14 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             tell_offset=self._move_draws(D),
             decays=np.array(self._decays),
             radii=np.array(self._radii),
-            fitness=params.leader_weights == "fitness",
+            fitness=params.leader_weights is LeaderWeights.FITNESS,
             personal_best_weight=params.personal_best_weight,
             lower=state.boxes.lower,
             upper=state.boxes.upper,
             width=state.boxes.width,
             starts=self._avoid.starts,
             ends=self._avoid.ends,
-            local=params.chaotic_search == "local",
+            local=params.chaotic_search is ChaoticSearch.LOCAL,
             threshold=params.greedy_threshold,
             steps=steps,
             initial=initial,
@@ -329,9 +335,9 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         lam = params.personal_best_weight
         around = params.chaotic_search_around
         if self._compiled and steps > 0 and compiled.enabled():
-            fitness = params.leader_weights == "fitness"
-            local = params.chaotic_search == "local"
-            wolves = around == "wolves"  # else the search starts from the leaders, below
+            fitness = params.leader_weights is LeaderWeights.FITNESS
+            local = params.chaotic_search is ChaoticSearch.LOCAL
+            wolves = around is SearchCentres.WOLVES  # else it starts from the leaders, below
             theta = compiled.ask(
                 keys,
                 first,
@@ -380,7 +386,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
             # Splitting the row axis of these rows never needs a copy: a view.
             chaos = batch[:, P:].reshape(A, K, steps, D)
             # The search starts from the moved wolves, or from the leaders before the move.
-            wolves = around == "wolves"
+            wolves = around is SearchCentres.WOLVES
             centres, box = (moved, boxes.rows(P)) if wolves else (leaders[:, :K], boxes.rows(K))
             mode = params.chaotic_search
             chaotic_candidates(centres, box, self._map, steps, mode, radius, out=chaos, work=work)
@@ -420,14 +426,14 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         batches ``x`` (A, B, D) with sanitized costs ``f`` (A, B)."""
         P, params = self.population_size, self.params
         steps, threshold = params.chaotic_search_steps, params.greedy_threshold
-        if params.legacy():
+        if params.reading == COMPILED_READING:
             if draws is None:
                 pack, pack_f = x[..., :P, :], f[..., :P]
             else:
                 pack, pack_f = greedy_pick(x, f, steps, draws, threshold)
             pool, pool_f = pack, pack_f
         else:
-            every = params.greedy_selection == "every_move"
+            every = params.greedy_selection is GreedySelection.EVERY_MOVE
             pack, pack_f, picks, picks_f = select_pack(
                 x,
                 f,
@@ -441,7 +447,7 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
                 previous_costs=state.costs if every else None,
             )
             pool, pool_f = pack, pack_f
-            if params.chaotic_search_around != "wolves":
+            if params.chaotic_search_around is not SearchCentres.WOLVES:
                 # A chaotic best around a leader competes for the lead whatever the draw.
                 pool = np.concatenate((pack, picks), axis=-2)
                 pool_f = np.concatenate((pack_f, picks_f), axis=-1)
