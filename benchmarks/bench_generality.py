@@ -49,13 +49,11 @@ import argparse
 import csv
 import itertools
 import math
-import multiprocessing
-import signal
 import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from pathlib import Path
 from typing import Any
 
@@ -79,6 +77,7 @@ from swarmpc.config.load import parse_scenario
 from swarmpc.io.metrics import settling_time
 from swarmpc.io.summary import read_summary
 from swarmpc.io.write import write_run
+from swarmpc.report.worker_pool import guarded_pool, stop_pool
 from swarmpc.sim.loop import simulate
 
 __all__ = [
@@ -269,15 +268,6 @@ def run_isolated(case: Case, steps: int, overrides: dict[str, Any] | None = None
         return run_case(case, steps, Path(work), overrides)
 
 
-def _worker_init() -> None:
-    # Ctrl-C is the parent's business (it stops the pool); one kernel thread per worker, as
-    # swarmpc sweep's process backend does, so K workers use K cores.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    from swarmpc.cost.kernel import set_kernel_threads
-
-    set_kernel_threads(1)
-
-
 def run_cases(
     todo: Sequence[Any],
     steps: int,
@@ -292,9 +282,11 @@ def run_cases(
     ``runner(case, steps, overrides)`` runs one case (None: :func:`run_isolated`, a
     :class:`Case` to its :class:`Metrics`); with workers it must be a module-level function.
 
-    ``workers`` > 1: a pool of that many spawned processes (a clean interpreter per worker,
-    whose kernel threads can still be set, started with this process's ``sys.path`` so that it
-    finds this module and its records by the same names). ``deadline``
+    ``workers`` > 1: the package's guarded pool of that many processes, one kernel thread
+    each, as ``swarmpc sweep`` runs (:func:`swarmpc.report.worker_pool.guarded_pool`: a clean
+    interpreter per worker, started with this process's ``sys.path`` so that it finds this
+    module and its records by the same names, and killed when this process ends, even by
+    SIGKILL). ``deadline``
     (``time.monotonic()`` value): no run starts after it; the ones running finish.
     """
     run = runner or run_isolated
@@ -311,8 +303,7 @@ def run_cases(
             except Exception as error:  # one broken case must not stop a run of hours
                 yield case, f"{type(error).__name__}: {error}"
         return
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+    pool = guarded_pool(workers, threads=1)
     pending = list(todo)[::-1]
     running: dict[Future[Any], Any] = {}
     try:
@@ -330,13 +321,8 @@ def run_cases(
                 except Exception as error:  # the run raised, or its worker died
                     yield case, f"{type(error).__name__}: {error}"
     finally:
-        # Taken before shutdown, which forgets them; interrupted, the runs in flight are
-        # abandoned (the CSV holds every finished one).
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=not running, cancel_futures=True)
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
+        # Interrupted, the runs in flight are abandoned (the CSV holds every finished one).
+        stop_pool(pool, finished=not running)
 
 
 def _key(case: Case) -> tuple[int, str, str, str, int, float]:

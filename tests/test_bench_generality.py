@@ -11,6 +11,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -232,3 +237,42 @@ def test_a_run_that_raises_is_reported_not_recorded(bench, tmp_path, monkeypatch
 
     assert {c.shape for c, _, _ in results.read_results(csv_path)} == set(bench.SHAPES) - {"vee"}
     assert "5 of 6 runs of the latin design done (1 not done, 1 of them failed)" in out.read_text()
+
+
+_ORPHAN_SCRIPT = """
+import sys, time
+sys.path[:0] = [{bench!r}, {here!r}]
+import bench_generality, slow_runner
+for _ in bench_generality.run_cases([1, 2], 1, workers=2, runner=slow_runner.run):
+    pass
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_killed_benchmark_takes_its_pool_workers_with_it(tmp_path):
+    from benchmark_modules import BENCH
+    from signals import alive, descendants
+
+    (tmp_path / "slow_runner.py").write_text(
+        "import time\n\ndef run(case, steps, overrides=None):\n    time.sleep(120)\n"
+    )
+    script = _ORPHAN_SCRIPT.format(bench=str(BENCH), here=str(tmp_path))
+    parent = subprocess.Popen([sys.executable, "-c", script], start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while len(descendants(parent.pid)) < 3 and time.monotonic() < deadline:
+            time.sleep(0.1)  # the fork server and two workers (and the resource tracker)
+        time.sleep(1.0)  # the workers' guards are set as they start
+        family = descendants(parent.pid)
+        assert len(family) >= 3, family
+        parent.send_signal(signal.SIGKILL)  # no clean-up runs in the parent
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 10
+        while alive(family) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not alive(family), "pool workers outlived the killed benchmark"
+    finally:
+        parent.kill()
+        parent.wait()
+        for pid in alive(descendants(parent.pid)):
+            os.kill(pid, signal.SIGKILL)

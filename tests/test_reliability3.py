@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from signals import alive, descendants
 from swarmpc.cli import main
 
 SCENARIO = "example1-circle-cgwo-v1"
@@ -403,35 +404,6 @@ def test_7_disk_full_at_the_plan_leaves_no_half_made_folder(
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
 
 
-def _descendants(pid: int) -> set[int]:
-    children: dict[int, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                ppid = int((entry / "stat").read_text().rpartition(")")[2].split()[1])
-            except (OSError, ValueError, IndexError):
-                continue
-            children.setdefault(ppid, []).append(int(entry.name))
-    found, todo = set(), [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.add(child)
-            todo.append(child)
-    return found
-
-
-def _alive(pids: set[int]) -> set[int]:
-    alive = set()
-    for pid in pids:
-        try:
-            state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
-        except OSError:
-            continue
-        if state != "Z":
-            alive.add(pid)
-    return alive
-
-
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_7_killed_sweep_takes_its_workers_and_sigterm_exits_143(tmp_path: Path) -> None:
     body = f'scenario = "{SCENARIO}"\nseeds = 4\n[set]\nsimulation.steps = 400\n'
@@ -444,23 +416,23 @@ def test_7_killed_sweep_takes_its_workers_and_sigterm_exits_143(tmp_path: Path) 
         )  # fmt: skip
         try:
             deadline = time.monotonic() + 60
-            while len(_descendants(sweep.pid)) < 4 and time.monotonic() < deadline:
+            while len(descendants(sweep.pid)) < 4 and time.monotonic() < deadline:
                 time.sleep(0.1)  # tracker, fork server and two workers
             time.sleep(2.0)
-            family = _descendants(sweep.pid)
+            family = descendants(sweep.pid)
             sweep.send_signal(sig)
             _, err = sweep.communicate(timeout=60)
             deadline = time.monotonic() + 10
-            while _alive(family) and time.monotonic() < deadline:
+            while alive(family) and time.monotonic() < deadline:
                 time.sleep(0.1)
-            assert not _alive(family), f"{sig!r}: processes left running"
+            assert not alive(family), f"{sig!r}: processes left running"
             if sig == signal.SIGTERM:
                 assert sweep.returncode == 143, err
                 assert "resource_tracker" not in err and "Traceback" not in err, err
         finally:
             sweep.kill()
             sweep.wait()
-            for pid in _alive(_descendants(sweep.pid)):
+            for pid in alive(descendants(sweep.pid)):
                 os.kill(pid, signal.SIGKILL)
 
 

@@ -10,11 +10,9 @@ same whichever ran them (timing columns aside).
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
-import signal
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -31,7 +29,7 @@ from swarmpc.report.sweep_folder import (
     stamp_text,
     verify_run,
 )
-from swarmpc.report.worker_guard import guard_worker, process_token, release_semaphore
+from swarmpc.report.worker_pool import guarded_pool, stop_pool
 
 __all__ = ["BACKENDS", "Backend", "SweepResult", "execute_task", "make_backend", "run_sweep"]
 
@@ -113,38 +111,14 @@ class Backend(Protocol):
         ...
 
 
-def _worker_init(threads: int, sweep_pid: int, sweep_token: str) -> None:
-    # Ctrl-C is the parent's business: it cancels pending runs and stops the workers.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    guard_worker(sweep_pid, sweep_token)  # and a killed sweep takes its workers with it
-    from swarmpc.cost.kernel import set_kernel_threads
-
-    set_kernel_threads(threads)
-    # numba made a named semaphore while it started its threads; unlinked now, the
-    # resource tracker has nothing to report when this worker is terminated.
-    from numba.np.ufunc import parallel
-
-    release_semaphore(getattr(parallel, "_backend_init_process_lock", None))
-
-
 class ProcessBackend:
-    """A local pool of ``workers`` processes (forkserver where available, else spawn).
-
-    Not fork: a forked child of a process whose numba threads already started cannot set its
-    own kernel threads, and a clean interpreter per worker is what a cluster node has too.
-    """
+    """A local pool of ``workers`` guarded processes, one kernel thread each
+    (:func:`~swarmpc.report.worker_pool.guarded_pool`: they die with the sweep)."""
 
     def __init__(self, workers: int) -> None:
-        methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
         self.workers = workers
         self._futures: list[Future[RunOutcome]] = []
-        me = os.getpid()
-        self._pool = ProcessPoolExecutor(
-            workers, mp_context=context, initializer=_worker_init,
-            initargs=(1, me, process_token(me)),
-        )  # fmt: skip
+        self._pool = guarded_pool(workers, threads=1)
 
     def run(self, tasks: Sequence[RunTask], runs_dir: Path, figures: bool) -> Iterator[RunOutcome]:
         futures: dict[Future[RunOutcome], RunTask] = {
@@ -162,31 +136,9 @@ class ProcessBackend:
                     yield RunOutcome(task.key, False, error=f"worker failed: {error!r}"[:500])
 
     def close(self) -> None:
-        if all(f.done() for f in self._futures):  # finished: let the workers exit cleanly
-            self._pool.shutdown(wait=True)
-            return
-        # Taken before shutdown, which forgets them. Runs in flight are abandoned: their
-        # temporary folders are removed on the next start.
-        processes = list((getattr(self._pool, "_processes", None) or {}).values())
-        queues = [getattr(self._pool, name, None) for name in ("_call_queue", "_result_queue")]
-        manager = getattr(self._pool, "_executor_manager_thread", None)
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
-        for process in processes:
-            process.join(timeout=10)
-        self._release_queues(queues, manager)
-
-    def _release_queues(self, queues: list[Any], manager: Any) -> None:
-        """Unlink the pool's semaphores now: the interpreter may end by ``os._exit`` (after a
-        signal), and the resource tracker would then report them leaked on stderr."""
-        if manager is not None:
-            manager.join(timeout=10)  # it ends once it sees the workers gone
+        # Unfinished runs are abandoned: their temporary folders are removed on the next start.
+        stop_pool(self._pool, finished=all(f.done() for f in self._futures))
         self._futures = []
-        for queue in queues:
-            for name in ("_rlock", "_wlock", "_sem"):
-                release_semaphore(getattr(queue, name, None))
 
 
 def _ray_task(task: RunTask) -> RunOutcome:
