@@ -27,7 +27,6 @@ from swarmpc.viz.triggers import plot_phase_solves, plot_triggers, plot_triggers
 __all__ = ["build_sections"]
 
 
-
 def _figures(
     folder: Path, prefix: str, makers: Mapping[str, Callable[[], Figure]]
 ) -> tuple[tuple[Path, ...], tuple[str, ...]]:
@@ -38,6 +37,20 @@ def _figures(
         for name, make in makers.items()
     )
     return paths, tuple(CAPTIONS.get(f"{prefix}_{name}", CAPTIONS.get(name, "")) for name in makers)
+
+
+def _figure_section(
+    folder: Path,
+    prefix: str,
+    title: str,
+    text: str,
+    makers: Mapping[str, Callable[[], Figure]],
+    tables: tuple[Table, ...] = (),
+) -> ReportSection:
+    """A section of ``tables`` and the figures of ``makers`` (drawn and saved by
+    :func:`_figures`), after ``text``."""
+    figs, captions = _figures(folder, prefix, makers)
+    return ReportSection(title, text, tables=tables, figures=figs, captions=captions)
 
 
 #: What to look for in each figure: by ``<prefix>_<name>`` first, then by ``<name>``.
@@ -236,94 +249,79 @@ def build_sections(
 
     if "example1-cgwo" in runs:
         pair = pick("example1-cgwo", "example1-pso")
-        figs, captions = _figures(
-            folder,
-            "example1",
-            {
-                "ground_tracks": lambda: pc.plot_ground_tracks_comparison(pair),
-                "centre_error": lambda: centre(pair),
-                "distances": lambda: pc.plot_distances_comparison(pair),
-                "angles": lambda: pc.plot_angles_comparison(pair),
-                "states": lambda: pc.plot_states_comparison(pair),
-                "cost": lambda: pc.plot_cost_comparison(pair),
-                "convergence": lambda: pc.plot_convergence(pair),
-            },
-        )
         sections.append(
-            ReportSection(
+            _figure_section(
+                folder,
+                "example1",
                 "Example 1 — circle, solve every step, CGWO and PSO (paper Figs. 14–19)",
                 "Three UAVs in a chain fly a line-abreast formation around a 6000 m circle "
                 "at 135 m/s.",
-                figures=figs,
-                captions=captions,
+                {
+                    "ground_tracks": lambda: pc.plot_ground_tracks_comparison(pair),
+                    "centre_error": lambda: centre(pair),
+                    "distances": lambda: pc.plot_distances_comparison(pair),
+                    "angles": lambda: pc.plot_angles_comparison(pair),
+                    "states": lambda: pc.plot_states_comparison(pair),
+                    "cost": lambda: pc.plot_cost_comparison(pair),
+                    "convergence": lambda: pc.plot_convergence(pair),
+                },
             )
         )
     ab = pick("example2-case-a", "example2-case-b")
     if ab:
-        figs, captions = _figures(
-            folder,
-            "example2_ab",
-            {
-                "ground_tracks": lambda: pc.plot_ground_tracks_comparison(ab),
-                "centre_error": lambda: centre(ab),
-                "distances": lambda: pc.plot_distances_comparison(ab),
-                "triggers": lambda: plot_triggers_comparison(ab),
-            },
-        )
-        table5 = _solves_table(5, summaries, "AB")
         sections.append(
-            ReportSection(
+            _figure_section(
+                folder,
+                "example2_ab",
                 "Example 2, Cases A and B — event-triggered, different angle constraints "
                 "(Figs. 21–27)",
                 "Rule `E2 | E3 | E4 | E7`. Case A: line abreast; "
                 "Case B: a V with wings 45° behind.",
-                tables=(table5,),
-                figures=figs,
-                captions=captions,
+                {
+                    "ground_tracks": lambda: pc.plot_ground_tracks_comparison(ab),
+                    "centre_error": lambda: centre(ab),
+                    "distances": lambda: pc.plot_distances_comparison(ab),
+                    "triggers": lambda: plot_triggers_comparison(ab),
+                },
+                tables=(_solves_table(5, summaries, "AB"),),
             )
         )
     cd = pick("example2-case-c", "example2-case-d")
     if cd:
-        figs, captions = _figures(
-            folder,
-            "example2_cd",
-            {"centre_error": lambda: centre(cd), "triggers": lambda: plot_triggers_comparison(cd)},
-        )
-        table7 = _solves_table(7, summaries, "CD")
         sections.append(
-            ReportSection(
+            _figure_section(
+                folder,
+                "example2_cd",
                 "Example 2, Cases C and D — event-triggered, different thresholds (Figs. 28–33)",
                 "Case C has the lower thresholds, Case D the higher. "
                 "Without triggering both are the "
                 "same run as Case A untriggered, which is used as their 'without' column.",
-                tables=(table7,),
-                figures=figs,
-                captions=captions,
+                {
+                    "centre_error": lambda: centre(cd),
+                    "triggers": lambda: plot_triggers_comparison(cd),
+                },
+                tables=(_solves_table(7, summaries, "CD"),),
             )
         )
     if "example3" in runs:
         r3 = runs["example3"]
-        figs, captions = _figures(
-            folder,
-            "example3",
-            {
-                "ground_tracks": lambda: plot_ground_tracks(r3),
-                "centre_error": lambda: plot_centre_error(r3),
-                "zone_clearance": lambda: plot_zone_clearance(r3),
-                "distances": lambda: plot_distances(r3),
-                "states": lambda: plot_states(r3),
-                "triggers": lambda: plot_triggers(r3),
-                "phase_solves": lambda: plot_phase_solves(r3),
-            },
-        )
         sections.append(
-            ReportSection(
+            _figure_section(
+                folder,
+                "example3",
                 "Example 3 — no-fly zones, five phases (Figs. 35–38, Table 11)",
                 "Straight line at 30° and 135 m/s past two zones (R = 1500 m); rule "
                 "`E1 | (E6 & (E2 | E4 | E5)) | E7`.",
+                {
+                    "ground_tracks": lambda: plot_ground_tracks(r3),
+                    "centre_error": lambda: plot_centre_error(r3),
+                    "zone_clearance": lambda: plot_zone_clearance(r3),
+                    "distances": lambda: plot_distances(r3),
+                    "states": lambda: plot_states(r3),
+                    "triggers": lambda: plot_triggers(r3),
+                    "phase_solves": lambda: plot_phase_solves(r3),
+                },
                 tables=(_table11(summaries["example3"], summaries.get("example3-untriggered")),),
-                figures=figs,
-                captions=captions,
             )
         )
     timing_rows = []
