@@ -124,5 +124,5 @@ def test_cgwo_options_are_named_members_and_choose_the_compiled_reading():
     assert CGWOParams(chaotic_search_around="best").centres(30) == 1
     assert CGWOParams().reading == COMPILED_READING and given.reading != COMPILED_READING
     assert CGWOParams(greedy_selection=GreedySelection.EVERY_MOVE).reading != COMPILED_READING
-    with pytest.raises(ScenarioError, match="solver.cgwo.greedy_rule"):
+    with pytest.raises(ScenarioError, match=r"solver\.cgwo\.greedy_rule"):
         CGWOParams(greedy_rule="sometimes")
