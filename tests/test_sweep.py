@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from signals import default_sigint
+from signals import default_sigint, descendants
 from swarmpc.cli import main
 from swarmpc.report.sweep import MARKER, TIMING_COLUMNS, flatten_summary, load_sweep, plan_tasks
 
@@ -232,23 +232,6 @@ def test_ray_backend_gives_the_same_rows(grid_sweep: tuple[Path, Path], tmp_path
     assert trajectory(ray_out) == trajectory(out)
 
 
-def _descendants(pid: int) -> set[int]:
-    """Processes below ``pid`` (from /proc; Linux)."""
-    parents: dict[int, int] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            parents[int(entry.name)] = int(fields[1])
-    found, frontier = set(), {pid}
-    while frontier:
-        frontier = {c for c, p in parents.items() if p in frontier} - found
-        found |= frontier
-    return found
-
-
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="needs /proc to find worker processes")
 def test_ctrl_c_keeps_finished_runs_and_stops_the_workers(tmp_path: Path) -> None:
     import os
@@ -277,7 +260,7 @@ def test_ctrl_c_keeps_finished_runs_and_stops_the_workers(tmp_path: Path) -> Non
             time.sleep(0.1)
         else:
             pytest.fail("no run finished within 120 s")
-        workers = _descendants(process.pid)
+        workers = descendants(process.pid)
         process.send_signal(signal.SIGINT)
         _, err = process.communicate(timeout=30)
     finally:
