@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmpc.control.formation_targets import FormationTargets
+from swarmpc.control.held import SharedHeld
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
 from swarmpc.control.safety import SafetyPolicy, right_of_way
@@ -171,6 +172,13 @@ class Agent:
         self._knowledge = None
         return self.buffer.receive(messages, step)
 
+    def hold(self, messages: dict[str, PlanMessage], shared: SharedHeld | None = None) -> None:
+        """Hold ``messages`` (sender → message) at the end of an exchange done elsewhere
+        (:class:`swarmpc.sim.flood.Flood`); ``shared``: they are the table's messages but
+        this UAV's own."""
+        self._knowledge = None
+        self.buffer.hold(messages, shared)
+
     # -- estimates ------------------------------------------------------------------------
     def _know(self, step: int) -> _Knowledge:
         if self._knowledge is not None and self._knowledge[0] == step:
@@ -178,9 +186,10 @@ class Agent:
         spec = self.spec
         h = spec.horizon
         model = spec.model
+        shared = self.buffer.shared
+        if shared is not None and shared.step == step:  # the step's messages of all the others
+            return self._know_shared(step, shared)
         estimates = {s: m.estimate(model, step, h) for s, m in self._fresh(step)}
-        known_nb = [n for n in spec.neighbours if n in estimates]
-        idx = [spec.neighbours.index(n) for n in known_nb]
         if estimates:
             # (M, H+1, 2), contiguous: the estimates stacked whole, then their positions.
             stacked = np.ascontiguousarray(np.stack(list(estimates.values()))[..., :2])
@@ -202,33 +211,79 @@ class Agent:
         # (its plan shifted, what the others hold of it) enter the term and the constraint
         # (SeparationReach); every message held counts, stale ones too, with a keep-out widened
         # by its age (SafetyPolicy.keepout).
+        held = sorted(self.buffer.newest.items())
+        paths = np.stack(
+            [(estimates[s] if s in estimates else m.estimate(model, step, h))[:, :2]
+             for s, m in held]
+        ) if spec.separation is not None and held else np.zeros((0, h + 1, 2))  # fmt: skip
+        ages = np.array([step - m.step for _, m in held])
+        return self._remember(step, estimates, others_sum, others_now, n_known, times, targets,
+                              paths, ages, [s for s, _ in held])  # fmt: skip
+
+    def _know_shared(self, step: int, shared: SharedHeld) -> _Knowledge:
+        """:meth:`_know` from the table of the step's messages, of which this UAV holds all
+        but its own: the same local problem (the centre's sum of the others' positions taken
+        as the table's sum less its own row, equal to rounding), in array operations."""
+        spec, h, model = self.spec, self.spec.horizon, self.spec.model
+        i = shared.index[self.name]
+        every = shared.estimates(model, h)
+        estimates = {n: every[shared.index[n]] for n in spec.neighbours if n in shared.index}
+        others_sum = shared.position_sum(model, h) - every[i, 1:, :2]
+        rows = np.zeros(0, dtype=int)
+        if spec.separation is not None:
+            # Only the others whose paths come within the test's largest reach can enter.
+            plan = self.assumed_controls(step)
+            keep = spec.safety.keepout(np.zeros(2), np.array([True, False])).max() if (
+                spec.safety is not None) else 0.0  # fmt: skip
+            sep = spec.separation
+            reach = sep.min_distance + sep.margins(plan).max() + max(keep - sep.min_distance, 0)
+            rows = shared.within(i, self._own_states(step, plan)[1:, :2], reach, model, h)
+        times = (step + np.arange(1, h + 1)) * model.dt
+        return self._remember(step, estimates, others_sum, np.delete(every[:, 0, :2], i, axis=0),
+                              len(shared.senders), times, spec.targets(step), every[rows, :, :2],
+                              np.zeros(rows.shape[0], dtype=int),
+                              [shared.senders[r] for r in rows])  # fmt: skip
+
+    def _remember(
+        self,
+        step: int,
+        estimates: dict[str, np.ndarray],
+        others_sum: np.ndarray,
+        others_now: np.ndarray,
+        n_known: int,
+        times: np.ndarray,
+        targets: FormationTargets,
+        paths: np.ndarray,
+        ages: np.ndarray,
+        names: list[str],
+    ) -> _Knowledge:
+        """The local data from the estimates held (sender → ``(H+1, 4)``, the neighbours' at
+        least), and the estimated positions ``paths (M, H+1, 2)`` at steps t..t+H, ``ages (M,)``
+        and senders of the others that may enter the separation term; kept for the step."""
+        spec = self.spec
+        h = spec.horizon
+        model = spec.model
+        known_nb = [n for n in spec.neighbours if n in estimates]
+        idx = [spec.neighbours.index(n) for n in known_nb]
         near = np.zeros((0, h, 2))
         keepout = soft = np.zeros(0)
-        held = sorted(self.buffer.newest.items())
-        if spec.separation is not None and held:
-            tracks = np.stack(
-                [(estimates[s] if s in estimates else m.estimate(model, step, h))[1:, :2]
-                 for s, m in held]
-            )  # fmt: skip
-            ages = np.array([step - m.step for _, m in held])
+        if spec.separation is not None and names:
+            tracks = paths[:, 1:]
             # Right of way (SafetyPolicy.right_of_way): this UAV keeps the full keep-out (and
             # the separation term) from the UAVs that have it over this one, and only the
             # yielding keep-out from the others, which keep the full one from it.
-            now = np.stack(
-                [(estimates[s] if s in estimates else m.estimate(model, step, h))[0, :2]
-                 for s, m in held]
-            )  # fmt: skip
+            now = paths[:, 0]
             ahead = (
                 right_of_way(self.state[:2], now, float(spec.reference.heading(
                     np.array([step * model.dt]))[0]), spec.safety.keepout_m,
-                    self.name, [s for s, _ in held])
+                    self.name, names)
                 if spec.safety is not None
-                else np.ones(len(held), dtype=bool)
+                else np.ones(len(names), dtype=bool)
             )  # fmt: skip
             keep = (
                 spec.safety.keepout(ages, ahead)
                 if spec.safety is not None
-                else np.zeros(len(held))
+                else np.zeros(len(names))
             )
             plan = self.assumed_controls(step)
             own = self._own_states(step, plan)[1:, :2]

@@ -8,6 +8,7 @@ relays; a message that is ``age`` steps old is rolled forward by its age before 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -108,9 +109,27 @@ class RelayBuffer:
     relay_delay_steps: int = 0
     newest: dict[str, PlanMessage] = field(default_factory=dict)
     _pending: list[tuple[int, PlanMessage]] = field(default_factory=list)
+    # The table of the step's messages, when ``newest`` holds exactly its messages but the
+    # owner's (set by :meth:`hold`, cleared by :meth:`receive`; see swarmpc.control.held).
+    shared: Any = None
+
+    @property
+    def idle(self) -> bool:
+        """Whether nothing waits to be forwarded."""
+        return not self._pending
+
+    def hold(self, messages: dict[str, PlanMessage], shared: Any = None) -> None:
+        """Hold ``messages`` (sender → message, each newer than what is held, none of them
+        to be forwarded: the relay is done), and the ``shared`` table when they are all its
+        messages but the owner's."""
+        newest = self.newest
+        newest.update(messages)
+        newest.pop(self.owner, None)
+        self.shared = shared
 
     def receive(self, messages: list[PlanMessage], step: int) -> int:
         """Keep each message that is newer than what is held; return how many were new."""
+        self.shared = None
         fresh = 0
         for msg in messages:
             if msg.sender == self.owner:

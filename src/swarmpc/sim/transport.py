@@ -33,6 +33,7 @@ from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import ScenarioError
 from swarmpc.sim.build import Setup
 from swarmpc.sim.faults import FaultModel
+from swarmpc.sim.flood import Flood
 from swarmpc.sim.names import DOWN, INPROCESS
 from swarmpc.sim.payload import message_size, plan_payload_size
 
@@ -224,6 +225,7 @@ class InProcessTransport(Transport):
         self.sizes: dict[tuple[str, int], int] = {}
         self.keep = 16 + 2 * scenario.mpc.horizon * (1 + scenario.communication.relay_delay_steps)
         self.sense_range = setup.safety.sense_range_m if setup.safety is not None else 0.0
+        self.flood = Flood(sorted(self.names), self.neighbours)
 
     def step(self, t: int, states: np.ndarray) -> StepResult:
         return self.finish(t, self.prepare(t, states))
@@ -241,8 +243,11 @@ class InProcessTransport(Transport):
             a.measure(states[self.col[a.name]])
             if a.plan.solved_step == t - 1:
                 self.counters[a.name].new_plans += 1
-        exchange(live, self.neighbours, t, self.counters, faults, self.sizes,  # 2. exchange
-                 self.sense_range)  # fmt: skip
+        if faults is None and self.flood.applies(live):  # 2. exchange (the same outcome)
+            self.flood.run(live, t, self.counters, self.sizes, self.sense_range, LOCAL_RUN)
+        else:
+            exchange(live, self.neighbours, t, self.counters, faults, self.sizes,
+                     self.sense_range)  # fmt: skip
         if t % 16 == 0:  # forget the sizes of messages too old to be forwarded again
             self.sizes = {k: v for k, v in self.sizes.items() if k[1] >= t - self.keep}
         return live
