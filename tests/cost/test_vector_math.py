@@ -84,3 +84,16 @@ def test_compiled_forms_give_the_python_bits() -> None:
     for x, y in rng.uniform(-50, 50, (2000, 2)):
         assert sincos(x) == vector_math.sincos(float(x))
         assert atan2(y, x) == vector_math.atan2(float(y), float(x))
+
+
+def test_bearing_gap_is_abs_atan2_to_a_few_ulps():
+    """The link terms' |bearing error| from the offset's length (two half-angle steps, then
+    Cephes' rational atan): within 2e-15 relative of |math.atan2| on random and edge inputs."""
+    rng = np.random.default_rng(5)
+    xy = rng.normal(size=(20000, 2)) * 10.0 ** rng.uniform(-6, 6, size=(20000, 2))
+    edges = [(0.0, 1.0), (0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (0.0, 0.0), (-0.0, -1.0),
+             (1e-300, -1.0), (1.0, 1.0), (-1.0, -1.0), (3.0, -1e-12), (5e3, 5e3)]  # fmt: skip
+    for y, x in [*map(tuple, xy), *edges]:
+        want = abs(math.atan2(y, x))
+        got = vector_math.bearing_gap(y, x, math.hypot(x, y))
+        assert abs(got - want) <= 2e-15 * want + 1e-300, (y, x, got, want)

@@ -35,6 +35,10 @@ of the kernel (and of every compiled loop that inlines it)."""
 CHUNK = 32
 """Candidates per task of the parallel kernel (a multiple of the SIMD width)."""
 
+FASTMATH = frozenset({"contract"})
+"""numba's fastmath flags of the kernel: contraction into fused multiply-adds only (no
+reassociation, no assumptions about NaN or infinity)."""
+
 
 def rows_source(
     a: int, b0: int, b1: int, d: Any, p: Any, out: np.ndarray
@@ -133,11 +137,14 @@ def rows_source(
                     for i in range(n):
                         dx = nx - px[i]
                         dy = ny - py[i]
-                        e = math.sqrt(dx * dx + dy * dy) - want
+                        r = math.sqrt(dx * dx + dy * dy)
+                        e = r - want
                         e = max(abs(e) - band_d, 0.0) if band_d != 0.0 else e
                         f1[i] += m * e * e
-                        g = _atan2(dy * c - dx * s, dx * c + dy * s)
-                        g = max(abs(g) - band_b, 0.0) if band_b != 0.0 else g
+                        # |bearing error| (only its square and |g| enter): the angle of the
+                        # rotated offset, from its length r (vector_math.bearing_gap)
+                        g = _bearing_gap(dy * c - dx * s, dx * c + dy * s, r)
+                        g = max(g - band_b, 0.0) if band_b != 0.0 else g
                         f2[i] += m * g * g
                 for i in range(n):
                     total[i] += w_distance * f1[i] * p.inv_sd2 + w_angle * f2[i] * p.inv_sb2
@@ -293,7 +300,7 @@ _advance: Any = euler_advance
 _box: Any = _box_source
 _beyond: Any = _beyond_source
 _sincos: Any = vector_math.sincos
-_atan2: Any = vector_math.atan2
+_bearing_gap: Any = vector_math.bearing_gap
 _ranked: Any = constraints.ranked_scalar
 _zone_links_held = no_fly.ZONE_LINKS_HELD  # frozen into the compiled kernel (cached on no_fly)
 _compiled: tuple[Callable[..., None], Callable[..., None]] | None = None
@@ -303,19 +310,21 @@ def compiled() -> tuple[Callable[..., None], Callable[..., None]]:
     """The serial and the parallel kernel (numba dispatchers), compiled on first use and
     cached on disk."""
     # A cache of compiled code, set once.
-    global _compiled, _rows, _prange, _advance, _sincos, _atan2, _box, _beyond, _ranked
+    global _compiled, _rows, _prange, _advance, _sincos, _bearing_gap, _box, _beyond, _ranked
     if _compiled is None:
         import numba
 
         def jit(function: Callable[..., Any], **options: Any) -> Any:
             # The kernel inlines euler_advance, vector_math and the constraints' rank and
-            # freezes no_fly's constant: their sources key its cache.
-            return njit(function, depends_on=KERNEL_SOURCES, **options)
+            # freezes no_fly's constant: their sources key its cache. Fused multiply-adds
+            # (one rounding instead of two): about 10 % of the link terms' time, results
+            # equal to rounding (RESULTS.md section 10f).
+            return njit(function, depends_on=KERNEL_SOURCES, fastmath=set(FASTMATH), **options)
 
         _prange = numba.prange
         _advance = jit(euler_advance, inline="always")
         _sincos = jit(vector_math.sincos, inline="always")
-        _atan2 = jit(vector_math.atan2, inline="always")
+        _bearing_gap = jit(vector_math.bearing_gap, inline="always")
         _box = jit(_box_source, inline="always")
         _beyond = jit(_beyond_source, inline="always")
         _ranked = jit(constraints.ranked_scalar, inline="always")

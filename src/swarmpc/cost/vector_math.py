@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-__all__ = ["atan2", "sincos"]
+__all__ = ["atan2", "bearing_gap", "sincos"]
 
 # π/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_3): n·PIO2_1 and n·PIO2_2 are exact for
 # |n| < 2^20, so x − n·π/2 loses nothing to cancellation.
@@ -109,3 +109,25 @@ def atan2(y: float, x: float) -> float:
     if math.copysign(1.0, x) < 0.0:  # x < 0, and x = −0 (atan2(±0, −0) = ±π)
         r = _PI - r
     return math.copysign(r, y)
+
+
+def bearing_gap(y: float, x: float, r: float) -> float:
+    """``|atan2(y, x)|`` in [0, π], given ``r`` = hypot(x, y) (the kernel's link terms have it
+    already: the distance to the neighbour).
+
+    Two half-angle steps bring the angle φ = atan2(|y|, |x|) ∈ [0, π/2] down to φ/4 ≤ π/8:
+    t = tan(φ/2) = |y| / (r + |x|), w = tan(φ/4) = t / (1 + √(1 + t²)), both without
+    cancellation; then atan w by Cephes' rational approximation (the one of :func:`atan2`,
+    within an ulp on |w| ≤ 0.66), and |atan2| = 4 atan w, or π − 4 atan w when x < 0. No
+    selects of ranges and no sign handling: fewer operations than :func:`atan2` in a
+    vectorised loop (``benchmarks/RESULTS.md`` section 10f); within a few units in the last
+    place of ``abs(math.atan2(y, x))`` (``tests/cost/test_vector_math.py``).
+    """
+    ax = abs(x)
+    t = abs(y) / (r + ax) if r > 0.0 else 0.0
+    w = t / (1.0 + math.sqrt(1.0 + t * t))
+    z = w * w
+    p = (((_P0 * z + _P1) * z + _P2) * z + _P3) * z + _P4
+    q = ((((z + _Q0) * z + _Q1) * z + _Q2) * z + _Q3) * z + _Q4
+    phi = 4.0 * (w + w * (z * p / q))
+    return _PI - phi if x < 0.0 else phi
