@@ -67,8 +67,8 @@ def test_flood_counts_and_holds_what_the_rounds_do(case):
     flood = Flood(names, nbs)
     for t in range(4):
         for a, b in zip(slow, fast, strict=True):
-            a.measure(a.state + [10.0 * t, 0, 0, 0])
-            b.measure(b.state + [10.0 * t, 0, 0, 0])
+            a.measure(a.state + np.array([10.0 * t, 0, 0, 0]))
+            b.measure(b.state + np.array([10.0 * t, 0, 0, 0]))
         exchange(slow, nbs, t, counts_slow, None, sizes_slow, sense)
         assert flood.applies(fast)
         flood.run(fast, t, counts_fast, sizes_fast, sense, LOCAL_RUN)
