@@ -8,8 +8,9 @@ ratio see the same machine load. Median [min–max] over the rounds.
 
 Variants: Example 1 CGWO with the default ``--threads`` and with one thread (what a sweep worker
 gets), and a 10 × 10 grid of 100 UAVs at 300 m with grid links and the default cost and solver,
-every UAV solving every step (``trigger.enabled = false``). Then the time per step of such
-grids against N in one process (``swarmpc.sim.loop.simulate``), fitted log-log.
+every UAV solving every step (``trigger.enabled = false``). Then the scale table: the time per
+step of such grids of N = 10 … 1000 UAVs in one process (``swarmpc.sim.loop.simulate``), the
+fraction of real time it runs at (the 0.5 s step over the time a step takes), fitted log-log.
 
     python benchmarks/bench_yardstick.py             # prints the Markdown section
 """
@@ -75,13 +76,21 @@ class GridScaling:
     n: int
     links: int
     s_per_step: Spread
+    dt_s: float = 0.5
+
+    @property
+    def real_time(self) -> float:
+        """The fraction of real time: the step's period over the median time a step takes."""
+        return self.dt_s / self.s_per_step.median
 
 
-def grid_data(n_side: int, steps: int) -> dict[str, object]:
-    """The scenario of an n_side × n_side grid at 300 m, grid links, defaults, no trigger."""
-    case = Case(n=n_side * n_side, shape="grid", topology="grid", reference="line", seed=0)
+def grid_data(n_side: int, steps: int, n: int | None = None) -> dict[str, object]:
+    """The scenario of an n_side × n_side grid (or of ``n`` UAVs in the generators' grid, rows
+    as near square as N allows) at 300 m, grid links, defaults, no trigger."""
+    n = n_side * n_side if n is None else n
+    case = Case(n=n, shape="grid", topology="grid", reference="line", seed=0)
     data = case_data(case, steps)
-    data["name"] = f"grid{n_side * n_side}-bench"
+    data["name"] = f"grid{n}-bench"
     data["trigger"] = {"enabled": False}
     return data
 
@@ -99,7 +108,6 @@ def yardstick_benchmark(
             (example, EXAMPLE1, None),
             (example, EXAMPLE1, 1),
             (grid, str(grid_file), None),
-            (grid, str(grid_file), 1),
         ]
         runs: dict[int, list] = {i: [] for i in range(len(variants))}
         yard: list[float] = []
@@ -129,11 +137,15 @@ def yardstick_benchmark(
     return rows, yard
 
 
-def grid_scaling(sides: Sequence[int] = (4, 6, 8, 10), steps: int = 6) -> list[GridScaling]:
-    """Time per step (after the first, which includes set-up) of grids with grid links."""
+SCALE_SIZES = (10, 30, 100, 300, 1000)
+"""N of the scale table."""
+
+
+def grid_scaling(sizes: Sequence[int] = SCALE_SIZES, steps: int = 6) -> list[GridScaling]:
+    """Time per step (after the first, which includes set-up) of N-UAV grids with grid links."""
     out = []
-    for side in sides:
-        scenario = parse_scenario(grid_data(side, steps))
+    for n in sizes:
+        scenario = parse_scenario(grid_data(0, steps, n=n))
         stamps: list[float] = []
 
         def tick(done: int, total: int, stamps: list[float] = stamps) -> None:
@@ -141,7 +153,8 @@ def grid_scaling(sides: Sequence[int] = (4, 6, 8, 10), steps: int = 6) -> list[G
 
         simulate(scenario, progress=tick)
         per_step = np.diff(stamps)
-        out.append(GridScaling(side * side, len(scenario.communication.links), spread(per_step)))
+        out.append(GridScaling(n, len(scenario.communication.links), spread(per_step),
+                               scenario.simulation.dt_s))  # fmt: skip
     return out
 
 
@@ -163,9 +176,9 @@ def markdown(
         f"median ms per 5460-evaluation solve: {spread(yard).fmt(3)} over {len(yard)} rounds), "
         "then "
         "each row as a whole `swarmpc --quiet run … --no-figures` process; ratio = (wall / "
-        "UAV-solves) ÷ that round's yardstick ms. Targets (issue 14): ≤ 0.10 for Example 1 with "
-        "the default threads (stretch 0.07) and for the 100-UAV grid. CPU is user + system time "
-        "of the process.",
+        "UAV-solves) ÷ that round's yardstick ms. Targets: ≤ 0.07 for Example 1 with the "
+        "default threads (stretch 0.05) and ≤ 0.10 for the 100-UAV grid of 100 steps. CPU is "
+        "user + system time of the process.",
         "",
         "| run | --threads | kernel threads used | steps | UAV-solves | wall s | CPU s "
         "| ms per UAV-solve | ratio to the yardstick |",
@@ -180,16 +193,22 @@ def markdown(
     if scaling:
         out += [
             "",
-            "Time per step of square grids (300 m, grid links: at most 4 neighbours; defaults; "
-            "every UAV solving every step; in one process, the steps after the first; median "
-            "[min–max]):",
+            "**Scale table.** Grids of N UAVs at 300 m (rows as near square as N allows), grid "
+            "links (at most 4 neighbours), the defaults (H = 40 in blocks of 4, separation, "
+            "the sense range), every UAV solving every step, in one process "
+            "(`swarmpc.sim.loop.simulate`, default threads); the steps after the first, median "
+            "[min–max]; real time = the 0.5 s step ÷ the median time per step:",
             "",
-            "| N | links | s per step | ms per UAV per step |",
-            "| --- | --- | --- | --- |",
+            "| N | links | steps timed | s per step | ms per UAV per step "
+            "| fraction of real time |",
+            "| --- | --- | --- | --- | --- | --- |",
         ]
         for g in scaling:
             per_uav = spread([1e3 * g.s_per_step.median / g.n])
-            out.append(f"| {g.n} | {g.links} | {g.s_per_step.fmt(3)} | {per_uav.fmt(3)} |")
+            out.append(
+                f"| {g.n} | {g.links} | {g.s_per_step.count} | {g.s_per_step.fmt(3)} "
+                f"| {per_uav.fmt(3)} | {g.real_time:.2f} |"
+            )
         slope = fit_slope(scaling)  # 1: linear
         out += ["", f"Fitted log-log slope of time per step against N: **{slope:.2f}**."]
     return [*out, ""]
@@ -205,13 +224,16 @@ class YardResults:
 
 
 def measure(
-    rounds: int = 5, grid_steps: int = 20, sides: Sequence[int] = (4, 6, 8, 10)
+    rounds: int = 5,
+    grid_steps: int = 100,
+    sizes: Sequence[int] = SCALE_SIZES,
+    scale_steps: int = 6,
 ) -> YardResults | None:
     """Every measurement of the section, or None without the yardstick."""
     if not (YARDSTICK_DIR / "yardstick.py").is_file():
         return None
     rows, yard = yardstick_benchmark(rounds, grid_steps)
-    return YardResults(rows, yard, grid_scaling(sides, steps=max(3, grid_steps // 3)))
+    return YardResults(rows, yard, grid_scaling(sizes, steps=scale_steps))
 
 
 def section(res: YardResults | None) -> list[str]:

@@ -72,7 +72,8 @@ class Config:
     profile_steps: int
     yard_rounds: int
     yard_grid_steps: int
-    yard_sides: tuple[int, ...]
+    yard_sizes: tuple[int, ...]  # N of the scale table
+    yard_scale_steps: int
 
 
 FULL = Config(
@@ -84,8 +85,9 @@ FULL = Config(
     scaling_steps=10,
     profile_steps=400,
     yard_rounds=5,  # the machine's speed drifts within minutes: more rounds, a steadier median
-    yard_grid_steps=10,
-    yard_sides=(4, 6, 8, 10),
+    yard_grid_steps=100,
+    yard_sizes=(10, 30, 100, 300, 1000),
+    yard_scale_steps=6,
 )
 QUICK = Config(
     "quick",
@@ -97,7 +99,8 @@ QUICK = Config(
     profile_steps=20,
     yard_rounds=1,
     yard_grid_steps=3,
-    yard_sides=(4, 6),
+    yard_sizes=(10, 30),
+    yard_scale_steps=3,
 )
 
 
@@ -154,7 +157,9 @@ def run(config: Config) -> Results:
     _log(f"scaling: N = {config.scaling_sizes}")
     scaling = scaling_benchmark(config.scaling_sizes, config.scaling_steps)
     _log("fixed yardstick: Example 1 and a 100-UAV grid, paired rounds")
-    yard = yardstick_measure(config.yard_rounds, config.yard_grid_steps, config.yard_sides)
+    yard = yardstick_measure(
+        config.yard_rounds, config.yard_grid_steps, config.yard_sizes, config.yard_scale_steps
+    )
     _log("profile")
     profile = _profile(config.profile_steps)
     return Results(
@@ -233,14 +238,16 @@ def _headline(res: Results, yard_ms: float) -> list[str]:
             for r in res.yard.rows
         ]
         out.append(
-            "- **Against the fixed yardstick** (`../shared/yardstick`, section 2b; issue 14's "
-            "targets ≤ 0.10): " + "; ".join(parts) + "."
+            "- **Against the fixed yardstick** (`../shared/yardstick`, section 2b; targets "
+            "≤ 0.07 for Example 1, ≤ 0.10 for the 100-UAV grid): " + "; ".join(parts) + "."
         )
         if len(res.yard.scaling) >= 2:
             out.append(
-                f"- **Grid scaling** (defaults, grid links): time per step ∝ "
+                f"- **Scale table** (defaults, grid links, in-process): time per step ∝ "
                 f"N^{fit_slope_grid(res.yard.scaling):.2f} for N = "
-                f"{', '.join(str(g.n) for g in res.yard.scaling)}."
+                f"{', '.join(str(g.n) for g in res.yard.scaling)}; "
+                f"{res.yard.scaling[-1].n} UAVs at {res.yard.scaling[-1].real_time:.2f} of "
+                "real time."
             )
     ex1 = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads is None), None)
     one = next((r for r in res.loop if r.scenario == EXAMPLE1 and r.threads == 1), None)

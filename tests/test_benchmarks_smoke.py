@@ -105,6 +105,7 @@ def test_report_renders(bench):
     assert "## 2b. Against the fixed yardstick" in text and "**0.085 [0.080–0.090]**" in text
     assert "Against the fixed yardstick" in text.split("## 1.")[0]  # in the headline
     assert "Fitted log-log slope of time per step against N: **1.08**" in text
+    assert "fraction of real time" in text and "Scale table" in text
     skipped = bench.render(dataclasses.replace(results, yard=None))
     assert "Skipped:" in skipped and "is absent on this machine" in skipped
     assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text
