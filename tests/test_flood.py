@@ -103,18 +103,13 @@ def _grid(n: int, steps: int):
 
 
 def test_a_grid_run_equals_the_round_by_round_exchange(monkeypatch):
-    """The same messages counted, the same trajectory to the tolerance (the centre's sum of
-    the others' positions is the table's less the own row: equal to rounding, not bitwise)."""
+    """The same bits: states, controls, costs, and the messages and bytes counted (the shared
+    table's sums add the others' positions in the order each agent adds them)."""
     scenario = _grid(9, 6)
     fast = simulate(scenario)
     monkeypatch.setattr(flood_module.Flood, "applies", lambda self, agents: False)
     slow = simulate(scenario)
-    for name, got in fast.network["per_uav"].items():  # type: ignore[index]
-        want = slow.network["per_uav"][name]  # type: ignore[index]
-        for key, value in got.items():
-            if key.endswith("bytes"):  # floats written at round-trip precision: their digits
-                assert value == pytest.approx(want[key], rel=1e-2)  # follow the last bits
-            else:
-                assert value == want[key], (name, key)
-    np.testing.assert_allclose(fast.states, slow.states, rtol=1e-9, atol=1e-6)
-    np.testing.assert_allclose(fast.cost, slow.cost, rtol=1e-6)
+    assert fast.network == slow.network
+    np.testing.assert_array_equal(fast.states, slow.states)
+    np.testing.assert_array_equal(fast.controls, slow.controls)
+    np.testing.assert_array_equal(fast.cost, slow.cost)

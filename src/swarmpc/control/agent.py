@@ -222,13 +222,12 @@ class Agent:
 
     def _know_shared(self, step: int, shared: SharedHeld) -> _Knowledge:
         """:meth:`_know` from the table of the step's messages, of which this UAV holds all
-        but its own: the same local problem (the centre's sum of the others' positions taken
-        as the table's sum less its own row, equal to rounding), in array operations."""
+        but its own: the same local problem, to the bit, in array operations."""
         spec, h, model = self.spec, self.spec.horizon, self.spec.model
         i = shared.index[self.name]
         every = shared.estimates(model, h)
         estimates = {n: every[shared.index[n]] for n in spec.neighbours if n in shared.index}
-        others_sum = shared.position_sum(model, h) - every[i, 1:, :2]
+        others_sum = shared.others_sum(i, model, h)
         rows = np.zeros(0, dtype=int)
         if spec.separation is not None:
             # Only the others whose paths come within the test's largest reach can enter.

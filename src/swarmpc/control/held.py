@@ -3,8 +3,8 @@
 After the exchange of a step without faults, every agent of a connected swarm holds the same
 messages: the step's message of every other UAV. :class:`SharedHeld` keeps them once, sorted by
 sender, with what every agent would otherwise compute from them for itself: their estimates
-stacked ``(N, H+1, 4)``, the sum of the estimated positions and each estimated path's bounding
-box. An agent's view is the table without its own row (:meth:`Agent._know
+stacked ``(N, H+1, 4)``, the running sums of the estimated positions and each estimated path's
+bounding box. An agent's view is the table without its own row (:meth:`Agent._know
 <swarmpc.control.agent.Agent>`), so building its local problem costs O(N) array work instead of
 O(N) Python calls on N messages. The values are computed from the messages alone, as each
 agent would compute them (:meth:`PlanMessage.estimate`, which caches per message), so sharing
@@ -52,14 +52,22 @@ class SharedHeld:
             self._estimates[key] = hit
         return hit
 
-    def position_sum(self, model: UAVModel, horizon: int) -> np.ndarray:
-        """Σ over all N senders of the estimated positions at steps 1..H, ``(H, 2)`` m."""
+    def others_sum(self, row: int, model: UAVModel, horizon: int) -> np.ndarray:
+        """Σ over the senders but ``row`` of the estimated positions at steps 1..H, ``(H, 2)``
+        m, added in sender order one after the other: the same bits as the sum an agent
+        forms from its own messages (numpy adds along the first axis row after row), from the
+        running sums up to ``row`` and the rows after it."""
         key = (id(model), horizon)
         hit = self._sums.get(key)
         if hit is None:
-            hit = self.estimates(model, horizon)[:, 1:, :2].sum(axis=0)
-            self._sums[key] = hit
-        return hit
+            xy = np.ascontiguousarray(self.estimates(model, horizon)[:, 1:, :2])
+            hit = self._sums[key] = np.stack((xy, np.cumsum(xy, axis=0)))
+        xy, running = hit
+        if row == 0:
+            return xy[1:].sum(axis=0) if xy.shape[0] > 1 else np.zeros(xy.shape[1:])
+        if row == xy.shape[0] - 1:
+            return running[row - 1].copy()
+        return np.concatenate((running[row - 1 : row], xy[row + 1 :])).sum(axis=0)
 
     def boxes(self, model: UAVModel, horizon: int) -> np.ndarray:
         """Each estimated path's bounding box over steps 1..H, ``(N, 4)``: min x, max x,
