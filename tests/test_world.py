@@ -9,6 +9,7 @@ import io
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -145,6 +146,15 @@ def world(tmp_path):
             env=env,
         )
         started.append(proc)
+        # Open the watcher once the world listens: a Zenoh session that connects too early
+        # retries with a back-off, and a whole run now takes only seconds.
+        end = time.monotonic() + 60
+        while time.monotonic() < end and proc.poll() is None:
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=1).close()
+                break
+            except OSError:
+                time.sleep(0.05)
         return proc, out, Watcher(endpoint, "t1")
 
     yield start
@@ -187,7 +197,9 @@ def test_a_world_killed_outright_leaves_no_launcher_or_agent_behind(world):
 
 
 def test_an_agent_killed_mid_run_is_reported_and_the_run_completes(world):
-    proc, out, watcher = world(steps=40)
+    # 400 steps (some seconds now that agents fork from a warmed launcher): a shorter run can
+    # end before the watcher's session has connected
+    proc, out, watcher = world(steps=400)
     try:
         assert watcher.wait_step(5, timeout=90), "the run did not reach step 5"
         victim = _agents(proc.pid)["uav3"]
@@ -199,9 +211,8 @@ def test_an_agent_killed_mid_run_is_reported_and_the_run_completes(world):
     assert b"WARNING: " in err and b"agent uav3 exited unexpectedly" in err
     rows = list(csv.DictReader((out / "trajectory.csv").open()))
     down = [int(r["step"]) for r in rows if r["uav"] == "uav3" and r["triggers"] == "down"]
-    assert (
-        down and down[-1] == 39 and all(r["solved"] == "0" for r in rows if r["triggers"] == "down")
-    )
+    assert down and down[-1] == 399
+    assert all(r["solved"] == "0" for r in rows if r["triggers"] == "down")
     summary = json.loads((out / "summary.json").read_text())
     assert any("uav3" in e for e in summary["network"]["events"])
 
