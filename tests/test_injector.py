@@ -36,7 +36,7 @@ from swarmpc.sim.world import free_port
 HERE = Path(__file__).resolve().parent
 SRC = str(HERE.parent / "src")
 SCENARIO = "example1-circle-cgwo-v1"
-STEPS = 600
+STEPS = 1500  # some seconds: the injector must connect and replay while the run lasts
 # Which processes of the run receive a payload on each key expression (Example 1: a chain).
 NEIGHBOURS = {"uav1": 1, "uav2": 2, "uav3": 1}
 
