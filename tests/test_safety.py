@@ -8,7 +8,12 @@ import pytest
 
 from swarmpc import simulate
 from swarmpc.config.load import parse_scenario
-from swarmpc.control.safety import SafetyPolicy, evasive_candidates, right_of_way
+from swarmpc.control.safety import (
+    SafetyPolicy,
+    evasive_candidates,
+    right_of_way,
+    separating_planes,
+)
 from swarmpc.cost.constraints import INFEASIBLE, feasible, ranked, ranked_scalar, split
 from swarmpc.io.metrics import RunArrays, separation
 from swarmpc.optimizers import registry
@@ -59,23 +64,70 @@ def test_a_feasible_warm_start_is_never_lost_to_an_infeasible_better_cost():
         assert res.x[0] >= 0.6 - 1e-12
 
 
-def test_keepout_grows_with_age_up_to_the_cap_and_yields_to_the_right_of_way():
+def test_keepout_grows_with_age_up_to_the_cap_and_shares_follow_the_right_of_way():
     policy = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
                                       0.5, 40, 4)  # fmt: skip
     ages = np.arange(0, 80)
     keep = policy.keepout(ages)
-    assert keep[0] == 150.0 and keep[1] == 150.0 + policy.widening[1]
+    assert keep[0] == 125.0 and keep[1] == 125.0 + policy.widening[1]
     # capped at min_separation_m above the full bound, then R(2) = 12.5 m a step (lost link)
-    assert np.all(np.diff(keep) >= 0.0) and keep[20] == 150.0 + 12.5 * 20
-    # The UAV with the right of way keeps min + margin; the other a band more.
-    assert policy.keepout(np.array([0, 0]), np.array([True, False])).tolist() == [150.0, 125.0]
-    # A formation whose closest slots are 140 m apart: the band shrinks to 0.95 x 140 - 125.
-    tight = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
-                                     0.5, 40, 4, slot_spacing=140.0)  # fmt: skip
-    assert tight.keepout_m == pytest.approx(133.0) and tight.yield_keepout_m == 125.0
+    assert np.all(np.diff(keep) >= 0.0) and keep[20] == 125.0 + 12.5 * 20
+    # Fresh estimates: the two shares of a pair add up to 1; a stale one: this UAV takes all.
+    asym = SafetyPolicy(125.0, 100.0, 8000.0, policy.widening, policy.backups, 0.7)
+    shares = asym.shares(np.array([0, 0, 3]), np.array([True, False, True]))
+    assert shares.tolist() == pytest.approx([0.7, 0.3, 1.0])
     off = SafetyPolicy.from_limits(0.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
                                    0.5, 40, 4)  # fmt: skip
     assert not off.keepout(ages).any()
+
+
+def _keeps(rows: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Whether points ``p (..., H, 2)`` keep the half-planes ``rows (H, 3)``."""
+    return rows[..., 0] * p[..., 0] + rows[..., 1] * p[..., 1] <= rows[..., 2] + 1e-9
+
+
+def _deepest(rows: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``p (H, 2)`` moved onto each step's half-plane when outside it (the closest point)."""
+    over = np.maximum((rows[:, :2] * p).sum(axis=-1) - rows[:, 2], 0.0)
+    return p - over[:, None] * rows[:, :2]
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed):
+    # Random estimates (some closer than d, some crossing), random shares adding up to 1: every
+    # pair of points that keep their own half-planes is at least d apart; the points pushed
+    # towards each other as far as the planes let them are exactly d apart (no slack lost).
+    rng = np.random.default_rng(seed)
+    h, d = 12, float(rng.uniform(50.0, 300.0))
+    pi = rng.uniform(-400, 400, (h, 2))
+    pj = pi + rng.uniform(-300, 300, (h, 2))
+    w = float(rng.uniform(0.05, 0.95))
+    zero = np.zeros(2)
+    ri = separating_planes(pi, pj[None], np.array([d]), np.array([w]), pj[:1] - pi[0])[0]
+    rj = separating_planes(pj, pi[None], np.array([d]), np.array([1 - w]), pi[:1] - pj[0])[0]
+    np.testing.assert_allclose(ri[:, :2], -rj[:, :2], atol=1e-12)
+    for _ in range(50):
+        qi = pi + rng.uniform(-500, 500, (h, 2))
+        qj = pj + rng.uniform(-500, 500, (h, 2))
+        both = _keeps(ri, qi) & _keeps(rj, qj)
+        gap = np.hypot(*(qi - qj).T)
+        assert np.all(gap[both] >= d - 1e-6)
+    # Each estimate towards the other as far as its plane lets it: d apart exactly.
+    qi, qj = _deepest(ri, pj + zero), _deepest(rj, pi + zero)
+    np.testing.assert_allclose(np.hypot(*(qi - qj).T), d, rtol=1e-9)
+    # An estimate keeps its own plane exactly when the two estimates are d apart.
+    apart = np.hypot(*(pj - pi).T) >= d
+    assert np.array_equal(_keeps(ri, pi), apart) or np.all(_keeps(ri, pi)[apart])
+
+
+def test_planes_are_off_for_a_zero_keep_out_and_take_the_tie_normal_when_paths_meet():
+    own = np.zeros((3, 2))
+    other = np.zeros((1, 3, 2))
+    rows = separating_planes(own, other, np.array([0.0]), np.array([0.5]), np.array([[1.0, 0]]))
+    assert not rows.any()
+    rows = separating_planes(own, other, np.array([100.0]), np.array([0.5]),
+                             np.array([[0.0, 30.0]]))  # fmt: skip
+    np.testing.assert_allclose(rows[0], [[0.0, 1.0, -50.0]] * 3)
 
 
 def test_right_of_way_is_antisymmetric():
@@ -144,8 +196,11 @@ def test_a_mirrored_line_of_four_keeps_apart_also_under_message_loss(loss):
 
 def test_a_stored_plan_that_breaks_a_constraint_forces_a_solve_under_triggering():
     # Event-triggered with a rule that would never fire on its own (E5 with a huge threshold):
-    # E8 must still make the UAVs re-plan when their stored plans head into each other.
-    data = _line_swap(2, 60, trigger={"enabled": True, "rule": "E5 | E7", "angle_rad": 3.0})
+    # E8 must still make the UAVs re-plan when their stored plans break a constraint. Fresh
+    # estimates of plans that kept their half-planes never do (that is the construction), so
+    # messages are lost: a stale estimate's keep-out widens, and the stored plan breaks it.
+    data = _line_swap(2, 60, trigger={"enabled": True, "rule": "E5 | E7", "angle_rad": 3.0},
+                      network={"loss": 0.3})  # fmt: skip
     log = simulate(parse_scenario(data))
     assert any("E8" in labels for row in log.triggers for labels in row)
     assert _closest(log) >= 100.0

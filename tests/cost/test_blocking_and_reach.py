@@ -84,8 +84,12 @@ def test_only_uavs_within_reach_enter_the_separation_term():
     assert others_in_terms(_three_in_a_row(far_m=1.0e5)) == {"a": 1, "b": 1, "c": 0}
     # 2 km abreast, on a parallel track: out (the old test, 8.1 km of reach, took it in).
     assert others_in_terms(_three_in_a_row(far_m=2000.0)) == {"a": 1, "b": 1, "c": 0}
-    # 300 m: in every term; 600 m from a (a candidate cannot get there within 13 steps): out.
-    assert others_in_terms(_three_in_a_row(far_m=300.0)) == {"a": 1, "b": 2, "c": 1}
+    # A candidate gets at most R(13) = 487.5 m from its estimate within the 13 steps; its
+    # half-plane lets it move half the slack towards the other (the default share), so an
+    # other UAV is in reach within 100 + 2 x 487.5 m. 300 m: in every term, and c, 600 m
+    # from a, too; 900 m: c in b's term, 1200 m from a: out.
+    assert others_in_terms(_three_in_a_row(far_m=300.0)) == {"a": 2, "b": 2, "c": 2}
+    assert others_in_terms(_three_in_a_row(far_m=900.0)) == {"a": 1, "b": 2, "c": 1}
     # 3 km ahead of b and head on: the estimated paths meet within the horizon, so c is in
     # b's term (and b in c's) though it is far now; a's path passes 300 m aside of c's: in.
     head_on = _three_in_a_row(far_m=0.0, c_ahead_m=3000.0, c_heading_deg=180.0)

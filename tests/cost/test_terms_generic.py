@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from swarmpc.control.mpc import batched_objective, control_bounds
+from swarmpc.control.safety import separating_planes
 from swarmpc.core.model import UAVModel
 from swarmpc.cost import terms as _all_terms  # noqa: F401  (registers every kind)
 from swarmpc.cost.base import TERMS, CostFunction, LocalData
@@ -41,6 +42,7 @@ def random_problems(rng, agents=3, horizon=7, block_steps=1):
             [*rng.uniform(-200.0, 200.0, 2), rng.uniform(-np.pi, np.pi), rng.uniform(90, 190)]
         )
         drift = np.cumsum(rng.normal(0.0, 60.0, (horizon, 2)), axis=0)
+        others = state[:2] + rng.uniform(-120.0, 120.0, (m, 1, 2)) + drift
         data = LocalData(
             neighbour_positions=state[:2] + rng.uniform(-250.0, 250.0, (j, 1, 2)) + drift,
             neighbour_mask=np.ones(j),
@@ -52,12 +54,14 @@ def random_problems(rng, agents=3, horizon=7, block_steps=1):
             reference_heading=rng.uniform(-np.pi, np.pi) + 0.05 * np.arange(horizon),
             previous_control=np.array([rng.uniform(-5, 5), rng.uniform(-0.1, 0.1)]),
             slot_offset=rng.uniform(-300.0, 300.0, 2),
-            others_positions=state[:2] + rng.uniform(-120.0, 120.0, (m, 1, 2)) + drift,
+            others_positions=others,
             # the separation term's weight of each (0: a UAV this one has the right of way over)
             others_mask=rng.integers(0, 2, m).astype(float),
             block_steps=block_steps,
-            # the separation constraint's keep-outs (0: none)
-            others_keepout=rng.choice([0.0, 60.0, 150.0], m),
+            # the separation constraint's half-planes (keep-out 0: none)
+            others_planes=separating_planes(state[:2] + drift, others,
+                                            rng.choice([0.0, 60.0, 150.0], m),
+                                            rng.uniform(0.2, 1.0, m), others[:, 0] - state[:2]),
         )
         problems.append(LocalProblem(f"uav{a}", 0, state, data, None))
     return problems

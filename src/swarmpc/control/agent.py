@@ -22,7 +22,7 @@ from swarmpc.control.formation_targets import FormationTargets
 from swarmpc.control.held import SharedHeld
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
-from swarmpc.control.safety import SafetyPolicy, right_of_way
+from swarmpc.control.safety import SafetyPolicy, right_of_way, separating_planes
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
 from swarmpc.core.formation import link_measures, rotate
 from swarmpc.core.model import THETA, UAVModel
@@ -233,10 +233,13 @@ class Agent:
         if spec.separation is not None:
             # Only the others whose paths come within the test's largest reach can enter.
             plan = self.assumed_controls(step)
-            keep = spec.safety.keepout(np.zeros(2), np.array([True, False])).max() if (
-                spec.safety is not None) else 0.0  # fmt: skip
+            safety = spec.safety
+            keep = safety.keepout(np.zeros(1))[0] if safety is not None else 0.0
+            least = safety.shares(np.zeros(2), np.array([True, False])).min() if (
+                safety is not None) else 1.0  # fmt: skip
             sep = spec.separation
-            reach = sep.min_distance + sep.margins(plan).max() + max(keep - sep.min_distance, 0)
+            reach = sep.min_distance + sep.margins(plan).max() / least + max(
+                keep - sep.min_distance, 0.0)
             rows = shared.within(i, self._own_states(step, plan)[1:, :2], reach, model, h)
         times = (step + np.arange(1, h + 1)) * model.dt
         return self._remember(step, estimates, others_sum, np.delete(every[:, 0, :2], i, axis=0),
@@ -266,12 +269,13 @@ class Agent:
         known_nb = [n for n in spec.neighbours if n in estimates]
         idx = [spec.neighbours.index(n) for n in known_nb]
         near = np.zeros((0, h, 2))
-        keepout = soft = np.zeros(0)
+        planes = np.zeros((0, h, 3))
+        soft = np.zeros(0)
         if spec.separation is not None and names:
             tracks = paths[:, 1:]
-            # Right of way (SafetyPolicy.right_of_way): this UAV keeps the full keep-out (and
-            # the separation term) from the UAVs that have it over this one, and only the
-            # yielding keep-out from the others, which keep the full one from it.
+            # Right of way (SafetyPolicy.right_of_way): this UAV takes the yielding share of
+            # each pair's slack from the UAVs that have it over this one (and the separation
+            # term acts only against them), the other share from the rest.
             now = paths[:, 0]
             ahead = (
                 right_of_way(self.state[:2], now, float(spec.reference.heading(
@@ -280,17 +284,19 @@ class Agent:
                 if spec.safety is not None
                 else np.ones(len(names), dtype=bool)
             )  # fmt: skip
-            keep = (
-                spec.safety.keepout(ages, ahead)
-                if spec.safety is not None
-                else np.zeros(len(names))
-            )
+            if spec.safety is not None:
+                keep = spec.safety.keepout(ages)
+                share = spec.safety.shares(ages, ahead)
+            else:
+                keep = np.zeros(len(names))
+                share = np.ones(len(names))
             plan = self.assumed_controls(step)
             own = self._own_states(step, plan)[1:, :2]
             extra = np.maximum(keep - spec.separation.min_distance, 0.0)
-            chosen = spec.separation.near(own, tracks, plan, extra)
+            chosen = spec.separation.near(own, tracks, plan, extra, share)
             near = np.ascontiguousarray(tracks[chosen])
-            keepout = keep[chosen]
+            planes = separating_planes(own, near, keep[chosen], share[chosen],
+                                       now[chosen] - self.state[:2])  # fmt: skip
             soft = ahead[chosen].astype(float)
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
@@ -309,7 +315,7 @@ class Agent:
             others_positions=near,
             others_mask=soft,
             block_steps=spec.block_steps,
-            others_keepout=keepout,
+            others_planes=planes,
             times=times if spec.zones.moving else None,
         )
         know = _Knowledge(data, {n: estimates[n] for n in known_nb}, others_now)

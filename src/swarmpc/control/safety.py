@@ -1,16 +1,27 @@
-"""Safety of the applied input: keep-outs, backup manoeuvres and the check before applying.
+"""Safety of the applied input: separating planes, keep-outs, backups and the check.
 
 Separation and no-fly zones are hard constraints of every local problem
 (:mod:`swarmpc.cost.constraints`: a plan that breaks them never beats one that keeps them).
 This module holds what the controller adds around them so that a safe input is applied:
 
-* **Keep-outs** (:meth:`SafetyPolicy.keepout`): UAV i keeps ``min_separation_m + margin_m``
-  from the estimate of every other UAV it holds, widened for an estimate of age s steps by how
-  far that UAV can have departed from the plan it sent since (:func:`~swarmpc.cost.separation.
-  departure_bound` at a corner of the input box, up to ``min_separation_m``), and at least by
-  s R(2): a UAV silent for longer is taken to fly the rest of the plan it last broadcast, as a
-  UAV whose agent is down does (a lost-link rule), departing from it only by the one input it
-  applied after sending (R(2) = 12.5 m per step with the default limits).
+* **Separating planes** (:func:`separating_planes`): UAV i's separation constraint against
+  UAV m at step k is a half-plane between the two estimated paths p̂_i(k) and p̂_m(k) (the
+  plans both sent this step, which both hold alike): i may move towards m by at most its share
+  w of the slack D(k) − d, m by the rest. Two plans that keep their half-planes are at least d
+  apart at every step however both re-plan at once; the plan a UAV flies on keeps its own
+  half-plane whenever the two estimates are d apart, which they are at the next step if both
+  kept their planes at this one. So a feasible plan (the rest of the last one) exists at every
+  solve over the steps the last plans covered; constraints against the distance to the others'
+  sent plans instead had no such plan when many UAVs re-planned at once (crowded crossings of
+  16 UAVs came to 14–22 m, docs/method.md).
+* **Keep-outs** (:meth:`SafetyPolicy.keepout`): d = ``min_separation_m + margin_m``, widened for
+  an estimate of age s steps by how far that UAV can have departed from the plan it sent since
+  (:func:`~swarmpc.cost.separation.departure_bound` at a corner of the input box, up to
+  ``min_separation_m``), and at least by s R(2): a UAV silent for longer is taken to fly the
+  rest of the plan it last broadcast, as a UAV whose agent is down does (a lost-link rule),
+  departing from it only by the one input it applied after sending (R(2) = 12.5 m per step with
+  the default limits). Against a stale estimate a UAV takes the whole slack (share 1): the
+  other may not be planning against its current plan.
 * **Backups** (:func:`evasive_candidates`): constant-input manoeuvres — hard right, right,
   straight, left, hard left, each at the lowest, the same and the highest acceleration, held
   for the whole look-ahead or for its first quarter or half then straight. A solve whose warm
@@ -20,14 +31,13 @@ This module holds what the controller adds around them so that a safe input is a
 * **Right of way** (:func:`right_of_way`): of two UAVs, the one ahead along the reference
   heading has it (the overtaking UAV keeps clear); of two abreast (along-track offset within a
   keep-out), the one on the right has it (the rule of converging aircraft); exactly level, the
-  name that sorts first. A UAV keeps ``min_separation_m + margin_m`` and a band more from the
-  UAVs with the right of way over it, and ``min_separation_m + margin_m`` from the others, so
-  that between the two only one of them gives way: two UAVs never both dodge into each other. Of two
-  backups that rank the same, the one listed first wins, and right turns are listed first:
-  UAVs meeting head-on in a mirror image both turn right and pass left to left.
+  name that sorts first. The UAV without it takes ``yield_share`` of the pair's slack, and only
+  it carries the separation term against the other. Of two backups that rank the same, the one
+  listed first wins, and right turns are listed first: UAVs meeting head-on in a mirror image
+  both turn right and pass left to left.
 * **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
-  plan against the estimates of the step; if the plan breaks a constraint it re-solves, whatever
-  the trigger rule says. A UAV whose solve found no feasible plan flies the least-violating one
+  plan against the planes of the step; if the plan breaks one it re-solves, whatever the
+  trigger rule says. A UAV whose solve found no feasible plan flies the least-violating one
   (it is no worse than any backup), logged as ``fallback``.
 """
 
@@ -43,20 +53,27 @@ from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.cost.problem import LocalProblem, decision_blocks
 from swarmpc.cost.separation import departure_bound
 
-__all__ = ["SafetyPolicy", "evasive_candidates", "right_of_way", "screen_warm_starts"]
+__all__ = [
+    "YIELD_SHARE",
+    "SafetyPolicy",
+    "evasive_candidates",
+    "right_of_way",
+    "screen_warm_starts",
+    "separating_planes",
+]
 
 
 @dataclass(frozen=True)
 class SafetyPolicy:
     """The safety settings of every agent of a run.
 
-    ``keepout_m``: the keep-out of a UAV from a fresh estimate of a UAV that has the right of
-    way over it (``min_separation_m + margin_m`` plus the yielding band; 0 switches the
-    separation constraint off); ``yield_keepout_m``: its keep-out from a UAV it has the right
-    of way over (``min_separation_m + margin_m``); ``widen_max_m``: the most a stale
-    estimate's keep-out grows; ``sense_range_m``: UAVs within it hear each other's messages
-    directly; ``widening``: ``(S,)`` m, the growth for an estimate of age s (index s, the last
-    value for older ones); ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres.
+    ``keepout_m``: the distance d two UAVs' plans keep (``min_separation_m + margin_m``; 0
+    switches the separation constraint off); ``yield_share``: the part of a pair's slack (or
+    shortfall) D − d that the UAV without the right of way takes (the other takes the rest,
+    :func:`separating_planes`); ``widen_max_m``: the most a stale estimate's keep-out grows;
+    ``sense_range_m``: UAVs within it hear each other's messages directly; ``widening``:
+    ``(S,)`` m, the growth for an estimate of age s (index s, the last value for older ones);
+    ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres.
     """
 
     keepout_m: float
@@ -64,7 +81,7 @@ class SafetyPolicy:
     sense_range_m: float
     widening: np.ndarray
     backups: np.ndarray = field(repr=False)
-    yield_keepout_m: float = 0.0
+    yield_share: float = 0.5
 
     @classmethod
     def from_limits(
@@ -79,26 +96,9 @@ class SafetyPolicy:
         horizon: int,
         block_steps: int,
         rk4: bool = False,
-        slot_spacing: float = math.inf,
     ) -> SafetyPolicy:
-        """The policy of a scenario's limits (units as in :class:`SafetyPolicy`);
-        ``slot_spacing`` is the distance of the formation's two closest slots (m).
-
-        Both UAVs of a pair keep ``min_separation + margin`` from each other's plans; the one
-        without the right of way keeps a band more, ``margin`` wide (less where the formation's
-        closest slots are nearer than ``min_separation + 2 margin``: at most 0.95 of their
-        distance), so that between the two keep-outs only it gives way, and the other's
-        constraint is a backstop that still holds the minimum plus the margin. With one
-        keep-out for both, the two dodged into each other (a 6-UAV mirror closed to 9 m); with
-        the other UAV keeping less than the minimum (55 or 75 m), the yielding one was boxed in
-        (71 and 89 m); with the band, 116–149 m on the same five crossings.
-        """
-        if min_separation <= 0.0:
-            base = 0.0
-            band = 0.0
-        else:
-            base = min_separation + margin
-            band = float(np.clip(0.95 * slot_spacing - base, 0.0, margin))
+        """The policy of a scenario's limits (units as in :class:`SafetyPolicy`)."""
+        base = 0.0 if min_separation <= 0.0 else min_separation + margin
         widen_max = min_separation
         steps = max(4 * horizon, 8)
         corner = np.tile([accel[0], yaw_rate[0]], (steps, 1))
@@ -111,19 +111,69 @@ class SafetyPolicy:
         capped = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
         widening = np.maximum(capped, bound[1] * ages)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
-        return cls(base + band, widen_max, sense_range, widening, backups, base)
+        return cls(base, widen_max, sense_range, widening, backups, YIELD_SHARE)
 
-    def keepout(self, ages: np.ndarray, right_of_way: np.ndarray | None = None) -> np.ndarray:
-        """Keep-out distances ``(M,)`` m of estimates of ``ages (M,)`` steps: ``keepout_m``
-        from a UAV that has the right of way over this one (``right_of_way (M,)`` True, the
-        default), ``yield_keepout_m`` from the others; both widened by the age."""
+    def keepout(self, ages: np.ndarray) -> np.ndarray:
+        """Keep-out distances ``(M,)`` m from estimates of ``ages (M,)`` steps: ``keepout_m``
+        widened by the age."""
         if self.keepout_m <= 0.0:
             return np.zeros(np.shape(ages))
         index = np.minimum(np.asarray(ages, dtype=int), self.widening.shape[0] - 1)
-        base = np.full(np.shape(ages), self.keepout_m)
-        if right_of_way is not None:
-            base = np.where(right_of_way, self.keepout_m, self.yield_keepout_m)
-        return base + self.widening[np.maximum(index, 0)]
+        return self.keepout_m + self.widening[np.maximum(index, 0)]
+
+    def shares(self, ages: np.ndarray, right_of_way: np.ndarray) -> np.ndarray:
+        """This UAV's part of each pair's slack, ``(M,)`` in (0, 1]: ``yield_share`` against a
+        UAV that has the right of way over it (``right_of_way (M,)`` True), the rest against
+        the others, and all of it against a stale estimate (``ages (M,)`` > 0: that UAV may not
+        be solving against this one's current plan)."""
+        mine = np.where(right_of_way, self.yield_share, 1.0 - self.yield_share)
+        return np.where(np.asarray(ages) > 0, 1.0, mine)
+
+
+YIELD_SHARE = 0.5
+"""Default :attr:`SafetyPolicy.yield_share`."""
+
+
+def separating_planes(
+    own: np.ndarray,
+    others: np.ndarray,
+    keepout: np.ndarray,
+    share: np.ndarray,
+    now_gap: np.ndarray,
+) -> np.ndarray:
+    """The separation constraint of UAV i against each other UAV m: a half-plane per step.
+
+    ``own (H, 2)`` is p̂_i(1..H), i's estimated path (its plan as the others hold it, from the
+    message it sent this step), ``others (M, H, 2)`` the others' p̂_m(1..H), ``keepout (M,)``
+    the distances d_m to keep (m; 0: none), ``share (M,)`` the part w_m of each pair's slack i
+    takes, ``now_gap (M, 2)`` the others' positions now minus i's (the normal where two
+    estimated positions coincide). Returns ``(M, H, 3)`` rows [n_x, n_y, b]: a plan p keeps
+
+        n · p(k) ≤ b = n · p̂_i(k) + w_m (D(k) − d_m),  n = (p̂_m(k) − p̂_i(k)) / D(k),
+
+    with D(k) = |p̂_m(k) − p̂_i(k)|: i moves towards m, along the line between the two
+    estimates, by at most its share of the slack D − d_m (away by its share of a shortfall).
+    m builds the same rows from the same two estimates with −n and the share 1 − w_m, so any
+    two plans that keep their rows are at least d_m apart at every step, n · (p_m − p_i) ≥ d_m,
+    however both re-plan in the same step; and the plan a UAV flies on (its estimate itself)
+    keeps its row whenever the two estimates are d_m apart, which two such plans are at the
+    next step. So a feasible plan always exists over the steps the previous plans covered.
+    """
+    own = np.asarray(own, dtype=float)
+    gap = np.asarray(others, dtype=float) - own[None]
+    dist = np.hypot(gap[..., 0], gap[..., 1])
+    tie = np.asarray(now_gap, dtype=float)
+    tie_len = np.hypot(tie[:, 0], tie[:, 1])
+    tie = np.where(tie_len[:, None] > 0.0, tie / np.where(tie_len > 0.0, tie_len, 1.0)[:, None],
+                   np.array([1.0, 0.0]))  # fmt: skip
+    safe = dist > 1e-9
+    normal = np.where(safe[..., None], gap / np.where(safe, dist, 1.0)[..., None], tie[:, None])
+    keep = np.asarray(keepout, dtype=float)[:, None]
+    bound = (normal * own[None]).sum(axis=-1) + np.asarray(share, dtype=float)[:, None] * (
+        dist - keep
+    )
+    rows = np.concatenate((normal, bound[..., None]), axis=-1)
+    return np.where((keep > 0.0)[..., None], rows, 0.0)
 
 
 def right_of_way(

@@ -161,10 +161,11 @@ class LocalData:
         Estimated positions of the other UAVs that can come within reach over the horizon
         (separation term), ``(..., M, H, 2)``, and 1/0 for real/padding ``(..., M)``; M = 0
         if not given.
-    others_keepout
-        Keep-out distance r_m (m) of each of those others, ``(..., M)``: the separation
-        constraint (:mod:`swarmpc.cost.constraints`) asks every step's distance to be at least
-        that; 0 (or absent) means no constraint against that UAV.
+    others_planes
+        The separation constraint against each of those others (:mod:`swarmpc.cost.
+        constraints`), one half-plane per step: ``[n_x, n_y, b]`` asks the UAV's position p(k)
+        to keep n · p(k) ≤ b, ``(..., M, H, 3)`` (:func:`swarmpc.control.safety.
+        separating_planes` builds them); ``[0, 0, 0]`` (or absent) means no constraint.
     block_steps
         Move blocking: each decision is held for this many steps (1: the paper).
     times
@@ -185,7 +186,7 @@ class LocalData:
     others_positions: np.ndarray | None = None
     others_mask: np.ndarray | None = None
     block_steps: int = 1
-    others_keepout: np.ndarray | None = None
+    others_planes: np.ndarray | None = None
     times: np.ndarray | None = None
 
     @property
@@ -212,12 +213,12 @@ class LocalData:
             return np.zeros(self.reference_heading.shape)
         return self.times
 
-    def keepout(self) -> np.ndarray:
-        """``others_keepout (..., M)``, zeros (no constraint) when absent."""
-        _, mask = self.others()
-        if self.others_keepout is None:
-            return np.zeros(mask.shape)
-        return self.others_keepout
+    def planes(self) -> np.ndarray:
+        """``others_planes (..., M, H, 3)``, zeros (no constraint) when absent."""
+        positions, _ = self.others()
+        if self.others_planes is None:
+            return np.zeros((*positions.shape[:-1], 3))
+        return self.others_planes
 
     @staticmethod
     def stack(items: list[LocalData]) -> LocalData:
@@ -240,7 +241,7 @@ class LocalData:
             others_positions=_pad_into([o[0] for o in others], -3),
             others_mask=_pad_into([o[1] for o in others], -1),
             block_steps=items[0].block_steps,
-            others_keepout=_pad_into([d.keepout() for d in items], -1),
+            others_planes=_pad_into([d.planes() for d in items], -3),
             times=None
             if all(d.times is None for d in items)
             else np.stack([d.step_times() for d in items]),

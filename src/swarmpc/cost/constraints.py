@@ -1,25 +1,24 @@
 """The hard constraints of the local problem and the feasibility-first ranking of candidates.
 
 A plan is **feasible** when, at every step k = 1..L of its first L steps (the separation
-look-ahead, ``Constraints.separation_steps``), it keeps at least the keep-out distance r_m from
-the estimated position of every other UAV m it holds an estimate of
-(``LocalData.others_positions`` with ``LocalData.others_keepout``), and at every step k = 1..H
-of the horizon stays outside every no-fly zone (signed distance s_iz ≤ 0 to its edge, positive
+look-ahead, ``Constraints.separation_steps``), its position p(k) keeps the half-plane
+n_m(k) · p(k) ≤ b_m(k) of every other UAV m it holds an estimate of (``LocalData.
+others_planes``, built by :func:`swarmpc.control.safety.separating_planes` so that two UAVs
+keeping their planes are at least the keep-out apart), and at every step k = 1..H of the
+horizon stays outside every no-fly zone (signed distance s_iz ≤ 0 to its edge, positive
 inside: a circle's R_z − d_iz, a polygon's distance to its nearest edge, the zone where it is
 at that step's time). Its **violation** is how far it breaks them, in metres summed over those
 steps:
 
-    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, r_m − d_im(k)) + Σ_{k≤H} Σ_z max(0, s_iz(k))
+    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, n_m(k) · p(k) − b_m(k)) + Σ_{k≤H} Σ_z max(0, s_iz(k))
 
 (≥ 0; a separation breach weighs more the sooner it comes, so that of two plans that cannot
 keep clear the one that gives way now wins over one that cuts across and hopes).
 
-Why separation only over L steps: the other UAVs' estimates are the plans they sent, which they
-revise at every solve; far ahead they sweep through most of the space a UAV can reach, so a
-constraint over a 20 s horizon is infeasible for every plan long before any pair is close. L is
-the time a UAV needs to move a keep-out aside by turning (:func:`~swarmpc.cost.separation.
-avoid_steps`): a conflict further ahead can still be resolved once it comes within L, and the
-separation *term* of the cost keeps pushing plans apart over the whole horizon.
+Separation over L steps, the time a UAV needs to move a keep-out aside by turning
+(:func:`~swarmpc.cost.separation.avoid_steps`): a conflict further ahead is resolved once it
+comes within L, and the separation *term* of the cost keeps pushing plans apart over the whole
+horizon.
 
 Candidates are compared by Deb's rules (Deb, "An efficient constraint handling method for
 genetic algorithms", CMAME 186, 2000): a feasible candidate beats every infeasible one; of two
@@ -106,17 +105,16 @@ class Constraints:
     def violation(self, cand: Candidates, data: LocalData) -> np.ndarray:
         """v per candidate, ``(..., B)`` m (0: feasible); the numpy reference of the kernel's."""
         total = np.zeros(cand.shape)
-        positions, _ = data.others()
-        if positions.shape[-3]:
-            keepout = data.keepout()
+        planes = data.planes()
+        if planes.shape[-3]:
             steps = min(self.separation_steps, cand.x.shape[-1])
             urgency = (self.separation_steps - np.arange(steps)).astype(float)
-            for m in range(positions.shape[-3]):
-                dx = positions[..., m, None, :steps, 0] - cand.x[..., :steps]
-                dy = positions[..., m, None, :steps, 1] - cand.y[..., :steps]
-                radius = keepout[..., m, None, None]
-                gap = np.maximum(radius - np.sqrt(dx * dx + dy * dy), 0.0)
-                total += (gap * urgency).sum(axis=-1)
+            for m in range(planes.shape[-3]):
+                nx = planes[..., m, None, :steps, 0]
+                ny = planes[..., m, None, :steps, 1]
+                b = planes[..., m, None, :steps, 2]
+                breach = np.maximum(nx * cand.x[..., :steps] + ny * cand.y[..., :steps] - b, 0.0)
+                total += (breach * urgency).sum(axis=-1)
         if len(self.zones):
             total += self.zone_violation(cand, data)
         return total

@@ -109,7 +109,7 @@ class KernelData(NamedTuple):
     slot_gain: np.ndarray  # (A,) 1 − 1/N
     others: np.ndarray  # (A, M, H, 2) other UAVs within reach
     others_mask: np.ndarray  # (A, M)
-    keepout: np.ndarray  # (A, M) the separation constraint's keep-out distances (0: none)
+    planes: np.ndarray  # (A, M, H, 3) the separation constraint's half-planes [n_x, n_y, b]
     prev: np.ndarray  # (A, 2) previous control
     # The zones (cost/zone_shapes.py's ZoneArrays, flat: numba's parallel loops take no
     # nested records).
@@ -395,7 +395,7 @@ class KernelCost:
             slot_gain=np.full(n_agents, slot_gain),
             others=np.ascontiguousarray(others, dtype=float),
             others_mask=np.ascontiguousarray(others_mask, dtype=float),
-            keepout=np.ascontiguousarray(data.keepout(), dtype=float),
+            planes=np.ascontiguousarray(data.planes(), dtype=float),
             prev=np.ascontiguousarray(data.previous_control, dtype=float),
             **self.zones._replace(zt=np.ascontiguousarray(data.step_times(), float))._asdict(),
         )

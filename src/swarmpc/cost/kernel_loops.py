@@ -58,9 +58,10 @@ def rows_source(
         links += mask[a, j]
     w_no_fly = w_no_fly * max(1.0, links / _zone_links_held)
     band_d, band_b = p.band_d, p.band_b
-    # The soft separation term acts within min_sep (0: off); the constraint within keepout.
+    # The soft separation term acts within min_sep (0: off); the constraint is a half-plane
+    # per other UAV and step (cost/constraints.py), [0, 0, 0] where there is none.
     soft_sep = 1.0 / p.inv_min_sep if w_separation != 0.0 else 0.0
-    keepout = d.keepout
+    planes = d.planes
     sep_steps = p.separation_steps
     zone_margin = p.zone_margin
     lo_x = hi_x = lo_y = hi_y = 0.0
@@ -170,22 +171,29 @@ def rows_source(
             if n_other != 0:
                 sep[:] = 0.0
                 for o in range(n_other):
+                    if k < sep_steps:
+                        # n · p ≤ b; the box's largest n · p within b: no candidate breaks it.
+                        nx = planes[a, o, k, 0]
+                        ny = planes[a, o, k, 1]
+                        b = planes[a, o, k, 2]
+                        top = nx * (hi_x if nx > 0.0 else lo_x) + ny * (hi_y if ny > 0.0 else lo_y)
+                        if top > b:
+                            urgency = float(sep_steps - k)  # nearer steps weigh more
+                            for i in range(n):
+                                over = nx * px[i] + ny * py[i] - b
+                                viol[i] += over * urgency if over > 0.0 else 0.0
                     m = others_mask[a, o]  # the separation term's weight of this UAV
-                    # the constraint's keep-out (0: none), over its look-ahead only
-                    keep = keepout[a, o] if k < sep_steps else 0.0
-                    urgency = float(sep_steps - k)  # nearer steps weigh more
-                    reach = max(soft_sep if m != 0.0 else 0.0, keep)
-                    if reach == 0.0:
+                    if m == 0.0 or soft_sep == 0.0:
                         continue
                     qx = others[a, o, k, 0]
                     qy = others[a, o, k, 1]
-                    if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, reach):
+                    if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, soft_sep):
                         continue
-                    # The squared distances, and whether any candidate is within the reach
-                    # (one vectorised pass): most other UAVs are farther than that from every
+                    # The squared distances, and whether any candidate is within d_min (one
+                    # vectorised pass): most other UAVs are farther than that from every
                     # candidate, and add exactly 0.
                     near = False
-                    reach2 = (reach * (1.0 + 1e-9)) ** 2
+                    reach2 = (soft_sep * (1.0 + 1e-9)) ** 2
                     for i in range(n):
                         ox = qx - px[i]
                         oy = qy - py[i]
@@ -194,11 +202,9 @@ def rows_source(
                         near |= q2 <= reach2
                     if not near:
                         continue
-                    for i in range(n):  # a candidate beyond the reach adds exactly 0 here
-                        dist = math.sqrt(d2[i])
-                        gap = 1.0 - dist * p.inv_min_sep
+                    for i in range(n):  # a candidate beyond d_min adds exactly 0 here
+                        gap = 1.0 - math.sqrt(d2[i]) * p.inv_min_sep
                         sep[i] += gap * gap * m if gap > 0.0 else 0.0
-                        viol[i] += (keep - dist) * urgency if dist < keep else 0.0
                 if w_separation != 0.0:
                     for i in range(n):
                         total[i] += w_separation * sep[i]

@@ -151,13 +151,20 @@ class SeparationReach:
         others: np.ndarray,
         controls: np.ndarray,
         extra: np.ndarray | None = None,
+        share: np.ndarray | None = None,
     ) -> np.ndarray:
         """Which others enter the term: ``own (H, 2)`` p̂_i(1..H), ``others (M, H, 2)``
         o_m(1..H), ``controls (H, 2)`` i's plan, ``extra (M,)`` m added to ``min_distance``
-        for each other (a widened keep-out); returns ``(M,)`` bool."""
+        for each other (a widened keep-out), ``share (M,)`` the part of each pair's slack i
+        takes (the margin R is divided by it: a half-plane that lets i move its share of the
+        slack towards m is out of every candidate's reach when R ≤ share × slack); returns
+        ``(M,)`` bool."""
         gap = others - own
         dist = np.hypot(gap[..., 0], gap[..., 1])
-        limit = self.min_distance + self.margins(controls)
+        margin = self.margins(controls)
+        if share is not None:
+            margin = margin[None] / np.asarray(share, dtype=float)[:, None]
+        limit = self.min_distance + margin
         if extra is not None:
             limit = limit + np.asarray(extra, dtype=float)[:, None]
         return np.any(dist < limit, axis=-1)

@@ -46,8 +46,8 @@ class ParameterLayout:
 
     ``p = [z0 (4), p̂_j (J·H·2, neighbour-major, then step, then x/y), mask (J), d_des (J),
     β_des (J), Σ_{l≠i} p̂_l (H·2), 1/N (1), r_p (H·2), θ_ref (H), u_prev (2), o_i (2),
-    p̂_m (M·H·2, the others within reach), mask_m (M), keep-out r_m (M), t (H, the steps'
-    times)]``; the decision
+    p̂_m (M·H·2, the others within reach), mask_m (M), the separation half-planes
+    [n_x, n_y, b] (M·H·3, other-major, then step), t (H, the steps' times)]``; the decision
     vector has
     ``2 ceil(H / block_steps)`` entries.
     """
@@ -78,7 +78,7 @@ class ParameterLayout:
             ("slot_offset", 2),
             ("others_positions", self.others * h * 2),
             ("others_mask", self.others),
-            ("others_keepout", self.others),
+            ("others_planes", self.others * h * 3),
             ("times", h),
         )
 
@@ -113,7 +113,7 @@ class ParameterLayout:
             np.asarray(data.slot(), dtype=float).reshape(2),
             np.asarray(others, dtype=float).reshape(self.others * h * 2),
             np.asarray(others_mask, dtype=float).reshape(self.others),
-            np.asarray(data.keepout(), dtype=float).reshape(self.others),
+            np.asarray(data.planes(), dtype=float).reshape(self.others * h * 3),
             np.asarray(data.step_times(), dtype=float).reshape(h),
         )
         return np.concatenate(parts)
@@ -149,7 +149,7 @@ class _Symbols:
     slot_offset: tuple[Expr, Expr]
     others_positions: list[list[tuple[Expr, Expr]]]  # [m][k] -> (x, y), k = 1..H
     others_mask: list[Expr]
-    others_keepout: list[Expr]
+    others_planes: list[list[tuple[Expr, Expr, Expr]]]  # [m][k] -> (n_x, n_y, b)
     times: list[Expr]  # [k], s: where moving zones are
 
     @classmethod
@@ -166,6 +166,7 @@ class _Symbols:
         prev = seg("previous_control")
         slot = seg("slot_offset")
         oth = seg("others_positions")
+        pl = seg("others_planes")
         return cls(
             state=seg("state"),
             neighbour_positions=[
@@ -185,7 +186,10 @@ class _Symbols:
                 for m in range(layout.others)
             ],
             others_mask=seg("others_mask"),
-            others_keepout=seg("others_keepout"),
+            others_planes=[
+                [tuple(pl[(m * h + k) * 3 + c] for c in range(3)) for k in range(h)]
+                for m in range(layout.others)
+            ],
             times=seg("times"),
         )
 
@@ -375,15 +379,16 @@ def symbolic_cost(
 def _constraint_expressions(
     cand: _Rollout, sym: _Symbols, constraints: Constraints | None
 ) -> list[Expr]:
-    """g ≥ 0 of :class:`~swarmpc.cost.constraints.Constraints`, squared to stay smooth: a keep-out
-    of 0 (padding, or separation off) gives d² ≥ 0, always true."""
+    """g ≥ 0 of :class:`~swarmpc.cost.constraints.Constraints`: b − n · p for each separation
+    half-plane (linear; [0, 0, 0], padding or separation off, gives 0 ≥ 0, always true), and
+    each zone's distances (squared for circles, to stay smooth)."""
     if constraints is None:
         return []
     g: list[Expr] = []
     steps = min(constraints.separation_steps, len(cand.positions))
-    for track, keep in zip(sym.others_positions, sym.others_keepout, strict=True):
-        for (px, py), (ox, oy) in zip(cand.positions[:steps], track[:steps], strict=True):
-            g.append((ox - px) ** 2 + (oy - py) ** 2 - keep * keep)
+    for planes in sym.others_planes:
+        for (px, py), (nx, ny, b) in zip(cand.positions[:steps], planes[:steps], strict=True):
+            g.append(b - nx * px - ny * py)
     zones = constraints.zones
     margin = constraints.zone_margin
     for z in range(len(zones)):

@@ -8,7 +8,6 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from swarmpc.config.generators import closest_pair
 from swarmpc.config.load import Scenario
 from swarmpc.config.tables import LimitsConfig
 from swarmpc.control.agent import AgentSpec
@@ -206,11 +205,9 @@ def build_setup(scenario: Scenario) -> Setup:
         if sf.min_separation_m > 0.0
         else None
     )  # fmt: skip
-    closest = closest_pair([o for _, o in scenario.formation.offsets_m])
     safety = None if not guarded else SafetyPolicy.from_limits(
         sf.min_separation_m, sf.margin_m or 0.0, sf.sense_range_m or math.inf, lim.accel_mps2,
         lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon, block, model.integrator == "rk4",
-        math.inf if closest is None else closest[0],
     )  # fmt: skip
     specs = {}
     for name in names:
