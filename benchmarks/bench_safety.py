@@ -10,7 +10,10 @@ to their slots must cross or pass close:
 - ``block-ring``: a dense block (150 m apart) forming a wide ring (a circle shape);
 - ``merge``: two columns side by side, 600 m apart, merging into one column;
 - ``head-on``: a line abreast whose second half starts 3 km ahead heading back at the first;
-- ``rotate``: a line abreast whose slots are a 90° turn of the starts (a column to a line).
+- ``rotate``: a line abreast whose slots are a 90° turn of the starts (a column to a line);
+- ``antipodal``: a ring (300 m slot spacing) whose UAVs start in the opposite slot, so every
+  path crosses the centre;
+- ``shuffle``: a grid (250 m) whose UAVs start in a random permutation of the slots.
 
 Each runs for 240 steps (120 s) with ``--strict`` thresholds read from ``summary.json``: the
 closest pair over the run (``min_separation_m``), the steps below 100 m and below the collision
@@ -117,6 +120,17 @@ def _rotate(n: int, rng: np.random.Generator) -> tuple[str, float, list[tuple[fl
     return "line", 250.0, [(-y, 0.0) for _, y in slots]
 
 
+def _antipodal(n: int, rng: np.random.Generator) -> tuple[str, float, list[tuple[float, float]]]:
+    slots = generators.shape_offsets("circle", n, 300.0)
+    return "circle", 300.0, [(-a, -b) for a, b in slots]
+
+
+def _shuffle(n: int, rng: np.random.Generator) -> tuple[str, float, list[tuple[float, float]]]:
+    slots = list(generators.shape_offsets("grid", n, 250.0))
+    order = rng.permutation(n)
+    return "grid", 250.0, [slots[int(i)] for i in order]
+
+
 GEOMETRIES: dict[str, Callable[[int, np.random.Generator], Any]] = {
     "mirror": _mirror,
     "group-swap": _group_swap,
@@ -125,6 +139,8 @@ GEOMETRIES: dict[str, Callable[[int, np.random.Generator], Any]] = {
     "merge": _merge,
     "head-on": _head_on,
     "rotate": _rotate,
+    "antipodal": _antipodal,
+    "shuffle": _shuffle,
 }
 
 

@@ -267,8 +267,9 @@ class CostConfig(_Table):
 @dataclass(frozen=True, slots=True, kw_only=True)
 class SafetyConfig(_Table):
     """``[safety]``: ``min_separation_m`` (m, ≥ 0; 0 turns separation off), ``margin_m``
-    (m, ≥ 0): plans keep ``min_separation_m + margin_m`` from every other UAV's estimate (a hard
-    constraint; the separation term acts within the same distance), ``sense_range_m`` (m, > 0):
+    (m, ≥ 0): plans keep ``min_separation_m + margin_m`` from each other (a hard constraint,
+    the separating half-planes of :mod:`swarmpc.control.safety`; the separation term acts
+    within the same distance), ``sense_range_m`` (m, > 0):
     UAVs within it hear each other's messages directly, ``collision_m`` (m, ≥ 0): closer than
     this counts as a collision in the summary.
 

@@ -62,12 +62,12 @@ def replan_margin(
     """Default ``safety.margin_m`` (m): twice the most a new plan can depart from the previous
     one by the first step its input moves the position: 2 R(2) of a plan at a corner of the
     input box (:func:`departure_bound`) for forward Euler, 2 R(1) for RK4 (whose first step
-    already feels the input).
+    already feels the input); 25 m with the default limits (±5 m/s², ±0.1 rad/s, 200 m/s,
+    dt 0.5 s).
 
-    Two UAVs re-plan in the same step, each against the other's previous plan (the estimate),
-    so where both dodge the same way the flown gap falls short of the planned one. Measured
-    without a margin, two UAVs swapping sides closed to 92–99 m with a 100 m minimum (6 seeds);
-    2 R(2) is 25 m with the default limits (±5 m/s², ±0.1 rad/s, 200 m/s, dt 0.5 s).
+    The separating half-planes keep ``min_separation + margin`` at the planning steps; the
+    margin is what is left for the closing between two steps and for a plant that flies wide of
+    the plan (on the crossing benchmark the closest pairs came to 111–125 m).
     """
     corner = np.tile([accel[0], yaw_rate[0]], (2, 1))
     return 2.0 * float(departure_bound(corner, accel, yaw_rate, speed, dt, rk4)[0 if rk4 else 1])
