@@ -474,8 +474,18 @@ class Agent:
         return np.random.default_rng([seed, agent_key(self.name), step])
 
     def adopt(self, step: int, result: OptimizeResult) -> None:
-        """Store the solved plan; remember the neighbour predictions for condition E3."""
+        """Store the solved plan; remember the neighbour predictions for condition E3.
+
+        A solve that found no feasible plan (rank above :data:`INFEASIBLE`) is not adopted
+        when the rest of the stored plan, as it is flown (not move-blocked like the solve's
+        warm start), breaks the constraints no more: the UAV flies on with the plan the others
+        hold of it, which keeps its separating planes whenever the last plans kept theirs.
+        """
         know = self._know(step)
+        if result.cost > INFEASIBLE and self.plan.solved_step >= 0 and self.checks_plans:
+            kept = float(self.evaluate(step, encode(self.assumed_controls(step))))
+            if kept <= float(result.cost):
+                return
         self.plan = Plan(
             controls=decode(np.asarray(result.x), self.spec.horizon, self.spec.block_steps),
             solved_step=step,
