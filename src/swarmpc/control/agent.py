@@ -22,7 +22,8 @@ from swarmpc.control.formation_targets import FormationTargets
 from swarmpc.control.held import SharedHeld
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
-from swarmpc.control.safety import SafetyPolicy, right_of_way, separating_planes
+from swarmpc.control.near_planes import near_planes
+from swarmpc.control.safety import SafetyPolicy, right_of_way
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
 from swarmpc.core.formation import link_measures, rotate
 from swarmpc.core.model import THETA, UAVModel
@@ -292,11 +293,12 @@ class Agent:
                 share = np.ones(len(names))
             plan = self.assumed_controls(step)
             own = self._own_states(step, plan)[1:, :2]
-            extra = np.maximum(keep - spec.separation.min_distance, 0.0)
-            chosen = spec.separation.near(own, tracks, plan, extra, share)
+            sep = spec.separation
+            # SeparationReach.near's reach, then its test and separating_planes in one pass.
+            extra = np.maximum(keep - sep.min_distance, 0.0)
+            limit = sep.min_distance + sep.margins(plan)[None] / share[:, None] + extra[:, None]
+            chosen, planes = near_planes(own, tracks, now - self.state[:2], limit, keep, share)
             near = np.ascontiguousarray(tracks[chosen])
-            planes = separating_planes(own, near, keep[chosen], share[chosen],
-                                       now[chosen] - self.state[:2])  # fmt: skip
             soft = ahead[chosen].astype(float)
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
