@@ -94,6 +94,21 @@ def rows_source(
     block = d.block
     turn_c = np.empty(n)
     turn_s = np.empty(n)
+    # The others that can add anything, in their order (the sums keep their bits): with a
+    # half-plane within the look-ahead (a row [0, 0, 0] adds nothing), and with a separation
+    # term's weight. Padding rows and the others' rows of neither kind are never visited.
+    with_plane = np.empty(n_other, dtype=np.int64)
+    with_soft = np.empty(n_other, dtype=np.int64)
+    n_plane = n_soft = 0
+    for o in range(n_other):
+        if soft_sep != 0.0 and others_mask[a, o] != 0.0:
+            with_soft[n_soft] = o
+            n_soft += 1
+        for k in range(min(sep_steps, horizon)):
+            if planes[a, o, k, 0] != 0.0 or planes[a, o, k, 1] != 0.0 or planes[a, o, k, 2] != 0.0:
+                with_plane[n_plane] = o
+                n_plane += 1
+                break
     for blk in range(n_blocks):
         # This block's inputs of the candidates, as 1-d views (the inner loops index only i).
         accs = x[a, blk, b0:b1]
@@ -164,27 +179,28 @@ def rows_source(
                     sx = px[i] * slot_gain - qx
                     sy = py[i] * slot_gain - qy
                     total[i] += w_slot * ((sx * sx + sy * sy) * p.inv_so2)
-            if n_other != 0 or n_zones != 0:
+            if n_plane + n_soft != 0 or n_zones != 0:
                 # The candidates' bounding box at this step: an other UAV or a zone farther
                 # from it than its reach adds exactly 0 to every candidate, so it is skipped.
                 lo_x, hi_x, lo_y, hi_y = _box(px, py)
-            if n_other != 0:
+            if k < sep_steps:
+                for q in range(n_plane):
+                    o = with_plane[q]
+                    # n · p ≤ b; the box's largest n · p within b: no candidate breaks it.
+                    nx = planes[a, o, k, 0]
+                    ny = planes[a, o, k, 1]
+                    b = planes[a, o, k, 2]
+                    top = nx * (hi_x if nx > 0.0 else lo_x) + ny * (hi_y if ny > 0.0 else lo_y)
+                    if top > b:
+                        urgency = float(sep_steps - k)  # nearer steps weigh more
+                        for i in range(n):
+                            over = nx * px[i] + ny * py[i] - b
+                            viol[i] += over * urgency if over > 0.0 else 0.0
+            if n_soft != 0:
                 sep[:] = 0.0
-                for o in range(n_other):
-                    if k < sep_steps:
-                        # n · p ≤ b; the box's largest n · p within b: no candidate breaks it.
-                        nx = planes[a, o, k, 0]
-                        ny = planes[a, o, k, 1]
-                        b = planes[a, o, k, 2]
-                        top = nx * (hi_x if nx > 0.0 else lo_x) + ny * (hi_y if ny > 0.0 else lo_y)
-                        if top > b:
-                            urgency = float(sep_steps - k)  # nearer steps weigh more
-                            for i in range(n):
-                                over = nx * px[i] + ny * py[i] - b
-                                viol[i] += over * urgency if over > 0.0 else 0.0
+                for q in range(n_soft):
+                    o = with_soft[q]
                     m = others_mask[a, o]  # the separation term's weight of this UAV
-                    if m == 0.0 or soft_sep == 0.0:
-                        continue
                     qx = others[a, o, k, 0]
                     qy = others[a, o, k, 1]
                     if _beyond(qx, qy, lo_x, hi_x, lo_y, hi_y, soft_sep):
