@@ -1,5 +1,7 @@
 """The compiled cost kernel equals the numpy reference path to 1e-12."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -173,7 +175,7 @@ def test_fork_after_the_parallel_kernel_ran(two_threads):
 def test_pace_runs_the_faster_kernel_and_tries_the_other_less_and_less():
     from swarmpc.cost.serial_or_parallel import PROBE_FIRST, PROBE_LAST, Pace
 
-    pace = Pace()
+    pace = Pace(spare=lambda: 1)  # a core free
     assert pace.choose() == (False, False)  # each kernel measured once first
     pace.record(False, False, 1e-3, 100)
     assert pace.choose() == (True, False)
@@ -202,7 +204,7 @@ def test_pace_gives_a_tie_to_the_serial_kernel():
     from swarmpc.cost.serial_or_parallel import PARALLEL_GAIN, Pace
 
     for ratio, expected in ((1.0, False), (PARALLEL_GAIN * 1.01, False), (0.5, True)):
-        pace = Pace()
+        pace = Pace(spare=lambda: None)  # the free cores unknown: the times decide
         pace.choose()
         pace.record(False, False, 1e-3, 100)
         pace.choose()
@@ -214,6 +216,37 @@ def test_pace_gives_a_tie_to_the_serial_kernel():
                 picks.append(parallel)
             pace.record(parallel, trying, (ratio if parallel else 1.0) * 1e-3, 100)
         assert set(picks) == {expected}, ratio
+
+
+def test_pace_runs_the_parallel_kernel_only_while_a_core_is_free(tmp_path):
+    from swarmpc.cost.serial_or_parallel import PROBE_FIRST, Pace, spare_cores
+
+    free = [0]
+    pace = Pace(spare=lambda: free[0])
+    picks = []
+    for _ in range(3 * PROBE_FIRST):  # busy: the parallel kernel is never run, not even once
+        parallel, trying = pace.choose()
+        picks.append(parallel)
+        pace.record(parallel, trying, 1e-3, 100)
+    assert not any(picks) and pace.ns[True] != pace.ns[True]  # never measured (NaN)
+    free[0] = 1  # a core comes free: measured at once, and picked while it is faster
+    assert pace.choose() == (True, False)
+    pace.record(True, False, 1e-4, 100)
+    picks = []
+    for _ in range(PROBE_FIRST):
+        parallel, trying = pace.choose()
+        picks.append(parallel or trying)
+        pace.record(parallel, trying, 1e-4 if parallel else 1e-3, 100)
+    assert all(picks)  # the parallel kernel, or a try of the serial one
+    free[0] = 0  # busy again: serial, though the parallel kernel was faster
+    assert not any(pace.choose()[0] for _ in range(3 * PROBE_FIRST))
+    # The snapshot: CPUs less the running tasks, this one counted; None without the file.
+    load = tmp_path / "loadavg"
+    load.write_text("2.00 1.50 1.20 1/300 4242\n")
+    assert spare_cores(str(load)) == min(len(os.sched_getaffinity(0)), os.cpu_count()) - 1
+    load.write_text(f"2.00 1.50 1.20 {os.cpu_count() + 1}/300 4242\n")
+    assert spare_cores(str(load)) == 0
+    assert spare_cores(str(tmp_path / "absent")) is None
 
 
 @pytest.mark.skipif(not numba_available(), reason="numba is not installed")

@@ -300,15 +300,18 @@ def _runner(args: Sequence[Any], threads: int) -> Callable[[Sequence[Any], int],
         if threads <= 1 or rows * steps < PARALLEL_MIN_WORK or not _own_threads():
             serial_entry(*call_args)
             return
-        if parallel_entry is None:
-            parallel_entry = _entry(parallel, sig)
         use_parallel, trying = _pace.choose()
+        entry = serial_entry
+        if use_parallel:
+            if parallel_entry is None:  # loaded before its first run (untimed)
+                parallel_entry = _entry(parallel, sig)
+            entry = parallel_entry
         if use_parallel and not _parallel_lock.acquire(blocking=False):
             serial_entry(*call_args)  # another Python thread is in it: do not oversubscribe
             return
         start = time.perf_counter()
         try:
-            (parallel_entry if use_parallel else serial_entry)(*call_args)
+            entry(*call_args)
         finally:
             if use_parallel:
                 _parallel_lock.release()
@@ -465,6 +468,7 @@ class FusedKernel:
         not depend on the choice."""
         if not self.parallel:
             return loop(False)
+        global _fused_parallel_ran  # whether the parallel loop was loaded, not a result
         use_parallel, trying = _fused_pace.choose()
         if use_parallel and not _parallel_lock.acquire(blocking=False):
             return loop(False)
@@ -474,5 +478,12 @@ class FusedKernel:
         finally:
             if use_parallel:
                 _parallel_lock.release()
+        if use_parallel and not _fused_parallel_ran:
+            # Its first run loads its compiled code (tens of ms): not a time to go by.
+            _fused_parallel_ran = True
+            return result
         _fused_pace.record(use_parallel, trying, time.perf_counter() - start, self.rows)
         return result
+
+
+_fused_parallel_ran = False

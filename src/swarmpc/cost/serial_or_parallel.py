@@ -2,14 +2,18 @@
 
 The parallel forms pay only while both cores are free; on a busy machine their threads wait for
 each other. :class:`Pace` keeps a moving average of each form's time per row and says which to
-run, trying the slower one now and then (used by :mod:`swarmpc.cost.kernel`).
+run, trying the slower one now and then (used by :mod:`swarmpc.cost.kernel`). Neither the
+parallel form nor a try of it runs while no core is free (:func:`spare_cores`): on a busy
+machine it only loses, and its threads take a core from the other work.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Callable
 
-__all__ = ["PARALLEL_GAIN", "PROBE_FIRST", "PROBE_LAST", "Pace"]
+__all__ = ["PARALLEL_GAIN", "PROBE_FIRST", "PROBE_LAST", "Pace", "spare_cores"]
 
 PROBE_FIRST = 16
 PROBE_LAST = 1024
@@ -18,6 +22,24 @@ PROBE_LAST = 1024
 # cores, each run's parallel solve took as long as its serial one (3.9 ms) but slowed the other
 # run, which its own timing cannot see; so a tie goes to the serial form.
 PARALLEL_GAIN = 0.9
+
+
+def spare_cores(loadavg: str = "/proc/loadavg") -> int | None:
+    """Cores free for more threads now, besides the one this thread runs on: the logical CPUs
+    this process may use less one, at most the machine's CPUs less the tasks running or
+    runnable now (the fourth field of ``/proc/loadavg``, which counts this thread). None where
+    that is unknown (no ``/proc``): then the measured times alone decide.
+
+    One read of a small file (microseconds): a snapshot, taken at every choice, so that the
+    threads follow the load as it comes and goes."""
+    try:
+        with open(loadavg, encoding="ascii") as f:
+            running = int(f.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return None
+    total = os.cpu_count() or 1
+    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else total
+    return max(0, min(usable - 1, total - running))
 
 
 class Pace:
@@ -31,16 +53,31 @@ class Pace:
     and now and then one call runs the other, to notice when the load changes; a try that
     loses doubles the wait before the next (from :data:`PROBE_FIRST` up to :data:`PROBE_LAST`
     calls), so a slow kernel costs at most about one call in a thousand. Results never depend
-    on the choice (both kernels give the same bits)."""
+    on the choice (both kernels give the same bits).
 
-    def __init__(self) -> None:
+    ``spare()`` (default :func:`spare_cores`) is asked before every run of the parallel kernel,
+    its first and its tries included: with no core free now (0) the serial kernel runs, and
+    the call counts for nothing (no try is spent, the wait goes on). So with another busy
+    process on a 2-core machine the parallel kernel is never loaded nor run, and the default
+    threads are as fast as one."""
+
+    def __init__(self, spare: Callable[[], int | None] = spare_cores) -> None:
         self.ns = {False: math.nan, True: math.nan}  # parallel? -> ns per row
         self.calls = 0
         self.wait = PROBE_FIRST
         self.next_try = 0
+        self.spare = spare
 
     def choose(self) -> tuple[bool, bool]:
         """``(parallel, trying)``: the kernel to run, and whether it is a try of the slower."""
+        parallel, trying = self._choose()
+        if parallel and self.spare() == 0:  # no core free now: the threads would only wait
+            if trying:
+                self.next_try += 1  # the try is put off to the next call
+            return False, False
+        return parallel, trying
+
+    def _choose(self) -> tuple[bool, bool]:
         self.calls += 1
         for parallel in (False, True):  # each measured once before any choice
             if math.isnan(self.ns[parallel]):
@@ -64,4 +101,3 @@ class Pace:
             won = self._parallel_pays() == parallel
             self.wait = PROBE_FIRST if won else min(2 * self.wait, PROBE_LAST)
             self.next_try = self.calls + self.wait
-
