@@ -21,7 +21,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, ClassVar, Generic, Protocol, TypeVar, runtime_checkable
+from typing import Any, ClassVar, Generic, Protocol, TypeGuard, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,6 +39,7 @@ __all__ = [
     "WarmRows",
     "minimize",
     "minimize_many",
+    "offers_compiled",
     "readonly",
     "run",
 ]
@@ -58,6 +59,13 @@ class CompiledObjective(Protocol):
     def fused(self, candidates: int, dim: int, rounds: int) -> Any:
         """The kernel's records for a compiled loop of ``rounds`` batches (A, candidates, dim)."""
         ...
+
+
+def offers_compiled(objective: object) -> TypeGuard[CompiledObjective]:
+    """``isinstance(objective, CompiledObjective)``, as the protocol's check decides it (it
+    has a callable ``fused``), without that check's cost (about 40 µs a call, in Python's
+    typing module: 3 % of an Example 1 run, asked twice per step)."""
+    return callable(getattr(objective, "fused", None))
 
 
 @dataclass(frozen=True, eq=False)
@@ -183,7 +191,7 @@ def run(
     """Drive a started solve to its end: ask, evaluate ``objective`` (A, B, D) -> (A, B), tell;
     or, when the optimizer ``fuses`` and the objective is a :class:`CompiledObjective`, the rest
     in one compiled call (:meth:`Optimizer.finish`) if the optimizer takes it."""
-    fusable = optimizer.fuses and isinstance(objective, CompiledObjective)
+    fusable = optimizer.fuses and offers_compiled(objective)
     while not optimizer.done(state):
         state, candidates = optimizer.ask_many(state)
         finished = optimizer.finish(state, objective) if fusable else None

@@ -48,7 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from swarmpc.optimizers import compiled, fused
-from swarmpc.optimizers.base import CompiledObjective
+from swarmpc.optimizers.base import offers_compiled
 from swarmpc.optimizers.box import Boxes, readonly
 from swarmpc.optimizers.cgwo_params import (
     CHAOTIC_SEARCH_CENTRES,
@@ -227,9 +227,10 @@ class CGWO(PopulationOptimizer[CGWOState, CGWOParams]):
         params, steps = self.params, self.params.chaotic_search_steps
         initial, theta = state.pending, state.theta
         if not (
-            isinstance(objective, CompiledObjective)
+            offers_compiled(objective)
             and initial is not None
             and theta is not None
+            and state.keys is not None
             and state.positions is None
             and steps > 0
             and self._compiled
