@@ -33,13 +33,29 @@ def spare_cores(loadavg: str = "/proc/loadavg") -> int | None:
     One read of a small file (microseconds): a snapshot, taken at every choice, so that the
     threads follow the load as it comes and goes."""
     try:
-        with open(loadavg, encoding="ascii") as f:
-            running = int(f.read().split()[3].split("/")[0])
+        fd = os.open(loadavg, os.O_RDONLY)  # os.read: a few µs, a third of open()'s
+        try:
+            text = os.read(fd, 256)
+        finally:
+            os.close(fd)
+        running = int(text.split()[3].split(b"/")[0])
     except (OSError, ValueError, IndexError):
         return None
-    total = os.cpu_count() or 1
-    usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else total
+    total, usable = _cpus()
     return max(0, min(usable - 1, total - running))
+
+
+def _cpus() -> tuple[int, int]:
+    """The machine's logical CPUs and those this process may run on (read once)."""
+    global _cpu_counts  # a fact of the machine, read once
+    if _cpu_counts is None:
+        total = os.cpu_count() or 1
+        usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else total
+        _cpu_counts = (total, usable)
+    return _cpu_counts
+
+
+_cpu_counts: tuple[int, int] | None = None
 
 
 class Pace:
