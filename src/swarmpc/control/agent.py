@@ -293,10 +293,9 @@ class Agent:
                 share = np.ones(len(names))
             plan = self.assumed_controls(step)
             own = self._own_states(step, plan)[1:, :2]
-            sep = spec.separation
-            # SeparationReach.near's reach, then its test and separating_planes in one pass.
-            extra = np.maximum(keep - sep.min_distance, 0.0)
-            limit = sep.min_distance + sep.margins(plan)[None] / share[:, None] + extra[:, None]
+            d, margins = spec.separation.min_distance, spec.separation.margins(plan)
+            limit = d + margins[None] / share[:, None] + np.maximum(keep - d, 0.0)[:, None]
+            # SeparationReach.near's test and separating_planes, in one pass:
             chosen, planes = near_planes(own, tracks, now - self.state[:2], limit, keep, share)
             near = np.ascontiguousarray(tracks[chosen])
             soft = ahead[chosen].astype(float)
