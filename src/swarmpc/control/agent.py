@@ -25,7 +25,7 @@ from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, e
 from swarmpc.control.near_planes import near_planes
 from swarmpc.control.safety import SafetyPolicy, right_of_way
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
-from swarmpc.core.formation import link_measures, rotate
+from swarmpc.core.formation import link_measures
 from swarmpc.core.model import THETA, UAVModel
 from swarmpc.core.reference import Reference
 from swarmpc.cost.constraints import INFEASIBLE, Constraints
@@ -207,7 +207,8 @@ class Agent:
         stale = [n for n in self.buffer.newest if n not in estimates]
         targets = spec.targets(step)
         if stale and targets.slot_offsets:  # a UAV went silent (lost messages, crashed agent)
-            others_sum = others_sum + self._slots_of(stale, estimates, times, targets)
+            others_sum = others_sum + targets.stale_slots(stale, estimates, spec.reference,
+                                                          times)  # fmt: skip
             n_known += len(stale)
         # Separation: only the UAVs whose estimated paths come within reach of this UAV's own
         # (its plan shifted, what the others hold of it) enter the term and the constraint
@@ -398,33 +399,6 @@ class Agent:
         separation keep-out or a zone exists)."""
         spec = self.spec
         return (spec.safety is not None and spec.safety.keepout_m > 0.0) or len(spec.zones) > 0
-
-    def _slots_of(
-        self,
-        names: list[str],
-        estimates: dict[str, np.ndarray],
-        times: np.ndarray,
-        targets: FormationTargets,
-    ) -> np.ndarray:
-        """Summed slot positions ``(H, 2)`` of UAVs whose messages went stale (docs/networking.md).
-
-        Each is placed at its formation slot around the centre that the fresh estimates imply
-        (each known UAV's position minus its rotated offset, averaged; the reference when none
-        is known), so the centre stays the mean over all N UAVs instead of jumping to the mean
-        over the ones still heard.
-        """
-        spec = self.spec
-        offsets = dict(targets.slot_offsets)
-        heading = spec.reference.heading(times)
-
-        def rotated(name: str) -> np.ndarray:  # (H, 2): [along, left] in the world frame
-            return rotate(np.asarray(offsets[name]), heading)
-
-        if estimates:
-            centre = np.mean([e[1:, :2] - rotated(n) for n, e in estimates.items()], axis=0)
-        else:
-            centre = spec.reference.position(times)
-        return np.sum([centre + rotated(n) for n in names], axis=0)
 
     def _fresh(self, step: int) -> list[tuple[str, PlanMessage]]:
         """Held messages by sender, without those older than ``stale_steps``."""

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmpc.core.formation import Formation
+from swarmpc.core.formation import Formation, rotate
+from swarmpc.core.reference import Reference
 
 __all__ = ["FormationTargets"]
 
@@ -34,3 +35,30 @@ class FormationTargets:
             desired_bearing=np.array([formation.desired_bearing(name, j) for j in neighbours]),
             slot_offsets=tuple(formation.offsets.items()),
         )
+
+    def stale_slots(
+        self,
+        names: Sequence[str],
+        estimates: dict[str, np.ndarray],
+        reference: Reference,
+        times: np.ndarray,
+    ) -> np.ndarray:
+        """Summed slot positions ``(H, 2)`` at ``times (H,)`` of the UAVs ``names`` whose messages
+        went stale (docs/networking.md), given the fresh ``estimates`` (name → ``(H+1, 4)``).
+
+        Each is placed at its formation slot around the centre that the fresh estimates imply
+        (each known UAV's position minus its rotated offset, averaged; the reference when none
+        is known), so the centre stays the mean over all N UAVs instead of jumping to the mean
+        over the ones still heard.
+        """
+        offsets = dict(self.slot_offsets)
+        heading = reference.heading(times)
+
+        def rotated(name: str) -> np.ndarray:  # (H, 2): [along, left] in the world frame
+            return rotate(np.asarray(offsets[name]), heading)
+
+        if estimates:
+            centre = np.mean([e[1:, :2] - rotated(n) for n, e in estimates.items()], axis=0)
+        else:
+            centre = reference.position(times)
+        return np.sum([centre + rotated(n) for n in names], axis=0)
