@@ -15,10 +15,10 @@ steps:
 (≥ 0; a separation breach weighs more the sooner it comes, so that of two plans that cannot
 keep clear the one that gives way now wins over one that cuts across and hopes).
 
-Separation over L steps, the time a UAV needs to move a keep-out aside by turning
-(:func:`~swarmpc.cost.separation.avoid_steps`): a conflict further ahead is resolved once it
-comes within L, and the separation *term* of the cost keeps pushing plans apart over the whole
-horizon.
+Separation over L steps, twice the time a UAV needs to move a keep-out aside by turning
+(:func:`~swarmpc.cost.separation.separation_lookahead`): a conflict further ahead is resolved
+once it comes within L, and the separation *term* of the cost keeps pushing plans apart over
+the whole horizon.
 
 Candidates are compared by Deb's rules (Deb, "An efficient constraint handling method for
 genetic algorithms", CMAME 186, 2000): a feasible candidate beats every infeasible one; of two

@@ -11,7 +11,13 @@ import numpy as np
 
 from swarmpc.cost.base import Candidates, LocalData, StepTerm, register
 
-__all__ = ["SeparationReach", "avoid_steps", "departure_bound", "replan_margin"]
+__all__ = [
+    "SeparationReach",
+    "avoid_steps",
+    "departure_bound",
+    "replan_margin",
+    "separation_lookahead",
+]
 
 
 def departure_bound(
@@ -90,6 +96,20 @@ def avoid_steps(min_separation: float, speed_min: float, yaw_rate_max: float, dt
     return math.ceil(seconds / dt - 1e-9) + 2
 
 
+def separation_lookahead(
+    min_separation: float, speed_min: float, yaw_rate_max: float, dt: float, horizon: int
+) -> int:
+    """Steps L of the separation constraint's look-ahead: twice :func:`avoid_steps`, at most H.
+
+    A conflict between two plans enters the constraint at its far end (the step new to the
+    shifted plan), and in a crowd the first UAV to move aside makes the next one move, so L
+    leaves time for two sidesteps: 28 steps (14 s) with the defaults. With one sidestep (14
+    steps) a mirror of 50 UAVs, every UAV crossing the middle at once, came to 91 m on one of
+    five seeds; with two, 125 m (docs/method.md).
+    """
+    return min(2 * avoid_steps(min_separation, speed_min, yaw_rate_max, dt), horizon)
+
+
 @dataclass(frozen=True)
 class SeparationReach:
     """Which other UAVs enter UAV i's separation term (keeps the term cheap at N = 100).
@@ -132,9 +152,9 @@ class SeparationReach:
         horizon: int,
         integrator: str = "euler",
     ) -> SeparationReach:
-        """The reach test of a scenario's limits; L = :func:`avoid_steps` (at most H)."""
+        """The reach test of a scenario's limits; L = :func:`separation_lookahead`."""
         turn = max(abs(yaw_rate[0]), abs(yaw_rate[1]))
-        lookahead = min(avoid_steps(min_distance, speed[0], turn, dt), horizon)
+        lookahead = separation_lookahead(min_distance, speed[0], turn, dt, horizon)
         return cls(min_distance, accel, yaw_rate, speed, dt, lookahead, integrator == "rk4")
 
     def margins(self, controls: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ from swarmpc.core.reference import Reference, make_reference
 from swarmpc.core.topology import Topology
 from swarmpc.cost.constraints import Constraints
 from swarmpc.cost.kernel import KernelCost, KernelUnsupported, resolve_kernel
-from swarmpc.cost.separation import SeparationReach, avoid_steps
+from swarmpc.cost.separation import SeparationReach, separation_lookahead
 from swarmpc.cost.terms import (
     AngleTerm,
     CostFunction,
@@ -180,7 +180,7 @@ def build_setup(scenario: Scenario) -> Setup:
     kernel = resolve_kernel(scenario.mpc.kernel, scenario.mpc.integrator)
     sf = scenario.safety
     turn = max(abs(v) for v in lim.yaw_rate_radps)
-    lookahead = min(avoid_steps(sf.term_distance_m, lim.speed_mps[0], turn, model.dt), horizon)
+    lookahead = separation_lookahead(sf.term_distance_m, lim.speed_mps[0], turn, model.dt, horizon)
     # Zones keep the separation margin too, and the plant's tracking margin: an aircraft flies
     # wide of the plan while it rolls into a turn (swarmpc.plant.tracking).
     zone_margin = (sf.margin_m or 0.0) + tracking_margin(scenario)

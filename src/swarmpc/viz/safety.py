@@ -195,9 +195,10 @@ def plot_separation(run: RunData, ax: Axes | None = None) -> Figure:
     found = approaches(run)
     below = closest.below(minimum)
     if found:
+        count = int(below.sum())
         ax.plot(times[below], closest.distance[below], linestyle="none", marker="o",
                 markersize=3.5, color=_VIOLATION_COLOUR,
-                label=f"{int(below.sum())} steps below the minimum")  # fmt: skip
+                label=f"{count} step{'' if count == 1 else 's'} below the minimum")  # fmt: skip
         for approach in found:
             ax.axvspan(approach.start_s - 0.5 * run.dt_s, approach.end_s + 0.5 * run.dt_s,
                        color=_VIOLATION_COLOUR, alpha=0.12, linewidth=0)  # fmt: skip
