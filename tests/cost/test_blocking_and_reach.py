@@ -75,21 +75,21 @@ def others_in_terms(scenario):
 def test_only_uavs_within_reach_enter_the_separation_term():
     # At step 0 every plan holds speed and heading: three parallel tracks.
     setup, _ = first_problems_of(_three_in_a_row(far_m=1.0e5))
-    # Two sidesteps of 100 m (26 steps; separation_lookahead) with the defaults (H = 40).
-    assert setup.specs["a"].separation.lookahead == 26
+    assert setup.specs["a"].separation.lookahead == 13  # the defaults (H = 40)
     # With the default margin (25 m with the default limits) the term and its reach act
-    # within 125 m, and the look-ahead grows to two sidesteps of 125 m.
+    # within 125 m, and the look-ahead grows to the steps needed to move 125 m aside.
     with_margin, _ = first_problems_of(_three_in_a_row(far_m=1.0e5, margin=None))
     assert with_margin.specs["a"].separation.min_distance == 125.0
-    assert with_margin.specs["a"].separation.lookahead == 28
+    assert with_margin.specs["a"].separation.lookahead == 14
     assert others_in_terms(_three_in_a_row(far_m=1.0e5)) == {"a": 1, "b": 1, "c": 0}
-    # A candidate gets at most R(26) = 2031.25 m from its estimate within the 26 steps; its
+    # 2 km abreast, on a parallel track: out (the old test, 8.1 km of reach, took it in).
+    assert others_in_terms(_three_in_a_row(far_m=2000.0)) == {"a": 1, "b": 1, "c": 0}
+    # A candidate gets at most R(13) = 487.5 m from its estimate within the 13 steps; its
     # half-plane lets it move half the slack towards the other (the default share), so an
-    # other UAV is in reach within 100 + 2 x 2031.25 m. 2 km abreast: in every term; 4 km:
-    # c in b's term, 4.3 km from a: out; 4.5 km: out of both.
-    assert others_in_terms(_three_in_a_row(far_m=2000.0)) == {"a": 2, "b": 2, "c": 2}
-    assert others_in_terms(_three_in_a_row(far_m=4000.0)) == {"a": 1, "b": 2, "c": 1}
-    assert others_in_terms(_three_in_a_row(far_m=4500.0)) == {"a": 1, "b": 1, "c": 0}
+    # other UAV is in reach within 100 + 2 x 487.5 m. 300 m: in every term, and c, 600 m
+    # from a, too; 900 m: c in b's term, 1200 m from a: out.
+    assert others_in_terms(_three_in_a_row(far_m=300.0)) == {"a": 2, "b": 2, "c": 2}
+    assert others_in_terms(_three_in_a_row(far_m=900.0)) == {"a": 1, "b": 2, "c": 1}
     # 3 km ahead of b and head on: the estimated paths meet within the horizon, so c is in
     # b's term (and b in c's) though it is far now; a's path passes 300 m aside of c's: in.
     head_on = _three_in_a_row(far_m=0.0, c_ahead_m=3000.0, c_heading_deg=180.0)

@@ -69,10 +69,8 @@ def _straight(start, heading, speed=135.0):
 
 
 def test_far_uavs_stay_out_and_converging_ones_come_in():
-    # The scenario's look-ahead is two sidesteps (26 steps); the geometry below is worked out
-    # for one, 13 steps.
-    assert SeparationReach.from_limits(100.0, ACCEL, YAW, SPEED, DT, H).lookahead == 26
-    reach = SeparationReach(100.0, ACCEL, YAW, SPEED, DT, 13)
+    reach = SeparationReach.from_limits(100.0, ACCEL, YAW, SPEED, DT, H)
+    assert reach.lookahead == 13
     own = _straight([0.0, 0.0], 0.0)
     others = np.stack([
         _straight([0.0, 2000.0], 0.0),  # 2 km abreast on a parallel track: out

@@ -128,7 +128,11 @@ class SeparationReach:
     adopted, i's estimated path, which then comes within d_min of o_m at ≥ L − 1 steps ahead,
     so from the next step m is in i's term and i in m's (the test is symmetric in the two
     estimated paths) with at least :func:`avoid_steps` left to move aside. With H ≤ L the
-    pruning is exact over the whole horizon.
+    pruning is exact over the whole horizon. L is one sidestep (:func:`avoid_steps`), shorter
+    than the constraint's look-ahead (:func:`separation_lookahead`, two): the others within
+    one sidestep's reach are constrained over two, and the reach of two (4 km with the
+    defaults, against 0.6 km) would put most of a 100-UAV grid in every problem (+22 % of
+    time per step for the same outcome on the crossing benchmark).
 
     Units: m, s, m/s, m/s², rad/s; boxes are (low, high).
     """
@@ -152,9 +156,9 @@ class SeparationReach:
         horizon: int,
         integrator: str = "euler",
     ) -> SeparationReach:
-        """The reach test of a scenario's limits; L = :func:`separation_lookahead`."""
+        """The reach test of a scenario's limits; L = :func:`avoid_steps` (at most H)."""
         turn = max(abs(yaw_rate[0]), abs(yaw_rate[1]))
-        lookahead = separation_lookahead(min_distance, speed[0], turn, dt, horizon)
+        lookahead = min(avoid_steps(min_distance, speed[0], turn, dt), horizon)
         return cls(min_distance, accel, yaw_rate, speed, dt, lookahead, integrator == "rk4")
 
     def margins(self, controls: np.ndarray) -> np.ndarray:
