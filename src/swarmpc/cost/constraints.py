@@ -10,10 +10,12 @@ inside: a circle's R_z − d_iz, a polygon's distance to its nearest edge, the z
 at that step's time). Its **violation** is how far it breaks them, in metres summed over those
 steps:
 
-    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, n_m(k) · p(k) − b_m(k)) + Σ_{k≤H} Σ_z max(0, s_iz(k))
+    v = Σ_{k≤L} (L + 1 − k) Σ_m max(0, n_m(k) · p(k) − b_m(k))
+        + Σ_{k≤H} (H + 1 − k) Σ_z max(0, s_iz(k))
 
-(≥ 0; a separation breach weighs more the sooner it comes, so that of two plans that cannot
-keep clear the one that gives way now wins over one that cuts across and hopes).
+(≥ 0; a breach weighs more the sooner it comes, so that of two plans that cannot keep clear
+the one that gives way now wins over one that cuts across and hopes, and a plan does not
+enter a zone now to spare a conflict with another UAV's plan 14 s ahead).
 
 Separation over L steps, twice the time a UAV needs to move a keep-out aside by turning
 (:func:`~swarmpc.cost.separation.separation_lookahead`): a conflict further ahead is resolved
@@ -120,10 +122,13 @@ class Constraints:
         return total
 
     def zone_violation(self, cand: Candidates, data: LocalData) -> np.ndarray:
-        """Σ_k Σ_z max(0, s_z(k) + margin) per candidate, ``(..., B)`` m: s the signed distance
-        to zone z's edge (positive inside) where the zone is at step k's time."""
+        """Σ_k (H + 1 − k) Σ_z max(0, s_z(k) + margin) per candidate, ``(..., B)`` m: s the
+        signed distance to zone z's edge (positive inside) where the zone is at step k's
+        time."""
         total = np.zeros(cand.shape)
         times = None if data.times is None else data.times[..., None, :]  # (..., 1, H)
+        steps = cand.x.shape[-1]
+        urgency = (steps - np.arange(steps)).astype(float)  # H + 1 − k for k = 1..H
         for z in range(len(self.zones)):
             if self.zones.polygon(z) is None and not self.zones.moving:
                 cx, cy = self.zones.centers[z]
@@ -132,5 +137,5 @@ class Constraints:
             else:
                 position = np.stack((cand.x, cand.y), axis=-1)
                 depth = zone_geometry(position, self.zones, z, times)[0] + self.zone_margin
-            total += np.maximum(depth, 0.0).sum(axis=-1)
+            total += (np.maximum(depth, 0.0) * urgency).sum(axis=-1)
         return total

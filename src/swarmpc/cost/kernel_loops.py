@@ -243,7 +243,8 @@ def rows_source(
                         zy = zcy - py[i]
                         dz = math.sqrt(zx * zx + zy * zy)
                         out_to = radius + zone_margin  # the constraint's radius
-                        viol[i] += out_to - dz if dz < out_to else 0.0
+                        # nearer steps weigh more, as for separation (cost/constraints.py)
+                        viol[i] += (out_to - dz) * float(horizon - k) if dz < out_to else 0.0
                     if w_no_fly == 0.0:
                         continue
                     for i in range(n):
@@ -299,7 +300,7 @@ def _polygon_zone_source(
         qy = py[i] - sy
         signed, nx, ny = _polygon_distance(qx, qy, zones.pv, z, count)
         depth = signed + zone_margin
-        viol[i] += depth if depth > 0.0 else 0.0
+        viol[i] += depth * float(zones.zt.shape[1] - k) if depth > 0.0 else 0.0
         if w_no_fly == 0.0:
             continue
         if signed >= 0.0:
