@@ -138,6 +138,14 @@ def test_zones_keep_the_aircraft_tracking_margin_beyond_the_safety_margin() -> N
     assert on_model.constraints.zone_margin == 25.0  # the model flies its plan: nothing added
     margin = jsbsim_plant.AIRFRAMES["f16"].tracking_margin_m
     assert on_f16.constraints.zone_margin == 25.0 + margin
+    # Between two aircraft each may fly the margin wide of its plan: the planes keep it twice.
+    sep = ["safety.min_separation_m=100.0"]
+    model_keep = build_setup(load_scenario("example3-line-nofly-v1", [*base, *sep]))
+    f16_keep = build_setup(load_scenario("example3-line-nofly-v1",
+                                         [*base, *sep, 'plant.model="jsbsim"']))  # fmt: skip
+    assert model_keep.safety is not None and f16_keep.safety is not None
+    assert model_keep.safety.keepout_m == 125.0
+    assert f16_keep.safety.keepout_m == 125.0 + 2.0 * margin
 
 
 def test_a_full_rate_turn_at_the_speed_floor_holds_its_altitude() -> None:

@@ -3,6 +3,8 @@ array form they replace: SeparationReach.near followed by safety.separating_plan
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -28,8 +30,9 @@ def _case(rng: np.random.Generator, m: int) -> tuple[np.ndarray, ...]:
     return own, tracks, now_gap, keep, share
 
 
+@pytest.mark.parametrize("turn", [(1.0, 0.0), (math.cos(0.5), math.sin(0.5))])
 @pytest.mark.parametrize("m", [0, 1, 3, 12, 60])
-def test_same_bits_as_the_reach_test_and_separating_planes(m):
+def test_same_bits_as_the_reach_test_and_separating_planes(m, turn):
     rng = np.random.default_rng(m)
     reach = SeparationReach.from_limits(125.0, (-5.0, 5.0), (-0.1, 0.1), (80.0, 200.0), 0.5, H)
     plan = rng.uniform([-5.0, -0.1], [5.0, 0.1], (H, 2))
@@ -39,16 +42,17 @@ def test_same_bits_as_the_reach_test_and_separating_planes(m):
         want_chosen = reach.near(own, tracks, plan, extra, share)
         want = separating_planes(own, np.ascontiguousarray(tracks[want_chosen]),
                                  keep[want_chosen], share[want_chosen],
-                                 now_gap[want_chosen])  # fmt: skip
+                                 now_gap[want_chosen], turn)  # fmt: skip
         limit = reach.min_distance + reach.margins(plan)[None] / share[:, None] + extra[:, None]
         forms = [False, True] if numba_available() else [False]
         for compiled in forms:
-            chosen, planes = near_planes(own, tracks, now_gap, limit, keep, share, compiled)
+            chosen, planes = near_planes(own, tracks, now_gap, limit, keep, share, compiled,
+                                         turn)  # fmt: skip
             assert np.array_equal(chosen, want_chosen)
             assert planes.shape == want.shape == (int(want_chosen.sum()), H, 3)
             assert np.array_equal(planes, want)  # bit for bit (0.0 == -0.0 aside)
-        assert np.array_equal(near_planes_numpy(own, tracks, now_gap, limit, keep, share)[1],
-                              want)  # fmt: skip
+        assert np.array_equal(near_planes_numpy(own, tracks, now_gap, limit, keep, share,
+                                                turn)[1], want)  # fmt: skip
     if m >= 12:
         assert 0 < want_chosen.sum() < m  # the cases test both outcomes
 

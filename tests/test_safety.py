@@ -3,21 +3,25 @@ the backups and the right of way, and closed loops whose paths must cross."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 
 from swarmpc import simulate
 from swarmpc.config.load import parse_scenario
 from swarmpc.control.safety import (
+    RIGHT_HAND_DEG,
     SafetyPolicy,
     evasive_candidates,
+    repair_solves,
     right_of_way,
     separating_planes,
 )
 from swarmpc.cost.constraints import INFEASIBLE, feasible, ranked, ranked_scalar, split
 from swarmpc.io.metrics import RunArrays, separation
 from swarmpc.optimizers import registry
-from swarmpc.optimizers.base import Bounds, minimize
+from swarmpc.optimizers.base import Bounds, minimize, minimize_many
 
 
 def test_rank_is_debs_order():
@@ -64,6 +68,59 @@ def test_a_feasible_warm_start_is_never_lost_to_an_infeasible_better_cost():
         assert res.x[0] >= 0.6 - 1e-12
 
 
+def _narrow(x: np.ndarray) -> np.ndarray:
+    """min |x|² subject to |x0 − 0.3| ≤ 0.02: a narrow feasible strip inside the box, which a
+    tiny budget often misses."""
+    return ranked((x * x).sum(axis=-1), np.maximum(np.abs(x[..., 0] - 0.3) - 0.02, 0.0))
+
+
+@dataclass(frozen=True)
+class _Problem:
+    name: str
+    warm_start: np.ndarray | None = None
+
+
+def _solve_narrow(calls: list[int]):
+    bounds = Bounds(np.full(6, -1.0), np.full(6, 1.0))
+    opt = registry.make("cgwo", 4, 1)
+
+    def solve(problems, rngs):
+        calls.append(len(problems))
+        return minimize_many(opt, lambda x: _narrow(x), bounds, rngs,
+                             [p.warm_start for p in problems])  # fmt: skip
+
+    return solve
+
+
+def test_repair_solves_only_infeasible_results_never_worse_and_batch_independent():
+    problems = [_Problem(f"u{k}") for k in range(12)]
+    first = _solve_narrow([])(problems, [np.random.default_rng([k]) for k in range(12)])
+    bad = [k for k, r in enumerate(first) if r.cost > INFEASIBLE]
+    assert bad and len(bad) < 12  # the tiny budget misses the strip on some problems only
+    calls: list[int] = []
+    out = repair_solves(problems, first, _solve_narrow(calls),
+                        lambda k, r: np.random.default_rng([k, r]), 3)  # fmt: skip
+    assert calls[0] == len(bad)  # feasible results are not solved again
+    assert len(calls) <= 3
+    for k, (old, new) in enumerate(zip(first, out, strict=True)):
+        assert new.cost <= old.cost  # never worse
+        if k not in bad:
+            assert new is old
+        else:
+            assert new.evaluations > old.evaluations
+            np.testing.assert_array_equal(new.trace, old.trace)
+    assert sum(r.cost > INFEASIBLE for r in out) < len(bad)  # repairs found feasible plans
+    # A problem's repaired result is the same alone as in the batch (its own streams).
+    for k in bad:
+        alone = repair_solves([problems[k]], [first[k]], _solve_narrow([]),
+                              lambda _, r, k=k: np.random.default_rng([k, r]), 3)  # fmt: skip
+        assert alone[0].cost == out[k].cost
+        np.testing.assert_array_equal(alone[0].x, out[k].x)
+    # No rounds: the results as they were.
+    none = repair_solves(problems, first, _solve_narrow(calls), lambda k, r: None, 0)
+    assert all(a is b for a, b in zip(none, first, strict=True))
+
+
 def test_keepout_grows_with_age_up_to_the_cap_and_shares_follow_the_right_of_way():
     policy = SafetyPolicy.from_limits(100.0, 25.0, 8000.0, (-5, 5), (-0.1, 0.1), (80, 200),
                                       0.5, 40, 4)  # fmt: skip
@@ -92,29 +149,43 @@ def _deepest(rows: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p - over[:, None] * rows[:, :2]
 
 
+@pytest.mark.parametrize("turn_deg", [0.0, RIGHT_HAND_DEG, 75.0])
 @pytest.mark.parametrize("seed", range(20))
-def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed):
-    # Random estimates (some closer than d, some crossing), random shares adding up to 1: every
-    # pair of points that keep their own half-planes is at least d apart; the points pushed
-    # towards each other as far as the planes let them are exactly d apart (no slack lost).
+def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, turn_deg):
+    # Random estimates (some closer than d, some crossing), random shares adding up to 1, the
+    # conflicts' normals turned or not (the right-hand rule): every pair of points that keep
+    # their own half-planes is at least d apart; the points pushed towards each other as far as
+    # the planes let them are exactly d apart along the normal (no slack lost).
     rng = np.random.default_rng(seed)
     h, d = 12, float(rng.uniform(50.0, 300.0))
     pi = rng.uniform(-400, 400, (h, 2))
     pj = pi + rng.uniform(-300, 300, (h, 2))
+    pj[:3] = pi[:3] + rng.uniform(-0.3 * d, 0.3 * d, (3, 2))  # conflicts
+    pj[-3:] = pi[-3:] + 1.5 * d * np.array([[1.0, 0.0], [0.0, -1.0], [-0.6, 0.8]])  # apart
     w = float(rng.uniform(0.05, 0.95))
     zero = np.zeros(2)
-    ri = separating_planes(pi, pj[None], np.array([d]), np.array([w]), pj[:1] - pi[0])[0]
-    rj = separating_planes(pj, pi[None], np.array([d]), np.array([1 - w]), pi[:1] - pj[0])[0]
+    turn = (float(np.cos(np.radians(turn_deg))), float(np.sin(np.radians(turn_deg))))
+    ri = separating_planes(pi, pj[None], np.array([d]), np.array([w]), pj[:1] - pi[0], turn)[0]
+    rj = separating_planes(pj, pi[None], np.array([d]), np.array([1 - w]), pi[:1] - pj[0],
+                           turn)[0]  # fmt: skip
     np.testing.assert_allclose(ri[:, :2], -rj[:, :2], atol=1e-12)
+    conflict = np.hypot(*(pj - pi).T) < d
+    assert conflict.any() and not conflict.all()  # the cases test both kinds of step
+    if turn_deg:  # a conflict's normal is the line between the two, turned counter-clockwise
+        line = (pj - pi) / np.hypot(*(pj - pi).T)[:, None]
+        cross = line[:, 0] * ri[:, 1] - line[:, 1] * ri[:, 0]
+        np.testing.assert_allclose(cross[conflict], np.sin(np.radians(turn_deg)), atol=1e-12)
+        np.testing.assert_allclose(cross[~conflict], 0.0, atol=1e-12)
     for _ in range(50):
         qi = pi + rng.uniform(-500, 500, (h, 2))
         qj = pj + rng.uniform(-500, 500, (h, 2))
         both = _keeps(ri, qi) & _keeps(rj, qj)
         gap = np.hypot(*(qi - qj).T)
         assert np.all(gap[both] >= d - 1e-6)
-    # Each estimate towards the other as far as its plane lets it: d apart exactly.
+    # Each estimate towards the other as far as its plane lets it: d apart along the normal.
     qi, qj = _deepest(ri, pj + zero), _deepest(rj, pi + zero)
-    np.testing.assert_allclose(np.hypot(*(qi - qj).T), d, rtol=1e-9)
+    np.testing.assert_allclose(((qj - qi) * ri[:, :2]).sum(axis=-1), d, rtol=1e-9)
+    assert np.all(np.hypot(*(qi - qj).T) >= d * (1 - 1e-9))
     # An estimate keeps its own plane exactly when the two estimates are d apart.
     apart = np.hypot(*(pj - pi).T) >= d
     assert np.array_equal(_keeps(ri, pi), apart) or np.all(_keeps(ri, pi)[apart])

@@ -20,6 +20,7 @@ from swarmpc.config.checks import (
     MAX_ITERATIONS,
     MAX_LIMIT,
     MAX_POPULATION,
+    MAX_REPAIR_SOLVES,
     MAX_SCALE_M,
     MAX_SCALE_RAD,
     MAX_STEPS,
@@ -271,7 +272,9 @@ class SafetyConfig(_Table):
     the separating half-planes of :mod:`swarmpc.control.safety`; the separation term acts
     within the same distance), ``sense_range_m`` (m, > 0):
     UAVs within it hear each other's messages directly, ``collision_m`` (m, ≥ 0): closer than
-    this counts as a collision in the summary.
+    this counts as a collision in the summary, ``repair_solves`` (0–10): a solve that finds no
+    plan keeping the constraints is run again from its best plan, with a fresh random stream,
+    up to that many times (:func:`swarmpc.control.safety.repair_solves`).
 
     ``margin_m = None`` and ``sense_range_m = None`` (not given) are resolved by the reader —
     to :func:`swarmpc.cost.separation.replan_margin` of the scenario's limits (25 m with the
@@ -283,11 +286,13 @@ class SafetyConfig(_Table):
     _checks = _checked(
         min_separation_m=_float(ge=0, le=MAX_COORDINATE_M),
         collision_m=_float(ge=0, le=MAX_COORDINATE_M),
+        repair_solves=_int(ge=0, le=MAX_REPAIR_SOLVES),
     )
     min_separation_m: float = 100.0
     margin_m: float | None = None
     sense_range_m: float | None = None
     collision_m: float = 30.0
+    repair_solves: int = 2
 
     def _validate(self) -> None:
         if self.margin_m is not None:

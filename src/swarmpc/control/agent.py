@@ -297,7 +297,9 @@ class Agent:
             d, margins = spec.separation.min_distance, spec.separation.margins(plan)
             limit = d + margins[None] / share[:, None] + np.maximum(keep - d, 0.0)[:, None]
             # SeparationReach.near's test and separating_planes, in one pass:
-            chosen, planes = near_planes(own, tracks, now - self.state[:2], limit, keep, share)
+            turn = spec.safety.turn if spec.safety is not None else (1.0, 0.0)
+            chosen, planes = near_planes(own, tracks, now - self.state[:2], limit, keep, share,
+                                         turn=turn)  # fmt: skip
             near = np.ascontiguousarray(tracks[chosen])
             soft = ahead[chosen].astype(float)
         data = LocalData(
@@ -444,9 +446,11 @@ class Agent:
         x = np.asarray(x, dtype=float)
         return f(x.reshape(1, -1, x.shape[-1]))[0].reshape(x.shape[:-1])
 
-    def rng(self, seed: int, step: int) -> np.random.Generator:
-        """Random stream of this UAV's solve at ``step``, keyed by (seed, UAV, step)."""
-        return np.random.default_rng([seed, agent_key(self.name), step])
+    def rng(self, seed: int, step: int, repair: int = 0) -> np.random.Generator:
+        """Random stream of this UAV's solve at ``step``, keyed by (seed, UAV, step), and of
+        its repair solve ``repair`` (1, 2, ...) by (seed, UAV, step, repair)."""
+        key = [seed, agent_key(self.name), step]
+        return np.random.default_rng(key if repair == 0 else [*key, repair])
 
     def adopt(self, step: int, result: OptimizeResult) -> None:
         """Store the solved plan; remember the neighbour predictions for condition E3.

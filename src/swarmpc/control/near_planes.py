@@ -36,13 +36,15 @@ def near_planes_numpy(
     limit: np.ndarray,
     keepout: np.ndarray,
     share: np.ndarray,
+    turn: tuple[float, float] = (1.0, 0.0),
 ) -> tuple[np.ndarray, np.ndarray]:
     """The array form of :func:`near_planes` (the definition)."""
     gap = tracks - own
     dist = np.hypot(gap[..., 0], gap[..., 1])
     chosen = np.any(dist < limit, axis=-1)
     near = np.ascontiguousarray(tracks[chosen])
-    planes = safety.separating_planes(own, near, keepout[chosen], share[chosen], now_gap[chosen])
+    planes = safety.separating_planes(own, near, keepout[chosen], share[chosen], now_gap[chosen],
+                                      turn)  # fmt: skip
     return chosen, planes
 
 
@@ -53,6 +55,8 @@ def _loop_source(
     limit: np.ndarray,
     keepout: np.ndarray,
     share: np.ndarray,
+    turn_c: float,
+    turn_s: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba; checked in tests
     """:func:`near_planes_numpy`, one row after the other (the same operations per element)."""
     m_all, h = tracks.shape[0], tracks.shape[1]
@@ -87,9 +91,15 @@ def _loop_source(
                     nx, ny = gx / dist, gy / dist
                 else:
                     nx, ny = tx, ty
+                along = dist
+                if dist < keep:  # a conflict: the right-hand rule turns the normal
+                    rx = turn_c * nx - turn_s * ny
+                    ry = turn_s * nx + turn_c * ny
+                    nx, ny = rx, ry
+                    along = rx * gx + ry * gy
                 planes[row, k, 0] = nx
                 planes[row, k, 1] = ny
-                planes[row, k, 2] = (nx * own[k, 0] + ny * own[k, 1]) + w * (dist - keep)
+                planes[row, k, 2] = (nx * own[k, 0] + ny * own[k, 1]) + w * (along - keep)
         row += 1
     return chosen, planes
 
@@ -112,6 +122,7 @@ def near_planes(
     keepout: np.ndarray,
     share: np.ndarray,
     compiled: bool | None = None,
+    turn: tuple[float, float] = (1.0, 0.0),
 ) -> tuple[np.ndarray, np.ndarray]:
     """The others within reach and the separation constraint against each.
 
@@ -130,6 +141,9 @@ def near_planes(
         Keep-out distance d_m (m; 0: no constraint) and this UAV's share of the slack, ``(M,)``.
     compiled
         Run the compiled loop (None: when numba is installed and M ≥ :data:`COMPILED_MIN_ROWS`).
+    turn
+        (cos, sin) of the right-hand rule's turn of a conflict's normal
+        (:func:`~swarmpc.control.safety.separating_planes`).
 
     Returns
     -------
@@ -142,11 +156,12 @@ def near_planes(
     if compiled is None:
         compiled = tracks.shape[0] >= COMPILED_MIN_ROWS and numba_available()
     if not compiled:
-        return near_planes_numpy(own, tracks, now_gap, limit, keepout, share)
+        return near_planes_numpy(own, tracks, now_gap, limit, keepout, share, turn)
     f = np.float64
     chosen, planes = _loop()(
         np.ascontiguousarray(own, f), np.ascontiguousarray(tracks, f),
         np.ascontiguousarray(now_gap, f), np.ascontiguousarray(limit, f),
         np.ascontiguousarray(keepout, f), np.ascontiguousarray(share, f),
+        float(turn[0]), float(turn[1]),
     )  # fmt: skip
     return chosen, planes

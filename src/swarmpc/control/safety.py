@@ -13,7 +13,9 @@ This module holds what the controller adds around them so that a safe input is a
   kept their planes at this one. So a feasible plan (the rest of the last one) exists at every
   solve over the steps the last plans covered; constraints against the distance to the others'
   sent plans instead had no such plan when many UAVs re-planned at once (crowded crossings of
-  16 UAVs came to 14–22 m, docs/method.md).
+  16 UAVs came to 14–22 m, docs/method.md). Where two estimates conflict (closer than d) both
+  turn the normal by :data:`RIGHT_HAND_DEG` (the right-hand rule: each may also resolve the
+  conflict by moving to its right, not only by slowing down).
 * **Keep-outs** (:meth:`SafetyPolicy.keepout`): d = ``min_separation_m + margin_m``, widened for
   an estimate of age s steps by how far that UAV can have departed from the plan it sent since
   (:func:`~swarmpc.cost.separation.departure_bound` at a corner of the input box, up to
@@ -35,6 +37,12 @@ This module holds what the controller adds around them so that a safe input is a
   it carries the separation term against the other. Of two backups that rank the same, the one
   listed first wins, and right turns are listed first: UAVs meeting head-on in a mirror image
   both turn right and pass left to left.
+* **Repair solves** (:func:`repair_solves`): a solve that found no feasible plan is run again
+  from its best plan with a fresh random stream, up to ``repair_solves`` times (2 by default),
+  keeping the better. In crowded crossings the swarm optimizers' budget can run out before
+  they find the plan that fixes a conflict at the far end of the look-ahead, and an unfixed
+  conflict comes closer every step: an antipodal swap of 50 UAVs came to 84 m with none and
+  kept 114 m with two. Runs whose solves are all feasible (Example 1, the grid) never repair.
 * **The check** (condition E8, ``conflict``): a UAV that does not re-solve re-checks its stored
   plan against the planes of the step; if the plan breaks one it re-solves, whatever the
   trigger rule says. A UAV whose solve found no feasible plan flies the least-violating one
@@ -52,11 +60,14 @@ import numpy as np
 from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.cost.problem import LocalProblem, decision_blocks
 from swarmpc.cost.separation import departure_bound
+from swarmpc.optimizers.base import OptimizeResult
 
 __all__ = [
+    "RIGHT_HAND_DEG",
     "YIELD_SHARE",
     "SafetyPolicy",
     "evasive_candidates",
+    "repair_solves",
     "right_of_way",
     "screen_warm_starts",
     "separating_planes",
@@ -73,7 +84,9 @@ class SafetyPolicy:
     :func:`separating_planes`); ``widen_max_m``: the most a stale estimate's keep-out grows;
     ``sense_range_m``: UAVs within it hear each other's messages directly; ``widening``:
     ``(S,)`` m, the growth for an estimate of age s (index s, the last value for older ones);
-    ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres.
+    ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres; ``repairs``: the
+    most repair solves of a solve that found no feasible plan (:func:`repair_solves`);
+    ``right_hand_deg``: the planes' turn where two plans conflict (:func:`separating_planes`).
     """
 
     keepout_m: float
@@ -82,6 +95,14 @@ class SafetyPolicy:
     widening: np.ndarray
     backups: np.ndarray = field(repr=False)
     yield_share: float = 0.5
+    repairs: int = 0
+    right_hand_deg: float = 0.0
+
+    @property
+    def turn(self) -> tuple[float, float]:
+        """(cos, sin) of :attr:`right_hand_deg`, the planes' turn in a conflict."""
+        a = math.radians(self.right_hand_deg)
+        return (math.cos(a), math.sin(a)) if a else (1.0, 0.0)
 
     @classmethod
     def from_limits(
@@ -96,6 +117,7 @@ class SafetyPolicy:
         horizon: int,
         block_steps: int,
         rk4: bool = False,
+        repairs: int = 0,
     ) -> SafetyPolicy:
         """The policy of a scenario's limits (units as in :class:`SafetyPolicy`)."""
         base = 0.0 if min_separation <= 0.0 else min_separation + margin
@@ -111,7 +133,8 @@ class SafetyPolicy:
         capped = np.minimum(np.concatenate(([0.0], bound[1:])), widen_max)
         widening = np.maximum(capped, bound[1] * ages)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
-        return cls(base, widen_max, sense_range, widening, backups, YIELD_SHARE)
+        return cls(base, widen_max, sense_range, widening, backups, YIELD_SHARE, repairs,
+                   RIGHT_HAND_DEG)  # fmt: skip
 
     def keepout(self, ages: np.ndarray) -> np.ndarray:
         """Keep-out distances ``(M,)`` m from estimates of ``ages (M,)`` steps: ``keepout_m``
@@ -133,6 +156,12 @@ class SafetyPolicy:
 YIELD_SHARE = 0.5
 """Default :attr:`SafetyPolicy.yield_share`."""
 
+RIGHT_HAND_DEG = 30.0
+"""How far (degrees, counter-clockwise) the separating planes of two conflicting plans turn
+(:func:`separating_planes`, the right-hand rule): an antipodal swap of 50 UAVs, whose pair on a
+constant bearing flew 30 steps without a feasible plan, came to 71 m without it and kept 125 m
+with it."""
+
 
 def separating_planes(
     own: np.ndarray,
@@ -140,6 +169,7 @@ def separating_planes(
     keepout: np.ndarray,
     share: np.ndarray,
     now_gap: np.ndarray,
+    turn: tuple[float, float] = (1.0, 0.0),
 ) -> np.ndarray:
     """The separation constraint of UAV i against each other UAV m: a half-plane per step.
 
@@ -158,6 +188,15 @@ def separating_planes(
     however both re-plan in the same step; and the plan a UAV flies on (its estimate itself)
     keeps its row whenever the two estimates are d_m apart, which two such plans are at the
     next step. So a feasible plan always exists over the steps the previous plans covered.
+
+    **Right-hand rule.** Where the two estimates are closer than d_m (a conflict), the normal is
+    turned counter-clockwise by the angle whose ``turn = (cos, sin)`` is given (default: not
+    turned; :data:`RIGHT_HAND_DEG` in a run), n' = R n, and the slack is measured along it:
+    b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). m turns its normal −n the same
+    way, to −n', so the two rows still add up to n' · (p_m − p_i) ≥ d_m. Along the line between
+    them only slowing down resolves a head-on or constant-bearing conflict, and fixed-wing UAVs
+    cannot stop; along n' each also resolves it by moving to its right, so the two pass left to
+    left. Apart (D ≥ d_m) the normal is not turned, and the rest of the last plan keeps its row.
     """
     own = np.asarray(own, dtype=float)
     gap = np.asarray(others, dtype=float) - own[None]
@@ -169,9 +208,15 @@ def separating_planes(
     safe = dist > 1e-9
     normal = np.where(safe[..., None], gap / np.where(safe, dist, 1.0)[..., None], tie[:, None])
     keep = np.asarray(keepout, dtype=float)[:, None]
-    bound = (normal * own[None]).sum(axis=-1) + np.asarray(share, dtype=float)[:, None] * (
-        dist - keep
-    )
+    c, s = turn
+    nx, ny = normal[..., 0], normal[..., 1]
+    rx, ry = c * nx - s * ny, s * nx + c * ny
+    conflict = dist < keep
+    normal = np.stack((np.where(conflict, rx, nx), np.where(conflict, ry, ny)), axis=-1)
+    along = np.where(conflict, rx * gap[..., 0] + ry * gap[..., 1], dist)
+    bound = (normal[..., 0] * own[None, :, 0] + normal[..., 1] * own[None, :, 1]) + np.asarray(
+        share, dtype=float
+    )[:, None] * (along - keep)
     rows = np.concatenate((normal, bound[..., None]), axis=-1)
     return np.where((keep > 0.0)[..., None], rows, 0.0)
 
@@ -258,4 +303,34 @@ def screen_warm_starts(
             continue
         best = int(np.argmin(rank))  # the first of equal ranks
         out.append(replace(p, warm_start=np.array(cand[best])))
+    return out
+
+
+def repair_solves(
+    problems: Sequence[LocalProblem],
+    results: Sequence[OptimizeResult],
+    solve: Callable[[Sequence[LocalProblem], list[np.random.Generator]], list[OptimizeResult]],
+    rng_of: Callable[[int, int], np.random.Generator],
+    rounds: int,
+) -> list[OptimizeResult]:
+    """The ``results`` of ``problems``, each that found no feasible plan (rank above
+    :data:`~swarmpc.cost.constraints.INFEASIBLE`) solved again from its best plan (as the warm
+    start) by ``solve(problems, rngs)``, up to ``rounds`` times or until it finds one.
+
+    ``rng_of(k, r)`` is problem k's random stream for repair round r = 1..rounds (a stream of
+    its own, so that a problem's outcome does not depend on the others of the batch). A repair
+    keeps the better of its result and the one before (never worse); the evaluations add up and
+    the trace stays the first solve's. Feasible results are returned as they are, so a run
+    whose solves all find feasible plans solves exactly as without repairs.
+    """
+    out = list(results)
+    for r in range(1, rounds + 1):
+        again = [k for k, res in enumerate(out) if res.cost > INFEASIBLE]
+        if not again:
+            break
+        starts = [replace(problems[k], warm_start=np.asarray(out[k].x)) for k in again]
+        for k, new in zip(again, solve(starts, [rng_of(k, r) for k in again]), strict=True):
+            old = out[k]
+            best = new if new.cost < old.cost else old
+            out[k] = replace(best, evaluations=old.evaluations + new.evaluations, trace=old.trace)
     return out

@@ -205,13 +205,14 @@ def build_setup(scenario: Scenario) -> Setup:
         if sf.min_separation_m > 0.0
         else None
     )  # fmt: skip
-    # The keep-out takes the plant's tracking margin too: the planes hold it between the plans,
-    # and an aircraft that rolls into a turn flies wide of its plan (antipodal swaps of 8 F-16s
-    # came to 66 and 99 m with the separation margin alone, to 139 and 162 m with both).
+    # The keep-out takes the plant's tracking margin twice: the planes hold it between the
+    # plans, and each of the two aircraft may fly that far wide of its plan while it rolls into
+    # a turn (antipodal swaps of 8 F-16s came to 66 and 99 m with the separation margin alone).
     safety = None if not guarded else SafetyPolicy.from_limits(
-        sf.min_separation_m, (sf.margin_m or 0.0) + tracking_margin(scenario),
+        sf.min_separation_m, (sf.margin_m or 0.0) + 2.0 * tracking_margin(scenario),
         sf.sense_range_m or math.inf, lim.accel_mps2,
         lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon, block, model.integrator == "rk4",
+        sf.repair_solves,
     )  # fmt: skip
     specs = {}
     for name in names:

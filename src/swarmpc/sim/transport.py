@@ -28,7 +28,7 @@ from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
 from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.control.rules import bits_of_labels
-from swarmpc.control.safety import screen_warm_starts
+from swarmpc.control.safety import repair_solves, screen_warm_starts
 from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.errors import ScenarioError
 from swarmpc.sim.build import Setup
@@ -198,7 +198,12 @@ def solve_batch(
         problems = screen_warm_starts(problems, setup.objective, setup.safety.backups)
     rngs = [a.rng(setup.seed, step) for a in solving]
     t0 = clock()
-    results = setup.solver.solve(problems, rngs)
+    solver = setup.solver
+    results = solver.solve(problems, rngs)
+    if setup.safety is not None and setup.safety.repairs:
+        results = repair_solves(problems, results, solver.solve,
+                                lambda k, r: solving[k].rng(setup.seed, step, r),
+                                setup.safety.repairs)  # fmt: skip
     per_agent = (clock() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
