@@ -30,7 +30,7 @@ def _case(rng: np.random.Generator, m: int) -> tuple[np.ndarray, ...]:
     return own, tracks, now_gap, keep, share
 
 
-@pytest.mark.parametrize("turn", [(1.0, 0.0), (math.cos(0.5), math.sin(0.5))])
+@pytest.mark.parametrize("turn", [0.0, math.tan(0.5)])
 @pytest.mark.parametrize("m", [0, 1, 3, 12, 60])
 def test_same_bits_as_the_reach_test_and_separating_planes(m, turn):
     rng = np.random.default_rng(m)

@@ -12,6 +12,7 @@ from swarmpc import simulate
 from swarmpc.config.load import parse_scenario
 from swarmpc.control.safety import (
     RIGHT_HAND_DEG,
+    RIGHT_HAND_RAMP,
     SafetyPolicy,
     evasive_candidates,
     repair_solves,
@@ -164,18 +165,23 @@ def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, tur
     pj[-3:] = pi[-3:] + 1.5 * d * np.array([[1.0, 0.0], [0.0, -1.0], [-0.6, 0.8]])  # apart
     w = float(rng.uniform(0.05, 0.95))
     zero = np.zeros(2)
-    turn = (float(np.cos(np.radians(turn_deg))), float(np.sin(np.radians(turn_deg))))
+    turn = float(np.tan(np.radians(turn_deg)))
     ri = separating_planes(pi, pj[None], np.array([d]), np.array([w]), pj[:1] - pi[0], turn)[0]
     rj = separating_planes(pj, pi[None], np.array([d]), np.array([1 - w]), pi[:1] - pj[0],
                            turn)[0]  # fmt: skip
     np.testing.assert_allclose(ri[:, :2], -rj[:, :2], atol=1e-12)
     conflict = np.hypot(*(pj - pi).T) < d
     assert conflict.any() and not conflict.all()  # the cases test both kinds of step
-    if turn_deg:  # a conflict's normal is the line between the two, turned counter-clockwise
-        line = (pj - pi) / np.hypot(*(pj - pi).T)[:, None]
-        cross = line[:, 0] * ri[:, 1] - line[:, 1] * ri[:, 0]
-        np.testing.assert_allclose(cross[conflict], np.sin(np.radians(turn_deg)), atol=1e-12)
-        np.testing.assert_allclose(cross[~conflict], 0.0, atol=1e-12)
+    # A conflict's normal is the line between the two turned counter-clockwise, by more the
+    # deeper the conflict (the whole turn from (1 − RIGHT_HAND_RAMP) d in).
+    gap_len = np.hypot(*(pj - pi).T)
+    line = (pj - pi) / gap_len[:, None]
+    cross = line[:, 0] * ri[:, 1] - line[:, 1] * ri[:, 0]
+    t = turn * np.minimum((d - gap_len) / (RIGHT_HAND_RAMP * d), 1.0)
+    np.testing.assert_allclose(cross[conflict], (t / np.sqrt(1 + t * t))[conflict], atol=1e-12)
+    np.testing.assert_allclose(cross[~conflict], 0.0, atol=1e-12)
+    if turn_deg:
+        assert np.all(cross[conflict] > 0.0)
     for _ in range(50):
         qi = pi + rng.uniform(-500, 500, (h, 2))
         qj = pj + rng.uniform(-500, 500, (h, 2))

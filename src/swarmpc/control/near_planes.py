@@ -36,7 +36,7 @@ def near_planes_numpy(
     limit: np.ndarray,
     keepout: np.ndarray,
     share: np.ndarray,
-    turn: tuple[float, float] = (1.0, 0.0),
+    turn: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The array form of :func:`near_planes` (the definition)."""
     gap = tracks - own
@@ -55,8 +55,8 @@ def _loop_source(
     limit: np.ndarray,
     keepout: np.ndarray,
     share: np.ndarray,
-    turn_c: float,
-    turn_s: float,
+    turn: float,
+    ramp: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba; checked in tests
     """:func:`near_planes_numpy`, one row after the other (the same operations per element)."""
     m_all, h = tracks.shape[0], tracks.shape[1]
@@ -93,8 +93,10 @@ def _loop_source(
                     nx, ny = tx, ty
                 along = dist
                 if dist < keep:  # a conflict: the right-hand rule turns the normal
-                    rx = turn_c * nx - turn_s * ny
-                    ry = turn_s * nx + turn_c * ny
+                    t = turn * min((keep - dist) / (ramp * keep), 1.0)
+                    scale = 1.0 / math.sqrt(1.0 + t * t)
+                    rx = (nx - t * ny) * scale
+                    ry = (ny + t * nx) * scale
                     nx, ny = rx, ry
                     along = rx * gx + ry * gy
                 planes[row, k, 0] = nx
@@ -122,7 +124,7 @@ def near_planes(
     keepout: np.ndarray,
     share: np.ndarray,
     compiled: bool | None = None,
-    turn: tuple[float, float] = (1.0, 0.0),
+    turn: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The others within reach and the separation constraint against each.
 
@@ -142,8 +144,8 @@ def near_planes(
     compiled
         Run the compiled loop (None: when numba is installed and M ≥ :data:`COMPILED_MIN_ROWS`).
     turn
-        (cos, sin) of the right-hand rule's turn of a conflict's normal
-        (:func:`~swarmpc.control.safety.separating_planes`).
+        The tangent of the right-hand rule's largest turn of a conflict's normal
+        (:func:`~swarmpc.control.safety.separating_planes`; 0: none).
 
     Returns
     -------
@@ -162,6 +164,6 @@ def near_planes(
         np.ascontiguousarray(own, f), np.ascontiguousarray(tracks, f),
         np.ascontiguousarray(now_gap, f), np.ascontiguousarray(limit, f),
         np.ascontiguousarray(keepout, f), np.ascontiguousarray(share, f),
-        float(turn[0]), float(turn[1]),
+        float(turn), safety.RIGHT_HAND_RAMP,
     )  # fmt: skip
     return chosen, planes

@@ -14,8 +14,8 @@ This module holds what the controller adds around them so that a safe input is a
   solve over the steps the last plans covered; constraints against the distance to the others'
   sent plans instead had no such plan when many UAVs re-planned at once (crowded crossings of
   16 UAVs came to 14–22 m, docs/method.md). Where two estimates conflict (closer than d) both
-  turn the normal by :data:`RIGHT_HAND_DEG` (the right-hand rule: each may also resolve the
-  conflict by moving to its right, not only by slowing down).
+  turn the normal, by up to :data:`RIGHT_HAND_DEG` (the right-hand rule: each may also resolve
+  the conflict by moving to its right, not only by slowing down).
 * **Keep-outs** (:meth:`SafetyPolicy.keepout`): d = ``min_separation_m + margin_m``, widened for
   an estimate of age s steps by how far that UAV can have departed from the plan it sent since
   (:func:`~swarmpc.cost.separation.departure_bound` at a corner of the input box, up to
@@ -64,6 +64,7 @@ from swarmpc.optimizers.base import OptimizeResult
 
 __all__ = [
     "RIGHT_HAND_DEG",
+    "RIGHT_HAND_RAMP",
     "YIELD_SHARE",
     "SafetyPolicy",
     "evasive_candidates",
@@ -99,10 +100,9 @@ class SafetyPolicy:
     right_hand_deg: float = 0.0
 
     @property
-    def turn(self) -> tuple[float, float]:
-        """(cos, sin) of :attr:`right_hand_deg`, the planes' turn in a conflict."""
-        a = math.radians(self.right_hand_deg)
-        return (math.cos(a), math.sin(a)) if a else (1.0, 0.0)
+    def turn(self) -> float:
+        """The tangent of :attr:`right_hand_deg`, the planes' largest turn in a conflict."""
+        return math.tan(math.radians(self.right_hand_deg))
 
     @classmethod
     def from_limits(
@@ -158,9 +158,13 @@ YIELD_SHARE = 0.5
 
 RIGHT_HAND_DEG = 30.0
 """How far (degrees, counter-clockwise) the separating planes of two conflicting plans turn
-(:func:`separating_planes`, the right-hand rule): an antipodal swap of 50 UAVs, whose pair on a
-constant bearing flew 30 steps without a feasible plan, came to 71 m without it and kept 125 m
-with it."""
+at most (:func:`separating_planes`, the right-hand rule): in an antipodal swap of 50 UAVs a
+pair on a constant bearing flew 30 steps without a feasible plan and came to 71 m without it."""
+
+RIGHT_HAND_RAMP = 0.5
+"""The turn grows from none at D = d to :data:`RIGHT_HAND_DEG` at D = (1 − this) d: a turn of
+the whole angle just inside d gave plans pressed against their planes a shortfall of 13 % of d
+at once (more fallbacks, and a 50-UAV block came to 88 m)."""
 
 
 def separating_planes(
@@ -169,7 +173,7 @@ def separating_planes(
     keepout: np.ndarray,
     share: np.ndarray,
     now_gap: np.ndarray,
-    turn: tuple[float, float] = (1.0, 0.0),
+    turn: float = 0.0,
 ) -> np.ndarray:
     """The separation constraint of UAV i against each other UAV m: a half-plane per step.
 
@@ -190,11 +194,13 @@ def separating_planes(
     next step. So a feasible plan always exists over the steps the previous plans covered.
 
     **Right-hand rule.** Where the two estimates are closer than d_m (a conflict), the normal is
-    turned counter-clockwise by the angle whose ``turn = (cos, sin)`` is given (default: not
-    turned; :data:`RIGHT_HAND_DEG` in a run), n' = R n, and the slack is measured along it:
-    b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). m turns its normal −n the same
-    way, to −n', so the two rows still add up to n' · (p_m − p_i) ≥ d_m. Along the line between
-    them only slowing down resolves a head-on or constant-bearing conflict, and fixed-wing UAVs
+    turned counter-clockwise, n' = (n + t n⊥) / √(1 + t²) with n⊥ = (−n_y, n_x), and the slack
+    is measured along it: b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). The turn's
+    tangent t grows from 0 at D = d_m to ``turn`` (the tangent of the full turn; 0: none,
+    :data:`RIGHT_HAND_DEG` in a run) at D ≤ (1 − :data:`RIGHT_HAND_RAMP`) d_m, so that plans
+    pressed against their planes (D = d_m) see no jump. m turns its normal −n the same way, to
+    −n', so the two rows still add up to n' · (p_m − p_i) ≥ d_m. Along the line between them
+    only slowing down resolves a head-on or constant-bearing conflict, and fixed-wing UAVs
     cannot stop; along n' each also resolves it by moving to its right, so the two pass left to
     left. Apart (D ≥ d_m) the normal is not turned, and the rest of the last plan keeps its row.
     """
@@ -208,10 +214,12 @@ def separating_planes(
     safe = dist > 1e-9
     normal = np.where(safe[..., None], gap / np.where(safe, dist, 1.0)[..., None], tie[:, None])
     keep = np.asarray(keepout, dtype=float)[:, None]
-    c, s = turn
     nx, ny = normal[..., 0], normal[..., 1]
-    rx, ry = c * nx - s * ny, s * nx + c * ny
     conflict = dist < keep
+    t = turn * np.minimum((keep - dist) / (RIGHT_HAND_RAMP * np.where(keep > 0.0, keep, 1.0)),
+                          1.0)  # fmt: skip
+    scale = 1.0 / np.sqrt(1.0 + t * t)
+    rx, ry = (nx - t * ny) * scale, (ny + t * nx) * scale
     normal = np.stack((np.where(conflict, rx, nx), np.where(conflict, ry, ny)), axis=-1)
     along = np.where(conflict, rx * gap[..., 0] + ry * gap[..., 1], dist)
     bound = (normal[..., 0] * own[None, :, 0] + normal[..., 1] * own[None, :, 1]) + np.asarray(
