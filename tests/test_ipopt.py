@@ -313,7 +313,10 @@ def test_closed_loop_with_the_solver_seam(ca):
     # Step 0 screens P = 30 points and runs 4 starts; later steps run once from the warm start
     # (its row plus the solution's, plus IPOPT's own cost calls).
     assert (log.evaluations[0] > 34).all()
-    assert (log.evaluations[1:] >= 2).all() and (log.evaluations[1:] < 30).all()
+    later, found = log.evaluations[1:], log.fallback[1:] == 0
+    assert (later >= 2).all() and (later[found] < 30).all()
+    # A solve that found no plan keeping out of the zone runs again up to twice (repairs).
+    assert (later[~found] < 3 * 30).all()
     screened = sim.simulate(
         zone_scenario(
             solver__algorithm="ipopt",
