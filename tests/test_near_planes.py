@@ -3,8 +3,6 @@ array form they replace: SeparationReach.near followed by safety.separating_plan
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
@@ -30,7 +28,7 @@ def _case(rng: np.random.Generator, m: int) -> tuple[np.ndarray, ...]:
     return own, tracks, now_gap, keep, share
 
 
-@pytest.mark.parametrize("turn", [0.0, math.tan(0.5)])
+@pytest.mark.parametrize("turn", [0.0, 0.25])
 @pytest.mark.parametrize("m", [0, 1, 3, 12, 60])
 def test_same_bits_as_the_reach_test_and_separating_planes(m, turn):
     rng = np.random.default_rng(m)

@@ -11,8 +11,7 @@ import pytest
 from swarmpc import simulate
 from swarmpc.config.load import parse_scenario
 from swarmpc.control.safety import (
-    RIGHT_HAND_DEG,
-    RIGHT_HAND_RAMP,
+    RIGHT_HAND_BIAS,
     SafetyPolicy,
     evasive_candidates,
     repair_solves,
@@ -150,13 +149,13 @@ def _deepest(rows: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p - over[:, None] * rows[:, :2]
 
 
-@pytest.mark.parametrize("turn_deg", [0.0, RIGHT_HAND_DEG, 75.0])
+@pytest.mark.parametrize("turn", [0.0, RIGHT_HAND_BIAS, 1.0])
 @pytest.mark.parametrize("seed", range(20))
-def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, turn_deg):
+def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, turn):
     # Random estimates (some closer than d, some crossing), random shares adding up to 1, the
-    # conflicts' normals turned or not (the right-hand rule): every pair of points that keep
-    # their own half-planes is at least d apart; the points pushed towards each other as far as
-    # the planes let them are exactly d apart along the normal (no slack lost).
+    # conflicts' normals plain or along the miss vector (the right-hand rule): every pair of
+    # points that keep their own half-planes is at least d apart; the points pushed towards
+    # each other as far as the planes let them are exactly d apart along the normal.
     rng = np.random.default_rng(seed)
     h, d = 12, float(rng.uniform(50.0, 300.0))
     pi = rng.uniform(-400, 400, (h, 2))
@@ -165,36 +164,58 @@ def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, tur
     pj[-3:] = pi[-3:] + 1.5 * d * np.array([[1.0, 0.0], [0.0, -1.0], [-0.6, 0.8]])  # apart
     w = float(rng.uniform(0.05, 0.95))
     zero = np.zeros(2)
-    turn = float(np.tan(np.radians(turn_deg)))
     ri = separating_planes(pi, pj[None], np.array([d]), np.array([w]), pj[:1] - pi[0], turn)[0]
     rj = separating_planes(pj, pi[None], np.array([d]), np.array([1 - w]), pi[:1] - pj[0],
                            turn)[0]  # fmt: skip
     np.testing.assert_allclose(ri[:, :2], -rj[:, :2], atol=1e-12)
+    np.testing.assert_allclose(np.hypot(ri[:, 0], ri[:, 1]), 1.0, rtol=1e-12)
     conflict = np.hypot(*(pj - pi).T) < d
     assert conflict.any() and not conflict.all()  # the cases test both kinds of step
-    # A conflict's normal is the line between the two turned counter-clockwise, by more the
-    # deeper the conflict (the whole turn from (1 − RIGHT_HAND_RAMP) d in).
-    gap_len = np.hypot(*(pj - pi).T)
-    line = (pj - pi) / gap_len[:, None]
-    cross = line[:, 0] * ri[:, 1] - line[:, 1] * ri[:, 0]
-    t = turn * np.minimum((d - gap_len) / (RIGHT_HAND_RAMP * d), 1.0)
-    np.testing.assert_allclose(cross[conflict], (t / np.sqrt(1 + t * t))[conflict], atol=1e-12)
-    np.testing.assert_allclose(cross[~conflict], 0.0, atol=1e-12)
-    if turn_deg:
-        assert np.all(cross[conflict] > 0.0)
+    line = (pj - pi) / np.hypot(*(pj - pi).T)[:, None]
+    plain = np.all(np.abs(ri[:, :2] - line) < 1e-12, axis=-1)
+    assert plain[~conflict].all()  # apart: the line between the estimates
+    if turn:
+        assert not plain[conflict].any()  # in conflict: the miss vector instead
     for _ in range(50):
         qi = pi + rng.uniform(-500, 500, (h, 2))
         qj = pj + rng.uniform(-500, 500, (h, 2))
         both = _keeps(ri, qi) & _keeps(rj, qj)
         gap = np.hypot(*(qi - qj).T)
         assert np.all(gap[both] >= d - 1e-6)
-    # Each estimate towards the other as far as its plane lets it: d apart along the normal.
-    qi, qj = _deepest(ri, pj + zero), _deepest(rj, pi + zero)
+    # Each estimate moved along its normal onto its plane: d apart along the normal (no slack
+    # lost), and at least d apart.
+    qi = pi + ((ri[:, 2] - (ri[:, :2] * pi).sum(axis=-1)))[:, None] * ri[:, :2]
+    qj = pj + ((rj[:, 2] - (rj[:, :2] * pj).sum(axis=-1)))[:, None] * rj[:, :2]
     np.testing.assert_allclose(((qj - qi) * ri[:, :2]).sum(axis=-1), d, rtol=1e-9)
     assert np.all(np.hypot(*(qi - qj).T) >= d * (1 - 1e-9))
+    if not turn:  # plain normals: the other's estimate moved onto this plane is d apart too
+        qi, qj = _deepest(ri, pj + zero), _deepest(rj, pi + zero)
+        np.testing.assert_allclose(np.hypot(*(qi - qj).T), d, rtol=1e-9)
     # An estimate keeps its own plane exactly when the two estimates are d apart.
     apart = np.hypot(*(pj - pi).T) >= d
     assert np.array_equal(_keeps(ri, pi), apart) or np.all(_keeps(ri, pi)[apart])
+
+
+def test_estimates_passing_through_each_other_keep_one_side_and_give_way_to_the_right():
+    # Head-on: i flies +x, m flies -x on the same line, their estimates cross at step 10. The
+    # line between them turns round at the crossing (stay behind, then ahead: no fixed-wing
+    # UAV can); the miss vector keeps its side, and with no miss the bias sends each right.
+    k = np.arange(1, 21)[:, None]
+    pi = np.hstack((50.0 * k, np.zeros_like(k, dtype=float)))
+    pm = np.hstack((1000.0 - 50.0 * k, np.zeros_like(k, dtype=float)))
+    d = 125.0
+    ri = separating_planes(pi, pm[None], np.array([d]), np.array([0.5]), pm[:1] - pi[0],
+                           RIGHT_HAND_BIAS)[0]  # fmt: skip
+    rm = separating_planes(pm, pi[None], np.array([d]), np.array([0.5]), pi[:1] - pm[0],
+                           RIGHT_HAND_BIAS)[0]  # fmt: skip
+    conflict = np.abs(pm[:, 0] - pi[:, 0]) < d
+    assert conflict.sum() == 3
+    np.testing.assert_allclose(ri[conflict, :2], [[0.0, 1.0]] * int(conflict.sum()), atol=1e-12)
+    np.testing.assert_allclose(rm[conflict, :2], [[0.0, -1.0]] * int(conflict.sum()), atol=1e-12)
+    # i (heading +x) must move to -y, its right; m (heading -x) to +y, its right.
+    assert np.all(ri[conflict, 2] < 0.0) and np.all(rm[conflict, 2] < 0.0)
+    plain = separating_planes(pi, pm[None], np.array([d]), np.array([0.5]), pm[:1] - pi[0])[0]
+    assert plain[8, 0] > 0.0 > plain[10, 0]  # the plain normal turns round at the crossing
 
 
 def test_planes_are_off_for_a_zero_keep_out_and_take_the_tie_normal_when_paths_meet():

@@ -56,7 +56,6 @@ def _loop_source(
     keepout: np.ndarray,
     share: np.ndarray,
     turn: float,
-    ramp: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba; checked in tests
     """:func:`near_planes_numpy`, one row after the other (the same operations per element)."""
     m_all, h = tracks.shape[0], tracks.shape[1]
@@ -92,13 +91,22 @@ def _loop_source(
                 else:
                     nx, ny = tx, ty
                 along = dist
-                if dist < keep:  # a conflict: the right-hand rule turns the normal
-                    t = turn * min((keep - dist) / (ramp * keep), 1.0)
-                    scale = 1.0 / math.sqrt(1.0 + t * t)
-                    rx = (nx - t * ny) * scale
-                    ry = (ny + t * nx) * scale
-                    nx, ny = rx, ry
-                    along = rx * gx + ry * gy
+                if dist < keep and turn > 0.0 and h > 1:
+                    # A conflict: the normal along the miss vector, biased to the right.
+                    j = k if k < h - 1 else k - 1
+                    vx = (tracks[m, j + 1, 0] - own[j + 1, 0]) - (tracks[m, j, 0] - own[j, 0])
+                    vy = (tracks[m, j + 1, 1] - own[j + 1, 1]) - (tracks[m, j, 1] - own[j, 1])
+                    speed = math.hypot(vx, vy)
+                    if speed > 1e-9:
+                        ux, uy = vx / speed, vy / speed
+                        ahead = gx * ux + gy * uy
+                        bias = turn * keep
+                        mx = (gx - ahead * ux) + bias * uy
+                        my = (gy - ahead * uy) - bias * ux
+                        miss = math.hypot(mx, my)
+                        if miss > 1e-9:
+                            nx, ny = mx / miss, my / miss
+                            along = nx * gx + ny * gy
                 planes[row, k, 0] = nx
                 planes[row, k, 1] = ny
                 planes[row, k, 2] = (nx * own[k, 0] + ny * own[k, 1]) + w * (along - keep)
@@ -144,8 +152,8 @@ def near_planes(
     compiled
         Run the compiled loop (None: when numba is installed and M ≥ :data:`COMPILED_MIN_ROWS`).
     turn
-        The tangent of the right-hand rule's largest turn of a conflict's normal
-        (:func:`~swarmpc.control.safety.separating_planes`; 0: none).
+        The right-hand rule's bias of a conflict's miss vector, a fraction of the keep-out
+        (:func:`~swarmpc.control.safety.separating_planes`; 0: plain normals).
 
     Returns
     -------
@@ -164,6 +172,6 @@ def near_planes(
         np.ascontiguousarray(own, f), np.ascontiguousarray(tracks, f),
         np.ascontiguousarray(now_gap, f), np.ascontiguousarray(limit, f),
         np.ascontiguousarray(keepout, f), np.ascontiguousarray(share, f),
-        float(turn), safety.RIGHT_HAND_RAMP,
+        float(turn),
     )  # fmt: skip
     return chosen, planes

@@ -13,9 +13,9 @@ This module holds what the controller adds around them so that a safe input is a
   kept their planes at this one. So a feasible plan (the rest of the last one) exists at every
   solve over the steps the last plans covered; constraints against the distance to the others'
   sent plans instead had no such plan when many UAVs re-planned at once (crowded crossings of
-  16 UAVs came to 14–22 m, docs/method.md). Where two estimates conflict (closer than d) both
-  turn the normal, by up to :data:`RIGHT_HAND_DEG` (the right-hand rule: each may also resolve
-  the conflict by moving to its right, not only by slowing down).
+  16 UAVs came to 14–22 m, docs/method.md). Where two estimates conflict (closer than d) the
+  normal is the pair's miss vector, biased to the right (the right-hand rule,
+  :data:`RIGHT_HAND_BIAS`): estimates that pass through each other keep one side.
 * **Keep-outs** (:meth:`SafetyPolicy.keepout`): d = ``min_separation_m + margin_m``, widened for
   an estimate of age s steps by how far that UAV can have departed from the plan it sent since
   (:func:`~swarmpc.cost.separation.departure_bound` at a corner of the input box, up to
@@ -63,8 +63,7 @@ from swarmpc.cost.separation import departure_bound
 from swarmpc.optimizers.base import OptimizeResult
 
 __all__ = [
-    "RIGHT_HAND_DEG",
-    "RIGHT_HAND_RAMP",
+    "RIGHT_HAND_BIAS",
     "YIELD_SHARE",
     "SafetyPolicy",
     "evasive_candidates",
@@ -87,7 +86,7 @@ class SafetyPolicy:
     ``(S,)`` m, the growth for an estimate of age s (index s, the last value for older ones);
     ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres; ``repairs``: the
     most repair solves of a solve that found no feasible plan (:func:`repair_solves`);
-    ``right_hand_deg``: the planes' turn where two plans conflict (:func:`separating_planes`).
+    ``right_hand_bias``: the right-hand rule where two plans conflict (:func:`separating_planes`).
     """
 
     keepout_m: float
@@ -97,12 +96,12 @@ class SafetyPolicy:
     backups: np.ndarray = field(repr=False)
     yield_share: float = 0.5
     repairs: int = 0
-    right_hand_deg: float = 0.0
+    right_hand_bias: float = 0.0
 
     @property
     def turn(self) -> float:
-        """The tangent of :attr:`right_hand_deg`, the planes' largest turn in a conflict."""
-        return math.tan(math.radians(self.right_hand_deg))
+        """The right-hand rule's bias of a conflict's miss vector (0: plain normals)."""
+        return self.right_hand_bias
 
     @classmethod
     def from_limits(
@@ -134,7 +133,7 @@ class SafetyPolicy:
         widening = np.maximum(capped, bound[1] * ages)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
         return cls(base, widen_max, sense_range, widening, backups, YIELD_SHARE, repairs,
-                   RIGHT_HAND_DEG)  # fmt: skip
+                   RIGHT_HAND_BIAS)  # fmt: skip
 
     def keepout(self, ages: np.ndarray) -> np.ndarray:
         """Keep-out distances ``(M,)`` m from estimates of ``ages (M,)`` steps: ``keepout_m``
@@ -156,15 +155,10 @@ class SafetyPolicy:
 YIELD_SHARE = 0.5
 """Default :attr:`SafetyPolicy.yield_share`."""
 
-RIGHT_HAND_DEG = 30.0
-"""How far (degrees, counter-clockwise) the separating planes of two conflicting plans turn
-at most (:func:`separating_planes`, the right-hand rule): in an antipodal swap of 50 UAVs a
-pair on a constant bearing flew 30 steps without a feasible plan and came to 71 m without it."""
-
-RIGHT_HAND_RAMP = 0.5
-"""The turn grows from none at D = d to :data:`RIGHT_HAND_DEG` at D = (1 − this) d: a turn of
-the whole angle just inside d gave plans pressed against their planes a shortfall of 13 % of d
-at once (more fallbacks, and a 50-UAV block came to 88 m)."""
+RIGHT_HAND_BIAS = 0.25
+"""The right-hand rule's bias (a fraction of the keep-out, :func:`separating_planes`): how far
+to the right of the relative velocity a conflict's miss vector is moved, so that two UAVs on an
+exact collision course each give way to their right."""
 
 
 def separating_planes(
@@ -193,16 +187,18 @@ def separating_planes(
     keeps its row whenever the two estimates are d_m apart, which two such plans are at the
     next step. So a feasible plan always exists over the steps the previous plans covered.
 
-    **Right-hand rule.** Where the two estimates are closer than d_m (a conflict), the normal is
-    turned counter-clockwise, n' = (n + t n⊥) / √(1 + t²) with n⊥ = (−n_y, n_x), and the slack
-    is measured along it: b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). The turn's
-    tangent t grows from 0 at D = d_m to ``turn`` (the tangent of the full turn; 0: none,
-    :data:`RIGHT_HAND_DEG` in a run) at D ≤ (1 − :data:`RIGHT_HAND_RAMP`) d_m, so that plans
-    pressed against their planes (D = d_m) see no jump. m turns its normal −n the same way, to
-    −n', so the two rows still add up to n' · (p_m − p_i) ≥ d_m. Along the line between them
-    only slowing down resolves a head-on or constant-bearing conflict, and fixed-wing UAVs
-    cannot stop; along n' each also resolves it by moving to its right, so the two pass left to
-    left. Apart (D ≥ d_m) the normal is not turned, and the rest of the last plan keeps its row.
+    **Right-hand rule** (``turn`` > 0). Where the two estimates are closer than d_m (a
+    conflict), the normal is the direction of the pair's miss vector instead: the gap less its
+    part along the estimates' relative velocity u (the direction the gap moves from this step to
+    the next), plus ``turn`` d_m times R(−90°) u, and the slack is measured along it:
+    b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). m's gap, relative velocity and
+    miss vector are the negatives of i's, so it builds −n' and the two rows still add up to
+    n' · (p_m − p_i) ≥ d_m. The line between two estimates that pass through each other turns
+    round at the crossing, so its half-planes ask each UAV to stay behind its estimate before
+    and ahead of it after, which no fixed-wing UAV can do; the miss vector keeps its side
+    through the crossing, so the two pass abreast, and on an exact collision course (no miss)
+    the bias sends each to its own right: they pass left to left. Apart (D ≥ d_m) the normal
+    is the plain one, and the rest of the last plan keeps its row.
     """
     own = np.asarray(own, dtype=float)
     gap = np.asarray(others, dtype=float) - own[None]
@@ -216,12 +212,26 @@ def separating_planes(
     keep = np.asarray(keepout, dtype=float)[:, None]
     nx, ny = normal[..., 0], normal[..., 1]
     conflict = dist < keep
-    t = turn * np.minimum((keep - dist) / (RIGHT_HAND_RAMP * np.where(keep > 0.0, keep, 1.0)),
-                          1.0)  # fmt: skip
-    scale = 1.0 / np.sqrt(1.0 + t * t)
-    rx, ry = (nx - t * ny) * scale, (ny + t * nx) * scale
-    normal = np.stack((np.where(conflict, rx, nx), np.where(conflict, ry, ny)), axis=-1)
-    along = np.where(conflict, rx * gap[..., 0] + ry * gap[..., 1], dist)
+    if turn > 0.0 and gap.shape[1] > 1:
+        # The miss vector: the gap less its part along the relative velocity of the estimates
+        # (forward differences; the last step repeats the one before), biased to the right.
+        vel = np.concatenate((gap[:, 1:] - gap[:, :-1], gap[:, -1:] - gap[:, -2:-1]), axis=1)
+        speed = np.hypot(vel[..., 0], vel[..., 1])
+        moving = speed > 1e-9
+        ux = np.where(moving, vel[..., 0] / np.where(moving, speed, 1.0), 0.0)
+        uy = np.where(moving, vel[..., 1] / np.where(moving, speed, 1.0), 0.0)
+        ahead = gap[..., 0] * ux + gap[..., 1] * uy
+        bias = turn * keep
+        mx = (gap[..., 0] - ahead * ux) + bias * uy
+        my = (gap[..., 1] - ahead * uy) - bias * ux
+        miss = np.hypot(mx, my)
+        use = conflict & moving & (miss > 1e-9)
+        rx = np.where(use, mx / np.where(use, miss, 1.0), nx)
+        ry = np.where(use, my / np.where(use, miss, 1.0), ny)
+        normal = np.stack((rx, ry), axis=-1)
+        along = np.where(use, rx * gap[..., 0] + ry * gap[..., 1], dist)
+    else:
+        along = dist
     bound = (normal[..., 0] * own[None, :, 0] + normal[..., 1] * own[None, :, 1]) + np.asarray(
         share, dtype=float
     )[:, None] * (along - keep)
