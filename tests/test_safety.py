@@ -184,8 +184,8 @@ def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, tur
         assert np.all(gap[both] >= d - 1e-6)
     # Each estimate moved along its normal onto its plane: d apart along the normal (no slack
     # lost), and at least d apart.
-    qi = pi + ((ri[:, 2] - (ri[:, :2] * pi).sum(axis=-1)))[:, None] * ri[:, :2]
-    qj = pj + ((rj[:, 2] - (rj[:, :2] * pj).sum(axis=-1)))[:, None] * rj[:, :2]
+    qi = pi + (ri[:, 2] - (ri[:, :2] * pi).sum(axis=-1))[:, None] * ri[:, :2]
+    qj = pj + (rj[:, 2] - (rj[:, :2] * pj).sum(axis=-1))[:, None] * rj[:, :2]
     np.testing.assert_allclose(((qj - qi) * ri[:, :2]).sum(axis=-1), d, rtol=1e-9)
     assert np.all(np.hypot(*(qi - qj).T) >= d * (1 - 1e-9))
     if not turn:  # plain normals: the other's estimate moved onto this plane is d apart too
