@@ -56,6 +56,7 @@ def _loop_source(
     keepout: np.ndarray,
     share: np.ndarray,
     turn: float,
+    blend_speed: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba; checked in tests
     """:func:`near_planes_numpy`, one row after the other (the same operations per element)."""
     m_all, h = tracks.shape[0], tracks.shape[1]
@@ -105,8 +106,13 @@ def _loop_source(
                         my = (gy - ahead * uy) - bias * ux
                         miss = math.hypot(mx, my)
                         if miss > 1e-9:
-                            nx, ny = mx / miss, my / miss
-                            along = nx * gx + ny * gy
+                            lam = min(speed / (blend_speed * keep), 1.0)
+                            bx = (1.0 - lam) * nx + lam * (mx / miss)
+                            by = (1.0 - lam) * ny + lam * (my / miss)
+                            blend = math.hypot(bx, by)
+                            if blend > 1e-9:
+                                nx, ny = bx / blend, by / blend
+                                along = nx * gx + ny * gy
                 planes[row, k, 0] = nx
                 planes[row, k, 1] = ny
                 planes[row, k, 2] = (nx * own[k, 0] + ny * own[k, 1]) + w * (along - keep)
@@ -172,6 +178,6 @@ def near_planes(
         np.ascontiguousarray(own, f), np.ascontiguousarray(tracks, f),
         np.ascontiguousarray(now_gap, f), np.ascontiguousarray(limit, f),
         np.ascontiguousarray(keepout, f), np.ascontiguousarray(share, f),
-        float(turn),
+        float(turn), safety.RIGHT_HAND_SPEED,
     )  # fmt: skip
     return chosen, planes

@@ -64,6 +64,7 @@ from swarmpc.optimizers.base import OptimizeResult
 
 __all__ = [
     "RIGHT_HAND_BIAS",
+    "RIGHT_HAND_SPEED",
     "YIELD_SHARE",
     "SafetyPolicy",
     "evasive_candidates",
@@ -155,6 +156,13 @@ class SafetyPolicy:
 YIELD_SHARE = 0.5
 """Default :attr:`SafetyPolicy.yield_share`."""
 
+RIGHT_HAND_SPEED = 0.25
+"""The estimates' relative speed (a fraction of the keep-out per step) from which a conflict's
+normal is the miss vector alone; below it the normal blends the line between the two estimates
+in, in proportion (:func:`separating_planes`): a dense block whose UAVs close slowly keeps the
+line, which the miss vector of a slow, ill-defined relative velocity served badly (a 50-UAV
+block forming a ring came to 65 m on it)."""
+
 RIGHT_HAND_BIAS = 0.25
 """The right-hand rule's bias (a fraction of the keep-out, :func:`separating_planes`): how far
 to the right of the relative velocity a conflict's miss vector is moved, so that two UAVs on an
@@ -190,7 +198,8 @@ def separating_planes(
     **Right-hand rule** (``turn`` > 0). Where the two estimates are closer than d_m (a
     conflict), the normal is the direction of the pair's miss vector instead: the gap less its
     part along the estimates' relative velocity u (the direction the gap moves from this step to
-    the next), plus ``turn`` d_m times R(−90°) u, and the slack is measured along it:
+    the next), plus ``turn`` d_m times R(−90°) u, blended with the plain normal below a
+    relative speed of :data:`RIGHT_HAND_SPEED` d_m a step, and the slack is measured along it:
     b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). m's gap, relative velocity and
     miss vector are the negatives of i's, so it builds −n' and the two rows still add up to
     n' · (p_m − p_i) ≥ d_m. The line between two estimates that pass through each other turns
@@ -225,9 +234,15 @@ def separating_planes(
         mx = (gap[..., 0] - ahead * ux) + bias * uy
         my = (gap[..., 1] - ahead * uy) - bias * ux
         miss = np.hypot(mx, my)
-        use = conflict & moving & (miss > 1e-9)
-        rx = np.where(use, mx / np.where(use, miss, 1.0), nx)
-        ry = np.where(use, my / np.where(use, miss, 1.0), ny)
+        # Blended with the plain normal by the relative speed (all of it from a quarter
+        # keep-out a step): slowly closing estimates (a dense block) keep the line between them.
+        lam = np.minimum(speed / (RIGHT_HAND_SPEED * np.where(keep > 0.0, keep, 1.0)), 1.0)
+        bx = (1.0 - lam) * nx + lam * (mx / np.where(miss > 1e-9, miss, 1.0))
+        by = (1.0 - lam) * ny + lam * (my / np.where(miss > 1e-9, miss, 1.0))
+        blend = np.hypot(bx, by)
+        use = conflict & moving & (miss > 1e-9) & (blend > 1e-9)
+        rx = np.where(use, bx / np.where(use, blend, 1.0), nx)
+        ry = np.where(use, by / np.where(use, blend, 1.0), ny)
         normal = np.stack((rx, ry), axis=-1)
         along = np.where(use, rx * gap[..., 0] + ry * gap[..., 1], dist)
     else:
