@@ -297,9 +297,9 @@ class Agent:
             d, margins = spec.separation.min_distance, spec.separation.margins(plan)
             limit = d + margins[None] / share[:, None] + np.maximum(keep - d, 0.0)[:, None]
             # SeparationReach.near's test and separating_planes, in one pass:
-            turn = spec.safety.turn if spec.safety is not None else 0.0
+            bias = spec.safety.right_hand_bias if spec.safety is not None else 0.0
             chosen, planes = near_planes(own, tracks, now - self.state[:2], limit, keep, share,
-                                         turn=turn)  # fmt: skip
+                                         right_hand=bias)  # fmt: skip
             near = np.ascontiguousarray(tracks[chosen])
             soft = ahead[chosen].astype(float)
         data = LocalData(

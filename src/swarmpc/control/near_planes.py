@@ -36,7 +36,7 @@ def near_planes_numpy(
     limit: np.ndarray,
     keepout: np.ndarray,
     share: np.ndarray,
-    turn: float = 0.0,
+    right_hand: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The array form of :func:`near_planes` (the definition)."""
     gap = tracks - own
@@ -44,7 +44,7 @@ def near_planes_numpy(
     chosen = np.any(dist < limit, axis=-1)
     near = np.ascontiguousarray(tracks[chosen])
     planes = safety.separating_planes(own, near, keepout[chosen], share[chosen], now_gap[chosen],
-                                      turn)  # fmt: skip
+                                      right_hand)  # fmt: skip
     return chosen, planes
 
 
@@ -55,7 +55,7 @@ def _loop_source(
     limit: np.ndarray,
     keepout: np.ndarray,
     share: np.ndarray,
-    turn: float,
+    right_hand: float,
     blend_speed: float,
 ) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled by numba; checked in tests
     """:func:`near_planes_numpy`, one row after the other (the same operations per element)."""
@@ -92,7 +92,7 @@ def _loop_source(
                 else:
                     nx, ny = tx, ty
                 along = dist
-                if dist < keep and turn > 0.0 and h > 1:
+                if dist < keep and right_hand > 0.0 and h > 1:
                     # A conflict: the normal along the miss vector, biased to the right.
                     j = k if k < h - 1 else k - 1
                     vx = (tracks[m, j + 1, 0] - own[j + 1, 0]) - (tracks[m, j, 0] - own[j, 0])
@@ -101,7 +101,7 @@ def _loop_source(
                     if speed > 1e-9:
                         ux, uy = vx / speed, vy / speed
                         ahead = gx * ux + gy * uy
-                        bias = turn * keep
+                        bias = right_hand * keep
                         mx = (gx - ahead * ux) + bias * uy
                         my = (gy - ahead * uy) - bias * ux
                         miss = math.hypot(mx, my)
@@ -138,7 +138,7 @@ def near_planes(
     keepout: np.ndarray,
     share: np.ndarray,
     compiled: bool | None = None,
-    turn: float = 0.0,
+    right_hand: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The others within reach and the separation constraint against each.
 
@@ -157,7 +157,7 @@ def near_planes(
         Keep-out distance d_m (m; 0: no constraint) and this UAV's share of the slack, ``(M,)``.
     compiled
         Run the compiled loop (None: when numba is installed and M ≥ :data:`COMPILED_MIN_ROWS`).
-    turn
+    right_hand
         The right-hand rule's bias of a conflict's miss vector, a fraction of the keep-out
         (:func:`~swarmpc.control.safety.separating_planes`; 0: plain normals).
 
@@ -172,12 +172,12 @@ def near_planes(
     if compiled is None:
         compiled = tracks.shape[0] >= COMPILED_MIN_ROWS and numba_available()
     if not compiled:
-        return near_planes_numpy(own, tracks, now_gap, limit, keepout, share, turn)
+        return near_planes_numpy(own, tracks, now_gap, limit, keepout, share, right_hand)
     f = np.float64
     chosen, planes = _loop()(
         np.ascontiguousarray(own, f), np.ascontiguousarray(tracks, f),
         np.ascontiguousarray(now_gap, f), np.ascontiguousarray(limit, f),
         np.ascontiguousarray(keepout, f), np.ascontiguousarray(share, f),
-        float(turn), safety.RIGHT_HAND_SPEED,
+        float(right_hand), safety.RIGHT_HAND_SPEED,
     )  # fmt: skip
     return chosen, planes

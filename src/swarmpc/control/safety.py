@@ -99,11 +99,6 @@ class SafetyPolicy:
     repairs: int = 0
     right_hand_bias: float = 0.0
 
-    @property
-    def turn(self) -> float:
-        """The right-hand rule's bias of a conflict's miss vector (0: plain normals)."""
-        return self.right_hand_bias
-
     @classmethod
     def from_limits(
         cls,
@@ -175,7 +170,7 @@ def separating_planes(
     keepout: np.ndarray,
     share: np.ndarray,
     now_gap: np.ndarray,
-    turn: float = 0.0,
+    right_hand: float = 0.0,
 ) -> np.ndarray:
     """The separation constraint of UAV i against each other UAV m: a half-plane per step.
 
@@ -195,10 +190,10 @@ def separating_planes(
     keeps its row whenever the two estimates are d_m apart, which two such plans are at the
     next step. So a feasible plan always exists over the steps the previous plans covered.
 
-    **Right-hand rule** (``turn`` > 0). Where the two estimates are closer than d_m (a
+    **Right-hand rule** (``right_hand`` > 0). Where the two estimates are closer than d_m (a
     conflict), the normal is the direction of the pair's miss vector instead: the gap less its
     part along the estimates' relative velocity u (the direction the gap moves from this step to
-    the next), plus ``turn`` d_m times R(−90°) u, blended with the plain normal below a
+    the next), plus ``right_hand`` d_m times R(−90°) u, blended with the plain normal below a
     relative speed of :data:`RIGHT_HAND_SPEED` d_m a step, and the slack is measured along it:
     b = n' · p̂_i(k) + w_m (n' · (p̂_m(k) − p̂_i(k)) − d_m). m's gap, relative velocity and
     miss vector are the negatives of i's, so it builds −n' and the two rows still add up to
@@ -221,7 +216,7 @@ def separating_planes(
     keep = np.asarray(keepout, dtype=float)[:, None]
     nx, ny = normal[..., 0], normal[..., 1]
     conflict = dist < keep
-    if turn > 0.0 and gap.shape[1] > 1:
+    if right_hand > 0.0 and gap.shape[1] > 1:
         # The miss vector: the gap less its part along the relative velocity of the estimates
         # (forward differences; the last step repeats the one before), biased to the right.
         vel = np.concatenate((gap[:, 1:] - gap[:, :-1], gap[:, -1:] - gap[:, -2:-1]), axis=1)
@@ -230,7 +225,7 @@ def separating_planes(
         ux = np.where(moving, vel[..., 0] / np.where(moving, speed, 1.0), 0.0)
         uy = np.where(moving, vel[..., 1] / np.where(moving, speed, 1.0), 0.0)
         ahead = gap[..., 0] * ux + gap[..., 1] * uy
-        bias = turn * keep
+        bias = right_hand * keep
         mx = (gap[..., 0] - ahead * ux) + bias * uy
         my = (gap[..., 1] - ahead * uy) - bias * ux
         miss = np.hypot(mx, my)
