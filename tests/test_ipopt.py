@@ -14,7 +14,9 @@ import pytest
 from swarmpc.config.catalog import resolve_scenario_path
 from swarmpc.config.load import Scenario, load_scenario, parse_scenario
 from swarmpc.control.agent import Agent
+from swarmpc.control.descent import LINE_STEPS
 from swarmpc.control.mpc import LocalProblem, candidates_from, decode
+from swarmpc.cost.problem import decision_blocks
 from swarmpc.cost.terms import LocalData
 from swarmpc.errors import ScenarioError, StateError
 from swarmpc.optimizers import minimize, registry
@@ -315,8 +317,13 @@ def test_closed_loop_with_the_solver_seam(ca):
     assert (log.evaluations[0] > 34).all()
     later, found = log.evaluations[1:], log.fallback[1:] == 0
     assert (later >= 2).all() and (later[found] < 30).all()
-    # A solve that found no plan keeping out of the zone runs again up to twice (repairs).
-    assert (later[~found] < 3 * 30).all()
+    # A solve that found no plan keeping out of the zone runs again up to twice (repairs),
+    # then descends on its violation: at most `descent_iterations` rounds of 2D + LINE_STEPS
+    # evaluations (D = the decision vector's length).
+    scenario = zone_scenario(solver__algorithm="ipopt", simulation__steps=4)
+    dim = 2 * decision_blocks(scenario.mpc.horizon, scenario.mpc.block_steps)
+    descent = scenario.safety.descent_iterations * (2 * dim + LINE_STEPS)
+    assert (later[~found] < 3 * 30 + descent).all()
     screened = sim.simulate(
         zone_scenario(
             solver__algorithm="ipopt",

@@ -10,6 +10,7 @@ import pytest
 
 from swarmpc import simulate
 from swarmpc.config.load import parse_scenario
+from swarmpc.control.descent import descend_violation
 from swarmpc.control.safety import (
     RIGHT_HAND_BIAS,
     SafetyPolicy,
@@ -21,7 +22,7 @@ from swarmpc.control.safety import (
 from swarmpc.cost.constraints import INFEASIBLE, feasible, ranked, ranked_scalar, split
 from swarmpc.io.metrics import RunArrays, separation
 from swarmpc.optimizers import registry
-from swarmpc.optimizers.base import Bounds, minimize, minimize_many
+from swarmpc.optimizers.base import Bounds, OptimizeResult, minimize, minimize_many
 
 
 def test_rank_is_debs_order():
@@ -119,6 +120,51 @@ def test_repair_solves_only_infeasible_results_never_worse_and_batch_independent
     # No rounds: the results as they were.
     none = repair_solves(problems, first, _solve_narrow(calls), lambda k, r: None, 0)
     assert all(a is b for a, b in zip(none, first, strict=True))
+
+
+def _wedge_objective(problems):
+    """Per problem (its name seeds it): min |x − c|² subject to six half-planes a_m · x ≤ b_m
+    around a small feasible cell far from c, a violation summed over them as the rank has it."""
+    def f(x):
+        out = []
+        for p, xa in zip(problems, x, strict=True):
+            rng = np.random.default_rng([int(p.name[1:]), 5])
+            centre = rng.uniform(-0.5, 0.5, 6)
+            a = rng.normal(size=(6, 6))
+            a /= np.linalg.norm(a, axis=1)[:, None]
+            b = a @ centre + 0.01  # a cell about 0.01 wide around `centre`
+            viol = np.maximum(xa @ a.T - b, 0.0).sum(axis=-1)
+            out.append(ranked(((xa - 0.9) ** 2).sum(axis=-1), viol))
+        return np.stack(out)
+    return f
+
+
+def test_descent_restores_feasibility_only_where_needed_never_worse_and_per_problem():
+    bounds = Bounds(np.full(6, -1.0), np.full(6, 1.0))
+    problems = [_Problem(f"u{k}") for k in range(8)]
+    starts = np.random.default_rng(3).uniform(-1.0, 1.0, (8, 6))
+    ranks = np.array([_wedge_objective([p])(s[None, None])[0, 0]
+                      for p, s in zip(problems, starts, strict=True)])  # fmt: skip
+    assert (ranks > INFEASIBLE).all()  # every start misses its cell
+    first = [OptimizeResult(s, float(r), 10, np.zeros(1), 1, "iterations")
+             for s, r in zip(starts, ranks, strict=True)]  # fmt: skip
+    feasible_one = OptimizeResult(np.zeros(6), 1.0, 10, np.zeros(1), 1, "iterations")
+    batch = [*first, feasible_one]
+    out = descend_violation([*problems, _Problem("u99")], batch, _wedge_objective, bounds, 60)
+    assert out[-1] is feasible_one  # a feasible result is left as it is
+    fixed = 0
+    for old, new in zip(first, out[:-1], strict=True):
+        assert new.cost <= old.cost and new.evaluations > old.evaluations
+        assert np.all(new.x >= -1.0) and np.all(new.x <= 1.0)
+        fixed += new.cost <= INFEASIBLE
+    assert fixed >= 6  # a directed descent finds the small cells random starts missed
+    # Deterministic and the same alone as in the batch.
+    for k in range(8):
+        alone = descend_violation([problems[k]], [first[k]], _wedge_objective, bounds, 60)[0]
+        assert alone.cost == out[k].cost and alone.evaluations == out[k].evaluations
+        np.testing.assert_array_equal(alone.x, out[k].x)
+    # No iterations: the results as they were.
+    assert descend_violation(problems, first, _wedge_objective, bounds, 0) == first
 
 
 def test_keepout_grows_with_age_up_to_the_cap_and_shares_follow_the_right_of_way():

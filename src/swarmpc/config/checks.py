@@ -79,6 +79,7 @@ MAX_HORIZON = 1000
 MAX_POPULATION = 10_000
 MAX_ITERATIONS = 100_000
 MAX_REPAIR_SOLVES = 10
+MAX_DESCENT_ITERATIONS = 1000
 MAX_TIME_S = MAX_DT_S * MAX_STEPS
 # Cost weights and scales within these keep every solved cost finite: with coordinates within
 # 1e9 m the largest term is far below 1e100 (no inf, no division by zero).

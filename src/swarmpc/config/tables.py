@@ -15,6 +15,7 @@ from typing import Any
 
 from swarmpc.config.checks import (
     MAX_COORDINATE_M,
+    MAX_DESCENT_ITERATIONS,
     MAX_DT_S,
     MAX_HORIZON,
     MAX_ITERATIONS,
@@ -274,7 +275,10 @@ class SafetyConfig(_Table):
     UAVs within it hear each other's messages directly, ``collision_m`` (m, ≥ 0): closer than
     this counts as a collision in the summary, ``repair_solves`` (0–10): a solve that finds no
     plan keeping the constraints is run again from its best plan, with a fresh random stream,
-    up to that many times (:func:`swarmpc.control.safety.repair_solves`).
+    up to that many times (:func:`swarmpc.control.safety.repair_solves`),
+    ``descent_iterations`` (0–1000): a solve still without one after its repairs takes at most
+    that many iterations of a local descent on its violation
+    (:func:`swarmpc.control.descent.descend_violation`).
 
     ``margin_m = None`` and ``sense_range_m = None`` (not given) are resolved by the reader —
     to :func:`swarmpc.cost.separation.replan_margin` of the scenario's limits (25 m with the
@@ -287,12 +291,14 @@ class SafetyConfig(_Table):
         min_separation_m=_float(ge=0, le=MAX_COORDINATE_M),
         collision_m=_float(ge=0, le=MAX_COORDINATE_M),
         repair_solves=_int(ge=0, le=MAX_REPAIR_SOLVES),
+        descent_iterations=_int(ge=0, le=MAX_DESCENT_ITERATIONS),
     )
     min_separation_m: float = 100.0
     margin_m: float | None = None
     sense_range_m: float | None = None
     collision_m: float = 30.0
     repair_solves: int = 2
+    descent_iterations: int = 12
 
     def _validate(self) -> None:
         if self.margin_m is not None:

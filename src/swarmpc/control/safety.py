@@ -87,7 +87,9 @@ class SafetyPolicy:
     ``(S,)`` m, the growth for an estimate of age s (index s, the last value for older ones);
     ``backups``: ``(K, D)`` decision vectors of the backup manoeuvres; ``repairs``: the
     most repair solves of a solve that found no feasible plan (:func:`repair_solves`);
-    ``right_hand_bias``: the right-hand rule where two plans conflict (:func:`separating_planes`).
+    ``right_hand_bias``: the right-hand rule where two plans conflict (:func:`separating_planes`);
+    ``descent``: the most iterations of the local descent on the violation of a solve that
+    still found no feasible plan after its repairs (:mod:`swarmpc.control.descent`).
     """
 
     keepout_m: float
@@ -98,6 +100,7 @@ class SafetyPolicy:
     yield_share: float = 0.5
     repairs: int = 0
     right_hand_bias: float = 0.0
+    descent: int = 0
 
     @classmethod
     def from_limits(
@@ -113,6 +116,7 @@ class SafetyPolicy:
         block_steps: int,
         rk4: bool = False,
         repairs: int = 0,
+        descent: int = 0,
     ) -> SafetyPolicy:
         """The policy of a scenario's limits (units as in :class:`SafetyPolicy`)."""
         base = 0.0 if min_separation <= 0.0 else min_separation + margin
@@ -129,7 +133,7 @@ class SafetyPolicy:
         widening = np.maximum(capped, bound[1] * ages)
         backups = evasive_candidates(accel, yaw_rate, horizon, block_steps)
         return cls(base, widen_max, sense_range, widening, backups, YIELD_SHARE, repairs,
-                   RIGHT_HAND_BIAS)  # fmt: skip
+                   RIGHT_HAND_BIAS, descent)  # fmt: skip
 
     def keepout(self, ages: np.ndarray) -> np.ndarray:
         """Keep-out distances ``(M,)`` m from estimates of ``ages (M,)`` steps: ``keepout_m``

@@ -212,7 +212,7 @@ def build_setup(scenario: Scenario) -> Setup:
         sf.min_separation_m, (sf.margin_m or 0.0) + 2.0 * tracking_margin(scenario),
         sf.sense_range_m or math.inf, lim.accel_mps2,
         lim.yaw_rate_radps, lim.speed_mps, model.dt, horizon, block, model.integrator == "rk4",
-        sf.repair_solves,
+        sf.repair_solves, sf.descent_iterations,
     )  # fmt: skip
     specs = {}
     for name in names:

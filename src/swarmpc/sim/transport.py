@@ -26,6 +26,7 @@ import numpy as np
 
 from swarmpc.config.load import Scenario
 from swarmpc.control.agent import Agent
+from swarmpc.control.descent import descend_violation
 from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.control.rules import bits_of_labels
 from swarmpc.control.safety import repair_solves, screen_warm_starts
@@ -204,6 +205,9 @@ def solve_batch(
         results = repair_solves(problems, results, solver.solve,
                                 lambda k, r: solving[k].rng(setup.seed, step, r),
                                 setup.safety.repairs)  # fmt: skip
+    if setup.safety is not None and setup.safety.descent:
+        results = descend_violation(problems, results, setup.objective, setup.bounds,
+                                    setup.safety.descent)  # fmt: skip
     per_agent = (clock() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
 
