@@ -186,6 +186,18 @@ def test_spacing_inside_the_separation_margin_warns():
     assert kinds(two_uavs(safety={"min_separation_m": 270})) == []
 
 
+def test_spacing_inside_an_aircrafts_keep_out_warns():
+    # On an aircraft that may fly 50 m wide of its plan the keep-out between plans is
+    # 200 + 25 + 2 x 50 = 325 m: slots 300 m apart cannot be held, and the warning says why.
+    scenario = parse_scenario(two_uavs(safety={"min_separation_m": 200}))
+    assert [w.kind for w in check_setup(scenario)] == []
+    (warning,) = check_setup(scenario, plant_margin_m=50.0)
+    assert warning.kind == "spacing_margin"
+    assert "aircraft's keep-out of 325 m" in warning.message
+    assert "tracking margin of 50 m" in warning.message
+    assert [w.kind for w in check_setup(scenario, plant_margin_m=10.0)] == []  # 265 m < 300 m
+
+
 def test_zone_look_ahead_warns_when_the_horizon_is_shorter_than_the_turn():
     # H = 10 at 0.5 s and 135 m/s looks 675 m ahead; the turn radius is 1350 m.
     zone = {"center_m": [30000, 0], "radius_m": 600, "safe_factor": 1.1}

@@ -161,8 +161,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 def _setup_warnings(scenario: Any) -> None:
     """Print the set-up checks' warnings (``run`` and ``validate`` alike)."""
     from swarmpc.config.feasibility import check_setup
+    from swarmpc.plant.build import tracking_margin
 
-    for warning in check_setup(scenario):
+    for warning in check_setup(scenario, tracking_margin(scenario)):
         print(f"WARNING: {warning.message}", file=sys.stderr)
 
 

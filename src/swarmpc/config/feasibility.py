@@ -7,7 +7,9 @@ them can still fail, one that fails them will.
 - **spacing**: the two closest formation slots are nearer than ``safety.min_separation_m``, so
   holding the formation means breaking the separation.
 - **spacing margin**: the two closest slots are at least ``min_separation_m`` but less than
-  ``min_separation_m + margin_m`` apart, so the separation term pushes against the formation.
+  ``min_separation_m + margin_m`` apart, so the separation term pushes against the formation;
+  on a JSBSim aircraft, less than the keep-out between plans, which adds the aircraft's
+  tracking margin twice (the slots cannot be held).
 - **start separation**: two UAVs start nearer than ``safety.min_separation_m``.
 - **converging starts**: two UAVs start apart but on paths that bring them nearer than
   ``min_separation_m`` whatever they do. A UAV's displacement from its straight start path at
@@ -94,12 +96,15 @@ def zone_turn_distance_m(radius_m: float, turn_radius_m: float) -> float:
     return math.sqrt(radius_m**2 + 2.0 * radius_m * turn_radius_m) - radius_m
 
 
-def _spacing(s: Scenario) -> list[SetupWarning]:
+def _spacing(s: Scenario, plant_margin_m: float = 0.0) -> list[SetupWarning]:
     minimum = s.safety.min_separation_m
     out = []
     slots = [o for _, o in s.formation.offsets_m]
     closest = closest_pair(slots)
     reach = s.safety.term_distance_m
+    aircraft = reach > 0.0 and plant_margin_m > 0.0
+    if aircraft:
+        reach += 2.0 * plant_margin_m
     if closest is not None and closest[0] < max(minimum, reach):
         d, i, j = closest
         a, b = s.formation.offsets_m[i][0], s.formation.offsets_m[j][0]
@@ -107,6 +112,12 @@ def _spacing(s: Scenario) -> list[SetupWarning]:
             kind, why = "spacing", (
                 f"below safety.min_separation_m = {minimum:g} m: the formation cannot be held "
                 "without breaking the separation"
+            )
+        elif aircraft:
+            kind, why = "spacing_margin", (
+                f"inside the aircraft's keep-out of {reach:g} m (safety.min_separation_m + "
+                f"safety.margin_m + twice the plant's tracking margin of {plant_margin_m:g} m): "
+                "the separation constraint keeps them off their slots"
             )
         else:
             kind, why = "spacing_margin", (
@@ -307,7 +318,12 @@ def _circle(s: Scenario) -> list[SetupWarning]:
     return out
 
 
-def check_setup(s: Scenario) -> tuple[SetupWarning, ...]:
-    """Every set-up warning of scenario ``s`` (empty when none applies)."""
+def check_setup(s: Scenario, plant_margin_m: float = 0.0) -> tuple[SetupWarning, ...]:
+    """Every set-up warning of scenario ``s`` (empty when none applies).
+
+    ``plant_margin_m``: how far the plant may fly wide of its plan (m; the JSBSim aircraft's
+    tracking margin, :func:`swarmpc.plant.build.tracking_margin`, which this layer cannot
+    see): the keep-out between two plans adds it twice, so slots closer than that are
+    warned of."""
     mission = [SetupWarning(kind, message) for kind, message in mission_warnings(s)]
-    return (*_spacing(s), *_zones(s), *_line(s), *_circle(s), *mission)
+    return (*_spacing(s, plant_margin_m), *_zones(s), *_line(s), *_circle(s), *mission)
