@@ -112,6 +112,33 @@ def test_a_uav_with_its_own_limits_keeps_them_and_the_others_do_not():
     assert log.states[:, 1, 3].min() >= 120.0 and log.states[:, 1, 3].max() <= 150.0
 
 
+def test_the_descent_on_the_violation_keeps_each_uav_in_its_own_input_box():
+    from dataclasses import replace
+
+    from swarmpc.control.agent import Agent
+    from swarmpc.cost.constraints import INFEASIBLE
+    from swarmpc.optimizers.base import OptimizeResult
+    from swarmpc.sim.transport import _descend
+
+    s = parse_scenario(_fleet({"accel_mps2": [-1.0, 1.0], "yaw_rate_radps": [-0.05, 0.05]}))
+    setup = build_setup(s)
+    agents = [Agent(setup.specs[n], setup.initial_states[k]) for k, n in enumerate(setup.names)]
+    problems = [a.problem(0) for a in agents]
+    # Results at the corner of the fleet's envelope, ranked as badly as can be: each descends.
+    corner = np.asarray(setup.bounds.upper, dtype=float)
+    worst = OptimizeResult(corner, INFEASIBLE + 1e11, 1, np.zeros(1), 0, "iterations")
+    results = [replace(worst) for _ in agents]
+    out = _descend(setup, list(setup.names), problems, results)
+    assert setup.fleet is not None
+    for name, r in zip(setup.names, out, strict=True):
+        box = setup.fleet.group(name).bounds
+        assert r.cost < worst.cost and r.evaluations > 1
+        assert np.all(r.x >= box.lower) and np.all(r.x <= box.upper), name
+    own = setup.fleet.group("uav2").bounds
+    assert np.all(np.abs(out[1].x) <= np.abs(own.upper))  # inside the narrower box
+    assert np.any(np.abs(out[0].x) > np.abs(own.upper))  # the others keep the wider one
+
+
 @pytest.mark.parametrize(
     ("limits", "speed", "field", "fragment"),
     [

@@ -47,6 +47,18 @@ class LimitGroup:
     bounds: Bounds
     optimizer: Optimizer
 
+    def objective(
+        self, horizon: int, constraints: Constraints | None
+    ) -> Callable[[Sequence[LocalProblem]], Callable[..., np.ndarray]]:
+        """``objective_of(problems)``: the batched objective of this group's problems on its
+        own model, cost and kernel (``f(X (A, B, 2H)) -> ranks (A, B)``)."""
+
+        def objective_of(problems: Sequence[LocalProblem]) -> Callable[..., np.ndarray]:
+            return batched_objective(self.model, self.cost, problems, horizon, self.kernel_cost,
+                                     constraints)  # fmt: skip
+
+        return objective_of
+
 
 @dataclass(frozen=True, eq=False)
 class Fleet:
@@ -69,12 +81,9 @@ class Fleet:
         ``constraints``: its kernels were built with their look-ahead)."""
 
         def solver_of(g: LimitGroup) -> ProblemSolver:
-            def objective_of(problems: Sequence[LocalProblem]) -> Callable[..., np.ndarray]:
-                return batched_objective(g.model, g.cost, problems, horizon, g.kernel_cost,
-                                         constraints)  # fmt: skip
-
-            return problem_solver(g.optimizer, g.model, g.cost, g.bounds, objective_of,
-                                  warm_start, constraints)  # fmt: skip
+            return problem_solver(g.optimizer, g.model, g.cost, g.bounds,
+                                  g.objective(horizon, constraints), warm_start,
+                                  constraints)  # fmt: skip
 
         return GroupedSolver(tuple(solver_of(g) for g in self.groups), self.group_of)
 

@@ -206,10 +206,31 @@ def solve_batch(
                                 lambda k, r: solving[k].rng(setup.seed, step, r),
                                 setup.safety.repairs)  # fmt: skip
     if setup.safety is not None and setup.safety.descent:
-        results = descend_violation(problems, results, setup.objective, setup.bounds,
-                                    setup.safety.descent)  # fmt: skip
+        results = _descend(setup, [a.name for a in solving], problems, results)
     per_agent = (clock() - t0) / len(solving)
     return {a.name: (r, per_agent) for a, r in zip(solving, results, strict=True)}
+
+
+def _descend(
+    setup: Setup, names: list[str], problems: list[Any], results: list[Any]
+) -> list[Any]:
+    """:func:`~swarmpc.control.descent.descend_violation` of the batch, each UAV on its own
+    objective and input box (a mixed fleet's groups apart)."""
+    assert setup.safety is not None
+    iterations = setup.safety.descent
+    if setup.fleet is None:
+        return descend_violation(problems, results, setup.objective, setup.bounds, iterations)
+    out = list(results)
+    for k, group in enumerate(setup.fleet.groups):
+        rows = [i for i, n in enumerate(names) if setup.fleet.group_of[n] == k]
+        if not rows:
+            continue
+        done = descend_violation([problems[i] for i in rows], [out[i] for i in rows],
+                                 group.objective(setup.horizon, setup.constraints),
+                                 group.bounds, iterations)  # fmt: skip
+        for i, r in zip(rows, done, strict=True):
+            out[i] = r
+    return out
 
 
 class InProcessTransport(Transport):
