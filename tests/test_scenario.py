@@ -692,7 +692,7 @@ def test_dump_is_fully_resolved():
     # sense_range_m: 2 v_max H dt = 2 x 200 x 40 x 0.5 s.
     assert data["safety"] == {"min_separation_m": 100.0, "margin_m": 25.0,
                               "sense_range_m": 8000.0, "collision_m": 30.0,
-                              "repair_solves": 2, "descent_iterations": 12}  # fmt: skip
+                              "repair_solves": 2, "descent_iterations": 40}  # fmt: skip
     assert data["mpc"]["block_steps"] == 4
     assert data["solver"]["algorithm"] == "cgwo"
     assert set(data["solver"]["cgwo"]) == {

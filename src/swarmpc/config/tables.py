@@ -298,7 +298,7 @@ class SafetyConfig(_Table):
     sense_range_m: float | None = None
     collision_m: float = 30.0
     repair_solves: int = 2
-    descent_iterations: int = 12
+    descent_iterations: int = 40
 
     def _validate(self) -> None:
         if self.margin_m is not None:

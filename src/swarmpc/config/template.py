@@ -100,7 +100,7 @@ min_separation_m = 100.0              # no two UAVs closer than this (m): a hard
                                       # what two UAVs at top speed close in one horizon
 # collision_m = 30.0                  # closer than this counts as a collision (m)
 # repair_solves = 2                   # a solve with no safe plan runs again this often
-# descent_iterations = 12             # then a local descent on its violation, at most this long
+# descent_iterations = 40             # then a local descent on its violation, at most this long
 
 # A no-fly zone: a circle the UAVs must not enter; they start avoiding it inside
 # safe_factor x radius_m. Or a polygon (convex or not): polygon_m = [[x, y], ...] instead of
