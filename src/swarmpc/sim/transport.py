@@ -31,7 +31,9 @@ from swarmpc.control.messages import MessageCounts, PlanMessage
 from swarmpc.control.rules import bits_of_labels
 from swarmpc.control.safety import repair_solves, screen_warm_starts
 from swarmpc.cost.constraints import INFEASIBLE
+from swarmpc.cost.problem import LocalProblem
 from swarmpc.errors import ScenarioError
+from swarmpc.optimizers.base import OptimizeResult
 from swarmpc.sim.build import Setup
 from swarmpc.sim.faults import FaultModel
 from swarmpc.sim.flood import Flood
@@ -212,8 +214,8 @@ def solve_batch(
 
 
 def _descend(
-    setup: Setup, names: list[str], problems: list[Any], results: list[Any]
-) -> list[Any]:
+    setup: Setup, names: list[str], problems: list[LocalProblem], results: list[OptimizeResult]
+) -> list[OptimizeResult]:
     """:func:`~swarmpc.control.descent.descend_violation` of the batch, each UAV on its own
     objective and input box (a mixed fleet's groups apart)."""
     assert setup.safety is not None
