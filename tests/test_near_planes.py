@@ -67,36 +67,3 @@ def test_planes_keep_signed_zero_and_tie_rows_as_the_reference():
         assert np.array_equal(planes, want)
         assert np.array_equal(np.signbit(planes), np.signbit(want))
         assert np.array_equal(planes[1, :, :2], np.tile([0.0, -1.0], (H, 1)))
-
-
-def test_same_bits_in_conflicts_where_the_side_rule_and_the_miss_vector_both_pick():
-    # Others converging on this UAV's path from both sides and head-on, closer than the
-    # keep-out at some steps: some pairs keep their sides, others take the miss vector.
-    rng = np.random.default_rng(7)
-    k = np.arange(1, H + 1)[:, None].astype(float)
-    own = np.hstack((130.0 * 0.5 * k, np.zeros_like(k)))
-    tracks, now_gap = [], []
-    for _ in range(16):
-        start = rng.uniform([-200.0, -300.0], [400.0, 300.0])
-        heading = rng.uniform(-0.5, 0.5) + (np.pi if rng.random() < 0.3 else 0.0)
-        if start[1] > 0 and heading < np.pi / 2:
-            heading = -abs(heading)  # from above: towards the path
-        v = rng.uniform(110.0, 150.0) * 0.5 * np.array([np.cos(heading), np.sin(heading)])
-        if heading > np.pi / 2:
-            start[0] += 2000.0  # head-on: from ahead
-        tracks.append(start + v * k)
-        now_gap.append(start)
-    tracks, now_gap = np.array(tracks), np.array(now_gap)
-    keep = np.full(16, 125.0)
-    share = rng.choice([0.5, 1.0], 16)
-    limit = np.full((16, H), 1e9)
-    want = near_planes_numpy(own, tracks, now_gap, limit, keep, share, 0.25)[1]
-    if numba_available():
-        assert np.array_equal(near_planes(own, tracks, now_gap, limit, keep, share, True,
-                                          0.25)[1], want)  # fmt: skip
-    gap = tracks - own
-    conflict = np.hypot(gap[..., 0], gap[..., 1]) < 125.0
-    tie = now_gap / np.hypot(now_gap[:, 0], now_gap[:, 1])[:, None]
-    side = [bool(np.all(want[m, conflict[m], :2] == tie[m]))
-            for m in range(16) if conflict[m].any()]  # fmt: skip
-    assert any(side) and not all(side)

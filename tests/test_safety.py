@@ -221,11 +221,7 @@ def test_two_uavs_keeping_their_planes_are_at_least_the_keep_out_apart(seed, tur
     plain = np.all(np.abs(ri[:, :2] - line) < 1e-12, axis=-1)
     assert plain[~conflict].all()  # apart: the line between the estimates
     if turn:
-        # In conflict: the miss vector instead, or the gap now at every conflict step (the
-        # side rule), which may be the line at a step where the two coincide.
-        now = (pj[0] - pi[0]) / np.hypot(*(pj[0] - pi[0]))
-        side = np.all(np.abs(ri[:, :2] - now) < 1e-12, axis=-1)
-        assert side[conflict].all() or not (plain & ~side)[conflict].any()
+        assert not plain[conflict].any()  # in conflict: the miss vector instead
     for _ in range(50):
         qi = pi + rng.uniform(-500, 500, (h, 2))
         qj = pj + rng.uniform(-500, 500, (h, 2))
@@ -266,45 +262,6 @@ def test_estimates_passing_through_each_other_keep_one_side_and_give_way_to_the_
     assert np.all(ri[conflict, 2] < 0.0) and np.all(rm[conflict, 2] < 0.0)
     plain = separating_planes(pi, pm[None], np.array([d]), np.array([0.5]), pm[:1] - pi[0])[0]
     assert plain[8, 0] > 0.0 > plain[10, 0]  # the plain normal turns round at the crossing
-
-
-def test_aircraft_converging_abreast_keep_their_sides_where_turning_away_is_easier():
-    # i above m, both flying about +x and closing across at 50 m/s: the miss vector would part
-    # them along track (speed changes: slow), the side rule keeps the gap now (turning away).
-    k = np.arange(1, 21)[:, None].astype(float)
-    pi = np.hstack((125.0 * k, 100.0 - 25.0 * k))
-    pm = np.hstack((130.0 * k, -100.0 + 25.0 * k))
-    d = 125.0
-    ri = separating_planes(pi, pm[None], np.array([d]), np.array([0.5]),
-                           np.array([[0.0, -200.0]]), RIGHT_HAND_BIAS)[0]  # fmt: skip
-    rm = separating_planes(pm, pi[None], np.array([d]), np.array([0.5]),
-                           np.array([[0.0, 200.0]]), RIGHT_HAND_BIAS)[0]  # fmt: skip
-    conflict = np.hypot(*(pm - pi).T) < d
-    assert conflict.sum() >= 4
-    np.testing.assert_allclose(ri[conflict, :2], [[0.0, -1.0]] * int(conflict.sum()), atol=0)
-    np.testing.assert_allclose(rm[conflict, :2], [[0.0, 1.0]] * int(conflict.sum()), atol=0)
-    # The two rows still add up to n · (p_m − p_i) ≥ d: any two points keeping them are d apart.
-    np.testing.assert_allclose(ri[conflict, 2] + rm[conflict, 2], -d, rtol=1e-12)
-
-
-def test_a_pair_converging_from_close_starts_turns_away_in_closed_loop():
-    # 220 m apart, headings -20 and +15 degrees (closing at about 80 m/s): turning away at the
-    # limits keeps 105 m (constant inputs from the start); the miss vector alone came to 81 m.
-    data = {
-        "name": "pair-converging-v1", "simulation": {"steps": 24, "seed": 0},
-        "uav": [{"name": "a", "position_m": [0.0, 110.0], "heading_deg": -20.0,
-                 "speed_mps": 125.0},
-                {"name": "b", "position_m": [0.0, -110.0], "heading_deg": 15.0,
-                 "speed_mps": 135.0}],
-        "communication": {"topology": "complete"},
-        "reference": {"kind": "line", "start_m": [0.0, 0.0], "heading_deg": 0.0,
-                      "speed_mps": 135.0},
-        "formation": {"shape": "line", "spacing_m": 300.0},
-    }  # fmt: skip
-    log = simulate(parse_scenario(data))
-    p = log.states[:, :, :2]
-    assert np.hypot(*(p[:, 0] - p[:, 1]).T).min() >= 100.0
-    assert log.controls[0, 0, 1] > 0.0 > log.controls[0, 1, 1]  # a turns left, b right: apart
 
 
 def test_planes_are_off_for_a_zero_keep_out_and_take_the_tie_normal_when_paths_meet():

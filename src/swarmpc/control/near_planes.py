@@ -83,18 +83,6 @@ def _loop_source(
             else:
                 tx, ty = 1.0, 0.0
             w = share[m]
-            # The side rule's headings: this UAV's and the other's first estimated step.
-            hx, hy = own[1, 0] - own[0, 0], own[1, 1] - own[0, 1]
-            h_len = math.hypot(hx, hy)
-            if h_len > 0.0:
-                hx, hy = hx / h_len, hy / h_len
-            ox = tracks[m, 1, 0] - tracks[m, 0, 0]
-            oy = tracks[m, 1, 1] - tracks[m, 0, 1]
-            o_len = math.hypot(ox, oy)
-            if o_len > 0.0:
-                ox, oy = ox / o_len, oy / o_len
-            first_seen = False
-            keep_side = False
             for k in range(h):
                 gx = tracks[m, k, 0] - own[k, 0]
                 gy = tracks[m, k, 1] - own[k, 1]
@@ -125,14 +113,6 @@ def _loop_source(
                             if blend > 1e-9:
                                 nx, ny = bx / blend, by / blend
                                 along = nx * gx + ny * gy
-                    if not first_seen:  # the side rule's choice, at the first conflict step
-                        first_seen = True
-                        ease_side = abs(tx * hy - ty * hx) + abs(tx * oy - ty * ox)
-                        ease_first = abs(nx * hy - ny * hx) + abs(nx * oy - ny * ox)
-                        keep_side = tie_len > 0.0 and ease_side > ease_first
-                    if keep_side:
-                        nx, ny = tx, ty
-                        along = tx * gx + ty * gy
                 planes[row, k, 0] = nx
                 planes[row, k, 1] = ny
                 planes[row, k, 2] = (nx * own[k, 0] + ny * own[k, 1]) + w * (along - keep)

@@ -15,9 +15,7 @@ This module holds what the controller adds around them so that a safe input is a
   sent plans instead had no such plan when many UAVs re-planned at once (crowded crossings of
   16 UAVs came to 14–22 m, docs/method.md). Where two estimates conflict (closer than d) the
   normal is the pair's miss vector, biased to the right (the right-hand rule,
-  :data:`RIGHT_HAND_BIAS`): estimates that pass through each other keep one side; where the
-  gap now points more across both UAVs' headings than that normal, the pair keeps its present
-  sides instead (the side rule: aircraft turn apart more easily than they change speed).
+  :data:`RIGHT_HAND_BIAS`): estimates that pass through each other keep one side.
 * **Keep-outs** (:meth:`SafetyPolicy.keepout`): d = ``min_separation_m + margin_m``, widened for
   an estimate of age s steps by how far that UAV can have departed from the plan it sent since
   (:func:`~swarmpc.cost.separation.departure_bound` at a corner of the input box, up to
@@ -209,14 +207,6 @@ def separating_planes(
     through the crossing, so the two pass abreast, and on an exact collision course (no miss)
     the bias sends each to its own right: they pass left to left. Apart (D ≥ d_m) the normal
     is the plain one, and the rest of the last plan keeps its row.
-
-    **Side rule** (with the right-hand rule). Per pair, with ĥ_i and ĥ_m the directions of
-    the two estimates' first steps: if the gap now (``now_gap``, normalised) has the larger
-    |n × ĥ_i| + |n × ĥ_m| than the normal of the pair's first conflict step, every conflict
-    step of the pair takes the gap now as its normal (slack along it): two aircraft flying the
-    same way and closing across turn apart, which their turn rate does faster than their
-    acceleration moves them along track. m computes the same comparison on negated vectors,
-    so both pick alike and the rows still add up.
     """
     own = np.asarray(own, dtype=float)
     gap = np.asarray(others, dtype=float) - own[None]
@@ -252,30 +242,8 @@ def separating_planes(
         use = conflict & moving & (miss > 1e-9) & (blend > 1e-9)
         rx = np.where(use, bx / np.where(use, blend, 1.0), nx)
         ry = np.where(use, by / np.where(use, blend, 1.0), ny)
-        along = np.where(use, rx * gap[..., 0] + ry * gap[..., 1], dist)
-        # The side rule: keep the present side (the normal along the gap now) at every
-        # conflict step of a pair whose gap now is more across both UAVs' headings than the
-        # normal of its first conflict step: the easier way apart for two aircraft.
-        hx, hy = own[1, 0] - own[0, 0], own[1, 1] - own[0, 1]
-        h_len = math.hypot(hx, hy)
-        if h_len > 0.0:
-            hx, hy = hx / h_len, hy / h_len
-        mx_, my_ = others[:, 1, 0] - others[:, 0, 0], others[:, 1, 1] - others[:, 0, 1]
-        m_len = np.hypot(mx_, my_)
-        mx_ = np.where(m_len > 0.0, mx_ / np.where(m_len > 0.0, m_len, 1.0), mx_)
-        my_ = np.where(m_len > 0.0, my_ / np.where(m_len > 0.0, m_len, 1.0), my_)
-        first = np.argmax(conflict, axis=1)
-        fx = np.take_along_axis(rx, first[:, None], axis=1)[:, 0]
-        fy = np.take_along_axis(ry, first[:, None], axis=1)[:, 0]
-        tx, ty = tie[:, 0], tie[:, 1]
-        ease_side = np.abs(tx * hy - ty * hx) + np.abs(tx * my_ - ty * mx_)
-        ease_first = np.abs(fx * hy - fy * hx) + np.abs(fx * my_ - fy * mx_)
-        pick = conflict.any(axis=1) & (tie_len > 0.0) & (ease_side > ease_first)
-        side = pick[:, None] & conflict
-        rx = np.where(side, tx[:, None], rx)
-        ry = np.where(side, ty[:, None], ry)
-        along = np.where(side, tx[:, None] * gap[..., 0] + ty[:, None] * gap[..., 1], along)
         normal = np.stack((rx, ry), axis=-1)
+        along = np.where(use, rx * gap[..., 0] + ry * gap[..., 1], dist)
     else:
         along = dist
     bound = (normal[..., 0] * own[None, :, 0] + normal[..., 1] * own[None, :, 1]) + np.asarray(
