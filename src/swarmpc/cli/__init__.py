@@ -35,6 +35,7 @@ from swarmpc.cli.common import (
 )
 from swarmpc.cli.common import EXIT_OK as EXIT_OK
 from swarmpc.cli.common import EXIT_TOLERANCE as EXIT_TOLERANCE
+from swarmpc.cli.numba_start import skip_numba_blas_probe
 from swarmpc.cli.output_commands import (
     _cmd_animate,
     _cmd_compare,
@@ -162,6 +163,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def entry_point() -> None:
     """Console-script entry point."""
+    skip_numba_blas_probe()  # this process is the CLI's: numba's start without scipy
     code = main()
     if threading.current_thread() is threading.main_thread():
         # Everything is done and reported: a signal while the interpreter shuts down must not

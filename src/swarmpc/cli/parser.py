@@ -7,7 +7,7 @@ from pathlib import Path
 
 from swarmpc import __version__
 from swarmpc.cli.common import _Parser
-from swarmpc.report.sweep_backends import BACKENDS
+from swarmpc.report.names import BACKENDS
 from swarmpc.sim.names import INPROCESS, TRANSPORTS
 
 DESCRIPTION = (

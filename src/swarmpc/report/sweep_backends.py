@@ -19,6 +19,7 @@ from typing import Any, Protocol
 
 from swarmpc.errors import SwarmpcError
 from swarmpc.io.folders import check_inside
+from swarmpc.report.names import BACKENDS
 from swarmpc.report.sweep import RunOutcome, RunTask, SweepSpec, plan_tasks
 from swarmpc.report.sweep_folder import (
     STAMP,
@@ -35,7 +36,6 @@ __all__ = ["BACKENDS", "Backend", "SweepResult", "execute_task", "make_backend",
 
 log = logging.getLogger(__name__)
 
-BACKENDS = ("process", "ray")
 # The files of a run folder a remote worker may return (io.write.run_files' names).
 RUN_FILE_NAMES = frozenset(
     ("scenario.toml", "trajectory.csv", "reference.csv", "centre.csv", "links.csv",
