@@ -5,6 +5,7 @@ Each check runs in a fresh interpreter (what is imported is the point); none tim
 
 from __future__ import annotations
 
+import gc
 import importlib.util
 import subprocess
 import sys
@@ -58,14 +59,45 @@ def test_numba_starts_without_scipy_linalg_and_keeps_blas_for_what_uses_it() -> 
     assert _run(code) == ["True", "True", "False", "False", "True", "True", "False"]
 
 
-def test_the_console_entry_point_skips_the_probe() -> None:
+def test_the_console_entry_point_skips_the_probe_and_freezes_after_the_start() -> None:
     code = """
         import atexit, sys
         def report():
+            from swarmpc.cli import run_commands
             print(any(type(f).__name__ == "_BlasProbeFinder" for f in sys.meta_path))
+            print(run_commands.FREEZE_AFTER_START)
         atexit.register(report)
         sys.argv = ["swarmpc", "--version"]
         from swarmpc.cli import entry_point
         entry_point()
     """
-    assert _run(code)[-1] == "True"
+    assert _run(code)[-2:] == ["True", "True"]
+
+
+class _Bar:
+    def __init__(self) -> None:
+        self.steps = 0
+
+    def update(self, n: int) -> None:
+        self.steps += n
+
+
+@pytest.mark.parametrize("own_process", [False, True])
+def test_progress_freezes_the_start_only_in_the_entry_points_process(
+    own_process: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from swarmpc.cli import run_commands
+
+    monkeypatch.setattr(run_commands, "FREEZE_AFTER_START", own_process)
+    before = gc.get_freeze_count()
+    bar = _Bar()
+    progress = run_commands._progress_freezing(bar)
+    try:
+        progress(1, 3)
+        after_first = gc.get_freeze_count()
+        progress(2, 3)
+        assert gc.get_freeze_count() == after_first  # once, after the first step
+    finally:
+        gc.unfreeze()  # this test's process is pytest's
+    assert bar.steps == 2
+    assert (after_first > before) == own_process

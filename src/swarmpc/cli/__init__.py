@@ -22,6 +22,7 @@ from collections.abc import Iterator, Sequence
 from types import FrameType
 
 from swarmpc import interrupts
+from swarmpc.cli import run_commands
 from swarmpc.cli.common import (
     _FLAGGED,
     _MAX_LINE_CHARS,
@@ -163,7 +164,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def entry_point() -> None:
     """Console-script entry point."""
-    skip_numba_blas_probe()  # this process is the CLI's: numba's start without scipy
+    # This process is the CLI's: numba's start without scipy, and the collector leaves what the
+    # start made out of its later passes (see run_commands._progress_freezing).
+    skip_numba_blas_probe()
+    run_commands.FREEZE_AFTER_START = True
     code = main()
     if threading.current_thread() is threading.main_thread():
         # Everything is done and reported: a signal while the interpreter shuts down must not

@@ -6,8 +6,10 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -60,11 +62,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
             from swarmpc.sim.world import run_networked
 
             log_ = run_networked(
-                scenario, lambda done, total: _step_done(bar), args.listen, args.run_id,
+                scenario, _progress_freezing(bar), args.listen, args.run_id,
                 args.external, key, args.zenoh_config,
             )  # fmt: skip
         else:
-            log_ = simulate(scenario, progress=lambda done, total: _step_done(bar))
+            log_ = simulate(scenario, progress=_progress_freezing(bar))
     except PlantFailure as error:  # an aircraft could not follow: write the steps before it
         if error.log is None:
             raise
@@ -91,6 +93,29 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"WARNING: {warning.message}", file=sys.stderr)
     _check_interrupt(kept)
     return EXIT_TOLERANCE if warnings and args.strict else EXIT_OK
+
+
+# Set by the console entry point (the process is the CLI's); `main` called from other code, a
+# test for one, leaves the collector of its process alone.
+FREEZE_AFTER_START = False
+
+
+def _progress_freezing(bar: Any) -> Callable[[int, int], None]:
+    """The loop's progress callback: the bar and the interrupt check, and after the first step
+    :func:`gc.freeze`. By then the process holds what it keeps to the end (the modules, numba's
+    loaded code and its compiler's state: some 200 000 objects); frozen, they are left out of
+    the collector's later full passes, which walked them all (78 ms once in a 400-step Example
+    1 run) and freed nothing. The young generations are collected first, so only garbage the
+    full passes of the start had already missed is frozen; objects made later are collected
+    as before. Only in the console entry point's process (:data:`FREEZE_AFTER_START`)."""
+
+    def progress(done: int, total: int) -> None:
+        if done == 1 and FREEZE_AFTER_START:
+            gc.collect(1)
+            gc.freeze()
+        _step_done(bar)
+
+    return progress
 
 
 def _run_key(args: argparse.Namespace) -> bytes | None:
