@@ -82,7 +82,7 @@ def descend_violation(
         plus = np.clip(base[:, None] + eye[None] * h[:, None], lower, upper)  # (A, D, D)
         minus = np.clip(base[:, None] - eye[None] * h[:, None], lower, upper)
         probes = np.asarray(f(np.concatenate((plus, minus), axis=1)))  # (A, 2D)
-        dx = np.einsum("add->ad", plus - minus)
+        dx = np.clip(base + h, lower, upper) - np.clip(base - h, lower, upper)  # (A, D)
         grad = np.where(dx > 0.0, (probes[:, :dim] - probes[:, dim:])
                         / np.where(dx > 0.0, dx, 1.0), 0.0) * width[None]  # fmt: skip
         norm = np.linalg.norm(grad, axis=1)
