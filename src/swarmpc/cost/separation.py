@@ -107,7 +107,7 @@ def separation_lookahead(
     steps) a mirror of 50 UAVs, every UAV crossing the middle at once, came to 91 m on one of
     five seeds; with two, 125 m (docs/method.md).
     """
-    return min(2 * avoid_steps(min_separation, speed_min, yaw_rate_max, dt), horizon)
+    return min(3 * avoid_steps(min_separation, speed_min, yaw_rate_max, dt), horizon)
 
 
 @dataclass(frozen=True)
