@@ -9,7 +9,12 @@ import pytest
 
 from swarmpc.config.load import parse_scenario
 from swarmpc.core.model import UAVModel
-from swarmpc.cost.separation import SeparationReach, avoid_steps, departure_bound
+from swarmpc.cost.separation import (
+    SeparationReach,
+    avoid_steps,
+    departure_bound,
+    separation_lookahead,
+)
 from swarmpc.sim.loop import simulate
 
 ACCEL, YAW, SPEED, DT, H = (-5.0, 5.0), (-0.1, 0.1), (80.0, 200.0), 0.5, 40
@@ -61,6 +66,14 @@ def test_the_look_ahead_is_long_enough_to_move_aside():
     assert avoid_steps(0.0, SPEED[0], YAW[1], DT) == 0
     with pytest.raises(ValueError, match="yaw_rate_max"):
         avoid_steps(100.0, SPEED[0], 0.0, DT)
+
+
+def test_the_constraint_looks_three_sidesteps_ahead_within_the_horizon():
+    one = avoid_steps(125.0, SPEED[0], YAW[1], DT)
+    assert one == 14  # the default keep-out, 125 m
+    assert separation_lookahead(125.0, SPEED[0], YAW[1], DT, 80) == 3 * one
+    assert separation_lookahead(125.0, SPEED[0], YAW[1], DT, 40) == 40  # the whole horizon
+    assert separation_lookahead(125.0, SPEED[0], YAW[1], DT, 10) == 10
 
 
 def _straight(start, heading, speed=135.0):

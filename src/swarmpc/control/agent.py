@@ -23,7 +23,7 @@ from swarmpc.control.held import SharedHeld
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
 from swarmpc.control.near_planes import near_planes
-from swarmpc.control.safety import SafetyPolicy, right_of_way
+from swarmpc.control.safety import SafetyPolicy, conflict_counts, keep_sides, right_of_way
 from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
 from swarmpc.core.formation import link_measures
 from swarmpc.core.model import THETA, UAVModel
@@ -221,7 +221,8 @@ class Agent:
         ) if spec.separation is not None and held else np.zeros((0, h + 1, 2))  # fmt: skip
         ages = np.array([step - m.step for _, m in held])
         return self._remember(step, estimates, others_sum, others_now, n_known, times, targets,
-                              paths, ages, [s for s, _ in held])  # fmt: skip
+                              paths, ages, [s for s, _ in held], None,
+                              np.arange(1, len(held) + 1))  # fmt: skip
 
     def _know_shared(self, step: int, shared: SharedHeld) -> _Knowledge:
         """:meth:`_know` from the table of the step's messages, of which this UAV holds all
@@ -247,7 +248,7 @@ class Agent:
         return self._remember(step, estimates, others_sum, np.delete(every[:, 0, :2], i, axis=0),
                               len(shared.senders), times, spec.targets(step), every[rows, :, :2],
                               np.zeros(rows.shape[0], dtype=int),
-                              [shared.senders[r] for r in rows])  # fmt: skip
+                              [shared.senders[r] for r in rows], (every, i), rows)  # fmt: skip
 
     def _remember(
         self,
@@ -261,10 +262,16 @@ class Agent:
         paths: np.ndarray,
         ages: np.ndarray,
         names: list[str],
+        table: tuple[np.ndarray, int] | None,
+        rows: np.ndarray,
     ) -> _Knowledge:
         """The local data from the estimates held (sender → ``(H+1, 4)``, the neighbours' at
         least), and the estimated positions ``paths (M, H+1, 2)`` at steps t..t+H, ``ages (M,)``
-        and senders of the others that may enter the separation term; kept for the step."""
+        and senders of the others that may enter the separation term; kept for the step.
+
+        ``table`` is the step's table of every estimate held, ``(N, H+1, 4)``, with this UAV's
+        row (None: ``paths`` holds every estimate held, and this UAV's own is row 0 before
+        them); ``rows (M,)`` are the rows of ``paths`` in it (for the side rule's counts)."""
         spec = self.spec
         h = spec.horizon
         model = spec.model
@@ -301,6 +308,10 @@ class Agent:
             chosen, planes = near_planes(own, tracks, now - self.state[:2], limit, keep, share,
                                          right_hand=bias)  # fmt: skip
             near = np.ascontiguousarray(tracks[chosen])
+            if bias > 0.0 and planes.shape[0]:
+                planes = self._side_rule(planes, own, near, keep[chosen], share[chosen],
+                                         (now - self.state[:2])[chosen], ages[chosen],
+                                         paths, table, rows[chosen])  # fmt: skip
             soft = ahead[chosen].astype(float)
         data = LocalData(
             # (J, H, 2); empty when no neighbour's message is held (lost, crashed, late).
@@ -325,6 +336,48 @@ class Agent:
         know = _Knowledge(data, {n: estimates[n] for n in known_nb}, others_now)
         self._knowledge = (step, know)
         return know
+
+    def _side_rule(
+        self,
+        planes: np.ndarray,
+        own: np.ndarray,
+        near: np.ndarray,
+        keep: np.ndarray,
+        share: np.ndarray,
+        now_gap: np.ndarray,
+        ages: np.ndarray,
+        paths: np.ndarray,
+        table: tuple[np.ndarray, int] | None,
+        rows: np.ndarray,
+    ) -> np.ndarray:
+        """``planes (C, H, 3)`` against the chosen others ``near (C, H, 2)`` with
+        :func:`~swarmpc.control.safety.keep_sides` applied to the pairs apart from the rest:
+        the other's estimate current, and neither UAV in conflict (closer than the keep-out
+        over the constraint's look-ahead, :func:`~swarmpc.control.safety.conflict_counts`)
+        with any UAV but the other among every estimate held."""
+        safety = self.spec.safety
+        assert safety is not None
+        gap = near - own[None]
+        conflict = (np.hypot(gap[..., 0], gap[..., 1]) < keep[:, None]).any(axis=1)
+        candidates = np.flatnonzero(conflict & (ages == 0))
+        if candidates.size == 0:
+            return planes
+        look = self.spec.constraints.separation_steps if self.spec.constraints else own.shape[0]
+        look = max(1, min(int(look), own.shape[0]))
+        if table is None:  # paths: every estimate held; this UAV's own first
+            positions = np.concatenate((own[None, :look], paths[:, 1 : look + 1]), axis=0)
+            own_row = 0
+        else:
+            positions = table[0][:, 1 : look + 1, :2]
+            own_row = table[1]
+        counts = conflict_counts(positions, np.concatenate(([own_row], rows[candidates])),
+                                 safety.keepout_m)  # fmt: skip
+        apart = np.zeros(planes.shape[0], dtype=bool)
+        if counts[0] <= 1:
+            apart[candidates] = counts[1:] <= 1
+        if not apart.any():
+            return planes
+        return keep_sides(planes, own, near, keep, share, now_gap, apart)
 
     def neighbour_estimates(self, step: int) -> dict[str, np.ndarray]:
         """Estimated states ``(H+1, 4)`` at steps ``step..step+H`` of the neighbours whose

@@ -17,7 +17,7 @@ steps:
 the one that gives way now wins over one that cuts across and hopes, and a plan does not
 enter a zone now to spare a conflict with another UAV's plan 14 s ahead).
 
-Separation over L steps, twice the time a UAV needs to move a keep-out aside by turning
+Separation over L steps, three times the time a UAV needs to move a keep-out aside by turning
 (:func:`~swarmpc.cost.separation.separation_lookahead`): a conflict further ahead is resolved
 once it comes within L, and the separation *term* of the cost keeps pushing plans apart over
 the whole horizon.

@@ -99,13 +99,17 @@ def avoid_steps(min_separation: float, speed_min: float, yaw_rate_max: float, dt
 def separation_lookahead(
     min_separation: float, speed_min: float, yaw_rate_max: float, dt: float, horizon: int
 ) -> int:
-    """Steps L of the separation constraint's look-ahead: twice :func:`avoid_steps`, at most H.
+    """Steps L of the separation constraint's look-ahead: three times :func:`avoid_steps`, at
+    most H.
 
     A conflict between two plans enters the constraint at its far end (the step new to the
-    shifted plan), and in a crowd the first UAV to move aside makes the next one move, so L
-    leaves time for two sidesteps: 28 steps (14 s) with the defaults. With one sidestep (14
-    steps) a mirror of 50 UAVs, every UAV crossing the middle at once, came to 91 m on one of
-    five seeds; with two, 125 m (docs/method.md).
+    shifted plan), and in a crowd the first UAV to move aside makes the next one move, and that
+    one a third, so L leaves time for three sidesteps: 40 steps (20 s, the whole default
+    horizon; three sidesteps would be 42). With one sidestep (14 steps) a mirror of 50 UAVs,
+    every UAV crossing the middle at once, came to 91 m on one of five seeds; with two (28), a
+    shuffled grid of 50 and a group swap of 32 came to 67 m and 96 m, each on one seed of five,
+    a pair locked on a conflict that entered 14 s ahead; with three, every run of the crossing
+    benchmark's 32 and 50 UAVs kept 100 m (docs/method.md).
     """
     return min(3 * avoid_steps(min_separation, speed_min, yaw_rate_max, dt), horizon)
 
@@ -129,8 +133,8 @@ class SeparationReach:
     so from the next step m is in i's term and i in m's (the test is symmetric in the two
     estimated paths) with at least :func:`avoid_steps` left to move aside. With H ≤ L the
     pruning is exact over the whole horizon. L is one sidestep (:func:`avoid_steps`), shorter
-    than the constraint's look-ahead (:func:`separation_lookahead`, two): the others within
-    one sidestep's reach are constrained over two, and the reach of two (4 km with the
+    than the constraint's look-ahead (:func:`separation_lookahead`, three): the others within
+    one sidestep's reach are constrained over three, and the reach of two (4 km with the
     defaults, against 0.6 km) would put most of a 100-UAV grid in every problem (+22 % of
     time per step for the same outcome on the crossing benchmark).
 
