@@ -12,97 +12,27 @@ Per step the driver calls, in order: :meth:`Agent.measure`, then messages go out
 from __future__ import annotations
 
 import dataclasses
-import functools
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
+from swarmpc.control.agent_spec import AgentSpec, agent_key
 from swarmpc.control.formation_targets import FormationTargets
 from swarmpc.control.held import SharedHeld
 from swarmpc.control.messages import PlanMessage, RelayBuffer
 from swarmpc.control.mpc import LocalProblem, Plan, batched_objective, decode, encode
 from swarmpc.control.near_planes import near_planes
-from swarmpc.control.safety import SafetyPolicy, conflict_counts, keep_sides, right_of_way
-from swarmpc.control.triggers import TriggerDecision, TriggerPolicy, TriggerSnapshot
+from swarmpc.control.safety import right_of_way
+from swarmpc.control.sides import side_rule
+from swarmpc.control.triggers import TriggerDecision, TriggerSnapshot
 from swarmpc.core.formation import link_measures
-from swarmpc.core.model import THETA, UAVModel
-from swarmpc.core.reference import Reference
-from swarmpc.cost.constraints import INFEASIBLE, Constraints
-from swarmpc.cost.kernel import KernelCost
+from swarmpc.core.model import THETA
+from swarmpc.cost.constraints import INFEASIBLE
 from swarmpc.cost.no_fly import heading_into
-from swarmpc.cost.separation import SeparationReach
-from swarmpc.cost.terms import CostFunction, LocalData, NoFlyZones
+from swarmpc.cost.terms import LocalData
 from swarmpc.optimizers.base import OptimizeResult
 
 __all__ = ["Agent", "AgentSpec", "agent_key"]
-
-
-def agent_key(name: str) -> int:
-    """Stable integer key of a UAV name, used to key its random streams (order independent)."""
-    return zlib.crc32(name.encode("utf-8"))
-
-
-@dataclass(frozen=True)
-class AgentSpec:
-    """Everything fixed about UAV i's controller.
-
-    ``neighbours`` are the names of N_i (sorted); ``desired_distance`` and ``desired_bearing``
-    ``(J,)`` are d_ij^des (m) and β_ij^des (rad) for them in the same order. ``slot_offsets``
-    holds every UAV's slot o (m, [along, left], re-centred), empty when not given;
-    ``separation`` picks the other UAVs that enter the separation term and constraint (None:
-    none); ``safety`` the keep-outs and backups (:mod:`swarmpc.control.safety`; None: no
-    separation constraint); ``constraints`` the zones as constraints (numpy path);
-    ``block_steps`` is the move blocking of the decisions. ``formation_changes`` lists
-    ``(first step, FormationTargets)`` of the formations flown after the first (empty: the
-    fields above hold for the whole run).
-    """
-
-    name: str
-    n_uavs: int
-    neighbours: tuple[str, ...]
-    desired_distance: np.ndarray
-    desired_bearing: np.ndarray
-    model: UAVModel
-    reference: Reference
-    cost: CostFunction
-    zones: NoFlyZones
-    horizon: int
-    policy: TriggerPolicy
-    relay_delay_steps: int = 0
-    warm_start: bool = True
-    kernel: KernelCost | None = None
-    stale_steps: int | None = None  # messages older than this leave the estimates (None: keep)
-    slot_offsets: tuple[tuple[str, tuple[float, float]], ...] = ()  # every UAV's [along, left]
-    separation: SeparationReach | None = None
-    block_steps: int = 1
-    safety: SafetyPolicy | None = None
-    constraints: Constraints | None = None
-    formation_changes: tuple[tuple[int, FormationTargets], ...] = ()
-
-    @property
-    def slot_offset(self) -> np.ndarray | None:
-        """This UAV's o_i ``(2,)`` from :attr:`slot_offsets` (None when it is not there)."""
-        own = dict(self.slot_offsets).get(self.name)
-        return None if own is None else np.asarray(own, dtype=float)
-
-    @functools.cached_property
-    def _first_targets(self) -> FormationTargets:
-        return FormationTargets(self.desired_distance, self.desired_bearing, self.slot_offsets)
-
-    def targets(self, step: int) -> FormationTargets:
-        """The formation targets in force at ``step``."""
-        current = self._first_targets
-        for start, targets in self.formation_changes:
-            if start > step:
-                break
-            current = targets
-        return current
-
-    def slot_offset_at(self, step: int) -> np.ndarray | None:
-        """This UAV's o_i ``(2,)`` in the formation of ``step`` (None when it has none)."""
-        own = dict(self.targets(step).slot_offsets).get(self.name)
-        return None if own is None else np.asarray(own, dtype=float)
 
 
 @dataclass
@@ -350,34 +280,19 @@ class Agent:
         table: tuple[np.ndarray, int] | None,
         rows: np.ndarray,
     ) -> np.ndarray:
-        """``planes (C, H, 3)`` against the chosen others ``near (C, H, 2)`` with
-        :func:`~swarmpc.control.safety.keep_sides` applied to the pairs apart from the rest:
-        the other's estimate current, and neither UAV in conflict (closer than the keep-out
-        over the constraint's look-ahead, :func:`~swarmpc.control.safety.conflict_counts`)
-        with any UAV but the other among every estimate held."""
-        safety = self.spec.safety
-        assert safety is not None
-        gap = near - own[None]
-        conflict = (np.hypot(gap[..., 0], gap[..., 1]) < keep[:, None]).any(axis=1)
-        candidates = np.flatnonzero(conflict & (ages == 0))
-        if candidates.size == 0:
-            return planes
+        """:func:`~swarmpc.control.sides.side_rule` over every estimate held, positions over the
+        constraint's look-ahead (``table``: the step's table and this UAV's row; None: ``paths``
+        holds them all, this UAV's own put first)."""
+        assert self.spec.safety is not None
         look = self.spec.constraints.separation_steps if self.spec.constraints else own.shape[0]
         look = max(1, min(int(look), own.shape[0]))
-        if table is None:  # paths: every estimate held; this UAV's own first
+        if table is None:
             positions = np.concatenate((own[None, :look], paths[:, 1 : look + 1]), axis=0)
             own_row = 0
         else:
-            positions = table[0][:, 1 : look + 1, :2]
-            own_row = table[1]
-        counts = conflict_counts(positions, np.concatenate(([own_row], rows[candidates])),
-                                 safety.keepout_m)  # fmt: skip
-        apart = np.zeros(planes.shape[0], dtype=bool)
-        if counts[0] <= 1:
-            apart[candidates] = counts[1:] <= 1
-        if not apart.any():
-            return planes
-        return keep_sides(planes, own, near, keep, share, now_gap, apart)
+            positions, own_row = table[0][:, 1 : look + 1, :2], table[1]
+        return side_rule(planes, own, near, keep, share, now_gap, ages, positions, own_row, rows,
+                         self.spec.safety.keepout_m)  # fmt: skip
 
     def neighbour_estimates(self, step: int) -> dict[str, np.ndarray]:
         """Estimated states ``(H+1, 4)`` at steps ``step..step+H`` of the neighbours whose
