@@ -38,6 +38,16 @@ def conflict_counts(table: np.ndarray, rows: np.ndarray, keepout: float) -> np.n
     return near.sum(axis=1)
 
 
+def _conflict_steps(
+    own: np.ndarray, others: np.ndarray, keepout: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The gaps ``(M, H, 2)`` from ``own (H, 2)`` to ``others (M, H, 2)`` and the conflict steps
+    ``(M, H)`` bool: closer than the pair's ``keepout (M,)`` (m; 0: never)."""
+    gap = np.asarray(others, dtype=float) - np.asarray(own, dtype=float)[None]
+    keep = np.asarray(keepout, dtype=float)[:, None]
+    return gap, (np.hypot(gap[..., 0], gap[..., 1]) < keep) & (keep > 0.0)
+
+
 def keep_sides(
     planes: np.ndarray,
     own: np.ndarray,
@@ -70,9 +80,8 @@ def keep_sides(
     if out.shape[0] == 0 or out.shape[1] < 2:
         return out
     own = np.asarray(own, dtype=float)
-    gap = np.asarray(others, dtype=float) - own[None]
     keep = np.asarray(keepout, dtype=float)
-    conflict = (np.hypot(gap[..., 0], gap[..., 1]) < keep[:, None]) & (keep[:, None] > 0.0)
+    gap, conflict = _conflict_steps(own, others, keep)
     tie = np.asarray(now_gap, dtype=float)
     tie_len = np.hypot(tie[:, 0], tie[:, 1])
     heading = own[1] - own[0]
@@ -119,8 +128,7 @@ def side_rule(
     """
     if planes.shape[0] == 0:
         return planes
-    gap = np.asarray(others, dtype=float) - np.asarray(own, dtype=float)[None]
-    conflict = (np.hypot(gap[..., 0], gap[..., 1]) < np.asarray(keepout)[:, None]).any(axis=1)
+    conflict = _conflict_steps(own, others, keepout)[1].any(axis=1)
     candidates = np.flatnonzero(conflict & (np.asarray(ages) == 0))
     if candidates.size == 0:
         return planes
