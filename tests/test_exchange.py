@@ -149,3 +149,34 @@ def test_own_prediction_reuses_the_sent_message_only_while_state_and_plan_are_th
     np.testing.assert_array_equal(
         a._own_states(0, controls), MODEL.rollout(a.state, controls)
     )
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_estimates_rolled_together_equal_one_at_a_time(integrator):
+    # The batched rollout of many messages (the in-process table's) gives each message's own
+    # estimate to the bit, for messages of several ages, short and long plans and clipped
+    # speeds; and each message keeps its row (a second estimate is the cached one).
+    from swarmpc.control.messages import estimate_many
+
+    model = UAVModel(0.5, 80.0, 200.0, integrator)
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        n, h = int(rng.integers(1, 40)), int(rng.integers(2, 30))
+        made = []
+        for k in range(n):
+            length = int(rng.integers(0, h + 4))
+            controls = np.column_stack(
+                (rng.uniform(-30.0, 30.0, length), rng.uniform(-0.4, 0.4, length))
+            )
+            state = np.array([*rng.uniform(-1e4, 1e4, 2), rng.uniform(-9.0, 9.0),
+                              rng.uniform(60.0, 220.0)])  # fmt: skip
+            made.append((f"u{k}", int(rng.integers(0, 4)), state, controls))
+        one = np.stack([PlanMessage(*m).estimate(model, 5, h) for m in made])
+        many_msgs = [PlanMessage(*m) for m in made]
+        many = estimate_many(many_msgs, model, 5, h)
+        assert many.shape == (n, h + 1, 4)
+        assert np.array_equal(one, many)
+        assert all(m.estimate(model, 5, h) is m._cache[(5 - m.step, h)] for m in many_msgs)
+    with pytest.raises(ValueError, match="used at step"):
+        estimate_many([PlanMessage("u", 6, np.zeros(4), np.zeros((0, 2)))], model, 5, 3)
+    assert estimate_many([], model, 5, 3).shape == (0, 4, 4)

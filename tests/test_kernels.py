@@ -270,3 +270,25 @@ def test_numbas_threads_sleep_when_idle_unless_the_user_says_otherwise(given):
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.split()[-1] == (given or "PASSIVE")
+
+
+def test_setup_reuses_the_objective_only_for_the_same_states_and_data():
+    # The warm-start screen, the solve, its repairs and its descent differ only in the warm
+    # starts: they share one objective. New states or data build a new one, and the shared
+    # objective gives what a fresh one gives.
+    from dataclasses import replace
+
+    scenario = load_scenario(resolve_scenario_path("example1-circle-cgwo-v1"))
+    setup, problems = first_problems_of(scenario)
+    f = setup.objective(problems)
+    warmed = [replace(p, warm_start=np.zeros(2 * setup.horizon)) for p in problems]
+    assert setup.objective(warmed) is f
+    assert setup.objective(problems[:2]) is not f
+    moved = [replace(problems[0], state=problems[0].state + 1.0), *problems[1:]]
+    g = setup.objective(moved)
+    assert g is not f and setup.objective(moved) is g
+    x = setup.bounds.from_unit(np.random.default_rng(1).random((3, 17, 2 * setup.horizon)))
+    fresh = batched_objective(setup.model, setup.cost, moved, setup.horizon,
+                              setup.kernel_cost, setup.constraints)  # fmt: skip
+    assert np.array_equal(g(x), fresh(x))
+    assert not np.array_equal(g(x), f(x))

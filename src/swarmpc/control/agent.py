@@ -55,6 +55,7 @@ class Agent:
         self.buffer = RelayBuffer(spec.name, spec.relay_delay_steps)
         self._knowledge: tuple[int, _Knowledge] | None = None
         self._sent: tuple[Plan, PlanMessage] | None = None  # own last message, and its plan
+        self._own: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     @property
     def name(self) -> str:
@@ -83,6 +84,22 @@ class Agent:
             self._sent = (self.plan, own)
             out.insert(0, own)
         return out
+
+    def _own_path(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The shifted plan ``(H, 2)``, the own predicted positions at steps 1..H ``(H, 2)``
+        and the separation's margins R(k) of that plan ``(H,)`` (read-only; computed once per
+        step, plan and measured state)."""
+        key = (step, self.plan, self.state)
+        if self._own is not None and all(a is b for a, b in zip(self._own[0], key, strict=True)):
+            return self._own[1]
+        plan = self.assumed_controls(step)
+        own = self._own_states(step, plan)[1:, :2]
+        sep = self.spec.separation
+        margins = sep.margins(plan) if sep is not None else np.zeros(plan.shape[0])
+        for a in (plan, margins):
+            a.setflags(write=False)
+        self._own = (key, (plan, own, margins))
+        return plan, own, margins
 
     def _own_states(self, step: int, controls: np.ndarray) -> np.ndarray:
         """Own predicted states ``(H+1, 4)`` from the measured state under ``controls`` (the
@@ -165,15 +182,14 @@ class Agent:
         rows = np.zeros(0, dtype=int)
         if spec.separation is not None:
             # Only the others whose paths come within the test's largest reach can enter.
-            plan = self.assumed_controls(step)
+            _, own, margins = self._own_path(step)
             safety = spec.safety
             keep = safety.keepout(np.zeros(1))[0] if safety is not None else 0.0
             least = safety.shares(np.zeros(2), np.array([True, False])).min() if (
                 safety is not None) else 1.0  # fmt: skip
             sep = spec.separation
-            reach = sep.min_distance + sep.margins(plan).max() / least + max(
-                keep - sep.min_distance, 0.0)
-            rows = shared.within(i, self._own_states(step, plan)[1:, :2], reach, model, h)
+            reach = sep.min_distance + margins.max() / least + max(keep - sep.min_distance, 0.0)
+            rows = shared.within(i, own, reach, model, h)
         times = (step + np.arange(1, h + 1)) * model.dt
         return self._remember(step, estimates, others_sum, np.delete(every[:, 0, :2], i, axis=0),
                               len(shared.senders), times, spec.targets(step), every[rows, :, :2],
@@ -229,9 +245,8 @@ class Agent:
             else:
                 keep = np.zeros(len(names))
                 share = np.ones(len(names))
-            plan = self.assumed_controls(step)
-            own = self._own_states(step, plan)[1:, :2]
-            d, margins = spec.separation.min_distance, spec.separation.margins(plan)
+            _, own, margins = self._own_path(step)
+            d = spec.separation.min_distance
             limit = d + margins[None] / share[:, None] + np.maximum(keep - d, 0.0)[:, None]
             # SeparationReach.near's test and separating_planes, in one pass:
             bias = spec.safety.right_hand_bias if spec.safety is not None else 0.0

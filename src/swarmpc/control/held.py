@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swarmpc.control.messages import PlanMessage
+from swarmpc.control.messages import PlanMessage, estimate_many
 from swarmpc.core.model import UAVModel
 
 __all__ = ["SharedHeld", "box_gaps"]
@@ -47,7 +47,7 @@ class SharedHeld:
         key = (id(model), horizon)
         hit = self._estimates.get(key)
         if hit is None:
-            hit = np.stack([m.estimate(model, self.step, horizon) for m in self.messages])
+            hit = estimate_many(self.messages, model, self.step, horizon)
             hit.setflags(write=False)
             self._estimates[key] = hit
         return hit

@@ -7,6 +7,7 @@ relays; a message that is ``age`` steps old is rolled forward by its age before 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -14,7 +15,7 @@ import numpy as np
 
 from swarmpc.core.model import UAVModel
 
-__all__ = ["MessageCounts", "PlanMessage", "RelayBuffer", "pad_controls"]
+__all__ = ["MessageCounts", "PlanMessage", "RelayBuffer", "estimate_many", "pad_controls"]
 
 
 def pad_controls(controls: np.ndarray, length: int) -> np.ndarray:
@@ -68,6 +69,34 @@ class PlanMessage:
             hit.setflags(write=False)
             self._cache[key] = hit
         return hit
+
+
+def estimate_many(
+    messages: Sequence[PlanMessage], model: UAVModel, now: int, horizon: int
+) -> np.ndarray:
+    """Every message's :meth:`PlanMessage.estimate` at ``now``, stacked ``(N, H+1, 4)``.
+
+    The messages not yet estimated are rolled forward together, one batched rollout per age
+    (the same operations on each row as one message's rollout, so the same values), and each
+    message caches its row."""
+    missing: dict[int, list[PlanMessage]] = {}
+    for m in messages:
+        age = now - m.step
+        if age < 0:
+            raise ValueError(f"message from {m.sender} at step {m.step} used at step {now}")
+        if (age, horizon) not in m._cache:
+            missing.setdefault(age, []).append(m)
+    for age, group in missing.items():
+        key = (age, horizon)
+        states = np.stack([np.asarray(m.state, dtype=float) for m in group])
+        controls = np.stack([pad_controls(m.controls, age + horizon) for m in group])
+        rolled = model.rollout(states, controls)[:, age:]
+        rolled.setflags(write=False)
+        for m, row in zip(group, rolled, strict=True):
+            m._cache[key] = row
+    if not messages:
+        return np.zeros((0, horizon + 1, 4))
+    return np.stack([m._cache[(now - m.step, horizon)] for m in messages])
 
 
 @dataclass

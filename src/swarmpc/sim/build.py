@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -130,12 +130,29 @@ class Setup:
     safety: SafetyPolicy | None = None
     fleet: Fleet | None = None  # UAVs with limits of their own (None: all the scenario's)
 
+    _last: list[tuple[tuple[object, ...], Callable[[np.ndarray], np.ndarray]]] = field(
+        default_factory=list, init=False, repr=False, compare=False
+    )  # the last batch's objective (a cache, not state: see objective)
+
     def objective(self, problems: Sequence[LocalProblem]) -> Callable[[np.ndarray], np.ndarray]:
         """Batched objective ``f(X (A, B, 2H)) -> (A, B)`` for the given problems: each
-        candidate's rank (its cost, or above every cost by its constraint violation)."""
-        return batched_objective(
+        candidate's rank (its cost, or above every cost by its constraint violation).
+
+        It reads the problems' states and local data, not their warm starts; so the batch that
+        screens the warm starts and the solve, its repairs and its descent, which differ only
+        in the warm starts, share one objective (the last one built, while the states and the
+        data are the same objects)."""
+        key = tuple(x for p in problems for x in (p.state, p.data))
+        last = self._last[0] if self._last else None
+        if last is not None and len(last[0]) == len(key) and all(
+            a is b for a, b in zip(last[0], key, strict=True)
+        ):
+            return last[1]
+        made = batched_objective(
             self.model, self.cost, problems, self.horizon, self.kernel_cost, self.constraints
         )
+        self._last[:] = [(key, made)]
+        return made
 
     @property
     def solver(self) -> ProblemSolver:
