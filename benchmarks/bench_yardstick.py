@@ -23,7 +23,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +32,19 @@ import tomli_w
 from bench_common import Spread, spread
 from bench_generality import Case, case_data
 from bench_loop import run_example
-from swarmpc.config.load import parse_scenario
+from swarmpc.config.catalog import resolve_scenario_path
+from swarmpc.config.load import Scenario, load_scenario, parse_scenario
 from swarmpc.sim.loop import simulate
 
-__all__ = ["YARDSTICK_DIR", "GridScaling", "YardRow", "fixed_yardstick_ms", "yardstick_benchmark"]
+__all__ = [
+    "YARDSTICK_DIR",
+    "FloorRow",
+    "GridScaling",
+    "YardRow",
+    "fixed_yardstick_ms",
+    "floor_benchmark",
+    "yardstick_benchmark",
+]
 
 HERE = Path(__file__).resolve().parent
 # ../shared/yardstick from the repository's root; SWARMPC_YARDSTICK_DIR points elsewhere (a
@@ -137,6 +146,125 @@ def yardstick_benchmark(
     return rows, yard
 
 
+@dataclass(frozen=True)
+class FloorRow:
+    """A part of a run's time that no change to swarmpc's steps can remove, over the rounds:
+    its seconds and, paired with the round's yardstick, what it alone costs of the ratio."""
+
+    label: str
+    seconds: Spread
+    ratio: Spread  # (seconds / solves) ÷ the round's yardstick ms, × 1e3
+    solves: int  # the UAV-solves the ratio spreads it over
+
+
+# A process that loads one function from numba's on-disk cache and calls it, with the console
+# entry point's start (numba's BLAS probe skipped): the least any compiled swarmpc run pays.
+_NUMBA_FLOOR = """\
+from swarmpc.cli.numba_start import skip_numba_blas_probe
+skip_numba_blas_probe()
+import numba
+@numba.njit(cache=True)
+def one(x):
+    return x + 1.0
+one(1.0)
+"""
+
+
+def _process_s(args: Sequence[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(args, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def _fused_ms_per_solve(scenario: Scenario) -> float:
+    """The fused CGWO solves' wall time alone, ms per UAV-solve, of a closed loop in this
+    process (default threads; a second run, the first having loaded the compiled code)."""
+    from swarmpc.optimizers import fused
+
+    simulate(scenario)
+    spent = [0.0]
+    solve = fused.solve
+
+    def timed(*args: object) -> tuple[np.ndarray, ...]:
+        t0 = time.perf_counter()
+        try:
+            return solve(*args)  # type: ignore[arg-type]
+        finally:
+            spent[0] += time.perf_counter() - t0
+
+    fused.solve = timed  # type: ignore[assignment]
+    try:
+        log = simulate(scenario)
+    finally:
+        fused.solve = solve  # type: ignore[assignment]
+    solves = int(np.asarray(log.solved).sum())
+    return 1e3 * spent[0] / solves
+
+
+def floor_benchmark(
+    rounds: int = 5, grid_steps: int = 20, folder: Path = YARDSTICK_DIR
+) -> list[FloorRow]:
+    """What the targets leave for swarmpc's own steps. Each round: the yardstick, then a
+    process that imports numpy, one that starts numba and calls one cached function (through
+    the CLI's start), a 1-step Example 1 run (the three spread over Example 1's 1200
+    UAV-solves), and the fused CGWO solves alone of a 100-UAV grid in this process."""
+    solves = 1200  # Example 1: 400 steps × 3 UAVs
+    grid = parse_scenario(grid_data(10, grid_steps))
+    example = load_scenario(resolve_scenario_path(EXAMPLE1))
+    with tempfile.TemporaryDirectory(prefix="swarmpc-floor-") as tmp:
+        script = Path(tmp) / "numba_floor.py"
+        script.write_text(_NUMBA_FLOOR, encoding="utf-8")
+        _process_s([sys.executable, str(script)])  # compiles and caches it: not timed
+        parts: dict[str, list[float]] = {}
+        yard: list[float] = []
+        for _ in range(rounds):
+            yard.append(fixed_yardstick_ms(folder))
+            parts.setdefault("python", []).append(
+                _process_s([sys.executable, "-c", "import numpy"]))  # fmt: skip
+            parts.setdefault("numba", []).append(_process_s([sys.executable, str(script)]))
+            parts.setdefault("one step", []).append(
+                run_example(EXAMPLE1, ("simulation.steps=1",)).wall_s)  # fmt: skip
+            parts.setdefault("example kernel", []).append(_fused_ms_per_solve(example))
+            parts.setdefault("kernel", []).append(_fused_ms_per_solve(grid))
+    labels = {
+        "python": ("a Python process that imports NumPy", solves),
+        "numba": ("a process that starts numba and calls one cached compiled function", solves),
+        "one step": ("Example 1, 1 step (`--set simulation.steps=1`), whole process", solves),
+        "example kernel": ("Example 1 (400 steps): the fused CGWO solves alone, ms per "
+                           "UAV-solve, default threads", 1),
+        "kernel": (f"100-UAV grid ({grid_steps} steps): the fused CGWO solves alone, ms per "
+                   "UAV-solve, default threads", 1),  # fmt: skip
+    }
+    rows = []
+    for key, (label, n) in labels.items():
+        values = parts[key]
+        per = [(1e3 * v / n if n > 1 else v) / y for v, y in zip(values, yard, strict=True)]
+        rows.append(FloorRow(label, spread(values), spread(per), n))
+    return rows
+
+
+def floor_markdown(rows: Sequence[FloorRow]) -> list[str]:
+    """The floors' table (none without rows)."""
+    if not rows:
+        return []
+    out = [
+        "",
+        "**What the targets leave** (the same rounds' machine, each row paired with a yardstick "
+        "run just before it). The first three rows are whole processes, as Example 1's ratio "
+        "counts them: their seconds spread over Example 1's 1200 UAV-solves give the part of "
+        "its ratio they take before any step of swarmpc runs (target 0.07). The last two are "
+        "the compiled solves alone, in one process, without the Python of the steps or the "
+        "process's start: Example 1's (what its 1200 UAV-solves add to the 1-step run's "
+        "share) and the 100-UAV grid's (target 0.10):",
+        "",
+        "| part | seconds (or ms per UAV-solve) | its ratio to the yardstick |",
+        "| --- | --- | --- |",
+    ]
+    for r in rows:
+        out.append(f"| {r.label} | {r.seconds.fmt(3)} | **{r.ratio.fmt(3)}** |")
+    return out
+
+
 SCALE_SIZES = (10, 30, 100, 300, 1000)
 """N of the scale table."""
 
@@ -221,6 +349,7 @@ class YardResults:
     rows: list[YardRow]
     yard_ms: list[float]
     scaling: list[GridScaling]
+    floors: list[FloorRow] = field(default_factory=list)
 
 
 def measure(
@@ -233,7 +362,8 @@ def measure(
     if not (YARDSTICK_DIR / "yardstick.py").is_file():
         return None
     rows, yard = yardstick_benchmark(rounds, grid_steps)
-    return YardResults(rows, yard, grid_scaling(sizes, steps=scale_steps))
+    floors = floor_benchmark(rounds, min(grid_steps, 20))
+    return YardResults(rows, yard, grid_scaling(sizes, steps=scale_steps), floors)
 
 
 def section(res: YardResults | None) -> list[str]:
@@ -245,7 +375,7 @@ def section(res: YardResults | None) -> list[str]:
             f"Skipped: {YARDSTICK_DIR} is absent on this machine.",
             "",
         ]
-    return markdown(res.rows, res.yard_ms, res.scaling)
+    return [*markdown(res.rows, res.yard_ms, res.scaling)[:-1], *floor_markdown(res.floors), ""]
 
 
 if __name__ == "__main__":

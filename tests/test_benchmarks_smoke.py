@@ -81,12 +81,13 @@ def test_report_renders(bench):
         LoopRow("example1-circle-cgwo-v1", "cgwo", 1, 5, 15, s, s, s, s, kernel_threads=1),
     ]
     scaling = [ScalingRow(3, 2, 2, s, s), ScalingRow(10, 9, 2, spread([3.0, 4.0]), s)]
-    from bench_yardstick import GridScaling, YardResults, YardRow
+    from bench_yardstick import FloorRow, GridScaling, YardResults, YardRow
 
     yard = YardResults(
         [YardRow("Example 1 CGWO", None, 400, 1200, 2, s, s, s, spread([0.08, 0.09]))],
         [40.0, 41.0],
         [GridScaling(16, 24, spread([1.0])), GridScaling(36, 60, spread([2.4]))],
+        [FloorRow("numba's start", spread([0.4]), spread([0.031]), 1200)],
     )
     results = bench.Results(
         bench.QUICK,
@@ -106,6 +107,7 @@ def test_report_renders(bench):
     assert "Against the fixed yardstick" in text.split("## 1.")[0]  # in the headline
     assert "Fitted log-log slope of time per step against N: **1.08**" in text
     assert "fraction of real time" in text and "Scale table" in text
+    assert "**What the targets leave**" in text and "| numba's start | 0.400 | **0.0310** |" in text
     skipped = bench.render(dataclasses.replace(results, yard=None))
     assert "Skipped:" in skipped and "is absent on this machine" in skipped
     assert "## 1. FHOCP" in text and "ratio vs yardstick" in text and "slope" in text
