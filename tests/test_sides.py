@@ -58,6 +58,32 @@ def test_conflict_counts_count_the_others_each_row_comes_too_close_to():
     assert conflict_counts(table, np.zeros(0, dtype=int), 125.0).shape == (0,)
 
 
+def test_conflict_counts_with_bounding_boxes_are_the_same_counts():
+    # The boxes only skip UAVs that cannot come within the keep-out: on random crowds, paths
+    # that touch at a box's edge, and boxes over more steps than the table's, the counts agree.
+    from swarmpc.control.held import box_gaps
+
+    rng = np.random.default_rng(11)
+    conflicts = skipped = 0
+    for trial in range(40):
+        n, steps = int(rng.integers(2, 60)), int(rng.integers(1, 12))
+        start = rng.uniform(-3000.0, 3000.0, (n, 1, 2))
+        velocity = rng.uniform(-150.0, 150.0, (n, 1, 2))
+        longer = start + velocity * np.arange(1, steps + 4)[None, :, None]  # (n, steps+3, 2)
+        table = longer[:, :steps]
+        if trial % 4 == 0:  # two paths exactly the keep-out apart along x
+            table[1] = table[0] + np.array([125.0, 0.0])
+        xy = longer if trial % 2 else table
+        boxes = np.stack((xy[..., 0].min(1), xy[..., 0].max(1), xy[..., 1].min(1),
+                          xy[..., 1].max(1)), axis=1)  # fmt: skip
+        rows = rng.choice(n, size=min(n, 4), replace=False)
+        plain = conflict_counts(table, rows, 125.0)
+        assert np.array_equal(conflict_counts(table, rows, 125.0, boxes), plain)
+        conflicts += int(plain.sum())
+        skipped += int(sum((box_gaps(boxes[r], boxes) > 125.0).sum() for r in rows))
+    assert conflicts > 20 and skipped > 1000  # both kinds of UAV were met
+
+
 @pytest.mark.parametrize(
     "headings, speeds", [((-20.0, 15.0), (125.0, 135.0)), ((-15.0, 20.0), (135.0, 125.0))]
 )

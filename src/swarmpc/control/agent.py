@@ -194,7 +194,8 @@ class Agent:
         return self._remember(step, estimates, others_sum, np.delete(every[:, 0, :2], i, axis=0),
                               len(shared.senders), times, spec.targets(step), every[rows, :, :2],
                               np.zeros(rows.shape[0], dtype=int),
-                              [shared.senders[r] for r in rows], (every, i), rows)  # fmt: skip
+                              [shared.senders[r] for r in rows], (every, i, shared.boxes(model, h)),
+                              rows)  # fmt: skip
 
     def _remember(
         self,
@@ -208,7 +209,7 @@ class Agent:
         paths: np.ndarray,
         ages: np.ndarray,
         names: list[str],
-        table: tuple[np.ndarray, int] | None,
+        table: tuple[np.ndarray, int, np.ndarray] | None,
         rows: np.ndarray,
     ) -> _Knowledge:
         """The local data from the estimates held (sender → ``(H+1, 4)``, the neighbours' at
@@ -216,8 +217,9 @@ class Agent:
         and senders of the others that may enter the separation term; kept for the step.
 
         ``table`` is the step's table of every estimate held, ``(N, H+1, 4)``, with this UAV's
-        row (None: ``paths`` holds every estimate held, and this UAV's own is row 0 before
-        them); ``rows (M,)`` are the rows of ``paths`` in it (for the side rule's counts)."""
+        row and the rows' bounding boxes over steps 1..H ``(N, 4)`` (None: ``paths`` holds
+        every estimate held, and this UAV's own is row 0 before them); ``rows (M,)`` are the
+        rows of ``paths`` in it (for the side rule's counts)."""
         spec = self.spec
         h = spec.horizon
         model = spec.model
@@ -292,22 +294,22 @@ class Agent:
         now_gap: np.ndarray,
         ages: np.ndarray,
         paths: np.ndarray,
-        table: tuple[np.ndarray, int] | None,
+        table: tuple[np.ndarray, int, np.ndarray] | None,
         rows: np.ndarray,
     ) -> np.ndarray:
         """:func:`~swarmpc.control.sides.side_rule` over every estimate held, positions over the
-        constraint's look-ahead (``table``: the step's table and this UAV's row; None: ``paths``
-        holds them all, this UAV's own put first)."""
+        constraint's look-ahead (``table``: the step's table, this UAV's row and the rows'
+        boxes; None: ``paths`` holds them all, this UAV's own put first)."""
         assert self.spec.safety is not None
         look = self.spec.constraints.separation_steps if self.spec.constraints else own.shape[0]
         look = max(1, min(int(look), own.shape[0]))
         if table is None:
             positions = np.concatenate((own[None, :look], paths[:, 1 : look + 1]), axis=0)
-            own_row = 0
+            own_row, boxes = 0, None
         else:
-            positions, own_row = table[0][:, 1 : look + 1, :2], table[1]
+            positions, own_row, boxes = table[0][:, 1 : look + 1, :2], table[1], table[2]
         return side_rule(planes, own, near, keep, share, now_gap, ages, positions, own_row, rows,
-                         self.spec.safety.keepout_m)  # fmt: skip
+                         self.spec.safety.keepout_m, boxes)  # fmt: skip
 
     def neighbour_estimates(self, step: int) -> dict[str, np.ndarray]:
         """Estimated states ``(H+1, 4)`` at steps ``step..step+H`` of the neighbours whose

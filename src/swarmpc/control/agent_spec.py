@@ -82,7 +82,19 @@ class AgentSpec:
             current = targets
         return current
 
+    @functools.cached_property
+    def _own_offsets(self) -> tuple[tuple[float, float] | None, ...]:
+        """o_i in the first formation and in each change, in order (each looked up once: a
+        formation holds every UAV's slot, so a lookup per step would cost O(N))."""
+        targets = (self._first_targets, *(t for _, t in self.formation_changes))
+        return tuple(dict(t.slot_offsets).get(self.name) for t in targets)
+
     def slot_offset_at(self, step: int) -> np.ndarray | None:
         """This UAV's o_i ``(2,)`` in the formation of ``step`` (None when it has none)."""
-        own = dict(self.targets(step).slot_offsets).get(self.name)
+        k = 0
+        for j, (start, _) in enumerate(self.formation_changes):  # as targets(step)
+            if start > step:
+                break
+            k = j + 1
+        own = self._own_offsets[k]
         return None if own is None else np.asarray(own, dtype=float)

@@ -33,7 +33,7 @@ class FormationTargets:
         return cls(
             desired_distance=np.array([formation.desired_distance(name, j) for j in neighbours]),
             desired_bearing=np.array([formation.desired_bearing(name, j) for j in neighbours]),
-            slot_offsets=tuple(formation.offsets.items()),
+            slot_offsets=formation.slot_items,
         )
 
     def stale_slots(

@@ -16,10 +16,14 @@ import math
 
 import numpy as np
 
+from swarmpc.control.held import box_gaps
+
 __all__ = ["conflict_counts", "keep_sides", "side_rule"]
 
 
-def conflict_counts(table: np.ndarray, rows: np.ndarray, keepout: float) -> np.ndarray:
+def conflict_counts(
+    table: np.ndarray, rows: np.ndarray, keepout: float, boxes: np.ndarray | None = None
+) -> np.ndarray:
     """How many other UAVs each of ``rows`` is in conflict with, ``(P,)`` int.
 
     ``table (N, L, 2)`` holds the estimated positions over the look-ahead of every UAV a UAV
@@ -27,15 +31,28 @@ def conflict_counts(table: np.ndarray, rows: np.ndarray, keepout: float) -> np.n
     their paths come closer than ``keepout`` (m) at some step. Every UAV that holds the same
     estimates computes the same counts, so both UAVs of a pair agree on them (the side rule rests
     on that).
+
+    ``boxes (N, 4)``, if given, bound each row's positions (min x, max x, min y, max y; over
+    these steps or more): only the UAVs whose boxes come within ``keepout`` of a row's are
+    compared step by step (the others cannot be in conflict with it: the same counts, in O(N)
+    per row instead of O(N L)).
     """
     table = np.asarray(table, dtype=float)
     rows = np.asarray(rows, dtype=int)
     if rows.size == 0 or table.shape[0] == 0:
         return np.zeros(rows.shape[0], dtype=int)
-    gap = table[None] - table[rows][:, None]  # (P, N, L, 2)
-    near = (np.hypot(gap[..., 0], gap[..., 1]) < keepout).any(axis=-1)  # (P, N)
-    near[np.arange(rows.shape[0]), rows] = False
-    return near.sum(axis=1)
+    if boxes is None:
+        gap = table[None] - table[rows][:, None]  # (P, N, L, 2)
+        near = (np.hypot(gap[..., 0], gap[..., 1]) < keepout).any(axis=-1)  # (P, N)
+        near[np.arange(rows.shape[0]), rows] = False
+        return near.sum(axis=1)
+    counts = np.zeros(rows.shape[0], dtype=int)
+    for p, r in enumerate(rows):
+        maybe = np.flatnonzero(box_gaps(boxes[r], boxes) <= keepout * (1.0 + 1e-9) + 1e-6)
+        maybe = maybe[maybe != r]
+        gap = table[maybe] - table[r][None]  # (Q, L, 2)
+        counts[p] = int((np.hypot(gap[..., 0], gap[..., 1]) < keepout).any(axis=-1).sum())
+    return counts
 
 
 def _conflict_steps(
@@ -118,13 +135,15 @@ def side_rule(
     own_row: int,
     rows: np.ndarray,
     base_keepout: float,
+    boxes: np.ndarray | None = None,
 ) -> np.ndarray:
     """The half-planes ``planes (C, H, 3)`` against ``others (C, H, 2)`` (with ``own (H, 2)``,
     ``keepout``, ``share``, ``now_gap`` as :func:`keep_sides`), with :func:`keep_sides` applied
     to the pairs apart from the rest: the other's estimate current (``ages (C,)`` 0), and
     neither UAV in conflict with any UAV but the other (:func:`conflict_counts` at
     ``base_keepout``) among ``table (N, L, 2)``, every estimate held over the constraint's
-    look-ahead, in which this UAV is row ``own_row`` and the others are ``rows (C,)``.
+    look-ahead, in which this UAV is row ``own_row`` and the others are ``rows (C,)``
+    (``boxes (N, 4)``: bounds of the table's rows, as :func:`conflict_counts` takes them).
     """
     if planes.shape[0] == 0:
         return planes
@@ -133,7 +152,7 @@ def side_rule(
     if candidates.size == 0:
         return planes
     counts = conflict_counts(table, np.concatenate(([own_row], np.asarray(rows)[candidates])),
-                             base_keepout)  # fmt: skip
+                             base_keepout, boxes)  # fmt: skip
     apart = np.zeros(planes.shape[0], dtype=bool)
     if counts[0] <= 1:
         apart[candidates] = counts[1:] <= 1

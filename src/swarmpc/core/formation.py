@@ -7,6 +7,7 @@ so the world bearing of j from i in formation is ``θ_ref + β_ij^des``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -77,6 +78,12 @@ class Formation:
             n: (float(arr[k, 0] - mean[0]), float(arr[k, 1] - mean[1])) for k, n in enumerate(names)
         }
         object.__setattr__(self, "offsets", centred)
+
+    @functools.cached_property
+    def slot_items(self) -> tuple[tuple[str, tuple[float, float]], ...]:
+        """``(name, (along, left))`` of every UAV, in order: one tuple, shared by every UAV's
+        targets in this formation."""
+        return tuple(self.offsets.items())
 
     def offset(self, name: str) -> np.ndarray:
         """Offset (along, left) of ``name`` in m, shape ``(2,)``."""

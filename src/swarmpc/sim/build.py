@@ -40,7 +40,7 @@ from swarmpc.optimizers import registry
 from swarmpc.optimizers.base import Bounds, Optimizer
 from swarmpc.plant.build import tracking_margin
 from swarmpc.sim.fleet import Fleet, build_fleet, envelope
-from swarmpc.sim.schedule import targets_schedule
+from swarmpc.sim.schedule import formation_schedule, targets_schedule
 
 __all__ = ["Setup", "build_cost", "build_setup", "initial_states"]
 
@@ -232,9 +232,10 @@ def build_setup(scenario: Scenario) -> Setup:
         sf.repair_solves, sf.descent_iterations,
     )  # fmt: skip
     specs = {}
+    schedule = formation_schedule(scenario)
     for name in names:
         nbs = topology.neighbours(name)
-        (_, first), *changes = targets_schedule(scenario, name, nbs)
+        (_, first), *changes = targets_schedule(scenario, name, nbs, schedule)
         group = None if fleet is None else fleet.group(name)
         specs[name] = AgentSpec(
             name=name,

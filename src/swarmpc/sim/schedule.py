@@ -43,10 +43,15 @@ def formation_steps(schedule: Sequence[tuple[int, Formation]], steps: int) -> np
 
 
 def targets_schedule(
-    scenario: Scenario, name: str, neighbours: Sequence[str]
+    scenario: Scenario,
+    name: str,
+    neighbours: Sequence[str],
+    schedule: Sequence[tuple[int, Formation]] | None = None,
 ) -> tuple[tuple[int, FormationTargets], ...]:
-    """UAV ``name``'s :class:`FormationTargets` from each formation's first step on."""
+    """UAV ``name``'s :class:`FormationTargets` from each formation's first step on
+    (``schedule``: the scenario's :func:`formation_schedule`, if already built: a swarm's
+    set-up builds it once, not once per UAV)."""
+    schedule = formation_schedule(scenario) if schedule is None else schedule
     return tuple(
-        (step, FormationTargets.of(formation, name, neighbours))
-        for step, formation in formation_schedule(scenario)
+        (step, FormationTargets.of(formation, name, neighbours)) for step, formation in schedule
     )
