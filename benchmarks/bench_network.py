@@ -25,6 +25,7 @@ import numpy as np
 from bench_common import line_scenario, machine_info, spread
 from swarmpc.config.catalog import resolve_scenario_path
 from swarmpc.config.load import Scenario, dump_scenario, load_scenario, parse_scenario
+from swarmpc.cost.kernel import kernel_threads, set_kernel_threads
 from swarmpc.sim.loop import SimulationLog, simulate
 
 HERE = Path(__file__).resolve().parent
@@ -256,10 +257,18 @@ def startup_rows(rounds: int = 5, n_uavs: int = 30, steps: int = 2) -> list[str]
     scenario = parse_scenario(line_scenario(n_uavs, name=f"net-{n_uavs}", steps=steps))
     env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
     local_rows = _csv_rows(run_files(simulate(scenario))["trajectory.csv"])  # also warms up
-    per_solve = []
+    per_solve, per_solve_one = [], []
     for _ in range(rounds):
         log = simulate(scenario)
         per_solve.append(float(np.median(log.solve_time_s[log.solved])))
+        # On one kernel thread, as each agent solves: the same work on equal threads.
+        threads = kernel_threads()
+        set_kernel_threads(1)
+        try:
+            log = simulate(scenario)
+        finally:
+            set_kernel_threads(threads)
+        per_solve_one.append(float(np.median(log.solve_time_s[log.solved])))
     cli_wall, ready, step_s, returned, agent_solve, late, same = [], [], [], [], [], [], True
     with tempfile.TemporaryDirectory(prefix="bench-net-") as tmp:
         path = Path(tmp) / "scenario.toml"
@@ -287,6 +296,7 @@ def startup_rows(rounds: int = 5, n_uavs: int = 30, steps: int = 2) -> list[str]
             step_s.append(float(np.median(np.diff([stamps["ready_s"], *stamps["steps_s"]]))))
             returned.append(stamps["returned_s"])
     local, net = float(np.median(per_solve)), float(np.median(agent_solve))
+    local_one = float(np.median(per_solve_one))
     return [
         f"{n_uavs} UAVs line abreast (chain links), {steps} steps, default deadline (1 s);"
         f" {rounds} rounds, medians [min–max].",
@@ -300,6 +310,9 @@ def startup_rows(rounds: int = 5, n_uavs: int = 30, steps: int = 2) -> list[str]
         f"| median solve per UAV-solve, agents (CPU ms) | {spread(agent_solve).fmt(3, 1e3)} |",
         f"| median solve per UAV-solve, in-process (ms) | {spread(per_solve).fmt(3, 1e3)} |",
         f"| ratio networked / in-process | {net / local:.2f} |",
+        "| median solve per UAV-solve, in-process on one kernel thread, as each agent (ms) "
+        f"| {spread(per_solve_one).fmt(3, 1e3)} |",
+        f"| ratio networked / in-process on one kernel thread | {net / local_one:.2f} |",
         f"| late controls per run (of {n_uavs * steps}) | {spread(late).fmt()} |",
         f"| trajectory identical to in-process (every round) | {'yes' if same else 'NO'} |",
     ]
