@@ -200,3 +200,19 @@ def test_payload_size_from_message_sizes_is_exact(values, step):
     signer = Signer(KEY, "r1", "uav2")  # a sequence number of 19 digits, as time.time_ns()
     want = len(signer.seal("plan", plan_body("uav2", step, msgs)))
     assert plan_payload_size("r1", "uav2", step, sizes) == want
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.text(min_size=1, max_size=12),
+    st.integers(0, 10**12),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=4, max_size=4),
+    st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), finite), max_size=6),
+)
+def test_message_size_is_the_length_of_its_encoding(sender, step, state, controls):
+    # Counted without encoding: the same bytes as the JSON body, for any name (quotes,
+    # escapes, non-ASCII), step, and floats (tiny, huge, -0.0; NaN and infinities encoded).
+    m = PlanMessage(sender, step, np.array(state), np.array(controls).reshape(-1, 2))
+    body = {"sender": sender, "step": step, "state": m.state.tolist(),
+            "controls": m.controls.tolist()}  # fmt: skip
+    assert message_size(m) == len(json.dumps(body, separators=(",", ":")).encode())
