@@ -210,8 +210,8 @@ def test_payload_size_from_message_sizes_is_exact(values, step):
     st.lists(st.tuples(st.floats(allow_nan=True, allow_infinity=True), finite), max_size=6),
 )
 def test_message_size_is_the_length_of_its_encoding(sender, step, state, controls):
-    # Counted without encoding: the same bytes as the JSON body, for any name (quotes,
-    # escapes, non-ASCII), step, and floats (tiny, huge, -0.0; NaN and infinities encoded).
+    # The same bytes as the JSON body, for any name (quotes, escapes, non-ASCII), step, and
+    # floats (tiny, huge, -0.0, NaN and infinities).
     m = PlanMessage(sender, step, np.array(state), np.array(controls).reshape(-1, 2))
     body = {"sender": sender, "step": step, "state": m.state.tolist(),
             "controls": m.controls.tolist()}  # fmt: skip

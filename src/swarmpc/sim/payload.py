@@ -340,29 +340,8 @@ def header(run: str, kind: str, sender: str, seq: int) -> bytes:
 
 
 def message_size(m: PlanMessage) -> int:
-    """Bytes one message takes inside a ``plan`` payload: ``len(body_bytes(...))`` of its body,
-    counted without encoding it (JSON writes a finite float as ``repr`` does, and the body's
-    punctuation is fixed); encoded when a value is not finite (JSON's ``NaN``, ``Infinity``)."""
-    state = m.state.tolist()
-    controls = np.asarray(m.controls).tolist()
-    floats = [*state, *(x for row in controls for x in row)]
-    if not (
-        all(type(x) is float for x in floats)
-        and all(len(row) == 2 for row in controls)
-        and all(map(math.isfinite, floats))
-    ):
-        return len(body_bytes(_message(m)))
-    # {"sender":S,"step":K,"state":[a,b,c,d],"controls":[[u,w],...]}
-    fixed = len('{"sender":,"step":,"state":[],"controls":[]}')
-    commas = max(len(state) - 1, 0) + max(len(controls) - 1, 0) + 3 * len(controls)
-    return (fixed + _json_string_size(m.sender) + len(str(m.step)) + commas
-            + sum(map(len, map(float.__repr__, floats))))  # fmt: skip
-
-
-@functools.lru_cache(maxsize=4096)
-def _json_string_size(text: str) -> int:
-    """Bytes of ``text`` as a JSON string (quotes and escapes included)."""
-    return len(json.dumps(text).encode("utf-8"))
+    """Bytes one message takes inside a ``plan`` payload."""
+    return len(body_bytes(_message(m)))
 
 
 def plan_payload_size(run: str, sender: str, step: int, sizes: list[int]) -> int:
