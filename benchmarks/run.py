@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/run.py            # full run (about 3 minutes on 2 cores)
+    python benchmarks/run.py            # full run (about 15 minutes on 2 cores)
     python benchmarks/run.py --quick    # smoke check, writes benchmarks/RESULTS-quick.md
 
 Sections: (1) FHOCP solves of every registered optimizer and a plain numpy GWO yardstick on
