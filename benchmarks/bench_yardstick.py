@@ -232,8 +232,11 @@ def floor_benchmark(
         "one step": ("Example 1, 1 step (`--set simulation.steps=1`), whole process", solves),
         "example kernel": ("Example 1 (400 steps): the fused CGWO solves alone, ms per "
                            "UAV-solve, default threads", 1),
-        "kernel": (f"100-UAV grid ({grid_steps} steps): the fused CGWO solves alone, ms per "
-                   "UAV-solve, default threads", 1),  # fmt: skip
+        "kernel": (
+            f"100-UAV grid ({grid_steps} steps): the fused CGWO solves alone, ms per "
+            "UAV-solve, default threads",
+            1,
+        ),
     }
     rows = []
     for key, (label, n) in labels.items():

@@ -55,7 +55,8 @@ class Agent:
         self.buffer = RelayBuffer(spec.name, spec.relay_delay_steps)
         self._knowledge: tuple[int, _Knowledge] | None = None
         self._sent: tuple[Plan, PlanMessage] | None = None  # own last message, and its plan
-        self._own: tuple[tuple[object, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
+        # (step, plan, state) and the shifted plan, own path and margins of it (_own_path)
+        self._own: tuple[tuple[object, ...], tuple[np.ndarray, ...]] | None = None
 
     @property
     def name(self) -> str:
@@ -85,7 +86,7 @@ class Agent:
             out.insert(0, own)
         return out
 
-    def _own_path(self, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _own_path(self, step: int) -> tuple[np.ndarray, ...]:
         """The shifted plan ``(H, 2)``, the own predicted positions at steps 1..H ``(H, 2)``
         and the separation's margins R(k) of that plan ``(H,)`` (read-only; computed once per
         step, plan and measured state)."""
