@@ -60,7 +60,8 @@ def test_conflict_counts_count_the_others_each_row_comes_too_close_to():
 
 def test_conflict_counts_with_bounding_boxes_are_the_same_counts():
     # The boxes only skip UAVs that cannot come within the keep-out: on random crowds, paths
-    # that touch at a box's edge, and boxes over more steps than the table's, the counts agree.
+    # that touch at a box's edge, and boxes over more steps than the table's (or taken from the
+    # table), the counts equal every pair compared at every step.
     from swarmpc.control.held import box_gaps
 
     rng = np.random.default_rng(11)
@@ -77,8 +78,12 @@ def test_conflict_counts_with_bounding_boxes_are_the_same_counts():
         boxes = np.stack((xy[..., 0].min(1), xy[..., 0].max(1), xy[..., 1].min(1),
                           xy[..., 1].max(1)), axis=1)  # fmt: skip
         rows = rng.choice(n, size=min(n, 4), replace=False)
-        plain = conflict_counts(table, rows, 125.0)
+        gap = table[None] - table[rows][:, None]  # every pair, every step: the reference
+        near = (np.hypot(gap[..., 0], gap[..., 1]) < 125.0).any(axis=-1)
+        near[np.arange(rows.shape[0]), rows] = False
+        plain = near.sum(axis=1)
         assert np.array_equal(conflict_counts(table, rows, 125.0, boxes), plain)
+        assert np.array_equal(conflict_counts(table, rows, 125.0), plain)
         conflicts += int(plain.sum())
         skipped += int(sum((box_gaps(boxes[r], boxes) > 125.0).sum() for r in rows))
     assert conflicts > 20 and skipped > 1000  # both kinds of UAV were met

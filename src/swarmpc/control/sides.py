@@ -32,20 +32,17 @@ def conflict_counts(
     estimates computes the same counts, so both UAVs of a pair agree on them (the side rule rests
     on that).
 
-    ``boxes (N, 4)``, if given, bound each row's positions (min x, max x, min y, max y; over
-    these steps or more): only the UAVs whose boxes come within ``keepout`` of a row's are
-    compared step by step (the others cannot be in conflict with it: the same counts, in O(N)
-    per row instead of O(N L)).
+    ``boxes (N, 4)`` bound each row's positions (min x, max x, min y, max y; over these steps
+    or more; None: taken from ``table``): only the UAVs whose boxes come within ``keepout`` of a
+    row's are compared step by step (the others cannot be in conflict with it).
     """
     table = np.asarray(table, dtype=float)
     rows = np.asarray(rows, dtype=int)
     if rows.size == 0 or table.shape[0] == 0:
         return np.zeros(rows.shape[0], dtype=int)
     if boxes is None:
-        gap = table[None] - table[rows][:, None]  # (P, N, L, 2)
-        near = (np.hypot(gap[..., 0], gap[..., 1]) < keepout).any(axis=-1)  # (P, N)
-        near[np.arange(rows.shape[0]), rows] = False
-        return near.sum(axis=1)
+        x, y = table[..., 0], table[..., 1]
+        boxes = np.stack((x.min(axis=1), x.max(axis=1), y.min(axis=1), y.max(axis=1)), axis=1)
     counts = np.zeros(rows.shape[0], dtype=int)
     for p, r in enumerate(rows):
         maybe = np.flatnonzero(box_gaps(boxes[r], boxes) <= keepout * (1.0 + 1e-9) + 1e-6)
